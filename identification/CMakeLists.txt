@@ -1,0 +1,1 @@
+# Parameter identification (Ceres): issue 4. Nothing is built here yet.

@@ -1,0 +1,102 @@
+#pragma once
+// Closed-loop metrics of MODEL.md section 6, accumulated on the fly from the true states.
+// Integrals are left Riemann sums over k = 0 … n-1; maxima and the final error over k = 0 … n;
+// tv_voltage sums |V_k - V_k-1| for k = 1 … n.
+// When qf == qi (no net move) overshoot is 0 and the settling band is 0.02 rad.
+#include <array>
+#include <cmath>
+#include <string_view>
+
+namespace fjtune {
+
+struct Metrics {
+  double iae_q = 0.0;          // Σ |e_q| Ts, rad·s
+  double ise_q = 0.0;          // Σ e_q² Ts, rad²·s
+  double itae_q = 0.0;         // Σ t |e_q| Ts, rad·s²
+  double itae_theta = 0.0;     // Σ t |theta_ref - theta| / N Ts, rad·s²
+  double max_abs_e_q = 0.0;    // rad
+  double final_e_q = 0.0;      // e_q at t_end, rad
+  double overshoot = 0.0;      // fraction of |qf - qi|
+  double settling_time = 0.0;  // s
+  double peak_current = 0.0;   // A
+  double rms_current = 0.0;    // A
+  double peak_voltage = 0.0;   // V
+  double tv_voltage = 0.0;     // V
+  double copper_energy = 0.0;  // J
+};
+
+struct MetricInfo {
+  std::string_view name;
+  std::string_view unit;
+  double Metrics::*member;
+};
+
+inline constexpr std::array<MetricInfo, 13> kMetricInfo{{
+    {"iae_q", "rad s", &Metrics::iae_q},
+    {"ise_q", "rad^2 s", &Metrics::ise_q},
+    {"itae_q", "rad s^2", &Metrics::itae_q},
+    {"itae_theta", "rad s^2", &Metrics::itae_theta},
+    {"max_abs_e_q", "rad", &Metrics::max_abs_e_q},
+    {"final_e_q", "rad", &Metrics::final_e_q},
+    {"overshoot", "1", &Metrics::overshoot},
+    {"settling_time", "s", &Metrics::settling_time},
+    {"peak_current", "A", &Metrics::peak_current},
+    {"rms_current", "A", &Metrics::rms_current},
+    {"peak_voltage", "V", &Metrics::peak_voltage},
+    {"tv_voltage", "V", &Metrics::tv_voltage},
+    {"copper_energy", "J", &Metrics::copper_energy},
+}};
+
+// One sample's worth of what the metrics need.
+struct MetricSample {
+  double t, q_ref, q, theta_ref, theta, I, V;
+};
+
+class MetricsAccumulator {
+ public:
+  MetricsAccumulator(double Ts, double N, double R_true, double qi, double qf)
+      : Ts_(Ts), N_(N), R_(R_true), qf_(qf),
+        direction_(qf > qi ? 1.0 : (qf < qi ? -1.0 : 0.0)),
+        span_(std::abs(qf - qi)),
+        band_(span_ > 0 ? 0.02 * span_ : 0.02) {}
+
+  // Call for k = 0 … n in order; `last` marks k = n (excluded from the Riemann sums).
+  void add(const MetricSample& s, bool last) {
+    const double e_q = s.q_ref - s.q;
+    const double abs_e = std::abs(e_q);
+    if (!last) {
+      m_.iae_q += abs_e * Ts_;
+      m_.ise_q += e_q * e_q * Ts_;
+      m_.itae_q += s.t * abs_e * Ts_;
+      m_.itae_theta += s.t * std::abs(s.theta_ref - s.theta) / N_ * Ts_;
+      m_.copper_energy += R_ * s.I * s.I * Ts_;
+    }
+    m_.max_abs_e_q = std::max(m_.max_abs_e_q, abs_e);
+    m_.final_e_q = e_q;
+    overshoot_ = std::max(overshoot_, (s.q - qf_) * direction_);
+    if (std::abs(s.q - qf_) > band_) m_.settling_time = s.t + Ts_;
+    m_.peak_current = std::max(m_.peak_current, std::abs(s.I));
+    sum_I2_ += s.I * s.I;
+    m_.peak_voltage = std::max(m_.peak_voltage, std::abs(s.V));
+    if (count_ > 0) m_.tv_voltage += std::abs(s.V - V_previous_);
+    V_previous_ = s.V;
+    ++count_;
+  }
+
+  Metrics result() const {
+    Metrics m = m_;
+    m.overshoot = span_ > 0 ? std::max(0.0, overshoot_) / span_ : 0.0;
+    m.rms_current = count_ > 0 ? std::sqrt(sum_I2_ / static_cast<double>(count_)) : 0.0;
+    return m;
+  }
+
+ private:
+  double Ts_, N_, R_, qf_, direction_, span_, band_;
+  Metrics m_;
+  double overshoot_ = 0.0;
+  double sum_I2_ = 0.0;
+  double V_previous_ = 0.0;
+  long count_ = 0;
+};
+
+}  // namespace fjtune

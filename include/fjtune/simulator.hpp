@@ -1,0 +1,55 @@
+#pragma once
+// The sampled closed loop of MODEL.md section 4: at each t_k = k Ts, k = 0 … n, measure,
+// evaluate the references, compute T* and V_k, hold V_k over [t_k, t_k+1) while the plant is
+// integrated (RK4 with n_sub substeps, or CVODE restarted at every sample). Metrics are
+// accumulated on the fly; the per-sample log is optional. The loop does not allocate.
+#include <string>
+#include <vector>
+
+#include "fjtune/metrics.hpp"
+#include "fjtune/plant.hpp"
+#include "fjtune/scenario.hpp"
+
+namespace fjtune {
+
+enum class RunStatus { Ok, Diverged, Failed };
+std::string to_string(RunStatus s);
+
+// One logged sample (all true states except where said; references motor side are what the
+// controller tracked).
+struct LogRow {
+  double t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref, S;
+};
+
+struct RunOptions {
+  long log_every = 0;  // keep every K-th sample in SimResult::log; 0 keeps none
+};
+
+struct SimResult {
+  RunStatus status = RunStatus::Ok;
+  std::string message;       // why it diverged or failed; empty when ok
+  double t_stop = 0.0;       // time of the last sample simulated, s
+  long samples = 0;          // samples taken (n + 1 when ok)
+  Metrics metrics;           // over the samples taken
+  std::vector<LogRow> log;
+  bool has_surface = false;  // the controller is the SMC (LogRow::S is meaningful)
+};
+
+// Runs the scenario; never throws for a run that fails (the status says so), only for a
+// scenario that does not validate.
+SimResult simulate(const Scenario& scenario, const RunOptions& options = {});
+
+// Classic RK4 over one hold interval [t, t + Ts) with n_sub equal substeps at constant V.
+inline void rk4_step(State& x, double V, double Ts, int n_sub, const PlantParams<double>& p) {
+  const Input u{V};
+  const double h = Ts / n_sub;
+  for (int i = 0; i < n_sub; ++i) {
+    const State k1 = plant_derivative<double>(x, u, p);
+    const State k2 = plant_derivative<double>(x + 0.5 * h * k1, u, p);
+    const State k3 = plant_derivative<double>(x + 0.5 * h * k2, u, p);
+    const State k4 = plant_derivative<double>(x + h * k3, u, p);
+    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+  }
+}
+
+}  // namespace fjtune

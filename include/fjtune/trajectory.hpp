@@ -1,0 +1,59 @@
+#pragma once
+// Reference trajectories for the link (MODEL.md section 2, paper eqs. 7-9).
+//   cubic:     q = qi + d (3 s² - 2 s³),           s = t/tf, d = qf - qi (zero speed at both ends)
+//   quintic:   q = qi + d (10 s³ - 15 s⁴ + 6 s⁵)   (zero speed and acceleration at both ends)
+//   waypoints: from qi, a move to each waypoint in turn (cubic or quintic, over `move` s),
+//              then a hold at it for `hold` s; after the last move the reference stays put.
+// Before t = 0 the reference is qi; after the last move it is the final angle with zero rates.
+#include <string>
+#include <vector>
+
+namespace fjtune {
+
+enum class TrajectoryType { Cubic, Quintic, Waypoints };
+enum class MoveShape { Cubic, Quintic };
+
+struct Waypoint {
+  double q = 0.0;     // target link angle, rad
+  double move = 1.0;  // duration of the move to it, s (> 0)
+  double hold = 0.0;  // time held there before the next move, s (>= 0)
+};
+
+struct TrajectorySpec {
+  TrajectoryType type = TrajectoryType::Cubic;
+  double qi = 0.0;                       // initial link angle, rad
+  double qf = 1.5707963267948966;        // final link angle, rad (cubic, quintic)
+  double tf = 1.0;                       // duration of the move, s (cubic, quintic)
+  MoveShape waypoint_shape = MoveShape::Quintic;  // shape of each waypoint move
+  std::vector<Waypoint> waypoints;       // the moves (waypoints only)
+
+  double final_angle() const;    // where the reference ends, rad
+  double motion_end() const;     // time the last move ends, s
+};
+
+struct ReferenceSample {
+  double q = 0.0;  // rad
+  double w = 0.0;  // rad/s
+  double a = 0.0;  // rad/s²
+};
+
+// A trajectory evaluated by time; built once, then evaluated without allocating.
+class Trajectory {
+ public:
+  explicit Trajectory(const TrajectorySpec& spec);
+  ReferenceSample at(double t) const;
+
+ private:
+  struct Segment {
+    double t0, duration, q0, dq;
+    MoveShape shape;
+  };
+  std::vector<Segment> segments_;
+  double q_start_ = 0.0;
+  double q_end_ = 0.0;
+};
+
+std::string to_string(TrajectoryType type);
+std::string to_string(MoveShape shape);
+
+}  // namespace fjtune

@@ -1,0 +1,113 @@
+// The sampled closed loop: see include/fjtune/simulator.hpp and MODEL.md sections 4-6.
+#include "fjtune/simulator.hpp"
+
+#include <cmath>
+
+#include "fjtune/cvode.hpp"
+#include "fjtune/error.hpp"
+
+namespace fjtune {
+namespace {
+
+struct Rk4 {
+  const PlantParams<double>& p;
+  int n_sub;
+  bool step(State& x, double V, double, double Ts) {
+    rk4_step(x, V, Ts, n_sub, p);
+    return true;
+  }
+  static const std::string& error() {
+    static const std::string none;
+    return none;
+  }
+};
+
+bool diverged(const State& x) { return !x.allFinite() || std::abs(x[kQ]) > 100.0; }
+
+// The loop itself, compiled once per (controller, integrator) pair so that nothing in it is
+// dispatched at run time.
+template <class Controller, class Stepper>
+SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
+                   bool deflection_comp, const RunOptions& options) {
+  const double Ts = sc.simulation.Ts;
+  const long n = sc.sample_count();
+  const PlantParams<double>& nom = sc.nominal;
+  const Trajectory trajectory(sc.trajectory);
+  Sensors sensors(sc.sensors, Ts);
+  CurrentLoop current_loop(sc.current_loop, nom, sc.drive, Ts);
+  controller.reset();
+  current_loop.reset();
+  sensors.reset();
+
+  SimResult result;
+  result.has_surface = Controller::kHasSurface;
+  if (options.log_every > 0) result.log.reserve(static_cast<std::size_t>(n / options.log_every + 1));
+  MetricsAccumulator metrics(Ts, sc.plant.N, sc.plant.R, sc.trajectory.qi,
+                             sc.trajectory.final_angle());
+  State x = equilibrium_state(sc.plant, sc.trajectory.qi);
+
+  for (long k = 0;; ++k) {
+    const double t = static_cast<double>(k) * Ts;
+    const Measurement m = sensors.measure(x);
+    const ReferenceSample ref = trajectory.at(t);
+    const MotorReference mref = motor_reference(ref.q, ref.w, ref.a, nom, deflection_comp);
+    const double T_ref = controller.torque(mref, m);
+    const double I_ref = T_ref / nom.Kt;
+    const double V = current_loop.voltage(I_ref, m);
+    metrics.add({t, ref.q, x[kQ], mref.theta, x[kTheta], x[kI], V}, k == n);
+    if (options.log_every > 0 && k % options.log_every == 0) {
+      result.log.push_back({t, ref.q, x[kQ], x[kW], mref.theta, x[kTheta], mref.Omega, x[kOmega],
+                            I_ref, x[kI], V, T_ref, controller.surface()});
+    }
+    result.t_stop = t;
+    result.samples = k + 1;
+    if (k == n) break;
+    if (!stepper.step(x, V, t, Ts)) {
+      result.status = RunStatus::Failed;
+      result.message = stepper.error();
+      break;
+    }
+    if (diverged(x)) {
+      result.status = RunStatus::Diverged;
+      result.message = "diverged between t = " + std::to_string(t) + " s and " +
+                       std::to_string(t + Ts) + " s (a state is not finite or |q| > 100 rad)";
+      break;
+    }
+  }
+  result.metrics = metrics.result();
+  return result;
+}
+
+template <class Controller>
+SimResult run_with_integrator(const Scenario& sc, Controller& controller, bool deflection_comp,
+                              const RunOptions& options) {
+  if (sc.simulation.integrator == IntegratorKind::Cvode) {
+    CvodeStepper stepper(sc.plant);
+    return run_loop(sc, controller, stepper, deflection_comp, options);
+  }
+  Rk4 stepper{sc.plant, sc.simulation.n_sub};
+  return run_loop(sc, controller, stepper, deflection_comp, options);
+}
+
+}  // namespace
+
+SimResult simulate(const Scenario& sc, const RunOptions& options) {
+  validate(sc);
+  if (sc.controller == ControllerKind::Smc) {
+    SlidingMode controller(sc.smc, sc.nominal, sc.drive);
+    return run_with_integrator(sc, controller, sc.smc.deflection_comp, options);
+  }
+  CascadePi controller(sc.pi, sc.nominal, sc.drive, sc.simulation.Ts);
+  return run_with_integrator(sc, controller, sc.pi.deflection_comp, options);
+}
+
+std::string to_string(RunStatus s) {
+  switch (s) {
+    case RunStatus::Ok: return "ok";
+    case RunStatus::Diverged: return "diverged";
+    case RunStatus::Failed: return "failed";
+  }
+  return "?";
+}
+
+}  // namespace fjtune
