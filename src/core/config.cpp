@@ -342,12 +342,12 @@ std::string value_text(const Scenario& s, const Field& f) {
     case FieldType::Real: return format_real(f.real(copy));
     case FieldType::Integer: return fmt::format("{}", get_integer(s, f.key));
     case FieldType::Boolean: return f.boolean(copy) ? "true" : "false";
-    case FieldType::Choice: return "\"" + f.choices[static_cast<std::size_t>(f.get_choice(s))] + "\"";
+    case FieldType::Choice: return fmt::format("\"{}\"", f.choices[static_cast<std::size_t>(f.get_choice(s))]);
     case FieldType::Waypoints: {
       std::vector<std::string> items;
       for (const Waypoint& w : s.trajectory.waypoints)
         items.push_back(fmt::format("{{ q = {}, move = {}, hold = {} }}", format_real(w.q), format_real(w.move), format_real(w.hold)));
-      return "[" + fmt::format("{}", fmt::join(items, ", ")) + "]";
+      return fmt::format("[{}]", fmt::join(items, ", "));
     }
   }
   return "";

@@ -1,0 +1,49 @@
+#pragma once
+// What a simulation writes: the per-sample CSV, the metrics as JSON and as a table, and the
+// paper's figures 5-9 through gnuplot.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "fjtune/scenario.hpp"
+#include "fjtune/simulator.hpp"
+
+namespace fjtune::report {
+
+// trajectory.csv: t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref (and S).
+std::string trajectory_csv(const SimResult& result);
+
+// {"controller", "status", "message", "t_stop", "samples", "metrics": {name: value}}.
+nlohmann::ordered_json metrics_json(const Scenario& scenario, const SimResult& result);
+
+// Provenance shared by every output: fjtune version, git description, command line.
+nlohmann::ordered_json provenance(const std::vector<std::string>& command_line);
+
+// A fixed-width table of the metrics, one column per run.
+std::string metrics_table(const std::vector<std::string>& names, const std::vector<Metrics>& runs,
+                          bool markdown);
+
+class OutputFolder;
+
+// Writes one run into `subdir` of the folder ("" for the top): trajectory.csv, metrics.json
+// (with provenance) and the resolved config.toml (with `config_header` as its comment lines).
+void write_run(const OutputFolder& folder, const std::string& subdir, const Scenario& scenario,
+               const SimResult& result, const nlohmann::ordered_json& provenance,
+               const std::vector<std::string>& config_header);
+
+// One panel of a figure: a run's trajectory.csv (relative to the folder gnuplot runs in).
+struct Panel {
+  std::string title;
+  std::string csv;
+  double Kt_true;  // to turn the current into electromagnetic torque
+};
+
+// The figures position, speed, position_error, speed_error, torque (paper figs. 5-9), panels
+// side by side (N: the gear ratio). Writes plots.gp and runs gnuplot in `folder`; returns the SVG names
+// written, or an empty list with a warning on stderr when gnuplot is absent or fails.
+std::vector<std::string> plot_figures(const std::filesystem::path& folder,
+                                      const std::vector<Panel>& panels, double N);
+
+}  // namespace fjtune::report

@@ -1,0 +1,70 @@
+// fjtune: a thin dispatcher to one function per subcommand.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <functional>
+
+#include "commands.hpp"
+#include "fjtune/error.hpp"
+#include "fjtune/version.hpp"
+
+namespace {
+
+void add_scenario_options(CLI::App* cmd, fjtune::cli::ScenarioArgs& s) {
+  cmd->add_option("--config", s.config, "Scenario file (TOML); keys and defaults: fjtune config --keys")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--set", s.sets, "Override one key, KEY=VALUE with VALUE in TOML (repeatable), e.g. --set plant.Jm=2e-5")
+      ->take_all();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace fjtune::cli;
+  const std::vector<std::string> command_line(argv, argv + argc);
+  CLI::App app{"fjtune: simulate, tune, identify and assess a flexible joint driven by a BLDC motor\n"
+               "(PI and sliding-mode control). Units are SI throughout."};
+  app.set_version_flag("--version", fmt::format("fjtune {} ({})", fjtune::kVersion, fjtune::kGitDescribe));
+  app.require_subcommand(1);
+  std::function<int()> run;
+
+  SimulateArgs sim;
+  CLI::App* simulate = app.add_subcommand("simulate", "One closed-loop run; writes trajectory.csv, metrics.json, config.toml and figures");
+  add_scenario_options(simulate, sim.scenario);
+  simulate->add_option("--controller", sim.controller, "Position controller (overrides controller.type; default pi)")
+      ->check(CLI::IsMember({"pi", "smc"}));
+  simulate->add_option("--out", sim.out, "Output folder (default results/simulate/<controller>)");
+  simulate->add_option("--log-every", sim.log_every, "Keep every K-th sample in trajectory.csv (default 1)")
+      ->check(CLI::PositiveNumber);
+  simulate->add_flag("--force", sim.force, "Replace the files of an existing non-empty output folder");
+  simulate->callback([&] { run = [&] { return run_simulate(sim, command_line); }; });
+
+  StudyArgs study;
+  CLI::App* st = app.add_subcommand("study", "The paper's study: PI and SMC at the defaults, figures 5-9 side by side, metrics table");
+  add_scenario_options(st, study.scenario);
+  st->add_option("--out", study.out, "Output folder (default results/study; an earlier study there is replaced)");
+  st->add_flag("--force", study.force, "Replace the files of any existing non-empty output folder");
+  st->callback([&] { run = [&] { return run_study(study, command_line); }; });
+
+  ConfigArgs config;
+  CLI::App* cf = app.add_subcommand("config", "Print the resolved scenario as TOML, or every key with unit and default (--keys)");
+  add_scenario_options(cf, config.scenario);
+  cf->add_flag("--keys", config.keys, "List every key: type, unit, default, meaning (Markdown table)");
+  cf->callback([&] { run = [&] { return run_config(config); }; });
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  try {
+    return run();
+  } catch (const fjtune::InputError& e) {
+    fmt::print(stderr, "fjtune: error: {}\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "fjtune: internal error: {}\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,43 @@
+// fjtune simulate: one closed-loop run into an output folder.
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
+#include "fjtune/report/output.hpp"
+#include "fjtune/report/results.hpp"
+#include "fjtune/simulator.hpp"
+#include "fjtune/version.hpp"
+
+namespace fjtune::cli {
+
+std::vector<std::string> config_header(const std::vector<std::string>& command_line) {
+  std::string command;
+  for (const std::string& a : command_line) command += (command.empty() ? "" : " ") + a;
+  return {fmt::format("Resolved configuration written by fjtune {} ({})", kVersion, kGitDescribe),
+          "command: " + command,
+          "Replay: fjtune simulate --config config.toml (this file holds every key)"};
+}
+
+int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line) {
+  std::vector<std::string> sets = args.scenario.sets;
+  if (args.controller) sets.push_back("controller.type=" + *args.controller);
+  const Scenario sc = load_scenario(args.scenario.config, sets);
+  const std::string name = to_string(sc.controller);
+  report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
+
+  const SimResult result = simulate(sc, {args.log_every});
+  report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
+  const std::vector<std::string> figures =
+      report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt}}, sc.plant.N);
+  folder.commit();
+
+  fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,
+             result.samples, to_string(result.status), result.message.empty() ? "" : " (" + result.message + ")");
+  fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
+  fmt::print("wrote {}/: metrics.json, trajectory.csv, config.toml{}\n", folder.dir().string(),
+             figures.empty() ? "" : fmt::format(", {} figures", figures.size()));
+  return result.status == RunStatus::Ok ? 0 : 1;
+}
+
+}  // namespace fjtune::cli

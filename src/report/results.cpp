@@ -1,0 +1,192 @@
+// Simulation outputs: CSV, JSON, tables and gnuplot figures (paper figs. 5-9).
+#include "fjtune/report/results.hpp"
+
+#include <fmt/format.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <iterator>
+
+#include "fjtune/config.hpp"
+#include "fjtune/report/output.hpp"
+#include "fjtune/version.hpp"
+
+namespace fs = std::filesystem;
+
+namespace fjtune::report {
+
+std::string trajectory_csv(const SimResult& r) {
+  std::string out = "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref";
+  out += r.has_surface ? ",S\n" : "\n";
+  auto it = std::back_inserter(out);
+  for (const LogRow& x : r.log) {
+    fmt::format_to(it, "{},{},{},{},{},{},{},{},{},{},{},{}", x.t, x.q_ref, x.q, x.w, x.theta_ref,
+                   x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref);
+    if (r.has_surface) fmt::format_to(it, ",{}", x.S);
+    out += '\n';
+  }
+  return out;
+}
+
+nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
+  nlohmann::ordered_json metrics = nlohmann::ordered_json::object();
+  for (const MetricInfo& m : kMetricInfo) {
+    const double v = r.metrics.*m.member;
+    metrics[std::string(m.name)] = std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+  }
+  return {{"controller", to_string(sc.controller)},
+          {"status", to_string(r.status)},
+          {"message", r.message},
+          {"t_stop", r.t_stop},
+          {"samples", r.samples},
+          {"integrator", to_string(sc.simulation.integrator)},
+          {"metrics", metrics}};
+}
+
+nlohmann::ordered_json provenance(const std::vector<std::string>& command_line) {
+  return {{"fjtune_version", kVersion}, {"git", kGitDescribe}, {"command", command_line}};
+}
+
+std::string metrics_table(const std::vector<std::string>& names, const std::vector<Metrics>& runs,
+                          bool markdown) {
+  std::string out;
+  auto it = std::back_inserter(out);
+  const char* sep = markdown ? " | " : "  ";
+  if (markdown) out += "| ";
+  fmt::format_to(it, "{:<14}{}{:<8}", "metric", sep, "unit");
+  for (const std::string& n : names) fmt::format_to(it, "{}{:>12}", sep, n);
+  out += markdown ? " |\n" : "\n";
+  if (markdown) {
+    out += "|---|---|";
+    for (std::size_t i = 0; i < names.size(); ++i) out += "---:|";
+    out += "\n";
+  }
+  for (const MetricInfo& m : kMetricInfo) {
+    if (markdown) out += "| ";
+    fmt::format_to(it, "{:<14}{}{:<8}", m.name, sep, m.unit);
+    for (const Metrics& run : runs) fmt::format_to(it, "{}{:>12.4g}", sep, run.*m.member);
+    out += markdown ? " |\n" : "\n";
+  }
+  return out;
+}
+
+void write_run(const OutputFolder& folder, const std::string& subdir, const Scenario& sc,
+               const SimResult& result, const nlohmann::ordered_json& prov,
+               const std::vector<std::string>& config_header) {
+  const std::string prefix = subdir.empty() ? "" : subdir + "/";
+  nlohmann::ordered_json metrics = metrics_json(sc, result);
+  metrics["provenance"] = prov;
+  metrics["config"] = "config.toml";
+  folder.write(prefix + "trajectory.csv", trajectory_csv(result));
+  folder.write(prefix + "metrics.json", metrics.dump(2) + "\n");
+  folder.write(prefix + "config.toml", to_toml(sc, config_header));
+}
+
+namespace {
+
+struct Figure {
+  const char* name;   // file stem
+  const char* title;  // with the paper's figure number
+  const char* ylabel;
+  // gnuplot `using` clauses with titles; %N% and %KT% are replaced per panel.
+  std::vector<std::pair<std::string, std::string>> curves;
+};
+
+const std::vector<Figure>& figures() {
+  static const std::vector<Figure> f = {
+      {"speed", "Motor speed (paper fig. 5)", "speed [rpm]",
+       {{"1:($7*30/pi)", "Ω_{ref}"}, {"1:($8*30/pi)", "Ω"}}},
+      {"position", "Position (paper fig. 6)", "angle [rad]",
+       {{"1:2", "q_{ref}"}, {"1:3", "q (link)"}, {"1:($6/%N%)", "θ/N (motor)"}}},
+      {"position_error", "Position error (paper fig. 7)", "error [rad]",
+       {{"1:($2-$3)", "q_{ref} - q (link)"}, {"1:(($5-$6)/%N%)", "(θ_{ref} - θ)/N (motor)"}}},
+      {"speed_error", "Speed error (paper fig. 8)", "error [rpm]",
+       {{"1:(($7-$8)*30/pi)", "Ω_{ref} - Ω"}}},
+      {"torque", "Electromagnetic torque (paper fig. 9)", "torque [N m]",
+       {{"1:12", "T* (command)"}, {"1:(%KT%*$10)", "K_t I (electromagnetic)"}}},
+  };
+  return f;
+}
+
+std::string replace_all(std::string s, const std::string& from, const std::string& to) {
+  for (std::size_t p = 0; (p = s.find(from, p)) != std::string::npos; p += to.size()) s.replace(p, from.size(), to);
+  return s;
+}
+
+std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
+  std::string out;
+  auto it = std::back_inserter(out);
+  const int width = panels.size() > 1 ? 1200 : 760;
+  fmt::format_to(it,
+                 "# Regenerate the figures with: gnuplot plots.gp (in this folder)\n"
+                 "set terminal svg size {},420 dynamic enhanced font 'Sans,11' background rgb 'white'\n"
+                 "set datafile separator ','\nset grid\nset key below\nset xlabel 't [s]'\n",
+                 width);
+  for (const Figure& fig : figures()) {
+    fmt::format_to(it, "\nset output '{}.svg'\nset multiplot layout 1,{} title '{}'\nset ylabel '{}'\n",
+                   fig.name, panels.size(), fig.title, fig.ylabel);
+    for (const Panel& p : panels) {
+      fmt::format_to(it, "set title '{}'\nplot ", p.title);
+      for (std::size_t i = 0; i < fig.curves.size(); ++i) {
+        std::string use = replace_all(fig.curves[i].first, "%N%", fmt::format("{}", N));
+        use = replace_all(use, "%KT%", fmt::format("{}", p.Kt_true));
+        fmt::format_to(it, "{}'{}' skip 1 using {} with lines lw 1.5 title '{}'", i ? ", " : "",
+                       p.csv, use, fig.curves[i].second);
+      }
+      out += "\n";
+    }
+    out += "unset multiplot\n";
+  }
+  return out;
+}
+
+bool gnuplot_available() {
+  const char* path = std::getenv("PATH");
+  if (!path) return false;
+  std::string dirs(path);
+  for (std::size_t start = 0;;) {
+    const std::size_t colon = dirs.find(':', start);
+    const fs::path candidate = fs::path(dirs.substr(start, colon - start)) / "gnuplot";
+    if (::access(candidate.c_str(), X_OK) == 0) return true;
+    if (colon == std::string::npos) return false;
+    start = colon + 1;
+  }
+}
+
+// Runs `gnuplot plots.gp` in `folder`, its output to gnuplot.log there; true on exit 0.
+bool run_gnuplot(const fs::path& folder) {
+  const pid_t pid = ::fork();
+  if (pid < 0) return false;
+  if (pid == 0) {
+    if (::chdir(folder.c_str()) != 0) ::_exit(127);
+    if (!std::freopen("gnuplot.log", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) ::_exit(127);
+    ::execlp("gnuplot", "gnuplot", "plots.gp", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  if (::waitpid(pid, &status, 0) < 0) return false;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+}  // namespace
+
+std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
+  write_file_atomically(folder / "plots.gp", gnuplot_script(panels, N));
+  if (!gnuplot_available()) {
+    fmt::print(stderr, "warning: gnuplot not found; figures skipped (plots.gp is written, run it later)\n");
+    return {};
+  }
+  if (!run_gnuplot(folder)) {
+    fmt::print(stderr, "warning: gnuplot failed; figures skipped (see {})\n", (folder / "gnuplot.log").string());
+    return {};
+  }
+  std::error_code ec;
+  if (fs::file_size(folder / "gnuplot.log", ec) == 0) fs::remove(folder / "gnuplot.log", ec);
+  std::vector<std::string> names;
+  for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
+  return names;
+}
+
+}  // namespace fjtune::report
