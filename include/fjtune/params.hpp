@@ -54,7 +54,7 @@ inline constexpr std::array<ParamInfo, 14> kParamInfo{{
     {"m1", "kg", "link mass", &PlantParams<double>::m1},
     {"l1", "m", "link centre-of-mass distance", &PlantParams<double>::l1},
     {"J1", "kg m^2", "link inertia about the joint", &PlantParams<double>::J1},
-    {"N", "1", "gear ratio (shared by plant and nominal)", &PlantParams<double>::N},
+    {"N", "1", "gear ratio, known exactly (shared by plant and nominal)", &PlantParams<double>::N},
     {"eta", "1", "gearbox efficiency, in (0, 1]", &PlantParams<double>::eta},
     {"f", "N m s/rad", "motor viscous friction", &PlantParams<double>::f},
     {"Kt", "N m/A", "torque constant", &PlantParams<double>::Kt},

@@ -57,7 +57,7 @@ const std::vector<Field>& schema() {
         if (!is_plant && info.name == "N") continue;  // shared: plant.N only
         auto member = info.member;
         v.push_back(real(std::string(section) + "." + std::string(info.name), std::string(info.unit),
-                         std::string(is_plant ? "true " : "nominal ") + std::string(info.meaning),
+                         info.name == "N" ? std::string(info.meaning) : std::string(is_plant ? "true " : "nominal ") + std::string(info.meaning),
                          is_plant ? std::function<double&(Scenario&)>([member](Scenario& s) -> double& { return s.plant.*member; })
                                   : std::function<double&(Scenario&)>([member](Scenario& s) -> double& { return s.nominal.*member; })));
       }

@@ -1,0 +1,17 @@
+include(GoogleTest)
+
+add_executable(fjtune_tests
+  test_plant.cpp
+  test_trajectory.cpp
+  test_integrators.cpp
+  test_controllers.cpp
+  test_sensors_metrics.cpp
+  test_config.cpp
+  test_cli.cpp
+)
+target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
+target_compile_definitions(fjtune_tests PRIVATE
+  FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  FJTUNE_EXE="$<TARGET_FILE:fjtune>")
+add_dependencies(fjtune_tests fjtune)
+gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)

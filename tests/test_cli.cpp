@@ -1,0 +1,142 @@
+// The fjtune executable run the way a user runs it: files, exit codes, refusals.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <sys/wait.h>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CommandResult {
+  int code;
+  std::string output;  // stdout and stderr together
+};
+
+CommandResult fjtune(const std::string& args, const fs::path& cwd) {
+  const std::string cmd = "cd '" + cwd.string() + "' && '" FJTUNE_EXE "' " + args + " 2>&1";
+  CommandResult r{-1, ""};
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buffer;
+  while (std::fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
+  const int status = pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = fs::temp_directory_path() / ("fjtune_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  void TearDown() override { fs::remove_all(dir); }
+  fs::path dir;
+};
+
+}  // namespace
+
+TEST_F(Cli, SimulateWritesTheRunAndItsReplayableConfig) {
+  const CommandResult r = fjtune("simulate --controller smc", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fs::path out = dir / "results/simulate/smc";
+  for (const char* f : {"metrics.json", "trajectory.csv", "config.toml", "position.svg", "speed.svg",
+                        "position_error.svg", "speed_error.svg", "torque.svg", "plots.gp"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const auto m = nlohmann::json::parse(read(out / "metrics.json"));
+  EXPECT_EQ(m["controller"], "smc");
+  EXPECT_EQ(m["status"], "ok");
+  EXPECT_NEAR(m["metrics"]["itae_theta"].get<double>(), 3.165e-5, 3.165e-8);
+  const std::string csv = read(out / "trajectory.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref,S");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 20002);
+  EXPECT_NE(r.output.find("itae_theta"), std::string::npos);
+  EXPECT_EQ(std::count_if(fs::directory_iterator(out), fs::directory_iterator(),
+                          [](const auto& e) { return e.path().filename().string().find(".partial") == 0 ||
+                                                     e.path().string().find(".tmp-") != std::string::npos; }), 0);
+
+  // The folder replays itself.
+  const CommandResult again = fjtune("simulate --config results/simulate/smc/config.toml --out replay", dir);
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "replay/metrics.json"))["metrics"], m["metrics"]);
+}
+
+TEST_F(Cli, LogEveryThinsTheTrajectory) {
+  const CommandResult r = fjtune("simulate --log-every 100 --out run", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string csv = read(dir / "run/trajectory.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 202);
+}
+
+TEST_F(Cli, AnEarlierResultIsNeverOverwrittenByAccident) {
+  ASSERT_EQ(fjtune("simulate --out run", dir).code, 0);
+  const std::string before = read(dir / "run/metrics.json");
+  const CommandResult refused = fjtune("simulate --out run --set plant.Jm=2e-5", dir);
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.output.find("run: the output folder exists and is not empty"), std::string::npos) << refused.output;
+  const CommandResult bad = fjtune("simulate --out run --force --set plant.Jm=-1", dir);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("--set plant.Jm=-1: plant.Jm must be > 0, got -1"), std::string::npos) << bad.output;
+  EXPECT_EQ(read(dir / "run/metrics.json"), before);
+  const CommandResult forced = fjtune("simulate --out run --force --set plant.Jm=2e-5", dir);
+  EXPECT_EQ(forced.code, 0) << forced.output;
+  EXPECT_NE(read(dir / "run/metrics.json"), before);
+}
+
+TEST_F(Cli, BadUsageExitsWithTwoAndCreatesNothing) {
+  EXPECT_EQ(fjtune("simulate --set plant.Jx=1 --out x", dir).code, 2);
+  EXPECT_EQ(fjtune("simulate --controller lqr --out x", dir).code, 2);
+  EXPECT_EQ(fjtune("simulate --config missing.toml --out x", dir).code, 2);
+  EXPECT_EQ(fjtune("frobnicate", dir).code, 2);
+  EXPECT_FALSE(fs::exists(dir / "x"));
+  EXPECT_EQ(fjtune("simulate --help", dir).code, 0);
+}
+
+TEST_F(Cli, ADivergedRunExitsWithOneAndSaysSo) {
+  // A speed gain far beyond the sampled loop's stability limit, with the limits opened.
+  const CommandResult r = fjtune("simulate --out run --set controller.pi.kp_omega=1 --set drive.Vdc=1e9 --set drive.Imax=1e9", dir);
+  EXPECT_EQ(r.code, 1) << r.output;
+  const auto m = nlohmann::json::parse(read(dir / "run/metrics.json"));
+  EXPECT_EQ(m["status"], "diverged");
+  EXPECT_LT(m["t_stop"].get<double>(), 2.0);
+  for (const auto& [name, value] : m["metrics"].items()) EXPECT_TRUE(value.is_number()) << name;
+}
+
+TEST_F(Cli, ConfigPrintsPaperToml) {
+  const CommandResult r = fjtune("config", dir);
+  ASSERT_EQ(r.code, 0);
+  EXPECT_EQ(r.output, read(fs::path(FJTUNE_SOURCE_DIR) / "configs/paper.toml"));
+  const CommandResult keys = fjtune("config --keys", dir);
+  EXPECT_NE(keys.output.find("| `plant.Jm` | real | kg m^2 | `1e-05` |"), std::string::npos) << keys.output;
+}
+
+TEST_F(Cli, StudyWritesBothControllersSideBySide) {
+  const CommandResult r = fjtune("study --out s", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"report.md", "metrics.md", "study.json", "config.toml", "position.svg", "torque.svg",
+                        "pi/metrics.json", "smc/metrics.json"})
+    EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
+  const auto j = nlohmann::json::parse(read(dir / "s/study.json"));
+  EXPECT_TRUE(j["claim"]["holds"].get<bool>());
+  // A study folder is regenerated in place without --force; another folder is not.
+  EXPECT_EQ(fjtune("study --out s", dir).code, 0);
+  fs::create_directories(dir / "other");
+  std::ofstream(dir / "other/keep.txt") << "mine";
+  EXPECT_EQ(fjtune("study --out other", dir).code, 2);
+  EXPECT_EQ(read(dir / "other/keep.txt"), "mine");
+}

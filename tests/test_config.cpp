@@ -1,0 +1,127 @@
+// The scenario reader: defaults, overrides, round trips and the messages for bad input.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
+
+using namespace fjtune;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path write_temp(const std::string& name, const std::string& text) {
+  const fs::path dir = fs::temp_directory_path() / "fjtune_config_test";
+  fs::create_directories(dir);
+  const fs::path p = dir / name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+// The InputError message of loading `text` (as a file) with `sets`; "" if it loads.
+std::string error_of(const std::string& text, const std::vector<std::string>& sets = {}) {
+  const fs::path p = write_temp("case.toml", text);
+  try {
+    load_scenario(p.string(), sets);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(Config, NoFileGivesMODELsDefaults) {
+  const Scenario s = load_scenario(std::nullopt);
+  EXPECT_EQ(to_toml(s), to_toml(Scenario{}));
+  EXPECT_EQ(s.plant.R, 0.625);
+  EXPECT_EQ(s.nominal.KE, 0.0382);
+  EXPECT_EQ(s.simulation.Ts, 1e-4);
+  EXPECT_EQ(s.smc.phi, 2.0);
+}
+
+TEST(Config, SetOverridesFileAndAcceptsBareWordsAndIntegersForReals) {
+  const fs::path p = write_temp("a.toml", "[plant]\nJm = 3e-5\n[simulation]\nintegrator = \"cvode\"\n");
+  const Scenario s = load_scenario(p.string(), {"plant.Jm=4e-5", "simulation.integrator=rk4", "plant.K=60",
+                                                "trajectory.type=waypoints",
+                                                "trajectory.waypoints=[{q=1.0, move=0.5, hold=0.1}, {q=0, move=0.5}]"});
+  EXPECT_EQ(s.plant.Jm, 4e-5);
+  EXPECT_EQ(s.simulation.integrator, IntegratorKind::Rk4);
+  EXPECT_EQ(s.plant.K, 60.0);
+  ASSERT_EQ(s.trajectory.waypoints.size(), 2u);
+  EXPECT_EQ(s.trajectory.waypoints[0].hold, 0.1);
+  EXPECT_EQ(s.trajectory.waypoints[1].hold, 0.0);
+  EXPECT_EQ(s.nominal.Jm, 1e-5);
+}
+
+TEST(Config, ResolvedTomlReadsBackToTheSameScenario) {
+  const Scenario s = load_scenario(std::nullopt, {"plant.Jm=2.5e-5", "nominal.R=0.7", "controller.type=smc",
+                                                  "controller.smc.load_comp=false", "sensors.seed=99",
+                                                  "simulation.n_sub=3", "trajectory.type=waypoints",
+                                                  "trajectory.waypoints=[{q=0.7, move=0.6, hold=0.2}]",
+                                                  "plant.N=50"});
+  const std::string text = to_toml(s, {"header line"});
+  const Scenario back = load_scenario(write_temp("round.toml", text).string());
+  EXPECT_EQ(to_toml(back, {"header line"}), text);
+  EXPECT_EQ(back.nominal.N, 50.0);  // N is shared
+  EXPECT_EQ(back.sensors.seed, 99u);
+}
+
+TEST(Config, PaperTomlHoldsTheDefaultsWithACommentPerKey) {
+  const std::string path = std::string(FJTUNE_SOURCE_DIR) + "/configs/paper.toml";
+  EXPECT_EQ(to_toml(load_scenario(path), {}, false), to_toml(Scenario{}, {}, false));
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  for (const KeyDoc& k : config_keys()) {
+    const std::string leaf = k.key.substr(k.key.rfind('.') + 1);
+    const auto at = text.str().find("\n" + leaf + " = ");
+    ASSERT_NE(at, std::string::npos) << k.key;
+    const std::string line = text.str().substr(at + 1, text.str().find('\n', at + 1) - at - 1);
+    EXPECT_NE(line.find(" # "), std::string::npos) << "no comment on " << k.key;
+  }
+}
+
+TEST(Config, BadInputIsRefusedNamingFileLineKeyAndRule) {
+  const std::string file = (fs::temp_directory_path() / "fjtune_config_test" / "case.toml").string();
+  EXPECT_EQ(error_of("[plant]\nR = 1.0\nJx = 1e-5\n"), file + ":3: unknown key plant.Jx (did you mean plant.Jm?)");
+  EXPECT_EQ(error_of("[plant]\nJm = -1e-5\n"), file + ":2: plant.Jm must be > 0, got -1e-05");
+  EXPECT_EQ(error_of("", {"plant.Jm=-1e-5"}), "--set plant.Jm=-1e-5: plant.Jm must be > 0, got -1e-05");
+  EXPECT_EQ(error_of("[simulation]\nTs = 0\n"), file + ":2: simulation.Ts must be > 0, got 0");
+  EXPECT_EQ(error_of("[trajectory]\ntf = 3.0\n"), file + ":2: trajectory.tf must be <= simulation.t_end = 2, got 3");
+  EXPECT_EQ(error_of("[plant]\nR = \"big\"\n"), file + ":2: plant.R must be a number (ohm), got a string");
+  EXPECT_EQ(error_of("[nominal]\neta = 1.5\n"), file + ":2: nominal.eta must be <= 1 (an efficiency), got 1.5");
+  EXPECT_EQ(error_of("", {"simulation.integrator=euler"}),
+            "--set simulation.integrator=euler: simulation.integrator must be one of rk4, cvode, got \"euler\"");
+  EXPECT_EQ(error_of("", {"nominal.N=70"}),
+            "--set nominal.N=70: unknown key nominal.N (N is known exactly and shared: set plant.N)");
+  EXPECT_EQ(error_of("[simulation]\nn_sub = 1.5\n"), file + ":2: simulation.n_sub must be an integer, got a number");
+  EXPECT_EQ(error_of("[controller.smc]\nload_comp = 1\n"), file + ":2: controller.smc.load_comp must be true or false, got an integer");
+  EXPECT_EQ(error_of("[plant\nR = 1\n").rfind(file + ":1:", 0), 0u);  // syntax error, with its line
+  EXPECT_NE(error_of("[plant\nR = 1\n").find("TOML syntax error"), std::string::npos);
+  EXPECT_EQ(error_of("", {"plant.Jm"}), "--set plant.Jm: expected KEY=VALUE");
+  EXPECT_EQ(error_of("", {"plant.Jm=1e-5 x"}), "--set plant.Jm=1e-5 x: 1e-5 x is not a TOML value");
+  EXPECT_EQ(error_of("[trajectory]\ntype = \"waypoints\"\nwaypoints = [{q = 1.0, move = -1}]\n"),
+            file + ":3: trajectory.waypoints[0].move must be > 0, got -1");
+  EXPECT_EQ(error_of("[trajectory]\ntype = \"waypoints\"\nwaypoints = [{q = 1.0, move = 3}]\n"),
+            file + ":3: trajectory.waypoints must end by simulation.t_end = 2 s, but the last move ends at 3 s");
+  EXPECT_EQ(error_of("[trajectory]\nwaypoints = [{q = 1.0, speed = 3}]\n"),
+            file + ":2: trajectory.waypoints[0]: unknown key speed (a waypoint has q, move, hold)");
+  EXPECT_EQ(error_of("", {"current_loop.bandwidth_hz=6000"}),
+            "--set current_loop.bandwidth_hz=6000: current_loop.bandwidth_hz must be < the Nyquist frequency 1/(2 Ts) = 5000 Hz, got 6000");
+  EXPECT_EQ(error_of("", {"nominal.Kt=0"}), "--set nominal.Kt=0: nominal.Kt must be > 0, got 0");
+  EXPECT_EQ(error_of("", {"plant.Kt=0"}), "");  // a motor without torque is a valid experiment
+  EXPECT_EQ(error_of("[plant]\nR = nan\n"), file + ":2: plant.R must be finite, got nan");
+}
+
+TEST(Config, MissingFileIsNamed) {
+  try {
+    load_scenario(std::string("/nonexistent/x.toml"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "/nonexistent/x.toml: cannot read the file");
+  }
+}

@@ -1,0 +1,120 @@
+// Control laws of MODEL.md section 4 and the reference values of section 6.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fjtune/config.hpp"
+#include "fjtune/simulator.hpp"
+
+using namespace fjtune;
+
+namespace {
+
+Scenario defaults(ControllerKind c) {
+  Scenario s;
+  s.controller = c;
+  return s;
+}
+
+double final_motor_error(const SimResult& r, double N) {
+  return std::abs(r.log.back().theta_ref - r.log.back().theta) / N;
+}
+
+}  // namespace
+
+TEST(Controllers, DefaultsReproduceMODELTable) {
+  struct Row { ControllerKind c; double itae_theta, tv_voltage, final_e_q; };
+  for (const Row& row : {Row{ControllerKind::Pi, 1.712e-4, 22.46, 0.0502},
+                         Row{ControllerKind::Smc, 3.165e-5, 23.62, 0.0496}}) {
+    const SimResult r = simulate(defaults(row.c));
+    ASSERT_EQ(r.status, RunStatus::Ok);
+    EXPECT_EQ(r.samples, 20001);
+    // MODEL.md prints four significant figures: 0.1 % of the value, plus half its last digit.
+    EXPECT_NEAR(r.metrics.itae_theta, row.itae_theta, 1e-3 * row.itae_theta) << to_string(row.c);
+    EXPECT_NEAR(r.metrics.tv_voltage, row.tv_voltage, 1e-3 * row.tv_voltage) << to_string(row.c);
+    EXPECT_NEAR(r.metrics.final_e_q, row.final_e_q, 1e-3 * row.final_e_q + 5e-5) << to_string(row.c);
+  }
+}
+
+TEST(Controllers, LinkKeepsTheStaticDeflectionUnlessCompensated) {
+  const PlantParams<double> p;
+  const double deflection = p.m1 * kGravity * p.l1 / p.K;  // at qf = pi/2
+  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+    Scenario s = defaults(c);
+    s.simulation.t_end = 3.0;
+    const SimResult plain = simulate(s);
+    EXPECT_NEAR(plain.metrics.final_e_q, deflection, 0.01 * deflection + 3e-3);
+    s.pi.deflection_comp = s.smc.deflection_comp = true;
+    const SimResult comp = simulate(s);
+    EXPECT_LT(std::abs(comp.metrics.final_e_q), 0.1 * deflection) << to_string(c);
+  }
+}
+
+TEST(Controllers, SmcWithoutLoadEstimateAndLargeKsStillTracks) {
+  Scenario s = defaults(ControllerKind::Smc);
+  s.smc.load_comp = false;
+  const SimResult weak = simulate(s, {1});
+  s.smc.Ks = 0.2;
+  const SimResult strong = simulate(s, {1});
+  ASSERT_EQ(strong.status, RunStatus::Ok);
+  const SimResult nominal = simulate(defaults(ControllerKind::Smc), {1});
+  // Without the load estimate the default Ks cannot hold the load; ten times Ks can.
+  EXPECT_GT(final_motor_error(weak, s.plant.N), 10 * final_motor_error(strong, s.plant.N));
+  EXPECT_LT(strong.metrics.itae_theta, 1e-3 * weak.metrics.itae_theta);
+  EXPECT_LT(strong.metrics.itae_theta, 10.0 * nominal.metrics.itae_theta);
+  EXPECT_LT(strong.metrics.max_abs_e_q, 1.05 * nominal.metrics.max_abs_e_q);
+  EXPECT_LT(final_motor_error(strong, s.plant.N), 1e-3);
+}
+
+TEST(Controllers, SlidingConditionHoldsOutsideTheBoundaryLayer) {
+  // Reaching phase: the motor starts 0.2 rad (link side) behind a constant reference.
+  const PlantParams<double> p;
+  const SmcGains g;
+  const DriveLimits d;
+  const double Ts = 1e-4;
+  SlidingMode smc(g, p, d);
+  CurrentLoop current(CurrentLoopGains{}, p, d, Ts);
+  const MotorReference ref{p.N * 0.2, 0.0, 0.0};
+  State x = equilibrium_state(p, 0.0);
+  double S_previous = NAN;
+  int reaching_samples = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const Measurement m{x[kQ], x[kTheta], x[kOmega], x[kI]};
+    const double T = smc.torque(ref, m);
+    const double S = smc.surface();
+    if (k > 10 && std::abs(S_previous) > g.phi) {  // after the current has built up (1 ms)
+      EXPECT_LT(S_previous * (S - S_previous) / Ts, 0.0) << "k = " << k << ", S = " << S;
+      ++reaching_samples;
+    }
+    if (std::abs(S) <= g.phi && k > 10) break;
+    S_previous = S;
+    rk4_step(x, current.voltage(T / p.Kt, m), Ts, 1, p);
+  }
+  EXPECT_GT(reaching_samples, 100);
+  EXPECT_LE(std::abs(smc.surface()), g.phi);  // and it reached the layer
+}
+
+TEST(Controllers, ClampingAntiWindupFreezesTheIntegralInSaturation) {
+  ClampedPi pi;
+  // Saturated, error pushing further into saturation: the integral stays.
+  EXPECT_EQ(pi.step(1.0, 5.0, 2.0, 1.0, 0.1), 1.0);
+  EXPECT_EQ(pi.integral(), 0.0);
+  // Saturated but the error pulls back (e u < 0): the integral moves.
+  EXPECT_EQ(pi.step(-1.0, 5.0, 2.0, 1.0, 0.1), 1.0);
+  EXPECT_DOUBLE_EQ(pi.integral(), -0.2);
+  // Unsaturated: it integrates.
+  EXPECT_DOUBLE_EQ(pi.step(0.5, 0.1, 2.0, 1.0, 0.1), 0.1 - 0.2);
+  EXPECT_DOUBLE_EQ(pi.integral(), -0.1);
+}
+
+TEST(Controllers, MismatchChangesThePlantAndLeavesTheNominalModelAlone) {
+  const Scenario s = load_scenario(std::nullopt, {"plant.Jm=2e-5", "controller.type=\"smc\""});
+  EXPECT_EQ(s.plant.Jm, 2e-5);
+  EXPECT_EQ(s.nominal.Jm, 1e-5);
+  const Scenario n = load_scenario(std::nullopt, {"nominal.m1=1.2"});
+  EXPECT_EQ(n.plant.m1, 0.8619);
+  EXPECT_EQ(n.nominal.m1, 1.2);
+  const SimResult mismatched = simulate(s);
+  const SimResult matched = simulate(defaults(ControllerKind::Smc));
+  EXPECT_GT(std::abs(mismatched.metrics.itae_theta - matched.metrics.itae_theta), 1e-3 * matched.metrics.itae_theta);
+}
