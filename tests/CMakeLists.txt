@@ -15,3 +15,7 @@ target_compile_definitions(fjtune_tests PRIVATE
   FJTUNE_EXE="$<TARGET_FILE:fjtune>")
 add_dependencies(fjtune_tests fjtune)
 gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(fjtune_allocation_tests test_allocation.cpp)
+target_link_libraries(fjtune_allocation_tests PRIVATE fjtune_core GTest::gtest_main)
+gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60)

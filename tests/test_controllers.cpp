@@ -97,13 +97,13 @@ TEST(Controllers, SlidingConditionHoldsOutsideTheBoundaryLayer) {
 TEST(Controllers, ClampingAntiWindupFreezesTheIntegralInSaturation) {
   ClampedPi pi;
   // Saturated, error pushing further into saturation: the integral stays.
-  EXPECT_EQ(pi.step(1.0, 5.0, 2.0, 1.0, 0.1), 1.0);
+  EXPECT_EQ(pi.step(1.0, 5.0, 0.2, 1.0), 1.0);
   EXPECT_EQ(pi.integral(), 0.0);
   // Saturated but the error pulls back (e u < 0): the integral moves.
-  EXPECT_EQ(pi.step(-1.0, 5.0, 2.0, 1.0, 0.1), 1.0);
+  EXPECT_EQ(pi.step(-1.0, 5.0, 0.2, 1.0), 1.0);
   EXPECT_DOUBLE_EQ(pi.integral(), -0.2);
   // Unsaturated: it integrates.
-  EXPECT_DOUBLE_EQ(pi.step(0.5, 0.1, 2.0, 1.0, 0.1), 0.1 - 0.2);
+  EXPECT_DOUBLE_EQ(pi.step(0.5, 0.1, 0.2, 1.0), 0.1 - 0.2);
   EXPECT_DOUBLE_EQ(pi.integral(), -0.1);
 }
 

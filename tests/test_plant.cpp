@@ -127,3 +127,21 @@ TEST(Plant, OscillationWithGravityMatchesTheLinearisation) {
   const double no_gravity = std::sqrt(p.K * (1.0 / p.J1 + 1.0 / (p.eta * p.N * p.N * p.Jm)));
   EXPECT_GT(omega, no_gravity * 1.001);
 }
+
+TEST(Plant, JacobianMatchesFiniteDifferences) {
+  PlantParams<double> p;
+  p.Ds = 0.03;
+  p.b1 = 0.01;
+  State x;
+  x << 0.7, -2.0, 60.0, 40.0, 1.3;
+  const Eigen::Matrix<double, 5, 5> A = plant_jacobian<double>(x, p);
+  for (int c = 0; c < 5; ++c) {
+    const double h = 1e-6 * (1.0 + std::abs(x[c]));
+    State xp = x, xm = x;
+    xp[c] += h;
+    xm[c] -= h;
+    const State column = (plant_derivative<double>(xp, Input{3.0}, p) - plant_derivative<double>(xm, Input{3.0}, p)) / (2 * h);
+    for (int r = 0; r < 5; ++r)
+      EXPECT_NEAR(A(r, c), column[r], 1e-6 * (1.0 + std::abs(column[r]))) << "(" << r << ", " << c << ")";
+  }
+}

@@ -56,13 +56,14 @@ inline MotorReference motor_reference(double q, double w, double a, const PlantP
   return r;
 }
 
-// A PI integrator with clamping anti-windup; returns the saturated output.
+// A PI integrator with clamping anti-windup; returns the saturated output. The gain arrives
+// pre-multiplied by Ts (xi += ki_Ts e): the loop's critical path is latency-bound.
 class ClampedPi {
  public:
-  double step(double e, double u_without_integral, double ki, double limit, double Ts) {
+  double step(double e, double u_without_integral, double ki_Ts, double limit) {
     const double u = u_without_integral + xi_;
     const double y = saturate(u, limit);
-    if (u == y || e * u < 0.0) xi_ += ki * e * Ts;
+    if (u == y || e * u < 0.0) xi_ += ki_Ts * e;
     return y;
   }
   void reset() { xi_ = 0.0; }
@@ -99,11 +100,11 @@ struct DriveLimits {
 class CascadePi {
  public:
   CascadePi(const PiGains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+      : g_(g), torque_limit_(nom.Kt * d.Imax), ki_Ts_(g.ki_omega * Ts) {}
   double torque(const MotorReference& r, const Measurement& m) {
     const double Omega_star = r.Omega + g_.kp_theta * (r.theta - m.theta);
     const double e = Omega_star - m.Omega;
-    return speed_pi_.step(e, g_.kp_omega * e, g_.ki_omega, torque_limit_, Ts_);
+    return speed_pi_.step(e, g_.kp_omega * e, ki_Ts_, torque_limit_);
   }
   void reset() { speed_pi_.reset(); }
   double surface() const { return 0.0; }  // no sliding surface
@@ -112,7 +113,7 @@ class CascadePi {
  private:
   PiGains g_;
   double torque_limit_;
-  double Ts_;
+  double ki_Ts_;
   ClampedPi speed_pi_;
 };
 
@@ -150,16 +151,18 @@ class CurrentLoop {
  public:
   CurrentLoop(const CurrentLoopGains& g, const PlantParams<double>& nom, const DriveLimits& d,
               double Ts)
-      : wc_(2.0 * M_PI * g.bandwidth_hz), nom_L_(nom.L), nom_R_(nom.R), nom_KE_(nom.KE),
-        Vdc_(d.Vdc), Ts_(Ts) {}
+      : kp_(nom.L * 2.0 * M_PI * g.bandwidth_hz), ki_Ts_(nom.R * 2.0 * M_PI * g.bandwidth_hz * Ts),
+        nom_KE_(nom.KE), Vdc_(d.Vdc) {}
   double voltage(double I_ref, const Measurement& m) {
     const double e = I_ref - m.I;
-    return pi_.step(e, nom_L_ * wc_ * e + nom_KE_ * m.Omega, nom_R_ * wc_, Vdc_, Ts_);
+    return pi_.step(e, kp_ * e + nom_KE_ * m.Omega, ki_Ts_, Vdc_);
   }
   void reset() { pi_.reset(); }
 
  private:
-  double wc_, nom_L_, nom_R_, nom_KE_, Vdc_, Ts_;
+  double kp_;     // L_nom wc, V/A
+  double ki_Ts_;  // R_nom wc Ts, V/A
+  double nom_KE_, Vdc_;
   ClampedPi pi_;
 };
 

@@ -22,8 +22,15 @@ using Input = InputT<double>;
 // Indices into the state vector.
 enum StateIndex : int { kQ = 0, kW = 1, kTheta = 2, kOmega = 3, kI = 4 };
 
+// Always inlined: it is the innermost call of the simulation (four times per RK4 step).
+#if defined(__GNUC__)
+#define FJTUNE_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define FJTUNE_ALWAYS_INLINE inline
+#endif
+
 template <typename T>
-StateT<T> plant_derivative(const StateT<T>& x, const InputT<T>& u, const PlantParams<T>& p) {
+FJTUNE_ALWAYS_INLINE StateT<T> plant_derivative(const StateT<T>& x, const InputT<T>& u, const PlantParams<T>& p) {
   const T tau_s = p.K * (x[kTheta] / p.N - x[kQ]) + p.Ds * (x[kOmega] / p.N - x[kW]);
   StateT<T> dx;
   dx[kQ] = x[kW];
@@ -32,6 +39,31 @@ StateT<T> plant_derivative(const StateT<T>& x, const InputT<T>& u, const PlantPa
   dx[kOmega] = (p.Kt * x[kI] - p.f * x[kOmega] - tau_s / (p.eta * p.N)) / p.Jm;
   dx[kI] = (u[0] - p.R * x[kI] - p.KE * x[kOmega]) / p.L;
   return dx;
+}
+
+// The Jacobian d(plant_derivative)/dx at x (independent of the input, which enters linearly
+// through L I' only): for CVODE's Newton iteration and for linearisations.
+template <typename T>
+Eigen::Matrix<T, 5, 5> plant_jacobian(const StateT<T>& x, const PlantParams<T>& p) {
+  using std::cos;
+  Eigen::Matrix<T, 5, 5> A = Eigen::Matrix<T, 5, 5>::Zero();
+  // d tau_s / d[q, w, theta, Omega]
+  const T dq = -p.K, dw = -p.Ds, dth = p.K / p.N, dOm = p.Ds / p.N;
+  A(kQ, kW) = T(1);
+  A(kW, kQ) = (dq - p.m1 * T(kGravity) * p.l1 * cos(x[kQ])) / p.J1;
+  A(kW, kW) = (dw - p.b1) / p.J1;
+  A(kW, kTheta) = dth / p.J1;
+  A(kW, kOmega) = dOm / p.J1;
+  A(kTheta, kOmega) = T(1);
+  const T motor = T(-1) / (p.eta * p.N * p.Jm);
+  A(kOmega, kQ) = motor * dq;
+  A(kOmega, kW) = motor * dw;
+  A(kOmega, kTheta) = motor * dth;
+  A(kOmega, kOmega) = motor * dOm - p.f / p.Jm;
+  A(kOmega, kI) = p.Kt / p.Jm;
+  A(kI, kOmega) = -p.KE / p.L;
+  A(kI, kI) = -p.R / p.L;
+  return A;
 }
 
 // Static equilibrium at link angle q (MODEL.md section 1): at rest, spring holding gravity,

@@ -40,15 +40,22 @@ struct SimResult {
 SimResult simulate(const Scenario& scenario, const RunOptions& options = {});
 
 // Classic RK4 over one hold interval [t, t + Ts) with n_sub equal substeps at constant V.
-inline void rk4_step(State& x, double V, double Ts, int n_sub, const PlantParams<double>& p) {
+// The stage sums are written per component on purpose: with Eigen's packet code a 5-vector
+// that plant_derivative has just written scalar by scalar is re-read as 2-wide packets, which
+// stalls store forwarding and costs about 20 % of the whole simulation.
+FJTUNE_ALWAYS_INLINE void rk4_step(State& x, double V, double Ts, int n_sub, const PlantParams<double>& p) {
   const Input u{V};
   const double h = Ts / n_sub;
-  for (int i = 0; i < n_sub; ++i) {
+  State stage;
+  for (int s = 0; s < n_sub; ++s) {
     const State k1 = plant_derivative<double>(x, u, p);
-    const State k2 = plant_derivative<double>(x + 0.5 * h * k1, u, p);
-    const State k3 = plant_derivative<double>(x + 0.5 * h * k2, u, p);
-    const State k4 = plant_derivative<double>(x + h * k3, u, p);
-    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    for (int i = 0; i < 5; ++i) stage[i] = x[i] + 0.5 * h * k1[i];
+    const State k2 = plant_derivative<double>(stage, u, p);
+    for (int i = 0; i < 5; ++i) stage[i] = x[i] + 0.5 * h * k2[i];
+    const State k3 = plant_derivative<double>(stage, u, p);
+    for (int i = 0; i < 5; ++i) stage[i] = x[i] + h * k3[i];
+    const State k4 = plant_derivative<double>(stage, u, p);
+    for (int i = 0; i < 5; ++i) x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
   }
 }
 

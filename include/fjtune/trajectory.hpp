@@ -53,6 +53,33 @@ class Trajectory {
   double q_end_ = 0.0;
 };
 
+// Inline: evaluated once per sample in the simulation loop.
+inline ReferenceSample Trajectory::at(double t) const {
+  double q_rest = q_start_;
+  for (const Segment& seg : segments_) {
+    if (t < seg.t0) return {q_rest, 0.0, 0.0};
+    const double T = seg.duration;
+    if (t < seg.t0 + T) {
+      const double tau = t - seg.t0;
+      const double d = seg.dq;
+      if (seg.shape == MoveShape::Cubic) {
+        // MODEL.md section 2, written exactly as there.
+        return {seg.q0 + 3.0 * d * tau * tau / (T * T) - 2.0 * d * tau * tau * tau / (T * T * T),
+                6.0 * d * tau / (T * T) - 6.0 * d * tau * tau / (T * T * T),
+                6.0 * d / (T * T) - 12.0 * d * tau / (T * T * T)};
+      }
+      const double s = tau / T;
+      const double s2 = s * s;
+      const double s3 = s2 * s;
+      return {seg.q0 + d * s3 * (10.0 - 15.0 * s + 6.0 * s2),
+              d * 30.0 * s2 * (1.0 - 2.0 * s + s2) / T,
+              d * 60.0 * s * (1.0 - 3.0 * s + 2.0 * s2) / (T * T)};
+    }
+    q_rest = seg.q0 + seg.dq;
+  }
+  return {q_end_, 0.0, 0.0};
+}
+
 std::string to_string(TrajectoryType type);
 std::string to_string(MoveShape shape);
 

@@ -32,6 +32,18 @@ struct CvodeStepper::Impl {
     return 0;
   }
 
+  static int jacobian(sunrealtype, N_Vector y, N_Vector, SUNMatrix J, void* user, N_Vector,
+                      N_Vector, N_Vector) {
+    const auto* self = static_cast<const Impl*>(user);
+    const double* in = N_VGetArrayPointer(y);
+    State x;
+    for (int i = 0; i < 5; ++i) x[i] = in[i];
+    const Eigen::Matrix<double, 5, 5> A = plant_jacobian<double>(x, self->params);
+    for (int r = 0; r < 5; ++r)
+      for (int c = 0; c < 5; ++c) SM_ELEMENT_D(J, r, c) = A(r, c);
+    return 0;
+  }
+
   ~Impl() {
     if (mem) CVodeFree(&mem);
     if (LS) SUNLinSolFree(LS);
@@ -61,6 +73,7 @@ CvodeStepper::CvodeStepper(const PlantParams<double>& p, double rtol, double ato
   s.LS = SUNLinSol_Dense(s.y, s.A, s.ctx);
   check(s.A && s.LS, "dense linear solver");
   check(CVodeSetLinearSolver(s.mem, s.LS, s.A) == CV_SUCCESS, "CVodeSetLinearSolver");
+  check(CVodeSetJacFn(s.mem, &Impl::jacobian) == CV_SUCCESS, "CVodeSetJacFn");
   check(CVodeSetMaxNumSteps(s.mem, 100000) == CV_SUCCESS, "CVodeSetMaxNumSteps");
 }
 

@@ -12,7 +12,7 @@ namespace {
 struct Rk4 {
   const PlantParams<double>& p;
   int n_sub;
-  bool step(State& x, double V, double, double Ts) {
+  FJTUNE_ALWAYS_INLINE bool step(State& x, double V, double, double Ts) {
     rk4_step(x, V, Ts, n_sub, p);
     return true;
   }
@@ -22,7 +22,13 @@ struct Rk4 {
   }
 };
 
-bool diverged(const State& x) { return !x.allFinite() || std::abs(x[kQ]) > 100.0; }
+// Scalar tests, not x.allFinite(): a packet read of the just-written state stalls store
+// forwarding (see rk4_step).
+inline bool diverged(const State& x) {
+  bool finite = true;
+  for (int i = 0; i < 5; ++i) finite = finite && std::isfinite(x[i]);
+  return !finite || std::abs(x[kQ]) > 100.0;
+}
 
 // The loop itself, compiled once per (controller, integrator) pair so that nothing in it is
 // dispatched at run time.
@@ -39,9 +45,10 @@ SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
   current_loop.reset();
   sensors.reset();
 
+  const long log_every = options.log_every;
   SimResult result;
   result.has_surface = Controller::kHasSurface;
-  if (options.log_every > 0) result.log.reserve(static_cast<std::size_t>(n / options.log_every + 1));
+  if (log_every > 0) result.log.reserve(static_cast<std::size_t>(n / log_every + 1));
   MetricsAccumulator metrics(Ts, sc.plant.N, sc.plant.R, sc.trajectory.qi,
                              sc.trajectory.final_angle());
   State x = equilibrium_state(sc.plant, sc.trajectory.qi);
@@ -55,11 +62,10 @@ SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
     const double I_ref = T_ref / nom.Kt;
     const double V = current_loop.voltage(I_ref, m);
     metrics.add({t, ref.q, x[kQ], mref.theta, x[kTheta], x[kI], V}, k == n);
-    if (options.log_every > 0 && k % options.log_every == 0) {
+    if (log_every > 0 && k % log_every == 0) {
       result.log.push_back({t, ref.q, x[kQ], x[kW], mref.theta, x[kTheta], mref.Omega, x[kOmega],
                             I_ref, x[kI], V, T_ref, controller.surface()});
     }
-    result.t_stop = t;
     result.samples = k + 1;
     if (k == n) break;
     if (!stepper.step(x, V, t, Ts)) {
@@ -74,6 +80,7 @@ SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
       break;
     }
   }
+  result.t_stop = static_cast<double>(result.samples - 1) * Ts;
   result.metrics = metrics.result();
   return result;
 }
