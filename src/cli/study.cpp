@@ -22,17 +22,21 @@ double final_motor_error(const SimResult& r, double N) {
 std::string claim_text(const Metrics& pi, const Metrics& smc, double pi_final_motor,
                        double smc_final_motor, double deflection) {
   const bool holds = smc.itae_theta < pi.itae_theta;
+  const bool pi_settles_closer = pi_final_motor < smc_final_motor;
   return fmt::format(
       "The paper claims that the SMC reaches its target more precisely than the PI. On the motor "
-      "side, which both controllers regulate, this {}: ITAE of the motor error (referred to the "
-      "link) {:.4g} rad·s² for SMC against {:.4g} for PI ({:.1f}× {}), final motor error {:.3g} rad "
-      "against {:.3g} rad. On the link both keep the static spring deflection m1 g l1 / K = "
-      "{:.4f} rad at the target (final link error {:.4f} rad for SMC, {:.4f} rad for PI), because "
-      "neither compensates it at the defaults (controller.*.deflection_comp = false).",
+      "side, which both controllers regulate, this {} for the tracking during the move: the ITAE "
+      "of the motor error (referred to the link) is {:.4g} rad·s² for SMC against {:.4g} for PI "
+      "({:.1f}× {}). At t_end the motor error is {:.3g} rad for SMC against {:.3g} rad for PI{}. "
+      "On the link both keep the static spring deflection m1 g l1 / K = {:.4f} rad at the target "
+      "(final link error {:.4f} rad for SMC, {:.4f} rad for PI): neither compensates it at the "
+      "defaults (controller.*.deflection_comp = false), so on the link neither is more precise.",
       holds ? "holds" : "does not hold", smc.itae_theta, pi.itae_theta,
       holds ? pi.itae_theta / smc.itae_theta : smc.itae_theta / pi.itae_theta,
-      holds ? "lower" : "higher", smc_final_motor, pi_final_motor, deflection, smc.final_e_q,
-      pi.final_e_q);
+      holds ? "lower" : "higher", smc_final_motor, pi_final_motor,
+      pi_settles_closer ? ": once the move is over the PI's integral action removes the static "
+                          "error, which the SMC, having no integral term, keeps"
+                        : "", deflection, smc.final_e_q, pi.final_e_q);
 }
 
 }  // namespace

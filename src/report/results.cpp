@@ -102,6 +102,8 @@ const std::vector<Figure>& figures() {
        {{"1:2", "q_{ref}"}, {"1:3", "q (link)"}, {"1:($6/%N%)", "θ/N (motor)"}}},
       {"position_error", "Position error (paper fig. 7)", "error [rad]",
        {{"1:($2-$3)", "q_{ref} - q (link)"}, {"1:(($5-$6)/%N%)", "(θ_{ref} - θ)/N (motor)"}}},
+      {"motor_error", "Motor position error, referred to the link (fig. 7 magnified)", "error [mrad]",
+       {{"1:(1000*($5-$6)/%N%)", "(θ_{ref} - θ)/N"}}},
       {"speed_error", "Speed error (paper fig. 8)", "error [rpm]",
        {{"1:(($7-$8)*30/pi)", "Ω_{ref} - Ω"}}},
       {"torque", "Electromagnetic torque (paper fig. 9)", "torque [N m]",
@@ -127,6 +129,20 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
   for (const Figure& fig : figures()) {
     fmt::format_to(it, "\nset output '{}.svg'\nset multiplot layout 1,{} title '{}'\nset ylabel '{}'\n",
                    fig.name, panels.size(), fig.title, fig.ylabel);
+    if (panels.size() > 1) {
+      // One y range for all panels, so that side by side means comparable at a glance.
+      out += "lo = 1e300; hi = -1e300\n";
+      for (const Panel& p : panels) {
+        for (const auto& curve : fig.curves) {
+          std::string y = curve.first.substr(curve.first.find(':') + 1);
+          y = replace_all(replace_all(y, "%N%", fmt::format("{}", N)), "%KT%", fmt::format("{}", p.Kt_true));
+          fmt::format_to(it, "stats '{}' skip 1 using {} nooutput\n"
+                             "lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi\n",
+                         p.csv, y);
+        }
+      }
+      out += "pad = 0.05 * (hi - lo) + 1e-12\nset yrange [lo - pad : hi + pad]\n";
+    }
     for (const Panel& p : panels) {
       fmt::format_to(it, "set title '{}'\nplot ", p.title);
       for (std::size_t i = 0; i < fig.curves.size(); ++i) {
@@ -137,7 +153,7 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
       }
       out += "\n";
     }
-    out += "unset multiplot\n";
+    out += "unset multiplot\nset autoscale y\n";
   }
   return out;
 }

@@ -40,7 +40,8 @@ struct Panel {
   double Kt_true;  // to turn the current into electromagnetic torque
 };
 
-// The figures position, speed, position_error, speed_error, torque (paper figs. 5-9), panels
+// The figures speed, position, position_error, motor_error, speed_error, torque (paper figs.
+// 5-9, with the motor error magnified as a sixth), panels
 // side by side (N: the gear ratio). Writes plots.gp and runs gnuplot in `folder`; returns the SVG names
 // written, or an empty list with a warning on stderr when gnuplot is absent or fails.
 std::vector<std::string> plot_figures(const std::filesystem::path& folder,
