@@ -1,23 +1,68 @@
 #pragma once
-// Scenario configuration in TOML: MODEL.md's defaults, then a file, then `--set KEY=VALUE`
-// overrides, each key checked against one schema (type, unit, rule). The same schema writes the
-// resolved configuration back (with a comment per key) and documents the keys.
+// Configuration in TOML: MODEL.md's defaults, then a file, then `--set KEY=VALUE` overrides, each
+// key checked against one schema (type, unit, rule). The same schema writes the resolved
+// configuration back (with a comment per key) and documents the keys.
+//
+// A Config is the scenario of one run plus what the commands around it need: the tuning problem
+// ([tuning], read by the tuning layer) and the parameter uncertainty ([uncertainty], shared by
+// robust tuning and the robustness report). They are plain data here; their meaning lives in
+// the layers that use them.
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "fjtune/metrics.hpp"
 #include "fjtune/scenario.hpp"
+#include "fjtune/uncertainty.hpp"
 
 namespace fjtune {
 
-// Builds and validates the scenario. Throws InputError naming the file and line (or the --set
-// argument), the key and the rule, for a syntax error, an unknown key, a wrong type or an
-// unphysical value.
-Scenario load_scenario(const std::optional<std::string>& path,
-                       const std::vector<std::string>& sets = {});
+struct GainBounds {
+  double lo = 0.0;      // lower bound (0 allowed: then searched in linear scale)
+  double hi = 0.0;      // upper bound
+  bool fixed = false;   // held at `lo` (= hi), not searched
+};
 
-// The scenario as TOML that load_scenario reads back to the same scenario. With comments, every
-// key carries its unit and meaning; `header` lines go first, as comments.
+struct TuningSpec {
+  // Cost = Σ weight × metric, in kMetricInfo's order. MODEL.md: itae_theta + 1e-6 tv_voltage.
+  std::array<double, kMetricInfo.size()> weights = default_weights();
+  // metric <= bound, in kMetricInfo's order; empty: no constraint.
+  std::array<std::optional<double>, kMetricInfo.size()> constraints{};
+  // Search box of each gain, in kGainInfo's order: two decades either side of MODEL.md's value.
+  std::array<GainBounds, kGainInfo.size()> bounds = default_bounds();
+  std::string global_algorithm = "GN_CRS2_LM";  // or GN_DIRECT_L, GN_ISRES, GN_MLSL_LDS, none
+  std::string local_algorithm = "LN_BOBYQA";    // or LN_SBPLX, LN_NELDERMEAD, LN_COBYLA, none
+  long starts = 4;                 // independent global + local chains (run in parallel)
+  long global_evaluations = 600;   // per start
+  long local_evaluations = 300;    // per start
+  double time_limit = 120.0;       // s, wall clock for the whole search
+  double xtol_rel = 1e-5;          // local stage: relative tolerance on the (scaled) gains
+  double ftol_rel = 1e-9;          // local stage: relative tolerance on the cost
+  double penalty_weight = 1e3;     // cost added per unit of relative constraint violation
+  std::uint64_t seed = 1;          // seeds the stochastic algorithms, start by start
+  long threads = 0;                // 0: every core
+
+  static std::array<double, kMetricInfo.size()> default_weights();
+  static std::array<GainBounds, kGainInfo.size()> default_bounds();
+};
+
+struct Config {
+  Scenario scenario;
+  TuningSpec tuning;
+  UncertaintySpec uncertainty;
+};
+
+// Builds and validates the configuration. Throws InputError naming the file and line (or the
+// --set argument), the key and the rule, for a syntax error, an unknown key, a wrong type or an
+// unphysical value.
+Config load_config(const std::optional<std::string>& path, const std::vector<std::string>& sets = {});
+Scenario load_scenario(const std::optional<std::string>& path, const std::vector<std::string>& sets = {});
+
+// The configuration as TOML that load_config reads back to the same configuration. With
+// comments, every key carries its unit and meaning; `header` lines go first, as comments.
+std::string to_toml(const Config& config, const std::vector<std::string>& header = {},
+                    bool with_comments = true);
 std::string to_toml(const Scenario& scenario, const std::vector<std::string>& header = {},
                     bool with_comments = true);
 

@@ -4,6 +4,7 @@ add_library(fjtune_core
   simulator.cpp
   cvode.cpp
   config.cpp
+  uncertainty.cpp
 )
 add_library(fjtune::core ALIAS fjtune_core)
 target_include_directories(fjtune_core PUBLIC

@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -15,37 +17,142 @@
 namespace fjtune {
 namespace {
 
-enum class FieldType { Real, Integer, Boolean, Choice, Waypoints };
+enum class FieldType { Real, OptionalReal, Integer, Boolean, Choice, Waypoints, Bounds };
 
 struct Field {
   std::string key;  // dotted, e.g. "plant.Jm"
   FieldType type;
   std::string unit;
   std::string meaning;
-  std::function<double&(Scenario&)> real = nullptr;
-  std::function<long long&(Scenario&)> integer = nullptr;
-  std::function<bool&(Scenario&)> boolean = nullptr;
+  std::function<double&(Config&)> real = nullptr;
+  std::function<std::optional<double>&(Config&)> optional_real = nullptr;
+  std::function<void(Config&, long long)> set_integer = nullptr;
+  std::function<long long(const Config&)> get_integer = nullptr;
+  std::pair<long long, long long> integer_range = {0, 0};
+  std::function<bool&(Config&)> boolean = nullptr;
   std::vector<std::string> choices = {};
-  std::function<void(Scenario&, int)> set_choice = nullptr;   // index into choices
-  std::function<int(const Scenario&)> get_choice = nullptr;
+  std::function<void(Config&, int)> set_choice = nullptr;   // index into choices
+  std::function<int(const Config&)> get_choice = nullptr;
+  std::function<GainBounds&(Config&)> bounds = nullptr;
 };
 
-Field real(std::string key, std::string unit, std::string meaning,
-           std::function<double&(Scenario&)> ref) {
+Field real(std::string key, std::string unit, std::string meaning, std::function<double&(Config&)> ref) {
   return {std::move(key), FieldType::Real, std::move(unit), std::move(meaning), std::move(ref)};
 }
-Field boolean(std::string key, std::string meaning, std::function<bool&(Scenario&)> ref) {
+Field boolean(std::string key, std::string meaning, std::function<bool&(Config&)> ref) {
   Field f{std::move(key), FieldType::Boolean, "", std::move(meaning)};
   f.boolean = std::move(ref);
   return f;
 }
+Field integer(std::string key, std::string meaning, std::pair<long long, long long> range,
+              std::function<void(Config&, long long)> set, std::function<long long(const Config&)> get) {
+  Field f{std::move(key), FieldType::Integer, "", std::move(meaning)};
+  f.integer_range = range;
+  f.set_integer = std::move(set);
+  f.get_integer = std::move(get);
+  return f;
+}
 Field choice(std::string key, std::string meaning, std::vector<std::string> choices,
-             std::function<void(Scenario&, int)> set, std::function<int(const Scenario&)> get) {
+             std::function<void(Config&, int)> set, std::function<int(const Config&)> get) {
   Field f{std::move(key), FieldType::Choice, "", std::move(meaning)};
   f.choices = std::move(choices);
   f.set_choice = std::move(set);
   f.get_choice = std::move(get);
   return f;
+}
+// A choice held as a string (the algorithm names).
+Field string_choice(std::string key, std::string meaning, std::vector<std::string> choices,
+                    std::function<std::string&(Config&)> ref) {
+  auto names = choices;
+  return choice(std::move(key), std::move(meaning), std::move(choices),
+                [ref, names](Config& c, int i) { ref(c) = names[static_cast<std::size_t>(i)]; },
+                [ref, names](const Config& c) {
+                  const std::string& v = ref(const_cast<Config&>(c));
+                  return static_cast<int>(std::find(names.begin(), names.end(), v) - names.begin());
+                });
+}
+
+constexpr long long kMaxSeed = std::numeric_limits<long long>::max();
+
+std::string metric_unit(const MetricInfo& m) { return std::string(m.unit); }
+std::string weight_unit(const MetricInfo& m) {
+  if (m.unit == "1") return "1";
+  const std::string u(m.unit);
+  return u.find(' ') == std::string::npos ? "1/" + u : "1/(" + u + ")";
+}
+
+void add_tuning_fields(std::vector<Field>& v) {
+  v.push_back(string_choice("tuning.global_algorithm", "NLopt global stage (none: local only, from the config's gains)",
+                            {"GN_CRS2_LM", "GN_DIRECT_L", "GN_ISRES", "GN_MLSL_LDS", "none"},
+                            [](Config& c) -> std::string& { return c.tuning.global_algorithm; }));
+  v.push_back(string_choice("tuning.local_algorithm", "NLopt local polish (none: global only)",
+                            {"LN_BOBYQA", "LN_SBPLX", "LN_NELDERMEAD", "LN_COBYLA", "none"},
+                            [](Config& c) -> std::string& { return c.tuning.local_algorithm; }));
+  v.push_back(integer("tuning.starts", "independent global + local chains, run in parallel", {1, 256},
+                      [](Config& c, long long n) { c.tuning.starts = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.tuning.starts); }));
+  v.push_back(integer("tuning.global_evaluations", "simulations per start in the global stage", {0, 100000000},
+                      [](Config& c, long long n) { c.tuning.global_evaluations = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.tuning.global_evaluations); }));
+  v.push_back(integer("tuning.local_evaluations", "simulations per start in the local stage", {0, 100000000},
+                      [](Config& c, long long n) { c.tuning.local_evaluations = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.tuning.local_evaluations); }));
+  v.push_back(real("tuning.time_limit", "s", "wall-clock limit of the whole search", [](Config& c) -> double& { return c.tuning.time_limit; }));
+  v.push_back(real("tuning.xtol_rel", "1", "local stage: relative tolerance on the scaled gains", [](Config& c) -> double& { return c.tuning.xtol_rel; }));
+  v.push_back(real("tuning.ftol_rel", "1", "local stage: relative tolerance on the cost", [](Config& c) -> double& { return c.tuning.ftol_rel; }));
+  v.push_back(real("tuning.penalty_weight", "cost", "penalty per unit of relative constraint violation (algorithms without constraints)", [](Config& c) -> double& { return c.tuning.penalty_weight; }));
+  v.push_back(integer("tuning.seed", "seed of the stochastic algorithms (--seed overrides)", {0, kMaxSeed},
+                      [](Config& c, long long n) { c.tuning.seed = static_cast<std::uint64_t>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.tuning.seed); }));
+  v.push_back(integer("tuning.threads", "worker threads (0: every core); results do not depend on it", {0, 1024},
+                      [](Config& c, long long n) { c.tuning.threads = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.tuning.threads); }));
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    const MetricInfo& m = kMetricInfo[i];
+    v.push_back(real("tuning.cost." + std::string(m.name), weight_unit(m), "weight of this metric in the cost",
+                     [i](Config& c) -> double& { return c.tuning.weights[i]; }));
+  }
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    const MetricInfo& m = kMetricInfo[i];
+    Field f{"tuning.constraints." + std::string(m.name), FieldType::OptionalReal, metric_unit(m),
+            "upper bound: " + std::string(m.name) + " <= value (unset: none)"};
+    f.optional_real = [i](Config& c) -> std::optional<double>& { return c.tuning.constraints[i]; };
+    v.push_back(f);
+  }
+  for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
+    const GainInfo& g = kGainInfo[i];
+    Field f{"tuning.bounds." + std::string(g.name), FieldType::Bounds, std::string(g.unit),
+            "search box [lo, hi] (log scale if lo > 0), or one number to fix the gain"};
+    f.bounds = [i](Config& c) -> GainBounds& { return c.tuning.bounds[i]; };
+    v.push_back(f);
+  }
+}
+
+void add_uncertainty_fields(std::vector<Field>& v) {
+  v.push_back(choice("uncertainty.set", "scenario set: corners (2^k corners + centre) or samples (seeded draws)",
+                     {"corners", "samples"},
+                     [](Config& c, int i) { c.uncertainty.set = static_cast<ScenarioSet>(i); },
+                     [](const Config& c) { return static_cast<int>(c.uncertainty.set); }));
+  v.push_back(integer("uncertainty.samples", "draws in the samples set", {1, 100000000},
+                      [](Config& c, long long n) { c.uncertainty.samples = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.uncertainty.samples); }));
+  v.push_back(integer("uncertainty.seed", "seed of the draws", {0, kMaxSeed},
+                      [](Config& c, long long n) { c.uncertainty.seed = static_cast<std::uint64_t>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.uncertainty.seed); }));
+  v.push_back(choice("uncertainty.aggregate", "robust cost over the set: mean, worst or cvar", {"mean", "worst", "cvar"},
+                     [](Config& c, int i) { c.uncertainty.aggregate = static_cast<Aggregate>(i); },
+                     [](const Config& c) { return static_cast<int>(c.uncertainty.aggregate); }));
+  v.push_back(real("uncertainty.cvar_alpha", "1", "CVaR: the worst fraction of scenarios averaged", [](Config& c) -> double& { return c.uncertainty.cvar_alpha; }));
+  v.push_back(boolean("uncertainty.Kt_follows_KE", "Kt's error is KE's (one constant in SI units)", [](Config& c) -> bool& { return c.uncertainty.Kt_follows_KE; }));
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].name == "N") continue;
+    const std::string p(kParamInfo[i].name);
+    v.push_back(real("uncertainty." + p + ".range", "1", "relative error range of " + p + " (0: not varied)",
+                     [i](Config& c) -> double& { return c.uncertainty.params[i].range; }));
+    v.push_back(choice("uncertainty." + p + ".distribution", "distribution of " + p + "'s error", {"uniform", "normal", "lognormal"},
+                       [i](Config& c, int k) { c.uncertainty.params[i].distribution = static_cast<Distribution>(k); },
+                       [i](const Config& c) { return static_cast<int>(c.uncertainty.params[i].distribution); }));
+  }
 }
 
 const std::vector<Field>& schema() {
@@ -58,82 +165,67 @@ const std::vector<Field>& schema() {
         auto member = info.member;
         v.push_back(real(std::string(section) + "." + std::string(info.name), std::string(info.unit),
                          info.name == "N" ? std::string(info.meaning) : std::string(is_plant ? "true " : "nominal ") + std::string(info.meaning),
-                         is_plant ? std::function<double&(Scenario&)>([member](Scenario& s) -> double& { return s.plant.*member; })
-                                  : std::function<double&(Scenario&)>([member](Scenario& s) -> double& { return s.nominal.*member; })));
+                         is_plant ? std::function<double&(Config&)>([member](Config& c) -> double& { return c.scenario.plant.*member; })
+                                  : std::function<double&(Config&)>([member](Config& c) -> double& { return c.scenario.nominal.*member; })));
       }
     }
-    v.push_back(real("drive.Vdc", "V", "voltage limit, |V| <= Vdc", [](Scenario& s) -> double& { return s.drive.Vdc; }));
-    v.push_back(real("drive.Imax", "A", "current limit; torque command limited to Kt_nom Imax", [](Scenario& s) -> double& { return s.drive.Imax; }));
+    v.push_back(real("drive.Vdc", "V", "voltage limit, |V| <= Vdc", [](Config& c) -> double& { return c.scenario.drive.Vdc; }));
+    v.push_back(real("drive.Imax", "A", "current limit; torque command limited to Kt_nom Imax", [](Config& c) -> double& { return c.scenario.drive.Imax; }));
 
     v.push_back(choice("trajectory.type", "reference shape", {"cubic", "quintic", "waypoints"},
-                       [](Scenario& s, int i) { s.trajectory.type = static_cast<TrajectoryType>(i); },
-                       [](const Scenario& s) { return static_cast<int>(s.trajectory.type); }));
-    v.push_back(real("trajectory.qi", "rad", "initial link angle (start at rest in equilibrium)", [](Scenario& s) -> double& { return s.trajectory.qi; }));
-    v.push_back(real("trajectory.qf", "rad", "final link angle (cubic, quintic)", [](Scenario& s) -> double& { return s.trajectory.qf; }));
-    v.push_back(real("trajectory.tf", "s", "duration of the move (cubic, quintic)", [](Scenario& s) -> double& { return s.trajectory.tf; }));
+                       [](Config& c, int i) { c.scenario.trajectory.type = static_cast<TrajectoryType>(i); },
+                       [](const Config& c) { return static_cast<int>(c.scenario.trajectory.type); }));
+    v.push_back(real("trajectory.qi", "rad", "initial link angle (start at rest in equilibrium)", [](Config& c) -> double& { return c.scenario.trajectory.qi; }));
+    v.push_back(real("trajectory.qf", "rad", "final link angle (cubic, quintic)", [](Config& c) -> double& { return c.scenario.trajectory.qf; }));
+    v.push_back(real("trajectory.tf", "s", "duration of the move (cubic, quintic)", [](Config& c) -> double& { return c.scenario.trajectory.tf; }));
     v.push_back(choice("trajectory.waypoint_shape", "shape of each waypoint move", {"cubic", "quintic"},
-                       [](Scenario& s, int i) { s.trajectory.waypoint_shape = static_cast<MoveShape>(i); },
-                       [](const Scenario& s) { return static_cast<int>(s.trajectory.waypoint_shape); }));
+                       [](Config& c, int i) { c.scenario.trajectory.waypoint_shape = static_cast<MoveShape>(i); },
+                       [](const Config& c) { return static_cast<int>(c.scenario.trajectory.waypoint_shape); }));
     {
       Field f{"trajectory.waypoints", FieldType::Waypoints, "rad, s, s",
               "moves from qi: [{ q = angle, move = duration, hold = time held after }, ...] (waypoints)"};
       v.push_back(f);
     }
 
-    v.push_back(real("simulation.Ts", "s", "control sample period", [](Scenario& s) -> double& { return s.simulation.Ts; }));
-    v.push_back(real("simulation.t_end", "s", "simulated time", [](Scenario& s) -> double& { return s.simulation.t_end; }));
+    v.push_back(real("simulation.Ts", "s", "control sample period", [](Config& c) -> double& { return c.scenario.simulation.Ts; }));
+    v.push_back(real("simulation.t_end", "s", "simulated time", [](Config& c) -> double& { return c.scenario.simulation.t_end; }));
     v.push_back(choice("simulation.integrator", "plant integrator: rk4 (fast) or cvode (reference)", {"rk4", "cvode"},
-                       [](Scenario& s, int i) { s.simulation.integrator = static_cast<IntegratorKind>(i); },
-                       [](const Scenario& s) { return static_cast<int>(s.simulation.integrator); }));
-    {
-      Field f{"simulation.n_sub", FieldType::Integer, "1", "RK4 substeps per sample"};
-      v.push_back(f);
-    }
-    v.push_back(real("current_loop.bandwidth_hz", "Hz", "current-loop bandwidth fc (Kp = L_nom wc, Ki = R_nom wc)", [](Scenario& s) -> double& { return s.current_loop.bandwidth_hz; }));
+                       [](Config& c, int i) { c.scenario.simulation.integrator = static_cast<IntegratorKind>(i); },
+                       [](const Config& c) { return static_cast<int>(c.scenario.simulation.integrator); }));
+    v.push_back(integer("simulation.n_sub", "RK4 substeps per sample", {1, 1000000},
+                        [](Config& c, long long n) { c.scenario.simulation.n_sub = static_cast<int>(n); },
+                        [](const Config& c) { return static_cast<long long>(c.scenario.simulation.n_sub); }));
+    v.push_back(real("current_loop.bandwidth_hz", "Hz", "current-loop bandwidth fc (Kp = L_nom wc, Ki = R_nom wc)", [](Config& c) -> double& { return c.scenario.current_loop.bandwidth_hz; }));
 
     v.push_back(choice("controller.type", "position controller (--controller overrides)", {"pi", "smc"},
-                       [](Scenario& s, int i) { s.controller = static_cast<ControllerKind>(i); },
-                       [](const Scenario& s) { return static_cast<int>(s.controller); }));
-    v.push_back(real("controller.pi.kp_theta", "1/s", "position gain", [](Scenario& s) -> double& { return s.pi.kp_theta; }));
-    v.push_back(real("controller.pi.kp_omega", "N m s/rad", "speed proportional gain", [](Scenario& s) -> double& { return s.pi.kp_omega; }));
-    v.push_back(real("controller.pi.ki_omega", "N m/rad", "speed integral gain", [](Scenario& s) -> double& { return s.pi.ki_omega; }));
-    v.push_back(boolean("controller.pi.deflection_comp", "add the nominal static spring deflection to theta_ref", [](Scenario& s) -> bool& { return s.pi.deflection_comp; }));
-    v.push_back(real("controller.smc.K1", "1/s", "sliding-surface slope, S = K1 e_theta + e_Omega", [](Scenario& s) -> double& { return s.smc.K1; }));
-    v.push_back(real("controller.smc.Ks", "N m", "switching gain", [](Scenario& s) -> double& { return s.smc.Ks; }));
-    v.push_back(real("controller.smc.phi", "rad/s", "boundary-layer width (0: pure sign)", [](Scenario& s) -> double& { return s.smc.phi; }));
-    v.push_back(boolean("controller.smc.load_comp", "rigid-joint gravity load estimate in u_eq", [](Scenario& s) -> bool& { return s.smc.load_comp; }));
-    v.push_back(boolean("controller.smc.deflection_comp", "add the nominal static spring deflection to theta_ref", [](Scenario& s) -> bool& { return s.smc.deflection_comp; }));
+                       [](Config& c, int i) { c.scenario.controller = static_cast<ControllerKind>(i); },
+                       [](const Config& c) { return static_cast<int>(c.scenario.controller); }));
+    v.push_back(real("controller.pi.kp_theta", "1/s", "position gain", [](Config& c) -> double& { return c.scenario.pi.kp_theta; }));
+    v.push_back(real("controller.pi.kp_omega", "N m s/rad", "speed proportional gain", [](Config& c) -> double& { return c.scenario.pi.kp_omega; }));
+    v.push_back(real("controller.pi.ki_omega", "N m/rad", "speed integral gain", [](Config& c) -> double& { return c.scenario.pi.ki_omega; }));
+    v.push_back(boolean("controller.pi.deflection_comp", "add the nominal static spring deflection to theta_ref", [](Config& c) -> bool& { return c.scenario.pi.deflection_comp; }));
+    v.push_back(real("controller.smc.K1", "1/s", "sliding-surface slope, S = K1 e_theta + e_Omega", [](Config& c) -> double& { return c.scenario.smc.K1; }));
+    v.push_back(real("controller.smc.Ks", "N m", "switching gain", [](Config& c) -> double& { return c.scenario.smc.Ks; }));
+    v.push_back(real("controller.smc.phi", "rad/s", "boundary-layer width (0: pure sign)", [](Config& c) -> double& { return c.scenario.smc.phi; }));
+    v.push_back(boolean("controller.smc.load_comp", "rigid-joint gravity load estimate in u_eq", [](Config& c) -> bool& { return c.scenario.smc.load_comp; }));
+    v.push_back(boolean("controller.smc.deflection_comp", "add the nominal static spring deflection to theta_ref", [](Config& c) -> bool& { return c.scenario.smc.deflection_comp; }));
 
-    v.push_back(real("sensors.motor_counts", "counts/rev", "motor encoder counts per motor revolution (0: ideal)", [](Scenario& s) -> double& { return s.sensors.motor_counts; }));
-    v.push_back(real("sensors.link_counts", "counts/rev", "link encoder counts per link revolution (0: ideal)", [](Scenario& s) -> double& { return s.sensors.link_counts; }));
+    v.push_back(real("sensors.motor_counts", "counts/rev", "motor encoder counts per motor revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.motor_counts; }));
+    v.push_back(real("sensors.link_counts", "counts/rev", "link encoder counts per link revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.link_counts; }));
     v.push_back(choice("sensors.speed", "motor speed measurement: ideal, or encoder_difference (filtered)", {"ideal", "encoder_difference"},
-                       [](Scenario& s, int i) { s.sensors.speed = static_cast<SpeedSensing>(i); },
-                       [](const Scenario& s) { return static_cast<int>(s.sensors.speed); }));
-    v.push_back(real("sensors.speed_filter_hz", "Hz", "first-order filter cut-off of the encoder-difference speed", [](Scenario& s) -> double& { return s.sensors.speed_filter_hz; }));
-    v.push_back(real("sensors.current_noise_std", "A", "Gaussian current-measurement noise, standard deviation", [](Scenario& s) -> double& { return s.sensors.current_noise_std; }));
-    v.push_back(real("sensors.speed_noise_std", "rad/s", "Gaussian speed-measurement noise, standard deviation", [](Scenario& s) -> double& { return s.sensors.speed_noise_std; }));
-    {
-      Field f{"sensors.seed", FieldType::Integer, "1", "seed of the measurement noise"};
-      v.push_back(f);
-    }
+                       [](Config& c, int i) { c.scenario.sensors.speed = static_cast<SpeedSensing>(i); },
+                       [](const Config& c) { return static_cast<int>(c.scenario.sensors.speed); }));
+    v.push_back(real("sensors.speed_filter_hz", "Hz", "first-order filter cut-off of the encoder-difference speed", [](Config& c) -> double& { return c.scenario.sensors.speed_filter_hz; }));
+    v.push_back(real("sensors.current_noise_std", "A", "Gaussian current-measurement noise, standard deviation", [](Config& c) -> double& { return c.scenario.sensors.current_noise_std; }));
+    v.push_back(real("sensors.speed_noise_std", "rad/s", "Gaussian speed-measurement noise, standard deviation", [](Config& c) -> double& { return c.scenario.sensors.speed_noise_std; }));
+    v.push_back(integer("sensors.seed", "seed of the measurement noise", {0, kMaxSeed},
+                        [](Config& c, long long n) { c.scenario.sensors.seed = static_cast<std::uint64_t>(n); },
+                        [](const Config& c) { return static_cast<long long>(c.scenario.sensors.seed); }));
+    add_tuning_fields(v);
+    add_uncertainty_fields(v);
     return v;
   }();
   return fields;
-}
-
-// Integer keys are few; they are read and written here rather than through references.
-void set_integer(Scenario& s, const std::string& key, long long value) {
-  if (key == "simulation.n_sub") s.simulation.n_sub = static_cast<int>(value);
-  else if (key == "sensors.seed") s.sensors.seed = static_cast<std::uint64_t>(value);
-}
-long long get_integer(const Scenario& s, const std::string& key) {
-  if (key == "simulation.n_sub") return s.simulation.n_sub;
-  return static_cast<long long>(s.sensors.seed);
-}
-// The rule an integer key obeys before it reaches the scenario: n_sub in [1, 1e6], seed >= 0.
-std::pair<long long, long long> integer_range(const std::string& key) {
-  if (key == "simulation.n_sub") return {1, 1000000};
-  return {0, std::numeric_limits<long long>::max()};
 }
 
 const Field* find_field(const std::string& key) {
@@ -230,26 +322,42 @@ std::vector<Waypoint> read_waypoints(const toml::node& node, const std::string& 
   return out;
 }
 
-void apply(Scenario& s, const Field& f, const toml::node& node, const std::string& where) {
+GainBounds read_bounds(const Field& f, const toml::node& node, const std::string& where) {
+  if (node.is_number()) {
+    const double v = *node.value<double>();
+    return {v, v, true};
+  }
+  const toml::array* a = node.as_array();
+  if (!a || a->size() != 2 || !(*a)[0].is_number() || !(*a)[1].is_number())
+    throw InputError(fmt::format("{}{} must be [lo, hi] or one number (fixed), got {}", where, f.key, type_name(node)));
+  return {*(*a)[0].value<double>(), *(*a)[1].value<double>(), false};
+}
+
+void apply(Config& c, const Field& f, const toml::node& node, const std::string& where) {
   switch (f.type) {
-    case FieldType::Real: {
+    case FieldType::Real:
+    case FieldType::OptionalReal: {
       if (!node.is_number()) throw InputError(fmt::format("{}{} must be a number ({}), got {}", where, f.key, f.unit, type_name(node)));
       const double v = *node.value<double>();
-      f.real(s) = v;
-      if (f.key == "plant.N") s.nominal.N = v;
+      if (f.type == FieldType::OptionalReal) {
+        f.optional_real(c) = v;
+        break;
+      }
+      f.real(c) = v;
+      if (f.key == "plant.N") c.scenario.nominal.N = v;
       break;
     }
     case FieldType::Integer: {
       if (!node.is_integer()) throw InputError(fmt::format("{}{} must be an integer, got {}", where, f.key, type_name(node)));
       const long long v = *node.value<long long>();
-      const auto [lo, hi] = integer_range(f.key);
+      const auto [lo, hi] = f.integer_range;
       if (v < lo || v > hi) throw InputError(fmt::format("{}{} must be in [{}, {}], got {}", where, f.key, lo, hi, v));
-      set_integer(s, f.key, v);
+      f.set_integer(c, v);
       break;
     }
     case FieldType::Boolean:
       if (!node.is_boolean()) throw InputError(fmt::format("{}{} must be true or false, got {}", where, f.key, type_name(node)));
-      f.boolean(s) = *node.value<bool>();
+      f.boolean(c) = *node.value<bool>();
       break;
     case FieldType::Choice: {
       const std::optional<std::string> v = node.is_string() ? node.value<std::string>() : std::nullopt;
@@ -257,17 +365,19 @@ void apply(Scenario& s, const Field& f, const toml::node& node, const std::strin
       if (it == f.choices.end())
         throw InputError(fmt::format("{}{} must be one of {}, got {}", where, f.key, fmt::join(f.choices, ", "),
                                      v ? "\"" + *v + "\"" : type_name(node)));
-      f.set_choice(s, static_cast<int>(it - f.choices.begin()));
+      f.set_choice(c, static_cast<int>(it - f.choices.begin()));
       break;
     }
     case FieldType::Waypoints:
-      s.trajectory.waypoints = read_waypoints(node, where);
+      c.scenario.trajectory.waypoints = read_waypoints(node, where);
+      break;
+    case FieldType::Bounds:
+      f.bounds(c) = read_bounds(f, node, where);
       break;
   }
 }
 
-// Walks the table; every leaf must be a key of the schema.
-void apply_table(Scenario& s, const toml::table& table, const std::string& prefix, Origins& origins,
+void apply_table(Config& s, const toml::table& table, const std::string& prefix, Origins& origins,
                  const std::map<std::string, std::string>& set_arguments) {
   for (const auto& [name, node] : table) {
     const std::string key = prefix.empty() ? std::string(name.str()) : prefix + "." + std::string(name.str());
@@ -336,18 +446,29 @@ toml::table parse_file(const std::string& path) {
   }
 }
 
-std::string value_text(const Scenario& s, const Field& f) {
-  Scenario copy = s;
+// The key's value as TOML; nullopt for an unset optional (not written).
+std::optional<std::string> value_text(const Config& c, const Field& f) {
+  Config copy = c;
   switch (f.type) {
     case FieldType::Real: return format_real(f.real(copy));
-    case FieldType::Integer: return fmt::format("{}", get_integer(s, f.key));
+    case FieldType::OptionalReal: {
+      const std::optional<double> v = f.optional_real(copy);
+      if (!v) return std::nullopt;
+      return format_real(*v);
+    }
+    case FieldType::Integer: return fmt::format("{}", f.get_integer(c));
     case FieldType::Boolean: return f.boolean(copy) ? "true" : "false";
-    case FieldType::Choice: return fmt::format("\"{}\"", f.choices[static_cast<std::size_t>(f.get_choice(s))]);
+    case FieldType::Choice: return fmt::format("\"{}\"", f.choices[static_cast<std::size_t>(f.get_choice(c))]);
     case FieldType::Waypoints: {
       std::vector<std::string> items;
-      for (const Waypoint& w : s.trajectory.waypoints)
+      for (const Waypoint& w : c.scenario.trajectory.waypoints)
         items.push_back(fmt::format("{{ q = {}, move = {}, hold = {} }}", format_real(w.q), format_real(w.move), format_real(w.hold)));
       return fmt::format("[{}]", fmt::join(items, ", "));
+    }
+    case FieldType::Bounds: {
+      const GainBounds b = f.bounds(copy);
+      if (b.fixed) return format_real(b.lo);
+      return fmt::format("[{}, {}]", format_real(b.lo), format_real(b.hi));
     }
   }
   return "";
@@ -356,6 +477,8 @@ std::string value_text(const Scenario& s, const Field& f) {
 std::string type_text(const Field& f) {
   switch (f.type) {
     case FieldType::Real: return "real";
+    case FieldType::OptionalReal: return "real (optional)";
+    case FieldType::Bounds: return "[lo, hi] or real";
     case FieldType::Integer: return "integer";
     case FieldType::Boolean: return "boolean";
     case FieldType::Choice: return fmt::format("{}", fmt::join(f.choices, " | "));
@@ -364,9 +487,74 @@ std::string type_text(const Field& f) {
   return "";
 }
 
+void validate_tuning(const TuningSpec& t, const Origins& where) {
+  auto fail = [&](const std::string& key, const std::string& rule) {
+    throw InputError(fmt::format("{}{} {}", where(key), key, rule));
+  };
+  bool any_weight = false;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    const std::string key = "tuning.cost." + std::string(kMetricInfo[i].name);
+    if (!std::isfinite(t.weights[i]) || t.weights[i] < 0) fail(key, fmt::format("must be a finite weight >= 0, got {}", t.weights[i]));
+    any_weight = any_weight || t.weights[i] > 0;
+    if (t.constraints[i] && !std::isfinite(*t.constraints[i]))
+      fail("tuning.constraints." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *t.constraints[i]));
+  }
+  if (!any_weight) fail("tuning.cost", "needs at least one weight > 0");
+  for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
+    const GainBounds& b = t.bounds[i];
+    const std::string key = "tuning.bounds." + std::string(kGainInfo[i].name);
+    if (!std::isfinite(b.lo) || !std::isfinite(b.hi) || b.lo < 0)
+      fail(key, fmt::format("must be finite and >= 0, got [{}, {}]", b.lo, b.hi));
+    if (!b.fixed && !(b.lo < b.hi)) fail(key, fmt::format("must have lo < hi, got [{}, {}]", b.lo, b.hi));
+  }
+  if (!(t.time_limit > 0)) fail("tuning.time_limit", fmt::format("must be > 0, got {}", t.time_limit));
+  if (!(t.xtol_rel >= 0)) fail("tuning.xtol_rel", fmt::format("must be >= 0, got {}", t.xtol_rel));
+  if (!(t.ftol_rel >= 0)) fail("tuning.ftol_rel", fmt::format("must be >= 0, got {}", t.ftol_rel));
+  if (!(t.penalty_weight > 0)) fail("tuning.penalty_weight", fmt::format("must be > 0, got {}", t.penalty_weight));
+  if (t.global_algorithm == "none" && t.local_algorithm == "none")
+    fail("tuning.local_algorithm", "cannot be \"none\" when tuning.global_algorithm is \"none\" too");
+  if (t.global_algorithm != "none" && t.global_evaluations < 1)
+    fail("tuning.global_evaluations", "must be >= 1 when there is a global stage");
+  if (t.local_algorithm != "none" && t.local_evaluations < 1)
+    fail("tuning.local_evaluations", "must be >= 1 when there is a local stage");
+}
+
+void validate_uncertainty(const UncertaintySpec& u, const Origins& where) {
+  auto fail = [&](const std::string& key, const std::string& rule) {
+    throw InputError(fmt::format("{}{} {}", where(key), key, rule));
+  };
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].name == "N") continue;
+    const ParamUncertainty& p = u.params[i];
+    const std::string key = "uncertainty." + std::string(kParamInfo[i].name) + ".range";
+    if (!std::isfinite(p.range) || p.range < 0) fail(key, fmt::format("must be >= 0, got {}", p.range));
+    if (p.distribution != Distribution::LogNormal && p.range >= 1)
+      fail(key, fmt::format("must be < 1 for a {} error (the parameter must stay positive), got {}",
+                            to_string(p.distribution), p.range));
+  }
+  if (!(u.cvar_alpha > 0 && u.cvar_alpha <= 1)) fail("uncertainty.cvar_alpha", fmt::format("must be in (0, 1], got {}", u.cvar_alpha));
+  if (u.set == ScenarioSet::Corners && u.varied().size() > 12)
+    fail("uncertainty.set", fmt::format("\"corners\" takes at most 12 varied parameters (2^12 corners), got {}", u.varied().size()));
+}
+
 }  // namespace
 
-Scenario load_scenario(const std::optional<std::string>& path, const std::vector<std::string>& sets) {
+std::array<double, kMetricInfo.size()> TuningSpec::default_weights() {
+  std::array<double, kMetricInfo.size()> w{};
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    if (kMetricInfo[i].name == "itae_theta") w[i] = 1.0;
+    if (kMetricInfo[i].name == "tv_voltage") w[i] = 1e-6;
+  }
+  return w;
+}
+
+std::array<GainBounds, kGainInfo.size()> TuningSpec::default_bounds() {
+  std::array<GainBounds, kGainInfo.size()> b{};
+  for (std::size_t i = 0; i < kGainInfo.size(); ++i) b[i] = {kGainInfo[i].default_lo, kGainInfo[i].default_hi, false};
+  return b;
+}
+
+Config load_config(const std::optional<std::string>& path, const std::vector<std::string>& sets) {
   toml::table root = path ? parse_file(*path) : toml::table{};
   std::map<std::string, std::string> set_arguments;
   for (const std::string& argument : sets) {
@@ -374,14 +562,20 @@ Scenario load_scenario(const std::optional<std::string>& path, const std::vector
     insert_at(root, key, std::move(node), argument);
     set_arguments[key] = argument;
   }
-  Scenario s;
+  Config c;
   Origins origins(path.value_or("(defaults)"));
-  apply_table(s, root, "", origins, set_arguments);
-  validate(s, std::cref(origins));
-  return s;
+  apply_table(c, root, "", origins, set_arguments);
+  validate(c.scenario, std::cref(origins));
+  validate_tuning(c.tuning, origins);
+  validate_uncertainty(c.uncertainty, origins);
+  return c;
 }
 
-std::string to_toml(const Scenario& s, const std::vector<std::string>& header, bool with_comments) {
+Scenario load_scenario(const std::optional<std::string>& path, const std::vector<std::string>& sets) {
+  return load_config(path, sets).scenario;
+}
+
+std::string to_toml(const Config& c, const std::vector<std::string>& header, bool with_comments) {
   std::string out;
   for (const std::string& line : header) out += "# " + line + "\n";
   std::string section;
@@ -392,7 +586,11 @@ std::string to_toml(const Scenario& s, const std::vector<std::string>& header, b
       out += fmt::format("{}[{}]\n", out.empty() ? "" : "\n", table);
       section = table;
     }
-    const std::string line = fmt::format("{} = {}", f.key.substr(dot + 1), value_text(s, f));
+    const std::optional<std::string> value = value_text(c, f);
+    if (!value && !with_comments) continue;
+    // An unset optional key is shown commented out, so that the file lists every key.
+    const std::string line = value ? fmt::format("{} = {}", f.key.substr(dot + 1), *value)
+                                   : fmt::format("# {} = (unset)", f.key.substr(dot + 1));
     if (with_comments) {
       const std::string unit = f.unit.empty() || f.unit == "1" ? "" : "[" + f.unit + "] ";
       out += fmt::format("{:<28} # {}{}\n", line, unit, f.meaning);
@@ -403,10 +601,17 @@ std::string to_toml(const Scenario& s, const std::vector<std::string>& header, b
   return out;
 }
 
+std::string to_toml(const Scenario& s, const std::vector<std::string>& header, bool with_comments) {
+  Config c;
+  c.scenario = s;
+  return to_toml(c, header, with_comments);
+}
+
 std::vector<KeyDoc> config_keys() {
   std::vector<KeyDoc> out;
-  const Scenario defaults;
-  for (const Field& f : schema()) out.push_back({f.key, type_text(f), f.unit, value_text(defaults, f), f.meaning});
+  const Config defaults;
+  for (const Field& f : schema())
+    out.push_back({f.key, type_text(f), f.unit, value_text(defaults, f).value_or("(none)"), f.meaning});
   return out;
 }
 

@@ -117,6 +117,24 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   c.non_negative("sensors.speed_noise_std", se.speed_noise_std);
 }
 
+double& gain(Scenario& s, const GainInfo& g) {
+  if (g.name == "kp_theta") return s.pi.kp_theta;
+  if (g.name == "kp_omega") return s.pi.kp_omega;
+  if (g.name == "ki_omega") return s.pi.ki_omega;
+  if (g.name == "K1") return s.smc.K1;
+  if (g.name == "Ks") return s.smc.Ks;
+  return s.smc.phi;
+}
+
+double gain(const Scenario& s, const GainInfo& g) { return gain(const_cast<Scenario&>(s), g); }
+
+std::vector<GainInfo> gains_of(ControllerKind c) {
+  std::vector<GainInfo> out;
+  for (const GainInfo& g : kGainInfo)
+    if (g.controller == c) out.push_back(g);
+  return out;
+}
+
 std::string to_string(IntegratorKind k) { return k == IntegratorKind::Cvode ? "cvode" : "rk4"; }
 std::string to_string(ControllerKind k) { return k == ControllerKind::Smc ? "smc" : "pi"; }
 std::string to_string(SpeedSensing s) {

@@ -1,0 +1,125 @@
+// Parameter uncertainty sets: see include/fjtune/uncertainty.hpp.
+#include "fjtune/uncertainty.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <numeric>
+
+#include "fjtune/random.hpp"
+
+namespace fjtune {
+namespace {
+
+std::size_t index_of(std::string_view name) {
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (kParamInfo[i].name == name) return i;
+  return kParamInfo.size();
+}
+
+void couple(const UncertaintySpec& spec, Deltas& d) {
+  if (spec.Kt_follows_KE) d[index_of("Kt")] = d[index_of("KE")];
+}
+
+}  // namespace
+
+std::array<ParamUncertainty, kParamInfo.size()> UncertaintySpec::default_params() {
+  std::array<ParamUncertainty, kParamInfo.size()> p{};
+  for (const auto& [name, range] : std::initializer_list<std::pair<std::string_view, double>>{
+           {"R", 0.2}, {"L", 0.2}, {"KE", 0.1}, {"Jm", 0.3}, {"f", 0.5}, {"m1", 0.5}, {"J1", 0.3}, {"K", 0.3}})
+    p[index_of(name)].range = range;
+  return p;
+}
+
+std::vector<std::size_t> UncertaintySpec::varied() const {
+  std::vector<std::size_t> v;
+  for (std::size_t i = 0; i < params.size(); ++i)
+    if (params[i].range > 0 && !(Kt_follows_KE && kParamInfo[i].name == "Kt")) v.push_back(i);
+  return v;
+}
+
+Deltas sample_deltas(const UncertaintySpec& spec, long index) {
+  Rng rng(spec.seed, static_cast<std::uint64_t>(index) + 1);
+  Deltas d{};
+  for (std::size_t i = 0; i < spec.params.size(); ++i) {
+    // Every parameter consumes its draws, varied or not, so that varying one more parameter
+    // leaves the others' draws alone.
+    const double u = rng.uniform();
+    const double z = rng.gaussian();
+    const ParamUncertainty& p = spec.params[i];
+    if (p.range <= 0) continue;
+    switch (p.distribution) {
+      case Distribution::Uniform: d[i] = p.range * (2.0 * u - 1.0); break;
+      case Distribution::Normal: d[i] = std::clamp(z * p.range / 3.0, -p.range, p.range); break;
+      case Distribution::LogNormal: d[i] = std::exp(z * std::log1p(p.range) / 3.0) - 1.0; break;
+    }
+  }
+  couple(spec, d);
+  return d;
+}
+
+std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec) {
+  std::vector<Deltas> out;
+  if (spec.set == ScenarioSet::Samples) {
+    for (long i = 0; i < spec.samples; ++i) out.push_back(sample_deltas(spec, i));
+    return out;
+  }
+  const std::vector<std::size_t> v = spec.varied();
+  out.push_back(Deltas{});  // the centre
+  for (unsigned long mask = 0; mask < (1ul << v.size()); ++mask) {
+    Deltas d{};
+    for (std::size_t j = 0; j < v.size(); ++j) {
+      const ParamUncertainty& p = spec.params[v[j]];
+      const bool high = (mask >> j) & 1ul;
+      d[v[j]] = p.distribution == Distribution::LogNormal ? (high ? p.range : 1.0 / (1.0 + p.range) - 1.0)
+                                                          : (high ? p.range : -p.range);
+    }
+    couple(spec, d);
+    out.push_back(d);
+  }
+  return out;
+}
+
+PlantParams<double> perturbed(const PlantParams<double>& nominal, const Deltas& deltas) {
+  PlantParams<double> p = nominal;
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].name == "N") continue;
+    p.*kParamInfo[i].member = nominal.*kParamInfo[i].member * (1.0 + deltas[i]);
+  }
+  return p;
+}
+
+double aggregate(const std::vector<double>& costs, Aggregate how, double alpha) {
+  if (costs.empty()) return 0.0;
+  switch (how) {
+    case Aggregate::Mean: return std::accumulate(costs.begin(), costs.end(), 0.0) / static_cast<double>(costs.size());
+    case Aggregate::Worst: return *std::max_element(costs.begin(), costs.end());
+    case Aggregate::Cvar: {
+      std::vector<double> sorted = costs;
+      std::sort(sorted.begin(), sorted.end(), std::greater<>());
+      const auto k = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(alpha * static_cast<double>(sorted.size()))));
+      return std::accumulate(sorted.begin(), sorted.begin() + static_cast<long>(k), 0.0) / static_cast<double>(k);
+    }
+  }
+  return 0.0;
+}
+
+std::string to_string(Distribution d) {
+  switch (d) {
+    case Distribution::Uniform: return "uniform";
+    case Distribution::Normal: return "normal";
+    case Distribution::LogNormal: return "lognormal";
+  }
+  return "?";
+}
+std::string to_string(ScenarioSet s) { return s == ScenarioSet::Corners ? "corners" : "samples"; }
+std::string to_string(Aggregate a) {
+  switch (a) {
+    case Aggregate::Mean: return "mean";
+    case Aggregate::Worst: return "worst";
+    case Aggregate::Cvar: return "cvar";
+  }
+  return "?";
+}
+
+}  // namespace fjtune
