@@ -1,1 +1,6 @@
-# Gain tuning by optimisation (NLopt): issue 3. Nothing is built here yet.
+# Gain tuning by optimisation (NLopt).
+find_package(NLopt REQUIRED)
+add_library(fjtune_tuning src/tuner.cpp)
+add_library(fjtune::tuning ALIAS fjtune_tuning)
+target_include_directories(fjtune_tuning PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fjtune_tuning PUBLIC fjtune_core PRIVATE NLopt::nlopt fmt::fmt)

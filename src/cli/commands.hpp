@@ -1,6 +1,7 @@
 #pragma once
 // One function per subcommand; main() only dispatches. Each returns the process exit code:
 // 0 success, 1 a run that diverged or failed, 2 bad usage (thrown as InputError).
+#include <atomic>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,9 +16,19 @@ struct ScenarioArgs {
 
 struct SimulateArgs {
   ScenarioArgs scenario;
+  std::optional<std::string> gains;       // --gains gains.json (from fjtune tune)
   std::optional<std::string> controller;  // pi | smc, overrides controller.type
   std::optional<std::string> out;         // default results/simulate/<controller>
   long log_every = 1;
+  bool force = false;
+};
+
+struct TuneArgs {
+  ScenarioArgs scenario;
+  std::optional<std::string> controller;  // pi | smc, overrides controller.type
+  std::optional<std::string> out;         // default results/tune/<controller>[_robust]
+  std::optional<unsigned long long> seed; // overrides tuning.seed
+  bool robust = false;
   bool force = false;
 };
 
@@ -33,8 +44,18 @@ struct ConfigArgs {
 };
 
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line);
+int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line);
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line);
 int run_config(const ConfigArgs& args);
+
+// --set arguments for a --controller flag and a --gains file, to go before the user's own.
+std::vector<std::string> controller_sets(const std::optional<std::string>& controller,
+                                         const std::optional<std::string>& gains_file,
+                                         const std::vector<std::string>& user_sets);
+
+// SIGINT and SIGTERM set this flag (installed by install_stop_handlers) for long commands.
+void install_stop_handlers();
+const std::atomic<bool>& stop_requested();
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

@@ -33,11 +33,24 @@ int main(int argc, char** argv) {
   add_scenario_options(simulate, sim.scenario);
   simulate->add_option("--controller", sim.controller, "Position controller (overrides controller.type; default pi)")
       ->check(CLI::IsMember({"pi", "smc"}));
+  simulate->add_option("--gains", sim.gains, "gains.json from fjtune tune: its controller and gains (before --set)")
+      ->check(CLI::ExistingFile);
   simulate->add_option("--out", sim.out, "Output folder (default results/simulate/<controller>)");
   simulate->add_option("--log-every", sim.log_every, "Keep every K-th sample in trajectory.csv (default 1)")
       ->check(CLI::PositiveNumber);
   simulate->add_flag("--force", sim.force, "Replace the files of an existing non-empty output folder");
   simulate->callback([&] { run = [&] { return run_simulate(sim, command_line); }; });
+
+  TuneArgs tune;
+  CLI::App* tn = app.add_subcommand("tune", "Tune the gains by optimisation (NLopt); writes gains.json, history.csv, figures");
+  add_scenario_options(tn, tune.scenario);
+  tn->add_option("--controller", tune.controller, "Controller to tune (overrides controller.type; default pi)")
+      ->check(CLI::IsMember({"pi", "smc"}));
+  tn->add_option("--out", tune.out, "Output folder (default results/tune/<controller>, or <controller>_robust)");
+  tn->add_flag("--robust", tune.robust, "Minimise the mean, worst case or CVaR over the [uncertainty] plants");
+  tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)");
+  tn->add_flag("--force", tune.force, "Replace the files of an existing non-empty output folder");
+  tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
   StudyArgs study;
   CLI::App* st = app.add_subcommand("study", "The paper's study: PI and SMC at the defaults, figures 5-9 side by side, metrics table");

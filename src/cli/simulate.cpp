@@ -1,9 +1,12 @@
 // fjtune simulate: one closed-loop run into an output folder.
 #include <fmt/format.h>
 
+#include <csignal>
+
 #include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
+#include "fjtune/report/gains_file.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
@@ -19,10 +22,35 @@ std::vector<std::string> config_header(const std::vector<std::string>& command_l
           "Replay: fjtune simulate --config config.toml (this file holds every key)"};
 }
 
+namespace {
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int) { g_stop.store(true); }
+}  // namespace
+
+void install_stop_handlers() {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+}
+const std::atomic<bool>& stop_requested() { return g_stop; }
+
+std::vector<std::string> controller_sets(const std::optional<std::string>& controller,
+                                         const std::optional<std::string>& gains_file,
+                                         const std::vector<std::string>& user_sets) {
+  std::vector<std::string> sets;
+  if (gains_file) {
+    const report::GainsFile g = report::read_gains_file(*gains_file);
+    if (controller && *controller != to_string(g.controller))
+      throw InputError(fmt::format("--controller {} contradicts {}, which holds {} gains", *controller,
+                                   *gains_file, to_string(g.controller)));
+    sets = report::gains_as_sets(g);
+  }
+  if (controller) sets.push_back("controller.type=" + *controller);
+  sets.insert(sets.end(), user_sets.begin(), user_sets.end());
+  return sets;
+}
+
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line) {
-  std::vector<std::string> sets = args.scenario.sets;
-  if (args.controller) sets.push_back("controller.type=" + *args.controller);
-  const Scenario sc = load_scenario(args.scenario.config, sets);
+  const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
   const std::string name = to_string(sc.controller);
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
 

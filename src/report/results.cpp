@@ -117,15 +117,21 @@ std::string replace_all(std::string s, const std::string& from, const std::strin
   return s;
 }
 
+}  // namespace
+
+std::string gnuplot_terminal(int width, int height) {
+  return fmt::format("set terminal svg size {},{} dynamic enhanced font 'Sans,11' background rgb 'white'\n"
+                     "set datafile separator ','\nset grid\nset key below\n", width, height);
+}
+
+namespace {
+
 std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
   std::string out;
   auto it = std::back_inserter(out);
   const int width = panels.size() > 1 ? 1200 : 760;
-  fmt::format_to(it,
-                 "# Regenerate the figures with: gnuplot plots.gp (in this folder)\n"
-                 "set terminal svg size {},420 dynamic enhanced font 'Sans,11' background rgb 'white'\n"
-                 "set datafile separator ','\nset grid\nset key below\nset xlabel 't [s]'\n",
-                 width);
+  out += "# Regenerate the figures with: gnuplot plots.gp (in this folder)\n" + gnuplot_terminal(width, 420) +
+         "set xlabel 't [s]'\n";
   for (const Figure& fig : figures()) {
     fmt::format_to(it, "\nset output '{}.svg'\nset multiplot layout 1,{} title '{}'\nset ylabel '{}'\n",
                    fig.name, panels.size(), fig.title, fig.ylabel);
@@ -158,6 +164,8 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
   return out;
 }
 
+}  // namespace
+
 bool gnuplot_available() {
   const char* path = std::getenv("PATH");
   if (!path) return false;
@@ -171,14 +179,14 @@ bool gnuplot_available() {
   }
 }
 
-// Runs `gnuplot plots.gp` in `folder`, its output to gnuplot.log there; true on exit 0.
-bool run_gnuplot(const fs::path& folder) {
+// Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there; true on exit 0.
+bool run_gnuplot_in(const fs::path& folder, const std::string& script) {
   const pid_t pid = ::fork();
   if (pid < 0) return false;
   if (pid == 0) {
     if (::chdir(folder.c_str()) != 0) ::_exit(127);
     if (!std::freopen("gnuplot.log", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) ::_exit(127);
-    ::execlp("gnuplot", "gnuplot", "plots.gp", static_cast<char*>(nullptr));
+    ::execlp("gnuplot", "gnuplot", script.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   int status = 0;
@@ -186,20 +194,23 @@ bool run_gnuplot(const fs::path& folder) {
   return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
-}  // namespace
-
-std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
-  write_file_atomically(folder / "plots.gp", gnuplot_script(panels, N));
+bool run_gnuplot(const fs::path& folder, const std::string& script_name, const std::string& script) {
+  write_file_atomically(folder / script_name, script);
   if (!gnuplot_available()) {
-    fmt::print(stderr, "warning: gnuplot not found; figures skipped (plots.gp is written, run it later)\n");
-    return {};
+    fmt::print(stderr, "warning: gnuplot not found; figures skipped ({} is written, run it later)\n", script_name);
+    return false;
   }
-  if (!run_gnuplot(folder)) {
-    fmt::print(stderr, "warning: gnuplot failed; figures skipped (see {})\n", (folder / "gnuplot.log").string());
-    return {};
+  if (!run_gnuplot_in(folder, script_name)) {
+    fmt::print(stderr, "warning: gnuplot failed on {}; figures skipped (see gnuplot.log)\n", script_name);
+    return false;
   }
   std::error_code ec;
   if (fs::file_size(folder / "gnuplot.log", ec) == 0) fs::remove(folder / "gnuplot.log", ec);
+  return true;
+}
+
+std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
+  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N))) return {};
   std::vector<std::string> names;
   for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
   return names;

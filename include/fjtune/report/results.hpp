@@ -44,6 +44,14 @@ struct Panel {
 // 5-9, with the motor error magnified as a sixth), panels
 // side by side (N: the gear ratio). Writes plots.gp and runs gnuplot in `folder`; returns the SVG names
 // written, or an empty list with a warning on stderr when gnuplot is absent or fails.
+// Writes `script` as `script_name` in `folder` and runs gnuplot there; false, with a warning on
+// stderr, when gnuplot is absent or fails.
+bool run_gnuplot(const std::filesystem::path& folder, const std::string& script_name,
+                 const std::string& script);
+
+// The terminal line every fjtune figure script starts with.
+std::string gnuplot_terminal(int width, int height);
+
 std::vector<std::string> plot_figures(const std::filesystem::path& folder,
                                       const std::vector<Panel>& panels, double N);
 

@@ -1,0 +1,53 @@
+// Reading gains.json: see include/fjtune/report/gains_file.hpp.
+#include "fjtune/report/gains_file.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "fjtune/error.hpp"
+
+namespace fjtune::report {
+
+GainsFile read_gains_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(fmt::format("{}: cannot read the gains file", path));
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InputError(fmt::format("{}: not valid JSON (byte {}): {}", path, e.byte, e.what()));
+  }
+  if (!j.is_object()) throw InputError(fmt::format("{}: expected a JSON object with \"controller\" and \"gains\"", path));
+  const auto c = j.find("controller");
+  if (c == j.end() || !c->is_string() || (*c != "pi" && *c != "smc"))
+    throw InputError(fmt::format("{}: \"controller\" must be \"pi\" or \"smc\"", path));
+  GainsFile out;
+  out.controller = *c == "smc" ? ControllerKind::Smc : ControllerKind::Pi;
+  const auto g = j.find("gains");
+  if (g == j.end() || !g->is_object()) throw InputError(fmt::format("{}: \"gains\" must be an object {{name: value}}", path));
+  for (const auto& [name, value] : g->items()) {
+    bool known = false;
+    for (const GainInfo& info : gains_of(out.controller)) known = known || info.name == name;
+    if (!known) throw InputError(fmt::format("{}: gains.{} is not a gain of the {} controller", path, name, *c));
+    if (!value.is_number() || !std::isfinite(value.get<double>()) || value.get<double>() < 0)
+      throw InputError(fmt::format("{}: gains.{} must be a finite number >= 0", path, name));
+  }
+  for (const GainInfo& info : gains_of(out.controller)) {
+    const auto v = g->find(std::string(info.name));
+    if (v == g->end()) throw InputError(fmt::format("{}: gains.{} is missing", path, info.name));
+    out.gains.emplace_back(std::string(info.name), v->get<double>());
+  }
+  return out;
+}
+
+std::vector<std::string> gains_as_sets(const GainsFile& g) {
+  const std::string c = to_string(g.controller);
+  std::vector<std::string> sets{"controller.type=\"" + c + "\""};
+  for (const auto& [name, value] : g.gains) sets.push_back(fmt::format("controller.{}.{}={:.17g}", c, name, value));
+  return sets;
+}
+
+}  // namespace fjtune::report

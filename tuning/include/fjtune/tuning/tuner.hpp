@@ -1,0 +1,117 @@
+#pragma once
+// Gain tuning by optimisation (NLopt) against the time-domain metrics of MODEL.md section 6.
+//
+//   cost(gains)  = Σ_i w_i metric_i                         ([tuning.cost], default MODEL.md's
+//                                                              itae_theta + 1e-6 tv_voltage)
+//   violation    = Σ_j max(0, metric_j / b_j - 1)            ([tuning.constraints], metric <= b)
+//   merit        = cost + penalty_weight × violation         (what ranks every evaluated point)
+//   diverged or non-finite run: cost = 1e6 × (2 - t_stop / t_end), never NaN
+//
+// Robust tuning replaces the single plant by a set of perturbed plants (true = nominal × (1 +
+// delta), [uncertainty]) and the cost by their mean, worst case or CVaR; a constraint must hold on
+// every plant (the worst violation counts).
+//
+// The search runs in the unit cube: each free gain is lo (hi/lo)^u (log scale, lo > 0) or
+// lo + (hi - lo) u (linear, lo = 0). Each of `starts` chains runs a global stage and a local
+// polish from its best point, seeded from (seed, start); the chains run in parallel, and the
+// result (the best merit, ties to the lower start) does not depend on the thread count.
+// Algorithms that take inequality constraints (LN_COBYLA, GN_ISRES) get them as such; the others
+// see the merit.
+#include <array>
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "fjtune/config.hpp"
+#include "fjtune/simulator.hpp"
+
+namespace fjtune::tuning {
+
+inline constexpr double kDivergedCost = 1e6;
+
+// The evaluation of one gain set.
+struct Assessment {
+  double cost = 0.0;        // weighted sum (aggregated over the plants when robust)
+  double violation = 0.0;   // relative constraint violation, 0 when feasible
+  double merit = 0.0;       // cost + penalty_weight × violation
+  bool feasible = true;
+  RunStatus status = RunStatus::Ok;  // worst status over the plants
+  std::array<double, kMetricInfo.size()> terms{};  // w_i metric_i on the config's plant
+  Metrics metrics;          // on the config's plant (the nominal run)
+  long worst_scenario = -1; // robust: index of the plant with the largest cost
+  // metric_j / b_j - 1 for each constrained metric (constrained_metrics()), worst over the
+  // plants; 1e3 for a run that diverged. <= 0 where the constraint holds.
+  std::vector<double> constraint_values;
+};
+
+class Problem {
+ public:
+  // The problem of tuning `controller` in `config`; robust uses config.uncertainty's set.
+  Problem(const Config& config, ControllerKind controller, bool robust);
+
+  ControllerKind controller() const { return controller_; }
+  bool robust() const { return robust_; }
+  const std::vector<GainInfo>& gains() const { return gains_; }   // all of the controller's
+  const std::vector<std::size_t>& free() const { return free_; }  // indices into gains()
+  std::size_t dimension() const { return free_.size(); }
+  const std::vector<Deltas>& scenarios() const { return scenarios_; }
+  const TuningSpec& spec() const { return spec_; }
+
+  std::vector<double> initial_gains() const;                         // the config's, all gains
+  std::vector<double> gains_from_unit(const std::vector<double>& u) const;  // all gains
+  std::vector<double> unit_from_gains(const std::vector<double>& g) const;  // free gains, clipped
+  Scenario scenario_with(const std::vector<double>& gains) const;    // the config's plant
+
+  // Thread-safe: the problem holds no mutable state.
+  Assessment assess(const std::vector<double>& gains) const;
+  const std::vector<std::size_t>& constrained_metrics() const { return constrained_; }  // into kMetricInfo
+
+ private:
+  double scenario_cost(const SimResult& r) const;
+  std::vector<double> scenario_constraints(const SimResult& r) const;
+
+  Scenario base_;
+  ControllerKind controller_;
+  bool robust_;
+  TuningSpec spec_;
+  UncertaintySpec uncertainty_;
+  std::vector<GainInfo> gains_;
+  std::vector<GainBounds> bounds_;
+  std::vector<std::size_t> free_;
+  std::vector<std::size_t> constrained_;
+  std::vector<Deltas> scenarios_;
+};
+
+struct Evaluation {
+  long start = 0;
+  std::string stage;          // "initial", "global" or "local"
+  std::vector<double> gains;  // all of the controller's gains
+  Assessment assessment;
+};
+
+struct Progress {
+  std::atomic<long> evaluations{0};
+  std::atomic<double> best_merit{1e300};
+};
+
+enum class TuneStatus { Ok, Infeasible, Interrupted, TimeLimit, Failed };
+std::string to_string(TuneStatus s);
+
+struct TuneResult {
+  TuneStatus status = TuneStatus::Ok;
+  std::string message;
+  std::vector<double> gains;      // the best point, all gains
+  Assessment best;
+  long best_start = 0;
+  Assessment initial;             // the config's gains, for comparison
+  std::vector<Evaluation> history;  // start by start, in evaluation order
+  std::string algorithm;          // e.g. "GN_CRS2_LM + LN_BOBYQA"
+  long starts = 0;
+  long evaluations() const { return static_cast<long>(history.size()); }
+};
+
+// Runs the search. `stop` (may be null) ends it early, as soon as every chain notices (within one
+// evaluation), with the best point so far and status Interrupted.
+TuneResult tune(const Problem& problem, const std::atomic<bool>* stop = nullptr, Progress* progress = nullptr);
+
+}  // namespace fjtune::tuning

@@ -1,0 +1,314 @@
+// Gain tuning: see tuning/include/fjtune/tuning/tuner.hpp.
+#include "fjtune/tuning/tuner.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <nlopt.hpp>
+
+#include "fjtune/parallel.hpp"
+#include "fjtune/random.hpp"
+
+namespace fjtune::tuning {
+
+namespace {
+constexpr double kDivergedViolation = 1e3;
+}
+
+Problem::Problem(const Config& config, ControllerKind controller, bool robust)
+    : base_(config.scenario), controller_(controller), robust_(robust), spec_(config.tuning),
+      uncertainty_(config.uncertainty), gains_(gains_of(controller)) {
+  base_.controller = controller;
+  for (std::size_t i = 0; i < gains_.size(); ++i) {
+    for (std::size_t k = 0; k < kGainInfo.size(); ++k)
+      if (kGainInfo[k].name == gains_[i].name) bounds_.push_back(spec_.bounds[k]);
+    if (!bounds_.back().fixed) free_.push_back(i);
+  }
+  for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
+    if (spec_.constraints[j]) constrained_.push_back(j);
+  if (robust_) scenarios_ = scenario_deltas(uncertainty_);
+}
+
+std::vector<double> Problem::initial_gains() const {
+  std::vector<double> g;
+  for (std::size_t i = 0; i < gains_.size(); ++i) {
+    const GainBounds& b = bounds_[i];
+    g.push_back(b.fixed ? b.lo : std::clamp(gain(base_, gains_[i]), b.lo, b.hi));
+  }
+  return g;
+}
+
+std::vector<double> Problem::gains_from_unit(const std::vector<double>& u) const {
+  std::vector<double> g = initial_gains();
+  for (std::size_t k = 0; k < free_.size(); ++k) {
+    const GainBounds& b = bounds_[free_[k]];
+    const double x = std::clamp(u[k], 0.0, 1.0);
+    g[free_[k]] = b.lo > 0 ? b.lo * std::pow(b.hi / b.lo, x) : b.lo + (b.hi - b.lo) * x;
+  }
+  return g;
+}
+
+std::vector<double> Problem::unit_from_gains(const std::vector<double>& g) const {
+  std::vector<double> u;
+  for (std::size_t i : free_) {
+    const GainBounds& b = bounds_[i];
+    const double v = std::clamp(g[i], b.lo, b.hi);
+    u.push_back(b.lo > 0 ? std::log(v / b.lo) / std::log(b.hi / b.lo) : (v - b.lo) / (b.hi - b.lo));
+  }
+  return u;
+}
+
+Scenario Problem::scenario_with(const std::vector<double>& g) const {
+  Scenario s = base_;
+  for (std::size_t i = 0; i < gains_.size(); ++i) gain(s, gains_[i]) = g[i];
+  return s;
+}
+
+double Problem::scenario_cost(const SimResult& r) const {
+  const double t_end = base_.simulation.t_end;
+  const double diverged = kDivergedCost * (2.0 - std::clamp(r.t_stop / t_end, 0.0, 1.0));
+  if (r.status != RunStatus::Ok) return diverged;
+  double cost = 0.0;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (spec_.weights[i] > 0) cost += spec_.weights[i] * (r.metrics.*kMetricInfo[i].member);
+  return std::isfinite(cost) ? std::min(cost, kDivergedCost) : diverged;
+}
+
+std::vector<double> Problem::scenario_constraints(const SimResult& r) const {
+  std::vector<double> c;
+  for (std::size_t j : constrained_) {
+    const double bound = *spec_.constraints[j];
+    const double m = r.metrics.*kMetricInfo[j].member;
+    double v = bound > 0 ? m / bound - 1.0 : m - bound;
+    if (r.status != RunStatus::Ok || !std::isfinite(v)) v = kDivergedViolation;
+    c.push_back(v);
+  }
+  return c;
+}
+
+Assessment Problem::assess(const std::vector<double>& g) const {
+  const Scenario s = scenario_with(g);
+  const SimResult nominal = simulate(s);
+  Assessment a;
+  a.metrics = nominal.metrics;
+  a.status = nominal.status;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    const double term = spec_.weights[i] * (nominal.metrics.*kMetricInfo[i].member);
+    a.terms[i] = std::isfinite(term) ? term : kDivergedCost;
+  }
+  if (!robust_) {
+    a.cost = scenario_cost(nominal);
+    a.constraint_values = scenario_constraints(nominal);
+  } else {
+    std::vector<double> costs;
+    a.constraint_values.assign(constrained_.size(), -1e300);
+    for (const Deltas& d : scenarios_) {
+      Scenario si = s;
+      si.plant = perturbed(s.nominal, d);
+      const SimResult r = simulate(si);
+      if (r.status != RunStatus::Ok) a.status = r.status;
+      costs.push_back(scenario_cost(r));
+      const std::vector<double> c = scenario_constraints(r);
+      for (std::size_t j = 0; j < c.size(); ++j) a.constraint_values[j] = std::max(a.constraint_values[j], c[j]);
+    }
+    a.cost = aggregate(costs, uncertainty_.aggregate, uncertainty_.cvar_alpha);
+    a.worst_scenario = std::max_element(costs.begin(), costs.end()) - costs.begin();
+  }
+  for (double v : a.constraint_values) a.violation += std::max(0.0, v);
+  a.feasible = a.violation == 0.0 && a.status == RunStatus::Ok;
+  a.merit = a.cost + spec_.penalty_weight * a.violation;
+  return a;
+}
+
+std::string to_string(TuneStatus s) {
+  switch (s) {
+    case TuneStatus::Ok: return "ok";
+    case TuneStatus::Infeasible: return "infeasible";
+    case TuneStatus::Interrupted: return "interrupted";
+    case TuneStatus::TimeLimit: return "time_limit";
+    case TuneStatus::Failed: return "failed";
+  }
+  return "?";
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+bool takes_constraints(const std::string& algorithm) {
+  return algorithm == "LN_COBYLA" || algorithm == "GN_ISRES";
+}
+
+nlopt::algorithm algorithm_of(const std::string& name) {
+  if (name == "GN_CRS2_LM") return nlopt::GN_CRS2_LM;
+  if (name == "GN_DIRECT_L") return nlopt::GN_DIRECT_L;
+  if (name == "GN_ISRES") return nlopt::GN_ISRES;
+  if (name == "GN_MLSL_LDS") return nlopt::GN_MLSL_LDS;
+  if (name == "LN_BOBYQA") return nlopt::LN_BOBYQA;
+  if (name == "LN_SBPLX") return nlopt::LN_SBPLX;
+  if (name == "LN_NELDERMEAD") return nlopt::LN_NELDERMEAD;
+  return nlopt::LN_COBYLA;
+}
+
+// One chain: its own history, best point and the cached assessment of the last point.
+struct Chain {
+  Chain(const Problem& p, long k, Clock::time_point d, const std::atomic<bool>* s, Progress* pr)
+      : problem(p), start(k), deadline(d), stop(s), progress(pr) {}
+  const Problem& problem;
+  long start;
+  Clock::time_point deadline;
+  const std::atomic<bool>* stop;
+  Progress* progress;
+  std::vector<Evaluation> history;
+  std::string stage;
+  bool native_constraints = false;
+  std::vector<double> cached_u;
+  Assessment cached;
+  std::vector<double> best_u;
+  double best_merit = 1e300;
+  bool stopped = false;      // by the stop flag
+  bool timed_out = false;    // by the time limit
+  std::string error;
+
+  const Assessment& at(const std::vector<double>& u, bool record) {
+    if (u == cached_u && !record) return cached;
+    if (stop && stop->load()) {
+      stopped = true;
+      throw nlopt::forced_stop();
+    }
+    if (Clock::now() > deadline) {
+      timed_out = true;
+      throw nlopt::forced_stop();
+    }
+    cached_u = u;
+    const std::vector<double> gains = problem.gains_from_unit(u);
+    cached = problem.assess(gains);
+    history.push_back({start, stage, gains, cached});
+    if (cached.merit < best_merit) best_merit = cached.merit, best_u = u;
+    if (progress) {
+      progress->evaluations.fetch_add(1);
+      double seen = progress->best_merit.load();
+      while (cached.merit < seen && !progress->best_merit.compare_exchange_weak(seen, cached.merit)) {
+      }
+    }
+    return cached;
+  }
+
+  static double objective(unsigned n, const double* x, double*, void* data) {
+    auto* self = static_cast<Chain*>(data);
+    const Assessment& a = self->at(std::vector<double>(x, x + n), true);
+    return self->native_constraints ? (a.status == RunStatus::Ok ? a.cost : a.merit) : a.merit;
+  }
+
+  struct ConstraintRef {
+    Chain* chain;
+    std::size_t j;
+  };
+  static double constraint(unsigned n, const double* x, double*, void* data) {
+    auto* ref = static_cast<ConstraintRef*>(data);
+    return ref->chain->at(std::vector<double>(x, x + n), false).constraint_values[ref->j];
+  }
+
+  void run_stage(const std::string& name, long evaluations, std::vector<double> x0, double step) {
+    const auto n = static_cast<unsigned>(problem.dimension());
+    if (n == 0 || evaluations < 1 || name == "none") return;
+    stage = name.rfind("GN_", 0) == 0 ? "global" : "local";
+    nlopt::opt opt(algorithm_of(name), n);
+    opt.set_lower_bounds(std::vector<double>(n, 0.0));
+    opt.set_upper_bounds(std::vector<double>(n, 1.0));
+    opt.set_min_objective(&Chain::objective, this);
+    opt.set_maxeval(static_cast<int>(evaluations));
+    const double remaining = std::chrono::duration<double>(deadline - Clock::now()).count();
+    opt.set_maxtime(std::max(1e-3, remaining));
+    nlopt::opt local(nlopt::LN_BOBYQA, n);  // MLSL's own local searches
+    if (name == "GN_MLSL_LDS") {
+      local.set_xtol_rel(1e-3);
+      local.set_maxeval(static_cast<int>(std::max(20L, evaluations / 10)));
+      opt.set_local_optimizer(local);
+    }
+    if (stage == "local") {
+      opt.set_xtol_rel(problem.spec().xtol_rel);
+      opt.set_ftol_rel(problem.spec().ftol_rel);
+      opt.set_initial_step(step);
+    }
+    native_constraints = takes_constraints(name) && !problem.constrained_metrics().empty();
+    std::vector<ConstraintRef> refs;
+    if (native_constraints) {
+      refs.reserve(problem.constrained_metrics().size());
+      for (std::size_t j = 0; j < problem.constrained_metrics().size(); ++j) {
+        refs.push_back({this, j});
+        opt.add_inequality_constraint(&Chain::constraint, &refs.back(), 0.0);
+      }
+    }
+    double f = 0;
+    try {
+      opt.optimize(x0, f);
+    } catch (const nlopt::forced_stop&) {
+    } catch (const nlopt::roundoff_limited&) {
+    } catch (const std::exception& e) {
+      error = fmt::format("{} (start {}): {}", name, start, e.what());
+    }
+    native_constraints = false;
+  }
+};
+
+}  // namespace
+
+TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress* progress) {
+  const TuningSpec& spec = problem.spec();
+  TuneResult result;
+  const bool deterministic_global = spec.global_algorithm == "GN_DIRECT_L";
+  result.starts = deterministic_global ? 1 : spec.starts;
+  result.algorithm = spec.global_algorithm == "none" ? spec.local_algorithm
+                     : spec.local_algorithm == "none" ? spec.global_algorithm
+                                                      : spec.global_algorithm + " + " + spec.local_algorithm;
+  const std::vector<double> initial = problem.initial_gains();
+  result.initial = problem.assess(initial);
+  const Clock::time_point deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(spec.time_limit));
+
+  std::vector<Chain> chains;
+  chains.reserve(static_cast<std::size_t>(result.starts));
+  for (long k = 0; k < result.starts; ++k) chains.emplace_back(problem, k, deadline, stop, progress);
+  parallel_for(result.starts, spec.threads, [&](long k) {
+    Chain& chain = chains[static_cast<std::size_t>(k)];
+    nlopt::srand(spec.seed * 1000003ULL + static_cast<unsigned long>(k));
+    std::vector<double> x0 = problem.unit_from_gains(initial);
+    if (k > 0) {  // other starts begin from seeded random points
+      Rng rng(spec.seed, 1000 + static_cast<std::uint64_t>(k));
+      for (double& u : x0) u = rng.uniform();
+    }
+    chain.best_u = x0;
+    chain.run_stage(spec.global_algorithm, spec.global_evaluations, x0, 0.0);
+    if (!chain.stopped && !chain.timed_out)
+      chain.run_stage(spec.local_algorithm, spec.local_evaluations, chain.best_u,
+                      spec.global_algorithm == "none" ? 0.1 : 0.02);
+  });
+
+  result.history.push_back({0, "initial", initial, result.initial});
+  result.gains = initial;
+  result.best = result.initial;
+  bool stopped = false, timed_out = false;
+  for (Chain& chain : chains) {
+    stopped = stopped || chain.stopped;
+    timed_out = timed_out || chain.timed_out;
+    if (!chain.error.empty()) result.message += (result.message.empty() ? "" : "; ") + chain.error;
+    for (Evaluation& e : chain.history) {
+      if (e.assessment.merit < result.best.merit) {
+        result.best = e.assessment;
+        result.gains = e.gains;
+        result.best_start = e.start;
+      }
+      result.history.push_back(std::move(e));
+    }
+  }
+  if (stopped) result.status = TuneStatus::Interrupted;
+  else if (timed_out) result.status = TuneStatus::TimeLimit;
+  else if (result.history.size() == 1 && !result.message.empty()) result.status = TuneStatus::Failed;
+  else if (!result.best.feasible) result.status = TuneStatus::Infeasible;
+  return result;
+}
+
+}  // namespace fjtune::tuning
