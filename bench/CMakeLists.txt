@@ -1,2 +1,2 @@
-add_executable(fjtune_bench bench_simulate.cpp)
-target_link_libraries(fjtune_bench PRIVATE fjtune_core benchmark::benchmark)
+add_executable(fjtune_bench bench_simulate.cpp bench_tune.cpp)
+target_link_libraries(fjtune_bench PRIVATE fjtune_core fjtune_tuning benchmark::benchmark_main)

@@ -117,4 +117,3 @@ BENCHMARK(BM_HandWrittenLoop)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Simulate, pi_rk4, ControllerKind::Pi, IntegratorKind::Rk4)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Simulate, smc_rk4, ControllerKind::Smc, IntegratorKind::Rk4)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Simulate, pi_cvode, ControllerKind::Pi, IntegratorKind::Cvode)->Unit(benchmark::kMillisecond);
-BENCHMARK_MAIN();

@@ -140,3 +140,47 @@ TEST_F(Cli, StudyWritesBothControllersSideBySide) {
   EXPECT_EQ(fjtune("study --out other", dir).code, 2);
   EXPECT_EQ(read(dir / "other/keep.txt"), "mine");
 }
+
+TEST_F(Cli, TuneWritesGainsThatSimulateReplays) {
+  const CommandResult r = fjtune("tune --controller smc --out t --set tuning.starts=2 --set tuning.global_evaluations=80 "
+                                 "--set tuning.local_evaluations=40", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"gains.json", "history.csv", "convergence.csv", "config.toml", "run.json",
+                        "convergence.svg", "response.svg", "tune.gp"})
+    EXPECT_TRUE(fs::exists(dir / "t" / f)) << f;
+  const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
+  EXPECT_EQ(g["controller"], "smc");
+  EXPECT_EQ(g["status"], "ok");
+  EXPECT_EQ(g["algorithm"], "GN_CRS2_LM + LN_BOBYQA");
+  EXPECT_LT(g["cost"].get<double>(), g["initial"]["assessment"]["cost"].get<double>());
+  EXPECT_NEAR(g["cost"].get<double>(), g["terms"]["itae_theta"].get<double>() + g["terms"]["tv_voltage"].get<double>(), 1e-15);
+  const std::string history = read(dir / "t/history.csv");
+  EXPECT_EQ(std::count(history.begin(), history.end(), '\n'), g["evaluations"].get<long>() + 1);
+  EXPECT_EQ(history.substr(0, history.find('\n')), "index,start,stage,K1,Ks,phi,cost,merit,feasible,run_status");
+
+  const CommandResult s = fjtune("simulate --gains t/gains.json --out s", dir);
+  ASSERT_EQ(s.code, 0) << s.output;
+  const auto m = nlohmann::json::parse(read(dir / "s/metrics.json"));
+  EXPECT_EQ(m["controller"], "smc");
+  EXPECT_EQ(m["metrics"], g["metrics"]);  // the same run, bit for bit
+
+  EXPECT_EQ(fjtune("simulate --gains t/gains.json --controller pi --out x", dir).code, 2);
+  std::ofstream(dir / "bad.json") << R"({"controller": "pi", "gains": {"kp_theta": 1, "Ks": 2}})";
+  const CommandResult bad = fjtune("simulate --gains bad.json --out x", dir);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("bad.json: gains.Ks is not a gain of the pi controller"), std::string::npos) << bad.output;
+  std::ofstream(dir / "broken.json") << R"({"controller": "pi", "gains": )";
+  EXPECT_NE(fjtune("simulate --gains broken.json --out x", dir).output.find("broken.json: not valid JSON"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "x"));
+}
+
+TEST_F(Cli, CtrlCStopsTuningAndKeepsTheBestPointSoFar) {
+  // A budget far beyond a second; SIGINT after one second.
+  const CommandResult r = fjtune("tune --out t --set tuning.global_evaluations=1000000 --set tuning.time_limit=600 & "
+                                 "pid=$!; sleep 1; kill -INT $pid; wait $pid; echo \"exit=$?\"", dir);
+  EXPECT_NE(r.output.find("exit=130"), std::string::npos) << r.output;
+  const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
+  EXPECT_EQ(g["status"], "interrupted");
+  EXPECT_GT(g["evaluations"].get<long>(), 10);
+  EXPECT_LE(g["cost"].get<double>(), g["initial"]["assessment"]["cost"].get<double>());
+}

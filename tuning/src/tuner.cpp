@@ -17,9 +17,9 @@ namespace {
 constexpr double kDivergedViolation = 1e3;
 }
 
-Problem::Problem(const Config& config, ControllerKind controller, bool robust)
+Problem::Problem(const Config& config, ControllerKind controller, bool robust, Evaluator evaluator)
     : base_(config.scenario), controller_(controller), robust_(robust), spec_(config.tuning),
-      uncertainty_(config.uncertainty), gains_(gains_of(controller)) {
+      uncertainty_(config.uncertainty), gains_(gains_of(controller)), evaluator_(std::move(evaluator)) {
   base_.controller = controller;
   for (std::size_t i = 0; i < gains_.size(); ++i) {
     for (std::size_t k = 0; k < kGainInfo.size(); ++k)
@@ -89,6 +89,7 @@ std::vector<double> Problem::scenario_constraints(const SimResult& r) const {
 }
 
 Assessment Problem::assess(const std::vector<double>& g) const {
+  if (evaluator_) return finish(evaluator_(g));
   const Scenario s = scenario_with(g);
   const SimResult nominal = simulate(s);
   Assessment a;
@@ -116,6 +117,11 @@ Assessment Problem::assess(const std::vector<double>& g) const {
     a.cost = aggregate(costs, uncertainty_.aggregate, uncertainty_.cvar_alpha);
     a.worst_scenario = std::max_element(costs.begin(), costs.end()) - costs.begin();
   }
+  return finish(std::move(a));
+}
+
+Assessment Problem::finish(Assessment a) const {
+  a.violation = 0.0;
   for (double v : a.constraint_values) a.violation += std::max(0.0, v);
   a.feasible = a.violation == 0.0 && a.status == RunStatus::Ok;
   a.merit = a.cost + spec_.penalty_weight * a.violation;

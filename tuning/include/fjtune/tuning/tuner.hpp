@@ -19,6 +19,7 @@
 // see the merit.
 #include <array>
 #include <atomic>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -46,8 +47,12 @@ struct Assessment {
 
 class Problem {
  public:
+  // Replaces the simulation-based assessment (for tests against a known optimum: the same
+  // search, scaling and bookkeeping, another cost). Must be thread-safe.
+  using Evaluator = std::function<Assessment(const std::vector<double>& gains)>;
+
   // The problem of tuning `controller` in `config`; robust uses config.uncertainty's set.
-  Problem(const Config& config, ControllerKind controller, bool robust);
+  Problem(const Config& config, ControllerKind controller, bool robust, Evaluator evaluator = nullptr);
 
   ControllerKind controller() const { return controller_; }
   bool robust() const { return robust_; }
@@ -67,6 +72,7 @@ class Problem {
   const std::vector<std::size_t>& constrained_metrics() const { return constrained_; }  // into kMetricInfo
 
  private:
+  Assessment finish(Assessment a) const;  // violation, feasibility and merit from the rest
   double scenario_cost(const SimResult& r) const;
   std::vector<double> scenario_constraints(const SimResult& r) const;
 
@@ -80,6 +86,7 @@ class Problem {
   std::vector<std::size_t> free_;
   std::vector<std::size_t> constrained_;
   std::vector<Deltas> scenarios_;
+  Evaluator evaluator_;
 };
 
 struct Evaluation {

@@ -1,0 +1,42 @@
+// Speed of tuning: the default tuning of each controller (goal: under 10 s on 2 cores), and robust
+// tuning over the 2^4 corners (plus centre) of four parameters (goal: under 60 s).
+#include <benchmark/benchmark.h>
+
+#include "fjtune/config.hpp"
+#include "fjtune/tuning/tuner.hpp"
+
+using namespace fjtune;
+
+namespace {
+
+void BM_TuneDefault(benchmark::State& state, ControllerKind kind) {
+  const Config c;
+  for (auto _ : state) {
+    const tuning::TuneResult r = tuning::tune(tuning::Problem(c, kind, false));
+    state.counters["evaluations"] = static_cast<double>(r.evaluations());
+    state.counters["cost"] = r.best.cost;
+  }
+}
+
+void BM_TuneRobustFourCorners(benchmark::State& state, ControllerKind kind) {
+  Config c;
+  c.uncertainty.set = ScenarioSet::Corners;
+  c.uncertainty.params = {};
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    for (const char* name : {"Jm", "m1", "K", "R"})
+      if (kParamInfo[i].name == name) c.uncertainty.params[i].range = 0.3;
+  for (auto _ : state) {
+    const tuning::Problem p(c, kind, true);
+    const tuning::TuneResult r = tuning::tune(p);
+    state.counters["scenarios"] = static_cast<double>(p.scenarios().size());
+    state.counters["evaluations"] = static_cast<double>(r.evaluations());
+    state.counters["worst_cost"] = r.best.cost;
+  }
+}
+
+}  // namespace
+
+BENCHMARK_CAPTURE(BM_TuneDefault, pi, ControllerKind::Pi)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneDefault, smc, ControllerKind::Smc)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi, ControllerKind::Pi)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc, ControllerKind::Smc)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

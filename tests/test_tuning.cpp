@@ -1,0 +1,160 @@
+// Gain tuning: known optima through the same search, real tuning gains, constraints, divergence,
+// robustness and determinism.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fjtune/config.hpp"
+#include "fjtune/tuning/tuner.hpp"
+
+using namespace fjtune;
+using namespace fjtune::tuning;
+
+namespace {
+
+// A quadratic bowl in log10 of the PI gains, minimum 1 at `optimum`; constraint: none.
+Assessment bowl(const std::vector<double>& g, const std::vector<double>& optimum) {
+  Assessment a;
+  a.cost = 1.0;
+  for (std::size_t i = 0; i < g.size(); ++i) a.cost += std::pow(std::log10(g[i] / optimum[i]), 2);
+  return a;
+}
+
+Config small_budget(long starts = 2, long global = 150, long local = 150) {
+  Config c;
+  c.tuning.starts = starts;
+  c.tuning.global_evaluations = global;
+  c.tuning.local_evaluations = local;
+  return c;
+}
+
+}  // namespace
+
+TEST(Tuning, EveryAlgorithmChainFindsAKnownOptimum) {
+  const std::vector<double> optimum{300.0, 0.02, 1.5};  // inside the default box, off its grid
+  struct Chain { const char* global; const char* local; };
+  for (const Chain& ch : {Chain{"GN_CRS2_LM", "LN_BOBYQA"}, Chain{"GN_DIRECT_L", "LN_SBPLX"},
+                          Chain{"GN_ISRES", "LN_COBYLA"}, Chain{"GN_MLSL_LDS", "LN_NELDERMEAD"},
+                          Chain{"none", "LN_BOBYQA"}, Chain{"GN_CRS2_LM", "none"}}) {
+    Config c = small_budget(2, 600, 400);
+    c.tuning.global_algorithm = ch.global;
+    c.tuning.local_algorithm = ch.local;
+    const Problem p(c, ControllerKind::Pi, false, [&](const std::vector<double>& g) { return bowl(g, optimum); });
+    const TuneResult r = tune(p);
+    ASSERT_EQ(r.status, TuneStatus::Ok) << ch.global << " + " << ch.local << ": " << r.message;
+    const double tolerance = std::string(ch.local) == "none" ? 0.05 : 2e-3;  // global only is coarser
+    for (std::size_t i = 0; i < optimum.size(); ++i)
+      EXPECT_NEAR(std::log10(r.gains[i] / optimum[i]), 0.0, tolerance) << ch.global << " + " << ch.local << ", gain " << i;
+    EXPECT_LT(r.best.cost, 1.0 + 3 * tolerance * tolerance);
+  }
+}
+
+TEST(Tuning, FixedGainsStayFixedAndBoundsHold) {
+  Config c = small_budget();
+  c.tuning.bounds[1] = {0.01, 0.01, true};  // kp_omega fixed
+  c.tuning.bounds[0] = {10.0, 100.0, false};  // kp_theta boxed below the bowl's optimum
+  const Problem p(c, ControllerKind::Pi, false, [](const std::vector<double>& g) { return bowl(g, {300.0, 0.02, 1.5}); });
+  EXPECT_EQ(p.dimension(), 2u);
+  const TuneResult r = tune(p);
+  EXPECT_EQ(r.gains[1], 0.01);
+  EXPECT_NEAR(r.gains[0], 100.0, 1e-3);  // pressed against its upper bound
+  EXPECT_NEAR(r.gains[2], 1.5, 1.5e-2);
+}
+
+TEST(Tuning, TuningLowersTheDefaultCostOfBothControllers) {
+  for (ControllerKind kind : {ControllerKind::Pi, ControllerKind::Smc}) {
+    const Problem p(small_budget(), kind, false);
+    const TuneResult r = tune(p);
+    ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
+    // The default cost is MODEL.md's itae_theta + 1e-6 tv_voltage at the default gains.
+    const Metrics m0 = simulate([&] { Scenario s; s.controller = kind; return s; }()).metrics;
+    EXPECT_DOUBLE_EQ(r.initial.cost, m0.itae_theta + 1e-6 * m0.tv_voltage);
+    EXPECT_LT(r.best.cost, 0.7 * r.initial.cost) << to_string(kind);
+    // The reported best is what the gains give when simulated again.
+    const Assessment again = p.assess(r.gains);
+    EXPECT_EQ(again.cost, r.best.cost);
+  }
+}
+
+TEST(Tuning, ConstraintsAreHonouredByTheReturnedGains) {
+  // The move needs about 6.2 A at the default and tuned gains; ask for 5.5 A, which only a
+  // controller that lags the reference can meet (the default gains break it).
+  for (const char* local : {"LN_COBYLA", "LN_BOBYQA"}) {  // native constraints, and the penalty
+    Config c = small_budget();
+    c.tuning.local_algorithm = local;
+    for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
+      if (kMetricInfo[j].name == "peak_current") c.tuning.constraints[j] = 5.5;
+    const Problem p(c, ControllerKind::Pi, false);
+    const TuneResult r = tune(p);
+    EXPECT_EQ(r.status, TuneStatus::Ok) << local << ": " << r.message;
+    EXPECT_TRUE(r.best.feasible) << local;
+    EXPECT_LE(r.best.metrics.peak_current, 5.5) << local;
+    EXPECT_GT(r.best.metrics.peak_current, 5.3) << local;  // the constraint is active at the optimum
+    EXPECT_FALSE(r.initial.feasible);
+  }
+}
+
+TEST(Tuning, AnUnstableRegionIsSurvivedWithFiniteCosts) {
+  // Open the limits so that high speed gains really diverge, and let the box reach them.
+  Config c = small_budget(2, 120, 60);
+  c.scenario.drive.Vdc = 1e9;
+  c.scenario.drive.Imax = 1e9;
+  c.tuning.bounds[1] = {1e-4, 10.0, false};
+  const Problem p(c, ControllerKind::Pi, false);
+  const TuneResult r = tune(p);
+  long diverged = 0;
+  for (const Evaluation& e : r.history) {
+    EXPECT_TRUE(std::isfinite(e.assessment.cost));
+    EXPECT_TRUE(std::isfinite(e.assessment.merit));
+    if (e.assessment.status == RunStatus::Diverged) {
+      ++diverged;
+      EXPECT_GE(e.assessment.cost, kDivergedCost);
+    }
+  }
+  EXPECT_GT(diverged, 0);  // the search did meet the unstable region
+  EXPECT_EQ(r.best.status, RunStatus::Ok);
+  EXPECT_LT(r.best.cost, r.initial.cost);
+}
+
+TEST(Tuning, RobustGainsAreNoWorseOnTheWorstScenarioOfTheirSet) {
+  Config c = small_budget(2, 150, 100);
+  c.uncertainty.set = ScenarioSet::Corners;
+  c.uncertainty.params = {};
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].name == "Jm") c.uncertainty.params[i].range = 0.5;
+    if (kParamInfo[i].name == "m1") c.uncertainty.params[i].range = 0.5;
+  }
+  c.uncertainty.aggregate = Aggregate::Worst;
+  const Problem nominal(c, ControllerKind::Smc, false);
+  const Problem robust(c, ControllerKind::Smc, true);
+  EXPECT_EQ(robust.scenarios().size(), 5u);  // 4 corners and the centre
+  const TuneResult rn = tune(nominal);
+  const TuneResult rr = tune(robust);
+  const double worst_of_nominal_gains = robust.assess(rn.gains).cost;
+  EXPECT_LE(rr.best.cost, worst_of_nominal_gains);
+  EXPECT_GE(rr.best.cost, robust.assess(rr.gains).cost - 1e-15);  // it is the worst case
+}
+
+TEST(Tuning, SameSeedSameResultWhateverTheThreadCount) {
+  Config c = small_budget(3, 100, 60);
+  c.tuning.threads = 1;
+  const TuneResult one = tune(Problem(c, ControllerKind::Pi, false));
+  c.tuning.threads = 2;
+  const TuneResult two = tune(Problem(c, ControllerKind::Pi, false));
+  EXPECT_EQ(one.gains, two.gains);
+  EXPECT_EQ(one.best.cost, two.best.cost);
+  ASSERT_EQ(one.history.size(), two.history.size());
+  for (std::size_t i = 0; i < one.history.size(); ++i) EXPECT_EQ(one.history[i].gains, two.history[i].gains);
+  c.tuning.seed = 2;
+  const TuneResult other = tune(Problem(c, ControllerKind::Pi, false));
+  EXPECT_NE(other.history[5].gains, one.history[5].gains);  // the seed matters
+}
+
+TEST(Tuning, AStopRequestEndsTheSearchWithTheBestSoFar) {
+  const std::atomic<bool> stop{true};
+  const Problem p(small_budget(), ControllerKind::Pi, false);
+  const TuneResult r = tune(p, &stop);
+  EXPECT_EQ(r.status, TuneStatus::Interrupted);
+  EXPECT_EQ(r.gains, p.initial_gains());
+  EXPECT_EQ(r.best.cost, r.initial.cost);
+}
