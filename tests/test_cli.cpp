@@ -132,7 +132,9 @@ TEST_F(Cli, StudyWritesBothControllersSideBySide) {
                         "pi/metrics.json", "smc/metrics.json"})
     EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
   const auto j = nlohmann::json::parse(read(dir / "s/study.json"));
-  EXPECT_TRUE(j["claim"]["holds"].get<bool>());
+  EXPECT_TRUE(j["claim"]["holds_at_defaults"].get<bool>());
+  EXPECT_TRUE(fs::exists(dir / "s/tuning/pi/gains.json"));
+  EXPECT_TRUE(fs::exists(dir / "s/tuned/position.svg"));
   // A study folder is regenerated in place without --force; another folder is not.
   EXPECT_EQ(fjtune("study --out s", dir).code, 0);
   fs::create_directories(dir / "other");

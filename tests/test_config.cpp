@@ -125,3 +125,37 @@ TEST(Config, MissingFileIsNamed) {
     EXPECT_STREQ(e.what(), "/nonexistent/x.toml: cannot read the file");
   }
 }
+
+TEST(Config, EveryShippedConfigLoads) {
+  int n = 0;
+  for (const auto& entry : fs::directory_iterator(fs::path(FJTUNE_SOURCE_DIR) / "configs")) {
+    if (entry.path().extension() != ".toml") continue;
+    EXPECT_NO_THROW(load_config(entry.path().string())) << entry.path();
+    ++n;
+  }
+  EXPECT_GE(n, 2);
+  const Config robust = load_config(std::string(FJTUNE_SOURCE_DIR) + "/configs/robust-example.toml");
+  EXPECT_EQ(robust.uncertainty.varied().size(), 3u);
+  EXPECT_EQ(scenario_deltas(robust.uncertainty).size(), 9u);
+}
+
+TEST(Config, TuningAndUncertaintyKeysAreChecked) {
+  EXPECT_EQ(error_of("", {"tuning.local_algorithm=LN_FOO"}),
+            "--set tuning.local_algorithm=LN_FOO: tuning.local_algorithm must be one of LN_BOBYQA, LN_SBPLX, LN_NELDERMEAD, LN_COBYLA, none, got \"LN_FOO\"");
+  EXPECT_EQ(error_of("", {"tuning.bounds.Ks=[1.0, 0.5]"}), "--set tuning.bounds.Ks=[1.0, 0.5]: tuning.bounds.Ks must have lo < hi, got [1, 0.5]");
+  EXPECT_EQ(error_of("", {"tuning.bounds.K1=\"x\""}), "--set tuning.bounds.K1=\"x\": tuning.bounds.K1 must be [lo, hi] or one number (fixed), got a string");
+  EXPECT_EQ(error_of("", {"tuning.cost.itae_theta=0", "tuning.cost.tv_voltage=0"}),
+            "tuning.cost needs at least one weight > 0");
+  EXPECT_EQ(error_of("", {"tuning.cost.speed=1"}), "--set tuning.cost.speed=1: unknown key tuning.cost.speed");
+  EXPECT_EQ(error_of("", {"uncertainty.Jm.range=1.2"}),
+            "--set uncertainty.Jm.range=1.2: uncertainty.Jm.range must be < 1 for a uniform error (the parameter must stay positive), got 1.2");
+  EXPECT_EQ(error_of("", {"uncertainty.Jm.range=1.2", "uncertainty.Jm.distribution=lognormal"}), "");
+  EXPECT_EQ(error_of("", {"tuning.starts=0"}), "--set tuning.starts=0: tuning.starts must be in [1, 256], got 0");
+  const Config c = load_config(std::nullopt, {"tuning.constraints.peak_current=6.5", "tuning.bounds.phi=2.0"});
+  EXPECT_EQ(c.tuning.constraints[8].value(), 6.5);
+  EXPECT_TRUE(c.tuning.bounds[5].fixed);
+  const std::string text = to_toml(c);
+  EXPECT_NE(text.find("peak_current = 6.5"), std::string::npos);
+  EXPECT_NE(text.find("phi = 2.0"), std::string::npos);
+  EXPECT_EQ(to_toml(load_config(write_temp("c.toml", text).string())), text);  // round trip
+}

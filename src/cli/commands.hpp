@@ -6,6 +6,18 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include "fjtune/config.hpp"
+
+namespace fjtune::report {
+class OutputFolder;
+}
+namespace fjtune::tuning {
+class Problem;
+struct TuneResult;
+}  // namespace fjtune::tuning
+
 namespace fjtune::cli {
 
 // What every scenario-reading subcommand accepts.
@@ -44,6 +56,12 @@ struct ConfigArgs {
 };
 
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line);
+// Writes a tuning result into `subdir` of the folder: gains.json, history.csv, convergence.csv,
+// config.toml, the default and tuned trajectories and the figures; true if they were drawn.
+bool write_tune_outputs(const report::OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
+                        const tuning::TuneResult& result, const Config& config, const nlohmann::ordered_json& provenance,
+                        const std::vector<std::string>& config_header);
+
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line);
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line);
 int run_config(const ConfigArgs& args);

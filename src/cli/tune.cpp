@@ -112,6 +112,56 @@ void show_progress(const tuning::Progress& p, const std::atomic<bool>& done, std
 
 }  // namespace
 
+bool write_tune_outputs(const report::OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
+                        const tuning::TuneResult& r, const Config& config, const nlohmann::ordered_json& prov,
+                        const std::vector<std::string>& header) {
+  const std::string prefix = subdir.empty() ? "" : subdir + "/";
+  const std::string name = to_string(problem.controller());
+  const ordered_json best = assessment_json(problem, r.best);
+  ordered_json gains = {{"controller", name},
+                        {"gains", gains_object(problem, r.gains)},
+                        {"cost", r.best.cost},
+                        {"terms", best["terms"]},
+                        {"metrics", best["metrics"]},
+                        {"feasible", r.best.feasible},
+                        {"constraints", best["constraints"]},
+                        {"evaluations", r.evaluations()},
+                        {"algorithm", r.algorithm},
+                        {"starts", r.starts},
+                        {"best_start", r.best_start},
+                        {"seed", config.tuning.seed},
+                        {"robust", problem.robust()},
+                        {"status", to_string(r.status)},
+                        {"message", r.message},
+                        {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
+                                     {"assessment", assessment_json(problem, r.initial)}}},
+                        {"provenance", prov},
+                        {"config", "config.toml"}};
+  if (problem.robust()) {
+    ordered_json worst = ordered_json::object();
+    if (r.best.worst_scenario >= 0) {
+      const Deltas& d = problem.scenarios()[static_cast<std::size_t>(r.best.worst_scenario)];
+      for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+        if (d[i] != 0) worst[std::string(kParamInfo[i].name)] = d[i];
+    }
+    gains["uncertainty"] = {{"set", to_string(config.uncertainty.set)},
+                            {"scenarios", problem.scenarios().size()},
+                            {"aggregate", to_string(config.uncertainty.aggregate)},
+                            {"worst_scenario", r.best.worst_scenario},
+                            {"worst_deltas", worst}};
+  }
+  folder.write(prefix + "gains.json", gains.dump(2) + "\n");
+  folder.write(prefix + "history.csv", history_csv(problem, r));
+  folder.write(prefix + "convergence.csv", convergence_csv(r));
+  folder.write(prefix + "config.toml", to_toml(config, header));
+  const SimResult before = simulate(problem.scenario_with(problem.initial_gains()), {10});
+  const SimResult after = simulate(problem.scenario_with(r.gains), {10});
+  folder.write(prefix + "default/trajectory.csv", report::trajectory_csv(before));
+  folder.write(prefix + "tuned/trajectory.csv", report::trajectory_csv(after));
+  return report::run_gnuplot(folder.staged(prefix + "tune.gp").parent_path(), "tune.gp",
+                             figures_script(r.starts, config.scenario.plant.N, name == "pi" ? "PI" : "SMC"));
+}
+
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line) {
   std::vector<std::string> sets = controller_sets(args.controller, std::nullopt, args.scenario.sets);
   if (args.seed) sets.push_back(fmt::format("tuning.seed={}", *args.seed));
@@ -139,49 +189,9 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   if (reporter.joinable()) reporter.join();
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  const nlohmann::ordered_json prov = report::provenance(command_line);
-  ordered_json gains = {{"controller", name},
-                        {"gains", gains_object(problem, r.gains)},
-                        {"cost", r.best.cost},
-                        {"terms", assessment_json(problem, r.best)["terms"]},
-                        {"metrics", assessment_json(problem, r.best)["metrics"]},
-                        {"feasible", r.best.feasible},
-                        {"constraints", assessment_json(problem, r.best)["constraints"]},
-                        {"evaluations", r.evaluations()},
-                        {"algorithm", r.algorithm},
-                        {"starts", r.starts},
-                        {"best_start", r.best_start},
-                        {"seed", config.tuning.seed},
-                        {"robust", args.robust},
-                        {"status", to_string(r.status)},
-                        {"message", r.message},
-                        {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
-                                     {"assessment", assessment_json(problem, r.initial)}}},
-                        {"provenance", prov},
-                        {"config", "config.toml"}};
-  if (args.robust) {
-    ordered_json worst = ordered_json::object();
-    if (r.best.worst_scenario >= 0) {
-      const Deltas& d = problem.scenarios()[static_cast<std::size_t>(r.best.worst_scenario)];
-      for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-        if (d[i] != 0) worst[std::string(kParamInfo[i].name)] = d[i];
-    }
-    gains["uncertainty"] = {{"set", to_string(config.uncertainty.set)},
-                            {"scenarios", problem.scenarios().size()},
-                            {"aggregate", to_string(config.uncertainty.aggregate)},
-                            {"worst_scenario", r.best.worst_scenario},
-                            {"worst_deltas", worst}};
-  }
-  folder.write("gains.json", gains.dump(2) + "\n");
+  const bool plotted = write_tune_outputs(folder, "", problem, r, config, report::provenance(command_line),
+                                          config_header(command_line));
   folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}}.dump(2) + "\n");
-  folder.write("history.csv", history_csv(problem, r));
-  folder.write("convergence.csv", convergence_csv(r));
-  folder.write("config.toml", to_toml(config, config_header(command_line)));
-  const SimResult before = simulate(problem.scenario_with(problem.initial_gains()), {10});
-  const SimResult after = simulate(problem.scenario_with(r.gains), {10});
-  folder.write("default/trajectory.csv", report::trajectory_csv(before));
-  folder.write("tuned/trajectory.csv", report::trajectory_csv(after));
-  const bool plotted = report::run_gnuplot(folder.staging(), "tune.gp", figures_script(r.starts, config.scenario.plant.N, name == "pi" ? "PI" : "SMC"));
   folder.commit();
 
   fmt::print("{} tuning{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", name == "pi" ? "PI" : "SMC",

@@ -268,7 +268,8 @@ class Origins {
  public:
   explicit Origins(std::string file) : file_(std::move(file)) {}
   void from_file(const std::string& key, const toml::source_region& region) {
-    origin_[key] = fmt::format("{}:{}: ", file_, region.begin.line);
+    // Tables made by --set have no place in the file.
+    if (region.begin.line > 0) origin_[key] = fmt::format("{}:{}: ", file_, region.begin.line);
   }
   void from_set(const std::string& key, const std::string& argument) {
     origin_[key] = fmt::format("--set {}: ", argument);
