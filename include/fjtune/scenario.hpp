@@ -3,6 +3,7 @@
 // the drive, the trajectory, the controllers' gains, the sensors and the integrator.
 // In-class defaults are MODEL.md's; validate() refuses what cannot be simulated.
 #include <array>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <string_view>
@@ -24,6 +25,14 @@ struct SimulationOptions {
   int n_sub = 1;        // RK4 substeps per sample
 };
 
+// An identification experiment (fjtune simulate --experiment): a pseudo-random binary dither
+// of ±amplitude on the current reference I*, a new random bit every `period` seconds.
+struct ExperimentOptions {
+  double prbs_amplitude = 0.3;   // A
+  double prbs_period = 2e-3;     // s (rounded to whole samples, at least one)
+  std::uint64_t seed = 1;        // seed of the bits
+};
+
 struct Scenario {
   PlantParams<double> plant;    // the true plant
   PlantParams<double> nominal;  // what the controllers believe (N is always plant.N)
@@ -35,6 +44,7 @@ struct Scenario {
   PiGains pi;
   SmcGains smc;
   SensorOptions sensors;
+  ExperimentOptions experiment;
 
   // Number of control samples after t = 0: n = round(t_end / Ts).
   long sample_count() const;

@@ -19,10 +19,12 @@ std::string to_string(RunStatus s);
 // controller tracked).
 struct LogRow {
   double t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref, S;
+  double q_m, theta_m, Omega_m, I_m;  // what the sensors measured
 };
 
 struct RunOptions {
   long log_every = 0;  // keep every K-th sample in SimResult::log; 0 keeps none
+  bool dither = false; // add the scenario's PRBS dither to I* (an identification experiment)
 };
 
 struct SimResult {

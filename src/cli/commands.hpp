@@ -32,6 +32,7 @@ struct SimulateArgs {
   std::optional<std::string> controller;  // pi | smc, overrides controller.type
   std::optional<std::string> out;         // default results/simulate/<controller>
   long log_every = 1;
+  bool experiment = false;  // PRBS dither on, and experiment.csv in MODEL.md section 7's format
   bool force = false;
 };
 

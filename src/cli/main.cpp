@@ -38,6 +38,9 @@ int main(int argc, char** argv) {
   simulate->add_option("--out", sim.out, "Output folder (default results/simulate/<controller>)");
   simulate->add_option("--log-every", sim.log_every, "Keep every K-th sample in trajectory.csv (default 1)")
       ->check(CLI::PositiveNumber);
+  simulate->add_flag("--experiment", sim.experiment,
+                     "Identification experiment: PRBS dither on I* ([experiment]), and experiment.csv with the "
+                     "measured t, V, I, theta, Omega, q (what fjtune identify reads)");
   simulate->add_flag("--force", sim.force, "Replace the files of an existing non-empty output folder");
   simulate->callback([&] { run = [&] { return run_simulate(sim, command_line); }; });
 

@@ -50,12 +50,16 @@ std::vector<std::string> controller_sets(const std::optional<std::string>& contr
 }
 
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line) {
+  if (args.experiment && args.log_every != 1)
+    throw InputError("--log-every " + std::to_string(args.log_every) +
+                     " with --experiment: an identification log needs every sample (MODEL.md section 7)");
   const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
   const std::string name = to_string(sc.controller);
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
 
-  const SimResult result = simulate(sc, {args.log_every});
+  const SimResult result = simulate(sc, {args.log_every, args.experiment});
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
+  if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result));
   const std::vector<std::string> figures =
       report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt}}, sc.plant.N);
   folder.commit();
@@ -63,7 +67,8 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,
              result.samples, to_string(result.status), result.message.empty() ? "" : " (" + result.message + ")");
   fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
-  fmt::print("wrote {}/: metrics.json, trajectory.csv, config.toml{}\n", folder.dir().string(),
+  fmt::print("wrote {}/: metrics.json, trajectory.csv, {}config.toml{}\n", folder.dir().string(),
+             args.experiment ? "experiment.csv, " : "",
              figures.empty() ? "" : fmt::format(", {} figures", figures.size()));
   return result.status == RunStatus::Ok ? 0 : 1;
 }

@@ -221,6 +221,11 @@ const std::vector<Field>& schema() {
     v.push_back(integer("sensors.seed", "seed of the measurement noise", {0, kMaxSeed},
                         [](Config& c, long long n) { c.scenario.sensors.seed = static_cast<std::uint64_t>(n); },
                         [](const Config& c) { return static_cast<long long>(c.scenario.sensors.seed); }));
+    v.push_back(real("experiment.prbs_amplitude", "A", "PRBS dither on I* in simulate --experiment", [](Config& c) -> double& { return c.scenario.experiment.prbs_amplitude; }));
+    v.push_back(real("experiment.prbs_period", "s", "duration of one PRBS bit", [](Config& c) -> double& { return c.scenario.experiment.prbs_period; }));
+    v.push_back(integer("experiment.seed", "seed of the PRBS bits", {0, kMaxSeed},
+                        [](Config& c, long long n) { c.scenario.experiment.seed = static_cast<std::uint64_t>(n); },
+                        [](const Config& c) { return static_cast<long long>(c.scenario.experiment.seed); }));
     add_tuning_fields(v);
     add_uncertainty_fields(v);
     return v;

@@ -115,6 +115,8 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   c.positive("sensors.speed_filter_hz", se.speed_filter_hz);
   c.non_negative("sensors.current_noise_std", se.current_noise_std);
   c.non_negative("sensors.speed_noise_std", se.speed_noise_std);
+  c.non_negative("experiment.prbs_amplitude", s.experiment.prbs_amplitude);
+  c.positive("experiment.prbs_period", s.experiment.prbs_period);
 }
 
 double& gain(Scenario& s, const GainInfo& g) {

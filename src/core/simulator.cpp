@@ -1,10 +1,12 @@
 // The sampled closed loop: see include/fjtune/simulator.hpp and MODEL.md sections 4-6.
 #include "fjtune/simulator.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "fjtune/cvode.hpp"
 #include "fjtune/error.hpp"
+#include "fjtune/random.hpp"
 
 namespace fjtune {
 namespace {
@@ -20,6 +22,25 @@ struct Rk4 {
     static const std::string none;
     return none;
   }
+};
+
+// ±amplitude, a new seeded random bit every `samples_per_bit` samples.
+class Prbs {
+ public:
+  Prbs(const ExperimentOptions& o, double Ts, bool on)
+      : amplitude_(on ? o.prbs_amplitude : 0.0),
+        samples_per_bit_(std::max(1L, std::lround(o.prbs_period / Ts))), rng_(o.seed, 7) {}
+  double at(long k) {
+    if (amplitude_ == 0.0) return 0.0;
+    if (k % samples_per_bit_ == 0) value_ = (rng_.next() >> 63) ? amplitude_ : -amplitude_;
+    return value_;
+  }
+
+ private:
+  double amplitude_;
+  long samples_per_bit_;
+  Rng rng_;
+  double value_ = 0.0;
 };
 
 // Scalar tests, not x.allFinite(): a packet read of the just-written state stalls store
@@ -41,6 +62,7 @@ SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
   const Trajectory trajectory(sc.trajectory);
   Sensors sensors(sc.sensors, Ts);
   CurrentLoop current_loop(sc.current_loop, nom, sc.drive, Ts);
+  Prbs dither(sc.experiment, Ts, options.dither);
   controller.reset();
   current_loop.reset();
   sensors.reset();
@@ -59,12 +81,12 @@ SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
     const ReferenceSample ref = trajectory.at(t);
     const MotorReference mref = motor_reference(ref.q, ref.w, ref.a, nom, deflection_comp);
     const double T_ref = controller.torque(mref, m);
-    const double I_ref = T_ref / nom.Kt;
+    const double I_ref = T_ref / nom.Kt + dither.at(k);
     const double V = current_loop.voltage(I_ref, m);
     metrics.add({t, ref.q, x[kQ], mref.theta, x[kTheta], x[kI], V}, k == n);
     if (log_every > 0 && k % log_every == 0) {
       result.log.push_back({t, ref.q, x[kQ], x[kW], mref.theta, x[kTheta], mref.Omega, x[kOmega],
-                            I_ref, x[kI], V, T_ref, controller.surface()});
+                            I_ref, x[kI], V, T_ref, controller.surface(), m.q, m.theta, m.Omega, m.I});
     }
     result.samples = k + 1;
     if (k == n) break;

@@ -30,6 +30,13 @@ std::string trajectory_csv(const SimResult& r) {
   return out;
 }
 
+std::string experiment_csv(const SimResult& r) {
+  std::string out = "t,V,I,theta,Omega,q\n";
+  auto it = std::back_inserter(out);
+  for (const LogRow& x : r.log) fmt::format_to(it, "{},{},{},{},{},{}\n", x.t, x.V, x.I_m, x.theta_m, x.Omega_m, x.q_m);
+  return out;
+}
+
 nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
   nlohmann::ordered_json metrics = nlohmann::ordered_json::object();
   for (const MetricInfo& m : kMetricInfo) {
