@@ -1,1 +1,7 @@
-# Parameter identification (Ceres): issue 4. Nothing is built here yet.
+# Parameter identification from logged data: equation error (Eigen), output error (Ceres).
+# Ceres is slow to compile: all of its code is in src/output_error.cpp.
+find_package(Ceres REQUIRED)
+add_library(fjtune_identification src/log.cpp src/equation_error.cpp src/output_error.cpp)
+add_library(fjtune::identification ALIAS fjtune_identification)
+target_include_directories(fjtune_identification PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fjtune_identification PUBLIC fjtune_core PRIVATE Ceres::ceres fmt::fmt)

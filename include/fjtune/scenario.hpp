@@ -31,6 +31,7 @@ struct ExperimentOptions {
   double prbs_amplitude = 0.3;   // A
   double prbs_period = 2e-3;     // s (rounded to whole samples, at least one)
   std::uint64_t seed = 1;        // seed of the bits
+  bool log_q = true;             // experiment.csv has the link angle column q (a link encoder)
 };
 
 struct Scenario {

@@ -45,6 +45,21 @@ struct TuneArgs {
   bool force = false;
 };
 
+struct IdentifyArgs {
+  ScenarioArgs scenario;                  // the nominal set the search starts from
+  std::string log;                        // --log FILE.csv (MODEL.md section 7)
+  std::optional<std::string> free;        // --free R,L,KE (replaces the default free set)
+  std::optional<std::string> fix;         // --fix K (removed from the free set)
+  std::optional<std::string> truth;       // --truth FILE.toml: its plant.* as true values, to compare
+  std::optional<std::string> out;         // default results/identify
+  long segment = 500;                     // samples per shooting segment
+  std::string loss = "none";              // none | huber | cauchy
+  double loss_scale = 3.0;                // in noise standard deviations
+  int max_iterations = 200;
+  int threads = 0;
+  bool force = false;
+};
+
 struct StudyArgs {
   ScenarioArgs scenario;
   std::string out = "results/study";
@@ -64,6 +79,7 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
                         const std::vector<std::string>& config_header);
 
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line);
+int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line);
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line);
 int run_config(const ConfigArgs& args);
 

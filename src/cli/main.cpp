@@ -44,6 +44,25 @@ int main(int argc, char** argv) {
   simulate->add_flag("--force", sim.force, "Replace the files of an existing non-empty output folder");
   simulate->callback([&] { run = [&] { return run_simulate(sim, command_line); }; });
 
+  IdentifyArgs ident;
+  CLI::App* id = app.add_subcommand("identify", "Identify plant parameters from a logged experiment (Ceres); writes identified.json, nominal.toml, figures");
+  add_scenario_options(id, ident.scenario);
+  id->add_option("--log", ident.log, "The experiment's log, CSV with columns t, V, I, theta, Omega[, q] (MODEL.md section 7)")
+      ->required();
+  id->add_option("--free", ident.free, "Comma-separated free parameters (default R,L,KE,Jm,f,K,m1; Kt = KE unless Kt is free)");
+  id->add_option("--fix", ident.fix, "Comma-separated parameters to hold at their nominal value (removed from the free set)");
+  id->add_option("--truth", ident.truth, "A config whose plant.* are the true values (e.g. the experiment's config.toml), to compare")
+      ->check(CLI::ExistingFile);
+  id->add_option("--out", ident.out, "Output folder (default results/identify)");
+  id->add_option("--segment", ident.segment, "Samples per multiple-shooting segment (default 500)");
+  id->add_option("--loss", ident.loss, "Robust loss on each residual against outliers: none, huber, cauchy (default none)")
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  id->add_option("--loss-scale", ident.loss_scale, "Where the robust loss bends, in noise standard deviations (default 3)");
+  id->add_option("--max-iterations", ident.max_iterations, "Levenberg-Marquardt iterations per pass (default 200)");
+  id->add_option("--threads", ident.threads, "Worker threads (0: every core; the result does not depend on it)");
+  id->add_flag("--force", ident.force, "Replace the files of an existing non-empty output folder");
+  id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
+
   TuneArgs tune;
   CLI::App* tn = app.add_subcommand("tune", "Tune the gains by optimisation (NLopt); writes gains.json, history.csv, figures");
   add_scenario_options(tn, tune.scenario);

@@ -59,7 +59,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
 
   const SimResult result = simulate(sc, {args.log_every, args.experiment});
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
-  if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result));
+  if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
   const std::vector<std::string> figures =
       report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt}}, sc.plant.N);
   folder.commit();

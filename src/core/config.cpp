@@ -226,6 +226,7 @@ const std::vector<Field>& schema() {
     v.push_back(integer("experiment.seed", "seed of the PRBS bits", {0, kMaxSeed},
                         [](Config& c, long long n) { c.scenario.experiment.seed = static_cast<std::uint64_t>(n); },
                         [](const Config& c) { return static_cast<long long>(c.scenario.experiment.seed); }));
+    v.push_back(boolean("experiment.log_q", "write the link angle q in experiment.csv (a link encoder is fitted)", [](Config& c) -> bool& { return c.scenario.experiment.log_q; }));
     add_tuning_fields(v);
     add_uncertainty_fields(v);
     return v;

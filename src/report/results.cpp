@@ -30,10 +30,14 @@ std::string trajectory_csv(const SimResult& r) {
   return out;
 }
 
-std::string experiment_csv(const SimResult& r) {
-  std::string out = "t,V,I,theta,Omega,q\n";
+std::string experiment_csv(const SimResult& r, bool with_q) {
+  std::string out = with_q ? "t,V,I,theta,Omega,q\n" : "t,V,I,theta,Omega\n";
   auto it = std::back_inserter(out);
-  for (const LogRow& x : r.log) fmt::format_to(it, "{},{},{},{},{},{}\n", x.t, x.V, x.I_m, x.theta_m, x.Omega_m, x.q_m);
+  for (const LogRow& x : r.log) {
+    fmt::format_to(it, "{},{},{},{},{}", x.t, x.V, x.I_m, x.theta_m, x.Omega_m);
+    if (with_q) fmt::format_to(it, ",{}", x.q_m);
+    out += '\n';
+  }
   return out;
 }
 
@@ -188,6 +192,8 @@ bool gnuplot_available() {
 
 // Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there; true on exit 0.
 bool run_gnuplot_in(const fs::path& folder, const std::string& script) {
+  std::fflush(stdout);  // else the child flushes a copy of the buffer when it reopens stdout
+  std::fflush(stderr);
   const pid_t pid = ::fork();
   if (pid < 0) return false;
   if (pid == 0) {

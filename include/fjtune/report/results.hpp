@@ -15,9 +15,9 @@ namespace fjtune::report {
 // trajectory.csv: t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref (and S).
 std::string trajectory_csv(const SimResult& result);
 
-// experiment.csv (MODEL.md section 7): t, V, I, theta, Omega, q as the sensors measured them, V
+// experiment.csv (MODEL.md section 7): t, V, I, theta, Omega (and q) as the sensors measured them, V
 // the voltage applied from this sample to the next.
-std::string experiment_csv(const SimResult& result);
+std::string experiment_csv(const SimResult& result, bool with_q = true);
 
 // {"controller", "status", "message", "t_stop", "samples", "metrics": {name: value}}.
 nlohmann::ordered_json metrics_json(const Scenario& scenario, const SimResult& result);

@@ -1,0 +1,124 @@
+#pragma once
+// Parameter identification from an experiment's log (issue 4).
+//
+//   log (V, I, theta, Omega[, q]) ──► equation error (Eigen, linear LS on windowed integrals)
+//        │                                  │ starting values for the free parameters
+//        └──────────────────────────► output error (Ceres): the logged V drives the plant model
+//                                     of MODEL.md section 1 (plant_derivative on ceres::Jet, RK4 at
+//                                     the log's step), residuals on I, Omega, theta (and q)
+//                                     divided by each channel's noise level, multiple shooting
+//                                     over segments (segment start states are unknowns, tied by
+//                                     continuity residuals) ──► covariance, diagnostics
+//
+// Parameters are searched as z = log(p / p_nominal), so they stay positive and z's standard
+// error is p's relative one. The (eta, K, J1, m1) scaling leaves every logged signal unchanged
+// and (Kt, Jm, f, 1/eta) likewise when Kt is free: such sets are reported, not "identified".
+#include <array>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fjtune/identification/log.hpp"
+#include "fjtune/params.hpp"
+
+namespace fjtune::identification {
+
+enum class Loss { None, Huber, Cauchy };
+std::string to_string(Loss loss);
+
+struct IdentifyOptions {
+  // Free parameters, in kParamInfo's order. Default: R, L, KE, Jm, f, K, m1.
+  std::array<bool, kParamInfo.size()> free = default_free();
+  long segment_samples = 500;      // samples per shooting segment (at least 20)
+  Loss loss = Loss::None;          // robust loss on each sample's residual, against outliers
+  double loss_scale = 3.0;         // where the robust loss bends, in noise standard deviations
+  int max_iterations = 200;        // Levenberg-Marquardt iterations per pass
+  int threads = 0;                 // 0: every core
+  bool encoder_offsets = true;     // estimate constant zero offsets of theta and q (nuisance; absorbs
+                                   // an encoder's mean rounding error, step / 2 when it truncates)
+  bool equation_error_start = true;  // start the output-error fit from the equation-error values
+  double continuity_weight = 100.0;  // weight of a segment-joint gap, per noise standard deviation
+  std::function<bool()> should_stop;  // polled every iteration (Ctrl-C): the fit ends as USER_FAILURE
+
+  static std::array<bool, kParamInfo.size()> default_free();
+  // Refuses (InputError) what cannot be identified: N free, a free parameter whose nominal
+  // value is not > 0, no free parameter, a segment shorter than 20 samples, a bad loss scale.
+  void validate(const PlantParams<double>& nominal) const;
+};
+
+// `--free R,L,KE` / `--fix K`: parameter names from kParamInfo; InputError naming the bad one.
+std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
+                                                    std::array<bool, kParamInfo.size()> base, bool value);
+
+struct ParameterEstimate {
+  double initial = 0.0;          // the nominal value the search started from
+  double equation_error = 0.0;   // the equation-error estimate (= initial when not estimated)
+  double value = 0.0;            // identified (= initial for a fixed parameter)
+  double std_error = 0.0;        // NaN when the data do not determine it; 0 when fixed
+  bool free = false;
+  bool determined = true;        // false: in a direction the data cannot see (see warnings)
+};
+
+struct ChannelFit {
+  std::string name;       // I, Omega, theta, q
+  double noise_std = 0;   // the noise level the residuals were divided by
+  double rms = 0;         // RMS of (simulated - measured)
+  double nrmse = 0;       // rms / standard deviation of the measured signal
+  double autocorrelation = 0;  // lag-1 autocorrelation of the residuals
+};
+
+struct SolverReport {
+  int iterations = 0;        // Levenberg-Marquardt iterations, both passes
+  std::string termination;   // CONVERGENCE, NO_CONVERGENCE, FAILURE, USER_FAILURE
+  std::string message;
+  bool converged = false;
+  double time_s = 0.0;
+  double initial_cost = 0.0, final_cost = 0.0;
+  long residuals = 0, unknowns = 0, segments = 0;
+};
+
+struct IdentifyResult {
+  PlantParams<double> identified;
+  std::array<ParameterEstimate, kParamInfo.size()> parameters{};
+  std::vector<int> free_index;     // indices into kParamInfo of the free parameters
+  Eigen::MatrixXd correlation;     // among the free parameters (NaN rows where undetermined)
+  std::string covariance_method;   // "ceres::Covariance (SPARSE_QR)" or the Eigen fallback
+  double condition_number = 0.0;   // of the scaled marginal information of the free parameters
+  double se_inflation = 1.0;       // factor on the standard errors for correlated residuals
+  double theta_offset = 0.0, q_offset = 0.0;  // rad, measured minus model (encoder zero offsets)
+  std::vector<ChannelFit> fit;
+  SolverReport solver;
+  std::vector<std::string> warnings;
+  // The model's signals over the log (segment by segment), for the fit plot.
+  std::vector<double> I_sim, Omega_sim, theta_sim, q_sim;
+};
+
+// The equation-error estimate alone: L, R, KE from the winding equation, then Jm, f and the
+// load terms from the motor (and, with q, the link) equation. Values it could not estimate, or
+// found unphysical (not > 0, or off nominal by more than a factor 5), stay nominal, with a note.
+struct EquationErrorEstimate {
+  PlantParams<double> params;
+  std::array<bool, kParamInfo.size()> estimated{};
+  std::vector<std::string> notes;
+};
+EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams<double>& nominal,
+                                     const IdentifyOptions& options);
+
+// Runs the whole method. Never throws for data that cannot be fitted (the report says so);
+// throws InputError for options that do not validate.
+IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options);
+
+// For tests: the weighted output-error residuals of one segment [begin, begin + count) and
+// their Jacobian with respect to z (14 columns) by ceres::Jet, at parameters z and start state x0.
+struct SegmentJacobian {
+  Eigen::VectorXd residuals;
+  Eigen::MatrixXd d_z;   // residuals x 14
+  Eigen::MatrixXd d_x0;  // residuals x 5
+};
+SegmentJacobian segment_jacobian(const ExperimentLog& log, const PlantParams<double>& nominal,
+                                 const IdentifyOptions& options, long begin, long count,
+                                 const std::array<double, kParamInfo.size()>& z, const Eigen::Matrix<double, 5, 1>& x0);
+
+}  // namespace fjtune::identification

@@ -1,0 +1,213 @@
+// Options and the equation-error estimate: see include/fjtune/identification/identify.hpp.
+//
+// Each equation of MODEL.md section 1 is integrated over windows of W samples, which turns the
+// derivatives into differences of logged signals and averages the noise (V is held between
+// samples, so its integral is exact):
+//   winding:  L (I[k+W] - I[k]) + R ∫I + KE (theta[k+W] - theta[k]) = ∫V
+//   motor:    Jm (Omega[k+W] - Omega[k]) + f (theta[k+W] - theta[k]) + (K / (eta N)) ∫(theta/N - q) = Kt ∫I
+//   link:     J1 (w[k+W] - w[k]) = K ∫(theta/N - q) - m1 g l1 ∫sin q          (w from differences of q)
+// Without q the motor equation takes the rigid joint (q = theta/N):
+//   (Jm + J1 / (eta N²)) ΔOmega + f Δtheta + (m1 g l1 / (eta N)) ∫sin(theta/N) = Kt ∫I.
+// Each is a linear least-squares problem (column-scaled, Householder QR).
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <optional>
+#include <sstream>
+
+#include "fjtune/error.hpp"
+#include "fjtune/identification/identify.hpp"
+
+namespace fjtune::identification {
+
+std::string to_string(Loss loss) {
+  switch (loss) {
+    case Loss::None: return "none";
+    case Loss::Huber: return "huber";
+    case Loss::Cauchy: return "cauchy";
+  }
+  return "?";
+}
+
+namespace {
+int param_index(std::string_view name) {
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (kParamInfo[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+double& member(PlantParams<double>& p, std::string_view name) { return p.*kParamInfo[param_index(name)].member; }
+}  // namespace
+
+std::array<bool, kParamInfo.size()> IdentifyOptions::default_free() {
+  std::array<bool, kParamInfo.size()> free{};
+  for (const char* name : {"R", "L", "KE", "Jm", "f", "K", "m1"}) free[param_index(name)] = true;
+  return free;
+}
+
+std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
+                                                    std::array<bool, kParamInfo.size()> base, bool value) {
+  std::stringstream in(list);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
+    name = b == std::string::npos ? "" : name.substr(b, e - b + 1);
+    if (name.empty()) continue;
+    const int i = param_index(name);
+    if (i < 0) {
+      std::string known;
+      for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
+      throw InputError(fmt::format("{} {}: unknown parameter '{}' (one of {})", option, list, name, known));
+    }
+    base[i] = value;
+  }
+  return base;
+}
+
+void IdentifyOptions::validate(const PlantParams<double>& nominal) const {
+  bool any = false;
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (!free[i]) continue;
+    any = true;
+    if (kParamInfo[i].name == "N")
+      throw InputError("--free N: the gear ratio is known exactly (MODEL.md section 3) and is never identified");
+    const double v = nominal.*kParamInfo[i].member;
+    if (!(v > 0))
+      throw InputError(fmt::format("--free {}: its nominal value is {}, and a free parameter must start > 0 "
+                                   "(set nominal.{} to a positive guess)", kParamInfo[i].name, v, kParamInfo[i].name));
+  }
+  if (!any) throw InputError("--free/--fix: no parameter is left free; there is nothing to identify");
+  if (segment_samples < 20) throw InputError(fmt::format("--segment {}: a segment needs at least 20 samples", segment_samples));
+  if (!(loss_scale > 0)) throw InputError(fmt::format("--loss-scale {}: must be > 0", loss_scale));
+  if (max_iterations < 1) throw InputError(fmt::format("--max-iterations {}: must be >= 1", max_iterations));
+}
+
+namespace {
+
+// Least squares A x = b with columns scaled to unit norm; empty when A is rank deficient.
+std::optional<Eigen::VectorXd> solve(const Eigen::MatrixXd& A, const Eigen::VectorXd& b) {
+  if (A.rows() < 2 * A.cols()) return std::nullopt;
+  Eigen::VectorXd scale = A.colwise().norm().transpose();
+  for (Eigen::Index j = 0; j < scale.size(); ++j) {
+    if (!(scale[j] > 0) || !std::isfinite(scale[j])) return std::nullopt;
+  }
+  const Eigen::MatrixXd As = A * scale.cwiseInverse().asDiagonal();
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(As);
+  qr.setThreshold(1e-9);
+  if (qr.rank() < As.cols()) return std::nullopt;
+  Eigen::VectorXd x = qr.solve(b).cwiseQuotient(scale);
+  if (!x.allFinite()) return std::nullopt;
+  return x;
+}
+
+// Trapezoidal integral of f over samples [k, k + W].
+template <class F>
+double integral(F f, std::size_t k, std::size_t W, double Ts) {
+  double s = 0.5 * (f(k) + f(k + W));
+  for (std::size_t j = k + 1; j < k + W; ++j) s += f(j);
+  return s * Ts;
+}
+
+}  // namespace
+
+EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams<double>& nominal,
+                                     const IdentifyOptions& options) {
+  EquationErrorEstimate out;
+  out.params = nominal;
+  const double Ts = log.Ts, N = nominal.N;
+  const std::size_t n = log.size();
+  auto accept = [&](std::string_view name, double value, const char* equation) {
+    const int i = param_index(name);
+    if (!options.free[i]) return;
+    const double nom = nominal.*kParamInfo[i].member;
+    if (!(value > 0) || !std::isfinite(value) || value > 5 * nom || value < nom / 5) {
+      out.notes.push_back(fmt::format("equation error ({}): {} = {:.4g} is implausible against nominal {:.4g}; "
+                                      "the fit starts from nominal", equation, name, value, nom));
+      return;
+    }
+    member(out.params, name) = value;
+    out.estimated[i] = true;
+  };
+  const bool kt_tied = !options.free[param_index("Kt")];
+
+  // Winding: [ΔI, ∫I, Δtheta] [L R KE]' = ∫V (V held: the sum is exact).
+  const std::size_t W = 10;
+  const std::size_t rows = n > W ? (n - 1) / W : 0;
+  {
+    Eigen::MatrixXd A(rows, 3);
+    Eigen::VectorXd b(rows);
+    for (std::size_t r = 0; r < rows; ++r) {
+      const std::size_t k = r * W;
+      A(r, 0) = log.I[k + W] - log.I[k];
+      A(r, 1) = integral([&](std::size_t j) { return log.I[j]; }, k, W, Ts);
+      A(r, 2) = log.theta[k + W] - log.theta[k];
+      double v = 0;
+      for (std::size_t j = k; j < k + W; ++j) v += log.V[j];
+      b[r] = v * Ts;
+    }
+    if (const auto x = solve(A, b)) {
+      accept("L", (*x)[0], "winding");
+      accept("R", (*x)[1], "winding");
+      accept("KE", (*x)[2], "winding");
+    } else {
+      out.notes.push_back("equation error (winding): the log does not excite R, L and KE separately");
+    }
+  }
+  const double Kt = kt_tied ? out.params.KE : nominal.Kt;
+  if (kt_tied) out.params.Kt = out.params.KE;
+
+  // Motor (and link) over longer windows: the mechanical signals are slower.
+  const std::size_t Wm = 50;
+  const std::size_t mrows = n > Wm + 2 ? (n - 2) / Wm : 0;
+  const double gl = kGravity * nominal.l1;
+  if (log.has_q()) {
+    Eigen::MatrixXd A(mrows, 3), B(mrows, 2);
+    Eigen::VectorXd b(mrows), c(mrows);
+    auto stretch = [&](std::size_t j) { return log.theta[j] / N - log.q[j]; };
+    auto w = [&](std::size_t j) { return (log.q[j + 1] - log.q[j - 1]) / (2 * Ts); };
+    for (std::size_t r = 0; r < mrows; ++r) {
+      const std::size_t k = 1 + r * Wm;
+      const double s = integral(stretch, k, Wm, Ts);
+      A(r, 0) = log.Omega[k + Wm] - log.Omega[k];
+      A(r, 1) = log.theta[k + Wm] - log.theta[k];
+      A(r, 2) = s;
+      b[r] = Kt * integral([&](std::size_t j) { return log.I[j]; }, k, Wm, Ts);
+      B(r, 0) = s;
+      B(r, 1) = -gl * integral([&](std::size_t j) { return std::sin(log.q[j]); }, k, Wm, Ts);
+      c[r] = nominal.J1 * (w(k + Wm) - w(k));
+    }
+    const auto motor = solve(A, b);
+    const auto link = solve(B, c);
+    if (motor) {
+      accept("Jm", (*motor)[0], "motor");
+      accept("f", (*motor)[1], "motor");
+    }
+    if (link) {
+      accept("K", (*link)[0], "link");
+      accept("m1", (*link)[1], "link");
+      if (motor) accept("eta", out.params.K / ((*motor)[2] * N), "motor and link");
+    }
+    if (!motor || !link) out.notes.push_back("equation error (motor, link): the log does not excite them separately");
+  } else {
+    Eigen::MatrixXd A(mrows, 3);
+    Eigen::VectorXd b(mrows);
+    for (std::size_t r = 0; r < mrows; ++r) {
+      const std::size_t k = r * Wm;
+      A(r, 0) = log.Omega[k + Wm] - log.Omega[k];
+      A(r, 1) = log.theta[k + Wm] - log.theta[k];
+      A(r, 2) = integral([&](std::size_t j) { return std::sin(log.theta[j] / N); }, k, Wm, Ts);
+      b[r] = Kt * integral([&](std::size_t j) { return log.I[j]; }, k, Wm, Ts);
+    }
+    if (const auto x = solve(A, b)) {
+      const double eta = nominal.eta;
+      accept("Jm", (*x)[0] - nominal.J1 / (eta * N * N), "motor, rigid joint");
+      accept("f", (*x)[1], "motor, rigid joint");
+      accept("m1", (*x)[2] * eta * N / gl, "motor, rigid joint");
+    } else {
+      out.notes.push_back("equation error (motor): the log does not excite Jm, f and the load separately");
+    }
+  }
+  return out;
+}
+
+}  // namespace fjtune::identification

@@ -1,0 +1,670 @@
+// The output-error fit (Ceres) and its statistics: see include/fjtune/identification/identify.hpp.
+// All of the Ceres code of the project is in this one translation unit (it is slow to compile).
+//
+// Unknowns: z (14, z_i = log(p_i / p_nominal,i), the fixed ones held by a SubsetManifold) and
+// the start state of each shooting segment (5 each). A segment's residual block simulates the
+// plant from its start state with the logged V (RK4 at the log's step, zero-order hold) and
+// returns, per sample, (model - measured) / noise for I, Omega, theta (and q), then the gap
+// between its end state and the next segment's start state, per state scale, times a weight.
+//
+// Statistics: the Jacobian J at the solution gives H = JᵀJ; the free parameters' covariance is
+// the z-block of H⁻¹ (ceres::Covariance, cross-checked by an Eigen sparse factorisation)
+// scaled by the residual variance s² of the data residuals. Correlated residuals (an encoder's
+// quantisation error, a filtered speed) carry less information than white ones: per channel c,
+// with lag-1 autocorrelation rho_c, H⁻¹ (Σ_c g_c H_c) H⁻¹ with g_c = (1 + rho_c) / (1 - rho_c)
+// is the sandwich estimate; each standard error is inflated by its ratio to the plain one.
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <thread>
+
+#include <ceres/ceres.h>
+#include <ceres/covariance.h>
+#include <ceres/manifold.h>
+#include <glog/logging.h>
+
+#include "fjtune/identification/identify.hpp"
+#include "fjtune/plant.hpp"
+
+namespace fjtune::identification {
+namespace {
+
+constexpr int kP = static_cast<int>(kParamInfo.size());
+
+// The members of PlantParams<T> in kParamInfo's order.
+template <typename T>
+constexpr std::array<T PlantParams<T>::*, kParamInfo.size()> members() {
+  return {&PlantParams<T>::R,  &PlantParams<T>::L,   &PlantParams<T>::Jm, &PlantParams<T>::m1, &PlantParams<T>::l1,
+          &PlantParams<T>::J1, &PlantParams<T>::N,   &PlantParams<T>::eta, &PlantParams<T>::f, &PlantParams<T>::Kt,
+          &PlantParams<T>::KE, &PlantParams<T>::K,   &PlantParams<T>::Ds, &PlantParams<T>::b1};
+}
+constexpr int kKt = 9, kKE = 10;
+
+inline double scalar(double v) { return v; }
+template <typename J>
+double scalar(const J& j) { return j.a; }
+
+enum Channel : int { kChI = 0, kChOmega = 1, kChTheta = 2, kChQ = 3 };
+constexpr std::array<const char*, 4> kChannelNames{"I", "Omega", "theta", "q"};
+
+// RK4 over one sample at constant V, on any scalar.
+template <typename T>
+void rk4(StateT<T>& x, const T& V, double h, const PlantParams<T>& p) {
+  const InputT<T> u{V};
+  const StateT<T> k1 = plant_derivative<T>(x, u, p);
+  const StateT<T> k2 = plant_derivative<T>(StateT<T>(x + (0.5 * h) * k1), u, p);
+  const StateT<T> k3 = plant_derivative<T>(StateT<T>(x + (0.5 * h) * k2), u, p);
+  const StateT<T> k4 = plant_derivative<T>(StateT<T>(x + h * k3), u, p);
+  x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+// What every segment's residual block reads: the log, the nominal set, the weights.
+struct Model {
+  const ExperimentLog* log = nullptr;
+  PlantParams<double> nominal;
+  bool kt_tied = true;  // Kt = KE
+  bool use_q = false;
+  int channels = 3;
+  std::array<double, 4> inv_sigma{};        // per channel
+  std::array<double, 5> inv_state_scale{};  // per state, for the continuity gaps
+  double continuity_weight = 100.0;
+  Loss loss = Loss::None;
+  double loss_c = 3.0;
+
+  template <typename T>
+  PlantParams<T> params(const T* z) const {
+    PlantParams<T> p = nominal.cast<T>();
+    const auto m = members<T>();
+    for (int i = 0; i < kP; ++i) {
+      using std::exp;
+      p.*m[i] = T(nominal.*members<double>()[i]) * exp(z[i]);
+    }
+    if (kt_tied) p.Kt = p.KE;
+    return p;
+  }
+
+  // sqrt(rho(r²)) sign(r): least squares on this is the robust loss rho on r.
+  template <typename T>
+  T robust(const T& r) const {
+    using std::abs;
+    using std::log;
+    using std::sqrt;
+    const double a = std::abs(scalar(r));
+    if (loss == Loss::None || a <= (loss == Loss::Huber ? loss_c : 1e-8 * loss_c)) return r;
+    const T sign = r < T(0) ? T(-1) : T(1);
+    if (loss == Loss::Huber) return sign * sqrt(T(2.0 * loss_c) * abs(r) - T(loss_c * loss_c));
+    return sign * T(loss_c) * sqrt(log(T(1) + r * r / T(loss_c * loss_c)));
+  }
+
+  long residual_count(long count, bool continuity) const { return count * channels + (continuity ? 5 : 0); }
+
+  // The residuals of samples [begin, begin + count) from start state x0; with x_next, the gap
+  // between the state at begin + count and x_next. `trace`, when given, gets the model's states.
+  template <typename T>
+  void evaluate(const T* z, const T* offsets, const T* x0, const T* x_next, long begin, long count, T* r,
+                std::vector<StateT<double>>* trace = nullptr) const {
+    const PlantParams<T> p = params(z);
+    StateT<T> x;
+    for (int i = 0; i < 5; ++i) x[i] = x0[i];
+    const double h = log->Ts;
+    T* out = r;
+    for (long k = begin; k < begin + count; ++k) {
+      if (trace) {
+        StateT<double> xd;
+        for (int i = 0; i < 5; ++i) xd[i] = scalar(x[i]);
+        trace->push_back(xd);
+      }
+      *out++ = robust(T((x[kI] - log->I[k]) * inv_sigma[kChI]));
+      *out++ = robust(T((x[kOmega] - log->Omega[k]) * inv_sigma[kChOmega]));
+      *out++ = robust(T((x[kTheta] + offsets[0] - log->theta[k]) * inv_sigma[kChTheta]));
+      if (use_q) *out++ = robust(T((x[kQ] + offsets[1] - log->q[k]) * inv_sigma[kChQ]));
+      if (k + 1 < begin + count || x_next) rk4(x, T(log->V[k]), h, p);
+    }
+    if (x_next)
+      for (int i = 0; i < 5; ++i) *out++ = (x[i] - x_next[i]) * (inv_state_scale[i] * continuity_weight);
+  }
+};
+
+struct SegmentCost {
+  const Model* model;
+  long begin, count;
+  template <typename T>
+  bool operator()(const T* z, const T* offsets, const T* x0, const T* x_next, T* r) const {
+    model->evaluate(z, offsets, x0, x_next, begin, count, r);
+    return true;
+  }
+  template <typename T>
+  bool operator()(const T* z, const T* offsets, const T* x0, T* r) const {
+    model->evaluate(z, offsets, x0, static_cast<const T*>(nullptr), begin, count, r);
+    return true;
+  }
+};
+
+// Robust noise level of a channel: the MAD of second differences (white noise of std s gives
+// second differences of std s sqrt(6)), floored so that a clean or constant log still weighs.
+double noise_from_differences(const std::vector<double>& y) {
+  std::vector<double> d;
+  d.reserve(y.size());
+  for (std::size_t k = 1; k + 1 < y.size(); ++k) d.push_back(std::abs(y[k + 1] - 2 * y[k] + y[k - 1]));
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  const double white = 1.4826 * d[d.size() / 2] / std::sqrt(6.0);
+  // A quantised signal that moves slowly has mostly zero second differences: its error is then
+  // at least the step's uniform rounding error, step / sqrt(12), the step being the smallest change.
+  double step = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 1; k < y.size(); ++k) {
+    const double change = std::abs(y[k] - y[k - 1]);
+    if (change > 0) step = std::min(step, change);
+  }
+  return std::isfinite(step) ? std::max(white, step / std::sqrt(12.0)) : white;
+}
+
+double rms_of(const std::vector<double>& y) {
+  double s = 0;
+  for (double v : y) s += v * v;
+  return std::sqrt(s / std::max<std::size_t>(1, y.size()));
+}
+
+double floor_sigma(double sigma, double signal_rms) {
+  const double floor = std::max(1e-9 * signal_rms, 1e-12);
+  return std::isfinite(sigma) && sigma > floor ? sigma : floor;
+}
+
+struct Segments {
+  std::vector<long> begin, count;
+};
+Segments make_segments(long n, long M) {
+  Segments s;
+  const long S = std::max(1L, n / M);
+  for (long i = 0; i < S; ++i) {
+    s.begin.push_back(i * M);
+    s.count.push_back(i + 1 < S ? M : n - i * M);
+  }
+  return s;
+}
+
+// A segment's start state from the measurements (q, w estimated when not logged).
+StateT<double> measured_state(const ExperimentLog& log, const PlantParams<double>& p, long k) {
+  StateT<double> x;
+  const long n = static_cast<long>(log.size());
+  const long a = std::max(0L, k - 5), b = std::min(n - 1, k + 5);
+  if (log.has_q()) {
+    x[kQ] = log.q[k];
+    x[kW] = b > a ? (log.q[b] - log.q[a]) / ((b - a) * log.Ts) : 0.0;
+  } else {
+    const double qm = log.theta[k] / p.N;
+    x[kQ] = qm - gravity_torque(p, qm) / p.K;
+    x[kW] = log.Omega[k] / p.N;
+  }
+  x[kTheta] = log.theta[k];
+  x[kOmega] = log.Omega[k];
+  x[kI] = log.I[k];
+  return x;
+}
+
+std::string termination_name(ceres::TerminationType t) {
+  switch (t) {
+    case ceres::CONVERGENCE: return "CONVERGENCE";
+    case ceres::NO_CONVERGENCE: return "NO_CONVERGENCE";
+    case ceres::FAILURE: return "FAILURE";
+    case ceres::USER_SUCCESS: return "USER_SUCCESS";
+    case ceres::USER_FAILURE: return "USER_FAILURE";
+  }
+  return "?";
+}
+
+ceres::SparseLinearAlgebraLibraryType sparse_library() {
+  return ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE
+                                                                                : ceres::EIGEN_SPARSE;
+}
+
+int resolve_threads(int requested) {
+  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+struct StopCallback : ceres::IterationCallback {
+  explicit StopCallback(std::function<bool()> f) : should_stop(std::move(f)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    return should_stop && should_stop() ? ceres::SOLVER_ABORT : ceres::SOLVER_CONTINUE;
+  }
+  std::function<bool()> should_stop;
+};
+
+// The whole problem: the model, the unknowns and Ceres's view of them.
+class Fit {
+ public:
+  Fit(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options)
+      : log_(log), options_(options), segments_(make_segments(static_cast<long>(log.size()), options.segment_samples)) {
+    model_.log = &log;
+    model_.nominal = nominal;
+    model_.kt_tied = !options.free[kKt];
+    model_.use_q = log.has_q();
+    model_.channels = model_.use_q ? 4 : 3;
+    model_.continuity_weight = options.continuity_weight;
+    model_.loss = options.loss;
+    model_.loss_c = options.loss_scale;
+    z_.fill(0.0);
+    for (std::size_t s = 0; s < segments_.begin.size(); ++s) states_.push_back(measured_state(log, nominal, segments_.begin[s]));
+    signal_rms_ = {rms_of(log.I), rms_of(log.Omega), rms_of(log.theta), model_.use_q ? rms_of(log.q) : 0.0};
+    set_noise({noise_from_differences(log.I), noise_from_differences(log.Omega), noise_from_differences(log.theta),
+               model_.use_q ? noise_from_differences(log.q) : 1.0});
+    build();
+  }
+
+  void set_start(const PlantParams<double>& start) {
+    const auto m = members<double>();
+    for (int i = 0; i < kP; ++i)
+      if (options_.free[i]) z_[i] = std::log((start.*m[i]) / (model_.nominal.*m[i]));
+    for (std::size_t s = 0; s < states_.size(); ++s) states_[s] = measured_state(log_, start, segments_.begin[s]);
+  }
+
+  void set_noise(std::array<double, 4> sigma) {
+    for (int c = 0; c < 4; ++c) sigma_[c] = floor_sigma(sigma[c], signal_rms_[c]);
+    for (int c = 0; c < 4; ++c) model_.inv_sigma[c] = 1.0 / sigma_[c];
+    const double N = model_.nominal.N;
+    const double q_scale = model_.use_q ? sigma_[kChQ] : sigma_[kChTheta] / N;
+    model_.inv_state_scale = {1.0 / q_scale, N / sigma_[kChOmega], 1.0 / sigma_[kChTheta], 1.0 / sigma_[kChOmega],
+                              1.0 / sigma_[kChI]};
+  }
+  const std::array<double, 4>& sigma() const { return sigma_; }
+
+  ceres::Solver::Summary solve() {
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    o.sparse_linear_algebra_library_type = sparse_library();
+    o.max_num_iterations = options_.max_iterations;
+    o.num_threads = resolve_threads(options_.threads);
+    o.function_tolerance = 1e-12;
+    o.parameter_tolerance = 1e-12;
+    o.gradient_tolerance = 1e-14;
+    o.logging_type = ceres::SILENT;
+    StopCallback stop{options_.should_stop};
+    if (options_.should_stop) o.callbacks.push_back(&stop);
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem_, &summary);
+    return summary;
+  }
+
+  // Model signals over the whole log, segment by segment, at the current unknowns.
+  std::vector<StateT<double>> trace() const {
+    std::vector<StateT<double>> out;
+    out.reserve(log_.size());
+    std::vector<double> r;
+    for (std::size_t s = 0; s < segments_.begin.size(); ++s) {
+      r.resize(model_.residual_count(segments_.count[s], false));
+      model_.evaluate<double>(z_.data(), offsets_.data(), states_[s].data(), nullptr, segments_.begin[s],
+                              segments_.count[s], r.data(), &out);
+    }
+    return out;
+  }
+
+  PlantParams<double> params() const { return model_.params(z_.data()); }
+  const std::array<double, kP>& z() const { return z_; }
+  const std::array<double, 2>& offsets() const { return offsets_; }
+  const Model& model() const { return model_; }
+  ceres::Problem& problem() { return problem_; }
+  double* z_block() { return z_.data(); }
+  long segment_count() const { return static_cast<long>(segments_.begin.size()); }
+  long residual_count() const {
+    long m = 0;
+    for (std::size_t s = 0; s < segments_.begin.size(); ++s)
+      m += model_.residual_count(segments_.count[s], s + 1 < segments_.begin.size());
+    return m;
+  }
+  long free_count() const { return std::count(options_.free.begin(), options_.free.end(), true); }
+  long unknown_count() const { return free_count() + 5 * segment_count(); }
+  // Row layout of the Jacobian: channel of each row, -1 for a continuity row.
+  std::vector<int> row_channels() const {
+    std::vector<int> rows;
+    for (std::size_t s = 0; s < segments_.begin.size(); ++s) {
+      for (long k = 0; k < segments_.count[s]; ++k)
+        for (int c = 0; c < model_.channels; ++c) rows.push_back(c);
+      if (s + 1 < segments_.begin.size()) rows.insert(rows.end(), 5, -1);
+    }
+    return rows;
+  }
+
+ private:
+  void build() {
+    std::vector<int> fixed;
+    for (int i = 0; i < kP; ++i)
+      if (!options_.free[i]) fixed.push_back(i);
+    problem_.AddParameterBlock(z_.data(), kP, fixed.empty() ? nullptr : new ceres::SubsetManifold(kP, fixed));
+    problem_.AddParameterBlock(offsets_.data(), 2);
+    if (!options_.encoder_offsets) {
+      problem_.SetParameterBlockConstant(offsets_.data());
+    } else if (!model_.use_q) {
+      problem_.SetManifold(offsets_.data(), new ceres::SubsetManifold(2, {1}));
+    }
+    for (auto& x : states_) problem_.AddParameterBlock(x.data(), 5);
+    const std::size_t S = segments_.begin.size();
+    for (std::size_t s = 0; s < S; ++s) {
+      auto* cost = new SegmentCost{&model_, segments_.begin[s], segments_.count[s]};
+      if (s + 1 < S) {
+        auto* f = new ceres::AutoDiffCostFunction<SegmentCost, ceres::DYNAMIC, kP, 2, 5, 5>(
+            cost, static_cast<int>(model_.residual_count(segments_.count[s], true)));
+        problem_.AddResidualBlock(f, nullptr, z_.data(), offsets_.data(), states_[s].data(), states_[s + 1].data());
+      } else {
+        auto* f = new ceres::AutoDiffCostFunction<SegmentCost, ceres::DYNAMIC, kP, 2, 5>(
+            cost, static_cast<int>(model_.residual_count(segments_.count[s], false)));
+        problem_.AddResidualBlock(f, nullptr, z_.data(), offsets_.data(), states_[s].data());
+      }
+    }
+  }
+
+  const ExperimentLog& log_;
+  IdentifyOptions options_;
+  Segments segments_;
+  Model model_;
+  std::array<double, kP> z_{};
+  std::array<double, 2> offsets_{};  // encoder zero offsets of theta and q, rad (nuisance)
+  std::vector<StateT<double>> states_;
+  std::array<double, 4> signal_rms_{}, sigma_{};
+  ceres::Problem problem_;
+};
+
+// Residuals of the trace per channel (model - measured), and their statistics.
+struct ChannelResiduals {
+  std::array<std::vector<double>, 4> r;
+};
+ChannelResiduals residuals_of(const ExperimentLog& log, const std::vector<StateT<double>>& trace,
+                              const std::array<double, 2>& offsets) {
+  ChannelResiduals out;
+  for (auto& v : out.r) v.reserve(trace.size());
+  for (std::size_t k = 0; k < trace.size(); ++k) {
+    out.r[kChI].push_back(trace[k][kI] - log.I[k]);
+    out.r[kChOmega].push_back(trace[k][kOmega] - log.Omega[k]);
+    out.r[kChTheta].push_back(trace[k][kTheta] + offsets[0] - log.theta[k]);
+    if (log.has_q()) out.r[kChQ].push_back(trace[k][kQ] + offsets[1] - log.q[k]);
+  }
+  return out;
+}
+
+double lag1_autocorrelation(const std::vector<double>& r) {
+  if (r.size() < 3) return 0.0;
+  const double mean = std::accumulate(r.begin(), r.end(), 0.0) / r.size();
+  double num = 0, den = 0;
+  for (std::size_t k = 0; k < r.size(); ++k) {
+    den += (r[k] - mean) * (r[k] - mean);
+    if (k > 0) num += (r[k] - mean) * (r[k - 1] - mean);
+  }
+  return den > 0 ? num / den : 0.0;
+}
+
+double std_of(const std::vector<double>& y) {
+  const double mean = std::accumulate(y.begin(), y.end(), 0.0) / std::max<std::size_t>(1, y.size());
+  double s = 0;
+  for (double v : y) s += (v - mean) * (v - mean);
+  return std::sqrt(s / std::max<std::size_t>(1, y.size()));
+}
+
+// The statistics of the free parameters (z coordinates) from the Jacobian at the solution.
+struct Statistics {
+  Eigen::MatrixXd cov_plain;     // z-block of H⁻¹ (unscaled), Eigen sparse LDLT
+  Eigen::MatrixXd cov_sandwich;  // H⁻¹ (Σ g_c H_c + H_cont) H⁻¹, z-block (unscaled)
+  bool ok = false;
+};
+
+Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
+  Statistics st;
+  ceres::CRSMatrix crs;
+  ceres::Problem::EvaluateOptions eo;
+  eo.apply_loss_function = false;
+  if (!fit.problem().Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return st;
+  const std::vector<int> rows = fit.row_channels();
+  if (static_cast<int>(rows.size()) != crs.num_rows) return st;
+  std::vector<Eigen::Triplet<double>> plain, weighted;
+  plain.reserve(crs.values.size());
+  weighted.reserve(crs.values.size());
+  for (int i = 0; i < crs.num_rows; ++i) {
+    const double w = rows[i] < 0 ? 1.0 : std::sqrt(g[rows[i]]);
+    for (int k = crs.rows[i]; k < crs.rows[i + 1]; ++k) {
+      plain.emplace_back(i, crs.cols[k], crs.values[k]);
+      weighted.emplace_back(i, crs.cols[k], w * crs.values[k]);
+    }
+  }
+  Eigen::SparseMatrix<double> J(crs.num_rows, crs.num_cols), Jw(crs.num_rows, crs.num_cols);
+  J.setFromTriplets(plain.begin(), plain.end());
+  Jw.setFromTriplets(weighted.begin(), weighted.end());
+  Eigen::SparseMatrix<double> H = Eigen::SparseMatrix<double>(J.transpose()) * J;
+  const Eigen::SparseMatrix<double> G = Eigen::SparseMatrix<double>(Jw.transpose()) * Jw;
+  // A ridge far below any determined direction keeps the factorisation defined when the data
+  // leave a direction undetermined; that direction then shows as a huge variance.
+  double max_diag = 0;
+  for (int j = 0; j < H.cols(); ++j) max_diag = std::max(max_diag, H.coeff(j, j));
+  for (int j = 0; j < H.cols(); ++j) H.coeffRef(j, j) += 1e-14 * max_diag + 1e-300;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
+  if (ldlt.info() != Eigen::Success) return st;
+  const int nf = static_cast<int>(fit.free_count());  // the free z come first in the tangent space
+  Eigen::MatrixXd E = Eigen::MatrixXd::Zero(H.rows(), nf);
+  for (int j = 0; j < nf; ++j) E(j, j) = 1.0;
+  const Eigen::MatrixXd X = ldlt.solve(E);
+  st.cov_plain = X.topRows(nf);
+  st.cov_plain = 0.5 * (st.cov_plain + st.cov_plain.transpose()).eval();
+  st.cov_sandwich = X.transpose() * (G * X);
+  st.ok = st.cov_plain.allFinite() && st.cov_sandwich.allFinite();
+  return st;
+}
+
+// ceres::Covariance of the z block in its tangent space (the free parameters); false when it
+// finds the Jacobian rank deficient.
+bool ceres_covariance(Fit& fit, int threads, Eigen::MatrixXd& cov) {
+  ceres::Covariance::Options o;
+  o.algorithm_type = ceres::SPARSE_QR;
+  o.sparse_linear_algebra_library_type = sparse_library();
+  o.num_threads = resolve_threads(threads);
+  o.apply_loss_function = false;
+  FLAGS_minloglevel = 2;  // ceres logs a rank deficiency as a warning; we report it ourselves
+  ceres::Covariance covariance(o);
+  const std::vector<std::pair<const double*, const double*>> blocks{{fit.z_block(), fit.z_block()}};
+  if (!covariance.Compute(blocks, &fit.problem())) return false;
+  const int nf = static_cast<int>(fit.free_count());
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(nf, nf);
+  if (!covariance.GetCovarianceBlockInTangentSpace(fit.z_block(), fit.z_block(), c.data())) return false;
+  cov = c;
+  return cov.allFinite();
+}
+
+}  // namespace
+
+SegmentJacobian segment_jacobian(const ExperimentLog& log, const PlantParams<double>& nominal,
+                                 const IdentifyOptions& options, long begin, long count,
+                                 const std::array<double, kParamInfo.size()>& z, const Eigen::Matrix<double, 5, 1>& x0) {
+  Fit fit(log, nominal, options);
+  const SegmentCost cost{&fit.model(), begin, count};
+  const int m = static_cast<int>(fit.model().residual_count(count, false));
+  ceres::AutoDiffCostFunction<SegmentCost, ceres::DYNAMIC, kP, 2, 5> f(new SegmentCost(cost), m);
+  SegmentJacobian out;
+  out.residuals.resize(m);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jz(m, kP), jo(m, 2), jx(m, 5);
+  const std::array<double, 2> offsets{0.0, 0.0};
+  const double* parameters[] = {z.data(), offsets.data(), x0.data()};
+  double* jacobians[] = {jz.data(), jo.data(), jx.data()};
+  f.Evaluate(parameters, out.residuals.data(), jacobians);
+  out.d_z = jz;
+  out.d_x0 = jx;
+  return out;
+}
+
+IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options) {
+  options.validate(nominal);
+  const auto clock_start = std::chrono::steady_clock::now();
+  IdentifyResult result;
+  const auto m = members<double>();
+  for (int i = 0; i < kP; ++i) {
+    ParameterEstimate& e = result.parameters[i];
+    e.initial = e.equation_error = e.value = nominal.*m[i];
+    e.free = options.free[i];
+    if (e.free) result.free_index.push_back(i);
+  }
+
+  // 1. Equation error: starting values.
+  PlantParams<double> start = nominal;
+  if (options.equation_error_start) {
+    const EquationErrorEstimate ee = equation_error(log, nominal, options);
+    start = ee.params;
+    for (int i = 0; i < kP; ++i) result.parameters[i].equation_error = start.*m[i];
+    for (const std::string& note : ee.notes) result.warnings.push_back(note);
+  }
+  if (!options.free[kKt]) start.Kt = start.KE;
+
+  // 2. Output error, twice: with noise levels from the data's second differences, then with
+  // the residuals' own levels (so each channel weighs by what it really carries).
+  Fit fit(log, nominal, options);
+  fit.set_start(start);
+  const ceres::Solver::Summary first = fit.solve();
+  std::vector<StateT<double>> trace = fit.trace();
+  ChannelResiduals res = residuals_of(log, trace, fit.offsets());
+  ceres::Solver::Summary second = first;
+  int iterations = static_cast<int>(first.iterations.size());
+  for (int pass = 0; pass < 4; ++pass) {
+    std::array<double, 4> sigma = fit.sigma();
+    double change = 0;
+    for (int c = 0; c < fit.model().channels; ++c) {
+      const double s = rms_of(res.r[c]);
+      change = std::max(change, std::abs(std::log(std::max(s, 1e-300) / sigma[c])));
+      sigma[c] = s;
+    }
+    if (pass > 0 && change < 0.05) break;  // the weights are the residuals' levels to 5 %
+    fit.set_noise(sigma);
+    if (options.should_stop && options.should_stop()) break;
+    second = fit.solve();
+    iterations += static_cast<int>(second.iterations.size());
+    trace = fit.trace();
+    res = residuals_of(log, trace, fit.offsets());
+  }
+
+  SolverReport& sr = result.solver;
+  sr.iterations = iterations;
+  sr.termination = termination_name(second.termination_type);
+  sr.message = second.message;
+  sr.converged = second.termination_type == ceres::CONVERGENCE;
+  sr.initial_cost = first.initial_cost;
+  sr.final_cost = second.final_cost;
+  sr.residuals = fit.residual_count();
+  sr.unknowns = fit.unknown_count();
+  sr.segments = fit.segment_count();
+  if (!sr.converged)
+    result.warnings.push_back(fmt::format("the output-error fit did not converge ({}: {})", sr.termination, sr.message));
+
+  result.identified = fit.params();
+  result.theta_offset = fit.offsets()[0];
+  result.q_offset = fit.offsets()[1];
+  for (int i = 0; i < kP; ++i) result.parameters[i].value = result.identified.*m[i];
+  result.I_sim.reserve(trace.size());
+  for (const auto& x : trace) {
+    result.I_sim.push_back(x[kI]);
+    result.Omega_sim.push_back(x[kOmega]);
+    result.theta_sim.push_back(x[kTheta] + fit.offsets()[0]);
+    if (log.has_q()) result.q_sim.push_back(x[kQ] + fit.offsets()[1]);
+  }
+
+  // 3. Fit quality per channel.
+  std::array<double, 4> g{1, 1, 1, 1};
+  double chi2 = 0;
+  long data_residuals = 0;
+  const std::array<const std::vector<double>*, 4> measured{&log.I, &log.Omega, &log.theta, &log.q};
+  for (int c = 0; c < fit.model().channels; ++c) {
+    ChannelFit cf;
+    cf.name = kChannelNames[c];
+    cf.noise_std = fit.sigma()[c];
+    cf.rms = rms_of(res.r[c]);
+    const double spread = std_of(*measured[c]);
+    cf.nrmse = spread > 0 ? cf.rms / spread : std::numeric_limits<double>::quiet_NaN();
+    cf.autocorrelation = lag1_autocorrelation(res.r[c]);
+    const double rho = std::clamp(cf.autocorrelation, 0.0, 0.99);
+    g[c] = (1 + rho) / (1 - rho);
+    for (double r : res.r[c]) chi2 += (r / cf.noise_std) * (r / cf.noise_std);
+    data_residuals += static_cast<long>(res.r[c].size());
+    result.fit.push_back(cf);
+  }
+  const long dof = std::max(1L, data_residuals - fit.unknown_count());
+  const double s2 = chi2 / static_cast<double>(dof);
+
+  // 4. Covariance, identifiability.
+  const int nf = static_cast<int>(result.free_index.size());
+  const Statistics st = eigen_statistics(fit, g);
+  Eigen::MatrixXd cov;
+  const bool ceres_ok = ceres_covariance(fit, options.threads, cov);
+  if (ceres_ok) {
+    result.covariance_method = "ceres::Covariance (SPARSE_QR)";
+  } else if (st.ok) {
+    cov = st.cov_plain;
+    result.covariance_method = "Eigen SimplicialLDLT with a 1e-14 ridge (ceres::Covariance found the Jacobian rank deficient)";
+  } else {
+    result.covariance_method = "none (the Jacobian could not be evaluated)";
+  }
+  Eigen::VectorXd var_z = Eigen::VectorXd::Constant(nf, std::numeric_limits<double>::quiet_NaN());
+  Eigen::MatrixXd cov_z = Eigen::MatrixXd::Constant(nf, nf, std::numeric_limits<double>::quiet_NaN());
+  if (cov.rows() == nf) {
+    cov_z = cov * s2;
+    if (st.ok) {
+      for (int j = 0; j < nf; ++j) {
+        const double f = st.cov_plain(j, j) > 0 ? std::max(1.0, st.cov_sandwich(j, j) / st.cov_plain(j, j)) : 1.0;
+        result.se_inflation = std::max(result.se_inflation, std::sqrt(f));
+        var_z[j] = cov_z(j, j) * f;
+      }
+    } else {
+      var_z = cov_z.diagonal();
+    }
+  }
+
+  // Directions the data do not see: eigenvectors of the z covariance with a relative standard
+  // deviation above 1 (a factor e either way), or any when ceres found a rank deficiency.
+  std::vector<bool> undetermined(nf, !(cov.rows() == nf));
+  if (cov.rows() == nf) {
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov_z);
+    const Eigen::VectorXd& lambda = eig.eigenvalues();
+    result.condition_number = lambda[0] > 0 ? lambda[nf - 1] / lambda[0] : std::numeric_limits<double>::infinity();
+    for (int d = nf - 1; d >= 0; --d) {
+      // A combination whose relative standard deviation exceeds 1 (a factor e either way) is
+      // not determined; when ceres found the Jacobian rank deficient, the largest one is not.
+      if (!(std::sqrt(std::max(lambda[d], 0.0)) > 1.0) && (ceres_ok || d < nf - 1)) break;
+      std::vector<std::string> names;
+      const Eigen::VectorXd v = eig.eigenvectors().col(d);
+      for (int j = 0; j < nf; ++j) {
+        if (std::abs(v[j]) < 0.2) continue;
+        undetermined[j] = true;
+        names.push_back(fmt::format("{:+.2f} log {}", v[j], kParamInfo[result.free_index[j]].name));
+      }
+      const std::string how = !ceres_ok && d == nf - 1
+                                  ? std::string("the Jacobian is rank deficient in this direction")
+                                  : fmt::format("relative standard deviation {:.3g}", std::sqrt(std::max(lambda[d], 0.0)));
+      result.warnings.push_back(fmt::format(
+          "not identifiable: the data do not determine the combination {} ({}); "
+          "fix one of these parameters or add an experiment that separates them", fmt::join(names, " "), how));
+    }
+  }
+  result.correlation = Eigen::MatrixXd::Constant(nf, nf, std::numeric_limits<double>::quiet_NaN());
+  for (int a = 0; a < nf; ++a) {
+    ParameterEstimate& e = result.parameters[result.free_index[a]];
+    const double rel = std::sqrt(var_z[a]);
+    e.determined = !undetermined[a] && std::isfinite(rel);
+    e.std_error = e.determined ? e.value * rel : std::numeric_limits<double>::quiet_NaN();
+    if (e.determined && rel > 0.5)
+      result.warnings.push_back(fmt::format("{}: standard error {:.0f} % of its value; the data hardly determine it",
+                                            kParamInfo[result.free_index[a]].name, 100 * rel));
+    for (int b = 0; b < nf; ++b)
+      if (cov_z(a, a) > 0 && cov_z(b, b) > 0) result.correlation(a, b) = cov_z(a, b) / std::sqrt(cov_z(a, a) * cov_z(b, b));
+  }
+  for (int a = 0; a < nf; ++a)
+    for (int b = a + 1; b < nf; ++b)
+      if (!undetermined[a] && !undetermined[b] && std::abs(result.correlation(a, b)) > 0.99)
+        result.warnings.push_back(fmt::format("{} and {} are correlated {:+.4f}: the data determine a combination of them better than either",
+                                              kParamInfo[result.free_index[a]].name,
+                                              kParamInfo[result.free_index[b]].name, result.correlation(a, b)));
+  for (int i = 0; i < kP; ++i)
+    if (!result.parameters[i].free) result.parameters[i].std_error = 0.0;
+  if (!options.free[kKt]) result.parameters[kKt].std_error = result.parameters[kKE].std_error;
+  sr.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
+  return result;
+}
+
+}  // namespace fjtune::identification

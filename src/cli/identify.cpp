@@ -1,0 +1,196 @@
+// fjtune identify: parameters from a logged experiment (see identification/…/identify.hpp).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <optional>
+
+#include "commands.hpp"
+#include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
+#include "fjtune/identification/identify.hpp"
+#include "fjtune/report/output.hpp"
+#include "fjtune/report/results.hpp"
+
+namespace fjtune::cli {
+namespace {
+
+using nlohmann::ordered_json;
+namespace id = identification;
+
+ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
+
+bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[9].free; }
+
+ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
+                             const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
+                             const ordered_json& provenance) {
+  ordered_json params = ordered_json::object();
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    const id::ParameterEstimate& e = r.parameters[i];
+    const std::string name(kParamInfo[i].name);
+    ordered_json p = {{"value", number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : number(e.std_error)},
+                      {"initial", e.initial}, {"equation_error", number(e.equation_error)}, {"free", e.free},
+                      {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
+    if (name == "Kt" && tied_kt(r)) p["tied_to"] = "KE";
+    if (truth) p["true"] = (*truth).*kParamInfo[i].member;
+    params[name] = p;
+  }
+  ordered_json names = ordered_json::array(), matrix = ordered_json::array();
+  for (int i : r.free_index) names.push_back(std::string(kParamInfo[i].name));
+  for (Eigen::Index a = 0; a < r.correlation.rows(); ++a) {
+    ordered_json row = ordered_json::array();
+    for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(number(r.correlation(a, b)));
+    matrix.push_back(row);
+  }
+  ordered_json fit = ordered_json::object();
+  for (const id::ChannelFit& c : r.fit)
+    fit[c.name] = {{"rms", c.rms}, {"nrmse", number(c.nrmse)}, {"noise_std", c.noise_std},
+                   {"residual_autocorrelation", c.autocorrelation}};
+  ordered_json free = ordered_json::array();
+  for (int i : r.free_index) free.push_back(std::string(kParamInfo[i].name));
+  return {
+      {"log", {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}}},
+      {"options", {{"free", free}, {"Kt_equals_KE", tied_kt(r)}, {"segment_samples", options.segment_samples},
+                   {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
+                   {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
+                   {"encoder_offsets", options.encoder_offsets}}},
+      {"parameters", params},
+      {"correlation", {{"names", names}, {"matrix", matrix}}},
+      {"fit", fit},
+      {"encoder_offsets", {{"theta", r.theta_offset}, {"q", r.q_offset}}},
+      {"covariance", {{"method", r.covariance_method}, {"condition_number", number(r.condition_number)},
+                      {"se_inflation_for_correlated_residuals", r.se_inflation}}},
+      {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
+                  {"message", r.solver.message}, {"converged", r.solver.converged}, {"time", r.solver.time_s},
+                  {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost},
+                  {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
+      {"warnings", r.warnings},
+      {"provenance", provenance}};
+}
+
+// The identified set as a [nominal] section that every command reads with --config.
+std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::string>& header) {
+  std::string out;
+  for (const std::string& h : header) out += "# " + h + "\n";
+  out += "# The identified parameters as the controllers' nominal model: fjtune tune|simulate|robustness --config this file.\n"
+         "# Fixed parameters keep the value the identification started from.\n\n[nominal]\n";
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].name == "N") continue;  // shared, plant-only
+    const id::ParameterEstimate& e = r.parameters[i];
+    const std::string how = !e.free ? (kParamInfo[i].name == "Kt" && tied_kt(r) ? "= KE" : "fixed")
+                            : std::isfinite(e.std_error) ? fmt::format("± {:.3g}", e.std_error)
+                                                         : "NOT DETERMINED by the data";
+    out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, e.value, kParamInfo[i].unit, how);
+  }
+  return out;
+}
+
+std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
+  std::string out = log.has_q() ? "t,V,I,I_model,Omega,Omega_model,theta,theta_model,q,q_model\n"
+                                : "t,V,I,I_model,Omega,Omega_model,theta,theta_model\n";
+  auto it = std::back_inserter(out);
+  for (std::size_t k = 0; k < r.I_sim.size(); ++k) {
+    fmt::format_to(it, "{},{},{},{},{},{},{},{}", log.t0 + k * log.Ts, log.V[k], log.I[k], r.I_sim[k], log.Omega[k],
+                   r.Omega_sim[k], log.theta[k], r.theta_sim[k]);
+    if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[k], r.q_sim[k]);
+    out += '\n';
+  }
+  return out;
+}
+
+std::string figures_script(bool has_q) {
+  const int panels = has_q ? 4 : 3;
+  std::string s = "# Regenerate the figures with: gnuplot fit.gp (in this folder)\n" +
+                  report::gnuplot_terminal(1000, 230 * panels) + "set xlabel 't [s]'\n";
+  struct Ch { const char* name; const char* label; int measured; };
+  std::vector<Ch> ch{{"I", "I [A]", 3}, {"Omega", "Omega [rad/s]", 5}, {"theta", "theta [rad]", 7}};
+  if (has_q) ch.push_back({"q", "q [rad]", 9});
+  s += fmt::format("set output 'fit.svg'\nset multiplot layout {},1 title 'Measured and identified model'\n", panels);
+  for (const Ch& c : ch)
+    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
+                     "'' skip 1 using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
+                     c.label, c.measured, c.measured + 1);
+  s += "unset multiplot\n";
+  s += fmt::format("set output 'residuals.svg'\nset multiplot layout {},1 title 'Residuals, model - measured'\n", panels);
+  for (const Ch& c : ch)
+    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 using 1:(${}-${}) with lines lw 1 lc rgb '#1f77b4' title '{}'\n",
+                     c.label, c.measured + 1, c.measured, c.name);
+  s += "unset multiplot\n";
+  return s;
+}
+
+std::string table(const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth) {
+  std::string out = fmt::format("{:<5} {:>11} {:>11} {:>11} {:>11} {:>8}", "param", "initial", "eq. error", "identified",
+                                "std error", "rel");
+  if (truth) out += fmt::format(" {:>11} {:>8} {:>6}", "true", "error", "/ s.e.");
+  out += "\n";
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    const id::ParameterEstimate& e = r.parameters[i];
+    const bool tied = kParamInfo[i].name == "Kt" && tied_kt(r);
+    if (!e.free && !tied) continue;
+    const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}", e.std_error) : "undetermined";
+    const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
+    out += fmt::format("{:<5} {:>11.5g} {:>11.5g} {:>11.5g} {:>11} {:>8}", kParamInfo[i].name, e.initial,
+                       e.equation_error, e.value, se, rel);
+    if (truth) {
+      const double t = (*truth).*kParamInfo[i].member;
+      const double err = e.value - t;
+      out += fmt::format(" {:>11.5g} {:>6.2f} % {:>6}", t, 100 * err / t,
+                         std::isfinite(e.std_error) && e.std_error > 0 ? fmt::format("{:.1f}", err / e.std_error) : "");
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+}  // namespace
+
+int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
+  const Config config = load_config(args.scenario.config, args.scenario.sets);
+  const PlantParams<double>& nominal = config.scenario.nominal;
+  std::optional<PlantParams<double>> truth;
+  if (args.truth) truth = load_config(*args.truth).scenario.plant;
+
+  id::IdentifyOptions options;
+  if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);
+  if (args.fix) options.free = id::parse_free_list(*args.fix, "--fix", options.free, false);
+  options.segment_samples = args.segment;
+  options.loss = args.loss == "huber" ? id::Loss::Huber : args.loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
+  options.loss_scale = args.loss_scale;
+  options.max_iterations = args.max_iterations;
+  options.threads = args.threads;
+  options.validate(nominal);
+
+  const id::ExperimentLog log = id::read_log(args.log);
+  report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
+  install_stop_handlers();
+  options.should_stop = [] { return stop_requested().load(); };
+
+  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}; {} free parameters\n", log.size(), log.Ts, log.source,
+             log.has_q() ? " (with q)" : "", std::count(options.free.begin(), options.free.end(), true));
+  const id::IdentifyResult r = id::identify(log, nominal, options);
+  const bool interrupted = stop_requested().load();
+
+  const std::vector<std::string> header = config_header(command_line);
+  ordered_json json = identified_json(log, options, r, truth, report::provenance(command_line));
+  if (interrupted) json["interrupted"] = true;
+  folder.write("identified.json", json.dump(2) + "\n");
+  folder.write("nominal.toml", nominal_toml(r, header));
+  folder.write("config.toml", to_toml(config, header));
+  folder.write("fit.csv", fit_csv(log, r));
+  const bool plotted = report::run_gnuplot(folder.staging(), "fit.gp", figures_script(log.has_q()));
+  folder.commit();
+
+  fmt::print("{}", table(r, truth));
+  for (const id::ChannelFit& c : r.fit)
+    fmt::print("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}\n", c.name, c.rms, c.nrmse, c.noise_std);
+  fmt::print("solver: {} after {} iterations, {:.2f} s; covariance: {}\n", r.solver.termination, r.solver.iterations,
+             r.solver.time_s, r.covariance_method);
+  for (const std::string& w : r.warnings) fmt::print("warning: {}\n", w);
+  fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}\n", folder.dir().string(),
+             plotted ? ", fit.svg, residuals.svg" : "");
+  if (interrupted) return 130;
+  return r.solver.converged ? 0 : 1;
+}
+
+}  // namespace fjtune::cli
