@@ -172,6 +172,17 @@ double rms_of(const std::vector<double>& y) {
   return std::sqrt(s / std::max<std::size_t>(1, y.size()));
 }
 
+// 1.4826 × the median absolute deviation: a noise level that outliers do not inflate.
+double mad_scale(std::vector<double> r) {
+  if (r.empty()) return 0.0;
+  auto mid = r.begin() + r.size() / 2;
+  std::nth_element(r.begin(), mid, r.end());
+  const double median = *mid;
+  for (double& v : r) v = std::abs(v - median);
+  std::nth_element(r.begin(), mid, r.end());
+  return 1.4826 * *mid;
+}
+
 double floor_sigma(double sigma, double signal_rms) {
   const double floor = std::max(1e-9 * signal_rms, 1e-12);
   return std::isfinite(sigma) && sigma > floor ? sigma : floor;
@@ -409,6 +420,7 @@ double std_of(const std::vector<double>& y) {
 struct Statistics {
   Eigen::MatrixXd cov_plain;     // z-block of H⁻¹ (unscaled), Eigen sparse LDLT
   Eigen::MatrixXd cov_sandwich;  // H⁻¹ (Σ g_c H_c + H_cont) H⁻¹, z-block (unscaled)
+  double ridge = 0.0;            // added to H's diagonal
   bool ok = false;
 };
 
@@ -439,7 +451,8 @@ Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
   // leave a direction undetermined; that direction then shows as a huge variance.
   double max_diag = 0;
   for (int j = 0; j < H.cols(); ++j) max_diag = std::max(max_diag, H.coeff(j, j));
-  for (int j = 0; j < H.cols(); ++j) H.coeffRef(j, j) += 1e-14 * max_diag + 1e-300;
+  st.ridge = 1e-14 * max_diag + 1e-300;
+  for (int j = 0; j < H.cols(); ++j) H.coeffRef(j, j) += st.ridge;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
   if (ldlt.info() != Eigen::Success) return st;
   const int nf = static_cast<int>(fit.free_count());  // the free z come first in the tangent space
@@ -528,7 +541,7 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
     std::array<double, 4> sigma = fit.sigma();
     double change = 0;
     for (int c = 0; c < fit.model().channels; ++c) {
-      const double s = rms_of(res.r[c]);
+      const double s = options.loss == Loss::None ? rms_of(res.r[c]) : mad_scale(res.r[c]);
       change = std::max(change, std::abs(std::log(std::max(s, 1e-300) / sigma[c])));
       sigma[c] = s;
     }
@@ -620,13 +633,20 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
   // deviation above 1 (a factor e either way), or any when ceres found a rank deficiency.
   std::vector<bool> undetermined(nf, !(cov.rows() == nf));
   if (cov.rows() == nf) {
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov_z);
-    const Eigen::VectorXd& lambda = eig.eigenvalues();
-    result.condition_number = lambda[0] > 0 ? lambda[nf - 1] / lambda[0] : std::numeric_limits<double>::infinity();
+    // Directions from the unscaled covariance (defined even for a perfect fit, s² = 0).
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(cov);
+    const Eigen::VectorXd& unscaled = eig.eigenvalues();
+    const Eigen::VectorXd lambda = unscaled * s2;
+    result.condition_number =
+        unscaled[0] > 0 ? unscaled[nf - 1] / unscaled[0] : std::numeric_limits<double>::infinity();
+    // When ceres found the Jacobian rank deficient, the directions that the ridge rather than
+    // the data holds (information below 1e3 ridges) are not determined.
+    const double ridge_variance = st.ok && st.ridge > 0 ? 1e-3 / st.ridge : std::numeric_limits<double>::infinity();
     for (int d = nf - 1; d >= 0; --d) {
       // A combination whose relative standard deviation exceeds 1 (a factor e either way) is
-      // not determined; when ceres found the Jacobian rank deficient, the largest one is not.
-      if (!(std::sqrt(std::max(lambda[d], 0.0)) > 1.0) && (ceres_ok || d < nf - 1)) break;
+      // not determined either.
+      const bool null = !ceres_ok && (d == nf - 1 || unscaled[d] > ridge_variance);
+      if (!(std::sqrt(std::max(lambda[d], 0.0)) > 1.0) && !null) break;
       std::vector<std::string> names;
       const Eigen::VectorXd v = eig.eigenvectors().col(d);
       for (int j = 0; j < nf; ++j) {
@@ -634,7 +654,7 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
         undetermined[j] = true;
         names.push_back(fmt::format("{:+.2f} log {}", v[j], kParamInfo[result.free_index[j]].name));
       }
-      const std::string how = !ceres_ok && d == nf - 1
+      const std::string how = null
                                   ? std::string("the Jacobian is rank deficient in this direction")
                                   : fmt::format("relative standard deviation {:.3g}", std::sqrt(std::max(lambda[d], 0.0)));
       result.warnings.push_back(fmt::format(

@@ -68,19 +68,25 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"provenance", provenance}};
 }
 
-// The identified set as a [nominal] section that every command reads with --config.
+// The identified set as a [nominal] section that every command reads with --config, and the
+// same values as [plant], so that tune and simulate design on the identified model.
 std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::string>& header) {
   std::string out;
   for (const std::string& h : header) out += "# " + h + "\n";
-  out += "# The identified parameters as the controllers' nominal model: fjtune tune|simulate|robustness --config this file.\n"
-         "# Fixed parameters keep the value the identification started from.\n\n[nominal]\n";
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].name == "N") continue;  // shared, plant-only
-    const id::ParameterEstimate& e = r.parameters[i];
-    const std::string how = !e.free ? (kParamInfo[i].name == "Kt" && tied_kt(r) ? "= KE" : "fixed")
-                            : std::isfinite(e.std_error) ? fmt::format("± {:.3g}", e.std_error)
-                                                         : "NOT DETERMINED by the data";
-    out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, e.value, kParamInfo[i].unit, how);
+  out += "# The identified parameters as the controllers' nominal model, for fjtune tune|simulate|robustness --config.\n"
+         "# [plant] repeats them so that tune and simulate design on the identified model; to assess the\n"
+         "# design against another true plant, override plant.* with --set. Fixed parameters keep the\n"
+         "# value the identification started from.\n";
+  for (const char* section : {"nominal", "plant"}) {
+    out += fmt::format("\n[{}]\n", section);
+    for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+      if (kParamInfo[i].name == "N") continue;  // shared, set under [plant] only, never identified
+      const id::ParameterEstimate& e = r.parameters[i];
+      const std::string how = !e.free ? (kParamInfo[i].name == "Kt" && tied_kt(r) ? "= KE" : "fixed")
+                              : std::isfinite(e.std_error) ? fmt::format("+- {:.3g}", e.std_error)
+                                                           : "NOT DETERMINED by the data";
+      out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, e.value, kParamInfo[i].unit, how);
+    }
   }
   return out;
 }

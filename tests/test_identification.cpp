@@ -1,0 +1,341 @@
+// Identification: the log reader's rules, the Jet Jacobian, recovery of known parameters from
+// simulated experiments (clean: to 1 %; noisy and quantised: within three honest standard
+// errors over several seeds), identifiability diagnostics, and the tuning round trip.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
+#include "fjtune/identification/identify.hpp"
+#include "fjtune/report/results.hpp"
+#include "fjtune/simulator.hpp"
+#include "fjtune/tuning/tuner.hpp"
+
+namespace fjtune::identification {
+namespace {
+
+const std::string kExperiment = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
+
+int index_of(std::string_view name) {
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (kParamInfo[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+// The experiment of configs/experiment.toml (true plant 20-40 % off nominal), with `sets`.
+Scenario experiment(const std::vector<std::string>& sets = {}) { return load_scenario(kExperiment, sets); }
+const std::vector<std::string> kClean{"sensors.current_noise_std=0", "sensors.speed_noise_std=0",
+                                      "sensors.motor_counts=0", "sensors.link_counts=0"};
+
+// The log a run writes (experiment.csv), read back by the strict reader.
+ExperimentLog log_of(const Scenario& sc, bool with_q = true) {
+  const SimResult r = simulate(sc, {1, true});
+  EXPECT_EQ(r.status, RunStatus::Ok);
+  std::istringstream in(report::experiment_csv(r, with_q));
+  return read_log(in, "experiment.csv");
+}
+
+std::string message_of(const std::string& csv) {
+  std::istringstream in(csv);
+  try {
+    read_log(in, "log.csv");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A valid log body of n rows at 1e-4 s, printed with `digits` decimals.
+std::string rows(int n, int digits = 4, int first = 0) {
+  std::string s;
+  for (int k = first; k < first + n; ++k) s += fmt::format("{:.{}f},1,0.5,{},0,0\n", k * 1e-4, digits, 0.001 * k);
+  return s;
+}
+const std::string kHeader = "t,V,I,theta,Omega,q\n";
+
+TEST(LogReader, ReadsColumnsByNameInAnyOrderAndIgnoresExtras) {
+  std::string csv = "extra,Omega,theta,I,V,t\n";
+  for (int k = 0; k < 300; ++k) csv += fmt::format("x,{},{},{},{},{}\n", 2.0 * k, 3.0 * k, 4.0, -1.5, k * 1e-3);
+  std::istringstream in(csv);
+  const ExperimentLog log = read_log(in, "x.csv");
+  ASSERT_EQ(log.size(), 300u);
+  EXPECT_FALSE(log.has_q());
+  EXPECT_NEAR(log.Ts, 1e-3, 1e-15);
+  EXPECT_EQ(log.Omega[10], 20.0);
+  EXPECT_EQ(log.theta[10], 30.0);
+  EXPECT_EQ(log.I[10], 4.0);
+  EXPECT_EQ(log.V[10], -1.5);
+}
+
+TEST(LogReader, AcceptsTimesUniformUpToTheirPrintedRounding) {
+  // 1e-4 steps printed with 4 decimals are exact to 5e-5; printed with 17 significant digits
+  // (k * 1e-4 in binary) they wobble by ulps: both are uniform.
+  EXPECT_EQ(message_of(kHeader + rows(300, 4)), "");
+  std::string csv = kHeader;
+  for (int k = 0; k < 300; ++k) csv += fmt::format("{},1,0,0,0,0\n", k * 1e-4);
+  EXPECT_EQ(message_of(csv), "");
+}
+
+TEST(LogReader, RefusesEachBrokenRuleNamingFileLineAndRule) {
+  EXPECT_EQ(message_of("t,V,I,Omega\n" + rows(300)).rfind("log.csv:1: missing column 'theta'", 0), 0u);
+  EXPECT_EQ(message_of("t,V,I,theta,Omega,t\n" + rows(300)), "log.csv:1: column 't' appears twice");
+  EXPECT_EQ(message_of(""), "log.csv:1: the file is empty (expected a header row t, V, I, theta, Omega[, q])");
+  std::string bad = kHeader + rows(10) + "0.0010,1,abc,0,0,0\n" + rows(300, 4, 11);
+  EXPECT_EQ(message_of(bad), "log.csv:12: column 'I': 'abc' is not a number");
+  bad = kHeader + rows(10) + "0.0010,nan,0,0,0,0\n" + rows(300, 4, 11);
+  EXPECT_EQ(message_of(bad), "log.csv:12: column 'V': nan is not finite");
+  bad = kHeader + rows(10) + "0.0010,1,0,0,0\n";
+  EXPECT_EQ(message_of(bad), "log.csv:12: expected 6 fields as in the header, found 5");
+  bad = kHeader + rows(10) + "0.0009,1,0,0,0,0\n";
+  EXPECT_NE(message_of(bad).find("log.csv:12: t must increase strictly"), std::string::npos);
+  bad = kHeader + rows(10) + "0.0013,1,0,0,0,0\n";  // 4 decimals: a step may wobble by 1e-4
+  EXPECT_NE(message_of(bad).find("log.csv:12: t must be uniform"), std::string::npos);
+  // Printed with 3 decimals, 1e-4 steps collapse: a repeated time is refused, not averaged.
+  EXPECT_NE(message_of(kHeader + rows(300, 3)).find("log.csv:3: t must increase strictly"), std::string::npos);
+  EXPECT_EQ(message_of(kHeader + rows(10) + "\n" + rows(300, 4, 10)), "log.csv:12: blank line inside the data");
+  EXPECT_EQ(message_of(kHeader + rows(150)), "log.csv:151: the log holds 150 samples; identification needs at least 200");
+  EXPECT_EQ(message_of(kHeader + rows(300) + "\n\n"), "");  // trailing blank lines are fine
+}
+
+TEST(LogReader, ReadsWhatSimulateExperimentWrites) {
+  const Scenario sc = experiment();
+  const SimResult r = simulate(sc, {1, true});
+  std::istringstream in(report::experiment_csv(r));
+  const ExperimentLog log = read_log(in, "experiment.csv");
+  ASSERT_EQ(log.size(), r.log.size());
+  EXPECT_NEAR(log.Ts, sc.simulation.Ts, 1e-15);
+  for (std::size_t k : {0ul, 1234ul, log.size() - 1}) {
+    EXPECT_EQ(log.V[k], r.log[k].V);
+    EXPECT_EQ(log.I[k], r.log[k].I_m);
+    EXPECT_EQ(log.theta[k], r.log[k].theta_m);
+    EXPECT_EQ(log.q[k], r.log[k].q_m);
+  }
+}
+
+TEST(IdentifyOptions, RefusesWhatCannotBeIdentified) {
+  const PlantParams<double> nominal;
+  IdentifyOptions o;
+  o.free = parse_free_list("R,N", "--free", {}, true);
+  EXPECT_THROW(o.validate(nominal), InputError);
+  o.free = parse_free_list("R,Ds", "--free", {}, true);  // Ds nominal is 0
+  try {
+    o.validate(nominal);
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--free Ds: its nominal value is 0"), std::string::npos);
+  }
+  EXPECT_THROW(parse_free_list("R,Jx", "--free", {}, true), InputError);
+  o.free = parse_free_list("R,L,KE,Jm,f,K,m1", "--fix", IdentifyOptions::default_free(), false);
+  EXPECT_THROW(o.validate(nominal), InputError);  // nothing left free
+  o = IdentifyOptions{};
+  o.segment_samples = 5;
+  EXPECT_THROW(o.validate(nominal), InputError);
+}
+
+TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
+  const ExperimentLog log = log_of(experiment());
+  const Scenario sc = experiment();
+  IdentifyOptions o;
+  std::array<double, kParamInfo.size()> z{};
+  for (std::size_t i = 0; i < z.size(); ++i) z[i] = 0.03 * std::sin(1.0 + i);  // off nominal, every parameter
+  Eigen::Matrix<double, 5, 1> x0;
+  const long begin = 4000, count = 300;
+  x0 << log.theta[begin] / sc.nominal.N, 0.1, log.theta[begin], log.Omega[begin], log.I[begin];
+  const SegmentJacobian j = segment_jacobian(log, sc.nominal, o, begin, count, z, x0);
+  ASSERT_EQ(j.d_z.cols(), 14);
+  double worst = 0;
+  for (int i = 0; i < 14; ++i) {
+    // Nominal 0: no effect; Kt follows KE by default.
+    if (kParamInfo[i].name == "Ds" || kParamInfo[i].name == "b1" || kParamInfo[i].name == "Kt") continue;
+    auto zp = z, zm = z;
+    const double h = 1e-6;
+    zp[i] += h;
+    zm[i] -= h;
+    const Eigen::VectorXd fd = (segment_jacobian(log, sc.nominal, o, begin, count, zp, x0).residuals -
+                                segment_jacobian(log, sc.nominal, o, begin, count, zm, x0).residuals) / (2 * h);
+    const double scale = std::max(1.0, j.d_z.col(i).cwiseAbs().maxCoeff());
+    worst = std::max(worst, (fd - j.d_z.col(i)).cwiseAbs().maxCoeff() / scale);
+    EXPECT_GT(j.d_z.col(i).norm(), 0.0) << kParamInfo[i].name;
+  }
+  EXPECT_LT(worst, 1e-5);
+  for (int i = 0; i < 5; ++i) {
+    auto xp = x0, xm = x0;
+    const double h = 1e-6 * std::max(1.0, std::abs(x0[i]));
+    xp[i] += h;
+    xm[i] -= h;
+    const Eigen::VectorXd fd = (segment_jacobian(log, sc.nominal, o, begin, count, z, xp).residuals -
+                                segment_jacobian(log, sc.nominal, o, begin, count, z, xm).residuals) / (2 * h);
+    const double scale = std::max(1.0, j.d_x0.col(i).cwiseAbs().maxCoeff());
+    EXPECT_LT((fd - j.d_x0.col(i)).cwiseAbs().maxCoeff() / scale, 1e-5) << "state " << i;
+  }
+}
+
+void expect_within(const IdentifyResult& r, const PlantParams<double>& truth, double rel) {
+  for (int i : r.free_index) {
+    const double t = truth.*kParamInfo[i].member;
+    EXPECT_NEAR(r.parameters[i].value, t, rel * t) << kParamInfo[i].name;
+    EXPECT_TRUE(r.parameters[i].determined) << kParamInfo[i].name;
+  }
+}
+
+TEST(Identify, CleanLogGivesEveryFreeParameterWithinOnePercent) {
+  const Scenario sc = experiment(kClean);
+  // The true plant is 20-40 % off the nominal the search starts from.
+  for (int i : {0, 1, 2, 3, 8, 10, 11}) {
+    const double ratio = sc.plant.*kParamInfo[i].member / (sc.nominal.*kParamInfo[i].member);
+    EXPECT_GE(std::abs(ratio - 1), 0.199) << kParamInfo[i].name;
+  }
+  for (bool with_q : {true, false}) {
+    const IdentifyResult r = identify(log_of(sc, with_q), sc.nominal, IdentifyOptions{});
+    EXPECT_TRUE(r.solver.converged) << r.solver.message;
+    expect_within(r, sc.plant, 0.01);
+    EXPECT_NEAR(r.identified.Kt, sc.plant.Kt, 0.01 * sc.plant.Kt);  // Kt = KE
+    for (const ChannelFit& c : r.fit) EXPECT_LT(c.nrmse, 1e-6) << c.name;
+  }
+}
+
+TEST(Identify, ConvergesFromTheNominalValuesWithoutTheEquationErrorStart) {
+  const Scenario sc = experiment(kClean);
+  IdentifyOptions o;
+  o.equation_error_start = false;
+  const IdentifyResult r = identify(log_of(sc), sc.nominal, o);
+  EXPECT_TRUE(r.solver.converged) << r.solver.message;
+  expect_within(r, sc.plant, 0.01);
+}
+
+TEST(Identify, EquationErrorAloneGetsTheWindingWithinTwoPercentOnACleanLog) {
+  const Scenario sc = experiment(kClean);
+  const EquationErrorEstimate ee = equation_error(log_of(sc), sc.nominal, IdentifyOptions{});
+  EXPECT_NEAR(ee.params.R, sc.plant.R, 0.02 * sc.plant.R);
+  EXPECT_NEAR(ee.params.L, sc.plant.L, 0.02 * sc.plant.L);
+  EXPECT_NEAR(ee.params.KE, sc.plant.KE, 0.02 * sc.plant.KE);
+  EXPECT_NEAR(ee.params.K, sc.plant.K, 0.05 * sc.plant.K);
+}
+
+TEST(Identify, NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds) {
+  // Each free parameter within three of its standard errors, seed by seed; and over all of
+  // them the normalised errors have an RMS near 1 (not far above: dishonest, not far below:
+  // needlessly pessimistic).
+  double sum2 = 0;
+  int count = 0;
+  for (int seed : {1, 2, 3, 4}) {
+    const Scenario sc = experiment({fmt::format("sensors.seed={}", seed), fmt::format("experiment.seed={}", seed)});
+    const IdentifyResult r = identify(log_of(sc), sc.nominal, IdentifyOptions{});
+    EXPECT_TRUE(r.solver.converged) << r.solver.message;
+    for (int i : r.free_index) {
+      const ParameterEstimate& e = r.parameters[i];
+      const double t = sc.plant.*kParamInfo[i].member;
+      ASSERT_TRUE(e.determined && e.std_error > 0) << kParamInfo[i].name;
+      const double normalised = (e.value - t) / e.std_error;
+      EXPECT_LT(std::abs(normalised), 3.0) << kParamInfo[i].name << " seed " << seed;
+      EXPECT_LT(std::abs(e.value - t), 0.01 * t) << kParamInfo[i].name;
+      sum2 += normalised * normalised;
+      ++count;
+    }
+    // The link encoder truncates: its mean error, half a count, is found as an offset. (The
+    // motor encoder's offset trades against the link's through gravity only: a nuisance, not
+    // checked.)
+    EXPECT_NEAR(r.q_offset, -M_PI / sc.sensors.link_counts, 0.2 * M_PI / sc.sensors.link_counts);
+  }
+  const double rms = std::sqrt(sum2 / count);
+  EXPECT_GT(rms, 0.3);
+  EXPECT_LT(rms, 1.6);
+}
+
+TEST(Identify, TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable) {
+  // Scaling eta, K, J1 and m1 together leaves every logged signal unchanged.
+  const Scenario sc = experiment();
+  IdentifyOptions o;
+  o.free = parse_free_list("eta,J1", "--free", IdentifyOptions::default_free(), true);
+  const IdentifyResult r = identify(log_of(sc), sc.nominal, o);
+  bool named = false;
+  for (const std::string& w : r.warnings)
+    named = named || (w.find("not identifiable") != std::string::npos && w.find("log eta") != std::string::npos &&
+                      w.find("log K") != std::string::npos && w.find("log J1") != std::string::npos &&
+                      w.find("log m1") != std::string::npos);
+  EXPECT_TRUE(named);
+  for (const char* name : {"eta", "K", "J1", "m1"}) {
+    EXPECT_FALSE(r.parameters[index_of(name)].determined) << name;
+    EXPECT_TRUE(std::isnan(r.parameters[index_of(name)].std_error)) << name;
+  }
+  for (const char* name : {"R", "L", "KE"}) {  // the winding is still well determined
+    const ParameterEstimate& e = r.parameters[index_of(name)];
+    EXPECT_TRUE(e.determined) << name;
+    EXPECT_LT(e.std_error, 0.01 * e.value) << name;
+  }
+}
+
+TEST(Identify, AConstantLogIsReportedNotCrashed) {
+  std::string csv = kHeader;
+  for (int k = 0; k < 1000; ++k) csv += fmt::format("{},0,0,0,0,0\n", k * 1e-4);
+  std::istringstream in(csv);
+  const ExperimentLog log = read_log(in, "zero.csv");
+  const IdentifyResult r = identify(log, PlantParams<double>{}, IdentifyOptions{});
+  EXPECT_FALSE(r.warnings.empty());
+  for (int i : r.free_index) {
+    EXPECT_TRUE(std::isfinite(r.parameters[i].value)) << kParamInfo[i].name;
+    EXPECT_FALSE(r.parameters[i].determined && r.parameters[i].std_error < 0.5 * r.parameters[i].value)
+        << kParamInfo[i].name << ": a zero log cannot determine it";
+  }
+}
+
+TEST(Identify, HuberLossResistsOutliers) {
+  const Scenario sc = experiment();
+  const SimResult run = simulate(sc, {1, true});
+  std::istringstream in(report::experiment_csv(run));
+  ExperimentLog log = read_log(in, "experiment.csv");
+  for (std::size_t k = 37; k < log.size(); k += 50) log.I[k] += 2.0;  // 2 % of samples, 100 sigma, one-sided
+  IdentifyOptions plain, huber;
+  huber.loss = Loss::Huber;
+  const IdentifyResult a = identify(log, sc.nominal, plain), b = identify(log, sc.nominal, huber);
+  double err_plain = 0, err_huber = 0;
+  for (int i : a.free_index) {
+    const double t = sc.plant.*kParamInfo[i].member;
+    err_plain = std::max(err_plain, std::abs(a.parameters[i].value / t - 1));
+    err_huber = std::max(err_huber, std::abs(b.parameters[i].value / t - 1));
+  }
+  EXPECT_LT(err_huber, 0.5 * err_plain) << "plain " << err_plain << ", huber " << err_huber;
+  EXPECT_LT(err_huber, 0.01);
+}
+
+TEST(Identify, SameNumbersWithOneAndTwoThreads) {
+  const Scenario sc = experiment();
+  const ExperimentLog log = log_of(sc);
+  IdentifyOptions one, two;
+  one.threads = 1;
+  two.threads = 2;
+  const IdentifyResult a = identify(log, sc.nominal, one), b = identify(log, sc.nominal, two);
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    EXPECT_EQ(a.parameters[i].value, b.parameters[i].value) << kParamInfo[i].name;
+    if (a.parameters[i].free) {
+      EXPECT_EQ(a.parameters[i].std_error, b.parameters[i].std_error) << kParamInfo[i].name;
+    }
+  }
+}
+
+// The round trip of the issue: tuning on the identified model lands closer to the true-plant
+// optimum than tuning on the wrong datasheet does.
+TEST(Identify, TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet) {
+  const Scenario truth = experiment();
+  const IdentifyResult r = identify(log_of(truth), truth.nominal, IdentifyOptions{});
+  auto tuned_cost_on_truth = [&](const PlantParams<double>& design) {
+    Config design_config;  // the paper's move, designed with plant = nominal = `design`
+    design_config.scenario.plant = design_config.scenario.nominal = design;
+    const tuning::Problem design_problem(design_config, ControllerKind::Pi, false);
+    const tuning::TuneResult t = tuning::tune(design_problem);
+    Config check = design_config;  // the same controller on the true plant
+    check.scenario.plant = truth.plant;
+    return tuning::Problem(check, ControllerKind::Pi, false).assess(t.gains).cost;
+  };
+  const double optimum = tuned_cost_on_truth(truth.plant);
+  const double datasheet = tuned_cost_on_truth(truth.nominal);
+  const double identified = tuned_cost_on_truth(r.identified);
+  EXPECT_LT(std::abs(identified - optimum), 0.25 * std::abs(datasheet - optimum))
+      << "optimum " << optimum << ", datasheet " << datasheet << ", identified " << identified;
+}
+
+}  // namespace
+}  // namespace fjtune::identification
