@@ -48,6 +48,18 @@ class Cli : public ::testing::Test {
   fs::path dir;
 };
 
+// "R = <shortest round-trip repr>", as the config writer prints a real.
+std::string fmt_double(const std::string& prefix, double v) {
+  std::array<char, 64> b{};
+  std::snprintf(b.data(), b.size(), "%.17g", v);
+  // Shortest form that reads back to v.
+  for (int p = 1; p <= 17; ++p) {
+    std::snprintf(b.data(), b.size(), "%.*g", p, v);
+    if (std::strtod(b.data(), nullptr) == v) break;
+  }
+  return prefix + b.data();
+}
+
 }  // namespace
 
 TEST_F(Cli, SimulateWritesTheRunAndItsReplayableConfig) {
@@ -185,4 +197,48 @@ TEST_F(Cli, CtrlCStopsTuningAndKeepsTheBestPointSoFar) {
   EXPECT_EQ(g["status"], "interrupted");
   EXPECT_GT(g["evaluations"].get<long>(), 10);
   EXPECT_LE(g["cost"].get<double>(), g["initial"]["assessment"]["cost"].get<double>());
+}
+
+TEST_F(Cli, ExperimentThenIdentifyWritesANominalSetTheOtherCommandsRead) {
+  const std::string cfg = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
+  CommandResult r = fjtune("simulate --experiment --config '" + cfg + "' --out exp", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(read(dir / "exp/experiment.csv").rfind("t,V,I,theta,Omega,q\n0,", 0), 0u);
+  r = fjtune("simulate --experiment --log-every 2 --config '" + cfg + "' --out exp2", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("an identification log needs every sample"), std::string::npos) << r.output;
+
+  r = fjtune("identify --log exp/experiment.csv --truth exp/config.toml --out id", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"identified.json", "nominal.toml", "config.toml", "fit.csv", "fit.svg", "residuals.svg"})
+    EXPECT_TRUE(fs::exists(dir / "id" / f)) << f;
+  const auto j = nlohmann::json::parse(read(dir / "id/identified.json"));
+  EXPECT_TRUE(j["solver"]["converged"].get<bool>());
+  for (const char* p : {"R", "L", "KE", "Jm", "f", "K", "m1"}) {
+    const auto& e = j["parameters"][p];
+    EXPECT_TRUE(e["free"].get<bool>()) << p;
+    EXPECT_NEAR(e["value"].get<double>(), e["true"].get<double>(), 0.01 * e["true"].get<double>()) << p;
+    EXPECT_GT(e["std_error"].get<double>(), 0.0) << p;
+  }
+  EXPECT_EQ(j["parameters"]["Kt"]["tied_to"], "KE");
+  EXPECT_EQ(j["correlation"]["names"].size(), 7u);
+
+  // nominal.toml is a config: simulate reads it, and its nominal set is the identified one.
+  r = fjtune("simulate --config id/nominal.toml --out sim", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const std::string resolved = read(dir / "sim/config.toml");
+  const double R = j["parameters"]["R"]["value"].get<double>();
+  EXPECT_NE(resolved.find(fmt_double("R = ", R)), std::string::npos);
+
+  // An earlier identification is not overwritten without --force; a bad log is refused.
+  r = fjtune("identify --log exp/experiment.csv --out id", dir);
+  EXPECT_EQ(r.code, 2);
+  std::ofstream(dir / "bad.csv") << "t,V,I,theta\n0,1,2,3\n";
+  r = fjtune("identify --log bad.csv --out id2", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("bad.csv:1: missing column 'Omega'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "id2"));
+  r = fjtune("identify --log exp/experiment.csv --free R,N --out id3", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--free N"), std::string::npos) << r.output;
 }

@@ -424,6 +424,75 @@ struct Statistics {
   bool ok = false;
 };
 
+// JᵀJ of the shooting problem, accumulated row by row in its block structure: the parameter
+// columns (free z, offsets) are dense against everything, the segment states are block
+// tridiagonal (a segment's residuals see its own start state and the next one's).
+class BlockGram {
+ public:
+  BlockGram(int parameter_columns, int segments)
+      : np_(parameter_columns), S_(segments), pp_(Eigen::MatrixXd::Zero(np_, np_)),
+        ps_(Eigen::MatrixXd::Zero(np_, 5 * S_)), diag_(S_, Eigen::Matrix<double, 5, 5>::Zero()),
+        off_(std::max(0, S_ - 1), Eigen::Matrix<double, 5, 5>::Zero()) {}
+
+  // Adds w² × (row)ᵀ(row) for one sparse row (columns ascending).
+  void add(const int* cols, const double* vals, int n, double w2) {
+    for (int a = 0; a < n; ++a) {
+      const double va = w2 * vals[a];
+      for (int b = a; b < n; ++b) {
+        const double v = va * vals[b];
+        const int ca = cols[a], cb = cols[b];
+        if (cb < np_) {
+          pp_(ca, cb) += v;
+        } else if (ca < np_) {
+          ps_(ca, cb - np_) += v;
+        } else {
+          const int sa = (ca - np_) / 5, sb = (cb - np_) / 5, ia = (ca - np_) % 5, ib = (cb - np_) % 5;
+          if (sa == sb) {
+            diag_[sa](ia, ib) += v;
+          } else {
+            off_[sa](ia, ib) += v;  // sb = sa + 1
+          }
+        }
+      }
+    }
+  }
+
+  double max_diagonal() const {
+    double m = pp_.diagonal().size() ? pp_.diagonal().maxCoeff() : 0.0;
+    for (const auto& d : diag_) m = std::max(m, d.diagonal().maxCoeff());
+    return m;
+  }
+
+  Eigen::SparseMatrix<double> matrix(double ridge) const {
+    std::vector<Eigen::Triplet<double>> t;
+    const int n = np_ + 5 * S_;
+    auto both = [&](int i, int j, double v) {
+      t.emplace_back(i, j, v);
+      if (i != j) t.emplace_back(j, i, v);
+    };
+    for (int i = 0; i < np_; ++i)
+      for (int j = i; j < np_; ++j) both(i, j, pp_(i, j));
+    for (int i = 0; i < np_; ++i)
+      for (int j = 0; j < 5 * S_; ++j)
+        if (ps_(i, j) != 0.0) both(i, np_ + j, ps_(i, j));
+    for (int s = 0; s < S_; ++s)
+      for (int i = 0; i < 5; ++i)
+        for (int j = i; j < 5; ++j) both(np_ + 5 * s + i, np_ + 5 * s + j, diag_[s](i, j));
+    for (int s = 0; s + 1 < S_; ++s)
+      for (int i = 0; i < 5; ++i)
+        for (int j = 0; j < 5; ++j) both(np_ + 5 * s + i, np_ + 5 * (s + 1) + j, off_[s](i, j));
+    for (int i = 0; i < n; ++i) t.emplace_back(i, i, ridge);
+    Eigen::SparseMatrix<double> m(n, n);
+    m.setFromTriplets(t.begin(), t.end());
+    return m;
+  }
+
+ private:
+  int np_, S_;
+  Eigen::MatrixXd pp_, ps_;  // upper triangle of pp_ used
+  std::vector<Eigen::Matrix<double, 5, 5>> diag_, off_;
+};
+
 Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
   Statistics st;
   ceres::CRSMatrix crs;
@@ -431,28 +500,20 @@ Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
   eo.apply_loss_function = false;
   if (!fit.problem().Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return st;
   const std::vector<int> rows = fit.row_channels();
-  if (static_cast<int>(rows.size()) != crs.num_rows) return st;
-  std::vector<Eigen::Triplet<double>> plain, weighted;
-  plain.reserve(crs.values.size());
-  weighted.reserve(crs.values.size());
+  const int S = static_cast<int>(fit.segment_count());
+  const int np = crs.num_cols - 5 * S;
+  if (static_cast<int>(rows.size()) != crs.num_rows || np < 0) return st;
+  BlockGram plain(np, S), weighted(np, S);
   for (int i = 0; i < crs.num_rows; ++i) {
-    const double w = rows[i] < 0 ? 1.0 : std::sqrt(g[rows[i]]);
-    for (int k = crs.rows[i]; k < crs.rows[i + 1]; ++k) {
-      plain.emplace_back(i, crs.cols[k], crs.values[k]);
-      weighted.emplace_back(i, crs.cols[k], w * crs.values[k]);
-    }
+    const int b = crs.rows[i], n = crs.rows[i + 1] - b;
+    plain.add(&crs.cols[b], &crs.values[b], n, 1.0);
+    weighted.add(&crs.cols[b], &crs.values[b], n, rows[i] < 0 ? 1.0 : g[rows[i]]);
   }
-  Eigen::SparseMatrix<double> J(crs.num_rows, crs.num_cols), Jw(crs.num_rows, crs.num_cols);
-  J.setFromTriplets(plain.begin(), plain.end());
-  Jw.setFromTriplets(weighted.begin(), weighted.end());
-  Eigen::SparseMatrix<double> H = Eigen::SparseMatrix<double>(J.transpose()) * J;
-  const Eigen::SparseMatrix<double> G = Eigen::SparseMatrix<double>(Jw.transpose()) * Jw;
   // A ridge far below any determined direction keeps the factorisation defined when the data
   // leave a direction undetermined; that direction then shows as a huge variance.
-  double max_diag = 0;
-  for (int j = 0; j < H.cols(); ++j) max_diag = std::max(max_diag, H.coeff(j, j));
-  st.ridge = 1e-14 * max_diag + 1e-300;
-  for (int j = 0; j < H.cols(); ++j) H.coeffRef(j, j) += st.ridge;
+  st.ridge = 1e-14 * plain.max_diagonal() + 1e-300;
+  const Eigen::SparseMatrix<double> H = plain.matrix(st.ridge);
+  const Eigen::SparseMatrix<double> G = weighted.matrix(0.0);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(H);
   if (ldlt.info() != Eigen::Success) return st;
   const int nf = static_cast<int>(fit.free_count());  // the free z come first in the tangent space
@@ -608,6 +669,12 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
   const bool ceres_ok = ceres_covariance(fit, options.threads, cov);
   if (ceres_ok) {
     result.covariance_method = "ceres::Covariance (SPARSE_QR)";
+    if (st.ok) {  // the same matrix, factorised independently
+      const double gap = (cov - st.cov_plain).cwiseAbs().maxCoeff() / std::max(1e-300, cov.diagonal().cwiseAbs().maxCoeff());
+      if (gap > 1e-3)
+        result.warnings.push_back(fmt::format("the covariance from ceres and from Eigen differ by {:.2g} (relative): "
+                                              "the problem is badly conditioned", gap));
+    }
   } else if (st.ok) {
     cov = st.cov_plain;
     result.covariance_method = "Eigen SimplicialLDLT with a 1e-14 ridge (ceres::Covariance found the Jacobian rank deficient)";

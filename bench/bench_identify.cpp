@@ -1,0 +1,49 @@
+// Identification speed (issue 4's goal: a 3 s log at 10 kHz, 30,000 rows, seven free parameters,
+// identified in under 5 s on the 2-core machine). The log is configs/experiment.toml's noisy,
+// quantised experiment; reading it from CSV is timed separately.
+#include <benchmark/benchmark.h>
+
+#include <sstream>
+
+#include "fjtune/config.hpp"
+#include "fjtune/identification/identify.hpp"
+#include "fjtune/report/results.hpp"
+#include "fjtune/simulator.hpp"
+
+namespace {
+
+using namespace fjtune;
+
+const std::string& experiment_csv() {
+  static const std::string csv = [] {
+    const Scenario sc = load_scenario(std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml");
+    return report::experiment_csv(simulate(sc, {1, true}));
+  }();
+  return csv;
+}
+
+void BM_ReadLog30k(benchmark::State& state) {
+  for (auto _ : state) {
+    std::istringstream in(experiment_csv());
+    benchmark::DoNotOptimize(identification::read_log(in, "experiment.csv"));
+  }
+  state.counters["rows"] = 30001;
+}
+
+void BM_Identify30kSevenFree(benchmark::State& state) {
+  std::istringstream in(experiment_csv());
+  const identification::ExperimentLog log = identification::read_log(in, "experiment.csv");
+  const PlantParams<double> nominal;  // the datasheet; the true plant is 20-40 % off
+  identification::IdentifyOptions options;
+  options.threads = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    const identification::IdentifyResult r = identification::identify(log, nominal, options);
+    state.counters["iterations"] = r.solver.iterations;
+    state.counters["converged"] = r.solver.converged;
+  }
+}
+
+}  // namespace
+
+BENCHMARK(BM_ReadLog30k)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Identify30kSevenFree)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
