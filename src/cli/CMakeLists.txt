@@ -1,3 +1,9 @@
 add_executable(fjtune main.cpp simulate.cpp tune.cpp identify.cpp study.cpp config_cmd.cpp)
 target_link_libraries(fjtune PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification CLI11::CLI11 fmt::fmt)
 set_target_properties(fjtune PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+# The study's identification experiment is configs/experiment.toml, embedded so that the
+# executable runs from any folder.
+file(READ ${PROJECT_SOURCE_DIR}/configs/experiment.toml FJTUNE_EXPERIMENT_TOML)
+configure_file(experiment_toml.hpp.in ${PROJECT_BINARY_DIR}/generated/fjtune/experiment_toml.hpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/experiment.toml)

@@ -1,6 +1,7 @@
 // fjtune identify: parameters from a logged experiment (see identification/…/identify.hpp).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 
@@ -72,7 +73,8 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
 // same values as [plant], so that tune and simulate design on the identified model.
 std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::string>& header) {
   std::string out;
-  for (const std::string& h : header) out += "# " + h + "\n";
+  for (const std::string& h : header)
+    if (h.rfind("Replay", 0) != 0) out += "# " + h + "\n";  // this file is not a full config
   out += "# The identified parameters as the controllers' nominal model, for fjtune tune|simulate|robustness --config.\n"
          "# [plant] repeats them so that tune and simulate design on the identified model; to assess the\n"
          "# design against another true plant, override plant.* with --set. Fixed parameters keep the\n"
@@ -104,52 +106,75 @@ std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
   return out;
 }
 
-std::string figures_script(bool has_q) {
+std::string figures_script(bool has_q, std::size_t samples) {
+  // At most ~4000 points a curve: the figures stay small enough to commit and to open.
+  const std::size_t every = std::max<std::size_t>(1, samples / 4000);
   const int panels = has_q ? 4 : 3;
   std::string s = "# Regenerate the figures with: gnuplot fit.gp (in this folder)\n" +
-                  report::gnuplot_terminal(1000, 230 * panels) + "set xlabel 't [s]'\n";
+                  report::gnuplot_terminal(1000, 230 * panels) + "set key top right\nset xlabel 't [s]'\n";
   struct Ch { const char* name; const char* label; int measured; };
   std::vector<Ch> ch{{"I", "I [A]", 3}, {"Omega", "Omega [rad/s]", 5}, {"theta", "theta [rad]", 7}};
   if (has_q) ch.push_back({"q", "q [rad]", 9});
   s += fmt::format("set output 'fit.svg'\nset multiplot layout {},1 title 'Measured and identified model'\n", panels);
   for (const Ch& c : ch)
-    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
-                     "'' skip 1 using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
-                     c.label, c.measured, c.measured + 1);
+    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 every {} using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
+                     "'' skip 1 every {} using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
+                     c.label, every, c.measured, every, c.measured + 1);
   s += "unset multiplot\n";
   s += fmt::format("set output 'residuals.svg'\nset multiplot layout {},1 title 'Residuals, model - measured'\n", panels);
   for (const Ch& c : ch)
-    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 using 1:(${}-${}) with lines lw 1 lc rgb '#1f77b4' title '{}'\n",
-                     c.label, c.measured + 1, c.measured, c.name);
+    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 every {} using 1:(${}-${}) with lines lw 1 lc rgb '#1f77b4' title '{}'\n",
+                     c.label, every, c.measured + 1, c.measured, c.name);
   s += "unset multiplot\n";
   return s;
 }
 
-std::string table(const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth) {
-  std::string out = fmt::format("{:<5} {:>11} {:>11} {:>11} {:>11} {:>8}", "param", "initial", "eq. error", "identified",
-                                "std error", "rel");
-  if (truth) out += fmt::format(" {:>11} {:>8} {:>6}", "true", "error", "/ s.e.");
-  out += "\n";
+}  // namespace
+
+std::string identification_table(const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
+                                 bool markdown) {
+  const char* sep = markdown ? " | " : " ";
+  std::string out = markdown ? "| " : "";
+  out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}{}{}{}{}{}" : "{:<5}{}{:>11}{}{:>11}{}{:>11}{}{:>12}{}{:>8}"), "param", sep,
+                     "initial", sep, "eq. error", sep, "identified", sep, "std error", sep, "rel");
+  if (truth) out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}" : "{}{:>11}{}{:>8}{}{:>6}"), sep, "true", sep, "error", sep, "/ s.e.");
+  out += markdown ? " |\n" : "\n";
+  if (markdown) out += truth ? "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n" : "|---|---:|---:|---:|---:|---:|\n";
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
     const id::ParameterEstimate& e = r.parameters[i];
     const bool tied = kParamInfo[i].name == "Kt" && tied_kt(r);
     if (!e.free && !tied) continue;
     const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}", e.std_error) : "undetermined";
     const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
-    out += fmt::format("{:<5} {:>11.5g} {:>11.5g} {:>11.5g} {:>11} {:>8}", kParamInfo[i].name, e.initial,
-                       e.equation_error, e.value, se, rel);
+    out += markdown ? "| " : "";
+    out += fmt::format(fmt::runtime(markdown ? "`{}`{}{:.5g}{}{:.5g}{}{:.5g}{}{}{}{}" : "{:<5}{}{:>11.5g}{}{:>11.5g}{}{:>11.5g}{}{:>12}{}{:>8}"),
+                       kParamInfo[i].name, sep, e.initial, sep, e.equation_error, sep, e.value, sep, se, sep, rel);
     if (truth) {
       const double t = (*truth).*kParamInfo[i].member;
       const double err = e.value - t;
-      out += fmt::format(" {:>11.5g} {:>6.2f} % {:>6}", t, 100 * err / t,
-                         std::isfinite(e.std_error) && e.std_error > 0 ? fmt::format("{:.1f}", err / e.std_error) : "");
+      const std::string z = std::isfinite(e.std_error) && e.std_error > 0 ? fmt::format("{:.1f}", err / e.std_error) : "";
+      out += fmt::format(fmt::runtime(markdown ? "{}{:.5g}{}{:.2f} %{}{}" : "{}{:>11.5g}{}{:>6.2f} %{}{:>6}"), sep, t, sep, 100 * err / t, sep, z);
     }
-    out += "\n";
+    out += markdown ? " |\n" : "\n";
   }
   return out;
 }
 
-}  // namespace
+bool write_identify_outputs(const report::OutputFolder& folder, const std::string& subdir, const id::ExperimentLog& log,
+                            const id::IdentifyOptions& options, const id::IdentifyResult& r,
+                            const std::optional<PlantParams<double>>& truth, const Config& config,
+                            const nlohmann::ordered_json& provenance, const std::vector<std::string>& header,
+                            bool interrupted) {
+  const std::string prefix = subdir.empty() ? "" : subdir + "/";
+  ordered_json json = identified_json(log, options, r, truth, provenance);
+  if (interrupted) json["interrupted"] = true;
+  folder.write(prefix + "identified.json", json.dump(2) + "\n");
+  folder.write(prefix + "nominal.toml", nominal_toml(r, header));
+  folder.write(prefix + "config.toml", to_toml(config, header));
+  folder.write(prefix + "fit.csv", fit_csv(log, r));
+  return report::run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "fit.gp",
+                             figures_script(log.has_q(), log.size()));
+}
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
   const Config config = load_config(args.scenario.config, args.scenario.sets);
@@ -178,16 +203,11 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   const bool interrupted = stop_requested().load();
 
   const std::vector<std::string> header = config_header(command_line);
-  ordered_json json = identified_json(log, options, r, truth, report::provenance(command_line));
-  if (interrupted) json["interrupted"] = true;
-  folder.write("identified.json", json.dump(2) + "\n");
-  folder.write("nominal.toml", nominal_toml(r, header));
-  folder.write("config.toml", to_toml(config, header));
-  folder.write("fit.csv", fit_csv(log, r));
-  const bool plotted = report::run_gnuplot(folder.staging(), "fit.gp", figures_script(log.has_q()));
+  const bool plotted = write_identify_outputs(folder, "", log, options, r, truth, config, report::provenance(command_line),
+                                              header, interrupted);
   folder.commit();
 
-  fmt::print("{}", table(r, truth));
+  fmt::print("{}", identification_table(r, truth, false));
   for (const id::ChannelFit& c : r.fit)
     fmt::print("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}\n", c.name, c.rms, c.nrmse, c.noise_std);
   fmt::print("solver: {} after {} iterations, {:.2f} s; covariance: {}\n", r.solver.termination, r.solver.iterations,

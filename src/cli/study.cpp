@@ -1,14 +1,19 @@
 // fjtune study: the paper's comparison end to end, into one folder.
 //   1. PI and SMC at the resolved scenario (MODEL.md's defaults with no arguments): figures 5-9
 //      side by side, the metrics table, the paper's claim checked with numbers;
-//   2. both controllers tuned on the nominal model with the same cost, and compared again.
-// Later issues add identification, robustness and the conclusion table.
+//   2. both controllers tuned on the nominal model with the same cost, and compared again;
+//   3. an identification experiment on a plant 20-40 % off the datasheet (configs/experiment.toml),
+//      identified from its log, true against identified; then both controllers tuned on the
+//      datasheet, on the identified model and on the truth, each assessed on the true plant.
+// Later issues add robustness and the conclusion table.
 #include <fmt/format.h>
 
 #include <cmath>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
+#include "fjtune/experiment_toml.hpp"
+#include "fjtune/identification/identify.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
@@ -90,6 +95,48 @@ std::string tuning_table(const tuning::Problem& pp, const tuning::TuneResult& rp
   return md;
 }
 
+// Gains tuned with plant = nominal = `design` (what an engineer who believes `design` does),
+// and how they do on the true plant `truth` (the controller keeps `design` as its model).
+struct Design {
+  std::string label;
+  tuning::TuneResult tuned;
+  tuning::Assessment on_truth;
+};
+Design design_on(const std::string& label, const Config& config, ControllerKind c, const PlantParams<double>& design,
+                 const PlantParams<double>& truth, const tuning::TuneResult* already_tuned = nullptr) {
+  Config d = config;
+  d.scenario.plant = d.scenario.nominal = design;
+  d.scenario.plant.N = d.scenario.nominal.N = config.scenario.plant.N;
+  Design out{label, already_tuned ? *already_tuned : tuning::tune(tuning::Problem(d, c, false), &stop_requested()), {}};
+  Config check = d;
+  check.scenario.plant = truth;
+  out.on_truth = tuning::Problem(check, c, false).assess(out.tuned.gains);
+  return out;
+}
+
+std::string round_trip_table(const std::vector<std::pair<ControllerKind, std::vector<Design>>>& rows) {
+  std::string md = "| controller | gains tuned on | cost on the true plant | against tuning on the true plant | `itae_theta` | "
+                   "`tv_voltage` | `final_e_q` |\n|---|---|---:|---:|---:|---:|---:|\n";
+  for (const auto& [c, designs] : rows) {
+    const double optimum = designs.back().on_truth.cost;
+    for (const Design& d : designs)
+      md += fmt::format("| {} | {} | {:.4g} | {:+.1f} % | {:.4g} | {:.4g} | {:.4g} |\n", to_string(c), d.label, d.on_truth.cost,
+                        100.0 * (d.on_truth.cost / optimum - 1.0), d.on_truth.metrics.itae_theta,
+                        d.on_truth.metrics.tv_voltage, d.on_truth.metrics.final_e_q);
+  }
+  md += "\n";
+  for (const auto& [c, designs] : rows) {
+    const double ref = designs.back().on_truth.cost;
+    md += fmt::format("{}: tuned on the datasheet, its cost on the true plant is {:.3g} ({:+.1f} % against tuning on the "
+                      "true plant); tuned on the identified model, {:.3g} ({:+.2f} %). ",
+                      c == ControllerKind::Pi ? "PI" : "SMC", designs[0].on_truth.cost, 100.0 * (designs[0].on_truth.cost / ref - 1.0),
+                      designs[1].on_truth.cost, 100.0 * (designs[1].on_truth.cost / ref - 1.0));
+  }
+  md += "(A controller tuned on the datasheet also keeps the datasheet as its nominal model, so it is a different "
+        "controller, and it may even beat the reference.)\n";
+  return md;
+}
+
 }  // namespace
 
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line) {
@@ -129,11 +176,62 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
                     "history.csv, convergence.svg, response.svg).\n\n{}\n",
                     cost_text, tuned_pi.algorithm, tuned_pi.starts, tuning_table(problem_pi, tuned_pi, problem_smc, tuned_smc));
   md += write_comparison(folder, "tuned", tuned, prov, header, figures_2);
+  // 3. Identification on a mismatched plant, and what it buys the tuning.
+  fmt::print(stderr, "study: identification experiment and fit ...\n");
+  folder.write("identification/experiment.toml", kExperimentToml);
+  const Config exp_config = load_config(folder.staged("identification/experiment.toml").string());
+  const Scenario& exp = exp_config.scenario;
+  const SimResult exp_run = simulate(exp, {1, true});
+  folder.write("identification/experiment.csv", report::experiment_csv(exp_run, exp.experiment.log_q));
+  identification::ExperimentLog log = identification::read_log(folder.staged("identification/experiment.csv").string());
+  log.source = "identification/experiment.csv";
+  identification::IdentifyOptions id_options;
+  id_options.should_stop = [] { return stop_requested().load(); };
+  const identification::IdentifyResult ident = identification::identify(log, exp.nominal, id_options);
+  const bool id_plotted = write_identify_outputs(folder, "identification", log, id_options, ident, exp.plant, exp_config,
+                                                 prov, header, stop_requested().load());
+  fmt::print(stderr, "study: tuning on the identified model and on the truth ...\n");
+  std::vector<std::pair<ControllerKind, std::vector<Design>>> round_trip;
+  for (const auto& [c, tuned_datasheet] : {std::pair{ControllerKind::Pi, &tuned_pi}, std::pair{ControllerKind::Smc, &tuned_smc}}) {
+    std::vector<Design> designs;
+    designs.push_back(design_on("the datasheet (part 2)", config, c, config.scenario.nominal, exp.plant, tuned_datasheet));
+    designs.push_back(design_on("the identified model", config, c, ident.identified, exp.plant));
+    designs.push_back(design_on("the true plant (reference)", config, c, exp.plant, exp.plant));
+    round_trip.emplace_back(c, std::move(designs));
+  }
+  std::string mismatch;
+  for (int i : ident.free_index) {
+    const double nom = exp.nominal.*kParamInfo[i].member, tru = exp.plant.*kParamInfo[i].member;
+    mismatch += fmt::format("{}`{}` {:+.0f} %", mismatch.empty() ? "" : ", ", kParamInfo[i].name, 100 * (tru / nom - 1));
+  }
+  std::string fit_text;
+  for (const identification::ChannelFit& f : ident.fit)
+    fit_text += fmt::format("{}`{}` {:.3g} (noise {:.3g})", fit_text.empty() ? "" : ", ", f.name, f.rms, f.noise_std);
+  md += fmt::format(
+      "## 3. Identification on a plant that differs from the datasheet\n\n"
+      "The experiment of `identification/experiment.toml` (= `configs/experiment.toml`): a true plant off the "
+      "datasheet by {}; four moves in 3 s under the PI with a ±{:g} A PRBS dither on `I*`, logged at {:g} kHz "
+      "through a {:g}-count motor encoder, a {:g}-count link encoder, current noise {:g} A and speed noise {:g} rad/s. "
+      "`fjtune identify` started from the datasheet (equation error, then the Ceres output-error fit with "
+      "{} shooting segments) and took {:.1f} s ({}, {} iterations):\n\n{}\n"
+      "RMS residuals: {}. The last column is the error in standard errors: the standard errors are honest "
+      "(the tests check this over several seeds). {}\n\n"
+      "![fit](identification/fit.svg)\n\n"
+      "What identification buys: each controller tuned (the cost of part 2) on the datasheet, on the identified model "
+      "and on the true plant, then run on the true plant with that model as its nominal one:\n\n{}\n",
+      mismatch, exp.experiment.prbs_amplitude, 1e-3 / exp.simulation.Ts, exp.sensors.motor_counts, exp.sensors.link_counts,
+      exp.sensors.current_noise_std, exp.sensors.speed_noise_std, ident.solver.segments, ident.solver.time_s,
+      ident.solver.termination, ident.solver.iterations, identification_table(ident, exp.plant, true), fit_text,
+      ident.warnings.empty() ? std::string("No warnings.")
+                             : "Warnings: " + fmt::format("{}", fmt::join(ident.warnings, "; ")) + ".",
+      round_trip_table(round_trip));
+  if (!id_plotted) md += "(gnuplot was not available: run `gnuplot fit.gp` in `identification/` to draw the fit.)\n\n";
   folder.write("report.md", md);
   folder.write("metrics.md", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"},
                                                    {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, true));
 
-  const bool interrupted = tuned_pi.status == tuning::TuneStatus::Interrupted || tuned_smc.status == tuning::TuneStatus::Interrupted;
+  const bool interrupted = stop_requested().load() || tuned_pi.status == tuning::TuneStatus::Interrupted ||
+                           tuned_smc.status == tuning::TuneStatus::Interrupted;
   nlohmann::ordered_json summary = {
       {"provenance", prov},
       {"status", interrupted ? "interrupted" : "ok"},
@@ -143,6 +241,19 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
                  {"holds_at_defaults", defaults.r_smc.metrics.itae_theta < defaults.r_pi.metrics.itae_theta},
                  {"holds_when_tuned", tuned.r_smc.metrics.itae_theta < tuned.r_pi.metrics.itae_theta}}},
       {"figures", figures_1}};
+  nlohmann::ordered_json id_json = nlohmann::ordered_json::object();
+  for (int i : ident.free_index)
+    id_json[std::string(kParamInfo[i].name)] = {{"datasheet", exp.nominal.*kParamInfo[i].member},
+                                                {"true", exp.plant.*kParamInfo[i].member},
+                                                {"identified", ident.parameters[i].value},
+                                                {"std_error", std::isfinite(ident.parameters[i].std_error)
+                                                                  ? nlohmann::ordered_json(ident.parameters[i].std_error)
+                                                                  : nlohmann::ordered_json(nullptr)}};
+  summary["identification"] = {{"parameters", id_json}, {"converged", ident.solver.converged}, {"warnings", ident.warnings}};
+  nlohmann::ordered_json trip = nlohmann::ordered_json::object();
+  for (const auto& [c, designs] : round_trip)
+    for (const Design& d : designs) trip[to_string(c)][d.label] = {{"cost_on_truth", d.on_truth.cost}, {"gains", d.tuned.gains}};
+  summary["round_trip"] = trip;
   folder.write("study.json", summary.dump(2) + "\n");
   folder.commit();
 
