@@ -47,10 +47,27 @@ struct TuningSpec {
   static std::array<GainBounds, kGainInfo.size()> default_bounds();
 };
 
+// The robustness report ([spec] and [robustness]): what "still acceptable" means, and how
+// hard to look. The uncertainty itself is [uncertainty], shared with robust tuning.
+struct RobustnessSpec {
+  // metric <= bound, in kMetricInfo's order; unset: no bound. Defaults: max_abs_e_q <= 0.08 rad,
+  // itae_theta <= 5e-4 rad s², peak_current <= 8 A, tv_voltage <= 500 V.
+  std::array<std::optional<double>, kMetricInfo.size()> spec = default_spec();
+  long samples = 1000;            // Monte Carlo draws (seed: uncertainty.seed)
+  long sweep_points = 11;         // per parameter, across its range (odd: includes 0)
+  double margin_limit = 0.9;      // margins searched up to this relative error either way
+  long worst_evaluations = 300;   // per worst-case search (global, then a third as many local)
+  long envelope_points = 201;     // time points of the Monte Carlo envelopes
+  long threads = 0;               // 0: every core; results do not depend on it
+
+  static std::array<std::optional<double>, kMetricInfo.size()> default_spec();
+};
+
 struct Config {
   Scenario scenario;
   TuningSpec tuning;
   UncertaintySpec uncertainty;
+  RobustnessSpec robustness;
 };
 
 // Builds and validates the configuration. Throws InputError naming the file and line (or the

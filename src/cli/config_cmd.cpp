@@ -13,8 +13,8 @@ int run_config(const ConfigArgs& args) {
       fmt::print("| `{}` | {} | {} | `{}` | {} |\n", k.key, k.type, k.unit, k.default_value, k.meaning);
     return 0;
   }
-  const Scenario sc = load_scenario(args.scenario.config, args.scenario.sets);
-  fmt::print("{}", to_toml(sc, {"fjtune scenario: every key with [unit] and meaning; MODEL.md's defaults unless changed",
+  const Config config = load_config(args.scenario.config, args.scenario.sets);
+  fmt::print("{}", to_toml(config, {"fjtune scenario: every key with [unit] and meaning; MODEL.md's defaults unless changed",
                                 "Use: fjtune simulate --config FILE.toml; list the keys: fjtune config --keys"}));
   return 0;
 }

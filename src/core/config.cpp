@@ -128,6 +128,33 @@ void add_tuning_fields(std::vector<Field>& v) {
   }
 }
 
+void add_robustness_fields(std::vector<Field>& v) {
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    const MetricInfo& m = kMetricInfo[i];
+    Field f{"spec." + std::string(m.name), FieldType::OptionalReal, metric_unit(m),
+            "acceptable if " + std::string(m.name) + " <= value (\"none\": no bound)"};
+    f.optional_real = [i](Config& c) -> std::optional<double>& { return c.robustness.spec[i]; };
+    v.push_back(f);
+  }
+  v.push_back(integer("robustness.samples", "Monte Carlo draws (seeded by uncertainty.seed)", {1, 10000000},
+                      [](Config& c, long long n) { c.robustness.samples = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.robustness.samples); }));
+  v.push_back(integer("robustness.sweep_points", "points per one-at-a-time sweep, across the range", {3, 1001},
+                      [](Config& c, long long n) { c.robustness.sweep_points = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.robustness.sweep_points); }));
+  v.push_back(real("robustness.margin_limit", "1", "margins are searched up to this relative error either way",
+                   [](Config& c) -> double& { return c.robustness.margin_limit; }));
+  v.push_back(integer("robustness.worst_evaluations", "simulations per worst-case search (global stage)", {10, 1000000},
+                      [](Config& c, long long n) { c.robustness.worst_evaluations = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.robustness.worst_evaluations); }));
+  v.push_back(integer("robustness.envelope_points", "time points of the Monte Carlo envelopes", {2, 100000},
+                      [](Config& c, long long n) { c.robustness.envelope_points = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.robustness.envelope_points); }));
+  v.push_back(integer("robustness.threads", "worker threads (0: every core); results do not depend on it", {0, 1024},
+                      [](Config& c, long long n) { c.robustness.threads = static_cast<long>(n); },
+                      [](const Config& c) { return static_cast<long long>(c.robustness.threads); }));
+}
+
 void add_uncertainty_fields(std::vector<Field>& v) {
   v.push_back(choice("uncertainty.set", "scenario set: corners (2^k corners + centre) or samples (seeded draws)",
                      {"corners", "samples"},
@@ -229,6 +256,7 @@ const std::vector<Field>& schema() {
     v.push_back(boolean("experiment.log_q", "write the link angle q in experiment.csv (a link encoder is fitted)", [](Config& c) -> bool& { return c.scenario.experiment.log_q; }));
     add_tuning_fields(v);
     add_uncertainty_fields(v);
+    add_robustness_fields(v);
     return v;
   }();
   return fields;
@@ -344,6 +372,10 @@ void apply(Config& c, const Field& f, const toml::node& node, const std::string&
   switch (f.type) {
     case FieldType::Real:
     case FieldType::OptionalReal: {
+      if (f.type == FieldType::OptionalReal && node.is_string() && *node.value<std::string>() == "none") {
+        f.optional_real(c).reset();
+        break;
+      }
       if (!node.is_number()) throw InputError(fmt::format("{}{} must be a number ({}), got {}", where, f.key, f.unit, type_name(node)));
       const double v = *node.value<double>();
       if (f.type == FieldType::OptionalReal) {
@@ -460,7 +492,10 @@ std::optional<std::string> value_text(const Config& c, const Field& f) {
     case FieldType::Real: return format_real(f.real(copy));
     case FieldType::OptionalReal: {
       const std::optional<double> v = f.optional_real(copy);
-      if (!v) return std::nullopt;
+      if (!v) {  // explicit "none" where the default holds a value, so that the file reads back the same
+        static Config defaults;
+        return f.optional_real(defaults) ? std::optional<std::string>("\"none\"") : std::nullopt;
+      }
       return format_real(*v);
     }
     case FieldType::Integer: return fmt::format("{}", f.get_integer(c));
@@ -492,6 +527,17 @@ std::string type_text(const Field& f) {
     case FieldType::Waypoints: return "array of tables";
   }
   return "";
+}
+
+void validate_robustness(const RobustnessSpec& r, const Origins& where) {
+  auto fail = [&](const std::string& key, const std::string& rule) {
+    throw InputError(fmt::format("{}{} {}", where(key), key, rule));
+  };
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (r.spec[i] && !std::isfinite(*r.spec[i]))
+      fail("spec." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *r.spec[i]));
+  if (!(r.margin_limit > 0 && r.margin_limit < 1))
+    fail("robustness.margin_limit", fmt::format("must be in (0, 1) (a relative error; 1 would zero a parameter), got {}", r.margin_limit));
 }
 
 void validate_tuning(const TuningSpec& t, const Origins& where) {
@@ -555,6 +601,18 @@ std::array<double, kMetricInfo.size()> TuningSpec::default_weights() {
   return w;
 }
 
+std::array<std::optional<double>, kMetricInfo.size()> RobustnessSpec::default_spec() {
+  std::array<std::optional<double>, kMetricInfo.size()> s{};
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    const std::string_view n = kMetricInfo[i].name;
+    if (n == "max_abs_e_q") s[i] = 0.08;
+    if (n == "itae_theta") s[i] = 5e-4;
+    if (n == "peak_current") s[i] = 8.0;
+    if (n == "tv_voltage") s[i] = 500.0;
+  }
+  return s;
+}
+
 std::array<GainBounds, kGainInfo.size()> TuningSpec::default_bounds() {
   std::array<GainBounds, kGainInfo.size()> b{};
   for (std::size_t i = 0; i < kGainInfo.size(); ++i) b[i] = {kGainInfo[i].default_lo, kGainInfo[i].default_hi, false};
@@ -575,6 +633,7 @@ Config load_config(const std::optional<std::string>& path, const std::vector<std
   validate(c.scenario, std::cref(origins));
   validate_tuning(c.tuning, origins);
   validate_uncertainty(c.uncertainty, origins);
+  validate_robustness(c.robustness, origins);
   return c;
 }
 

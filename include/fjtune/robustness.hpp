@@ -1,0 +1,108 @@
+#pragma once
+// Robustness of controllers to parameter error (issue 5): how each candidate (a controller with
+// its gains and its nominal model) degrades when the true plant is nominal × (1 + delta).
+//
+//   [uncertainty] ─► sweeps (one parameter at a time, across its box)
+//                 ─► Monte Carlo (draw i depends only on the seed and i) ─► statistics, win rates,
+//                    envelopes of the link angle and of the motor error
+//                 ─► worst case (NLopt: DIRECT-L over the box, then BOBYQA; seeded with the worst
+//                    Monte Carlo draw, so it is never better than any draw)
+//                 ─► margins (per parameter and side: the largest error for which [spec] holds,
+//                    the others nominal; a grid, then bisection)
+//
+// Every candidate is run on the same plants, so the comparison is pairwise. The cost is the
+// tuning cost ([tuning.cost]); the spec margin is min over the bounded metrics of
+// 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged.
+#include <atomic>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "fjtune/config.hpp"
+#include "fjtune/simulator.hpp"
+
+namespace fjtune::robustness {
+
+struct Candidate {
+  std::string label;  // e.g. "pi", "smc", "pi_tuned"
+  Scenario scenario;  // controller, gains and nominal model; its plant is replaced per run
+};
+
+struct Outcome {
+  RunStatus status = RunStatus::Ok;
+  Metrics metrics;
+  double cost = 0.0;    // the tuning cost (finite even for a diverged run)
+  double margin = 0.0;  // spec margin, >= 0 when every bound holds
+  bool meets_spec() const { return margin >= 0.0; }
+};
+
+struct Summary {  // of one quantity over the Monte Carlo draws
+  double mean = 0, min = 0, p5 = 0, p25 = 0, p50 = 0, p75 = 0, p95 = 0, max = 0;
+};
+
+struct Margin {
+  double lower = 0, upper = 0;              // relative errors, lower <= 0 <= upper
+  bool lower_open = false, upper_open = false;  // the spec still holds at the search limit
+  bool fails_at_nominal = false;
+};
+
+struct WorstCase {
+  std::string objective;  // "cost" (maximised) or "margin" (minimised)
+  Deltas deltas{};
+  Outcome outcome;
+  long evaluations = 0;
+  bool from_monte_carlo = false;  // no searched point beat the worst draw
+};
+
+struct Sweep {
+  std::size_t param = 0;                      // index into kParamInfo
+  std::vector<double> deltas;
+  std::vector<std::vector<Outcome>> outcomes;  // [candidate][point]
+};
+
+struct Envelope {
+  std::vector<double> t;
+  // [candidate]: 5, 50 and 95 % of the link angle q and of the motor error (theta_ref - theta) / N.
+  std::vector<std::array<std::vector<double>, 3>> q, motor_error;
+};
+
+struct Analysis {
+  std::vector<std::string> labels;
+  std::vector<std::size_t> varied;             // indices into kParamInfo
+  std::vector<std::pair<double, double>> box;  // [lo, hi] per varied parameter
+  std::vector<Outcome> nominal;                // [candidate], delta = 0
+  std::vector<Sweep> sweeps;                   // per varied parameter
+  std::vector<Deltas> samples;                 // the Monte Carlo draws
+  std::vector<std::vector<Outcome>> monte_carlo;  // [candidate][draw]
+  std::vector<std::array<Summary, kMetricInfo.size()>> metric_summary;  // [candidate][metric]
+  std::vector<Summary> cost_summary;
+  std::vector<double> spec_probability, divergence_rate;  // [candidate]
+  std::vector<std::vector<double>> win_rate;  // [a][b]: fraction of draws where a's cost < b's
+  Envelope envelope;
+  std::vector<WorstCase> worst_cost, worst_margin;  // [candidate]
+  std::vector<std::vector<Margin>> margins;         // [candidate][varied parameter]
+  bool interrupted = false;
+};
+
+// The box searched for each varied parameter: [-range, range], or [1/(1+range) - 1, range] for
+// a log-normal error (its 3-sigma interval).
+std::pair<double, double> box_of(const ParamUncertainty& u);
+
+// Deltas with Kt's error set to KE's when the spec ties them.
+Deltas tied(Deltas d, const UncertaintySpec& u);
+
+// One run of `candidate` on the plant nominal × (1 + d). `log_every` > 0 keeps a log in `run`.
+Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every = 0,
+                 SimResult* run = nullptr);
+
+// The spec margin of a run's metrics (see above).
+double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec);
+
+// The largest error of parameter `param` either way within ±limit for which the spec holds.
+Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config);
+
+// All of it. `progress` (may be null) counts simulations; `stop` ends it early (interrupted).
+Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
+                 const std::atomic<bool>* stop = nullptr, std::atomic<long>* progress = nullptr);
+
+}  // namespace fjtune::robustness

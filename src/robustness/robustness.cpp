@@ -1,0 +1,383 @@
+// Robustness analyses: see include/fjtune/robustness.hpp.
+#include "fjtune/robustness.hpp"
+
+#include <nlopt.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+
+#include "fjtune/parallel.hpp"
+#include "fjtune/uncertainty.hpp"
+
+namespace fjtune::robustness {
+namespace {
+
+constexpr double kDivergedCost = 1e6;      // as in tuning: finite, never NaN
+constexpr double kDivergedMargin = -1e3;
+
+std::size_t index_of(std::string_view name) {
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (kParamInfo[i].name == name) return i;
+  return kParamInfo.size();
+}
+
+bool stopped(const std::atomic<bool>* stop) { return stop && stop->load(); }
+
+Summary summarise(std::vector<double> v) {
+  Summary s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  auto q = [&](double p) {  // linear interpolation between order statistics
+    const double x = p * static_cast<double>(v.size() - 1);
+    const std::size_t i = static_cast<std::size_t>(std::floor(x));
+    const double f = x - static_cast<double>(i);
+    return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+  };
+  double sum = 0;
+  for (double x : v) sum += x;
+  s.mean = sum / static_cast<double>(v.size());
+  s.min = v.front();
+  s.max = v.back();
+  s.p5 = q(0.05);
+  s.p25 = q(0.25);
+  s.p50 = q(0.5);
+  s.p75 = q(0.75);
+  s.p95 = q(0.95);
+  return s;
+}
+
+// Unit-cube coordinates of the varied parameters <-> deltas.
+Deltas deltas_from_unit(const std::vector<double>& u, const std::vector<std::size_t>& varied,
+                        const std::vector<std::pair<double, double>>& box, const UncertaintySpec& spec) {
+  Deltas d{};
+  for (std::size_t j = 0; j < varied.size(); ++j) d[varied[j]] = box[j].first + (box[j].second - box[j].first) * u[j];
+  return tied(d, spec);
+}
+std::vector<double> unit_from_deltas(const Deltas& d, const std::vector<std::size_t>& varied,
+                                     const std::vector<std::pair<double, double>>& box) {
+  std::vector<double> u(varied.size());
+  for (std::size_t j = 0; j < varied.size(); ++j)
+    u[j] = std::clamp((d[varied[j]] - box[j].first) / (box[j].second - box[j].first), 0.0, 1.0);
+  return u;
+}
+
+struct SearchState {
+  const Candidate* candidate = nullptr;
+  const Config* config = nullptr;
+  const std::vector<std::size_t>* varied = nullptr;
+  const std::vector<std::pair<double, double>>* box = nullptr;
+  bool margin = false;  // minimise the margin, else maximise the cost
+  const std::atomic<bool>* stop = nullptr;
+  std::atomic<long>* progress = nullptr;
+  long evaluations = 0;
+  double best = -std::numeric_limits<double>::infinity();  // badness: cost, or -margin
+  Deltas best_deltas{};
+  Outcome best_outcome;
+};
+
+double badness(const Outcome& o, bool margin) { return margin ? -o.margin : o.cost; }
+
+double objective(unsigned n, const double* u, double*, void* data) {
+  auto* s = static_cast<SearchState*>(data);
+  if (stopped(s->stop)) throw nlopt::forced_stop();
+  const Deltas d = deltas_from_unit(std::vector<double>(u, u + n), *s->varied, *s->box, s->config->uncertainty);
+  const Outcome o = evaluate(*s->candidate, d, *s->config);
+  ++s->evaluations;
+  if (s->progress) ++*s->progress;
+  const double b = badness(o, s->margin);
+  if (b > s->best) {
+    s->best = b;
+    s->best_deltas = d;
+    s->best_outcome = o;
+  }
+  return -b;  // NLopt minimises
+}
+
+// DIRECT-L over the box (deterministic), then BOBYQA from the worse of its best point and the
+// worst Monte Carlo draw; the answer is the worst point seen, the draw included.
+WorstCase search_worst(const Candidate& c, const Config& config, const std::vector<std::size_t>& varied,
+                       const std::vector<std::pair<double, double>>& box, bool margin, const Deltas& worst_draw,
+                       const Outcome& worst_draw_outcome, const std::atomic<bool>* stop, std::atomic<long>* progress) {
+  SearchState s;
+  s.candidate = &c;
+  s.config = &config;
+  s.varied = &varied;
+  s.box = &box;
+  s.margin = margin;
+  s.stop = stop;
+  s.progress = progress;
+  s.best = badness(worst_draw_outcome, margin);
+  s.best_deltas = worst_draw;
+  s.best_outcome = worst_draw_outcome;
+  const double from_draw = s.best;
+  const unsigned n = static_cast<unsigned>(varied.size());
+  if (n > 0) {
+    try {
+      nlopt::opt global(nlopt::GN_DIRECT_L, n);
+      global.set_lower_bounds(std::vector<double>(n, 0.0));
+      global.set_upper_bounds(std::vector<double>(n, 1.0));
+      global.set_min_objective(objective, &s);
+      global.set_maxeval(static_cast<int>(config.robustness.worst_evaluations));
+      std::vector<double> u(n, 0.5);
+      double f = 0;
+      global.optimize(u, f);
+    } catch (const nlopt::forced_stop&) {
+    } catch (const std::exception&) {  // a failed stage leaves the best point so far
+    }
+    if (!stopped(stop)) {
+      try {
+        nlopt::opt local(nlopt::LN_BOBYQA, n);
+        local.set_lower_bounds(std::vector<double>(n, 0.0));
+        local.set_upper_bounds(std::vector<double>(n, 1.0));
+        local.set_min_objective(objective, &s);
+        local.set_maxeval(static_cast<int>(std::max(10L, config.robustness.worst_evaluations / 3)));
+        local.set_initial_step(0.05);
+        local.set_xtol_rel(1e-4);
+        std::vector<double> u = unit_from_deltas(s.best_deltas, varied, box);
+        double f = 0;
+        local.optimize(u, f);
+      } catch (const nlopt::forced_stop&) {
+      } catch (const std::exception&) {
+      }
+    }
+  }
+  WorstCase w;
+  w.objective = margin ? "margin" : "cost";
+  w.deltas = s.best_deltas;
+  w.outcome = s.best_outcome;
+  w.evaluations = s.evaluations;
+  w.from_monte_carlo = !(s.best > from_draw);
+  return w;
+}
+
+}  // namespace
+
+std::pair<double, double> box_of(const ParamUncertainty& u) {
+  if (u.distribution == Distribution::LogNormal) return {1.0 / (1.0 + u.range) - 1.0, u.range};
+  return {-u.range, u.range};
+}
+
+Deltas tied(Deltas d, const UncertaintySpec& u) {
+  if (u.Kt_follows_KE) d[index_of("Kt")] = d[index_of("KE")];
+  return d;
+}
+
+double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec) {
+  if (status != RunStatus::Ok) return kDivergedMargin;
+  double margin = std::numeric_limits<double>::infinity();
+  bool any = false;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    if (!spec.spec[i]) continue;
+    any = true;
+    double value = m.*kMetricInfo[i].member;
+    if (kMetricInfo[i].name == "final_e_q") value = std::abs(value);  // signed; the bound is on its size
+    const double bound = *spec.spec[i];
+    const double slack = bound > 0 ? 1.0 - value / bound : bound - value;
+    margin = std::min(margin, std::isfinite(slack) ? slack : kDivergedMargin);
+  }
+  return any ? margin : 1.0;
+}
+
+Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
+  Scenario s = candidate.scenario;
+  s.plant = perturbed(s.nominal, d);
+  s.plant.N = s.nominal.N;
+  SimResult r = simulate(s, {log_every});
+  Outcome o;
+  o.status = r.status;
+  o.metrics = r.metrics;
+  const double diverged = kDivergedCost * (2.0 - std::clamp(r.t_stop / s.simulation.t_end, 0.0, 1.0));
+  double cost = 0.0;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (config.tuning.weights[i] > 0) cost += config.tuning.weights[i] * (r.metrics.*kMetricInfo[i].member);
+  o.cost = r.status != RunStatus::Ok || !std::isfinite(cost) ? diverged : std::min(cost, kDivergedCost);
+  o.margin = spec_margin(r.metrics, r.status, config.robustness);
+  if (run) *run = std::move(r);
+  return o;
+}
+
+Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config) {
+  Margin m;
+  auto holds = [&](double delta) {
+    Deltas d{};
+    d[param] = delta;
+    return evaluate(candidate, tied(d, config.uncertainty), config).meets_spec();
+  };
+  if (!holds(0.0)) {
+    m.fails_at_nominal = true;
+    return m;
+  }
+  const double limit = config.robustness.margin_limit;
+  const int grid = 10;
+  for (int side : {-1, 1}) {
+    // The first grid point where the spec fails, then bisection between it and the last that held.
+    double ok = 0.0, bad = std::numeric_limits<double>::quiet_NaN();
+    for (int k = 1; k <= grid; ++k) {
+      const double delta = side * limit * k / grid;
+      if (holds(delta)) {
+        ok = delta;
+      } else {
+        bad = delta;
+        break;
+      }
+    }
+    if (std::isnan(bad)) {
+      (side < 0 ? m.lower_open : m.upper_open) = true;
+      (side < 0 ? m.lower : m.upper) = ok;
+      continue;
+    }
+    while (std::abs(bad - ok) > 1e-3 * limit) {
+      const double mid = 0.5 * (ok + bad);
+      (holds(mid) ? ok : bad) = mid;
+    }
+    (side < 0 ? m.lower : m.upper) = ok;
+  }
+  return m;
+}
+
+Analysis analyse(const std::vector<Candidate>& candidates, const Config& config, const std::atomic<bool>* stop,
+                 std::atomic<long>* progress) {
+  const RobustnessSpec& rs = config.robustness;
+  const UncertaintySpec& us = config.uncertainty;
+  const long threads = rs.threads;
+  const std::size_t C = candidates.size();
+  Analysis a;
+  for (const Candidate& c : candidates) a.labels.push_back(c.label);
+  a.varied = us.varied();
+  for (std::size_t i : a.varied) a.box.push_back(box_of(us.params[i]));
+  auto tick = [&] {
+    if (progress) ++*progress;
+  };
+
+  // Nominal runs.
+  a.nominal.resize(C);
+  parallel_for(static_cast<long>(C), threads, [&](long c) {
+    a.nominal[c] = evaluate(candidates[c], Deltas{}, config);
+    tick();
+  });
+
+  // 1. One-at-a-time sweeps.
+  const long P = rs.sweep_points;
+  for (std::size_t j = 0; j < a.varied.size(); ++j) {
+    Sweep s;
+    s.param = a.varied[j];
+    for (long k = 0; k < P; ++k) s.deltas.push_back(a.box[j].first + (a.box[j].second - a.box[j].first) * k / (P - 1));
+    s.outcomes.assign(C, std::vector<Outcome>(P));
+    a.sweeps.push_back(std::move(s));
+  }
+  const long sweep_jobs = static_cast<long>(a.varied.size() * C) * P;
+  parallel_for(sweep_jobs, threads, [&](long job) {
+    if (stopped(stop)) return;
+    const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
+    Sweep& s = a.sweeps[j];
+    Deltas d{};
+    d[s.param] = s.deltas[k];
+    s.outcomes[c][k] = evaluate(candidates[c], tied(d, us), config);
+    tick();
+  });
+
+  // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
+  const long N = rs.samples;
+  for (long i = 0; i < N; ++i) a.samples.push_back(tied(sample_deltas(us, i), us));
+  a.monte_carlo.assign(C, std::vector<Outcome>(N));
+  const Scenario& base = candidates.front().scenario;
+  const long n_samples = base.sample_count();
+  const long E = std::max(2L, std::min(rs.envelope_points, n_samples + 1));
+  const long log_every = std::max(1L, n_samples / (E - 1));
+  const long rows = n_samples / log_every + 1;
+  std::vector<std::vector<float>> q_rows(C, std::vector<float>(static_cast<std::size_t>(N * rows)));
+  std::vector<std::vector<float>> e_rows = q_rows;
+  parallel_for(N * static_cast<long>(C), threads, [&](long job) {
+    if (stopped(stop)) return;
+    const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
+    SimResult run;
+    a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
+    const double Nr = candidates[c].scenario.plant.N;
+    for (long r = 0; r < rows; ++r) {
+      // A run that diverged keeps its last value (its tail is the divergence).
+      const LogRow& row = run.log.empty() ? LogRow{} : run.log[std::min<std::size_t>(r, run.log.size() - 1)];
+      q_rows[c][i * rows + r] = static_cast<float>(row.q);
+      e_rows[c][i * rows + r] = static_cast<float>((row.theta_ref - row.theta) / Nr);
+    }
+    tick();
+  });
+  a.interrupted = stopped(stop);
+  for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
+  a.envelope.q.resize(C);
+  a.envelope.motor_error.resize(C);
+  for (std::size_t c = 0; c < C; ++c) {
+    for (auto* env : {&a.envelope.q[c], &a.envelope.motor_error[c]})
+      for (auto& band : *env) band.resize(rows);
+    std::vector<double> column(N);
+    for (long r = 0; r < rows; ++r) {
+      for (long i = 0; i < N; ++i) column[i] = q_rows[c][i * rows + r];
+      Summary s = summarise(column);
+      a.envelope.q[c][0][r] = s.p5;
+      a.envelope.q[c][1][r] = s.p50;
+      a.envelope.q[c][2][r] = s.p95;
+      for (long i = 0; i < N; ++i) column[i] = e_rows[c][i * rows + r];
+      s = summarise(column);
+      a.envelope.motor_error[c][0][r] = s.p5;
+      a.envelope.motor_error[c][1][r] = s.p50;
+      a.envelope.motor_error[c][2][r] = s.p95;
+    }
+  }
+  // Statistics.
+  for (std::size_t c = 0; c < C; ++c) {
+    std::array<Summary, kMetricInfo.size()> ms;
+    for (std::size_t m = 0; m < kMetricInfo.size(); ++m) {
+      std::vector<double> v;
+      for (const Outcome& o : a.monte_carlo[c])
+        if (o.status == RunStatus::Ok) v.push_back(o.metrics.*kMetricInfo[m].member);
+      ms[m] = summarise(v);
+    }
+    a.metric_summary.push_back(ms);
+    std::vector<double> costs;
+    long met = 0, diverged = 0;
+    for (const Outcome& o : a.monte_carlo[c]) {
+      costs.push_back(o.cost);
+      met += o.meets_spec();
+      diverged += o.status != RunStatus::Ok;
+    }
+    a.cost_summary.push_back(summarise(costs));
+    a.spec_probability.push_back(static_cast<double>(met) / static_cast<double>(std::max(1L, N)));
+    a.divergence_rate.push_back(static_cast<double>(diverged) / static_cast<double>(std::max(1L, N)));
+  }
+  a.win_rate.assign(C, std::vector<double>(C, 0.0));
+  for (std::size_t x = 0; x < C; ++x)
+    for (std::size_t y = 0; y < C; ++y) {
+      long wins = 0;
+      for (long i = 0; i < N; ++i) wins += a.monte_carlo[x][i].cost < a.monte_carlo[y][i].cost;
+      a.win_rate[x][y] = static_cast<double>(wins) / static_cast<double>(std::max(1L, N));
+    }
+
+  // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel).
+  a.worst_cost.resize(C);
+  a.worst_margin.resize(C);
+  parallel_for(static_cast<long>(2 * C), threads, [&](long job) {
+    const std::size_t c = static_cast<std::size_t>(job / 2);
+    const bool margin = job % 2 == 1;
+    std::size_t worst = 0;
+    for (std::size_t i = 1; i < a.monte_carlo[c].size(); ++i)
+      if (badness(a.monte_carlo[c][i], margin) > badness(a.monte_carlo[c][worst], margin)) worst = i;
+    const Deltas draw = a.samples.empty() ? Deltas{} : a.samples[worst];
+    const Outcome draw_outcome = a.samples.empty() ? a.nominal[c] : a.monte_carlo[c][worst];
+    (margin ? a.worst_margin : a.worst_cost)[c] =
+        search_worst(candidates[c], config, a.varied, a.box, margin, draw, draw_outcome, stop, progress);
+  });
+
+  // 4. Margins.
+  a.margins.assign(C, std::vector<Margin>(a.varied.size()));
+  parallel_for(static_cast<long>(C * a.varied.size()), threads, [&](long job) {
+    if (stopped(stop)) return;
+    const std::size_t c = job / a.varied.size(), j = job % a.varied.size();
+    a.margins[c][j] = find_margin(candidates[c], a.varied[j], config);
+    tick();
+  });
+  a.interrupted = stopped(stop);
+  return a;
+}
+
+}  // namespace fjtune::robustness
