@@ -10,8 +10,9 @@ add_executable(fjtune_tests
   test_cli.cpp
   test_tuning.cpp
   test_identification.cpp
+  test_robustness.cpp
 )
-target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_cli GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(fjtune_tests PRIVATE
   FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FJTUNE_EXE="$<TARGET_FILE:fjtune>")

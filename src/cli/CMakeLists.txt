@@ -1,7 +1,11 @@
-add_executable(fjtune main.cpp simulate.cpp tune.cpp identify.cpp study.cpp config_cmd.cpp)
-target_link_libraries(fjtune PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification CLI11::CLI11 fmt::fmt)
+# The commands as a library (the tests call them too), and the thin executable.
+add_library(fjtune_cli simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp)
+target_include_directories(fjtune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness
+                      PRIVATE fmt::fmt)
+add_executable(fjtune main.cpp)
+target_link_libraries(fjtune PRIVATE fjtune_cli CLI11::CLI11 fmt::fmt)
 set_target_properties(fjtune PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-
 # The study's identification experiment is configs/experiment.toml, embedded so that the
 # executable runs from any folder.
 file(READ ${PROJECT_SOURCE_DIR}/configs/experiment.toml FJTUNE_EXPERIMENT_TOML)

@@ -10,6 +10,7 @@
 
 #include "fjtune/config.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/robustness.hpp"
 
 namespace fjtune::report {
 class OutputFolder;
@@ -61,6 +62,16 @@ struct IdentifyArgs {
   bool force = false;
 };
 
+struct RobustnessArgs {
+  ScenarioArgs scenario;
+  std::string controllers = "pi,smc";       // --controllers
+  std::vector<std::string> gains;           // --gains gains.json, one per controller
+  std::optional<long> samples;              // overrides robustness.samples
+  std::optional<unsigned long long> seed;   // overrides uncertainty.seed
+  std::optional<std::string> out;           // default results/robustness
+  bool force = false;
+};
+
 struct StudyArgs {
   ScenarioArgs scenario;
   std::string out = "results/study";
@@ -91,6 +102,23 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
 std::string identification_table(const identification::IdentifyResult& result,
                                  const std::optional<PlantParams<double>>& truth, bool markdown);
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line);
+struct RobustnessReport {
+  std::string markdown;                 // report.md
+  nlohmann::ordered_json summary;       // summary.json
+  std::vector<std::string> figures;     // SVGs drawn (empty without gnuplot)
+  std::vector<std::string> missing_figures;  // referenced by report.html but absent
+};
+// Writes a robustness analysis into `subdir` of the folder: report.md, report.html (figures
+// inlined), summary.json, samples.csv, config.toml, candidates/<label>.toml, the figures' data.
+RobustnessReport write_robustness_report(const report::OutputFolder& folder, const std::string& subdir,
+                                         const std::vector<robustness::Candidate>& candidates,
+                                         const robustness::Analysis& analysis, const Config& config,
+                                         const nlohmann::ordered_json& provenance,
+                                         const std::vector<std::string>& config_header, const std::string& title);
+// The candidates of --controllers pi,smc, their gains replaced by --gains files.
+std::vector<robustness::Candidate> robustness_candidates(const Config& config, const std::string& controllers,
+                                                         const std::vector<std::string>& gains_files);
+int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& command_line);
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line);
 int run_config(const ConfigArgs& args);
 

@@ -63,6 +63,18 @@ int main(int argc, char** argv) {
   id->add_flag("--force", ident.force, "Replace the files of an existing non-empty output folder");
   id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
 
+  RobustnessArgs rob;
+  CLI::App* rb = app.add_subcommand("robustness", "How each controller degrades with parameter error: sweeps, Monte Carlo, worst case, margins; report.html");
+  add_scenario_options(rb, rob.scenario);
+  rb->add_option("--controllers", rob.controllers, "Comma-separated controllers to compare (default pi,smc)");
+  rb->add_option("--gains", rob.gains, "gains.json from fjtune tune, replacing that controller's gains (repeatable, one per controller)")
+      ->check(CLI::ExistingFile);
+  rb->add_option("--samples", rob.samples, "Monte Carlo draws (overrides robustness.samples, default 1000)")->check(CLI::PositiveNumber);
+  rb->add_option("--seed", rob.seed, "Seed of the draws (overrides uncertainty.seed)");
+  rb->add_option("--out", rob.out, "Output folder (default results/robustness)");
+  rb->add_flag("--force", rob.force, "Replace the files of an existing non-empty output folder");
+  rb->callback([&] { run = [&] { return run_robustness(rob, command_line); }; });
+
   TuneArgs tune;
   CLI::App* tn = app.add_subcommand("tune", "Tune the gains by optimisation (NLopt); writes gains.json, history.csv, figures");
   add_scenario_options(tn, tune.scenario);

@@ -1,0 +1,214 @@
+// Robustness analyses: a zero error is the nominal run, the draws and statistics do not depend on
+// the thread count, margins are confirmed by runs either side, the worst case is no better than any
+// draw, and the report is well formed with every figure it references.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "commands.hpp"
+#include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
+#include "fjtune/report/output.hpp"
+#include "fjtune/robustness.hpp"
+
+namespace fjtune::robustness {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A small analysis: few draws, short searches.
+Config small_config(long threads = 0) {
+  return load_config(std::nullopt, {"robustness.samples=24", "robustness.sweep_points=5", "robustness.worst_evaluations=40",
+                                    fmt::format("robustness.threads={}", threads)});
+}
+
+std::vector<Candidate> both(const Config& c) { return cli::robustness_candidates(c, "pi,smc", {}); }
+
+bool same(const Outcome& a, const Outcome& b) {
+  if (a.status != b.status || a.cost != b.cost || a.margin != b.margin) return false;
+  for (const MetricInfo& m : kMetricInfo)
+    if (a.metrics.*m.member != b.metrics.*m.member) return false;
+  return true;
+}
+
+TEST(Robustness, AZeroErrorReproducesTheNominalRunExactly) {
+  const Config c = small_config();
+  for (const Candidate& cand : both(c)) {
+    const SimResult direct = simulate(cand.scenario);
+    const Outcome o = evaluate(cand, Deltas{}, c);
+    for (const MetricInfo& m : kMetricInfo) EXPECT_EQ(o.metrics.*m.member, direct.metrics.*m.member) << m.name;
+  }
+}
+
+TEST(Robustness, DrawsDependOnlyOnSeedAndIndex) {
+  const Config c = small_config();
+  const Deltas d5 = tied(sample_deltas(c.uncertainty, 5), c.uncertainty);
+  UncertaintySpec more = c.uncertainty;
+  more.samples = 1000;
+  EXPECT_EQ(d5, tied(sample_deltas(more, 5), more));
+  EXPECT_EQ(d5[9], d5[10]);  // Kt follows KE
+  UncertaintySpec other = c.uncertainty;
+  other.seed = 2;
+  EXPECT_NE(d5, tied(sample_deltas(other, 5), other));
+}
+
+TEST(Robustness, SameSamplesAndStatisticsWithOneAndTwoThreads) {
+  const Config c1 = small_config(1), c2 = small_config(2);
+  const Analysis a = analyse(both(c1), c1), b = analyse(both(c2), c2);
+  ASSERT_EQ(a.samples, b.samples);
+  for (std::size_t c = 0; c < 2; ++c) {
+    for (std::size_t i = 0; i < a.samples.size(); ++i) EXPECT_TRUE(same(a.monte_carlo[c][i], b.monte_carlo[c][i])) << i;
+    EXPECT_EQ(a.cost_summary[c].p50, b.cost_summary[c].p50);
+    EXPECT_EQ(a.spec_probability[c], b.spec_probability[c]);
+    EXPECT_TRUE(same(a.worst_cost[c].outcome, b.worst_cost[c].outcome));
+    EXPECT_EQ(a.worst_cost[c].deltas, b.worst_cost[c].deltas);
+    for (std::size_t j = 0; j < a.varied.size(); ++j) {
+      EXPECT_EQ(a.margins[c][j].lower, b.margins[c][j].lower);
+      EXPECT_EQ(a.margins[c][j].upper, b.margins[c][j].upper);
+    }
+    for (std::size_t k = 0; k < a.envelope.t.size(); ++k) EXPECT_EQ(a.envelope.q[c][1][k], b.envelope.q[c][1][k]);
+  }
+  EXPECT_EQ(a.win_rate, b.win_rate);
+}
+
+TEST(Robustness, WorstCaseIsAtLeastAsBadAsEveryDraw) {
+  const Config c = small_config();
+  const Analysis a = analyse(both(c), c);
+  for (std::size_t k = 0; k < 2; ++k) {
+    for (const Outcome& o : a.monte_carlo[k]) {
+      EXPECT_GE(a.worst_cost[k].outcome.cost, o.cost);
+      EXPECT_LE(a.worst_margin[k].outcome.margin, o.margin);
+    }
+    // And it is a real point of the box: replaying its deltas gives its outcome.
+    EXPECT_TRUE(same(evaluate(both(c)[k], a.worst_cost[k].deltas, c), a.worst_cost[k].outcome));
+    for (std::size_t j = 0; j < a.varied.size(); ++j) {
+      EXPECT_GE(a.worst_cost[k].deltas[a.varied[j]], a.box[j].first - 1e-12);
+      EXPECT_LE(a.worst_cost[k].deltas[a.varied[j]], a.box[j].second + 1e-12);
+    }
+  }
+}
+
+TEST(Robustness, MarginsAreConfirmedJustInsideAndJustOutside) {
+  // The payload mass and the friction: the PI's spec breaks within ±90 % for these.
+  Config c = small_config();
+  const Candidate pi = both(c)[0];
+  int confirmed = 0;
+  for (const char* name : {"m1", "f", "K"}) {
+    std::size_t p = 0;
+    while (kParamInfo[p].name != name) ++p;
+    const Margin m = find_margin(pi, p, c);
+    ASSERT_FALSE(m.fails_at_nominal);
+    auto holds = [&](double d) {
+      Deltas x{};
+      x[p] = d;
+      return evaluate(pi, tied(x, c.uncertainty), c).meets_spec();
+    };
+    const double eps = 2e-3 * c.robustness.margin_limit;
+    for (const auto& [edge, open, side] : {std::tuple{m.lower, m.lower_open, -1.0}, std::tuple{m.upper, m.upper_open, 1.0}}) {
+      EXPECT_TRUE(holds(edge)) << name;
+      if (open) {
+        EXPECT_NEAR(std::abs(edge), c.robustness.margin_limit, 1e-12) << name;
+      } else {
+        EXPECT_FALSE(holds(edge + side * eps)) << name << " just outside " << edge;
+        ++confirmed;
+      }
+    }
+  }
+  EXPECT_GE(confirmed, 2);  // at least two finite margins were checked
+}
+
+TEST(Robustness, SpecMarginIsTheSmallestRelativeSlack) {
+  RobustnessSpec s;
+  s.spec.fill(std::nullopt);
+  Metrics m;
+  m.peak_current = 6.0;
+  m.max_abs_e_q = 0.09;
+  s.spec[8] = 8.0;   // peak_current
+  s.spec[4] = 0.06;  // max_abs_e_q
+  EXPECT_DOUBLE_EQ(spec_margin(m, RunStatus::Ok, s), 1.0 - 0.09 / 0.06);
+  EXPECT_LT(spec_margin(m, RunStatus::Diverged, s), -100);
+}
+
+bool balanced(const std::string& html) {
+  // Outside inline SVG, these tags open and close in order.
+  std::string text;  // std::regex recurses per character: strip the (large) SVGs by hand
+  for (std::size_t at = 0;;) {
+    const std::size_t open = html.find("<svg", at);
+    text += html.substr(at, open == std::string::npos ? std::string::npos : open - at);
+    if (open == std::string::npos) break;
+    const std::size_t close = html.find("</svg>", open);
+    if (close == std::string::npos) return false;
+    at = close + 6;
+  }
+  std::vector<std::string> stack;
+  const std::regex tag("<(/?)(html|head|body|title|style|table|tr|td|th|p|ul|li|h1|h2|h3|h4|figure|figcaption|code|strong|a|em)[ >]");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), tag); it != std::sregex_iterator(); ++it) {
+    const std::string name = (*it)[2];
+    if ((*it)[1] == "") {
+      stack.push_back(name);
+    } else {
+      if (stack.empty() || stack.back() != name) return false;
+      stack.pop_back();
+    }
+  }
+  return stack.empty();
+}
+
+TEST(Robustness, ReportIsWellFormedAndEveryFigureItReferencesExists) {
+  const Config c = small_config();
+  const std::vector<Candidate> cands = both(c);
+  const Analysis a = analyse(cands, c);
+  const fs::path dir = fs::temp_directory_path() / "fjtune_robustness_report";
+  fs::remove_all(dir);
+  cli::RobustnessReport rep;
+  {
+    report::OutputFolder folder(dir, false);
+    rep = cli::write_robustness_report(folder, "", cands, a, c, {}, {}, "test");
+    folder.commit();
+  }
+  std::ifstream in(dir / "report.html");
+  std::stringstream s;
+  s << in.rdbuf();
+  const std::string html = s.str();
+  EXPECT_TRUE(balanced(html));
+  EXPECT_EQ(html.find("missing)"), std::string::npos);
+  EXPECT_TRUE(rep.missing_figures.empty());
+  const std::regex image("!\\[[^\\]]*\\]\\(([^)]+)\\)");
+  int images = 0;
+  for (auto it = std::sregex_iterator(rep.markdown.begin(), rep.markdown.end(), image); it != std::sregex_iterator(); ++it, ++images)
+    EXPECT_TRUE(fs::exists(dir / (*it)[1].str())) << (*it)[1];
+  EXPECT_GE(images, 6);
+  // Inline SVG: the HTML stands alone.
+  EXPECT_GE(std::count(html.begin(), html.end(), '\n'), 100);
+  EXPECT_NE(html.find("<svg"), std::string::npos);
+  for (const char* f : {"samples.csv", "summary.json", "report.md", "config.toml", "candidates/pi.toml", "candidates/smc.toml"})
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  // samples.csv: index, d_<param>..., then <controller>.<metric> for every metric of every controller.
+  std::ifstream csv(dir / "samples.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("index,d_R,d_L,", 0), 0u) << header;
+  for (const MetricInfo& m : kMetricInfo) {
+    EXPECT_NE(header.find(",pi." + std::string(m.name)), std::string::npos) << m.name;
+    EXPECT_NE(header.find(",smc." + std::string(m.name)), std::string::npos) << m.name;
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Robustness, RefusesBadCandidatesAndSpecs) {
+  const Config c = small_config();
+  EXPECT_THROW(cli::robustness_candidates(c, "pi,lqr", {}), InputError);
+  EXPECT_THROW(cli::robustness_candidates(c, "pi,pi", {}), InputError);
+  EXPECT_THROW(load_config(std::nullopt, {"robustness.margin_limit=1.5"}), InputError);
+  EXPECT_THROW(load_config(std::nullopt, {"spec.peak_currnt=3"}), InputError);
+  const Config none = load_config(std::nullopt, {"spec.peak_current=\"none\""});
+  EXPECT_FALSE(none.robustness.spec[8].has_value());
+  EXPECT_TRUE(Config{}.robustness.spec[8].has_value());
+}
+
+}  // namespace
+}  // namespace fjtune::robustness
