@@ -242,3 +242,29 @@ TEST_F(Cli, ExperimentThenIdentifyWritesANominalSetTheOtherCommandsRead) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("--free N"), std::string::npos) << r.output;
 }
+
+TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) {
+  CommandResult r = fjtune("robustness --samples 16 --set robustness.worst_evaluations=30 --set robustness.sweep_points=3 --out rob", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"report.html", "report.md", "summary.json", "samples.csv", "config.toml", "candidates/pi.toml",
+                        "tornado_cost.svg", "envelope.svg", "worst_case.svg", "distributions.svg"})
+    EXPECT_TRUE(fs::exists(dir / "rob" / f)) << f;
+  const auto s = nlohmann::json::parse(read(dir / "rob/summary.json"));
+  EXPECT_EQ(s["samples"], 16);
+  const auto& worst = s["controllers"]["smc"]["worst_case"]["cost"];
+  const std::string replay = worst["replay"].get<std::string>();
+  ASSERT_EQ(replay.rfind("fjtune simulate ", 0), 0u) << replay;
+  r = fjtune(replay.substr(7) + " --out replay", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto m = nlohmann::json::parse(read(dir / "replay/metrics.json"));
+  for (const char* k : {"itae_theta", "tv_voltage", "max_abs_e_q"})
+    EXPECT_EQ(m["metrics"][k].get<double>(), worst["outcome"]["metrics"][k].get<double>()) << k;
+
+  // The same folder is refused without --force; bad input exits 2 without touching it.
+  r = fjtune("robustness --samples 4 --out rob", dir);
+  EXPECT_EQ(r.code, 2);
+  r = fjtune("robustness --controllers pi,lqr --out rob2", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("unknown controller 'lqr'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "rob2"));
+}

@@ -1,0 +1,51 @@
+// Robustness speed (issue 5's goals: 1,000 Monte Carlo draws of both controllers in under 5 s on
+// the 2-core machine, at least 400 closed-loop 2 s runs per second; the whole default analysis in
+// under 60 s). The draws run as the analysis runs them: evaluate() with the envelope's thinned log.
+#include <benchmark/benchmark.h>
+
+#include "fjtune/config.hpp"
+#include "fjtune/parallel.hpp"
+#include "fjtune/robustness.hpp"
+
+namespace {
+
+using namespace fjtune;
+
+std::vector<robustness::Candidate> both(const Config& c) {
+  robustness::Candidate pi{"pi", c.scenario}, smc{"smc", c.scenario};
+  pi.scenario.controller = ControllerKind::Pi;
+  smc.scenario.controller = ControllerKind::Smc;
+  return {pi, smc};
+}
+
+void BM_MonteCarlo1000BothControllers(benchmark::State& state) {
+  const Config config;
+  const std::vector<robustness::Candidate> cands = both(config);
+  const long N = 1000;
+  std::vector<Deltas> draws;
+  for (long i = 0; i < N; ++i) draws.push_back(robustness::tied(sample_deltas(config.uncertainty, i), config.uncertainty));
+  std::vector<robustness::Outcome> out(2 * N);
+  for (auto _ : state) {
+    parallel_for(2 * N, 0, [&](long job) {
+      SimResult run;
+      out[job] = robustness::evaluate(cands[job % 2], draws[job / 2], config, 100, &run);
+    });
+  }
+  state.counters["runs_per_s"] = benchmark::Counter(2.0 * N, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_DefaultAnalysis(benchmark::State& state) {
+  const Config config;
+  const std::vector<robustness::Candidate> cands = both(config);
+  for (auto _ : state) {
+    std::atomic<long> sims{0};
+    const robustness::Analysis a = robustness::analyse(cands, config, nullptr, &sims);
+    benchmark::DoNotOptimize(a.cost_summary);
+    state.counters["simulations"] = static_cast<double>(sims.load());
+  }
+}
+
+}  // namespace
+
+BENCHMARK(BM_MonteCarlo1000BothControllers)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_DefaultAnalysis)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
