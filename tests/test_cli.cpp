@@ -137,18 +137,34 @@ TEST_F(Cli, ConfigPrintsPaperToml) {
   EXPECT_NE(keys.output.find("| `plant.Jm` | real | kg m^2 | `1e-05` |"), std::string::npos) << keys.output;
 }
 
-TEST_F(Cli, StudyWritesBothControllersSideBySide) {
-  const CommandResult r = fjtune("study --out s", dir);
+TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
+  // Fewer draws and shorter worst-case searches than the default study: the same code paths.
+  const std::string small = " --set robustness.samples=40 --set robustness.worst_evaluations=30";
+  const CommandResult r = fjtune("study --out s" + small, dir);
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"report.md", "metrics.md", "study.json", "config.toml", "position.svg", "torque.svg",
-                        "pi/metrics.json", "smc/metrics.json"})
+  for (const char* f : {"report.md", "report.html", "metrics.md", "study.json", "config.toml", "position.svg", "torque.svg",
+                        "pi/metrics.json", "smc/metrics.json", "identification/identified.json", "identification/fit.svg",
+                        "identification/nominal.toml", "robustness/datasheet/report.html",
+                        "robustness/datasheet/summary.json", "robustness/identified/report.html"})
     EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
   const auto j = nlohmann::json::parse(read(dir / "s/study.json"));
   EXPECT_TRUE(j["claim"]["holds_at_defaults"].get<bool>());
+  EXPECT_TRUE(j["identification"]["converged"].get<bool>());
+  EXPECT_GT(j["conclusion"].size(), 20u);
+  for (const auto& row : j["conclusion"]) EXPECT_TRUE(row["better"] == "pi" || row["better"] == "smc" || row["better"] == "tie");
+  // The top report links the sub-reports, and every figure it shows exists.
+  const std::string html = read(dir / "s/report.html");
+  EXPECT_NE(html.find("href=\"robustness/datasheet/report.html\""), std::string::npos);
+  EXPECT_EQ(html.find("missing)"), std::string::npos);
+  const std::string md = read(dir / "s/report.md");
+  for (std::size_t at = 0; (at = md.find("](", at)) != std::string::npos; ++at) {
+    const std::string target = md.substr(at + 2, md.find(')', at) - at - 2);
+    EXPECT_TRUE(fs::exists(dir / "s" / target)) << target;
+  }
   EXPECT_TRUE(fs::exists(dir / "s/tuning/pi/gains.json"));
   EXPECT_TRUE(fs::exists(dir / "s/tuned/position.svg"));
   // A study folder is regenerated in place without --force; another folder is not.
-  EXPECT_EQ(fjtune("study --out s", dir).code, 0);
+  EXPECT_EQ(fjtune("study --out s" + small, dir).code, 0);
   fs::create_directories(dir / "other");
   std::ofstream(dir / "other/keep.txt") << "mine";
   EXPECT_EQ(fjtune("study --out other", dir).code, 2);

@@ -111,7 +111,7 @@ std::string figures_script(bool has_q, std::size_t samples) {
   const std::size_t every = std::max<std::size_t>(1, samples / 4000);
   const int panels = has_q ? 4 : 3;
   std::string s = "# Regenerate the figures with: gnuplot fit.gp (in this folder)\n" +
-                  report::gnuplot_terminal(1000, 230 * panels) + "set key top right\nset xlabel 't [s]'\n";
+                  report::gnuplot_terminal(1000, 230 * panels) + "set key inside top right\nset xlabel 't [s]'\n";
   struct Ch { const char* name; const char* label; int measured; };
   std::vector<Ch> ch{{"I", "I [A]", 3}, {"Omega", "Omega [rad/s]", 5}, {"theta", "theta [rad]", 7}};
   if (has_q) ch.push_back({"q", "q [rad]", 9});

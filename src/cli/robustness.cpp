@@ -174,7 +174,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
     s += "unset multiplot\nunset logscale x\nset yrange [*:*]\nset xrange [*:*]\nset ytics autofreq\n";
   }
   // Distributions of four metrics, overlaid per candidate.
-  s += "\n" + report::gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key top right\n"
+  s += "\n" + report::gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key inside top right\n"
        "set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (fraction of draws per bin)'\n";
   f.files.push_back("distributions.svg");
   for (const char* m : {"itae_theta", "max_abs_e_q", "peak_current", "tv_voltage"}) {
@@ -186,7 +186,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   }
   s += "unset multiplot\nunset logscale x\nset xlabel 't [s]'\n";
   // Envelopes, one column per candidate, on shared y ranges.
-  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'envelope.svg'\nset key top left\n" +
+  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'envelope.svg'\nset key inside top left\n" +
        fmt::format("set multiplot layout 2,{} title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'\n", C);
   f.files.push_back("envelope.svg");
   for (int which = 0; which < 2; ++which) {
@@ -209,7 +209,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   }
   s += "unset multiplot\nset yrange [*:*]\nunset title\n";
   // Worst-case responses against the nominal ones.
-  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'worst_case.svg'\nset key top left\n" +
+  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'worst_case.svg'\nset key inside top left\n" +
        fmt::format("set multiplot layout 2,{} title 'Worst-case plant (largest cost) against the nominal plant'\n", C);
   f.files.push_back("worst_case.svg");
   for (int which = 0; which < 2; ++which)
@@ -223,7 +223,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   s += "unset multiplot\n";
   // Sweeps: cost against each parameter's error.
   const int cols = 4, rows_n = static_cast<int>((K + cols - 1) / cols);
-  s += "\n" + report::gnuplot_terminal(1200, 300 * std::max(1, rows_n)) + plain + "set output 'sweeps.svg'\nset key top left\n" +
+  s += "\n" + report::gnuplot_terminal(1200, 300 * std::max(1, rows_n)) + plain + "set output 'sweeps.svg'\nset key inside top left\n" +
        fmt::format("set multiplot layout {},{} title 'Cost against one parameter error at a time (log scale)'\n"
                    "set logscale y\nset xlabel 'relative error'\nunset ylabel\n", std::max(1, rows_n), cols);
   f.files.push_back("sweeps.svg");

@@ -5,15 +5,21 @@
 //   3. an identification experiment on a plant 20-40 % off the datasheet (configs/experiment.toml),
 //      identified from its log, true against identified; then both controllers tuned on the
 //      datasheet, on the identified model and on the truth, each assessed on the true plant.
-// Later issues add robustness and the conclusion table.
+//   4. robustness of both controllers (sweeps, Monte Carlo, worst case, margins), with the paper's
+//      gains and the gains tuned on the datasheet, then with the gains tuned on the identified model;
+//   5. a conclusion table: which controller is better on which measure, under which error, by how much.
+// report.html ties it together and links the robustness sub-reports.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/experiment_toml.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/html.hpp"
+#include "fjtune/robustness.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
@@ -137,6 +143,56 @@ std::string round_trip_table(const std::vector<std::pair<ControllerKind, std::ve
   return md;
 }
 
+// "×3.2" (how many times worse the other is), for quantities where lower is better.
+std::string ratio_text(double better, double worse) {
+  if (!(better > 0) || !std::isfinite(worse / better)) return "-";
+  const double r = worse / better;
+  return r >= 100 ? fmt::format("×{:.0f}", r) : fmt::format("×{:.2f}", r);
+}
+
+struct Row {
+  std::string situation, measure;
+  double pi, smc;
+  bool higher_is_better = false;
+};
+
+// One comparison of a PI and an SMC candidate of an analysis, over the situations that matter.
+std::vector<Row> comparison_rows(const robustness::Analysis& a, std::size_t pi, std::size_t smc, const std::string& pair) {
+  std::vector<Row> rows;
+  rows.push_back({pair + ", nominal plant", "cost", a.nominal[pi].cost, a.nominal[smc].cost});
+  rows.push_back({pair + ", Monte Carlo", "median cost", a.cost_summary[pi].p50, a.cost_summary[smc].p50});
+  rows.push_back({pair + ", Monte Carlo", "95 % cost", a.cost_summary[pi].p95, a.cost_summary[smc].p95});
+  rows.push_back({pair + ", Monte Carlo", "P(spec met)", a.spec_probability[pi], a.spec_probability[smc], true});
+  rows.push_back({pair + ", worst case in the box", "cost", a.worst_cost[pi].outcome.cost, a.worst_cost[smc].outcome.cost});
+  for (const char* m : {"itae_theta", "max_abs_e_q", "tv_voltage", "peak_current"}) {
+    std::size_t k = 0;
+    while (kMetricInfo[k].name != m) ++k;
+    rows.push_back({pair + ", Monte Carlo", fmt::format("median `{}`", m), a.metric_summary[pi][k].p50, a.metric_summary[smc][k].p50});
+  }
+  for (const robustness::Sweep& sw : a.sweeps) {
+    auto worse_end = [&](std::size_t c) { return std::max(sw.outcomes[c].front().cost, sw.outcomes[c].back().cost); };
+    rows.push_back({fmt::format("{}, `{}` error alone (worse end of ±{:.0f} %)", pair, kParamInfo[sw.param].name,
+                                100 * std::max(std::abs(sw.deltas.front()), std::abs(sw.deltas.back()))),
+                    "cost", worse_end(pi), worse_end(smc)});
+  }
+  return rows;
+}
+
+std::string conclusion_table(const std::vector<Row>& rows) {
+  std::string md = "| situation | measure | PI | SMC | better | by |\n|---|---|---:|---:|---|---:|\n";
+  for (const Row& r : rows) {
+    const bool tie = r.pi == r.smc;
+    const bool pi_better = r.higher_is_better ? r.pi > r.smc : r.pi < r.smc;
+    const std::string by = tie ? "-"
+                           : r.higher_is_better ? fmt::format("{:+.1f} points", 100 * std::abs(r.pi - r.smc))
+                                                : ratio_text(std::min(r.pi, r.smc), std::max(r.pi, r.smc));
+    const auto value = [&](double v) { return r.higher_is_better ? fmt::format("{:.1f} %", 100 * v) : fmt::format("{:.4g}", v); };
+    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", r.situation, r.measure, value(r.pi), value(r.smc),
+                      tie ? "tie" : pi_better ? "**PI**" : "**SMC**", by);
+  }
+  return md;
+}
+
 }  // namespace
 
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line) {
@@ -226,7 +282,103 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
                              : "Warnings: " + fmt::format("{}", fmt::join(ident.warnings, "; ")) + ".",
       round_trip_table(round_trip));
   if (!id_plotted) md += "(gnuplot was not available: run `gnuplot fit.gp` in `identification/` to draw the fit.)\n\n";
+  // 4. Robustness: the paper's and the datasheet-tuned gains around the datasheet; the gains tuned
+  // on the identified model around the identified model. The same uncertainty, seed and spec.
+  fmt::print(stderr, "study: robustness analyses ...\n");
+  auto candidate = [&](const std::string& label, const Scenario& base, ControllerKind c, const std::vector<double>* gains) {
+    robustness::Candidate k{label, base};
+    k.scenario.controller = c;
+    if (gains) {
+      const std::vector<GainInfo> infos = gains_of(c);
+      for (std::size_t i = 0; i < infos.size(); ++i) gain(k.scenario, infos[i]) = (*gains)[i];
+    }
+    return k;
+  };
+  const std::vector<robustness::Candidate> datasheet_candidates{
+      candidate("pi_paper", config.scenario, ControllerKind::Pi, nullptr),
+      candidate("smc_paper", config.scenario, ControllerKind::Smc, nullptr),
+      candidate("pi_tuned", config.scenario, ControllerKind::Pi, &tuned_pi.gains),
+      candidate("smc_tuned", config.scenario, ControllerKind::Smc, &tuned_smc.gains)};
+  Scenario identified_base = config.scenario;
+  identified_base.plant = identified_base.nominal = ident.identified;
+  identified_base.plant.N = identified_base.nominal.N = config.scenario.plant.N;
+  const std::vector<robustness::Candidate> identified_candidates{
+      candidate("pi_identified", identified_base, ControllerKind::Pi, &round_trip[0].second[1].tuned.gains),
+      candidate("smc_identified", identified_base, ControllerKind::Smc, &round_trip[1].second[1].tuned.gains)};
+  const robustness::Analysis rob_datasheet = robustness::analyse(datasheet_candidates, config, &stop_requested());
+  const robustness::Analysis rob_identified = robustness::analyse(identified_candidates, config, &stop_requested());
+  const RobustnessReport rep_datasheet = write_robustness_report(folder, "robustness/datasheet", datasheet_candidates, rob_datasheet,
+                                                                 config, prov, header, "Robustness around the datasheet");
+  const RobustnessReport rep_identified = write_robustness_report(folder, "robustness/identified", identified_candidates,
+                                                                  rob_identified, config, prov, header,
+                                                                  "Robustness around the identified model");
+  auto pct = [](double p) { return fmt::format("{:.1f} %", 100 * p); };
+  md += fmt::format(
+      "## 4. Robustness to parameter error\n\n"
+      "The true plant is `nominal × (1 + delta)` with the default uncertainty ({} draws, seed {}; the box and "
+      "distributions are in [`robustness/datasheet/report.md`](robustness/datasheet/report.md)), the spec is {}. "
+      "Around the datasheet, with the paper's gains and the gains tuned on it in part 2: "
+      "[report](robustness/datasheet/report.html) ([md](robustness/datasheet/report.md)); around the identified "
+      "model, with the gains tuned on it in part 3: [report](robustness/identified/report.html) "
+      "([md](robustness/identified/report.md)).\n\n",
+      rob_datasheet.samples.size(), config.uncertainty.seed, [&] {
+        std::string t;
+        for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+          if (config.robustness.spec[i]) t += fmt::format("{}`{} <= {:g}`", t.empty() ? "" : ", ", kMetricInfo[i].name, *config.robustness.spec[i]);
+        return t.empty() ? std::string("empty") : t;
+      }());
+  md += "| candidate | nominal cost | median cost | 95 % cost | worst case | P(spec met) | diverged |\n|---|---:|---:|---:|---:|---:|---:|\n";
+  for (const robustness::Analysis* an : {&rob_datasheet, &rob_identified})
+    for (std::size_t c = 0; c < an->labels.size(); ++c)
+      md += fmt::format("| {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {} | {} |\n", an->labels[c], an->nominal[c].cost,
+                        an->cost_summary[c].p50, an->cost_summary[c].p95, an->worst_cost[c].outcome.cost,
+                        pct(an->spec_probability[c]), pct(an->divergence_rate[c]));
+  md += "\n![tornado](robustness/datasheet/tornado_cost.svg)\n\n![envelope](robustness/datasheet/envelope.svg)\n\n";
+
+  // 5. Conclusion.
+  std::vector<Row> rows = comparison_rows(rob_datasheet, 0, 1, "paper gains");
+  for (const Row& r : comparison_rows(rob_datasheet, 2, 3, "tuned on the datasheet")) rows.push_back(r);
+  for (const Row& r : comparison_rows(rob_identified, 0, 1, "tuned on the identified model")) rows.push_back(r);
+  long pi_wins = 0, smc_wins = 0;
+  for (const Row& r : rows) {
+    if (r.pi == r.smc) continue;
+    ((r.higher_is_better ? r.pi > r.smc : r.pi < r.smc) ? pi_wins : smc_wins) += 1;
+  }
+  md += fmt::format(
+      "## 5. Conclusion: which controller, under which error, by how much\n\n"
+      "Each row compares the PI and the SMC of one design on the same plants (lower is better, but for P(spec met)); "
+      "\"by\" is how many times worse the other one is. Over the {} rows the PI is better in {} and the SMC in {}.\n\n{}\n",
+      rows.size(), pi_wins, smc_wins, conclusion_table(rows));
+  std::vector<std::pair<double, std::string>> hurts;  // the paper's SMC against the paper's PI, one error at a time
+  for (const robustness::Sweep& sw : rob_datasheet.sweeps) {
+    auto worse_end = [&](std::size_t c) { return std::max(sw.outcomes[c].front().cost, sw.outcomes[c].back().cost); };
+    hurts.emplace_back(worse_end(1) / worse_end(0), std::string(kParamInfo[sw.param].name));
+  }
+  std::sort(hurts.rbegin(), hurts.rend());
+  std::string hurt_text;
+  for (std::size_t k = 0; k < std::min<std::size_t>(3, hurts.size()); ++k)
+    hurt_text += fmt::format("{}`{}` (the SMC's cost ×{:.3g} the PI's)", k ? ", " : "", hurts[k].second, hurts[k].first);
+  md += fmt::format("The errors that hurt the paper's SMC most, each alone at the worse end of its range: {}.\n\n", hurt_text);
+  md += fmt::format(
+      "Reading: on the nominal plant the SMC at the paper's gains tracks the motor reference better than the PI "
+      "(the paper's claim, part 1), but its equivalent control trusts the model: its feedforward of the nominal "
+      "friction and load turns into a disturbance its switching gain `Ks` cannot overcome when the friction, the "
+      "payload or the torque constant are off, and the Monte Carlo median cost of the paper's SMC is {:.3g} against "
+      "{:.3g} for the paper's PI. The PI's integral action removes whatever the model got wrong. Tuning on the "
+      "datasheet sharpens both on the nominal plant and makes the SMC more fragile still (its `Ks` shrinks); tuning "
+      "on the identified model gives both their best design, and around it the same comparison holds. (Around the "
+      "identified plant, whose joint is softer and payload heavier, the static link deflection alone is about "
+      "{:.3f} rad, beyond the `max_abs_e_q` bound: that is why neither controller meets the spec there more than "
+      "{:.0f} % of the time; neither compensates the deflection by default.)\n\n",
+      rob_datasheet.cost_summary[1].p50, rob_datasheet.cost_summary[0].p50,
+      gravity_torque(ident.identified, config.scenario.trajectory.final_angle()) / ident.identified.K,
+      100 * std::max(rob_identified.spec_probability[0], rob_identified.spec_probability[1]));
   folder.write("report.md", md);
+  {
+    const report::HtmlPage page = report::markdown_to_html(md, folder.staging(), "fjtune study: PI against sliding-mode control", false);
+    folder.write("report.html", page.html);
+    for (const std::string& m : page.missing) fmt::print(stderr, "warning: report.html: figure {} is missing\n", m);
+  }
   folder.write("metrics.md", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"},
                                                    {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, true));
 
@@ -254,6 +406,12 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   for (const auto& [c, designs] : round_trip)
     for (const Design& d : designs) trip[to_string(c)][d.label] = {{"cost_on_truth", d.on_truth.cost}, {"gains", d.tuned.gains}};
   summary["round_trip"] = trip;
+  summary["robustness"] = {{"datasheet", rep_datasheet.summary["controllers"]}, {"identified", rep_identified.summary["controllers"]}};
+  nlohmann::ordered_json conclusion = nlohmann::ordered_json::array();
+  for (const Row& r : rows)
+    conclusion.push_back({{"situation", r.situation}, {"measure", r.measure}, {"pi", r.pi}, {"smc", r.smc},
+                          {"better", r.pi == r.smc ? "tie" : (r.higher_is_better ? r.pi > r.smc : r.pi < r.smc) ? "pi" : "smc"}});
+  summary["conclusion"] = conclusion;
   folder.write("study.json", summary.dump(2) + "\n");
   folder.commit();
 

@@ -81,7 +81,8 @@ std::string svg_inline(const std::filesystem::path& file) {
 
 }  // namespace
 
-HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::path& folder, const std::string& title) {
+HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::path& folder, const std::string& title,
+                          bool inline_svg) {
   HtmlPage page;
   std::string& h = page.html;
   h = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" + escape(title) +
@@ -122,10 +123,10 @@ HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::pa
       if (!std::filesystem::exists(file)) {
         page.missing.push_back(src);
         h += "<p><em>(figure " + escape(src) + " missing)</em></p>\n";
-      } else if (file.extension() == ".svg") {
+      } else if (inline_svg && file.extension() == ".svg") {
         h += "<figure>" + svg_inline(file) + "<figcaption>" + escape(alt) + "</figcaption></figure>\n";
       } else {
-        h += "<figure><img src=\"" + escape(src) + "\" alt=\"" + escape(alt) + "\"></figure>\n";
+        h += "<figure><img src=\"" + escape(src) + "\" alt=\"" + escape(alt) + "\" style=\"max-width:100%\"><figcaption>" + escape(alt) + "</figcaption></figure>\n";
       }
       continue;
     }

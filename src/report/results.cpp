@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <fstream>
 #include <cstdio>
 #include <iterator>
 
@@ -137,7 +138,18 @@ std::string gnuplot_terminal(int width, int height) {
 
 namespace {
 
-std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
+// Rows of a CSV file (0 if it cannot be read).
+std::size_t row_count(const fs::path& file) {
+  std::ifstream in(file);
+  std::size_t n = 0;
+  for (std::string line; std::getline(in, line);) ++n;
+  return n > 0 ? n - 1 : 0;
+}
+
+// At most about 5,000 points a curve: the SVGs stay small enough to commit and to inline.
+std::string gnuplot_script(const fs::path& folder, const std::vector<Panel>& panels, double N) {
+  std::vector<std::size_t> every;
+  for (const Panel& p : panels) every.push_back(std::max<std::size_t>(1, (row_count(folder / p.csv) + 4999) / 5000));
   std::string out;
   auto it = std::back_inserter(out);
   const int width = panels.size() > 1 ? 1200 : 760;
@@ -160,13 +172,14 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
       }
       out += "pad = 0.05 * (hi - lo) + 1e-12\nset yrange [lo - pad : hi + pad]\n";
     }
-    for (const Panel& p : panels) {
+    for (std::size_t k = 0; k < panels.size(); ++k) {
+      const Panel& p = panels[k];
       fmt::format_to(it, "set title '{}'\nplot ", p.title);
       for (std::size_t i = 0; i < fig.curves.size(); ++i) {
         std::string use = replace_all(fig.curves[i].first, "%N%", fmt::format("{}", N));
         use = replace_all(use, "%KT%", fmt::format("{}", p.Kt_true));
-        fmt::format_to(it, "{}'{}' skip 1 using {} with lines lw 1.5 title '{}'", i ? ", " : "",
-                       p.csv, use, fig.curves[i].second);
+        fmt::format_to(it, "{}'{}' skip 1 every {} using {} with lines lw 1.5 title '{}'", i ? ", " : "",
+                       p.csv, every[k], use, fig.curves[i].second);
       }
       out += "\n";
     }
@@ -223,7 +236,7 @@ bool run_gnuplot(const fs::path& folder, const std::string& script_name, const s
 }
 
 std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
-  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N))) return {};
+  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(folder, panels, N))) return {};
   std::vector<std::string> names;
   for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
   return names;

@@ -14,6 +14,8 @@ struct HtmlPage {
   std::vector<std::string> missing;  // image files referenced but absent
 };
 
-HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::path& folder, const std::string& title);
+// inline_svg = false links the images instead (<img src>), for a page that lives beside its figures.
+HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::path& folder, const std::string& title,
+                          bool inline_svg = true);
 
 }  // namespace fjtune::report

@@ -3,7 +3,7 @@ set terminal svg size 1000,920 dynamic enhanced font 'Sans,11' background rgb 'w
 set datafile separator ','
 set grid
 set key below
-set key top right
+set key inside top right
 set xlabel 't [s]'
 set output 'fit.svg'
 set multiplot layout 4,1 title 'Measured and identified model'

@@ -20,9 +20,9 @@ lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 using 1:($7*30/pi) with lines lw 1.5 title 'Ω_{ref}', 'pi/trajectory.csv' skip 1 using 1:($8*30/pi) with lines lw 1.5 title 'Ω'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:($7*30/pi) with lines lw 1.5 title 'Ω_{ref}', 'pi/trajectory.csv' skip 1 every 5 using 1:($8*30/pi) with lines lw 1.5 title 'Ω'
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 using 1:($7*30/pi) with lines lw 1.5 title 'Ω_{ref}', 'smc/trajectory.csv' skip 1 using 1:($8*30/pi) with lines lw 1.5 title 'Ω'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:($7*30/pi) with lines lw 1.5 title 'Ω_{ref}', 'smc/trajectory.csv' skip 1 every 5 using 1:($8*30/pi) with lines lw 1.5 title 'Ω'
 unset multiplot
 set autoscale y
 
@@ -45,9 +45,9 @@ lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 using 1:2 with lines lw 1.5 title 'q_{ref}', 'pi/trajectory.csv' skip 1 using 1:3 with lines lw 1.5 title 'q (link)', 'pi/trajectory.csv' skip 1 using 1:($6/74) with lines lw 1.5 title 'θ/N (motor)'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:2 with lines lw 1.5 title 'q_{ref}', 'pi/trajectory.csv' skip 1 every 5 using 1:3 with lines lw 1.5 title 'q (link)', 'pi/trajectory.csv' skip 1 every 5 using 1:($6/74) with lines lw 1.5 title 'θ/N (motor)'
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 using 1:2 with lines lw 1.5 title 'q_{ref}', 'smc/trajectory.csv' skip 1 using 1:3 with lines lw 1.5 title 'q (link)', 'smc/trajectory.csv' skip 1 using 1:($6/74) with lines lw 1.5 title 'θ/N (motor)'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:2 with lines lw 1.5 title 'q_{ref}', 'smc/trajectory.csv' skip 1 every 5 using 1:3 with lines lw 1.5 title 'q (link)', 'smc/trajectory.csv' skip 1 every 5 using 1:($6/74) with lines lw 1.5 title 'θ/N (motor)'
 unset multiplot
 set autoscale y
 
@@ -66,9 +66,9 @@ lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'pi/trajectory.csv' skip 1 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'pi/trajectory.csv' skip 1 every 5 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)'
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'smc/trajectory.csv' skip 1 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'smc/trajectory.csv' skip 1 every 5 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)'
 unset multiplot
 set autoscale y
 
@@ -83,9 +83,9 @@ lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 using 1:(1000*($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:(1000*($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N'
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 using 1:(1000*($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:(1000*($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N'
 unset multiplot
 set autoscale y
 
@@ -100,9 +100,9 @@ lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 using 1:(($7-$8)*30/pi) with lines lw 1.5 title 'Ω_{ref} - Ω'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:(($7-$8)*30/pi) with lines lw 1.5 title 'Ω_{ref} - Ω'
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 using 1:(($7-$8)*30/pi) with lines lw 1.5 title 'Ω_{ref} - Ω'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:(($7-$8)*30/pi) with lines lw 1.5 title 'Ω_{ref} - Ω'
 unset multiplot
 set autoscale y
 
@@ -121,8 +121,8 @@ lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 using 1:12 with lines lw 1.5 title 'T* (command)', 'pi/trajectory.csv' skip 1 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:12 with lines lw 1.5 title 'T* (command)', 'pi/trajectory.csv' skip 1 every 5 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)'
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 using 1:12 with lines lw 1.5 title 'T* (command)', 'smc/trajectory.csv' skip 1 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:12 with lines lw 1.5 title 'T* (command)', 'smc/trajectory.csv' skip 1 every 5 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)'
 unset multiplot
 set autoscale y

@@ -1,0 +1,180 @@
+# Regenerate the figures with: gnuplot figures.gp (in this folder)
+set terminal svg size 1200,392 dynamic enhanced font 'Sans,11' background rgb 'white'
+set datafile separator ','
+set grid
+set key below
+set key off
+set termoption noenhanced
+
+set output 'tornado_cost.svg'
+set multiplot layout 1,4 title 'Cost on the perturbed plant / cost on the nominal plant, at each end of the box (blue: low end, red: high end)'
+set ytics ('R' 0, 'L' 1, 'Jm' 2, 'm1' 3, 'J1' 4, 'f' 5, 'KE' 6, 'K' 7)
+set yrange [-0.7:7.7]
+set logscale x
+set xrange [0.5392750271118127:300959.82265060954]
+set title 'pi_paper'
+plot 'tornado_cost.csv' skip 1 using (($3+$5)/2):($1+0.18):(($3<$5)?$3:$5):(($3<$5)?$5:$3):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($4+$5)/2):($1-0.18):(($4<$5)?$4:$5):(($4<$5)?$5:$4):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
+set title 'smc_paper'
+plot 'tornado_cost.csv' skip 1 using (($6+$8)/2):($1+0.18):(($6<$8)?$6:$8):(($6<$8)?$8:$6):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($7+$8)/2):($1-0.18):(($7<$8)?$7:$8):(($7<$8)?$8:$7):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
+set title 'pi_tuned'
+plot 'tornado_cost.csv' skip 1 using (($9+$11)/2):($1+0.18):(($9<$11)?$9:$11):(($9<$11)?$11:$9):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($10+$11)/2):($1-0.18):(($10<$11)?$10:$11):(($10<$11)?$11:$10):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
+set title 'smc_tuned'
+plot 'tornado_cost.csv' skip 1 using (($12+$14)/2):($1+0.18):(($12<$14)?$12:$14):(($12<$14)?$14:$12):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($13+$14)/2):($1-0.18):(($13<$14)?$13:$14):(($13<$14)?$14:$13):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
+unset multiplot
+unset logscale x
+set yrange [*:*]
+set xrange [*:*]
+set ytics autofreq
+
+set output 'tornado_margin.svg'
+set multiplot layout 1,4 title 'Spec margin (>= 0: acceptable) at each end of the parameter box, the others nominal (blue: low end, red: high end)'
+set ytics ('R' 0, 'L' 1, 'Jm' 2, 'm1' 3, 'J1' 4, 'f' 5, 'KE' 6, 'K' 7)
+set yrange [-0.7:7.7]
+unset logscale x
+set xrange [-2.05:0.39178598604712916]
+set title 'pi_paper'
+plot 'tornado_margin.csv' skip 1 using (($3+$5)/2):($1+0.18):(($3<$5)?$3:$5):(($3<$5)?$5:$3):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($4+$5)/2):($1-0.18):(($4<$5)?$4:$5):(($4<$5)?$5:$4):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (0):1 with lines dt 2 lc rgb '#444444'
+set title 'smc_paper'
+plot 'tornado_margin.csv' skip 1 using (($6+$8)/2):($1+0.18):(($6<$8)?$6:$8):(($6<$8)?$8:$6):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($7+$8)/2):($1-0.18):(($7<$8)?$7:$8):(($7<$8)?$8:$7):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (0):1 with lines dt 2 lc rgb '#444444'
+set title 'pi_tuned'
+plot 'tornado_margin.csv' skip 1 using (($9+$11)/2):($1+0.18):(($9<$11)?$9:$11):(($9<$11)?$11:$9):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($10+$11)/2):($1-0.18):(($10<$11)?$10:$11):(($10<$11)?$11:$10):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (0):1 with lines dt 2 lc rgb '#444444'
+set title 'smc_tuned'
+plot 'tornado_margin.csv' skip 1 using (($12+$14)/2):($1+0.18):(($12<$14)?$12:$14):(($12<$14)?$14:$12):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($13+$14)/2):($1-0.18):(($13<$14)?$13:$14):(($13<$14)?$14:$13):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (0):1 with lines dt 2 lc rgb '#444444'
+unset multiplot
+unset logscale x
+set yrange [*:*]
+set xrange [*:*]
+set ytics autofreq
+
+set terminal svg size 1200,700 dynamic enhanced font 'Sans,11' background rgb 'white'
+set datafile separator ','
+set grid
+set key below
+set termoption noenhanced
+unset title
+set output 'distributions.svg'
+set key inside top right
+set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (fraction of draws per bin)'
+set logscale x
+set xlabel 'itae_theta'
+plot 'dist_itae_theta.csv' skip 1 using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'pi_paper', 'dist_itae_theta.csv' skip 1 using 1:3 with steps lw 2 lc rgb '#d62728' title 'smc_paper', 'dist_itae_theta.csv' skip 1 using 1:4 with steps lw 2 lc rgb '#2ca02c' title 'pi_tuned', 'dist_itae_theta.csv' skip 1 using 1:5 with steps lw 2 lc rgb '#9467bd' title 'smc_tuned'
+set logscale x
+set xlabel 'max_abs_e_q'
+plot 'dist_max_abs_e_q.csv' skip 1 using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'pi_paper', 'dist_max_abs_e_q.csv' skip 1 using 1:3 with steps lw 2 lc rgb '#d62728' title 'smc_paper', 'dist_max_abs_e_q.csv' skip 1 using 1:4 with steps lw 2 lc rgb '#2ca02c' title 'pi_tuned', 'dist_max_abs_e_q.csv' skip 1 using 1:5 with steps lw 2 lc rgb '#9467bd' title 'smc_tuned'
+unset logscale x
+set xlabel 'peak_current'
+plot 'dist_peak_current.csv' skip 1 using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'pi_paper', 'dist_peak_current.csv' skip 1 using 1:3 with steps lw 2 lc rgb '#d62728' title 'smc_paper', 'dist_peak_current.csv' skip 1 using 1:4 with steps lw 2 lc rgb '#2ca02c' title 'pi_tuned', 'dist_peak_current.csv' skip 1 using 1:5 with steps lw 2 lc rgb '#9467bd' title 'smc_tuned'
+unset logscale x
+set xlabel 'tv_voltage'
+plot 'dist_tv_voltage.csv' skip 1 using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'pi_paper', 'dist_tv_voltage.csv' skip 1 using 1:3 with steps lw 2 lc rgb '#d62728' title 'smc_paper', 'dist_tv_voltage.csv' skip 1 using 1:4 with steps lw 2 lc rgb '#2ca02c' title 'pi_tuned', 'dist_tv_voltage.csv' skip 1 using 1:5 with steps lw 2 lc rgb '#9467bd' title 'smc_tuned'
+unset multiplot
+unset logscale x
+set xlabel 't [s]'
+
+set terminal svg size 1200,760 dynamic enhanced font 'Sans,11' background rgb 'white'
+set datafile separator ','
+set grid
+set key below
+set termoption noenhanced
+set output 'envelope.svg'
+set key inside top left
+set multiplot layout 2,4 title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'
+set title 'pi_paper'
+set ylabel 'link angle q [rad]'
+set yrange [-0.3076951277256012:6.461597682237625]
+plot 'envelope.csv' skip 1 using 1:2:4 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:3 with lines lw 2 lc rgb '#1f77b4' title 'median'
+set title 'smc_paper'
+set ylabel 'link angle q [rad]'
+set yrange [-0.3076951277256012:6.461597682237625]
+plot 'envelope.csv' skip 1 using 1:8:10 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:9 with lines lw 2 lc rgb '#d62728' title 'median'
+set title 'pi_tuned'
+set ylabel 'link angle q [rad]'
+set yrange [-0.3076951277256012:6.461597682237625]
+plot 'envelope.csv' skip 1 using 1:14:16 with filledcurves fs transparent solid 0.3 lc rgb '#2ca02c' title '5-95 %', '' skip 1 using 1:15 with lines lw 2 lc rgb '#2ca02c' title 'median'
+set title 'smc_tuned'
+set ylabel 'link angle q [rad]'
+set yrange [-0.3076951277256012:6.461597682237625]
+plot 'envelope.csv' skip 1 using 1:20:22 with filledcurves fs transparent solid 0.3 lc rgb '#9467bd' title '5-95 %', '' skip 1 using 1:21 with lines lw 2 lc rgb '#9467bd' title 'median'
+set title 'pi_paper'
+set ylabel 'motor error (theta_ref - theta)/N [rad]'
+set yrange [-4.829634530246258:0.8601954945921897]
+plot 'envelope.csv' skip 1 using 1:5:7 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:6 with lines lw 2 lc rgb '#1f77b4' title 'median'
+set title 'smc_paper'
+set ylabel 'motor error (theta_ref - theta)/N [rad]'
+set yrange [-4.829634530246258:0.8601954945921897]
+plot 'envelope.csv' skip 1 using 1:11:13 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:12 with lines lw 2 lc rgb '#d62728' title 'median'
+set title 'pi_tuned'
+set ylabel 'motor error (theta_ref - theta)/N [rad]'
+set yrange [-4.829634530246258:0.8601954945921897]
+plot 'envelope.csv' skip 1 using 1:17:19 with filledcurves fs transparent solid 0.3 lc rgb '#2ca02c' title '5-95 %', '' skip 1 using 1:18 with lines lw 2 lc rgb '#2ca02c' title 'median'
+set title 'smc_tuned'
+set ylabel 'motor error (theta_ref - theta)/N [rad]'
+set yrange [-4.829634530246258:0.8601954945921897]
+plot 'envelope.csv' skip 1 using 1:23:25 with filledcurves fs transparent solid 0.3 lc rgb '#9467bd' title '5-95 %', '' skip 1 using 1:24 with lines lw 2 lc rgb '#9467bd' title 'median'
+unset multiplot
+set yrange [*:*]
+unset title
+
+set terminal svg size 1200,760 dynamic enhanced font 'Sans,11' background rgb 'white'
+set datafile separator ','
+set grid
+set key below
+set termoption noenhanced
+set output 'worst_case.svg'
+set key inside top left
+set multiplot layout 2,4 title 'Worst-case plant (largest cost) against the nominal plant'
+set title 'pi_paper'
+set ylabel 'q [rad]'
+plot 'worst/pi_paper.csv' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/pi_paper_nominal.csv' skip 1 using 1:2 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'smc_paper'
+set ylabel 'q [rad]'
+plot 'worst/smc_paper.csv' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/smc_paper_nominal.csv' skip 1 using 1:2 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'pi_tuned'
+set ylabel 'q [rad]'
+plot 'worst/pi_tuned.csv' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/pi_tuned_nominal.csv' skip 1 using 1:2 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'smc_tuned'
+set ylabel 'q [rad]'
+plot 'worst/smc_tuned.csv' skip 1 using 1:2 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/smc_tuned_nominal.csv' skip 1 using 1:2 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'pi_paper'
+set ylabel 'motor error [rad, link side]'
+plot 'worst/pi_paper.csv' skip 1 using 1:3 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/pi_paper_nominal.csv' skip 1 using 1:3 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'smc_paper'
+set ylabel 'motor error [rad, link side]'
+plot 'worst/smc_paper.csv' skip 1 using 1:3 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/smc_paper_nominal.csv' skip 1 using 1:3 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'pi_tuned'
+set ylabel 'motor error [rad, link side]'
+plot 'worst/pi_tuned.csv' skip 1 using 1:3 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/pi_tuned_nominal.csv' skip 1 using 1:3 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+set title 'smc_tuned'
+set ylabel 'motor error [rad, link side]'
+plot 'worst/smc_tuned.csv' skip 1 using 1:3 with lines lw 2 lc rgb '#d62728' title 'worst case', 'worst/smc_tuned_nominal.csv' skip 1 using 1:3 with lines lw 1.5 lc rgb '#1f77b4' title 'nominal'
+unset multiplot
+
+set terminal svg size 1200,600 dynamic enhanced font 'Sans,11' background rgb 'white'
+set datafile separator ','
+set grid
+set key below
+set termoption noenhanced
+set output 'sweeps.svg'
+set key inside top left
+set multiplot layout 2,4 title 'Cost against one parameter error at a time (log scale)'
+set logscale y
+set xlabel 'relative error'
+unset ylabel
+set title 'R'
+plot 'sweeps.csv' skip 1 using ($1==0 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==0 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==0 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==0 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'L'
+plot 'sweeps.csv' skip 1 using ($1==1 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==1 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==1 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==1 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'Jm'
+plot 'sweeps.csv' skip 1 using ($1==2 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==2 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==2 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==2 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'm1'
+plot 'sweeps.csv' skip 1 using ($1==3 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==3 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==3 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==3 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'J1'
+plot 'sweeps.csv' skip 1 using ($1==4 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==4 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==4 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==4 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'f'
+plot 'sweeps.csv' skip 1 using ($1==5 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==5 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==5 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==5 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'KE'
+plot 'sweeps.csv' skip 1 using ($1==6 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==6 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==6 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==6 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+set title 'K'
+plot 'sweeps.csv' skip 1 using ($1==7 ? $2 : NaN):3 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#1f77b4' title 'pi_paper', 'sweeps.csv' skip 1 using ($1==7 ? $2 : NaN):5 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#d62728' title 'smc_paper', 'sweeps.csv' skip 1 using ($1==7 ? $2 : NaN):7 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#2ca02c' title 'pi_tuned', 'sweeps.csv' skip 1 using ($1==7 ? $2 : NaN):9 with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '#9467bd' title 'smc_tuned'
+unset multiplot
+unset logscale y
