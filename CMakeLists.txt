@@ -19,6 +19,23 @@ find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# make test also builds everything under AddressSanitizer and UndefinedBehaviorSanitizer
+# (build-asan/); any report aborts the test that triggered it.
+option(FJTUNE_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+# libFuzzer targets (clang): make fuzz.
+option(FJTUNE_FUZZ "Build the libFuzzer targets (tests/fuzz), instrumented; needs clang" OFF)
+if(FJTUNE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(FJTUNE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FJTUNE_FUZZ needs clang: configure with CC=clang CXX=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Where the executable finds nothing at run time but its own version.
 execute_process(COMMAND git describe --always --dirty --tags
                 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
@@ -36,6 +53,9 @@ add_subdirectory(identification)
 if(BUILD_TESTING)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(FJTUNE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 option(FJTUNE_BUILD_BENCH "Build the Google Benchmark suite" ON)

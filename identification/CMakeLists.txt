@@ -1,7 +1,11 @@
 # Parameter identification from logged data: equation error (Eigen), output error (Ceres).
 # Ceres is slow to compile: all of its code is in src/output_error.cpp.
 find_package(Ceres REQUIRED)
-add_library(fjtune_identification src/log.cpp src/equation_error.cpp src/output_error.cpp)
+# The log reader alone (no Ceres), for the fuzzer too.
+add_library(fjtune_log src/log.cpp)
+target_include_directories(fjtune_log PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fjtune_log PUBLIC fjtune_core PRIVATE fmt::fmt)
+add_library(fjtune_identification src/equation_error.cpp src/output_error.cpp)
 add_library(fjtune::identification ALIAS fjtune_identification)
 target_include_directories(fjtune_identification PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(fjtune_identification PUBLIC fjtune_core PRIVATE Ceres::ceres fmt::fmt)
+target_link_libraries(fjtune_identification PUBLIC fjtune_core fjtune_log PRIVATE Ceres::ceres fmt::fmt)

@@ -11,6 +11,8 @@ add_executable(fjtune_tests
   test_tuning.cpp
   test_identification.cpp
   test_robustness.cpp
+  test_fuzz_regressions.cpp
+  fuzz/targets.cpp
 )
 target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_cli GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(fjtune_tests PRIVATE
@@ -19,6 +21,9 @@ target_compile_definitions(fjtune_tests PRIVATE
 add_dependencies(fjtune_tests fjtune)
 gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 
-add_executable(fjtune_allocation_tests test_allocation.cpp)
-target_link_libraries(fjtune_allocation_tests PRIVATE fjtune_core GTest::gtest_main)
-gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60)
+# Counting allocations replaces operator new, which the address sanitizer owns: not under it.
+if(NOT FJTUNE_SANITIZE)
+  add_executable(fjtune_allocation_tests test_allocation.cpp)
+  target_link_libraries(fjtune_allocation_tests PRIVATE fjtune_core GTest::gtest_main)
+  gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60)
+endif()

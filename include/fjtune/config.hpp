@@ -75,6 +75,8 @@ struct Config {
 // unphysical value.
 Config load_config(const std::optional<std::string>& path, const std::vector<std::string>& sets = {});
 Scenario load_scenario(const std::optional<std::string>& path, const std::vector<std::string>& sets = {});
+// The same from TOML text; `name` stands for the file in messages.
+Config load_config_text(const std::string& text, const std::string& name, const std::vector<std::string>& sets = {});
 
 // The configuration as TOML that load_config reads back to the same configuration. With
 // comments, every key carries its unit and meaning; `header` lines go first, as comments.

@@ -472,17 +472,21 @@ void insert_at(toml::table& root, const std::string& key, std::unique_ptr<toml::
   node->visit([&](auto& n) { t->insert_or_assign(key.substr(start), std::move(n)); });
 }
 
+toml::table parse_text(const std::string& text, const std::string& name) {
+  try {
+    return toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", name, e.source().begin.line,
+                                 e.source().begin.column, e.description()));
+  }
+}
+
 toml::table parse_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot read the file", path));
   std::stringstream buffer;
   buffer << in.rdbuf();
-  try {
-    return toml::parse(buffer.str(), path);
-  } catch (const toml::parse_error& e) {
-    throw InputError(fmt::format("{}:{}:{}: TOML syntax error: {}", path, e.source().begin.line,
-                                 e.source().begin.column, e.description()));
-  }
+  return parse_text(buffer.str(), path);
 }
 
 // The key's value as TOML; nullopt for an unset optional (not written).
@@ -619,8 +623,17 @@ std::array<GainBounds, kGainInfo.size()> TuningSpec::default_bounds() {
   return b;
 }
 
+Config load_from(toml::table root, const std::optional<std::string>& path, const std::vector<std::string>& sets);
+
 Config load_config(const std::optional<std::string>& path, const std::vector<std::string>& sets) {
-  toml::table root = path ? parse_file(*path) : toml::table{};
+  return load_from(path ? parse_file(*path) : toml::table{}, path, sets);
+}
+
+Config load_config_text(const std::string& text, const std::string& name, const std::vector<std::string>& sets) {
+  return load_from(parse_text(text, name), name, sets);
+}
+
+Config load_from(toml::table root, const std::optional<std::string>& path, const std::vector<std::string>& sets) {
   std::map<std::string, std::string> set_arguments;
   for (const std::string& argument : sets) {
     auto [key, node] = parse_set(argument);

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "fjtune/error.hpp"
@@ -14,11 +15,19 @@ namespace fjtune::report {
 GainsFile read_gains_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot read the gains file", path));
+  std::stringstream text;
+  text << in.rdbuf();
+  return read_gains_text(text.str(), path);
+}
+
+GainsFile read_gains_text(const std::string& text, const std::string& path) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(fmt::format("{}: not valid JSON (byte {}): {}", path, e.byte, e.what()));
+  } catch (const nlohmann::json::exception& e) {  // e.g. a number out of range (found by fuzzing)
+    throw InputError(fmt::format("{}: not valid JSON: {}", path, e.what()));
   }
   if (!j.is_object()) throw InputError(fmt::format("{}: expected a JSON object with \"controller\" and \"gains\"", path));
   const auto c = j.find("controller");

@@ -16,6 +16,8 @@ struct GainsFile {
 };
 
 GainsFile read_gains_file(const std::string& path);
+// The same from JSON text; `path` names it in messages.
+GainsFile read_gains_text(const std::string& text, const std::string& path);
 
 // The file as --set arguments: controller.type and controller.<c>.<gain>, exact to the bit.
 std::vector<std::string> gains_as_sets(const GainsFile& g);
