@@ -35,7 +35,6 @@ void BM_Identify30kSevenFree(benchmark::State& state) {
   const identification::ExperimentLog log = identification::read_log(in, "experiment.csv");
   const PlantParams<double> nominal;  // the datasheet; the true plant is 20-40 % off
   identification::IdentifyOptions options;
-  options.threads = static_cast<int>(state.range(0));
   for (auto _ : state) {
     const identification::IdentifyResult r = identification::identify(log, nominal, options);
     state.counters["iterations"] = r.solver.iterations;
@@ -46,4 +45,4 @@ void BM_Identify30kSevenFree(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_ReadLog30k)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_Identify30kSevenFree)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_Identify30kSevenFree)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

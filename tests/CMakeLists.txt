@@ -18,6 +18,9 @@ target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuni
 target_compile_definitions(fjtune_tests PRIVATE
   FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FJTUNE_EXE="$<TARGET_FILE:fjtune>")
+if(FJTUNE_SANITIZE)
+  target_compile_definitions(fjtune_tests PRIVATE FJTUNE_SANITIZED=1)
+endif()
 add_dependencies(fjtune_tests fjtune)
 gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 

@@ -18,8 +18,8 @@ struct CommandResult {
   std::string output;  // stdout and stderr together
 };
 
-CommandResult fjtune(const std::string& args, const fs::path& cwd) {
-  const std::string cmd = "cd '" + cwd.string() + "' && '" FJTUNE_EXE "' " + args + " 2>&1";
+CommandResult fjtune(const std::string& args, const fs::path& cwd, const std::string& env = "") {
+  const std::string cmd = "cd '" + cwd.string() + "' && " + env + "'" FJTUNE_EXE "' " + args + " 2>&1";
   CommandResult r{-1, ""};
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
@@ -58,6 +58,14 @@ std::string fmt_double(const std::string& prefix, double v) {
     if (std::strtod(b.data(), nullptr) == v) break;
   }
   return prefix + b.data();
+}
+
+// Shell after a command: run it in the background, SIGINT after `after_s`, report its exit status
+// and the milliseconds from the signal to its exit.
+std::string fmt_interrupt(double after_s) {
+  return " & pid=$!; sleep " + std::to_string(after_s) +
+         "; s=$(date +%s%N); kill -INT $pid; wait $pid; code=$?; e=$(date +%s%N); "
+         "echo \"exit=$code ms=$(( (e - s) / 1000000 ))\"";
 }
 
 }  // namespace
@@ -283,4 +291,85 @@ TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) 
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("unknown controller 'lqr'"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "rob2"));
+}
+
+// SIGINT while a command computes: it stops promptly (the tests allow a few seconds for CI and
+// the sanitizer build), writes what is complete marked interrupted, leaves no staging or
+// temporary file, exits 130, and the folder can be run into again.
+struct Interrupted {
+  int exit_code = -1;
+  long ms_after_signal = -1;
+  std::string output;
+};
+
+Interrupted interrupt(const std::string& args, double after_s, const fs::path& dir) {
+  const CommandResult r = fjtune(args + fmt_interrupt(after_s), dir);
+  Interrupted out;
+  out.output = r.output;
+  const auto e = r.output.find("exit="), t = r.output.find("ms=");
+  if (e != std::string::npos) out.exit_code = std::stoi(r.output.substr(e + 5));
+  if (t != std::string::npos) out.ms_after_signal = std::stol(r.output.substr(t + 3));
+  return out;
+}
+
+void expect_no_leftovers(const fs::path& folder) {
+  for (const auto& entry : fs::recursive_directory_iterator(folder)) {
+    const std::string name = entry.path().filename().string();
+    EXPECT_EQ(name.find(".tmp-"), std::string::npos) << entry.path();
+    EXPECT_EQ(name.find("staging"), std::string::npos) << entry.path();
+  }
+}
+
+#ifdef FJTUNE_SANITIZED
+constexpr long kPromptMs = 20000;
+#else
+constexpr long kPromptMs = 4000;
+#endif
+
+TEST_F(Cli, CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused) {
+  // A 20 s experiment (200,000 rows) takes longer to identify than the signal's delay.
+  const std::string cfg = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
+  ASSERT_EQ(fjtune("simulate --experiment --config '" + cfg + "' --set simulation.t_end=20 --out exp", dir).code, 0);
+  Interrupted r = interrupt("identify --log exp/experiment.csv --out id", 1.5, dir);
+  EXPECT_EQ(r.exit_code, 130) << r.output;
+  EXPECT_LT(r.ms_after_signal, kPromptMs) << r.output;
+  auto j = nlohmann::json::parse(read(dir / "id/identified.json"));
+  EXPECT_TRUE(j["interrupted"].get<bool>());
+  expect_no_leftovers(dir / "id");
+
+  r = interrupt("robustness --samples 200000 --out rob", 1.0, dir);
+  EXPECT_EQ(r.exit_code, 130) << r.output;
+  EXPECT_LT(r.ms_after_signal, kPromptMs) << r.output;
+  j = nlohmann::json::parse(read(dir / "rob/summary.json"));
+  EXPECT_EQ(j["status"], "interrupted");
+  expect_no_leftovers(dir / "rob");
+  EXPECT_EQ(fjtune("robustness --samples 8 --set robustness.worst_evaluations=20 --set robustness.sweep_points=3 --out rob --force", dir).code, 0);
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "rob/summary.json"))["status"], "ok");
+
+  r = interrupt("study --out s", 1.0, dir);
+  EXPECT_EQ(r.exit_code, 130) << r.output;
+  EXPECT_LT(r.ms_after_signal, kPromptMs) << r.output;
+  j = nlohmann::json::parse(read(dir / "s/study.json"));
+  EXPECT_EQ(j["status"], "interrupted");
+  EXPECT_TRUE(fs::exists(dir / "s/report.md"));
+  expect_no_leftovers(dir / "s");
+}
+
+// The same command line with 1 and with 2 threads writes byte-identical JSON.
+TEST_F(Cli, SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads) {
+  const std::string cfg = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
+  ASSERT_EQ(fjtune("simulate --experiment --config '" + cfg + "' --out exp", dir).code, 0);
+  for (const char* threads : {"1", "2"}) {  // the same command lines, run in t1/ and t2/
+    const std::string env = std::string("FJTUNE_THREADS=") + threads + " ";
+    const fs::path cwd = dir / (std::string("t") + threads);
+    fs::create_directories(cwd);
+    ASSERT_EQ(fjtune("robustness --samples 30 --seed 7 --set robustness.worst_evaluations=30 --out rob", cwd, env).code, 0);
+    ASSERT_EQ(fjtune("tune --controller smc --seed 3 --out tune", cwd, env).code, 0);
+    ASSERT_EQ(fjtune("identify --log ../exp/experiment.csv --out id", cwd, env).code, 0);
+  }
+  for (const char* f : {"rob/summary.json", "rob/samples.csv", "tune/gains.json", "id/identified.json"}) {
+    const std::string a = read(dir / "t1" / f), b = read(dir / "t2" / f);
+    EXPECT_FALSE(a.empty()) << f;
+    EXPECT_TRUE(a == b) << f << " differs between 1 and 2 threads";
+  }
 }

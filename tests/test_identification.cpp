@@ -301,21 +301,6 @@ TEST(Identify, HuberLossResistsOutliers) {
   EXPECT_LT(err_huber, 0.01);
 }
 
-TEST(Identify, SameNumbersWithOneAndTwoThreads) {
-  const Scenario sc = experiment();
-  const ExperimentLog log = log_of(sc);
-  IdentifyOptions one, two;
-  one.threads = 1;
-  two.threads = 2;
-  const IdentifyResult a = identify(log, sc.nominal, one), b = identify(log, sc.nominal, two);
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    EXPECT_EQ(a.parameters[i].value, b.parameters[i].value) << kParamInfo[i].name;
-    if (a.parameters[i].free) {
-      EXPECT_EQ(a.parameters[i].std_error, b.parameters[i].std_error) << kParamInfo[i].name;
-    }
-  }
-}
-
 // The round trip of the issue: tuning on the identified model lands closer to the true-plant
 // optimum than tuning on the wrong datasheet does.
 TEST(Identify, TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet) {

@@ -78,6 +78,7 @@ struct Model {
   double continuity_weight = 100.0;
   Loss loss = Loss::None;
   double loss_c = 3.0;
+  const std::function<bool()>* should_stop = nullptr;  // Ctrl-C: every evaluation then fails at once
 
   template <typename T>
   PlantParams<T> params(const T* z) const {
@@ -138,11 +139,13 @@ struct SegmentCost {
   long begin, count;
   template <typename T>
   bool operator()(const T* z, const T* offsets, const T* x0, const T* x_next, T* r) const {
+    if (model->should_stop && *model->should_stop && (*model->should_stop)()) return false;
     model->evaluate(z, offsets, x0, x_next, begin, count, r);
     return true;
   }
   template <typename T>
   bool operator()(const T* z, const T* offsets, const T* x0, T* r) const {
+    if (model->should_stop && *model->should_stop && (*model->should_stop)()) return false;
     model->evaluate(z, offsets, x0, static_cast<const T*>(nullptr), begin, count, r);
     return true;
   }
@@ -236,9 +239,6 @@ ceres::SparseLinearAlgebraLibraryType sparse_library() {
                                                                                 : ceres::EIGEN_SPARSE;
 }
 
-int resolve_threads(int requested) {
-  return requested > 0 ? requested : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-}
 
 struct StopCallback : ceres::IterationCallback {
   explicit StopCallback(std::function<bool()> f) : should_stop(std::move(f)) {}
@@ -261,6 +261,7 @@ class Fit {
     model_.continuity_weight = options.continuity_weight;
     model_.loss = options.loss;
     model_.loss_c = options.loss_scale;
+    model_.should_stop = &options_.should_stop;
     z_.fill(0.0);
     for (std::size_t s = 0; s < segments_.begin.size(); ++s) states_.push_back(measured_state(log, nominal, segments_.begin[s]));
     signal_rms_ = {rms_of(log.I), rms_of(log.Omega), rms_of(log.theta), model_.use_q ? rms_of(log.q) : 0.0};
@@ -291,7 +292,9 @@ class Fit {
     o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     o.sparse_linear_algebra_library_type = sparse_library();
     o.max_num_iterations = options_.max_iterations;
-    o.num_threads = resolve_threads(options_.threads);
+    // One thread: Ceres sums the block costs of parallel evaluations in a varying order, which
+    // changes the last bits of the costs; the result must not depend on the machine.
+    o.num_threads = 1;
     o.function_tolerance = 1e-12;
     o.parameter_tolerance = 1e-12;
     o.gradient_tolerance = 1e-14;
@@ -529,11 +532,11 @@ Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
 
 // ceres::Covariance of the z block in its tangent space (the free parameters); false when it
 // finds the Jacobian rank deficient.
-bool ceres_covariance(Fit& fit, int threads, Eigen::MatrixXd& cov) {
+bool ceres_covariance(Fit& fit, Eigen::MatrixXd& cov) {
   ceres::Covariance::Options o;
   o.algorithm_type = ceres::SPARSE_QR;
   o.sparse_linear_algebra_library_type = sparse_library();
-  o.num_threads = resolve_threads(threads);
+  o.num_threads = 1;
   o.apply_loss_function = false;
   FLAGS_minloglevel = 2;  // ceres logs a rank deficiency as a warning; we report it ourselves
   ceres::Covariance covariance(o);
@@ -662,11 +665,22 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
   const long dof = std::max(1L, data_residuals - fit.unknown_count());
   const double s2 = chi2 / static_cast<double>(dof);
 
-  // 4. Covariance, identifiability.
+  // 4. Covariance, identifiability (skipped when stopped: the estimates stand, undetermined).
   const int nf = static_cast<int>(result.free_index.size());
+  if (options.should_stop && options.should_stop()) {
+    result.covariance_method = "none (interrupted)";
+    result.correlation = Eigen::MatrixXd::Constant(nf, nf, std::numeric_limits<double>::quiet_NaN());
+    for (int i : result.free_index) {
+      result.parameters[i].determined = false;
+      result.parameters[i].std_error = std::numeric_limits<double>::quiet_NaN();
+    }
+    result.warnings.push_back("interrupted: the fit stopped early and no standard errors were computed");
+    sr.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
+    return result;
+  }
   const Statistics st = eigen_statistics(fit, g);
   Eigen::MatrixXd cov;
-  const bool ceres_ok = ceres_covariance(fit, options.threads, cov);
+  const bool ceres_ok = ceres_covariance(fit, cov);
   if (ceres_ok) {
     result.covariance_method = "ceres::Covariance (SPARSE_QR)";
     if (st.ok) {  // the same matrix, factorised independently

@@ -33,6 +33,7 @@ struct Outcome {
   Metrics metrics;
   double cost = 0.0;    // the tuning cost (finite even for a diverged run)
   double margin = 0.0;  // spec margin, >= 0 when every bound holds
+  bool ran = false;     // false: not simulated (the analysis was interrupted first)
   bool meets_spec() const { return margin >= 0.0; }
 };
 
@@ -44,6 +45,7 @@ struct Margin {
   double lower = 0, upper = 0;              // relative errors, lower <= 0 <= upper
   bool lower_open = false, upper_open = false;  // the spec still holds at the search limit
   bool fails_at_nominal = false;
+  bool computed = false;  // false: the analysis was interrupted first
 };
 
 struct WorstCase {
@@ -72,7 +74,7 @@ struct Analysis {
   std::vector<std::pair<double, double>> box;  // [lo, hi] per varied parameter
   std::vector<Outcome> nominal;                // [candidate], delta = 0
   std::vector<Sweep> sweeps;                   // per varied parameter
-  std::vector<Deltas> samples;                 // the Monte Carlo draws
+  std::vector<Deltas> samples;                 // the Monte Carlo draws (interrupted: the complete prefix)
   std::vector<std::vector<Outcome>> monte_carlo;  // [candidate][draw]
   std::vector<std::array<Summary, kMetricInfo.size()>> metric_summary;  // [candidate][metric]
   std::vector<Summary> cost_summary;

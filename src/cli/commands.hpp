@@ -58,7 +58,6 @@ struct IdentifyArgs {
   std::string loss = "none";              // none | huber | cauchy
   double loss_scale = 3.0;                // in noise standard deviations
   int max_iterations = 200;
-  int threads = 0;
   bool force = false;
 };
 

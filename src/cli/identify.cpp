@@ -62,7 +62,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"covariance", {{"method", r.covariance_method}, {"condition_number", number(r.condition_number)},
                       {"se_inflation_for_correlated_residuals", r.se_inflation}}},
       {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
-                  {"message", r.solver.message}, {"converged", r.solver.converged}, {"time", r.solver.time_s},
+                  {"message", r.solver.message}, {"converged", r.solver.converged},
                   {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost},
                   {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
       {"warnings", r.warnings},
@@ -172,6 +172,10 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
   folder.write(prefix + "nominal.toml", nominal_toml(r, header));
   folder.write(prefix + "config.toml", to_toml(config, header));
   folder.write(prefix + "fit.csv", fit_csv(log, r));
+  if (interrupted) {  // the figures of a cut-short fit are not drawn (fit.gp still is written)
+    folder.write(prefix + "fit.gp", figures_script(log.has_q(), log.size()));
+    return false;
+  }
   return report::run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "fit.gp",
                              figures_script(log.has_q(), log.size()));
 }
@@ -189,7 +193,6 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   options.loss = args.loss == "huber" ? id::Loss::Huber : args.loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
   options.loss_scale = args.loss_scale;
   options.max_iterations = args.max_iterations;
-  options.threads = args.threads;
   options.validate(nominal);
 
   const id::ExperimentLog log = id::read_log(args.log);
@@ -205,6 +208,8 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   const std::vector<std::string> header = config_header(command_line);
   const bool plotted = write_identify_outputs(folder, "", log, options, r, truth, config, report::provenance(command_line),
                                               header, interrupted);
+  // Kept out of identified.json, so that it is the same file for any thread count.
+  folder.write("run.json", ordered_json{{"elapsed_s", r.solver.time_s}}.dump(2) + "\n");
   folder.commit();
 
   fmt::print("{}", identification_table(r, truth, false));

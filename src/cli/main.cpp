@@ -59,7 +59,6 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"none", "huber", "cauchy"}));
   id->add_option("--loss-scale", ident.loss_scale, "Where the robust loss bends, in noise standard deviations (default 3)");
   id->add_option("--max-iterations", ident.max_iterations, "Levenberg-Marquardt iterations per pass (default 200)");
-  id->add_option("--threads", ident.threads, "Worker threads (0: every core; the result does not depend on it)");
   id->add_flag("--force", ident.force, "Replace the files of an existing non-empty output folder");
   id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
 

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <limits>
 #include <map>
 #include <cmath>
 #include <sstream>
@@ -90,6 +91,7 @@ std::string samples_csv(const rb::Analysis& a, const Config& config) {
 }
 
 std::string fmt_margin(const rb::Margin& m, bool upper) {
+  if (!m.computed) return "not computed";
   if (m.fails_at_nominal) return "fails at 0";
   const double v = upper ? m.upper : m.lower;
   return fmt::format("{}{:+.1f} %", (upper ? m.upper_open : m.lower_open) ? "beyond " : "", 100 * v);
@@ -113,6 +115,7 @@ std::string tornado_csv(const rb::Analysis& a, bool margin) {
     for (std::size_t c = 0; c < a.labels.size(); ++c) {
       const auto& o = s.outcomes[c];
       auto value = [&](const rb::Outcome& x) {
+        if (!x.ran) return std::numeric_limits<double>::quiet_NaN();
         return margin ? x.margin : x.cost / std::max(1e-300, a.nominal[c].cost);
       };
       out += fmt::format(",{},{},{}", value(o.front()), value(o.back()), margin ? a.nominal[c].margin : 1.0);
@@ -135,6 +138,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   for (const rb::Sweep& sw : a.sweeps)
     for (std::size_t c = 0; c < C; ++c)
       for (const rb::Outcome& o : {sw.outcomes[c].front(), sw.outcomes[c].back()}) {
+        if (!o.ran) continue;
         const double r = o.cost / std::max(1e-300, a.nominal[c].cost);
         lo = std::min(lo, r);
         hi = std::max(hi, r);
@@ -294,8 +298,10 @@ std::string sweeps_csv(const rb::Analysis& a) {
   for (std::size_t j = 0; j < a.sweeps.size(); ++j)
     for (std::size_t k = 0; k < a.sweeps[j].deltas.size(); ++k) {
       out += fmt::format("{},{}", j, a.sweeps[j].deltas[k]);
-      for (std::size_t c = 0; c < a.labels.size(); ++c)
-        out += fmt::format(",{},{}", a.sweeps[j].outcomes[c][k].cost, a.sweeps[j].outcomes[c][k].margin);
+      for (std::size_t c = 0; c < a.labels.size(); ++c) {
+        const rb::Outcome& o = a.sweeps[j].outcomes[c][k];
+        out += o.ran ? fmt::format(",{},{}", o.cost, o.margin) : std::string(",NaN,NaN");
+      }
       out += fmt::format(",{}\n", pname(a.sweeps[j].param));
     }
   return out;
@@ -335,7 +341,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
                                          const std::vector<std::string>& header, const std::string& title) {
   const std::string prefix = subdir.empty() ? "" : subdir + "/";
   const std::filesystem::path dir = folder.staged(prefix + "x").parent_path();
-  const std::string shown_dir = (folder.dir() / subdir).lexically_normal().string();
+  const std::string shown_dir = subdir.empty() ? folder.dir().string() : (folder.dir() / subdir).lexically_normal().string();
   const std::size_t C = candidates.size();
   RobustnessReport out;
 
@@ -366,7 +372,9 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     folder.write(prefix + "worst/" + a.labels[c] + "_nominal.csv", response_csv(nominal, N));
   }
   const FigureData fig = figures(a, log_bins);
-  const bool plotted = report::run_gnuplot(dir, "figures.gp", fig.script);
+  // Interrupted: the figures of a partial analysis are not drawn (figures.gp still is written).
+  const bool plotted = !a.interrupted && report::run_gnuplot(dir, "figures.gp", fig.script);
+  if (a.interrupted) folder.write(prefix + "figures.gp", fig.script);
   if (plotted) out.figures = fig.files;
 
   // summary.json
@@ -380,14 +388,16 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     ordered_json margins = ordered_json::object();
     for (std::size_t j = 0; j < a.varied.size(); ++j) {
       const rb::Margin& m = a.margins[c][j];
-      margins[pname(a.varied[j])] = {{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
-                                     {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}};
+      margins[pname(a.varied[j])] = m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
+                                                              {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
+                                               : ordered_json(nullptr);
     }
     ordered_json sweeps = ordered_json::object();
     for (const rb::Sweep& s : a.sweeps) {
       ordered_json pts = ordered_json::array();
       for (std::size_t k = 0; k < s.deltas.size(); ++k)
-        pts.push_back({{"delta", s.deltas[k]}, {"cost", s.outcomes[c][k].cost}, {"spec_margin", s.outcomes[c][k].margin}});
+        pts.push_back({{"delta", s.deltas[k]}, {"cost", s.outcomes[c][k].ran ? number(s.outcomes[c][k].cost) : ordered_json(nullptr)},
+                       {"spec_margin", s.outcomes[c][k].ran ? number(s.outcomes[c][k].margin) : ordered_json(nullptr)}});
       sweeps[pname(s.param)] = pts;
     }
     auto worst_json = [&](const rb::WorstCase& w) {
@@ -474,11 +484,14 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     }
     md += "\n";
   }
-  md += "\n![distributions](" + prefix + "distributions.svg)\n\n![envelope](" + prefix + "envelope.svg)\n\n";
+  auto figure = [&](const char* alt, const char* file) {
+    return plotted ? fmt::format("![{}]({}{})\n\n", alt, prefix, file) : std::string();
+  };
+  md += "\n" + figure("distributions", "distributions.svg") + figure("envelope", "envelope.svg");
   // Sweeps and tornado.
   md += "## One parameter at a time\n\nEach parameter across its box, the others nominal: the cost relative to the "
-        "nominal plant's, and the spec margin, at the two ends.\n\n![tornado cost](" + prefix + "tornado_cost.svg)\n\n"
-        "![tornado margin](" + prefix + "tornado_margin.svg)\n\n![sweeps](" + prefix + "sweeps.svg)\n\n";
+        "nominal plant's, and the spec margin, at the two ends.\n\n" + figure("tornado cost", "tornado_cost.svg") +
+        figure("tornado margin", "tornado_margin.svg") + figure("sweeps", "sweeps.svg");
   md += "## Margins\n\nFor each parameter, the largest error either way for which the spec holds, the others nominal "
         "(a grid, then bisection to 0.1 % of the limit ±" + fmt::format("{:g}", 100 * config.robustness.margin_limit) +
         " %; \"beyond\": it still holds there).\n\n| parameter |";
@@ -508,11 +521,13 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
   for (std::size_t c = 0; c < C; ++c) md += fmt::format(" {:.4g} | {:.4g} |", a.worst_cost[c].outcome.cost, a.worst_margin[c].outcome.cost);
   md += "\n| **spec margin** |";
   for (std::size_t c = 0; c < C; ++c) md += fmt::format(" {:+.3f} | {:+.3f} |", a.worst_cost[c].outcome.margin, a.worst_margin[c].outcome.margin);
-  md += "\n\n![worst case](" + prefix + "worst_case.svg)\n\nReplay a worst case:\n\n";
+  md += "\n\n" + figure("worst case", "worst_case.svg") + "Replay a worst case:\n\n";
   for (std::size_t c = 0; c < C; ++c) md += "- `" + replay_command(shown_dir, candidates[c], a.worst_cost[c].deltas) + "`\n";
   md += "\nReplay Monte Carlo draw i: the same command with `plant.<p> = nominal.<p> × (1 + d_<p>)` from row i of "
         "`samples.csv`.\n";
-  if (!plotted) md += "\n(gnuplot was not available: run `gnuplot figures.gp` in this folder to draw the figures.)\n";
+  if (!plotted)
+    md += a.interrupted ? "\n(Interrupted: the figures were not drawn; `gnuplot figures.gp` in this folder draws them.)\n"
+                        : "\n(gnuplot was not available: run `gnuplot figures.gp` in this folder to draw the figures.)\n";
   out.markdown = md;
   folder.write(prefix + "report.md", md);
   // In report.html the figures are relative to its own folder.

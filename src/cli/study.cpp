@@ -214,6 +214,31 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
         "run's folder holds its `metrics.json` and `config.toml` (its `trajectory.csv` is not committed).\n\n";
   md += "## 1. Both controllers at MODEL.md's defaults, true plant = nominal model\n\n";
   md += write_comparison(folder, "", defaults, prov, header, figures_1);
+  nlohmann::ordered_json summary = {
+      {"provenance", prov},
+      {"status", "ok"},
+      {"defaults", {{"pi", report::metrics_json(defaults.pi, defaults.r_pi)}, {"smc", report::metrics_json(defaults.smc, defaults.r_smc)}}},
+      {"claim", {{"statement", "SMC converges more precisely than PI (motor-side ITAE)"},
+                 {"holds_at_defaults", defaults.r_smc.metrics.itae_theta < defaults.r_pi.metrics.itae_theta}}},
+      {"figures", figures_1}};
+  // Ctrl-C: what is complete is written, marked interrupted, and the rest skipped.
+  auto write_report = [&] {
+    folder.write("report.md", md);
+    const report::HtmlPage page = report::markdown_to_html(md, folder.staging(), "fjtune study: PI against sliding-mode control", false);
+    folder.write("report.html", page.html);
+    for (const std::string& m : page.missing) fmt::print(stderr, "warning: report.html: figure {} is missing\n", m);
+  };
+  auto interrupted_after = [&](int part) {
+    md += fmt::format("**Interrupted** after part {}: the parts after it were not run.\n", part);
+    summary["status"] = "interrupted";
+    summary["completed_parts"] = part;
+    write_report();
+    folder.write("study.json", summary.dump(2) + "\n");
+    folder.commit();
+    fmt::print("study interrupted after part {}; wrote {}/report.md\n", part, folder.dir().string());
+    return 130;
+  };
+  if (stop_requested()) return interrupted_after(1);
 
   // 2. Tuned on the nominal model, the same cost for both.
   fmt::print(stderr, "study: tuning PI and SMC on the nominal model ...\n");
@@ -232,6 +257,11 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
                     "history.csv, convergence.svg, response.svg).\n\n{}\n",
                     cost_text, tuned_pi.algorithm, tuned_pi.starts, tuning_table(problem_pi, tuned_pi, problem_smc, tuned_smc));
   md += write_comparison(folder, "tuned", tuned, prov, header, figures_2);
+  folder.write("metrics.md", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"},
+                                                   {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, true));
+  summary["tuned"] = {{"pi", report::metrics_json(tuned.pi, tuned.r_pi)}, {"smc", report::metrics_json(tuned.smc, tuned.r_smc)}};
+  summary["claim"]["holds_when_tuned"] = tuned.r_smc.metrics.itae_theta < tuned.r_pi.metrics.itae_theta;
+  if (stop_requested()) return interrupted_after(1);  // the tuning was cut short: part 2 is not complete
   // 3. Identification on a mismatched plant, and what it buys the tuning.
   fmt::print(stderr, "study: identification experiment and fit ...\n");
   folder.write("identification/experiment.toml", kExperimentToml);
@@ -246,6 +276,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   const identification::IdentifyResult ident = identification::identify(log, exp.nominal, id_options);
   const bool id_plotted = write_identify_outputs(folder, "identification", log, id_options, ident, exp.plant, exp_config,
                                                  prov, header, stop_requested().load());
+  if (stop_requested()) return interrupted_after(2);
   fmt::print(stderr, "study: tuning on the identified model and on the truth ...\n");
   std::vector<std::pair<ControllerKind, std::vector<Design>>> round_trip;
   for (const auto& [c, tuned_datasheet] : {std::pair{ControllerKind::Pi, &tuned_pi}, std::pair{ControllerKind::Smc, &tuned_smc}}) {
@@ -307,6 +338,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
       candidate("smc_identified", identified_base, ControllerKind::Smc, &round_trip[1].second[1].tuned.gains)};
   const robustness::Analysis rob_datasheet = robustness::analyse(datasheet_candidates, config, &stop_requested());
   const robustness::Analysis rob_identified = robustness::analyse(identified_candidates, config, &stop_requested());
+  if (stop_requested()) return interrupted_after(3);
   const RobustnessReport rep_datasheet = write_robustness_report(folder, "robustness/datasheet", datasheet_candidates, rob_datasheet,
                                                                  config, prov, header, "Robustness around the datasheet");
   const RobustnessReport rep_identified = write_robustness_report(folder, "robustness/identified", identified_candidates,
@@ -373,26 +405,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
       rob_datasheet.cost_summary[1].p50, rob_datasheet.cost_summary[0].p50,
       gravity_torque(ident.identified, config.scenario.trajectory.final_angle()) / ident.identified.K,
       100 * std::max(rob_identified.spec_probability[0], rob_identified.spec_probability[1]));
-  folder.write("report.md", md);
-  {
-    const report::HtmlPage page = report::markdown_to_html(md, folder.staging(), "fjtune study: PI against sliding-mode control", false);
-    folder.write("report.html", page.html);
-    for (const std::string& m : page.missing) fmt::print(stderr, "warning: report.html: figure {} is missing\n", m);
-  }
-  folder.write("metrics.md", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"},
-                                                   {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, true));
-
-  const bool interrupted = stop_requested().load() || tuned_pi.status == tuning::TuneStatus::Interrupted ||
-                           tuned_smc.status == tuning::TuneStatus::Interrupted;
-  nlohmann::ordered_json summary = {
-      {"provenance", prov},
-      {"status", interrupted ? "interrupted" : "ok"},
-      {"defaults", {{"pi", report::metrics_json(defaults.pi, defaults.r_pi)}, {"smc", report::metrics_json(defaults.smc, defaults.r_smc)}}},
-      {"tuned", {{"pi", report::metrics_json(tuned.pi, tuned.r_pi)}, {"smc", report::metrics_json(tuned.smc, tuned.r_smc)}}},
-      {"claim", {{"statement", "SMC converges more precisely than PI (motor-side ITAE)"},
-                 {"holds_at_defaults", defaults.r_smc.metrics.itae_theta < defaults.r_pi.metrics.itae_theta},
-                 {"holds_when_tuned", tuned.r_smc.metrics.itae_theta < tuned.r_pi.metrics.itae_theta}}},
-      {"figures", figures_1}};
+  write_report();
   nlohmann::ordered_json id_json = nlohmann::ordered_json::object();
   for (int i : ident.free_index)
     id_json[std::string(kParamInfo[i].name)] = {{"datasheet", exp.nominal.*kParamInfo[i].member},
@@ -418,7 +431,6 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   fmt::print("{}\nwrote {}/report.md\n", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"},
              {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, false),
              folder.dir().string());
-  if (interrupted) return 130;
   const bool ok = defaults.r_pi.status == RunStatus::Ok && defaults.r_smc.status == RunStatus::Ok &&
                   tuned.r_pi.status == RunStatus::Ok && tuned.r_smc.status == RunStatus::Ok;
   return ok ? 0 : 1;

@@ -194,12 +194,14 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
     if (config.tuning.weights[i] > 0) cost += config.tuning.weights[i] * (r.metrics.*kMetricInfo[i].member);
   o.cost = r.status != RunStatus::Ok || !std::isfinite(cost) ? diverged : std::min(cost, kDivergedCost);
   o.margin = spec_margin(r.metrics, r.status, config.robustness);
+  o.ran = true;
   if (run) *run = std::move(r);
   return o;
 }
 
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config) {
   Margin m;
+  m.computed = true;
   auto holds = [&](double delta) {
     Deltas d{};
     d[param] = delta;
@@ -304,20 +306,27 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     tick();
   });
   a.interrupted = stopped(stop);
+  if (a.interrupted) {  // keep the longest prefix of draws that every candidate completed
+    long done = 0;
+    while (done < N && std::all_of(a.monte_carlo.begin(), a.monte_carlo.end(), [&](const auto& v) { return v[done].ran; })) ++done;
+    a.samples.resize(done);
+    for (auto& v : a.monte_carlo) v.resize(done);
+  }
+  const long M = static_cast<long>(a.samples.size());
   for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
   a.envelope.q.resize(C);
   a.envelope.motor_error.resize(C);
   for (std::size_t c = 0; c < C; ++c) {
     for (auto* env : {&a.envelope.q[c], &a.envelope.motor_error[c]})
       for (auto& band : *env) band.resize(rows);
-    std::vector<double> column(N);
+    std::vector<double> column(M);
     for (long r = 0; r < rows; ++r) {
-      for (long i = 0; i < N; ++i) column[i] = q_rows[c][i * rows + r];
+      for (long i = 0; i < M; ++i) column[i] = q_rows[c][i * rows + r];
       Summary s = summarise(column);
       a.envelope.q[c][0][r] = s.p5;
       a.envelope.q[c][1][r] = s.p50;
       a.envelope.q[c][2][r] = s.p95;
-      for (long i = 0; i < N; ++i) column[i] = e_rows[c][i * rows + r];
+      for (long i = 0; i < M; ++i) column[i] = e_rows[c][i * rows + r];
       s = summarise(column);
       a.envelope.motor_error[c][0][r] = s.p5;
       a.envelope.motor_error[c][1][r] = s.p50;
@@ -342,15 +351,15 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
       diverged += o.status != RunStatus::Ok;
     }
     a.cost_summary.push_back(summarise(costs));
-    a.spec_probability.push_back(static_cast<double>(met) / static_cast<double>(std::max(1L, N)));
-    a.divergence_rate.push_back(static_cast<double>(diverged) / static_cast<double>(std::max(1L, N)));
+    a.spec_probability.push_back(static_cast<double>(met) / static_cast<double>(std::max(1L, M)));
+    a.divergence_rate.push_back(static_cast<double>(diverged) / static_cast<double>(std::max(1L, M)));
   }
   a.win_rate.assign(C, std::vector<double>(C, 0.0));
   for (std::size_t x = 0; x < C; ++x)
     for (std::size_t y = 0; y < C; ++y) {
       long wins = 0;
-      for (long i = 0; i < N; ++i) wins += a.monte_carlo[x][i].cost < a.monte_carlo[y][i].cost;
-      a.win_rate[x][y] = static_cast<double>(wins) / static_cast<double>(std::max(1L, N));
+      for (long i = 0; i < M; ++i) wins += a.monte_carlo[x][i].cost < a.monte_carlo[y][i].cost;
+      a.win_rate[x][y] = static_cast<double>(wins) / static_cast<double>(std::max(1L, M));
     }
 
   // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel).

@@ -35,7 +35,6 @@ struct IdentifyOptions {
   Loss loss = Loss::None;          // robust loss on each sample's residual, against outliers
   double loss_scale = 3.0;         // where the robust loss bends, in noise standard deviations
   int max_iterations = 200;        // Levenberg-Marquardt iterations per pass
-  int threads = 0;                 // 0: every core
   bool encoder_offsets = true;     // estimate constant zero offsets of theta and q (nuisance; absorbs
                                    // an encoder's mean rounding error, step / 2 when it truncates)
   bool equation_error_start = true;  // start the output-error fit from the equation-error values
