@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <sstream>
 #include <sys/wait.h>
 
@@ -371,5 +372,66 @@ TEST_F(Cli, SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads) {
     const std::string a = read(dir / "t1" / f), b = read(dir / "t2" / f);
     EXPECT_FALSE(a.empty()) << f;
     EXPECT_TRUE(a == b) << f << " differs between 1 and 2 threads";
+  }
+}
+
+// Numerical faults end in a clear status, never an abort, a hang or a NaN in a report.
+bool has_nan_text(const std::string& s) {
+  static const std::regex word("(^|[^A-Za-z_])(nan|inf|infinity)([^A-Za-z_]|$)", std::regex::icase);
+  return std::regex_search(s, word);
+}
+
+TEST_F(Cli, NumericalFaultsEndInAClearStatusWithoutNaNs) {
+  struct Case {
+    std::string args;
+    std::string file;
+  };
+  const std::vector<Case> cases{
+      {"simulate --set controller.pi.kp_theta=1e7 --out a", "a/metrics.json"},               // unstable gains
+      {"simulate --set plant.Jm=1e-14 --out b", "b/metrics.json"},                           // 1e-9 relative
+      {"simulate --set plant.Jm=1e4 --set plant.J1=6.5e6 --out c", "c/metrics.json"},        // 1e9 relative
+      {"simulate --set nominal.K=5e10 --controller smc --out d", "d/metrics.json"},          // extreme model
+      {"simulate --set simulation.Ts=2.5e-3 --set current_loop.bandwidth_hz=150 --out e", "e/metrics.json"},  // Ts ~ L/R
+      {"tune --set nominal.Jm=1e-14 --set plant.Jm=1e-14 --set tuning.starts=1 --set tuning.global_evaluations=20 "
+       "--set tuning.local_evaluations=10 --out f", "f/gains.json"},
+      {"robustness --samples 6 --set nominal.K=5e10 --set robustness.worst_evaluations=20 --set robustness.sweep_points=3 "
+       "--out g", "g/summary.json"},
+  };
+  for (const Case& c : cases) {
+    const CommandResult r = fjtune(c.args, dir);
+    EXPECT_TRUE(r.code == 0 || r.code == 1) << c.args << "\n" << r.output;
+    ASSERT_TRUE(fs::exists(dir / c.file)) << c.args;
+    const std::string text = read(dir / c.file);
+    EXPECT_FALSE(has_nan_text(text)) << c.args;
+    EXPECT_TRUE(nlohmann::json::accept(text)) << c.args;
+  }
+  EXPECT_FALSE(has_nan_text(read(dir / "g/report.md")));
+  // A constant (all-zero) log: identified.json says nothing is determined, with no NaN.
+  std::ofstream log(dir / "zero.csv");
+  log << "t,V,I,theta,Omega,q\n";
+  for (int k = 0; k < 500; ++k) log << k * 1e-4 << ",0,0,0,0,0\n";
+  log.close();
+  const CommandResult r = fjtune("identify --log zero.csv --out z", dir);
+  EXPECT_TRUE(r.code == 0 || r.code == 1) << r.output;
+  const std::string text = read(dir / "z/identified.json");
+  EXPECT_FALSE(has_nan_text(text));
+  EXPECT_NE(text.find("not identifiable"), std::string::npos);
+  // A log with a single NaN is refused, naming the line.
+  std::ofstream bad(dir / "nan.csv");
+  bad << "t,V,I,theta,Omega\n";
+  for (int k = 0; k < 300; ++k) bad << k * 1e-4 << "," << (k == 123 ? "nan" : "1") << ",0,0,0\n";
+  bad.close();
+  const CommandResult rn = fjtune("identify --log nan.csv --out n", dir);
+  EXPECT_EQ(rn.code, 2);
+  EXPECT_NE(rn.output.find("nan.csv:125: column 'V': nan is not finite"), std::string::npos) << rn.output;
+}
+
+TEST_F(Cli, AnUnusableOutputFolderIsReportedBeforeAnyWork) {
+  for (const char* cmd : {"tune --out /dev/null/x", "robustness --out /dev/null/x", "study --out /dev/null/x",
+                          "simulate --out /dev/null/x"}) {
+    const CommandResult r = fjtune(cmd, dir);
+    EXPECT_EQ(r.code, 2) << cmd << "\n" << r.output;
+    EXPECT_NE(r.output.find("/dev/null/x"), std::string::npos) << cmd << "\n" << r.output;
+    EXPECT_EQ(r.output.find("evaluations"), std::string::npos) << cmd << ": it ran before failing";
   }
 }
