@@ -2,6 +2,9 @@
 // One function per subcommand; main() only dispatches. Each returns the process exit code:
 // 0 success, 1 a run that diverged or failed, 2 bad usage (thrown as InputError).
 #include <atomic>
+#include <chrono>
+#include <functional>
+#include <thread>
 #include <optional>
 #include <string>
 #include <vector>
@@ -125,6 +128,23 @@ int run_config(const ConfigArgs& args);
 std::vector<std::string> controller_sets(const std::optional<std::string>& controller,
                                          const std::optional<std::string>& gains_file,
                                          const std::vector<std::string>& user_sets);
+
+// While alive, prints line(elapsed seconds) on stderr every 0.25 s when stderr is a terminal;
+// the destructor stops it and clears the line.
+class TerminalProgress {
+ public:
+  explicit TerminalProgress(std::function<std::string(double)> line);
+  ~TerminalProgress();
+  TerminalProgress(const TerminalProgress&) = delete;
+  TerminalProgress& operator=(const TerminalProgress&) = delete;
+  double elapsed() const;
+
+ private:
+  std::function<std::string(double)> line_;
+  std::chrono::steady_clock::time_point start_;
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
 
 // SIGINT and SIGTERM set this flag (installed by install_stop_handlers) for long commands.
 void install_stop_handlers();

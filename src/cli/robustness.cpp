@@ -1,14 +1,11 @@
 // fjtune robustness: how each controller degrades with parameter error (see
 // include/fjtune/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
 #include <fmt/format.h>
-#include <unistd.h>
 
-#include <chrono>
 #include <limits>
 #include <map>
 #include <cmath>
 #include <sstream>
-#include <thread>
 
 #include "commands.hpp"
 #include "fjtune/error.hpp"
@@ -588,29 +585,13 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   install_stop_handlers();
 
   std::atomic<long> progress{0};
-  std::atomic<bool> done{false};
-  std::thread reporter;
-  const auto t0 = std::chrono::steady_clock::now();
-  if (::isatty(STDERR_FILENO))
-    reporter = std::thread([&] {
-      while (!done.load()) {
-        fmt::print(stderr, "\rrobustness: {} simulations, {:.1f} s", progress.load(),
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-        std::this_thread::sleep_for(std::chrono::milliseconds(250));
-      }
-      fmt::print(stderr, "\n");
-    });
   rb::Analysis a;
-  try {
+  double elapsed = 0.0;
+  {
+    const TerminalProgress shown([&](double t) { return fmt::format("robustness: {} simulations, {:.1f} s", progress.load(), t); });
     a = rb::analyse(candidates, config, &stop_requested(), &progress);
-  } catch (...) {
-    done = true;
-    if (reporter.joinable()) reporter.join();
-    throw;
+    elapsed = shown.elapsed();
   }
-  done = true;
-  if (reporter.joinable()) reporter.join();
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const RobustnessReport rep = write_robustness_report(folder, "", candidates, a, config, report::provenance(command_line),
                                                        config_header(command_line), "fjtune robustness report");

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <csignal>
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
@@ -32,6 +33,27 @@ void install_stop_handlers() {
   std::signal(SIGTERM, on_stop_signal);
 }
 const std::atomic<bool>& stop_requested() { return g_stop; }
+
+TerminalProgress::TerminalProgress(std::function<std::string(double)> line)
+    : line_(std::move(line)), start_(std::chrono::steady_clock::now()) {
+  if (!::isatty(STDERR_FILENO)) return;
+  thread_ = std::thread([this] {
+    while (!done_.load()) {
+      fmt::print(stderr, "\r{}", line_(elapsed()));
+      std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    }
+    fmt::print(stderr, "\r{:78}\r", "");
+  });
+}
+
+TerminalProgress::~TerminalProgress() {
+  done_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+double TerminalProgress::elapsed() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
 
 std::vector<std::string> controller_sets(const std::optional<std::string>& controller,
                                          const std::optional<std::string>& gains_file,

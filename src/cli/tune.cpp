@@ -1,10 +1,7 @@
 // fjtune tune: gains by optimisation into an output folder (see tuning/…/tuner.hpp).
 #include <fmt/format.h>
-#include <unistd.h>
 
-#include <chrono>
 #include <cmath>
-#include <thread>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
@@ -99,17 +96,6 @@ std::string figures_script(long starts, double N, const std::string& controller)
   return s;
 }
 
-// Prints progress on a terminal every 0.25 s until `done`.
-void show_progress(const tuning::Progress& p, const std::atomic<bool>& done, std::chrono::steady_clock::time_point t0) {
-  while (!done.load()) {
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    fmt::print(stderr, "\r  {:>7} evaluations   best merit {:<12.6g}   {:6.1f} s", p.evaluations.load(),
-               p.best_merit.load(), elapsed);
-    std::this_thread::sleep_for(std::chrono::milliseconds(250));
-  }
-  fmt::print(stderr, "\r{:70}\r", "");
-}
-
 }  // namespace
 
 bool write_tune_outputs(const report::OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
@@ -173,21 +159,16 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
 
   install_stop_handlers();
   tuning::Progress progress;
-  std::atomic<bool> done{false};
-  const auto t0 = std::chrono::steady_clock::now();
-  std::thread reporter;
-  if (::isatty(STDERR_FILENO)) reporter = std::thread(show_progress, std::cref(progress), std::cref(done), t0);
   tuning::TuneResult r;
-  try {
+  double elapsed = 0.0;
+  {
+    const TerminalProgress shown([&](double t) {
+      return fmt::format("  {:>7} evaluations   best merit {:<12.6g}   {:6.1f} s", progress.evaluations.load(),
+                         progress.best_merit.load(), t);
+    });
     r = tuning::tune(problem, &stop_requested(), &progress);
-  } catch (...) {
-    done = true;
-    if (reporter.joinable()) reporter.join();
-    throw;
+    elapsed = shown.elapsed();
   }
-  done = true;
-  if (reporter.joinable()) reporter.join();
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const bool plotted = write_tune_outputs(folder, "", problem, r, config, report::provenance(command_line),
                                           config_header(command_line));
