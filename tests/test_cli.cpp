@@ -63,9 +63,9 @@ std::string fmt_double(const std::string& prefix, double v) {
 
 // Shell after a command: run it in the background, SIGINT after `after_s`, report its exit status
 // and the milliseconds from the signal to its exit.
-std::string fmt_interrupt(double after_s) {
+std::string fmt_interrupt(double after_s, const std::string& signal = "INT") {
   return " & pid=$!; sleep " + std::to_string(after_s) +
-         "; s=$(date +%s%N); kill -INT $pid; wait $pid; code=$?; e=$(date +%s%N); "
+         "; s=$(date +%s%N); kill -" + signal + " $pid; wait $pid; code=$?; e=$(date +%s%N); "
          "echo \"exit=$code ms=$(( (e - s) / 1000000 ))\"";
 }
 
@@ -303,8 +303,8 @@ struct Interrupted {
   std::string output;
 };
 
-Interrupted interrupt(const std::string& args, double after_s, const fs::path& dir) {
-  const CommandResult r = fjtune(args + fmt_interrupt(after_s), dir);
+Interrupted interrupt(const std::string& args, double after_s, const fs::path& dir, const std::string& signal = "INT") {
+  const CommandResult r = fjtune(args + fmt_interrupt(after_s, signal), dir);
   Interrupted out;
   out.output = r.output;
   const auto e = r.output.find("exit="), t = r.output.find("ms=");
@@ -338,7 +338,7 @@ TEST_F(Cli, CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused) {
   EXPECT_TRUE(j["interrupted"].get<bool>());
   expect_no_leftovers(dir / "id");
 
-  r = interrupt("robustness --samples 200000 --out rob", 1.0, dir);
+  r = interrupt("robustness --samples 200000 --out rob", 1.0, dir, "TERM");  // SIGTERM alike
   EXPECT_EQ(r.exit_code, 130) << r.output;
   EXPECT_LT(r.ms_after_signal, kPromptMs) << r.output;
   j = nlohmann::json::parse(read(dir / "rob/summary.json"));
