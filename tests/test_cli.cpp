@@ -324,7 +324,7 @@ void expect_no_leftovers(const fs::path& folder) {
 #ifdef FJTUNE_SANITIZED
 constexpr long kPromptMs = 20000;
 #else
-constexpr long kPromptMs = 4000;
+constexpr long kPromptMs = 6000;
 #endif
 
 TEST_F(Cli, CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused) {

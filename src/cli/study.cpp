@@ -245,6 +245,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   const tuning::Problem problem_pi(config, ControllerKind::Pi, false), problem_smc(config, ControllerKind::Smc, false);
   const tuning::TuneResult tuned_pi = tuning::tune(problem_pi, &stop_requested());
   const tuning::TuneResult tuned_smc = tuning::tune(problem_smc, &stop_requested());
+  if (stop_requested()) return interrupted_after(1);  // part 2 is not complete: nothing of it is written
   write_tune_outputs(folder, "tuning/pi", problem_pi, tuned_pi, config, prov, header);
   write_tune_outputs(folder, "tuning/smc", problem_smc, tuned_smc, config, prov, header);
   const Pair tuned = run_pair(problem_pi.scenario_with(tuned_pi.gains), problem_smc.scenario_with(tuned_smc.gains));
@@ -261,7 +262,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
                                                    {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, true));
   summary["tuned"] = {{"pi", report::metrics_json(tuned.pi, tuned.r_pi)}, {"smc", report::metrics_json(tuned.smc, tuned.r_smc)}};
   summary["claim"]["holds_when_tuned"] = tuned.r_smc.metrics.itae_theta < tuned.r_pi.metrics.itae_theta;
-  if (stop_requested()) return interrupted_after(1);  // the tuning was cut short: part 2 is not complete
+  if (stop_requested()) return interrupted_after(2);
   // 3. Identification on a mismatched plant, and what it buys the tuning.
   fmt::print(stderr, "study: identification experiment and fit ...\n");
   folder.write("identification/experiment.toml", kExperimentToml);
