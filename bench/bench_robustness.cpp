@@ -23,7 +23,7 @@ void BM_MonteCarlo1000BothControllers(benchmark::State& state) {
   const std::vector<robustness::Candidate> cands = both(config);
   const long N = 1000;
   std::vector<Deltas> draws;
-  for (long i = 0; i < N; ++i) draws.push_back(robustness::tied(sample_deltas(config.uncertainty, i), config.uncertainty));
+  for (long i = 0; i < N; ++i) draws.push_back(sample_deltas(config.uncertainty, i));
   std::vector<robustness::Outcome> out(2 * N);
   for (auto _ : state) {
     parallel_for(2 * N, 0, [&](long job) {

@@ -19,12 +19,6 @@ namespace {
 
 const std::string kExperiment = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
 
-int index_of(std::string_view name) {
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-    if (kParamInfo[i].name == name) return static_cast<int>(i);
-  return -1;
-}
-
 // The experiment of configs/experiment.toml (true plant 20-40 % off nominal), with `sets`.
 Scenario experiment(const std::vector<std::string>& sets = {}) { return load_scenario(kExperiment, sets); }
 const std::vector<std::string> kClean{"sensors.current_noise_std=0", "sensors.speed_noise_std=0",
@@ -258,11 +252,11 @@ TEST(Identify, TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable) {
                       w.find("log m1") != std::string::npos);
   EXPECT_TRUE(named);
   for (const char* name : {"eta", "K", "J1", "m1"}) {
-    EXPECT_FALSE(r.parameters[index_of(name)].determined) << name;
-    EXPECT_TRUE(std::isnan(r.parameters[index_of(name)].std_error)) << name;
+    EXPECT_FALSE(r.parameters[param_index(name)].determined) << name;
+    EXPECT_TRUE(std::isnan(r.parameters[param_index(name)].std_error)) << name;
   }
   for (const char* name : {"R", "L", "KE"}) {  // the winding is still well determined
-    const ParameterEstimate& e = r.parameters[index_of(name)];
+    const ParameterEstimate& e = r.parameters[param_index(name)];
     EXPECT_TRUE(e.determined) << name;
     EXPECT_LT(e.std_error, 0.01 * e.value) << name;
   }

@@ -46,14 +46,14 @@ TEST(Robustness, AZeroErrorReproducesTheNominalRunExactly) {
 
 TEST(Robustness, DrawsDependOnlyOnSeedAndIndex) {
   const Config c = small_config();
-  const Deltas d5 = tied(sample_deltas(c.uncertainty, 5), c.uncertainty);
+  const Deltas d5 = sample_deltas(c.uncertainty, 5);
   UncertaintySpec more = c.uncertainty;
   more.samples = 1000;
-  EXPECT_EQ(d5, tied(sample_deltas(more, 5), more));
-  EXPECT_EQ(d5[9], d5[10]);  // Kt follows KE
+  EXPECT_EQ(d5, sample_deltas(more, 5));
+  EXPECT_EQ(d5[param_index("Kt")], d5[param_index("KE")]);  // Kt follows KE
   UncertaintySpec other = c.uncertainty;
   other.seed = 2;
-  EXPECT_NE(d5, tied(sample_deltas(other, 5), other));
+  EXPECT_NE(d5, sample_deltas(other, 5));
 }
 
 TEST(Robustness, SameSamplesAndStatisticsWithOneAndTwoThreads) {
@@ -127,8 +127,8 @@ TEST(Robustness, SpecMarginIsTheSmallestRelativeSlack) {
   Metrics m;
   m.peak_current = 6.0;
   m.max_abs_e_q = 0.09;
-  s.spec[8] = 8.0;   // peak_current
-  s.spec[4] = 0.06;  // max_abs_e_q
+  s.spec[metric_index("peak_current")] = 8.0;
+  s.spec[metric_index("max_abs_e_q")] = 0.06;
   EXPECT_DOUBLE_EQ(spec_margin(m, RunStatus::Ok, s), 1.0 - 0.09 / 0.06);
   EXPECT_LT(spec_margin(m, RunStatus::Diverged, s), -100);
 }
@@ -206,8 +206,8 @@ TEST(Robustness, RefusesBadCandidatesAndSpecs) {
   EXPECT_THROW(load_config(std::nullopt, {"robustness.margin_limit=1.5"}), InputError);
   EXPECT_THROW(load_config(std::nullopt, {"spec.peak_currnt=3"}), InputError);
   const Config none = load_config(std::nullopt, {"spec.peak_current=\"none\""});
-  EXPECT_FALSE(none.robustness.spec[8].has_value());
-  EXPECT_TRUE(Config{}.robustness.spec[8].has_value());
+  EXPECT_FALSE(none.robustness.spec[metric_index("peak_current")].has_value());
+  EXPECT_TRUE(Config{}.robustness.spec[metric_index("peak_current")].has_value());
 }
 
 }  // namespace

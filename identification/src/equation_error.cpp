@@ -31,11 +31,6 @@ std::string to_string(Loss loss) {
 }
 
 namespace {
-int param_index(std::string_view name) {
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-    if (kParamInfo[i].name == name) return static_cast<int>(i);
-  return -1;
-}
 double& member(PlantParams<double>& p, std::string_view name) { return p.*kParamInfo[param_index(name)].member; }
 }  // namespace
 
@@ -53,8 +48,8 @@ std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, con
     const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
     name = b == std::string::npos ? "" : name.substr(b, e - b + 1);
     if (name.empty()) continue;
-    const int i = param_index(name);
-    if (i < 0) {
+    const std::size_t i = param_index(name);
+    if (i == kParamInfo.size()) {
       std::string known;
       for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
       throw InputError(fmt::format("{} {}: unknown parameter '{}' (one of {})", option, list, name, known));
@@ -117,7 +112,7 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
   const double Ts = log.Ts, N = nominal.N;
   const std::size_t n = log.size();
   auto accept = [&](std::string_view name, double value, const char* equation) {
-    const int i = param_index(name);
+    const std::size_t i = param_index(name);
     if (!options.free[i]) return;
     const double nom = nominal.*kParamInfo[i].member;
     if (!(value > 0) || !std::isfinite(value) || value > 5 * nom || value < nom / 5) {

@@ -46,7 +46,7 @@ constexpr std::array<T PlantParams<T>::*, kParamInfo.size()> members() {
           &PlantParams<T>::J1, &PlantParams<T>::N,   &PlantParams<T>::eta, &PlantParams<T>::f, &PlantParams<T>::Kt,
           &PlantParams<T>::KE, &PlantParams<T>::K,   &PlantParams<T>::Ds, &PlantParams<T>::b1};
 }
-constexpr int kKt = 9, kKE = 10;
+constexpr std::size_t kKt = param_index("Kt"), kKE = param_index("KE");
 
 inline double scalar(double v) { return v; }
 template <typename J>

@@ -3,6 +3,7 @@
 // Integrals are left Riemann sums over k = 0 … n-1; maxima and the final error over k = 0 … n;
 // tv_voltage sums |V_k - V_k-1| for k = 1 … n.
 // When qf == qi (no net move) overshoot is 0 and the settling band is 0.02 rad.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string_view>
@@ -46,6 +47,29 @@ inline constexpr std::array<MetricInfo, 13> kMetricInfo{{
     {"tv_voltage", "V", &Metrics::tv_voltage},
     {"copper_energy", "J", &Metrics::copper_energy},
 }};
+
+// Index of a metric in kMetricInfo by name; kMetricInfo.size() when there is none.
+constexpr std::size_t metric_index(std::string_view name) {
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (kMetricInfo[i].name == name) return i;
+  return kMetricInfo.size();
+}
+
+// The cost of a run that did not complete, and the ceiling of any cost: finite, never NaN.
+inline constexpr double kDivergedCost = 1e6;
+
+// Σ w_i metric_i (terms with w_i > 0) for a run that completed; for one that did not, or a sum
+// that is not finite, kDivergedCost × (2 - t_stop / t_end): lower the longer it survived.
+// Shared by tuning and the robustness report, so that both rank runs the same way.
+inline double weighted_cost(const Metrics& m, bool completed, double t_stop, double t_end,
+                            const std::array<double, kMetricInfo.size()>& weights) {
+  const double diverged = kDivergedCost * (2.0 - std::clamp(t_stop / t_end, 0.0, 1.0));
+  if (!completed) return diverged;
+  double cost = 0.0;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (weights[i] > 0) cost += weights[i] * (m.*kMetricInfo[i].member);
+  return std::isfinite(cost) ? std::min(cost, kDivergedCost) : diverged;
+}
 
 // One sample's worth of what the metrics need.
 struct MetricSample {

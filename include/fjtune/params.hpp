@@ -64,6 +64,13 @@ inline constexpr std::array<ParamInfo, 14> kParamInfo{{
     {"b1", "N m s/rad", "link viscous friction", &PlantParams<double>::b1},
 }};
 
+// Index of a parameter in kParamInfo by name; kParamInfo.size() when there is none.
+constexpr std::size_t param_index(std::string_view name) {
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (kParamInfo[i].name == name) return i;
+  return kParamInfo.size();
+}
+
 // Gravity torque on the link at angle q, N·m (q = 0 hangs straight down).
 template <typename T>
 T gravity_torque(const PlantParams<T>& p, const T& q) {

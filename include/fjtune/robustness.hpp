@@ -90,9 +90,6 @@ struct Analysis {
 // a log-normal error (its 3-sigma interval).
 std::pair<double, double> box_of(const ParamUncertainty& u);
 
-// Deltas with Kt's error set to KE's when the spec ties them.
-Deltas tied(Deltas d, const UncertaintySpec& u);
-
 // One run of `candidate` on the plant nominal × (1 + d). `log_every` > 0 keeps a log in `run`.
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every = 0,
                  SimResult* run = nullptr);

@@ -41,6 +41,9 @@ struct UncertaintySpec {
   std::vector<std::size_t> varied() const;  // indices of parameters with range > 0
 };
 
+// Deltas with Kt's error set to KE's when the spec ties them (the sets below are tied already).
+Deltas tied(Deltas d, const UncertaintySpec& spec);
+
 // The scenario set: corners plus centre, or the draws 0 … samples-1.
 std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec);
 // Draw `index` of the random set; depends only on spec.seed and index.

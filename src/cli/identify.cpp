@@ -18,9 +18,7 @@ namespace {
 using nlohmann::ordered_json;
 namespace id = identification;
 
-ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
-
-bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[9].free; }
+bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[param_index("Kt")].free; }
 
 ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
                              const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
@@ -29,8 +27,8 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
     const id::ParameterEstimate& e = r.parameters[i];
     const std::string name(kParamInfo[i].name);
-    ordered_json p = {{"value", number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : number(e.std_error)},
-                      {"initial", e.initial}, {"equation_error", number(e.equation_error)}, {"free", e.free},
+    ordered_json p = {{"value", report::json_number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : report::json_number(e.std_error)},
+                      {"initial", e.initial}, {"equation_error", report::json_number(e.equation_error)}, {"free", e.free},
                       {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
     if (name == "Kt" && tied_kt(r)) p["tied_to"] = "KE";
     if (truth) p["true"] = (*truth).*kParamInfo[i].member;
@@ -40,12 +38,12 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   for (int i : r.free_index) names.push_back(std::string(kParamInfo[i].name));
   for (Eigen::Index a = 0; a < r.correlation.rows(); ++a) {
     ordered_json row = ordered_json::array();
-    for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(number(r.correlation(a, b)));
+    for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(report::json_number(r.correlation(a, b)));
     matrix.push_back(row);
   }
   ordered_json fit = ordered_json::object();
   for (const id::ChannelFit& c : r.fit)
-    fit[c.name] = {{"rms", c.rms}, {"nrmse", number(c.nrmse)}, {"noise_std", c.noise_std},
+    fit[c.name] = {{"rms", c.rms}, {"nrmse", report::json_number(c.nrmse)}, {"noise_std", c.noise_std},
                    {"residual_autocorrelation", c.autocorrelation}};
   ordered_json free = ordered_json::array();
   for (int i : r.free_index) free.push_back(std::string(kParamInfo[i].name));
@@ -59,7 +57,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"correlation", {{"names", names}, {"matrix", matrix}}},
       {"fit", fit},
       {"encoder_offsets", {{"theta", r.theta_offset}, {"q", r.q_offset}}},
-      {"covariance", {{"method", r.covariance_method}, {"condition_number", number(r.condition_number)},
+      {"covariance", {{"method", r.covariance_method}, {"condition_number", report::json_number(r.condition_number)},
                       {"se_inflation_for_correlated_residuals", r.se_inflation}}},
       {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
                   {"message", r.solver.message}, {"converged", r.solver.converged},

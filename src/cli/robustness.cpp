@@ -23,18 +23,16 @@ namespace rb = robustness;
 
 const std::array<const char*, 6> kColours{"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
 
-ordered_json number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(nullptr); }
-
 std::string pname(std::size_t i) { return std::string(kParamInfo[i].name); }
 
 ordered_json summary_json(const rb::Summary& s) {
-  return {{"mean", number(s.mean)}, {"min", number(s.min)}, {"p5", number(s.p5)}, {"p25", number(s.p25)},
-          {"p50", number(s.p50)}, {"p75", number(s.p75)}, {"p95", number(s.p95)}, {"max", number(s.max)}};
+  return {{"mean", report::json_number(s.mean)}, {"min", report::json_number(s.min)}, {"p5", report::json_number(s.p5)}, {"p25", report::json_number(s.p25)},
+          {"p50", report::json_number(s.p50)}, {"p75", report::json_number(s.p75)}, {"p95", report::json_number(s.p95)}, {"max", report::json_number(s.max)}};
 }
 
 ordered_json outcome_json(const rb::Outcome& o) {
   ordered_json m = ordered_json::object();
-  for (const MetricInfo& info : kMetricInfo) m[std::string(info.name)] = number(o.metrics.*info.member);
+  for (const MetricInfo& info : kMetricInfo) m[std::string(info.name)] = report::json_number(o.metrics.*info.member);
   return {{"status", to_string(o.status)}, {"cost", o.cost}, {"spec_margin", o.margin}, {"meets_spec", o.meets_spec()},
           {"metrics", m}};
 }
@@ -50,7 +48,7 @@ std::vector<std::size_t> delta_columns(const rb::Analysis& a, const Config& conf
   std::vector<std::size_t> cols = a.varied;
   if (config.uncertainty.Kt_follows_KE) {
     for (std::size_t i : a.varied)
-      if (kParamInfo[i].name == "KE") cols.push_back(9);  // Kt
+      if (kParamInfo[i].name == "KE") cols.push_back(param_index("Kt"));
   }
   return cols;
 }
@@ -170,7 +168,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
           "'' skip 1 using ((${2}+${3})/2):($1-0.18):((${2}<${3})?${2}:${3}):((${2}<${3})?${3}:${2}):($1-0.36):($1) "
           "with boxxyerror fs solid 0.7 lc rgb '#d62728', "
           "'' skip 1 using {4}:1 with lines dt 2 lc rgb '#444444'\n",
-          margin ? "margin" : "cost", col, col + 1, col + 2, margin ? fmt::format("(0)") : fmt::format("(1)"));
+          margin ? "margin" : "cost", col, col + 1, col + 2, margin ? "(0)" : "(1)");
     }
     s += "unset multiplot\nunset logscale x\nset yrange [*:*]\nset xrange [*:*]\nset ytics autofreq\n";
   }
@@ -311,6 +309,27 @@ std::string response_csv(const SimResult& r, double N) {
   return out;
 }
 
+// The headline numbers per candidate, for report.md (long labels) and the terminal (short ones).
+struct GlanceRow {
+  std::string label, short_label;
+  std::vector<std::string> values;  // per candidate
+};
+std::vector<GlanceRow> glance(const rb::Analysis& a) {
+  std::vector<GlanceRow> rows;
+  auto add = [&](std::string label, std::string short_label, auto value) {
+    GlanceRow r{std::move(label), std::move(short_label), {}};
+    for (std::size_t c = 0; c < a.labels.size(); ++c) r.values.push_back(value(c));
+    rows.push_back(std::move(r));
+  };
+  add("cost, nominal plant", "cost, nominal", [&](std::size_t c) { return fmt::format("{:.4g}", a.nominal[c].cost); });
+  add("cost, Monte Carlo median", "cost, median", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p50); });
+  add("cost, Monte Carlo 95 %", "cost, 95 %", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p95); });
+  add("cost, worst case found", "cost, worst case", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
+  add("P(spec met)", "P(spec met)", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.spec_probability[c]); });
+  add("diverged", "diverged", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.divergence_rate[c]); });
+  return rows;
+}
+
 std::string spec_text(const RobustnessSpec& rs) {
   std::string s;
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
@@ -353,9 +372,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
   folder.write(prefix + "tornado_margin.csv", tornado_csv(a, true));
   std::map<std::string, bool> log_bins;
   for (const char* m : {"itae_theta", "max_abs_e_q", "peak_current", "tv_voltage"}) {
-    std::size_t k = 0;
-    while (kMetricInfo[k].name != m) ++k;
-    folder.write(prefix + "dist_" + m + ".csv", distribution_csv(a, k, log_bins[m]));
+    folder.write(prefix + "dist_" + m + ".csv", distribution_csv(a, metric_index(m), log_bins[m]));
   }
   folder.write(prefix + "envelope.csv", envelope_csv(a));
   folder.write(prefix + "sweeps.csv", sweeps_csv(a));
@@ -393,8 +410,8 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     for (const rb::Sweep& s : a.sweeps) {
       ordered_json pts = ordered_json::array();
       for (std::size_t k = 0; k < s.deltas.size(); ++k)
-        pts.push_back({{"delta", s.deltas[k]}, {"cost", s.outcomes[c][k].ran ? number(s.outcomes[c][k].cost) : ordered_json(nullptr)},
-                       {"spec_margin", s.outcomes[c][k].ran ? number(s.outcomes[c][k].margin) : ordered_json(nullptr)}});
+        pts.push_back({{"delta", s.deltas[k]}, {"cost", s.outcomes[c][k].ran ? report::json_number(s.outcomes[c][k].cost) : ordered_json(nullptr)},
+                       {"spec_margin", s.outcomes[c][k].ran ? report::json_number(s.outcomes[c][k].margin) : ordered_json(nullptr)}});
       sweeps[pname(s.param)] = pts;
     }
     auto worst_json = [&](const rb::WorstCase& w) {
@@ -438,21 +455,13 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
       fmt::join(a.labels, ", "), uncertainty_text(a, config), spec_text(config.robustness), a.samples.size(),
       config.uncertainty.seed);
   // Headline table.
-  md += "## At a glance\n\n| | " + fmt::format("{}", fmt::join(a.labels, " | ")) + " |\n|---|" + std::string() ;
+  md += fmt::format("## At a glance\n\n| | {} |\n|---|", fmt::join(a.labels, " | "));
   for (std::size_t c = 0; c < C; ++c) md += "---:|";
   md += "\n";
-  auto row = [&](const std::string& name, auto value) {
-    md += "| " + name + " |";
-    for (std::size_t c = 0; c < C; ++c) md += " " + value(c) + " |";
-    md += "\n";
-  };
-  row("cost, nominal plant", [&](std::size_t c) { return fmt::format("{:.4g}", a.nominal[c].cost); });
-  row("cost, Monte Carlo median", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p50); });
-  row("cost, Monte Carlo 95 %", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p95); });
-  row("cost, worst case found", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
-  row("P(spec met)", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.spec_probability[c]); });
-  row("diverged", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.divergence_rate[c]); });
-  row("smallest spec margin found", [&](std::size_t c) { return fmt::format("{:+.3f}", a.worst_margin[c].outcome.margin); });
+  std::vector<GlanceRow> rows = glance(a);
+  rows.push_back({"smallest spec margin found", "", {}});
+  for (std::size_t c = 0; c < C; ++c) rows.back().values.push_back(fmt::format("{:+.3f}", a.worst_margin[c].outcome.margin));
+  for (const GlanceRow& r : rows) md += fmt::format("| {} | {} |\n", r.label, fmt::join(r.values, " | "));
   md += "\n";
   if (C > 1) {
     md += "Pairwise win rate (fraction of draws where the row's cost is lower than the column's):\n\n| |";
@@ -603,17 +612,11 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   fmt::print("{:<28}", "");
   for (const std::string& l : a.labels) fmt::print("{:>14}", l);
   fmt::print("\n");
-  auto line = [&](const char* name, auto value) {
-    fmt::print("{:<28}", name);
-    for (std::size_t c = 0; c < a.labels.size(); ++c) fmt::print("{:>14}", value(c));
+  for (const GlanceRow& r : glance(a)) {
+    fmt::print("{:<28}", r.short_label);
+    for (const std::string& v : r.values) fmt::print("{:>14}", v);
     fmt::print("\n");
-  };
-  line("cost, nominal", [&](std::size_t c) { return fmt::format("{:.4g}", a.nominal[c].cost); });
-  line("cost, median", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p50); });
-  line("cost, 95 %", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p95); });
-  line("cost, worst case", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
-  line("P(spec met)", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.spec_probability[c]); });
-  line("diverged", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.divergence_rate[c]); });
+  }
   fmt::print("wrote {}/: report.html, report.md, summary.json, samples.csv, config.toml{}\n", folder.dir().string(),
              rep.figures.empty() ? "" : fmt::format(", {} figures", rep.figures.size()));
   return a.interrupted ? 130 : 0;

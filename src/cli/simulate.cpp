@@ -83,7 +83,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
   if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
   const std::vector<std::string> figures =
-      report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt}}, sc.plant.N);
+      report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N);
   folder.commit();
 
   fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
@@ -74,7 +75,7 @@ std::string write_comparison(const report::OutputFolder& folder, const std::stri
   report::write_run(folder, prefix + "pi", p.pi, p.r_pi, prov, header);
   report::write_run(folder, prefix + "smc", p.smc, p.r_smc, prov, header);
   const std::filesystem::path where = subdir.empty() ? folder.staging() : folder.staged(prefix + "plots.gp").parent_path();
-  figures = report::plot_figures(where, {{"PI", "pi/trajectory.csv", p.pi.plant.Kt}, {"SMC", "smc/trajectory.csv", p.smc.plant.Kt}},
+  figures = report::plot_figures(where, {{"PI", "pi/trajectory.csv", p.pi.plant.Kt, p.r_pi.log.size()}, {"SMC", "smc/trajectory.csv", p.smc.plant.Kt, p.r_smc.log.size()}},
                                  p.pi.plant.N);
   const double deflection = gravity_torque(p.pi.plant, p.pi.trajectory.final_angle()) / p.pi.plant.K;
   std::string md = fmt::format("Status: PI {}, SMC {}.\n\n{}\n{}\n\n", to_string(p.r_pi.status), to_string(p.r_smc.status),
@@ -143,6 +144,11 @@ std::string round_trip_table(const std::vector<std::pair<ControllerKind, std::ve
   return md;
 }
 
+// The cost of candidate c at the worse end of a sweep's box.
+double worse_end_cost(const robustness::Sweep& sw, std::size_t c) {
+  return std::max(sw.outcomes[c].front().cost, sw.outcomes[c].back().cost);
+}
+
 // "×3.2" (how many times worse the other is), for quantities where lower is better.
 std::string ratio_text(double better, double worse) {
   if (!(better > 0) || !std::isfinite(worse / better)) return "-";
@@ -165,15 +171,13 @@ std::vector<Row> comparison_rows(const robustness::Analysis& a, std::size_t pi, 
   rows.push_back({pair + ", Monte Carlo", "P(spec met)", a.spec_probability[pi], a.spec_probability[smc], true});
   rows.push_back({pair + ", worst case in the box", "cost", a.worst_cost[pi].outcome.cost, a.worst_cost[smc].outcome.cost});
   for (const char* m : {"itae_theta", "max_abs_e_q", "tv_voltage", "peak_current"}) {
-    std::size_t k = 0;
-    while (kMetricInfo[k].name != m) ++k;
+    const std::size_t k = metric_index(m);
     rows.push_back({pair + ", Monte Carlo", fmt::format("median `{}`", m), a.metric_summary[pi][k].p50, a.metric_summary[smc][k].p50});
   }
   for (const robustness::Sweep& sw : a.sweeps) {
-    auto worse_end = [&](std::size_t c) { return std::max(sw.outcomes[c].front().cost, sw.outcomes[c].back().cost); };
     rows.push_back({fmt::format("{}, `{}` error alone (worse end of ±{:.0f} %)", pair, kParamInfo[sw.param].name,
                                 100 * std::max(std::abs(sw.deltas.front()), std::abs(sw.deltas.back()))),
-                    "cost", worse_end(pi), worse_end(smc)});
+                    "cost", worse_end_cost(sw, pi), worse_end_cost(sw, smc)});
   }
   return rows;
 }
@@ -266,12 +270,13 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   // 3. Identification on a mismatched plant, and what it buys the tuning.
   fmt::print(stderr, "study: identification experiment and fit ...\n");
   folder.write("identification/experiment.toml", kExperimentToml);
-  const Config exp_config = load_config(folder.staged("identification/experiment.toml").string());
+  const Config exp_config = load_config_text(kExperimentToml, "identification/experiment.toml");
   const Scenario& exp = exp_config.scenario;
   const SimResult exp_run = simulate(exp, {1, true});
-  folder.write("identification/experiment.csv", report::experiment_csv(exp_run, exp.experiment.log_q));
-  identification::ExperimentLog log = identification::read_log(folder.staged("identification/experiment.csv").string());
-  log.source = "identification/experiment.csv";
+  const std::string exp_csv = report::experiment_csv(exp_run, exp.experiment.log_q);
+  folder.write("identification/experiment.csv", exp_csv);
+  std::istringstream exp_in(exp_csv);
+  const identification::ExperimentLog log = identification::read_log(exp_in, "identification/experiment.csv");
   identification::IdentifyOptions id_options;
   id_options.should_stop = [] { return stop_requested().load(); };
   const identification::IdentifyResult ident = identification::identify(log, exp.nominal, id_options);
@@ -384,8 +389,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
       rows.size(), pi_wins, smc_wins, conclusion_table(rows));
   std::vector<std::pair<double, std::string>> hurts;  // the paper's SMC against the paper's PI, one error at a time
   for (const robustness::Sweep& sw : rob_datasheet.sweeps) {
-    auto worse_end = [&](std::size_t c) { return std::max(sw.outcomes[c].front().cost, sw.outcomes[c].back().cost); };
-    hurts.emplace_back(worse_end(1) / worse_end(0), std::string(kParamInfo[sw.param].name));
+    hurts.emplace_back(worse_end_cost(sw, 1) / worse_end_cost(sw, 0), std::string(kParamInfo[sw.param].name));
   }
   std::sort(hurts.rbegin(), hurts.rend());
   std::string hurt_text;
@@ -412,9 +416,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
     id_json[std::string(kParamInfo[i].name)] = {{"datasheet", exp.nominal.*kParamInfo[i].member},
                                                 {"true", exp.plant.*kParamInfo[i].member},
                                                 {"identified", ident.parameters[i].value},
-                                                {"std_error", std::isfinite(ident.parameters[i].std_error)
-                                                                  ? nlohmann::ordered_json(ident.parameters[i].std_error)
-                                                                  : nlohmann::ordered_json(nullptr)}};
+                                                {"std_error", report::json_number(ident.parameters[i].std_error)}};
   summary["identification"] = {{"parameters", id_json}, {"converged", ident.solver.converged}, {"warnings", ident.warnings}};
   nlohmann::ordered_json trip = nlohmann::ordered_json::object();
   for (const auto& [c, designs] : round_trip)

@@ -9,25 +9,16 @@
 #include "fjtune/random.hpp"
 
 namespace fjtune {
-namespace {
-
-std::size_t index_of(std::string_view name) {
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-    if (kParamInfo[i].name == name) return i;
-  return kParamInfo.size();
+Deltas tied(Deltas d, const UncertaintySpec& spec) {
+  if (spec.Kt_follows_KE) d[param_index("Kt")] = d[param_index("KE")];
+  return d;
 }
-
-void couple(const UncertaintySpec& spec, Deltas& d) {
-  if (spec.Kt_follows_KE) d[index_of("Kt")] = d[index_of("KE")];
-}
-
-}  // namespace
 
 std::array<ParamUncertainty, kParamInfo.size()> UncertaintySpec::default_params() {
   std::array<ParamUncertainty, kParamInfo.size()> p{};
   for (const auto& [name, range] : std::initializer_list<std::pair<std::string_view, double>>{
            {"R", 0.2}, {"L", 0.2}, {"KE", 0.1}, {"Jm", 0.3}, {"f", 0.5}, {"m1", 0.5}, {"J1", 0.3}, {"K", 0.3}})
-    p[index_of(name)].range = range;
+    p[param_index(name)].range = range;
   return p;
 }
 
@@ -54,7 +45,7 @@ Deltas sample_deltas(const UncertaintySpec& spec, long index) {
       case Distribution::LogNormal: d[i] = std::exp(z * std::log1p(p.range) / 3.0) - 1.0; break;
     }
   }
-  couple(spec, d);
+  d = tied(d, spec);
   return d;
 }
 
@@ -74,7 +65,7 @@ std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec) {
       d[v[j]] = p.distribution == Distribution::LogNormal ? (high ? p.range : 1.0 / (1.0 + p.range) - 1.0)
                                                           : (high ? p.range : -p.range);
     }
-    couple(spec, d);
+    d = tied(d, spec);
     out.push_back(d);
   }
   return out;

@@ -6,7 +6,6 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <fstream>
 #include <cstdio>
 #include <iterator>
 
@@ -42,11 +41,15 @@ std::string experiment_csv(const SimResult& r, bool with_q) {
   return out;
 }
 
+nlohmann::ordered_json json_number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+}
+
 nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
   nlohmann::ordered_json metrics = nlohmann::ordered_json::object();
   for (const MetricInfo& m : kMetricInfo) {
     const double v = r.metrics.*m.member;
-    metrics[std::string(m.name)] = std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
+    metrics[std::string(m.name)] = json_number(v);
   }
   return {{"controller", to_string(sc.controller)},
           {"status", to_string(r.status)},
@@ -138,18 +141,10 @@ std::string gnuplot_terminal(int width, int height) {
 
 namespace {
 
-// Rows of a CSV file (0 if it cannot be read).
-std::size_t row_count(const fs::path& file) {
-  std::ifstream in(file);
-  std::size_t n = 0;
-  for (std::string line; std::getline(in, line);) ++n;
-  return n > 0 ? n - 1 : 0;
-}
-
 // At most about 5,000 points a curve: the SVGs stay small enough to commit and to inline.
-std::string gnuplot_script(const fs::path& folder, const std::vector<Panel>& panels, double N) {
+std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
   std::vector<std::size_t> every;
-  for (const Panel& p : panels) every.push_back(std::max<std::size_t>(1, (row_count(folder / p.csv) + 4999) / 5000));
+  for (const Panel& p : panels) every.push_back(std::max<std::size_t>(1, (p.rows + 4999) / 5000));
   std::string out;
   auto it = std::back_inserter(out);
   const int width = panels.size() > 1 ? 1200 : 760;
@@ -236,7 +231,7 @@ bool run_gnuplot(const fs::path& folder, const std::string& script_name, const s
 }
 
 std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
-  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(folder, panels, N))) return {};
+  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N))) return {};
   std::vector<std::string> names;
   for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
   return names;

@@ -14,14 +14,7 @@
 namespace fjtune::robustness {
 namespace {
 
-constexpr double kDivergedCost = 1e6;      // as in tuning: finite, never NaN
 constexpr double kDivergedMargin = -1e3;
-
-std::size_t index_of(std::string_view name) {
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-    if (kParamInfo[i].name == name) return i;
-  return kParamInfo.size();
-}
 
 bool stopped(const std::atomic<bool>* stop) { return stop && stop->load(); }
 
@@ -159,11 +152,6 @@ std::pair<double, double> box_of(const ParamUncertainty& u) {
   return {-u.range, u.range};
 }
 
-Deltas tied(Deltas d, const UncertaintySpec& u) {
-  if (u.Kt_follows_KE) d[index_of("Kt")] = d[index_of("KE")];
-  return d;
-}
-
 double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec) {
   if (status != RunStatus::Ok) return kDivergedMargin;
   double margin = std::numeric_limits<double>::infinity();
@@ -188,11 +176,7 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
   Outcome o;
   o.status = r.status;
   o.metrics = r.metrics;
-  const double diverged = kDivergedCost * (2.0 - std::clamp(r.t_stop / s.simulation.t_end, 0.0, 1.0));
-  double cost = 0.0;
-  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
-    if (config.tuning.weights[i] > 0) cost += config.tuning.weights[i] * (r.metrics.*kMetricInfo[i].member);
-  o.cost = r.status != RunStatus::Ok || !std::isfinite(cost) ? diverged : std::min(cost, kDivergedCost);
+  o.cost = weighted_cost(r.metrics, r.status == RunStatus::Ok, r.t_stop, s.simulation.t_end, config.tuning.weights);
   o.margin = spec_margin(r.metrics, r.status, config.robustness);
   o.ran = true;
   if (run) *run = std::move(r);
@@ -282,7 +266,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
 
   // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
   const long N = rs.samples;
-  for (long i = 0; i < N; ++i) a.samples.push_back(tied(sample_deltas(us, i), us));
+  for (long i = 0; i < N; ++i) a.samples.push_back(sample_deltas(us, i));
   a.monte_carlo.assign(C, std::vector<Outcome>(N));
   const Scenario& base = candidates.front().scenario;
   const long n_samples = base.sample_count();

@@ -67,13 +67,7 @@ Scenario Problem::scenario_with(const std::vector<double>& g) const {
 }
 
 double Problem::scenario_cost(const SimResult& r) const {
-  const double t_end = base_.simulation.t_end;
-  const double diverged = kDivergedCost * (2.0 - std::clamp(r.t_stop / t_end, 0.0, 1.0));
-  if (r.status != RunStatus::Ok) return diverged;
-  double cost = 0.0;
-  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
-    if (spec_.weights[i] > 0) cost += spec_.weights[i] * (r.metrics.*kMetricInfo[i].member);
-  return std::isfinite(cost) ? std::min(cost, kDivergedCost) : diverged;
+  return weighted_cost(r.metrics, r.status == RunStatus::Ok, r.t_stop, base_.simulation.t_end, spec_.weights);
 }
 
 std::vector<double> Problem::scenario_constraints(const SimResult& r) const {

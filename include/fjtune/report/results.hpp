@@ -19,6 +19,9 @@ std::string trajectory_csv(const SimResult& result);
 // the voltage applied from this sample to the next.
 std::string experiment_csv(const SimResult& result, bool with_q = true);
 
+// A number for JSON: the value if finite, else null (JSON has no NaN or infinity).
+nlohmann::ordered_json json_number(double v);
+
 // {"controller", "status", "message", "t_stop", "samples", "metrics": {name: value}}.
 nlohmann::ordered_json metrics_json(const Scenario& scenario, const SimResult& result);
 
@@ -41,7 +44,8 @@ void write_run(const OutputFolder& folder, const std::string& subdir, const Scen
 struct Panel {
   std::string title;
   std::string csv;
-  double Kt_true;  // to turn the current into electromagnetic torque
+  double Kt_true;    // to turn the current into electromagnetic torque
+  std::size_t rows;  // data rows of the CSV (to thin the curves)
 };
 
 // The figures speed, position, position_error, motor_error, speed_error, torque (paper figs.

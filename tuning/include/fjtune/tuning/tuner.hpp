@@ -28,7 +28,6 @@
 
 namespace fjtune::tuning {
 
-inline constexpr double kDivergedCost = 1e6;
 
 // The evaluation of one gain set.
 struct Assessment {
