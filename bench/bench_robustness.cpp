@@ -13,8 +13,8 @@ using namespace fjtune;
 
 std::vector<robustness::Candidate> both(const Config& c) {
   robustness::Candidate pi{"pi", c.scenario}, smc{"smc", c.scenario};
-  pi.scenario.controller = ControllerKind::Pi;
-  smc.scenario.controller = ControllerKind::Smc;
+  pi.scenario.controller = kind_of<CascadePi>();
+  smc.scenario.controller = kind_of<SlidingMode>();
   return {pi, smc};
 }
 

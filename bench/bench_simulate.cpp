@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "fjtune/config.hpp"
 #include "fjtune/simulator.hpp"
 
 using namespace fjtune;
@@ -111,9 +112,19 @@ void BM_Simulate(benchmark::State& state, ControllerKind c, IntegratorKind integ
   state.SetItemsProcessed(state.iterations() * 20001);
 }
 
+// The default two-joint arm (configs/arm2.toml), 2 s: goal within 3x a single-joint run.
+void BM_SimulateArm(benchmark::State& state, ControllerKind c) {
+  Scenario s = load_scenario(std::string(FJTUNE_SOURCE_DIR) + "/configs/arm2.toml");
+  s.controller = c;
+  for (auto _ : state) benchmark::DoNotOptimize(simulate(s));
+  state.SetItemsProcessed(state.iterations() * 20001);
+}
+
 }  // namespace
 
+BENCHMARK_CAPTURE(BM_SimulateArm, arm2_pi_rk4, kind_of<CascadePi>())->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_SimulateArm, arm2_smc_rk4, kind_of<SlidingMode>())->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_HandWrittenLoop)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, pi_rk4, ControllerKind::Pi, IntegratorKind::Rk4)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, smc_rk4, ControllerKind::Smc, IntegratorKind::Rk4)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_Simulate, pi_cvode, ControllerKind::Pi, IntegratorKind::Cvode)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, pi_rk4, kind_of<CascadePi>(), IntegratorKind::Rk4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, smc_rk4, kind_of<SlidingMode>(), IntegratorKind::Rk4)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_Simulate, pi_cvode, kind_of<CascadePi>(), IntegratorKind::Cvode)->Unit(benchmark::kMillisecond);

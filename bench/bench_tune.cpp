@@ -36,7 +36,7 @@ void BM_TuneRobustFourCorners(benchmark::State& state, ControllerKind kind) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(BM_TuneDefault, pi, ControllerKind::Pi)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneDefault, smc, ControllerKind::Smc)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi, ControllerKind::Pi)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc, ControllerKind::Smc)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneDefault, pi, kind_of<CascadePi>())->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneDefault, smc, kind_of<SlidingMode>())->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi, kind_of<CascadePi>())->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc, kind_of<SlidingMode>())->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

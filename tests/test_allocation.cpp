@@ -33,7 +33,7 @@ long allocations_of(Scenario s, double t_end, long log_every) {
 }  // namespace
 
 TEST(Allocation, TheLoopAllocatesNothingPerSample) {
-  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     for (long log_every : {0L, 1L, 7L}) {
       Scenario s;
       s.controller = c;

@@ -37,10 +37,10 @@ std::string error_of(const std::string& text, const std::vector<std::string>& se
 TEST(Config, NoFileGivesMODELsDefaults) {
   const Scenario s = load_scenario(std::nullopt);
   EXPECT_EQ(to_toml(s), to_toml(Scenario{}));
-  EXPECT_EQ(s.plant.R, 0.625);
-  EXPECT_EQ(s.nominal.KE, 0.0382);
+  EXPECT_EQ(s.plant[0].R, 0.625);
+  EXPECT_EQ(s.nominal[0].KE, 0.0382);
   EXPECT_EQ(s.simulation.Ts, 1e-4);
-  EXPECT_EQ(s.smc.phi, 2.0);
+  EXPECT_EQ(s.gains_of<SlidingMode>().phi, 2.0);
 }
 
 TEST(Config, SetOverridesFileAndAcceptsBareWordsAndIntegersForReals) {
@@ -48,13 +48,13 @@ TEST(Config, SetOverridesFileAndAcceptsBareWordsAndIntegersForReals) {
   const Scenario s = load_scenario(p.string(), {"plant.Jm=4e-5", "simulation.integrator=rk4", "plant.K=60",
                                                 "trajectory.type=waypoints",
                                                 "trajectory.waypoints=[{q=1.0, move=0.5, hold=0.1}, {q=0, move=0.5}]"});
-  EXPECT_EQ(s.plant.Jm, 4e-5);
+  EXPECT_EQ(s.plant[0].Jm, 4e-5);
   EXPECT_EQ(s.simulation.integrator, IntegratorKind::Rk4);
-  EXPECT_EQ(s.plant.K, 60.0);
+  EXPECT_EQ(s.plant[0].K, 60.0);
   ASSERT_EQ(s.trajectory.waypoints.size(), 2u);
   EXPECT_EQ(s.trajectory.waypoints[0].hold, 0.1);
   EXPECT_EQ(s.trajectory.waypoints[1].hold, 0.0);
-  EXPECT_EQ(s.nominal.Jm, 1e-5);
+  EXPECT_EQ(s.nominal[0].Jm, 1e-5);
 }
 
 TEST(Config, ResolvedTomlReadsBackToTheSameScenario) {
@@ -66,7 +66,7 @@ TEST(Config, ResolvedTomlReadsBackToTheSameScenario) {
   const std::string text = to_toml(s, {"header line"});
   const Scenario back = load_scenario(write_temp("round.toml", text).string());
   EXPECT_EQ(to_toml(back, {"header line"}), text);
-  EXPECT_EQ(back.nominal.N, 50.0);  // N is shared
+  EXPECT_EQ(back.nominal[0].N, 50.0);  // N is shared
   EXPECT_EQ(back.sensors.seed, 99u);
 }
 
@@ -113,7 +113,8 @@ TEST(Config, BadInputIsRefusedNamingFileLineKeyAndRule) {
   EXPECT_EQ(error_of("", {"current_loop.bandwidth_hz=6000"}),
             "--set current_loop.bandwidth_hz=6000: current_loop.bandwidth_hz must be < the Nyquist frequency 1/(2 Ts) = 5000 Hz, got 6000");
   EXPECT_EQ(error_of("", {"nominal.Kt=0"}), "--set nominal.Kt=0: nominal.Kt must be > 0, got 0");
-  EXPECT_EQ(error_of("", {"plant.Kt=0"}), "");  // a motor without torque is a valid experiment
+  // No torque constant, no equilibrium to start from (the initial current would be infinite).
+  EXPECT_EQ(error_of("", {"plant.Kt=0"}), "--set plant.Kt=0: plant.Kt must be > 0, got 0");
   EXPECT_EQ(error_of("[plant]\nR = nan\n"), file + ":2: plant.R must be finite, got nan");
 }
 

@@ -24,8 +24,8 @@ double final_motor_error(const SimResult& r, double N) {
 
 TEST(Controllers, DefaultsReproduceMODELTable) {
   struct Row { ControllerKind c; double itae_theta, tv_voltage, final_e_q; };
-  for (const Row& row : {Row{ControllerKind::Pi, 1.712e-4, 22.46, 0.0502},
-                         Row{ControllerKind::Smc, 3.165e-5, 23.62, 0.0496}}) {
+  for (const Row& row : {Row{kind_of<CascadePi>(), 1.712e-4, 22.46, 0.0502},
+                         Row{kind_of<SlidingMode>(), 3.165e-5, 23.62, 0.0496}}) {
     const SimResult r = simulate(defaults(row.c));
     ASSERT_EQ(r.status, RunStatus::Ok);
     EXPECT_EQ(r.samples, 20001);
@@ -39,37 +39,37 @@ TEST(Controllers, DefaultsReproduceMODELTable) {
 TEST(Controllers, LinkKeepsTheStaticDeflectionUnlessCompensated) {
   const PlantParams<double> p;
   const double deflection = p.m1 * kGravity * p.l1 / p.K;  // at qf = pi/2
-  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     Scenario s = defaults(c);
     s.simulation.t_end = 3.0;
     const SimResult plain = simulate(s);
     EXPECT_NEAR(plain.metrics.final_e_q, deflection, 0.01 * deflection + 3e-3);
-    s.pi.deflection_comp = s.smc.deflection_comp = true;
+    s.gains_of<CascadePi>().deflection_comp = s.gains_of<SlidingMode>().deflection_comp = true;
     const SimResult comp = simulate(s);
     EXPECT_LT(std::abs(comp.metrics.final_e_q), 0.1 * deflection) << to_string(c);
   }
 }
 
 TEST(Controllers, SmcWithoutLoadEstimateAndLargeKsStillTracks) {
-  Scenario s = defaults(ControllerKind::Smc);
-  s.smc.load_comp = false;
+  Scenario s = defaults(kind_of<SlidingMode>());
+  s.gains_of<SlidingMode>().load_comp = false;
   const SimResult weak = simulate(s, {1});
-  s.smc.Ks = 0.2;
+  s.gains_of<SlidingMode>().Ks = 0.2;
   const SimResult strong = simulate(s, {1});
   ASSERT_EQ(strong.status, RunStatus::Ok);
-  const SimResult nominal = simulate(defaults(ControllerKind::Smc), {1});
+  const SimResult nominal = simulate(defaults(kind_of<SlidingMode>()), {1});
   // Without the load estimate the default Ks cannot hold the load; ten times Ks can.
-  EXPECT_GT(final_motor_error(weak, s.plant.N), 10 * final_motor_error(strong, s.plant.N));
+  EXPECT_GT(final_motor_error(weak, s.plant[0].N), 10 * final_motor_error(strong, s.plant[0].N));
   EXPECT_LT(strong.metrics.itae_theta, 1e-3 * weak.metrics.itae_theta);
   EXPECT_LT(strong.metrics.itae_theta, 10.0 * nominal.metrics.itae_theta);
   EXPECT_LT(strong.metrics.max_abs_e_q, 1.05 * nominal.metrics.max_abs_e_q);
-  EXPECT_LT(final_motor_error(strong, s.plant.N), 1e-3);
+  EXPECT_LT(final_motor_error(strong, s.plant[0].N), 1e-3);
 }
 
 TEST(Controllers, SlidingConditionHoldsOutsideTheBoundaryLayer) {
   // Reaching phase: the motor starts 0.2 rad (link side) behind a constant reference.
   const PlantParams<double> p;
-  const SmcGains g;
+  const SlidingMode::Gains g;
   const DriveLimits d;
   const double Ts = 1e-4;
   SlidingMode smc(g, p, d);
@@ -80,7 +80,7 @@ TEST(Controllers, SlidingConditionHoldsOutsideTheBoundaryLayer) {
   int reaching_samples = 0;
   for (int k = 0; k < 20000; ++k) {
     const Measurement m{x[kQ], x[kTheta], x[kOmega], x[kI]};
-    const double T = smc.torque(ref, m);
+    const double T = smc.torque({ref, m, gravity_torque(p, m.theta / p.N)});
     const double S = smc.surface();
     if (k > 10 && std::abs(S_previous) > g.phi) {  // after the current has built up (1 ms)
       EXPECT_LT(S_previous * (S - S_previous) / Ts, 0.0) << "k = " << k << ", S = " << S;
@@ -109,12 +109,12 @@ TEST(Controllers, ClampingAntiWindupFreezesTheIntegralInSaturation) {
 
 TEST(Controllers, MismatchChangesThePlantAndLeavesTheNominalModelAlone) {
   const Scenario s = load_scenario(std::nullopt, {"plant.Jm=2e-5", "controller.type=\"smc\""});
-  EXPECT_EQ(s.plant.Jm, 2e-5);
-  EXPECT_EQ(s.nominal.Jm, 1e-5);
+  EXPECT_EQ(s.plant[0].Jm, 2e-5);
+  EXPECT_EQ(s.nominal[0].Jm, 1e-5);
   const Scenario n = load_scenario(std::nullopt, {"nominal.m1=1.2"});
-  EXPECT_EQ(n.plant.m1, 0.8619);
-  EXPECT_EQ(n.nominal.m1, 1.2);
+  EXPECT_EQ(n.plant[0].m1, 0.8619);
+  EXPECT_EQ(n.nominal[0].m1, 1.2);
   const SimResult mismatched = simulate(s);
-  const SimResult matched = simulate(defaults(ControllerKind::Smc));
+  const SimResult matched = simulate(defaults(kind_of<SlidingMode>()));
   EXPECT_GT(std::abs(mismatched.metrics.itae_theta - matched.metrics.itae_theta), 1e-3 * matched.metrics.itae_theta);
 }

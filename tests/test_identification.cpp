@@ -137,8 +137,8 @@ TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
   for (std::size_t i = 0; i < z.size(); ++i) z[i] = 0.03 * std::sin(1.0 + i);  // off nominal, every parameter
   Eigen::Matrix<double, 5, 1> x0;
   const long begin = 4000, count = 300;
-  x0 << log.theta[begin] / sc.nominal.N, 0.1, log.theta[begin], log.Omega[begin], log.I[begin];
-  const SegmentJacobian j = segment_jacobian(log, sc.nominal, o, begin, count, z, x0);
+  x0 << log.theta[begin] / sc.nominal[0].N, 0.1, log.theta[begin], log.Omega[begin], log.I[begin];
+  const SegmentJacobian j = segment_jacobian(log, sc.nominal[0], o, begin, count, z, x0);
   ASSERT_EQ(j.d_z.cols(), 14);
   double worst = 0;
   for (int i = 0; i < 14; ++i) {
@@ -148,8 +148,8 @@ TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
     const double h = 1e-6;
     zp[i] += h;
     zm[i] -= h;
-    const Eigen::VectorXd fd = (segment_jacobian(log, sc.nominal, o, begin, count, zp, x0).residuals -
-                                segment_jacobian(log, sc.nominal, o, begin, count, zm, x0).residuals) / (2 * h);
+    const Eigen::VectorXd fd = (segment_jacobian(log, sc.nominal[0], o, begin, count, zp, x0).residuals -
+                                segment_jacobian(log, sc.nominal[0], o, begin, count, zm, x0).residuals) / (2 * h);
     const double scale = std::max(1.0, j.d_z.col(i).cwiseAbs().maxCoeff());
     worst = std::max(worst, (fd - j.d_z.col(i)).cwiseAbs().maxCoeff() / scale);
     EXPECT_GT(j.d_z.col(i).norm(), 0.0) << kParamInfo[i].name;
@@ -160,8 +160,8 @@ TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
     const double h = 1e-6 * std::max(1.0, std::abs(x0[i]));
     xp[i] += h;
     xm[i] -= h;
-    const Eigen::VectorXd fd = (segment_jacobian(log, sc.nominal, o, begin, count, z, xp).residuals -
-                                segment_jacobian(log, sc.nominal, o, begin, count, z, xm).residuals) / (2 * h);
+    const Eigen::VectorXd fd = (segment_jacobian(log, sc.nominal[0], o, begin, count, z, xp).residuals -
+                                segment_jacobian(log, sc.nominal[0], o, begin, count, z, xm).residuals) / (2 * h);
     const double scale = std::max(1.0, j.d_x0.col(i).cwiseAbs().maxCoeff());
     EXPECT_LT((fd - j.d_x0.col(i)).cwiseAbs().maxCoeff() / scale, 1e-5) << "state " << i;
   }
@@ -179,14 +179,14 @@ TEST(Identify, CleanLogGivesEveryFreeParameterWithinOnePercent) {
   const Scenario sc = experiment(kClean);
   // The true plant is 20-40 % off the nominal the search starts from.
   for (int i : {0, 1, 2, 3, 8, 10, 11}) {
-    const double ratio = sc.plant.*kParamInfo[i].member / (sc.nominal.*kParamInfo[i].member);
+    const double ratio = sc.plant[0].*kParamInfo[i].member / (sc.nominal[0].*kParamInfo[i].member);
     EXPECT_GE(std::abs(ratio - 1), 0.199) << kParamInfo[i].name;
   }
   for (bool with_q : {true, false}) {
-    const IdentifyResult r = identify(log_of(sc, with_q), sc.nominal, IdentifyOptions{});
+    const IdentifyResult r = identify(log_of(sc, with_q), sc.nominal[0], IdentifyOptions{});
     EXPECT_TRUE(r.solver.converged) << r.solver.message;
-    expect_within(r, sc.plant, 0.01);
-    EXPECT_NEAR(r.identified.Kt, sc.plant.Kt, 0.01 * sc.plant.Kt);  // Kt = KE
+    expect_within(r, sc.plant[0], 0.01);
+    EXPECT_NEAR(r.identified.Kt, sc.plant[0].Kt, 0.01 * sc.plant[0].Kt);  // Kt = KE
     for (const ChannelFit& c : r.fit) EXPECT_LT(c.nrmse, 1e-6) << c.name;
   }
 }
@@ -195,18 +195,18 @@ TEST(Identify, ConvergesFromTheNominalValuesWithoutTheEquationErrorStart) {
   const Scenario sc = experiment(kClean);
   IdentifyOptions o;
   o.equation_error_start = false;
-  const IdentifyResult r = identify(log_of(sc), sc.nominal, o);
+  const IdentifyResult r = identify(log_of(sc), sc.nominal[0], o);
   EXPECT_TRUE(r.solver.converged) << r.solver.message;
-  expect_within(r, sc.plant, 0.01);
+  expect_within(r, sc.plant[0], 0.01);
 }
 
 TEST(Identify, EquationErrorAloneGetsTheWindingWithinTwoPercentOnACleanLog) {
   const Scenario sc = experiment(kClean);
-  const EquationErrorEstimate ee = equation_error(log_of(sc), sc.nominal, IdentifyOptions{});
-  EXPECT_NEAR(ee.params.R, sc.plant.R, 0.02 * sc.plant.R);
-  EXPECT_NEAR(ee.params.L, sc.plant.L, 0.02 * sc.plant.L);
-  EXPECT_NEAR(ee.params.KE, sc.plant.KE, 0.02 * sc.plant.KE);
-  EXPECT_NEAR(ee.params.K, sc.plant.K, 0.05 * sc.plant.K);
+  const EquationErrorEstimate ee = equation_error(log_of(sc), sc.nominal[0], IdentifyOptions{});
+  EXPECT_NEAR(ee.params.R, sc.plant[0].R, 0.02 * sc.plant[0].R);
+  EXPECT_NEAR(ee.params.L, sc.plant[0].L, 0.02 * sc.plant[0].L);
+  EXPECT_NEAR(ee.params.KE, sc.plant[0].KE, 0.02 * sc.plant[0].KE);
+  EXPECT_NEAR(ee.params.K, sc.plant[0].K, 0.05 * sc.plant[0].K);
 }
 
 TEST(Identify, NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds) {
@@ -217,11 +217,11 @@ TEST(Identify, NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds) {
   int count = 0;
   for (int seed : {1, 2, 3, 4}) {
     const Scenario sc = experiment({fmt::format("sensors.seed={}", seed), fmt::format("experiment.seed={}", seed)});
-    const IdentifyResult r = identify(log_of(sc), sc.nominal, IdentifyOptions{});
+    const IdentifyResult r = identify(log_of(sc), sc.nominal[0], IdentifyOptions{});
     EXPECT_TRUE(r.solver.converged) << r.solver.message;
     for (int i : r.free_index) {
       const ParameterEstimate& e = r.parameters[i];
-      const double t = sc.plant.*kParamInfo[i].member;
+      const double t = sc.plant[0].*kParamInfo[i].member;
       ASSERT_TRUE(e.determined && e.std_error > 0) << kParamInfo[i].name;
       const double normalised = (e.value - t) / e.std_error;
       EXPECT_LT(std::abs(normalised), 3.0) << kParamInfo[i].name << " seed " << seed;
@@ -244,7 +244,7 @@ TEST(Identify, TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable) {
   const Scenario sc = experiment();
   IdentifyOptions o;
   o.free = parse_free_list("eta,J1", "--free", IdentifyOptions::default_free(), true);
-  const IdentifyResult r = identify(log_of(sc), sc.nominal, o);
+  const IdentifyResult r = identify(log_of(sc), sc.nominal[0], o);
   bool named = false;
   for (const std::string& w : r.warnings)
     named = named || (w.find("not identifiable") != std::string::npos && w.find("log eta") != std::string::npos &&
@@ -284,10 +284,10 @@ TEST(Identify, HuberLossResistsOutliers) {
   for (std::size_t k = 37; k < log.size(); k += 50) log.I[k] += 2.0;  // 2 % of samples, 100 sigma, one-sided
   IdentifyOptions plain, huber;
   huber.loss = Loss::Huber;
-  const IdentifyResult a = identify(log, sc.nominal, plain), b = identify(log, sc.nominal, huber);
+  const IdentifyResult a = identify(log, sc.nominal[0], plain), b = identify(log, sc.nominal[0], huber);
   double err_plain = 0, err_huber = 0;
   for (int i : a.free_index) {
-    const double t = sc.plant.*kParamInfo[i].member;
+    const double t = sc.plant[0].*kParamInfo[i].member;
     err_plain = std::max(err_plain, std::abs(a.parameters[i].value / t - 1));
     err_huber = std::max(err_huber, std::abs(b.parameters[i].value / t - 1));
   }
@@ -299,18 +299,18 @@ TEST(Identify, HuberLossResistsOutliers) {
 // optimum than tuning on the wrong datasheet does.
 TEST(Identify, TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet) {
   const Scenario truth = experiment();
-  const IdentifyResult r = identify(log_of(truth), truth.nominal, IdentifyOptions{});
+  const IdentifyResult r = identify(log_of(truth), truth.nominal[0], IdentifyOptions{});
   auto tuned_cost_on_truth = [&](const PlantParams<double>& design) {
     Config design_config;  // the paper's move, designed with plant = nominal = `design`
-    design_config.scenario.plant = design_config.scenario.nominal = design;
-    const tuning::Problem design_problem(design_config, ControllerKind::Pi, false);
+    design_config.scenario.plant[0] = design_config.scenario.nominal[0] = design;
+    const tuning::Problem design_problem(design_config, kind_of<CascadePi>(), false);
     const tuning::TuneResult t = tuning::tune(design_problem);
     Config check = design_config;  // the same controller on the true plant
-    check.scenario.plant = truth.plant;
-    return tuning::Problem(check, ControllerKind::Pi, false).assess(t.gains).cost;
+    check.scenario.plant[0] = truth.plant[0];
+    return tuning::Problem(check, kind_of<CascadePi>(), false).assess(t.gains).cost;
   };
-  const double optimum = tuned_cost_on_truth(truth.plant);
-  const double datasheet = tuned_cost_on_truth(truth.nominal);
+  const double optimum = tuned_cost_on_truth(truth.plant[0]);
+  const double datasheet = tuned_cost_on_truth(truth.nominal[0]);
   const double identified = tuned_cost_on_truth(r.identified);
   EXPECT_LT(std::abs(identified - optimum), 0.25 * std::abs(datasheet - optimum))
       << "optimum " << optimum << ", datasheet " << datasheet << ", identified " << identified;

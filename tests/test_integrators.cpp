@@ -27,7 +27,7 @@ double max_link_difference(const SimResult& a, const SimResult& b) {
 }  // namespace
 
 TEST(Integrators, Rk4AgreesWithCvodeOnTheDefaultRuns) {
-  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     const SimResult rk4 = run(c, IntegratorKind::Rk4);
     const SimResult cvode = run(c, IntegratorKind::Cvode);
     ASSERT_EQ(cvode.status, RunStatus::Ok) << cvode.message;
@@ -58,8 +58,8 @@ TEST(Integrators, Rk4ConvergesAtFourthOrder) {
 }
 
 TEST(Integrators, ClosedLoopRk4ErrorFallsWithSubsteps) {
-  const SimResult fine = run(ControllerKind::Pi, IntegratorKind::Rk4, 16);
-  const double e1 = max_link_difference(run(ControllerKind::Pi, IntegratorKind::Rk4, 1), fine);
-  const double e2 = max_link_difference(run(ControllerKind::Pi, IntegratorKind::Rk4, 2), fine);
+  const SimResult fine = run(kind_of<CascadePi>(), IntegratorKind::Rk4, 16);
+  const double e1 = max_link_difference(run(kind_of<CascadePi>(), IntegratorKind::Rk4, 1), fine);
+  const double e2 = max_link_difference(run(kind_of<CascadePi>(), IntegratorKind::Rk4, 2), fine);
   EXPECT_GT(e1 / e2, 8.0);  // fourth order would be 16; the closed loop adds no error of its own
 }

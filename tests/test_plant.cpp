@@ -134,7 +134,7 @@ TEST(Plant, JacobianMatchesFiniteDifferences) {
   p.b1 = 0.01;
   State x;
   x << 0.7, -2.0, 60.0, 40.0, 1.3;
-  const Eigen::Matrix<double, 5, 5> A = plant_jacobian<double>(x, p);
+  const Eigen::Matrix<double, 5, 5> A = plant_jacobian(x, p);
   for (int c = 0; c < 5; ++c) {
     const double h = 1e-6 * (1.0 + std::abs(x[c]));
     State xp = x, xm = x;

@@ -12,8 +12,8 @@ namespace {
 TrajectorySpec spec_of(TrajectoryType type) {
   TrajectorySpec s;
   s.type = type;
-  s.qi = 0.3;
-  s.qf = -1.2;
+  s.qi[0] = 0.3;
+  s.qf[0] = -1.2;
   s.tf = 0.8;
   if (type == TrajectoryType::Waypoints) {
     s.waypoints = {{1.0, 0.5, 0.2}, {-0.5, 0.7, 0.3}, {0.25, 0.4, 0.0}};
@@ -36,8 +36,8 @@ void expect_consistent_derivatives(const Trajectory& tr, double t_end) {
 TEST(Trajectory, CubicIsMODELsFormula) {
   const TrajectorySpec s = spec_of(TrajectoryType::Cubic);
   const Trajectory tr(s);
-  const double d = s.qf - s.qi, t = 0.3;
-  EXPECT_DOUBLE_EQ(tr.at(t).q, s.qi + 3 * d * t * t / (s.tf * s.tf) - 2 * d * t * t * t / std::pow(s.tf, 3));
+  const double d = s.qf[0] - s.qi[0], t = 0.3;
+  EXPECT_DOUBLE_EQ(tr.at(t).q, s.qi[0] + 3 * d * t * t / (s.tf * s.tf) - 2 * d * t * t * t / std::pow(s.tf, 3));
   EXPECT_DOUBLE_EQ(tr.at(t).w, 6 * d * t / (s.tf * s.tf) - 6 * d * t * t / std::pow(s.tf, 3));
   EXPECT_DOUBLE_EQ(tr.at(t).a, 6 * d / (s.tf * s.tf) - 12 * d * t / std::pow(s.tf, 3));
 }
@@ -47,20 +47,20 @@ TEST(Trajectory, CubicAndQuinticMeetTheirBoundaryConditions) {
     const TrajectorySpec s = spec_of(type);
     const Trajectory tr(s);
     const ReferenceSample start = tr.at(0.0), end = tr.at(s.tf - 1e-12), after = tr.at(s.tf + 0.5);
-    EXPECT_DOUBLE_EQ(start.q, s.qi);
+    EXPECT_DOUBLE_EQ(start.q, s.qi[0]);
     EXPECT_DOUBLE_EQ(start.w, 0.0);
-    EXPECT_NEAR(end.q, s.qf, 1e-9);
+    EXPECT_NEAR(end.q, s.qf[0], 1e-9);
     EXPECT_NEAR(end.w, 0.0, 1e-9);
-    EXPECT_EQ(after.q, s.qf);
+    EXPECT_EQ(after.q, s.qf[0]);
     EXPECT_EQ(after.w, 0.0);
     EXPECT_EQ(after.a, 0.0);
     if (type == TrajectoryType::Quintic) {
       EXPECT_DOUBLE_EQ(start.a, 0.0);
       EXPECT_NEAR(end.a, 0.0, 1e-9);
     } else {
-      EXPECT_NEAR(start.a, 6 * (s.qf - s.qi) / (s.tf * s.tf), 1e-12);  // a cubic starts with a jump
+      EXPECT_NEAR(start.a, 6 * (s.qf[0] - s.qi[0]) / (s.tf * s.tf), 1e-12);  // a cubic starts with a jump
     }
-    EXPECT_NEAR(tr.at(0.5 * s.tf).q, 0.5 * (s.qi + s.qf), 1e-12);  // both are symmetric
+    EXPECT_NEAR(tr.at(0.5 * s.tf).q, 0.5 * (s.qi[0] + s.qf[0]), 1e-12);  // both are symmetric
     expect_consistent_derivatives(tr, s.tf);
   }
 }
@@ -70,7 +70,7 @@ TEST(Trajectory, WaypointsMoveAndHold) {
   const Trajectory tr(s);
   EXPECT_DOUBLE_EQ(s.motion_end(), 0.5 + 0.2 + 0.7 + 0.3 + 0.4);
   EXPECT_DOUBLE_EQ(s.final_angle(), 0.25);
-  EXPECT_DOUBLE_EQ(tr.at(0.0).q, s.qi);
+  EXPECT_DOUBLE_EQ(tr.at(0.0).q, s.qi[0]);
   // Holding at each waypoint, with zero rates.
   for (double t : {0.5, 0.6, 0.69999}) {
     EXPECT_NEAR(tr.at(t).q, 1.0, 1e-9);

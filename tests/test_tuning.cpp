@@ -39,7 +39,7 @@ TEST(Tuning, EveryAlgorithmChainFindsAKnownOptimum) {
     Config c = small_budget(2, 600, 400);
     c.tuning.global_algorithm = ch.global;
     c.tuning.local_algorithm = ch.local;
-    const Problem p(c, ControllerKind::Pi, false, [&](const std::vector<double>& g) { return bowl(g, optimum); });
+    const Problem p(c, kind_of<CascadePi>(), false, [&](const std::vector<double>& g) { return bowl(g, optimum); });
     const TuneResult r = tune(p);
     ASSERT_EQ(r.status, TuneStatus::Ok) << ch.global << " + " << ch.local << ": " << r.message;
     const double tolerance = std::string(ch.local) == "none" ? 0.05 : 2e-3;  // global only is coarser
@@ -53,7 +53,7 @@ TEST(Tuning, FixedGainsStayFixedAndBoundsHold) {
   Config c = small_budget();
   c.tuning.bounds[1] = {0.01, 0.01, true};  // kp_omega fixed
   c.tuning.bounds[0] = {10.0, 100.0, false};  // kp_theta boxed below the bowl's optimum
-  const Problem p(c, ControllerKind::Pi, false, [](const std::vector<double>& g) { return bowl(g, {300.0, 0.02, 1.5}); });
+  const Problem p(c, kind_of<CascadePi>(), false, [](const std::vector<double>& g) { return bowl(g, {300.0, 0.02, 1.5}); });
   EXPECT_EQ(p.dimension(), 2u);
   const TuneResult r = tune(p);
   EXPECT_EQ(r.gains[1], 0.01);
@@ -62,7 +62,7 @@ TEST(Tuning, FixedGainsStayFixedAndBoundsHold) {
 }
 
 TEST(Tuning, TuningLowersTheDefaultCostOfBothControllers) {
-  for (ControllerKind kind : {ControllerKind::Pi, ControllerKind::Smc}) {
+  for (ControllerKind kind : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     const Problem p(small_budget(), kind, false);
     const TuneResult r = tune(p);
     ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
@@ -84,7 +84,7 @@ TEST(Tuning, ConstraintsAreHonouredByTheReturnedGains) {
     c.tuning.local_algorithm = local;
     for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
       if (kMetricInfo[j].name == "peak_current") c.tuning.constraints[j] = 5.5;
-    const Problem p(c, ControllerKind::Pi, false);
+    const Problem p(c, kind_of<CascadePi>(), false);
     const TuneResult r = tune(p);
     EXPECT_EQ(r.status, TuneStatus::Ok) << local << ": " << r.message;
     EXPECT_TRUE(r.best.feasible) << local;
@@ -100,7 +100,7 @@ TEST(Tuning, AnUnstableRegionIsSurvivedWithFiniteCosts) {
   c.scenario.drive.Vdc = 1e9;
   c.scenario.drive.Imax = 1e9;
   c.tuning.bounds[1] = {1e-4, 10.0, false};
-  const Problem p(c, ControllerKind::Pi, false);
+  const Problem p(c, kind_of<CascadePi>(), false);
   const TuneResult r = tune(p);
   long diverged = 0;
   for (const Evaluation& e : r.history) {
@@ -125,8 +125,8 @@ TEST(Tuning, RobustGainsAreNoWorseOnTheWorstScenarioOfTheirSet) {
     if (kParamInfo[i].name == "m1") c.uncertainty.params[i].range = 0.5;
   }
   c.uncertainty.aggregate = Aggregate::Worst;
-  const Problem nominal(c, ControllerKind::Smc, false);
-  const Problem robust(c, ControllerKind::Smc, true);
+  const Problem nominal(c, kind_of<SlidingMode>(), false);
+  const Problem robust(c, kind_of<SlidingMode>(), true);
   EXPECT_EQ(robust.scenarios().size(), 5u);  // 4 corners and the centre
   const TuneResult rn = tune(nominal);
   const TuneResult rr = tune(robust);
@@ -138,21 +138,21 @@ TEST(Tuning, RobustGainsAreNoWorseOnTheWorstScenarioOfTheirSet) {
 TEST(Tuning, SameSeedSameResultWhateverTheThreadCount) {
   Config c = small_budget(3, 100, 60);
   c.tuning.threads = 1;
-  const TuneResult one = tune(Problem(c, ControllerKind::Pi, false));
+  const TuneResult one = tune(Problem(c, kind_of<CascadePi>(), false));
   c.tuning.threads = 2;
-  const TuneResult two = tune(Problem(c, ControllerKind::Pi, false));
+  const TuneResult two = tune(Problem(c, kind_of<CascadePi>(), false));
   EXPECT_EQ(one.gains, two.gains);
   EXPECT_EQ(one.best.cost, two.best.cost);
   ASSERT_EQ(one.history.size(), two.history.size());
   for (std::size_t i = 0; i < one.history.size(); ++i) EXPECT_EQ(one.history[i].gains, two.history[i].gains);
   c.tuning.seed = 2;
-  const TuneResult other = tune(Problem(c, ControllerKind::Pi, false));
+  const TuneResult other = tune(Problem(c, kind_of<CascadePi>(), false));
   EXPECT_NE(other.history[5].gains, one.history[5].gains);  // the seed matters
 }
 
 TEST(Tuning, AStopRequestEndsTheSearchWithTheBestSoFar) {
   const std::atomic<bool> stop{true};
-  const Problem p(small_budget(), ControllerKind::Pi, false);
+  const Problem p(small_budget(), kind_of<CascadePi>(), false);
   const TuneResult r = tune(p, &stop);
   EXPECT_EQ(r.status, TuneStatus::Interrupted);
   EXPECT_EQ(r.gains, p.initial_gains());

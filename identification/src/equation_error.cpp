@@ -64,8 +64,10 @@ void IdentifyOptions::validate(const PlantParams<double>& nominal) const {
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
     if (!free[i]) continue;
     any = true;
-    if (kParamInfo[i].name == "N")
-      throw InputError("--free N: the gear ratio is known exactly (MODEL.md section 3) and is never identified");
+    if (kParamInfo[i].has(kShared))
+      throw InputError(fmt::format("--free {}: the gear ratio is known exactly (MODEL.md section 3) and is never identified", kParamInfo[i].name));
+    if (kParamInfo[i].has(kArmOnly))
+      throw InputError(fmt::format("--free {}: a link length has no effect on a single joint", kParamInfo[i].name));
     const double v = nominal.*kParamInfo[i].member;
     if (!(v > 0))
       throw InputError(fmt::format("--free {}: its nominal value is {}, and a free parameter must start > 0 "
@@ -123,7 +125,7 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
     member(out.params, name) = value;
     out.estimated[i] = true;
   };
-  const bool kt_tied = !options.free[param_index("Kt")];
+  const bool kt_tied = !options.free[param_with(kTiedToKE)];
 
   // Winding: [ΔI, ∫I, Δtheta] [L R KE]' = ∫V (V held: the sum is exact).
   const std::size_t W = 10;

@@ -39,14 +39,12 @@ namespace {
 
 constexpr int kP = static_cast<int>(kParamInfo.size());
 
-// The members of PlantParams<T> in kParamInfo's order.
+// The members of PlantParams<T> in kParamInfo's order (the one table of params.hpp).
 template <typename T>
-constexpr std::array<T PlantParams<T>::*, kParamInfo.size()> members() {
-  return {&PlantParams<T>::R,  &PlantParams<T>::L,   &PlantParams<T>::Jm, &PlantParams<T>::m1, &PlantParams<T>::l1,
-          &PlantParams<T>::J1, &PlantParams<T>::N,   &PlantParams<T>::eta, &PlantParams<T>::f, &PlantParams<T>::Kt,
-          &PlantParams<T>::KE, &PlantParams<T>::K,   &PlantParams<T>::Ds, &PlantParams<T>::b1};
+constexpr const auto& members() {
+  return kParamMembers<T>;
 }
-constexpr std::size_t kKt = param_index("Kt"), kKE = param_index("KE");
+constexpr std::size_t kKt = param_with(kTiedToKE), kKE = param_index("KE");
 
 inline double scalar(double v) { return v; }
 template <typename J>

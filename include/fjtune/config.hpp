@@ -29,8 +29,8 @@ struct TuningSpec {
   std::array<double, kMetricInfo.size()> weights = default_weights();
   // metric <= bound, in kMetricInfo's order; empty: no constraint.
   std::array<std::optional<double>, kMetricInfo.size()> constraints{};
-  // Search box of each gain, in kGainInfo's order: two decades either side of MODEL.md's value.
-  std::array<GainBounds, kGainInfo.size()> bounds = default_bounds();
+  // Search box of each gain, in bound_gains()'s order: two decades either side of MODEL.md's value.
+  std::vector<GainBounds> bounds = default_bounds();
   std::string global_algorithm = "GN_CRS2_LM";  // or GN_DIRECT_L, GN_ISRES, GN_MLSL_LDS, none
   std::string local_algorithm = "LN_BOBYQA";    // or LN_SBPLX, LN_NELDERMEAD, LN_COBYLA, none
   long starts = 4;                 // independent global + local chains (run in parallel)
@@ -44,7 +44,7 @@ struct TuningSpec {
   long threads = 0;                // 0: every core
 
   static std::array<double, kMetricInfo.size()> default_weights();
-  static std::array<GainBounds, kGainInfo.size()> default_bounds();
+  static std::vector<GainBounds> default_bounds();
 };
 
 // The robustness report ([spec] and [robustness]): what "still acceptable" means, and how

@@ -1,5 +1,6 @@
 #pragma once
-// Controllers of MODEL.md section 4, all running on the *nominal* parameters.
+// Controllers of MODEL.md section 4, all running on the *nominal* parameters, and the registry
+// that makes the set open: one class per controller carrying its own descriptor.
 //
 // Motor-side references: theta_ref = N q_ref, Omega_ref = N w_ref, dOmega_ref = N a_ref,
 // optionally plus the nominal static spring deflection N m1 g l1 sin(q_ref)/K and its derivatives
@@ -9,17 +10,33 @@
 //              u = kp_omega e + xi,  T* = sat(u, Kt_nom Imax),  xi += ki_omega e Ts (clamped)
 // SMC:         S = K1 e_th + e_Om,
 //              u_eq = Jm_nom (dOmega_ref + K1 e_Om) + f_nom Omega_m + tauL,
-//              tauL = m1_nom g l1_nom sin(theta_m/N) / (eta_nom N)   (0 when switched off),
+//              tauL = G_nom(theta_m/N) / (eta_nom N)   (0 when switched off; for one joint
+//                     m1 g l1 sin(theta_m/N)/(eta N), for an arm the nominal gravity of the chain),
 //              u_s = Ks sign(S) (phi = 0) or Ks sat(S/phi, 1) (phi > 0),  T* = sat(u_eq + u_s, .)
 // Current loop: e = I* - I_m,  u = L_nom wc e + xi + KE_nom Omega_m,  V = sat(u, Vdc),
 //              xi += R_nom wc e Ts (clamped)
 // Clamping anti-windup: the integral is updated only if u == sat(u) or e·u < 0.
 //
-// Every controller has the same small interface: torque(reference, measurement), reset(), and
-// its only state is its integrator. The simulator dispatches on the variant once per run.
+// A controller is one class with:
+//   struct Gains { double ...; bool deflection_comp; }    its settings, MODEL.md's defaults in-class
+//   kName, kDisplayName, kDescription                     "pi", "PI", one line
+//   kGains  (GainField<Gains>: name, unit, meaning, member, search box)   the tunable gains
+//   kFlags  (FlagField<Gains>: name, meaning, member)         the boolean options
+//   kChannels (ChannelSpec)                               extra log channels, e.g. the surface S
+//   kUsesLoadEstimate                                     needs the nominal gravity estimate
+//   Controller(const Gains&, const PlantParams<double>& nominal, const DriveLimits&, double Ts)
+//   double torque(const ControlInput&);  void reset();  void channels(double* out) const;
+// and one entry in ControllerTypes below. Everything else (config keys, gains.json, CLI choices,
+// display names, tuning, robustness, the simulator) reads the registry; a missing member is a
+// compile error, not a silent fallback.
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <variant>
+#include <cstddef>
+#include <string_view>
+#include <tuple>
+#include <type_traits>
+#include <utility>
 
 #include "fjtune/params.hpp"
 
@@ -38,10 +55,19 @@ struct Measurement {
   double I = 0.0;      // phase current, A
 };
 
+// What a position controller sees at a sample.
+struct ControlInput {
+  MotorReference r;
+  Measurement m;
+  // The nominal gravity torque on this joint at the rigid-joint estimate q = theta_m/N, N m
+  // (computed by the loop only for controllers with kUsesLoadEstimate).
+  double gravity = 0.0;
+};
+
 inline double saturate(double u, double limit) { return std::clamp(u, -limit, limit); }
 
 // Motor-side references from the link reference (q, w, a); `deflection_comp` adds the nominal
-// static spring deflection and its first two time derivatives.
+// static spring deflection and its first two time derivatives (single joint).
 inline MotorReference motor_reference(double q, double w, double a, const PlantParams<double>& nom,
                                       bool deflection_comp) {
   MotorReference r{nom.N * q, nom.N * w, nom.N * a};
@@ -73,19 +99,25 @@ class ClampedPi {
   double xi_ = 0.0;
 };
 
-struct PiGains {
-  double kp_theta = 78.5;     // position gain, 1/s
-  double kp_omega = 3.66e-3;  // speed proportional gain, N·m·s/rad
-  double ki_omega = 0.287;    // speed integral gain, N·m/rad
-  bool deflection_comp = false;
+// Descriptor entries.
+template <class G>
+struct GainField {
+  std::string_view name;
+  std::string_view unit;
+  std::string_view meaning;
+  double G::*member;
+  double lo, hi;  // the default search box (tuning.bounds.*): two decades either side of the default
 };
-
-struct SmcGains {
-  double K1 = 50.0;    // surface slope, 1/s
-  double Ks = 0.02;    // switching gain, N·m
-  double phi = 2.0;    // boundary layer width, rad/s (0: pure sign)
-  bool load_comp = true;        // rigid-joint load estimate in u_eq
-  bool deflection_comp = false;
+template <class G>
+struct FlagField {
+  std::string_view name;
+  std::string_view meaning;
+  bool G::*member;
+};
+struct ChannelSpec {
+  std::string_view name;
+  std::string_view unit;
+  std::string_view meaning;
 };
 
 struct CurrentLoopGains {
@@ -99,19 +131,38 @@ struct DriveLimits {
 
 class CascadePi {
  public:
-  CascadePi(const PiGains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+  struct Gains {
+    double kp_theta = 78.5;     // position gain, 1/s
+    double kp_omega = 3.66e-3;  // speed proportional gain, N·m·s/rad
+    double ki_omega = 0.287;    // speed integral gain, N·m/rad
+    bool deflection_comp = false;
+  };
+  static constexpr std::string_view kName = "pi";
+  static constexpr std::string_view kDisplayName = "PI";
+  static constexpr std::string_view kDescription = "cascade: position P, speed PI (MODEL.md section 4)";
+  static constexpr std::array<GainField<Gains>, 3> kGains{{
+      {"kp_theta", "1/s", "position gain", &Gains::kp_theta, 0.785, 7850.0},
+      {"kp_omega", "N m s/rad", "speed proportional gain", &Gains::kp_omega, 3.66e-5, 0.366},
+      {"ki_omega", "N m/rad", "speed integral gain", &Gains::ki_omega, 2.87e-3, 28.7},
+  }};
+  static constexpr std::array<FlagField<Gains>, 1> kFlags{{
+      {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+  }};
+  static constexpr std::array<ChannelSpec, 0> kChannels{};
+  static constexpr bool kUsesLoadEstimate = false;
+
+  CascadePi(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), torque_limit_(nom.Kt * d.Imax), ki_Ts_(g.ki_omega * Ts) {}
-  double torque(const MotorReference& r, const Measurement& m) {
-    const double Omega_star = r.Omega + g_.kp_theta * (r.theta - m.theta);
-    const double e = Omega_star - m.Omega;
+  double torque(const ControlInput& in) {
+    const double Omega_star = in.r.Omega + g_.kp_theta * (in.r.theta - in.m.theta);
+    const double e = Omega_star - in.m.Omega;
     return speed_pi_.step(e, g_.kp_omega * e, ki_Ts_, torque_limit_);
   }
   void reset() { speed_pi_.reset(); }
-  double surface() const { return 0.0; }  // no sliding surface
-  static constexpr bool kHasSurface = false;
+  void channels(double*) const {}
 
  private:
-  PiGains g_;
+  Gains g_;
   double torque_limit_;
   double ki_Ts_;
   ClampedPi speed_pi_;
@@ -119,15 +170,36 @@ class CascadePi {
 
 class SlidingMode {
  public:
-  SlidingMode(const SmcGains& g, const PlantParams<double>& nom, const DriveLimits& d)
+  struct Gains {
+    double K1 = 50.0;    // surface slope, 1/s
+    double Ks = 0.02;    // switching gain, N·m
+    double phi = 2.0;    // boundary layer width, rad/s (0: pure sign)
+    bool load_comp = true;        // rigid-joint load estimate in u_eq
+    bool deflection_comp = false;
+  };
+  static constexpr std::string_view kName = "smc";
+  static constexpr std::string_view kDisplayName = "SMC";
+  static constexpr std::string_view kDescription = "sliding mode on the motor-side errors (MODEL.md section 4)";
+  static constexpr std::array<GainField<Gains>, 3> kGains{{
+      {"K1", "1/s", "sliding-surface slope, S = K1 e_theta + e_Omega", &Gains::K1, 0.5, 5000.0},
+      {"Ks", "N m", "switching gain", &Gains::Ks, 2e-4, 2.0},
+      {"phi", "rad/s", "boundary-layer width (0: pure sign)", &Gains::phi, 0.02, 200.0},
+  }};
+  static constexpr std::array<FlagField<Gains>, 2> kFlags{{
+      {"load_comp", "rigid-joint gravity load estimate in u_eq", &Gains::load_comp},
+      {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+  }};
+  static constexpr std::array<ChannelSpec, 1> kChannels{{{"S", "rad/s", "sliding surface"}}};
+  static constexpr bool kUsesLoadEstimate = true;
+
+  SlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double = 0.0)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
-  double torque(const MotorReference& r, const Measurement& m) {
-    const double e_th = r.theta - m.theta;
-    const double e_Om = r.Omega - m.Omega;
+  double torque(const ControlInput& in) {
+    const double e_th = in.r.theta - in.m.theta;
+    const double e_Om = in.r.Omega - in.m.Omega;
     S_ = g_.K1 * e_th + e_Om;
-    const double tauL =
-        g_.load_comp ? gravity_torque(nom_, m.theta / nom_.N) / (nom_.eta * nom_.N) : 0.0;
-    const double u_eq = nom_.Jm * (r.dOmega + g_.K1 * e_Om) + nom_.f * m.Omega + tauL;
+    const double tauL = g_.load_comp ? in.gravity / (nom_.eta * nom_.N) : 0.0;
+    const double u_eq = nom_.Jm * (in.r.dOmega + g_.K1 * e_Om) + nom_.f * in.m.Omega + tauL;
     double u_s;
     if (g_.phi > 0.0) {
       u_s = g_.Ks * saturate(S_ / g_.phi, 1.0);
@@ -137,11 +209,11 @@ class SlidingMode {
     return saturate(u_eq + u_s, torque_limit_);
   }
   void reset() { S_ = 0.0; }
+  void channels(double* out) const { out[0] = S_; }
   double surface() const { return S_; }  // S of the last call, rad/s
-  static constexpr bool kHasSurface = true;
 
  private:
-  SmcGains g_;
+  Gains g_;
   PlantParams<double> nom_;
   double torque_limit_;
   double S_ = 0.0;
@@ -166,7 +238,40 @@ class CurrentLoop {
   ClampedPi pi_;
 };
 
-enum class ControllerKind { Pi, Smc };
-using PositionController = std::variant<CascadePi, SlidingMode>;
+// ---- The registry ------------------------------------------------------------------------
+// Every position controller, in the order of the CLI's choices. Adding one here (and its class)
+// is the whole change: the compiler names whatever the class still lacks.
+using ControllerTypes = std::tuple<CascadePi, SlidingMode>;
+inline constexpr std::size_t kControllerCount = std::tuple_size_v<ControllerTypes>;
+
+// Which controller: an index into ControllerTypes.
+struct ControllerKind {
+  std::size_t index = 0;
+  friend constexpr bool operator==(ControllerKind, ControllerKind) = default;
+};
+
+template <class C, std::size_t I = 0>
+constexpr ControllerKind kind_of() {
+  static_assert(I < kControllerCount, "not a registered controller");
+  if constexpr (std::is_same_v<C, std::tuple_element_t<I, ControllerTypes>>) return {I};
+  else return kind_of<C, I + 1>();
+}
+
+// Calls f(std::type_identity<C>{}) with C the controller of `kind`; all branches must compile.
+template <class F, std::size_t I = 0>
+decltype(auto) visit_controller(ControllerKind kind, F&& f) {
+  if constexpr (I + 1 < kControllerCount) {
+    if (kind.index != I) return visit_controller<F, I + 1>(kind, std::forward<F>(f));
+  }
+  return f(std::type_identity<std::tuple_element_t<I, ControllerTypes>>{});
+}
+
+// Calls f(std::type_identity<C>{}) for every controller, in registry order.
+template <class F>
+void for_each_controller(F&& f) {
+  [&]<std::size_t... I>(std::index_sequence<I...>) {
+    (f(std::type_identity<std::tuple_element_t<I, ControllerTypes>>{}), ...);
+  }(std::make_index_sequence<kControllerCount>{});
+}
 
 }  // namespace fjtune

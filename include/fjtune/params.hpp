@@ -1,74 +1,148 @@
 #pragma once
-// Physical parameters of the flexible joint and its BLDC drive (MODEL.md section 1, Table I).
-// One struct, templated on the scalar so the same set runs in double (simulation) and in
-// ceres::Jet (identification). The true plant and the controllers' nominal model are two
-// instances of it (MODEL.md section 3).
+// Physical parameters of one flexible joint and its BLDC drive (MODEL.md section 1, Table I; the
+// link length `a` of section 8). One struct, templated on the scalar so the same set runs in
+// double (simulation) and in ceres::Jet (identification). The true plant and the controllers'
+// nominal model are two instances of it (MODEL.md section 3); an arm has one per joint.
+//
+// The parameters are listed once, in FJTUNE_JOINT_PARAMETERS: that one list makes the struct's
+// members, their defaults, the table kParamInfo (name, unit, meaning, rule, relations) and the
+// member pointers for any scalar type. Validation, casting, perturbation, config keys and
+// identification all loop over the table; nothing else names a parameter.
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <string_view>
 
 namespace fjtune {
 
 inline constexpr double kGravity = 9.81;  // m/s², MODEL.md section 1
 
-template <typename T>
-struct PlantParams {
-  T R{0.625};       // winding resistance, Ω
-  T L{1.595e-3};    // winding inductance, H
-  T Jm{1e-5};       // motor (rotor) inertia, kg·m²
-  T m1{0.8619};     // link (payload) mass, kg
-  T l1{0.3};        // distance of the link's centre of mass from the joint, m
-  T J1{0.0065};     // link inertia about the joint, kg·m²
-  T N{74.0};        // gear ratio, motor turns per link turn (known exactly, shared)
-  T eta{0.72};      // gearbox efficiency, 1 (0 < eta <= 1)
-  T f{1.164e-3};    // motor viscous friction, N·m·s/rad
-  T Kt{0.0382};     // torque constant, N·m/A
-  T KE{0.0382};     // back-EMF constant, V·s/rad
-  T K{50.0};        // joint stiffness, N·m/rad (link side)
-  T Ds{0.0};        // joint damping, N·m·s/rad (link side)
-  T b1{0.0};        // link viscous friction, N·m·s/rad
-
-  template <typename U>
-  PlantParams<U> cast() const {
-    PlantParams<U> p;
-    p.R = U(R); p.L = U(L); p.Jm = U(Jm); p.m1 = U(m1); p.l1 = U(l1); p.J1 = U(J1);
-    p.N = U(N); p.eta = U(eta); p.f = U(f); p.Kt = U(Kt); p.KE = U(KE); p.K = U(K);
-    p.Ds = U(Ds); p.b1 = U(b1);
-    return p;
-  }
+// What a parameter's value must satisfy.
+enum class ParamRule {
+  Positive,     // > 0
+  NonNegative,  // >= 0
+  Efficiency,   // in (0, 1]
 };
 
-// Name, unit and meaning of each parameter, in the struct's order: drives the config schema,
-// the docs and every per-parameter loop (sweeps, identification) so the list exists once.
+// Relations of a parameter to the others (bit flags).
+enum ParamFlag : unsigned {
+  kNoFlag = 0,
+  kShared = 1u << 0,    // one value for the plant and the nominal model (known exactly): N
+  kTiedToKE = 1u << 1,  // follows KE's relative error when the uncertainty ties them: Kt
+  kArmOnly = 1u << 2,   // geometry of a chain: has no effect on one joint (not shown, not varied)
+};
+
+// X(name, default, unit, meaning, rule, flags)
+#define FJTUNE_JOINT_PARAMETERS(X)                                                                   \
+  X(R, 0.625, "ohm", "winding resistance", Positive, kNoFlag)                                        \
+  X(L, 1.595e-3, "H", "winding inductance", Positive, kNoFlag)                                       \
+  X(Jm, 1e-5, "kg m^2", "motor inertia", Positive, kNoFlag)                                          \
+  X(m1, 0.8619, "kg", "link mass", NonNegative, kNoFlag)                                             \
+  X(l1, 0.3, "m", "link centre-of-mass distance", NonNegative, kNoFlag)                              \
+  X(J1, 0.0065, "kg m^2", "link inertia about the joint", Positive, kNoFlag)                         \
+  X(N, 74.0, "1", "gear ratio, known exactly (shared by plant and nominal)", Positive, kShared)      \
+  X(eta, 0.72, "1", "gearbox efficiency, in (0, 1]", Efficiency, kNoFlag)                            \
+  X(f, 1.164e-3, "N m s/rad", "motor viscous friction", NonNegative, kNoFlag)                        \
+  X(Kt, 0.0382, "N m/A", "torque constant", Positive, kTiedToKE)                                     \
+  X(KE, 0.0382, "V s/rad", "back-EMF constant", NonNegative, kNoFlag)                                \
+  X(K, 50.0, "N m/rad", "joint stiffness", Positive, kNoFlag)                                        \
+  X(Ds, 0.0, "N m s/rad", "joint damping", NonNegative, kNoFlag)                                     \
+  X(b1, 0.0, "N m s/rad", "link viscous friction", NonNegative, kNoFlag)                             \
+  X(a, 0.0, "m", "link length to the next joint (arms)", NonNegative, kArmOnly)
+
+template <typename T>
+struct PlantParams {
+#define FJTUNE_PARAM_MEMBER(name, value, unit, meaning, rule, flags) T name{value};
+  FJTUNE_JOINT_PARAMETERS(FJTUNE_PARAM_MEMBER)
+#undef FJTUNE_PARAM_MEMBER
+
+  template <typename U>
+  PlantParams<U> cast() const;
+};
+
+// The members of PlantParams<T> in the table's order, for any scalar type.
+template <typename T>
+inline constexpr std::array kParamMembers = {
+#define FJTUNE_PARAM_POINTER(name, value, unit, meaning, rule, flags) &PlantParams<T>::name,
+    FJTUNE_JOINT_PARAMETERS(FJTUNE_PARAM_POINTER)
+#undef FJTUNE_PARAM_POINTER
+};
+
+inline constexpr std::size_t kParamCount = kParamMembers<double>.size();
+
 struct ParamInfo {
   std::string_view name;
   std::string_view unit;
   std::string_view meaning;
   double PlantParams<double>::*member;
+  double default_value;
+  ParamRule rule;
+  unsigned flags;
+
+  bool has(ParamFlag f) const { return (flags & f) != 0; }
 };
 
-inline constexpr std::array<ParamInfo, 14> kParamInfo{{
-    {"R", "ohm", "winding resistance", &PlantParams<double>::R},
-    {"L", "H", "winding inductance", &PlantParams<double>::L},
-    {"Jm", "kg m^2", "motor inertia", &PlantParams<double>::Jm},
-    {"m1", "kg", "link mass", &PlantParams<double>::m1},
-    {"l1", "m", "link centre-of-mass distance", &PlantParams<double>::l1},
-    {"J1", "kg m^2", "link inertia about the joint", &PlantParams<double>::J1},
-    {"N", "1", "gear ratio, known exactly (shared by plant and nominal)", &PlantParams<double>::N},
-    {"eta", "1", "gearbox efficiency, in (0, 1]", &PlantParams<double>::eta},
-    {"f", "N m s/rad", "motor viscous friction", &PlantParams<double>::f},
-    {"Kt", "N m/A", "torque constant", &PlantParams<double>::Kt},
-    {"KE", "V s/rad", "back-EMF constant", &PlantParams<double>::KE},
-    {"K", "N m/rad", "joint stiffness", &PlantParams<double>::K},
-    {"Ds", "N m s/rad", "joint damping", &PlantParams<double>::Ds},
-    {"b1", "N m s/rad", "link viscous friction", &PlantParams<double>::b1},
+inline constexpr std::array<ParamInfo, kParamCount> kParamInfo{{
+#define FJTUNE_PARAM_INFO(name, value, unit, meaning, rule, flags) \
+  {#name, unit, meaning, &PlantParams<double>::name, value, ParamRule::rule, flags},
+    FJTUNE_JOINT_PARAMETERS(FJTUNE_PARAM_INFO)
+#undef FJTUNE_PARAM_INFO
 }};
+
+// Parameter i of p, for any scalar type.
+template <typename T>
+T& param(PlantParams<T>& p, std::size_t i) {
+  return p.*kParamMembers<T>[i];
+}
+template <typename T>
+const T& param(const PlantParams<T>& p, std::size_t i) {
+  return p.*kParamMembers<T>[i];
+}
+
+template <typename T>
+template <typename U>
+PlantParams<U> PlantParams<T>::cast() const {
+  PlantParams<U> p;
+  for (std::size_t i = 0; i < kParamCount; ++i) param(p, i) = U(param(*this, i));
+  return p;
+}
 
 // Index of a parameter in kParamInfo by name; kParamInfo.size() when there is none.
 constexpr std::size_t param_index(std::string_view name) {
   for (std::size_t i = 0; i < kParamInfo.size(); ++i)
     if (kParamInfo[i].name == name) return i;
   return kParamInfo.size();
+}
+
+// The parameter whose flag `f` is set (e.g. the shared gear ratio); kParamCount if none.
+constexpr std::size_t param_with(ParamFlag f) {
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (kParamInfo[i].flags & f) return i;
+  return kParamInfo.size();
+}
+
+// The rule as words ("> 0", ...), and whether v satisfies it.
+constexpr std::string_view rule_text(ParamRule r) {
+  switch (r) {
+    case ParamRule::Positive: return "> 0";
+    case ParamRule::NonNegative: return ">= 0";
+    case ParamRule::Efficiency: return "in (0, 1] (an efficiency)";
+  }
+  return "";
+}
+// The part of the rule that v breaks, as "must be …" would say it.
+inline std::string_view broken_rule(ParamRule r, double v) {
+  if (r == ParamRule::Efficiency && v > 1) return "<= 1 (an efficiency)";
+  return r == ParamRule::NonNegative ? ">= 0" : "> 0";
+}
+inline bool satisfies(ParamRule r, double v) {
+  if (!std::isfinite(v)) return false;
+  switch (r) {
+    case ParamRule::Positive: return v > 0;
+    case ParamRule::NonNegative: return v >= 0;
+    case ParamRule::Efficiency: return v > 0 && v <= 1;
+  }
+  return false;
 }
 
 // Gravity torque on the link at angle q, N·m (q = 0 hangs straight down).

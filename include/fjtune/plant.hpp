@@ -1,26 +1,35 @@
 #pragma once
-// The plant ODE of MODEL.md section 1: x = [q, w, theta, Omega, I], input u = [V].
-//   tau_s  = K (theta/N - q) + Ds (Omega/N - w)
-//   J1 w'  = tau_s - m1 g l1 sin(q) - b1 w
-//   Jm O'  = Kt I - f Omega - tau_s / (eta N)
-//   L  I'  = V - R I - KE Omega
-//   q' = w,  theta' = Omega
-// A const, stateless function templated on the scalar (double, ceres::Jet).
+// The plant ODE: a planar chain of n flexible joints, each driven by a BLDC motor through a
+// gearbox (MODEL.md section 8, paper eqs. 1-2); n = 1 is MODEL.md section 1, number for number.
+//
+// State [q_1..q_n, w_1..w_n, theta_1..theta_n, Omega_1..Omega_n, I_1..I_n], input [V_1..V_n]:
+//   tau_s,j = K_j (theta_j/N_j - q_j) + Ds_j (Omega_j/N_j - w_j)            spring, link side
+//   A(q) w' + c(q, w) + G(q) + b∘w = tau_s                                  links
+//   Jm_j Omega_j' = Kt_j I_j - f_j Omega_j - tau_s,j/(eta_j N_j)             motors + gearboxes
+//   L_j I_j' = V_j - R_j I_j - KE_j Omega_j                                  windings
+// with phi_k = q_1 + … + q_k the absolute link angles and, per link i (base outwards),
+//   s_i = m_i lc_i + a_i Σ_{k>i} m_k                        (first mass moment carried by link i)
+//   M_ii = J_i + a_i² Σ_{k>i} m_k,  M_il = a_min s_max cos(phi_i - phi_l)   (absolute-angle mass matrix)
+//   A = Sᵀ M S with phi = S q (S lower-triangular ones);  G_j = Σ_{i>=j} g s_i sin(phi_i);
+//   c_j = Σ_{i>=j} Σ_{l≠i} a_min s_max sin(phi_i - phi_l) phi_l'²  (from the Lagrangian of §8).
+// For n = 1 this is J1 w' = tau_s - m1 g l1 sin(q) - b1 w, evaluated in the same order as ever.
+// Const, stateless and templated on the scalar (double, ceres::Jet, Eigen::AutoDiffScalar).
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <array>
+#include <string>
+#include <unsupported/Eigen/AutoDiff>
 
 #include "fjtune/params.hpp"
 
 namespace fjtune {
 
-template <typename T>
-using StateT = Eigen::Matrix<T, 5, 1>;
-template <typename T>
-using InputT = Eigen::Matrix<T, 1, 1>;
-using State = StateT<double>;
-using Input = InputT<double>;
+inline constexpr int kMaxJoints = 6;  // MODEL.md section 8: 1 <= n <= 6
 
-// Indices into the state vector.
+// The five signals of a joint, in the state's order; joint j's signal s is at s * n + j.
 enum StateIndex : int { kQ = 0, kW = 1, kTheta = 2, kOmega = 3, kI = 4 };
+inline constexpr int kSignalsPerJoint = 5;
+inline constexpr std::array<const char*, kSignalsPerJoint> kSignalNames{"q", "w", "theta", "Omega", "I"};
 
 // Always inlined: it is the innermost call of the simulation (four times per RK4 step).
 #if defined(__GNUC__)
@@ -29,51 +38,250 @@ enum StateIndex : int { kQ = 0, kW = 1, kTheta = 2, kOmega = 3, kI = 4 };
 #define FJTUNE_ALWAYS_INLINE inline
 #endif
 
+// The parameters of a whole chain as seen by the model: p[j] is joint j's set. Any type with
+// operator[] returning a PlantParams<T> serves (std::array, or a view of one joint).
+template <typename T>
+struct OneJoint {
+  const PlantParams<T>& p;
+  const PlantParams<T>& operator[](int) const { return p; }
+};
+
+template <int NJ>
+struct ArmPlant {
+  static_assert(NJ >= 1 && NJ <= kMaxJoints);
+  static constexpr int kJoints = NJ;
+  static constexpr int kStates = kSignalsPerJoint * NJ;
+  static constexpr int kInputs = NJ;
+  template <typename T>
+  using State = Eigen::Matrix<T, kStates, 1>;
+  template <typename T>
+  using Input = Eigen::Matrix<T, NJ, 1>;
+  template <typename T>
+  using Vec = Eigen::Matrix<T, NJ, 1>;
+  template <typename T>
+  using Mat = Eigen::Matrix<T, NJ, NJ>;
+  template <typename T>
+  using Params = std::array<PlantParams<T>, NJ>;
+
+  static constexpr int index(int signal, int joint) { return signal * NJ + joint; }
+  // "theta" for one joint, "theta_2" for joint 2 of an arm (MODEL.md section 8's log columns).
+  static std::string state_name(int i) {
+    const std::string base = kSignalNames[static_cast<std::size_t>(i / NJ)];
+    return NJ == 1 ? base : base + "_" + std::to_string(i % NJ + 1);
+  }
+
+  // First mass moment s_i g carried by each link (N m), and the absolute angles' sines.
+  template <typename T, class P>
+  static Vec<T> gravity(const P& p, const Vec<T>& q) {
+    using std::sin;
+    Vec<T> G;
+    T phi = q[0], beyond(0);
+    std::array<T, NJ> phis;
+    for (int i = 0; i < NJ; ++i) {
+      if (i > 0) phi = phi + q[i];
+      phis[static_cast<std::size_t>(i)] = phi;
+    }
+    // Backwards: G_j = Σ_{i>=j} g s_i sin(phi_i), the outer links' masses carried at a_i.
+    for (int i = NJ - 1; i >= 0; --i) {
+      const PlantParams<T>& pi = p[i];
+      const T s = sin(phis[static_cast<std::size_t>(i)]);
+      T Gi = pi.m1 * T(kGravity) * pi.l1 * s;
+      if (i < NJ - 1) Gi = Gi + beyond * T(kGravity) * pi.a * s;
+      if (i < NJ - 1) G[i] = Gi + G[i + 1];
+      else G[i] = Gi;
+      beyond = beyond + pi.m1;
+    }
+    return G;
+  }
+
+  // The mass matrix A(q) of the links (kg m²).
+  template <typename T, class P>
+  static Mat<T> mass_matrix(const P& p, const Vec<T>& q) {
+    using std::cos;
+    const Mat<T> M = absolute_mass_matrix(p, q, [](const T& d) { return cos(d); });
+    return chain_transform(M);
+  }
+
+  // Coriolis and centrifugal torques c(q, w) (N m).
+  template <typename T, class P>
+  static Vec<T> coriolis(const P& p, const Vec<T>& q, const Vec<T>& w) {
+    using std::sin;
+    Vec<T> c = Vec<T>::Zero();
+    if constexpr (NJ > 1) {
+      const Mat<T> H = absolute_mass_matrix(p, q, [](const T& d) { return sin(d); });  // h_il sin(phi_i - phi_l)
+      Vec<T> rate;  // phi'
+      rate[0] = w[0];
+      for (int i = 1; i < NJ; ++i) rate[i] = rate[i - 1] + w[i];
+      Vec<T> c_abs = Vec<T>::Zero();
+      for (int i = 0; i < NJ; ++i)
+        for (int l = 0; l < NJ; ++l)
+          if (l != i) c_abs[i] = c_abs[i] + H(i, l) * rate[l] * rate[l];
+      for (int j = NJ - 1; j >= 0; --j) {
+        if (j < NJ - 1) c[j] = c_abs[j] + c[j + 1];
+        else c[j] = c_abs[j];
+      }
+    }
+    return c;
+  }
+
+  template <typename T, class P>
+  FJTUNE_ALWAYS_INLINE static State<T> derivative(const State<T>& x, const Input<T>& u, const P& p) {
+    State<T> dx;
+    Vec<T> q, rhs;
+    for (int j = 0; j < NJ; ++j) q[j] = x[index(kQ, j)];
+    const Vec<T> G = gravity<T>(p, q);
+    Vec<T> c;
+    if constexpr (NJ > 1) {
+      Vec<T> w;
+      for (int j = 0; j < NJ; ++j) w[j] = x[index(kW, j)];
+      c = coriolis<T>(p, q, w);
+    }
+    for (int j = 0; j < NJ; ++j) {
+      const PlantParams<T>& pj = p[j];
+      const T& qj = x[index(kQ, j)];
+      const T& wj = x[index(kW, j)];
+      const T& th = x[index(kTheta, j)];
+      const T& Om = x[index(kOmega, j)];
+      const T& I = x[index(kI, j)];
+      const T tau_s = pj.K * (th / pj.N - qj) + pj.Ds * (Om / pj.N - wj);
+      if constexpr (NJ > 1) rhs[j] = tau_s - c[j] - G[j] - pj.b1 * wj;
+      else rhs[j] = tau_s - G[j] - pj.b1 * wj;
+      dx[index(kQ, j)] = wj;
+      dx[index(kTheta, j)] = Om;
+      dx[index(kOmega, j)] = (pj.Kt * I - pj.f * Om - tau_s / (pj.eta * pj.N)) / pj.Jm;
+      dx[index(kI, j)] = (u[j] - pj.R * I - pj.KE * Om) / pj.L;
+    }
+    if constexpr (NJ == 1) {
+      dx[index(kW, 0)] = rhs[0] / p[0].J1;  // A = J1
+    } else {
+      const Vec<T> acc = mass_matrix<T>(p, q).llt().solve(rhs);
+      for (int j = 0; j < NJ; ++j) dx[index(kW, j)] = acc[j];
+    }
+    return dx;
+  }
+
+  // d(derivative)/dx at x, by differentiating `derivative` itself (forward-mode AD): for CVODE's
+  // Newton iteration and for linearisations. Independent of the input, which enters linearly.
+  static Eigen::Matrix<double, kStates, kStates> jacobian(const State<double>& x, const Params<double>& p) {
+    using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, kStates, 1>>;
+    State<AD> xa;
+    for (int i = 0; i < kStates; ++i) xa[i] = AD(x[i], kStates, i);
+    Params<AD> pa;
+    for (int j = 0; j < NJ; ++j)
+      for (std::size_t k = 0; k < kParamCount; ++k)
+        param(pa[static_cast<std::size_t>(j)], k) = AD(param(p[static_cast<std::size_t>(j)], k), Eigen::Matrix<double, kStates, 1>::Zero());
+    Input<AD> ua;
+    for (int j = 0; j < NJ; ++j) ua[j] = AD(0.0, Eigen::Matrix<double, kStates, 1>::Zero());
+    const State<AD> d = derivative<AD>(xa, ua, pa);
+    Eigen::Matrix<double, kStates, kStates> A;
+    for (int i = 0; i < kStates; ++i) A.row(i) = d[i].derivatives().transpose();
+    return A;
+  }
+
+  // Static equilibrium at link angles q (MODEL.md sections 1 and 8): at rest, each spring
+  // holding its gravity torque, each current holding its spring.
+  template <typename T, class P>
+  static State<T> equilibrium(const P& p, const Vec<T>& q) {
+    const Vec<T> G = gravity<T>(p, q);
+    State<T> x = State<T>::Zero();
+    for (int j = 0; j < NJ; ++j) {
+      const PlantParams<T>& pj = p[j];
+      x[index(kQ, j)] = q[j];
+      x[index(kTheta, j)] = pj.N * (q[j] + G[j] / pj.K);
+      x[index(kI, j)] = G[j] / (pj.eta * pj.N * pj.Kt);
+    }
+    return x;
+  }
+
+  // Total stored energy, J: kinetic (links, rotors), magnetic, spring and gravity (zero hanging
+  // at rest). Conserved by `derivative` when R = f = b1 = Ds = 0, eta = 1, V = 0 and Kt = KE.
+  template <typename T, class P>
+  static T energy(const State<T>& x, const P& p) {
+    using std::cos;
+    Vec<T> q, w;
+    for (int j = 0; j < NJ; ++j) q[j] = x[index(kQ, j)], w[j] = x[index(kW, j)];
+    T E = T(0.5) * w.dot(mass_matrix<T>(p, q) * w);
+    T phi(0), beyond(0);
+    for (int i = 0; i < NJ; ++i) phi = phi + q[i];
+    for (int i = NJ - 1; i >= 0; --i) {  // potential: g s_i (1 - cos phi_i)
+      const PlantParams<T>& pi = p[i];
+      T s = pi.m1 * pi.l1;
+      if (i < NJ - 1) s = s + pi.a * beyond;
+      E = E + s * T(kGravity) * (T(1) - cos(phi));
+      phi = phi - q[i];
+      beyond = beyond + pi.m1;
+    }
+    for (int j = 0; j < NJ; ++j) {
+      const PlantParams<T>& pj = p[j];
+      const T stretch = x[index(kTheta, j)] / pj.N - x[index(kQ, j)];
+      const T Om = x[index(kOmega, j)], I = x[index(kI, j)];
+      E = E + T(0.5) * pj.Jm * Om * Om + T(0.5) * pj.L * I * I + T(0.5) * pj.K * stretch * stretch;
+    }
+    return E;
+  }
+
+ private:
+  // M_ii = J_i + a_i² Σ_{k>i} m_k and, for i != l, a_min s_max trig(phi_i - phi_l).
+  template <typename T, class P, class Trig>
+  static Mat<T> absolute_mass_matrix(const P& p, const Vec<T>& q, Trig trig) {
+    Vec<T> phi, s, beyond;
+    T mass(0);
+    for (int i = NJ - 1; i >= 0; --i) {
+      beyond[i] = mass;
+      s[i] = p[i].m1 * p[i].l1 + p[i].a * mass;
+      mass = mass + p[i].m1;
+    }
+    phi[0] = q[0];
+    for (int i = 1; i < NJ; ++i) phi[i] = phi[i - 1] + q[i];
+    Mat<T> M;
+    for (int i = 0; i < NJ; ++i)
+      for (int l = 0; l < NJ; ++l) {
+        if (i == l) {
+          M(i, i) = p[i].J1 + p[i].a * p[i].a * beyond[i];
+        } else {
+          const int lo = std::min(i, l), hi = std::max(i, l);
+          M(i, l) = p[lo].a * s[hi] * trig(phi[i] - phi[l]);
+        }
+      }
+    return M;
+  }
+  // Sᵀ M S for phi = S q: A_jk = Σ_{i>=j, l>=k} M_il.
+  template <typename T>
+  static Mat<T> chain_transform(const Mat<T>& M) {
+    Mat<T> A;
+    for (int j = 0; j < NJ; ++j)
+      for (int k = 0; k < NJ; ++k) {
+        T sum(0);
+        for (int i = j; i < NJ; ++i)
+          for (int l = k; l < NJ; ++l) sum = sum + M(i, l);
+        A(j, k) = sum;
+      }
+    return A;
+  }
+};
+
+// The single joint of MODEL.md section 1: the arm with n = 1.
+using JointPlant = ArmPlant<1>;
+
+template <typename T>
+using StateT = JointPlant::State<T>;
+template <typename T>
+using InputT = JointPlant::Input<T>;
+using State = StateT<double>;
+using Input = InputT<double>;
+
 template <typename T>
 FJTUNE_ALWAYS_INLINE StateT<T> plant_derivative(const StateT<T>& x, const InputT<T>& u, const PlantParams<T>& p) {
-  const T tau_s = p.K * (x[kTheta] / p.N - x[kQ]) + p.Ds * (x[kOmega] / p.N - x[kW]);
-  StateT<T> dx;
-  dx[kQ] = x[kW];
-  dx[kW] = (tau_s - gravity_torque(p, x[kQ]) - p.b1 * x[kW]) / p.J1;
-  dx[kTheta] = x[kOmega];
-  dx[kOmega] = (p.Kt * x[kI] - p.f * x[kOmega] - tau_s / (p.eta * p.N)) / p.Jm;
-  dx[kI] = (u[0] - p.R * x[kI] - p.KE * x[kOmega]) / p.L;
-  return dx;
+  return JointPlant::derivative<T>(x, u, OneJoint<T>{p});
 }
 
-// The Jacobian d(plant_derivative)/dx at x (independent of the input, which enters linearly
-// through L I' only): for CVODE's Newton iteration and for linearisations.
-template <typename T>
-Eigen::Matrix<T, 5, 5> plant_jacobian(const StateT<T>& x, const PlantParams<T>& p) {
-  using std::cos;
-  Eigen::Matrix<T, 5, 5> A = Eigen::Matrix<T, 5, 5>::Zero();
-  // d tau_s / d[q, w, theta, Omega]
-  const T dq = -p.K, dw = -p.Ds, dth = p.K / p.N, dOm = p.Ds / p.N;
-  A(kQ, kW) = T(1);
-  A(kW, kQ) = (dq - p.m1 * T(kGravity) * p.l1 * cos(x[kQ])) / p.J1;
-  A(kW, kW) = (dw - p.b1) / p.J1;
-  A(kW, kTheta) = dth / p.J1;
-  A(kW, kOmega) = dOm / p.J1;
-  A(kTheta, kOmega) = T(1);
-  const T motor = T(-1) / (p.eta * p.N * p.Jm);
-  A(kOmega, kQ) = motor * dq;
-  A(kOmega, kW) = motor * dw;
-  A(kOmega, kTheta) = motor * dth;
-  A(kOmega, kOmega) = motor * dOm - p.f / p.Jm;
-  A(kOmega, kI) = p.Kt / p.Jm;
-  A(kI, kOmega) = -p.KE / p.L;
-  A(kI, kI) = -p.R / p.L;
-  return A;
+inline Eigen::Matrix<double, 5, 5> plant_jacobian(const State& x, const PlantParams<double>& p) {
+  return JointPlant::jacobian(x, {p});
 }
 
-// Static equilibrium at link angle q (MODEL.md section 1): at rest, spring holding gravity,
-// current holding the spring.
 template <typename T>
 StateT<T> equilibrium_state(const PlantParams<T>& p, const T& q) {
-  const T load = gravity_torque(p, q);
-  StateT<T> x;
-  x << q, T(0), p.N * (q + load / p.K), T(0), load / (p.eta * p.N * p.Kt);
-  return x;
+  return JointPlant::equilibrium<T>(OneJoint<T>{p}, JointPlant::Vec<T>::Constant(q));
 }
 
 // The voltage that holds the equilibrium at q: V = R I.
@@ -82,15 +290,9 @@ T equilibrium_voltage(const PlantParams<T>& p, const T& q) {
   return p.R * equilibrium_state(p, q)[kI];
 }
 
-// Total stored energy, J: kinetic, magnetic, spring and gravity (zero hanging at rest).
-// Conserved by plant_derivative when R = f = b1 = Ds = 0, eta = 1, V = 0 and Kt = KE.
 template <typename T>
 T stored_energy(const StateT<T>& x, const PlantParams<T>& p) {
-  using std::cos;
-  const T stretch = x[kTheta] / p.N - x[kQ];
-  return T(0.5) * p.J1 * x[kW] * x[kW] + T(0.5) * p.Jm * x[kOmega] * x[kOmega] +
-         T(0.5) * p.L * x[kI] * x[kI] + T(0.5) * p.K * stretch * stretch +
-         p.m1 * T(kGravity) * p.l1 * (T(1) - cos(x[kQ]));
+  return JointPlant::energy<T>(x, OneJoint<T>{p});
 }
 
 }  // namespace fjtune

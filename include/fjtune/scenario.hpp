@@ -1,20 +1,29 @@
 #pragma once
 // Everything one closed-loop run needs: the true plant, the nominal model the controllers use,
-// the drive, the trajectory, the controllers' gains, the sensors and the integrator.
+// the drive, the trajectory, the controllers' gains, the sensors and the integrator. An arm
+// (MODEL.md section 8) has `joints` joints; every per-joint value is held for kMaxJoints and
+// the first `joints` are used (the single joint: index 0).
 // In-class defaults are MODEL.md's; validate() refuses what cannot be simulated.
 #include <array>
 #include <cstdint>
 #include <functional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include "fjtune/controllers.hpp"
 #include "fjtune/params.hpp"
+#include "fjtune/plant.hpp"
 #include "fjtune/sensors.hpp"
 #include "fjtune/trajectory.hpp"
 
 namespace fjtune {
+
+static_assert(kMaxTrajectoryJoints == kMaxJoints);
+
+template <class X>
+using PerJoint = std::array<X, kMaxJoints>;
 
 enum class IntegratorKind { Rk4, Cvode };
 
@@ -34,18 +43,37 @@ struct ExperimentOptions {
   bool log_q = true;             // experiment.csv has the link angle column q (a link encoder)
 };
 
+// Every registered controller's gains, per joint: std::tuple<PerJoint<C::Gains>...>.
+template <class Tuple>
+struct GainsOf;
+template <class... C>
+struct GainsOf<std::tuple<C...>> {
+  using type = std::tuple<PerJoint<typename C::Gains>...>;
+};
+using ControllerGains = GainsOf<ControllerTypes>::type;
+
 struct Scenario {
-  PlantParams<double> plant;    // the true plant
-  PlantParams<double> nominal;  // what the controllers believe (N is always plant.N)
+  int joints = 1;                          // n, 1 … kMaxJoints (MODEL.md section 8)
+  PerJoint<PlantParams<double>> plant;     // the true plant, joint by joint
+  PerJoint<PlantParams<double>> nominal;   // what the controllers believe (N is always plant's)
   DriveLimits drive;
   TrajectorySpec trajectory;
   SimulationOptions simulation;
   CurrentLoopGains current_loop;
-  ControllerKind controller = ControllerKind::Pi;
-  PiGains pi;
-  SmcGains smc;
+  ControllerKind controller = kind_of<CascadePi>();
+  ControllerGains gains;
   SensorOptions sensors;
   ExperimentOptions experiment;
+
+  // Controller C's gains of joint j.
+  template <class C>
+  typename C::Gains& gains_of(int j = 0) {
+    return std::get<kind_of<C>().index>(gains)[static_cast<std::size_t>(j)];
+  }
+  template <class C>
+  const typename C::Gains& gains_of(int j = 0) const {
+    return std::get<kind_of<C>().index>(gains)[static_cast<std::size_t>(j)];
+  }
 
   // Number of control samples after t = 0: n = round(t_end / Ts).
   long sample_count() const;
@@ -57,29 +85,34 @@ struct Scenario {
 void validate(const Scenario& s,
               const std::function<std::string(const std::string&)>& where = nullptr);
 
-// The tunable gains of each controller, with units and MODEL.md's defaults.
+// A tunable gain: its controller, its place in that controller's kGains, and its descriptor.
 // The default search box spans two decades either side of the default (tuning.bounds.*).
 struct GainInfo {
   ControllerKind controller;
+  std::size_t index;       // into the controller's kGains
   std::string_view name;
   std::string_view unit;
+  std::string_view meaning;
   double default_value;
-  double default_lo;  // default_value / 100
-  double default_hi;  // default_value * 100
+  double default_lo;  // the controller's default search box
+  double default_hi;
 };
-inline constexpr std::array<GainInfo, 6> kGainInfo{{
-    {ControllerKind::Pi, "kp_theta", "1/s", 78.5, 0.785, 7850.0},
-    {ControllerKind::Pi, "kp_omega", "N m s/rad", 3.66e-3, 3.66e-5, 0.366},
-    {ControllerKind::Pi, "ki_omega", "N m/rad", 0.287, 2.87e-3, 28.7},
-    {ControllerKind::Smc, "K1", "1/s", 50.0, 0.5, 5000.0},
-    {ControllerKind::Smc, "Ks", "N m", 0.02, 2e-4, 2.0},
-    {ControllerKind::Smc, "phi", "rad/s", 2.0, 0.02, 200.0},
-}};
-// The scenario's value of a gain.
-double& gain(Scenario& s, const GainInfo& g);
-double gain(const Scenario& s, const GainInfo& g);
-// The gains of one controller, in kGainInfo's order.
+// Every registered controller's gains, in registry order.
+const std::vector<GainInfo>& all_gains();
+// The gains of one controller, in its kGains order.
 std::vector<GainInfo> gains_of(ControllerKind c);
+// The gain names that tuning.bounds.* knows, each once (a bound applies to every controller
+// with a gain of that name), in registry order; and a name's index there.
+const std::vector<GainInfo>& bound_gains();
+std::size_t bound_index(std::string_view gain_name);
+// The scenario's value of a gain, of joint j.
+double& gain(Scenario& s, const GainInfo& g, int j = 0);
+double gain(const Scenario& s, const GainInfo& g, int j = 0);
+
+// The controller named `name` ("pi", "smc", …); InputError listing the choices otherwise.
+ControllerKind controller_kind(std::string_view name, std::string_view where = "");
+std::vector<std::string> controller_names();
+std::string display_name(ControllerKind k);
 
 std::string to_string(IntegratorKind k);
 std::string to_string(ControllerKind k);

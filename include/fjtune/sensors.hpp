@@ -36,21 +36,25 @@ struct SensorOptions {
 
 class Sensors {
  public:
-  Sensors(const SensorOptions& o, double Ts)
-      : o_(o), ideal_(o.ideal()), Ts_(Ts),
+  // `stream` separates the noise of an arm's joints (0 for the first joint or a single one).
+  Sensors(const SensorOptions& o, double Ts, std::uint64_t stream = 0)
+      : o_(o), stream_(stream), ideal_(o.ideal()), Ts_(Ts),
         motor_step_(o.motor_counts > 0 ? 2.0 * M_PI / o.motor_counts : 0.0),
         link_step_(o.link_counts > 0 ? 2.0 * M_PI / o.link_counts : 0.0),
-        alpha_(1.0 - std::exp(-2.0 * M_PI * o.speed_filter_hz * Ts)), rng_(o.seed) {}
+        alpha_(1.0 - std::exp(-2.0 * M_PI * o.speed_filter_hz * Ts)), rng_(o.seed, stream) {}
 
   void reset() {
-    rng_ = Rng(o_.seed);
+    rng_ = Rng(o_.seed, stream_);
     started_ = false;
     speed_filtered_ = 0.0;
   }
 
-  Measurement measure(const State& x) {
-    if (ideal_) return {x[kQ], x[kTheta], x[kOmega], x[kI]};
-    Measurement m{quantise(x[kQ], link_step_), quantise(x[kTheta], motor_step_), x[kOmega], x[kI]};
+  Measurement measure(const State& x) { return measure(x[kQ], x[kTheta], x[kOmega], x[kI]); }
+
+  // One joint's true link angle, motor angle, motor speed and current.
+  Measurement measure(double q, double theta, double Omega, double I) {
+    if (ideal_) return {q, theta, Omega, I};
+    Measurement m{quantise(q, link_step_), quantise(theta, motor_step_), Omega, I};
     if (o_.speed == SpeedSensing::EncoderDifference) {
       // Starts at rest: the first difference is zero.
       const double raw = started_ ? (m.theta - theta_previous_) / Ts_ : 0.0;
@@ -69,6 +73,7 @@ class Sensors {
     return step > 0 ? std::floor(angle / step) * step : angle;
   }
   SensorOptions o_;
+  std::uint64_t stream_;
   bool ideal_;
   double Ts_, motor_step_, link_step_, alpha_;
   Rng rng_;

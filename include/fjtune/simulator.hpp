@@ -1,8 +1,10 @@
 #pragma once
 // The sampled closed loop of MODEL.md section 4: at each t_k = k Ts, k = 0 … n, measure,
 // evaluate the references, compute T* and V_k, hold V_k over [t_k, t_k+1) while the plant is
-// integrated (RK4 with n_sub substeps, or CVODE restarted at every sample). Metrics are
+// integrated (RK4 with n_sub substeps, or CVODE restarted at every sample). An arm (MODEL.md
+// section 8) runs one such loop per joint on the coupled plant, in lockstep. Metrics are
 // accumulated on the fly; the per-sample log is optional. The loop does not allocate.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -15,11 +17,14 @@ namespace fjtune {
 enum class RunStatus { Ok, Diverged, Failed };
 std::string to_string(RunStatus s);
 
-// One logged sample (all true states except where said; references motor side are what the
-// controller tracked).
+inline constexpr int kMaxChannels = 2;  // extra log channels a controller may declare
+
+// One logged sample of one joint (all true states except where said; references motor side
+// are what the controller tracked).
 struct LogRow {
-  double t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref, S;
-  double q_m, theta_m, Omega_m, I_m;  // what the sensors measured
+  double t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref;
+  double q_m, theta_m, Omega_m, I_m;         // what the sensors measured
+  std::array<double, kMaxChannels> channels;  // the controller's extra channels (SimResult::channels)
 };
 
 struct RunOptions {
@@ -32,10 +37,17 @@ struct SimResult {
   std::string message;       // why it diverged or failed; empty when ok
   double t_stop = 0.0;       // time of the last sample simulated, s
   long samples = 0;          // samples taken (n + 1 when ok)
-  Metrics metrics;           // over the samples taken
+  int joints = 1;
+  Metrics metrics;           // over the samples taken; an arm's aggregate (MODEL.md section 8)
+  std::vector<Metrics> joint_metrics;  // each joint's (one entry for a single joint)
+  // Logged samples, `joints` rows each (joint 1 first): row k * joints + j.
   std::vector<LogRow> log;
-  bool has_surface = false;  // the controller is the SMC (LogRow::S is meaningful)
+  std::vector<ChannelSpec> channels;   // names of LogRow::channels (e.g. the SMC's surface S)
 };
+
+// An arm's scalar metrics from its joints' (MODEL.md section 8): sums, maxima, the pooled rms
+// current, the largest final error (signed). One joint: that joint's metrics, unchanged.
+Metrics aggregate_joints(const std::vector<Metrics>& joints);
 
 // Runs the scenario; never throws for a run that fails (the status says so), only for a
 // scenario that does not validate.
@@ -43,22 +55,32 @@ SimResult simulate(const Scenario& scenario, const RunOptions& options = {});
 
 // Classic RK4 over one hold interval [t, t + Ts) with n_sub equal substeps at constant V.
 // The stage sums are written per component on purpose: with Eigen's packet code a 5-vector
-// that plant_derivative has just written scalar by scalar is re-read as 2-wide packets, which
+// that the derivative has just written scalar by scalar is re-read as 2-wide packets, which
 // stalls store forwarding and costs about 20 % of the whole simulation.
-FJTUNE_ALWAYS_INLINE void rk4_step(State& x, double V, double Ts, int n_sub, const PlantParams<double>& p) {
-  const Input u{V};
+template <int NJ, class P>
+FJTUNE_ALWAYS_INLINE void rk4_step(typename ArmPlant<NJ>::template State<double>& x,
+                                   const typename ArmPlant<NJ>::template Input<double>& u, double Ts,
+                                   int n_sub, const P& p) {
+  using Plant = ArmPlant<NJ>;
+  using S = typename Plant::template State<double>;
+  constexpr int n = Plant::kStates;
   const double h = Ts / n_sub;
-  State stage;
+  S stage;
   for (int s = 0; s < n_sub; ++s) {
-    const State k1 = plant_derivative<double>(x, u, p);
-    for (int i = 0; i < 5; ++i) stage[i] = x[i] + 0.5 * h * k1[i];
-    const State k2 = plant_derivative<double>(stage, u, p);
-    for (int i = 0; i < 5; ++i) stage[i] = x[i] + 0.5 * h * k2[i];
-    const State k3 = plant_derivative<double>(stage, u, p);
-    for (int i = 0; i < 5; ++i) stage[i] = x[i] + h * k3[i];
-    const State k4 = plant_derivative<double>(stage, u, p);
-    for (int i = 0; i < 5; ++i) x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    const S k1 = Plant::template derivative<double>(x, u, p);
+    for (int i = 0; i < n; ++i) stage[i] = x[i] + 0.5 * h * k1[i];
+    const S k2 = Plant::template derivative<double>(stage, u, p);
+    for (int i = 0; i < n; ++i) stage[i] = x[i] + 0.5 * h * k2[i];
+    const S k3 = Plant::template derivative<double>(stage, u, p);
+    for (int i = 0; i < n; ++i) stage[i] = x[i] + h * k3[i];
+    const S k4 = Plant::template derivative<double>(stage, u, p);
+    for (int i = 0; i < n; ++i) x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
   }
+}
+
+// The single joint's step at voltage V.
+FJTUNE_ALWAYS_INLINE void rk4_step(State& x, double V, double Ts, int n_sub, const PlantParams<double>& p) {
+  rk4_step<1>(x, Input{V}, Ts, n_sub, OneJoint<double>{p});
 }
 
 }  // namespace fjtune

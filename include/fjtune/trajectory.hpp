@@ -5,6 +5,7 @@
 //   waypoints: from qi, a move to each waypoint in turn (cubic or quintic, over `move` s),
 //              then a hold at it for `hold` s; after the last move the reference stays put.
 // Before t = 0 the reference is qi; after the last move it is the final angle with zero rates.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -19,16 +20,27 @@ struct Waypoint {
   double hold = 0.0;  // time held there before the next move, s (>= 0)
 };
 
+inline constexpr int kMaxTrajectoryJoints = 6;  // = kMaxJoints (plant.hpp)
+
 struct TrajectorySpec {
   TrajectoryType type = TrajectoryType::Cubic;
-  double qi = 0.0;                       // initial link angle, rad
-  double qf = 1.5707963267948966;        // final link angle, rad (cubic, quintic)
+  // Per joint, base outwards (an arm: MODEL.md section 8); the single joint uses [0].
+  std::array<double, kMaxTrajectoryJoints> qi = filled(0.0);                 // initial link angle, rad
+  std::array<double, kMaxTrajectoryJoints> qf = filled(1.5707963267948966);  // final link angle, rad (cubic, quintic)
   double tf = 1.0;                       // duration of the move, s (cubic, quintic)
   MoveShape waypoint_shape = MoveShape::Quintic;  // shape of each waypoint move
   std::vector<Waypoint> waypoints;       // the moves (waypoints only)
 
-  double final_angle() const;    // where the reference ends, rad
+  double final_angle() const;    // where joint 0's reference ends, rad
   double motion_end() const;     // time the last move ends, s
+  // Joint j's trajectory as a single joint's (qi[0] = qi[j], qf[0] = qf[j]).
+  TrajectorySpec joint(int j) const;
+
+  static std::array<double, kMaxTrajectoryJoints> filled(double v) {
+    std::array<double, kMaxTrajectoryJoints> a;
+    a.fill(v);
+    return a;
+  }
 };
 
 struct ReferenceSample {

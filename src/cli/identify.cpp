@@ -18,19 +18,20 @@ namespace {
 using nlohmann::ordered_json;
 namespace id = identification;
 
-bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[param_index("Kt")].free; }
+bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[param_with(kTiedToKE)].free; }
 
 ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
                              const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
                              const ordered_json& provenance) {
   ordered_json params = ordered_json::object();
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].has(kArmOnly)) continue;  // no effect on one joint
     const id::ParameterEstimate& e = r.parameters[i];
     const std::string name(kParamInfo[i].name);
     ordered_json p = {{"value", report::json_number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : report::json_number(e.std_error)},
                       {"initial", e.initial}, {"equation_error", report::json_number(e.equation_error)}, {"free", e.free},
                       {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
-    if (name == "Kt" && tied_kt(r)) p["tied_to"] = "KE";
+    if (kParamInfo[i].has(kTiedToKE) && tied_kt(r)) p["tied_to"] = "KE";
     if (truth) p["true"] = (*truth).*kParamInfo[i].member;
     params[name] = p;
   }
@@ -80,9 +81,9 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
   for (const char* section : {"nominal", "plant"}) {
     out += fmt::format("\n[{}]\n", section);
     for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-      if (kParamInfo[i].name == "N") continue;  // shared, set under [plant] only, never identified
+      if (kParamInfo[i].has(kShared) || kParamInfo[i].has(kArmOnly)) continue;  // N: set under [plant] only, never identified
       const id::ParameterEstimate& e = r.parameters[i];
-      const std::string how = !e.free ? (kParamInfo[i].name == "Kt" && tied_kt(r) ? "= KE" : "fixed")
+      const std::string how = !e.free ? (kParamInfo[i].has(kTiedToKE) && tied_kt(r) ? "= KE" : "fixed")
                               : std::isfinite(e.std_error) ? fmt::format("+- {:.3g}", e.std_error)
                                                            : "NOT DETERMINED by the data";
       out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, e.value, kParamInfo[i].unit, how);
@@ -140,7 +141,7 @@ std::string identification_table(const id::IdentifyResult& r, const std::optiona
   if (markdown) out += truth ? "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n" : "|---|---:|---:|---:|---:|---:|\n";
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
     const id::ParameterEstimate& e = r.parameters[i];
-    const bool tied = kParamInfo[i].name == "Kt" && tied_kt(r);
+    const bool tied = kParamInfo[i].has(kTiedToKE) && tied_kt(r);
     if (!e.free && !tied) continue;
     const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}", e.std_error) : "undetermined";
     const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
@@ -180,9 +181,9 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
   const Config config = load_config(args.scenario.config, args.scenario.sets);
-  const PlantParams<double>& nominal = config.scenario.nominal;
+  const PlantParams<double>& nominal = config.scenario.nominal[0];
   std::optional<PlantParams<double>> truth;
-  if (args.truth) truth = load_config(*args.truth).scenario.plant;
+  if (args.truth) truth = load_config(*args.truth).scenario.plant[0];
 
   id::IdentifyOptions options;
   if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);

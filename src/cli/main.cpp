@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   CLI::App* simulate = app.add_subcommand("simulate", "One closed-loop run; writes trajectory.csv, metrics.json, config.toml and figures");
   add_scenario_options(simulate, sim.scenario);
   simulate->add_option("--controller", sim.controller, "Position controller (overrides controller.type; default pi)")
-      ->check(CLI::IsMember({"pi", "smc"}));
+      ->check(CLI::IsMember(fjtune::controller_names()));
   simulate->add_option("--gains", sim.gains, "gains.json from fjtune tune: its controller and gains (before --set)")
       ->check(CLI::ExistingFile);
   simulate->add_option("--out", sim.out, "Output folder (default results/simulate/<controller>)");
@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
   CLI::App* tn = app.add_subcommand("tune", "Tune the gains by optimisation (NLopt); writes gains.json, history.csv, figures");
   add_scenario_options(tn, tune.scenario);
   tn->add_option("--controller", tune.controller, "Controller to tune (overrides controller.type; default pi)")
-      ->check(CLI::IsMember({"pi", "smc"}));
+      ->check(CLI::IsMember(fjtune::controller_names()));
   tn->add_option("--out", tune.out, "Output folder (default results/tune/<controller>, or <controller>_robust)");
   tn->add_flag("--robust", tune.robust, "Minimise the mean, worst case or CVaR over the [uncertainty] plants");
   tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)");

@@ -48,7 +48,7 @@ std::vector<std::size_t> delta_columns(const rb::Analysis& a, const Config& conf
   std::vector<std::size_t> cols = a.varied;
   if (config.uncertainty.Kt_follows_KE) {
     for (std::size_t i : a.varied)
-      if (kParamInfo[i].name == "KE") cols.push_back(param_index("Kt"));
+      if (kParamInfo[i].name == "KE") cols.push_back(param_with(kTiedToKE));
   }
   return cols;
 }
@@ -56,7 +56,7 @@ std::vector<std::size_t> delta_columns(const rb::Analysis& a, const Config& conf
 // `fjtune simulate` on draw `d` of candidate `label` (its config is candidates/<label>.toml).
 std::string replay_command(const std::string& dir, const rb::Candidate& c, const Deltas& d) {
   std::string cmd = fmt::format("fjtune simulate --config {}/candidates/{}.toml", dir, c.label);
-  const PlantParams<double> p = perturbed(c.scenario.nominal, d);
+  const PlantParams<double> p = perturbed(c.scenario.nominal[0], d);
   for (std::size_t i = 0; i < kParamInfo.size(); ++i)
     if (d[i] != 0.0) cmd += fmt::format(" --set plant.{}={}", kParamInfo[i].name, p.*kParamInfo[i].member);
   return cmd;
@@ -377,7 +377,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
   folder.write(prefix + "envelope.csv", envelope_csv(a));
   folder.write(prefix + "sweeps.csv", sweeps_csv(a));
   for (std::size_t c = 0; c < C; ++c) {
-    const double N = candidates[c].scenario.plant.N;
+    const double N = candidates[c].scenario.plant[0].N;
     const long every = std::max(1L, candidates[c].scenario.sample_count() / 1000);
     SimResult worst, nominal;
     rb::evaluate(candidates[c], a.worst_cost[c].deltas, config, every, &worst);
@@ -555,17 +555,15 @@ std::vector<robustness::Candidate> robustness_candidates(const Config& config, c
   std::string name;
   while (std::getline(in, name, ',')) {
     if (name.empty()) continue;
-    if (name != "pi" && name != "smc")
-      throw InputError(fmt::format("--controllers {}: unknown controller '{}' (pi or smc)", controllers, name));
     rb::Candidate c{name, config.scenario};
-    c.scenario.controller = name == "pi" ? ControllerKind::Pi : ControllerKind::Smc;
+    c.scenario.controller = controller_kind(name, fmt::format("--controllers {}: ", controllers));
     int used = 0;
     for (std::size_t k = 0; k < gains.size(); ++k) {
       if (gains[k].controller != c.scenario.controller) continue;
       if (++used > 1) throw InputError(fmt::format("--gains: two files hold {} gains (one per controller)", name));
       for (const auto& [g, v] : gains[k].gains)
-        for (const GainInfo& info : kGainInfo)
-          if (info.controller == c.scenario.controller && info.name == g) gain(c.scenario, info) = v;
+        for (const GainInfo& info : gains_of(c.scenario.controller))
+          if (info.name == g) gain(c.scenario, info) = v;
       c.label = name + "_tuned";
     }
     for (const rb::Candidate& other : out)

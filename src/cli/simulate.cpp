@@ -83,10 +83,10 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
   if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
   const std::vector<std::string> figures =
-      report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N);
+      report::plot_figures(folder.staging(), {{display_name(sc.controller), "trajectory.csv", sc.plant[0].Kt, result.log.size()}}, sc.plant[0].N);
   folder.commit();
 
-  fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,
+  fmt::print("{} on {} s, {} samples: {}{}\n", display_name(sc.controller), sc.simulation.t_end,
              result.samples, to_string(result.status), result.message.empty() ? "" : " (" + result.message + ")");
   fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
   fmt::print("wrote {}/: metrics.json, trajectory.csv, {}config.toml{}\n", folder.dir().string(),

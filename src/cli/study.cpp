@@ -75,12 +75,12 @@ std::string write_comparison(const report::OutputFolder& folder, const std::stri
   report::write_run(folder, prefix + "pi", p.pi, p.r_pi, prov, header);
   report::write_run(folder, prefix + "smc", p.smc, p.r_smc, prov, header);
   const std::filesystem::path where = subdir.empty() ? folder.staging() : folder.staged(prefix + "plots.gp").parent_path();
-  figures = report::plot_figures(where, {{"PI", "pi/trajectory.csv", p.pi.plant.Kt, p.r_pi.log.size()}, {"SMC", "smc/trajectory.csv", p.smc.plant.Kt, p.r_smc.log.size()}},
-                                 p.pi.plant.N);
-  const double deflection = gravity_torque(p.pi.plant, p.pi.trajectory.final_angle()) / p.pi.plant.K;
+  figures = report::plot_figures(where, {{"PI", "pi/trajectory.csv", p.pi.plant[0].Kt, p.r_pi.log.size()}, {"SMC", "smc/trajectory.csv", p.smc.plant[0].Kt, p.r_smc.log.size()}},
+                                 p.pi.plant[0].N);
+  const double deflection = gravity_torque(p.pi.plant[0], p.pi.trajectory.final_angle()) / p.pi.plant[0].K;
   std::string md = fmt::format("Status: PI {}, SMC {}.\n\n{}\n{}\n\n", to_string(p.r_pi.status), to_string(p.r_smc.status),
                                report::metrics_table({"PI", "SMC"}, {p.r_pi.metrics, p.r_smc.metrics}, true),
-                               claim_text(p.r_pi, p.r_smc, p.pi.plant.N, deflection));
+                               claim_text(p.r_pi, p.r_smc, p.pi.plant[0].N, deflection));
   md += "Figures, PI left and SMC right, on a shared y axis:\n\n";
   for (const std::string& f : figures) md += fmt::format("![{}]({}{})\n\n", f, prefix, f);
   if (figures.empty()) md += fmt::format("(gnuplot was not available: run `gnuplot plots.gp` in `{}` to draw them.)\n\n", prefix.empty() ? "." : prefix);
@@ -112,11 +112,11 @@ struct Design {
 Design design_on(const std::string& label, const Config& config, ControllerKind c, const PlantParams<double>& design,
                  const PlantParams<double>& truth, const tuning::TuneResult* already_tuned = nullptr) {
   Config d = config;
-  d.scenario.plant = d.scenario.nominal = design;
-  d.scenario.plant.N = d.scenario.nominal.N = config.scenario.plant.N;
+  d.scenario.plant[0] = d.scenario.nominal[0] = design;
+  d.scenario.plant[0].N = d.scenario.nominal[0].N = config.scenario.plant[0].N;
   Design out{label, already_tuned ? *already_tuned : tuning::tune(tuning::Problem(d, c, false), &stop_requested()), {}};
   Config check = d;
-  check.scenario.plant = truth;
+  check.scenario.plant[0] = truth;
   out.on_truth = tuning::Problem(check, c, false).assess(out.tuned.gains);
   return out;
 }
@@ -136,7 +136,7 @@ std::string round_trip_table(const std::vector<std::pair<ControllerKind, std::ve
     const double ref = designs.back().on_truth.cost;
     md += fmt::format("{}: tuned on the datasheet, its cost on the true plant is {:.3g} ({:+.1f} % against tuning on the "
                       "true plant); tuned on the identified model, {:.3g} ({:+.2f} %). ",
-                      c == ControllerKind::Pi ? "PI" : "SMC", designs[0].on_truth.cost, 100.0 * (designs[0].on_truth.cost / ref - 1.0),
+                      c == kind_of<CascadePi>() ? "PI" : "SMC", designs[0].on_truth.cost, 100.0 * (designs[0].on_truth.cost / ref - 1.0),
                       designs[1].on_truth.cost, 100.0 * (designs[1].on_truth.cost / ref - 1.0));
   }
   md += "(A controller tuned on the datasheet also keeps the datasheet as its nominal model, so it is a different "
@@ -209,8 +209,8 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
 
   // 1. At the defaults.
   Scenario pi = config.scenario, smc = config.scenario;
-  pi.controller = ControllerKind::Pi;
-  smc.controller = ControllerKind::Smc;
+  pi.controller = kind_of<CascadePi>();
+  smc.controller = kind_of<SlidingMode>();
   const Pair defaults = run_pair(pi, smc);
   std::vector<std::string> figures_1, figures_2;
   std::string md = "# fjtune study: PI against sliding-mode control\n\n";
@@ -246,7 +246,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
 
   // 2. Tuned on the nominal model, the same cost for both.
   fmt::print(stderr, "study: tuning PI and SMC on the nominal model ...\n");
-  const tuning::Problem problem_pi(config, ControllerKind::Pi, false), problem_smc(config, ControllerKind::Smc, false);
+  const tuning::Problem problem_pi(config, kind_of<CascadePi>(), false), problem_smc(config, kind_of<SlidingMode>(), false);
   const tuning::TuneResult tuned_pi = tuning::tune(problem_pi, &stop_requested());
   const tuning::TuneResult tuned_smc = tuning::tune(problem_smc, &stop_requested());
   if (stop_requested()) return interrupted_after(1);  // part 2 is not complete: nothing of it is written
@@ -279,22 +279,22 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   const identification::ExperimentLog log = identification::read_log(exp_in, "identification/experiment.csv");
   identification::IdentifyOptions id_options;
   id_options.should_stop = [] { return stop_requested().load(); };
-  const identification::IdentifyResult ident = identification::identify(log, exp.nominal, id_options);
-  const bool id_plotted = write_identify_outputs(folder, "identification", log, id_options, ident, exp.plant, exp_config,
+  const identification::IdentifyResult ident = identification::identify(log, exp.nominal[0], id_options);
+  const bool id_plotted = write_identify_outputs(folder, "identification", log, id_options, ident, exp.plant[0], exp_config,
                                                  prov, header, stop_requested().load());
   if (stop_requested()) return interrupted_after(2);
   fmt::print(stderr, "study: tuning on the identified model and on the truth ...\n");
   std::vector<std::pair<ControllerKind, std::vector<Design>>> round_trip;
-  for (const auto& [c, tuned_datasheet] : {std::pair{ControllerKind::Pi, &tuned_pi}, std::pair{ControllerKind::Smc, &tuned_smc}}) {
+  for (const auto& [c, tuned_datasheet] : {std::pair{kind_of<CascadePi>(), &tuned_pi}, std::pair{kind_of<SlidingMode>(), &tuned_smc}}) {
     std::vector<Design> designs;
-    designs.push_back(design_on("the datasheet (part 2)", config, c, config.scenario.nominal, exp.plant, tuned_datasheet));
-    designs.push_back(design_on("the identified model", config, c, ident.identified, exp.plant));
-    designs.push_back(design_on("the true plant (reference)", config, c, exp.plant, exp.plant));
+    designs.push_back(design_on("the datasheet (part 2)", config, c, config.scenario.nominal[0], exp.plant[0], tuned_datasheet));
+    designs.push_back(design_on("the identified model", config, c, ident.identified, exp.plant[0]));
+    designs.push_back(design_on("the true plant (reference)", config, c, exp.plant[0], exp.plant[0]));
     round_trip.emplace_back(c, std::move(designs));
   }
   std::string mismatch;
   for (int i : ident.free_index) {
-    const double nom = exp.nominal.*kParamInfo[i].member, tru = exp.plant.*kParamInfo[i].member;
+    const double nom = exp.nominal[0].*kParamInfo[i].member, tru = exp.plant[0].*kParamInfo[i].member;
     mismatch += fmt::format("{}`{}` {:+.0f} %", mismatch.empty() ? "" : ", ", kParamInfo[i].name, 100 * (tru / nom - 1));
   }
   std::string fit_text;
@@ -314,7 +314,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
       "and on the true plant, then run on the true plant with that model as its nominal one:\n\n{}\n",
       mismatch, exp.experiment.prbs_amplitude, 1e-3 / exp.simulation.Ts, exp.sensors.motor_counts, exp.sensors.link_counts,
       exp.sensors.current_noise_std, exp.sensors.speed_noise_std, ident.solver.segments, ident.solver.time_s,
-      ident.solver.termination, ident.solver.iterations, identification_table(ident, exp.plant, true), fit_text,
+      ident.solver.termination, ident.solver.iterations, identification_table(ident, exp.plant[0], true), fit_text,
       ident.warnings.empty() ? std::string("No warnings.")
                              : "Warnings: " + fmt::format("{}", fmt::join(ident.warnings, "; ")) + ".",
       round_trip_table(round_trip));
@@ -332,16 +332,16 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
     return k;
   };
   const std::vector<robustness::Candidate> datasheet_candidates{
-      candidate("pi_paper", config.scenario, ControllerKind::Pi, nullptr),
-      candidate("smc_paper", config.scenario, ControllerKind::Smc, nullptr),
-      candidate("pi_tuned", config.scenario, ControllerKind::Pi, &tuned_pi.gains),
-      candidate("smc_tuned", config.scenario, ControllerKind::Smc, &tuned_smc.gains)};
+      candidate("pi_paper", config.scenario, kind_of<CascadePi>(), nullptr),
+      candidate("smc_paper", config.scenario, kind_of<SlidingMode>(), nullptr),
+      candidate("pi_tuned", config.scenario, kind_of<CascadePi>(), &tuned_pi.gains),
+      candidate("smc_tuned", config.scenario, kind_of<SlidingMode>(), &tuned_smc.gains)};
   Scenario identified_base = config.scenario;
-  identified_base.plant = identified_base.nominal = ident.identified;
-  identified_base.plant.N = identified_base.nominal.N = config.scenario.plant.N;
+  identified_base.plant[0] = identified_base.nominal[0] = ident.identified;
+  identified_base.plant[0].N = identified_base.nominal[0].N = config.scenario.plant[0].N;
   const std::vector<robustness::Candidate> identified_candidates{
-      candidate("pi_identified", identified_base, ControllerKind::Pi, &round_trip[0].second[1].tuned.gains),
-      candidate("smc_identified", identified_base, ControllerKind::Smc, &round_trip[1].second[1].tuned.gains)};
+      candidate("pi_identified", identified_base, kind_of<CascadePi>(), &round_trip[0].second[1].tuned.gains),
+      candidate("smc_identified", identified_base, kind_of<SlidingMode>(), &round_trip[1].second[1].tuned.gains)};
   const robustness::Analysis rob_datasheet = robustness::analyse(datasheet_candidates, config, &stop_requested());
   const robustness::Analysis rob_identified = robustness::analyse(identified_candidates, config, &stop_requested());
   if (stop_requested()) return interrupted_after(3);
@@ -413,8 +413,8 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   write_report();
   nlohmann::ordered_json id_json = nlohmann::ordered_json::object();
   for (int i : ident.free_index)
-    id_json[std::string(kParamInfo[i].name)] = {{"datasheet", exp.nominal.*kParamInfo[i].member},
-                                                {"true", exp.plant.*kParamInfo[i].member},
+    id_json[std::string(kParamInfo[i].name)] = {{"datasheet", exp.nominal[0].*kParamInfo[i].member},
+                                                {"true", exp.plant[0].*kParamInfo[i].member},
                                                 {"identified", ident.parameters[i].value},
                                                 {"std_error", report::json_number(ident.parameters[i].std_error)}};
   summary["identification"] = {{"parameters", id_json}, {"converged", ident.solver.converged}, {"warnings", ident.warnings}};

@@ -145,7 +145,7 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
   folder.write(prefix + "default/trajectory.csv", report::trajectory_csv(before));
   folder.write(prefix + "tuned/trajectory.csv", report::trajectory_csv(after));
   return report::run_gnuplot(folder.staged(prefix + "tune.gp").parent_path(), "tune.gp",
-                             figures_script(r.starts, config.scenario.plant.N, name == "pi" ? "PI" : "SMC"));
+                             figures_script(r.starts, config.scenario.plant[0].N, display_name(config.scenario.controller)));
 }
 
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line) {
@@ -175,7 +175,7 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}}.dump(2) + "\n");
   folder.commit();
 
-  fmt::print("{} tuning{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", name == "pi" ? "PI" : "SMC",
+  fmt::print("{} tuning{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
              args.robust ? " (robust)" : "", to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
   if (!r.message.empty()) fmt::print("  note: {}\n", r.message);
   fmt::print("{:<10} {:>14} {:>14}\n", "gain", "before", "after");

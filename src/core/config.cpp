@@ -17,7 +17,9 @@
 namespace fjtune {
 namespace {
 
-enum class FieldType { Real, OptionalReal, Integer, Boolean, Choice, Waypoints, Bounds };
+// JointReal / JointBoolean: one value per joint (MODEL.md section 8): a scalar for every joint,
+// or an array of plant.joints values, base outwards.
+enum class FieldType { Real, OptionalReal, Integer, Boolean, Choice, Waypoints, Bounds, JointReal, JointBoolean };
 
 struct Field {
   std::string key;  // dotted, e.g. "plant.Jm"
@@ -34,7 +36,20 @@ struct Field {
   std::function<void(Config&, int)> set_choice = nullptr;   // index into choices
   std::function<int(const Config&)> get_choice = nullptr;
   std::function<GainBounds&(Config&)> bounds = nullptr;
+  std::function<double&(Config&, int)> joint_real = nullptr;
+  std::function<bool&(Config&, int)> joint_boolean = nullptr;
 };
+
+Field joint_real(std::string key, std::string unit, std::string meaning, std::function<double&(Config&, int)> ref) {
+  Field f{std::move(key), FieldType::JointReal, std::move(unit), std::move(meaning)};
+  f.joint_real = std::move(ref);
+  return f;
+}
+Field joint_boolean(std::string key, std::string meaning, std::function<bool&(Config&, int)> ref) {
+  Field f{std::move(key), FieldType::JointBoolean, "", std::move(meaning)};
+  f.joint_boolean = std::move(ref);
+  return f;
+}
 
 Field real(std::string key, std::string unit, std::string meaning, std::function<double&(Config&)> ref) {
   return {std::move(key), FieldType::Real, std::move(unit), std::move(meaning), std::move(ref)};
@@ -119,8 +134,8 @@ void add_tuning_fields(std::vector<Field>& v) {
     f.optional_real = [i](Config& c) -> std::optional<double>& { return c.tuning.constraints[i]; };
     v.push_back(f);
   }
-  for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
-    const GainInfo& g = kGainInfo[i];
+  for (std::size_t i = 0; i < bound_gains().size(); ++i) {
+    const GainInfo& g = bound_gains()[i];
     Field f{"tuning.bounds." + std::string(g.name), FieldType::Bounds, std::string(g.unit),
             "search box [lo, hi] (log scale if lo > 0), or one number to fix the gain"};
     f.bounds = [i](Config& c) -> GainBounds& { return c.tuning.bounds[i]; };
@@ -172,7 +187,7 @@ void add_uncertainty_fields(std::vector<Field>& v) {
   v.push_back(real("uncertainty.cvar_alpha", "1", "CVaR: the worst fraction of scenarios averaged", [](Config& c) -> double& { return c.uncertainty.cvar_alpha; }));
   v.push_back(boolean("uncertainty.Kt_follows_KE", "Kt's error is KE's (one constant in SI units)", [](Config& c) -> bool& { return c.uncertainty.Kt_follows_KE; }));
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].name == "N") continue;
+    if (kParamInfo[i].has(kShared) || kParamInfo[i].has(kArmOnly)) continue;
     const std::string p(kParamInfo[i].name);
     v.push_back(real("uncertainty." + p + ".range", "1", "relative error range of " + p + " (0: not varied)",
                      [i](Config& c) -> double& { return c.uncertainty.params[i].range; }));
@@ -185,15 +200,18 @@ void add_uncertainty_fields(std::vector<Field>& v) {
 const std::vector<Field>& schema() {
   static const std::vector<Field> fields = [] {
     std::vector<Field> v;
+    v.push_back(integer("plant.joints", "joints of the arm, base outwards (1: the single joint; shared by plant and nominal)",
+                        {1, kMaxJoints}, [](Config& c, long long n) { c.scenario.joints = static_cast<int>(n); },
+                        [](const Config& c) { return static_cast<long long>(c.scenario.joints); }));
     for (const char* section : {"plant", "nominal"}) {
       const bool is_plant = std::string(section) == "plant";
       for (const ParamInfo& info : kParamInfo) {
-        if (!is_plant && info.name == "N") continue;  // shared: plant.N only
+        if (!is_plant && info.has(kShared)) continue;  // shared: plant's key only
         auto member = info.member;
-        v.push_back(real(std::string(section) + "." + std::string(info.name), std::string(info.unit),
-                         info.name == "N" ? std::string(info.meaning) : std::string(is_plant ? "true " : "nominal ") + std::string(info.meaning),
-                         is_plant ? std::function<double&(Config&)>([member](Config& c) -> double& { return c.scenario.plant.*member; })
-                                  : std::function<double&(Config&)>([member](Config& c) -> double& { return c.scenario.nominal.*member; })));
+        v.push_back(joint_real(std::string(section) + "." + std::string(info.name), std::string(info.unit),
+                             info.has(kShared) ? std::string(info.meaning) : std::string(is_plant ? "true " : "nominal ") + std::string(info.meaning),
+                             is_plant ? std::function<double&(Config&, int)>([member](Config& c, int j) -> double& { return c.scenario.plant[static_cast<std::size_t>(j)].*member; })
+                                      : std::function<double&(Config&, int)>([member](Config& c, int j) -> double& { return c.scenario.nominal[static_cast<std::size_t>(j)].*member; })));
       }
     }
     v.push_back(real("drive.Vdc", "V", "voltage limit, |V| <= Vdc", [](Config& c) -> double& { return c.scenario.drive.Vdc; }));
@@ -202,8 +220,8 @@ const std::vector<Field>& schema() {
     v.push_back(choice("trajectory.type", "reference shape", {"cubic", "quintic", "waypoints"},
                        [](Config& c, int i) { c.scenario.trajectory.type = static_cast<TrajectoryType>(i); },
                        [](const Config& c) { return static_cast<int>(c.scenario.trajectory.type); }));
-    v.push_back(real("trajectory.qi", "rad", "initial link angle (start at rest in equilibrium)", [](Config& c) -> double& { return c.scenario.trajectory.qi; }));
-    v.push_back(real("trajectory.qf", "rad", "final link angle (cubic, quintic)", [](Config& c) -> double& { return c.scenario.trajectory.qf; }));
+    v.push_back(joint_real("trajectory.qi", "rad", "initial link angle (start at rest in equilibrium)", [](Config& c, int j) -> double& { return c.scenario.trajectory.qi[static_cast<std::size_t>(j)]; }));
+    v.push_back(joint_real("trajectory.qf", "rad", "final link angle (cubic, quintic)", [](Config& c, int j) -> double& { return c.scenario.trajectory.qf[static_cast<std::size_t>(j)]; }));
     v.push_back(real("trajectory.tf", "s", "duration of the move (cubic, quintic)", [](Config& c) -> double& { return c.scenario.trajectory.tf; }));
     v.push_back(choice("trajectory.waypoint_shape", "shape of each waypoint move", {"cubic", "quintic"},
                        [](Config& c, int i) { c.scenario.trajectory.waypoint_shape = static_cast<MoveShape>(i); },
@@ -224,18 +242,23 @@ const std::vector<Field>& schema() {
                         [](const Config& c) { return static_cast<long long>(c.scenario.simulation.n_sub); }));
     v.push_back(real("current_loop.bandwidth_hz", "Hz", "current-loop bandwidth fc (Kp = L_nom wc, Ki = R_nom wc)", [](Config& c) -> double& { return c.scenario.current_loop.bandwidth_hz; }));
 
-    v.push_back(choice("controller.type", "position controller (--controller overrides)", {"pi", "smc"},
-                       [](Config& c, int i) { c.scenario.controller = static_cast<ControllerKind>(i); },
-                       [](const Config& c) { return static_cast<int>(c.scenario.controller); }));
-    v.push_back(real("controller.pi.kp_theta", "1/s", "position gain", [](Config& c) -> double& { return c.scenario.pi.kp_theta; }));
-    v.push_back(real("controller.pi.kp_omega", "N m s/rad", "speed proportional gain", [](Config& c) -> double& { return c.scenario.pi.kp_omega; }));
-    v.push_back(real("controller.pi.ki_omega", "N m/rad", "speed integral gain", [](Config& c) -> double& { return c.scenario.pi.ki_omega; }));
-    v.push_back(boolean("controller.pi.deflection_comp", "add the nominal static spring deflection to theta_ref", [](Config& c) -> bool& { return c.scenario.pi.deflection_comp; }));
-    v.push_back(real("controller.smc.K1", "1/s", "sliding-surface slope, S = K1 e_theta + e_Omega", [](Config& c) -> double& { return c.scenario.smc.K1; }));
-    v.push_back(real("controller.smc.Ks", "N m", "switching gain", [](Config& c) -> double& { return c.scenario.smc.Ks; }));
-    v.push_back(real("controller.smc.phi", "rad/s", "boundary-layer width (0: pure sign)", [](Config& c) -> double& { return c.scenario.smc.phi; }));
-    v.push_back(boolean("controller.smc.load_comp", "rigid-joint gravity load estimate in u_eq", [](Config& c) -> bool& { return c.scenario.smc.load_comp; }));
-    v.push_back(boolean("controller.smc.deflection_comp", "add the nominal static spring deflection to theta_ref", [](Config& c) -> bool& { return c.scenario.smc.deflection_comp; }));
+    v.push_back(choice("controller.type", "position controller (--controller overrides)", controller_names(),
+                       [](Config& c, int i) { c.scenario.controller = {static_cast<std::size_t>(i)}; },
+                       [](const Config& c) { return static_cast<int>(c.scenario.controller.index); }));
+    for_each_controller([&](auto tag) {
+      using C = typename decltype(tag)::type;
+      const std::string section = "controller." + std::string(C::kName) + ".";
+      for (const auto& g : C::kGains) {
+        auto member = g.member;
+        v.push_back(joint_real(section + std::string(g.name), std::string(g.unit), std::string(g.meaning),
+                               [member](Config& c, int j) -> double& { return c.scenario.gains_of<C>(j).*member; }));
+      }
+      for (const auto& flag : C::kFlags) {
+        auto member = flag.member;
+        v.push_back(joint_boolean(section + std::string(flag.name), std::string(flag.meaning),
+                                  [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
+      }
+    });
 
     v.push_back(real("sensors.motor_counts", "counts/rev", "motor encoder counts per motor revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.motor_counts; }));
     v.push_back(real("sensors.link_counts", "counts/rev", "link encoder counts per link revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.link_counts; }));
@@ -383,7 +406,34 @@ void apply(Config& c, const Field& f, const toml::node& node, const std::string&
         break;
       }
       f.real(c) = v;
-      if (f.key == "plant.N") c.scenario.nominal.N = v;
+      break;
+    }
+    case FieldType::JointReal:
+    case FieldType::JointBoolean: {
+      const bool is_real = f.type == FieldType::JointReal;
+      const int n = c.scenario.joints;
+      auto set = [&](const toml::node& item, int j, const std::string& key) {
+        if (is_real) {
+          if (!item.is_number()) throw InputError(fmt::format("{}{} must be a number ({}), got {}", where, key, f.unit, type_name(item)));
+          f.joint_real(c, j) = *item.value<double>();
+        } else {
+          if (!item.is_boolean()) throw InputError(fmt::format("{}{} must be true or false, got {}", where, key, type_name(item)));
+          f.joint_boolean(c, j) = *item.value<bool>();
+        }
+      };
+      if (const toml::array* a = node.as_array()) {
+        if (static_cast<int>(a->size()) != n)
+          throw InputError(fmt::format("{}{} must have plant.joints = {} value{} (one per joint, base outwards), got {}",
+                                       where, f.key, n, n == 1 ? "" : "s", a->size()));
+        for (int j = 0; j < n; ++j) set((*a)[static_cast<std::size_t>(j)], j, fmt::format("{}[{}]", f.key, j + 1));
+      } else {
+        for (int j = 0; j < kMaxJoints; ++j) set(node, j, f.key);
+      }
+      // The shared parameter (the gear ratio) is the nominal model's too.
+      const std::size_t shared = param_with(kShared);
+      if (f.key == "plant." + std::string(kParamInfo[shared].name))
+        for (int j = 0; j < kMaxJoints; ++j)
+          param(c.scenario.nominal[static_cast<std::size_t>(j)], shared) = param(c.scenario.plant[static_cast<std::size_t>(j)], shared);
       break;
     }
     case FieldType::Integer: {
@@ -516,6 +566,16 @@ std::optional<std::string> value_text(const Config& c, const Field& f) {
       if (b.fixed) return format_real(b.lo);
       return fmt::format("[{}, {}]", format_real(b.lo), format_real(b.hi));
     }
+    case FieldType::JointReal:
+    case FieldType::JointBoolean: {
+      // One value when every joint has it, else one per joint.
+      std::vector<std::string> items;
+      for (int j = 0; j < c.scenario.joints; ++j)
+        items.push_back(f.type == FieldType::JointReal ? format_real(f.joint_real(copy, j))
+                                                       : (f.joint_boolean(copy, j) ? "true" : "false"));
+      if (std::all_of(items.begin(), items.end(), [&](const std::string& i) { return i == items.front(); })) return items.front();
+      return fmt::format("[{}]", fmt::join(items, ", "));
+    }
   }
   return "";
 }
@@ -529,6 +589,8 @@ std::string type_text(const Field& f) {
     case FieldType::Boolean: return "boolean";
     case FieldType::Choice: return fmt::format("{}", fmt::join(f.choices, " | "));
     case FieldType::Waypoints: return "array of tables";
+    case FieldType::JointReal: return "real, or array of plant.joints reals";
+    case FieldType::JointBoolean: return "boolean, or array of plant.joints booleans";
   }
   return "";
 }
@@ -557,9 +619,9 @@ void validate_tuning(const TuningSpec& t, const Origins& where) {
       fail("tuning.constraints." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *t.constraints[i]));
   }
   if (!any_weight) fail("tuning.cost", "needs at least one weight > 0");
-  for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
+  for (std::size_t i = 0; i < bound_gains().size(); ++i) {
     const GainBounds& b = t.bounds[i];
-    const std::string key = "tuning.bounds." + std::string(kGainInfo[i].name);
+    const std::string key = "tuning.bounds." + std::string(bound_gains()[i].name);
     if (!std::isfinite(b.lo) || !std::isfinite(b.hi) || b.lo < 0)
       fail(key, fmt::format("must be finite and >= 0, got [{}, {}]", b.lo, b.hi));
     if (!b.fixed && !(b.lo < b.hi)) fail(key, fmt::format("must have lo < hi, got [{}, {}]", b.lo, b.hi));
@@ -581,7 +643,7 @@ void validate_uncertainty(const UncertaintySpec& u, const Origins& where) {
     throw InputError(fmt::format("{}{} {}", where(key), key, rule));
   };
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].name == "N") continue;
+    if (kParamInfo[i].has(kShared) || kParamInfo[i].has(kArmOnly)) continue;
     const ParamUncertainty& p = u.params[i];
     const std::string key = "uncertainty." + std::string(kParamInfo[i].name) + ".range";
     if (!std::isfinite(p.range) || p.range < 0) fail(key, fmt::format("must be >= 0, got {}", p.range));
@@ -617,9 +679,9 @@ std::array<std::optional<double>, kMetricInfo.size()> RobustnessSpec::default_sp
   return s;
 }
 
-std::array<GainBounds, kGainInfo.size()> TuningSpec::default_bounds() {
-  std::array<GainBounds, kGainInfo.size()> b{};
-  for (std::size_t i = 0; i < kGainInfo.size(); ++i) b[i] = {kGainInfo[i].default_lo, kGainInfo[i].default_hi, false};
+std::vector<GainBounds> TuningSpec::default_bounds() {
+  std::vector<GainBounds> b;
+  for (const GainInfo& g : bound_gains()) b.push_back({g.default_lo, g.default_hi, false});
   return b;
 }
 
@@ -642,6 +704,16 @@ Config load_from(toml::table root, const std::optional<std::string>& path, const
   }
   Config c;
   Origins origins(path.value_or("(defaults)"));
+  // plant.joints first: the per-joint arrays are checked against it, wherever it stands.
+  if (const toml::table* plant = root["plant"].as_table()) {
+    if (const toml::node* joints = plant->get("joints")) {
+      toml::table only;
+      only.insert("joints", *joints);
+      toml::table wrapper;
+      wrapper.insert("plant", std::move(only));
+      apply_table(c, wrapper, "", origins, set_arguments);
+    }
+  }
   apply_table(c, root, "", origins, set_arguments);
   validate(c.scenario, std::cref(origins));
   validate_tuning(c.tuning, origins);

@@ -11,9 +11,11 @@
 
 namespace fjtune {
 
-struct CvodeStepper::Impl {
-  PlantParams<double> params;
-  double V = 0.0;
+template <int NJ>
+struct ArmCvodeStepper<NJ>::Impl {
+  static constexpr int n = Plant::kStates;
+  ParamsV params;
+  InputV V = InputV::Zero();
   SUNContext ctx = nullptr;
   N_Vector y = nullptr;
   SUNMatrix A = nullptr;
@@ -24,11 +26,11 @@ struct CvodeStepper::Impl {
   static int rhs(sunrealtype, N_Vector y, N_Vector ydot, void* user) {
     const auto* self = static_cast<const Impl*>(user);
     const double* in = N_VGetArrayPointer(y);
-    State x;
-    for (int i = 0; i < 5; ++i) x[i] = in[i];
-    const State dx = plant_derivative<double>(x, Input{self->V}, self->params);
+    StateV x;
+    for (int i = 0; i < n; ++i) x[i] = in[i];
+    const StateV dx = Plant::template derivative<double>(x, self->V, self->params);
     double* out = N_VGetArrayPointer(ydot);
-    for (int i = 0; i < 5; ++i) out[i] = dx[i];
+    for (int i = 0; i < n; ++i) out[i] = dx[i];
     return 0;
   }
 
@@ -36,11 +38,11 @@ struct CvodeStepper::Impl {
                       N_Vector, N_Vector) {
     const auto* self = static_cast<const Impl*>(user);
     const double* in = N_VGetArrayPointer(y);
-    State x;
-    for (int i = 0; i < 5; ++i) x[i] = in[i];
-    const Eigen::Matrix<double, 5, 5> A = plant_jacobian<double>(x, self->params);
-    for (int r = 0; r < 5; ++r)
-      for (int c = 0; c < 5; ++c) SM_ELEMENT_D(J, r, c) = A(r, c);
+    StateV x;
+    for (int i = 0; i < n; ++i) x[i] = in[i];
+    const auto A = Plant::jacobian(x, self->params);
+    for (int r = 0; r < n; ++r)
+      for (int c = 0; c < n; ++c) SM_ELEMENT_D(J, r, c) = A(r, c);
     return 0;
   }
 
@@ -53,7 +55,8 @@ struct CvodeStepper::Impl {
   }
 };
 
-CvodeStepper::CvodeStepper(const PlantParams<double>& p, double rtol, double atol)
+template <int NJ>
+ArmCvodeStepper<NJ>::ArmCvodeStepper(const ParamsV& p, double rtol, double atol)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.params = p;
@@ -61,7 +64,7 @@ CvodeStepper::CvodeStepper(const PlantParams<double>& p, double rtol, double ato
     if (!ok) throw std::runtime_error(std::string("CVODE set-up failed: ") + what);
   };
   check(SUNContext_Create(nullptr, &s.ctx) == 0, "SUNContext_Create");
-  s.y = N_VNew_Serial(5, s.ctx);
+  s.y = N_VNew_Serial(Impl::n, s.ctx);
   check(s.y != nullptr, "N_VNew_Serial");
   N_VConst(0.0, s.y);
   s.mem = CVodeCreate(CV_BDF, s.ctx);
@@ -69,7 +72,7 @@ CvodeStepper::CvodeStepper(const PlantParams<double>& p, double rtol, double ato
   check(CVodeInit(s.mem, &Impl::rhs, 0.0, s.y) == CV_SUCCESS, "CVodeInit");
   check(CVodeSetUserData(s.mem, &s) == CV_SUCCESS, "CVodeSetUserData");
   check(CVodeSStolerances(s.mem, rtol, atol) == CV_SUCCESS, "CVodeSStolerances");
-  s.A = SUNDenseMatrix(5, 5, s.ctx);
+  s.A = SUNDenseMatrix(Impl::n, Impl::n, s.ctx);
   s.LS = SUNLinSol_Dense(s.y, s.A, s.ctx);
   check(s.A && s.LS, "dense linear solver");
   check(CVodeSetLinearSolver(s.mem, s.LS, s.A) == CV_SUCCESS, "CVodeSetLinearSolver");
@@ -77,13 +80,15 @@ CvodeStepper::CvodeStepper(const PlantParams<double>& p, double rtol, double ato
   check(CVodeSetMaxNumSteps(s.mem, 100000) == CV_SUCCESS, "CVodeSetMaxNumSteps");
 }
 
-CvodeStepper::~CvodeStepper() = default;
+template <int NJ>
+ArmCvodeStepper<NJ>::~ArmCvodeStepper() = default;
 
-bool CvodeStepper::step(State& x, double V, double t, double Ts) {
+template <int NJ>
+bool ArmCvodeStepper<NJ>::step(StateV& x, const InputV& V, double t, double Ts) {
   Impl& s = *impl_;
   s.V = V;
   double* y = N_VGetArrayPointer(s.y);
-  for (int i = 0; i < 5; ++i) y[i] = x[i];
+  for (int i = 0; i < Impl::n; ++i) y[i] = x[i];
   const double t_next = t + Ts;
   if (CVodeReInit(s.mem, t, s.y) != CV_SUCCESS || CVodeSetStopTime(s.mem, t_next) != CV_SUCCESS) {
     s.error = "CVODE could not be re-initialised at t = " + std::to_string(t);
@@ -96,10 +101,18 @@ bool CvodeStepper::step(State& x, double V, double t, double Ts) {
               CVodeGetReturnFlagName(flag);
     return false;
   }
-  for (int i = 0; i < 5; ++i) x[i] = y[i];
+  for (int i = 0; i < Impl::n; ++i) x[i] = y[i];
   return true;
 }
 
-const std::string& CvodeStepper::error() const { return impl_->error; }
+template <int NJ>
+const std::string& ArmCvodeStepper<NJ>::error() const { return impl_->error; }
+
+template class ArmCvodeStepper<1>;
+template class ArmCvodeStepper<2>;
+template class ArmCvodeStepper<3>;
+template class ArmCvodeStepper<4>;
+template class ArmCvodeStepper<5>;
+template class ArmCvodeStepper<6>;
 
 }  // namespace fjtune

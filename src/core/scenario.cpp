@@ -3,7 +3,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
+
+#include <fmt/ranges.h>
 
 #include "fjtune/error.hpp"
 
@@ -37,26 +41,38 @@ class Checker {
   const std::function<std::string(const std::string&)>& where_;
 };
 
-void check_params(const Checker& c, const std::string& section, const PlantParams<double>& p,
-                  bool nominal) {
-  auto key = [&](const char* name) { return section + "." + name; };
-  c.positive(key("R"), p.R);
-  c.positive(key("L"), p.L);
-  c.positive(key("Jm"), p.Jm);
-  c.non_negative(key("m1"), p.m1);
-  c.non_negative(key("l1"), p.l1);
-  c.positive(key("J1"), p.J1);
-  c.positive("plant.N", p.N);
-  c.positive(key("eta"), p.eta);
-  if (p.eta > 1) c.fail(key("eta"), "<= 1 (an efficiency)", p.eta);
-  c.non_negative(key("f"), p.f);
-  // The controllers divide by the nominal torque constant; a true Kt of 0 (no motor torque)
-  // is a legitimate experiment.
-  if (nominal) c.positive(key("Kt"), p.Kt); else c.non_negative(key("Kt"), p.Kt);
-  c.non_negative(key("KE"), p.KE);
-  c.positive(key("K"), p.K);
-  c.non_negative(key("Ds"), p.Ds);
-  c.non_negative(key("b1"), p.b1);
+// "plant.K" for one joint, "plant.K[2]" for joint 2 of an arm (1-based, as in the config).
+std::string joint_key(const std::string& section, std::string_view name, int j, int n) {
+  return n == 1 ? fmt::format("{}.{}", section, name) : fmt::format("{}.{}[{}]", section, name, j + 1);
+}
+
+// Every parameter's rule, from the one table (params.hpp).
+void check_params(const Checker& c, const std::string& section, const PlantParams<double>& p, int j, int n) {
+  for (const ParamInfo& info : kParamInfo) {
+    if (info.has(kShared) && section != "plant") continue;  // checked as plant's
+    const double v = p.*info.member;
+    const std::string key = info.has(kShared) ? joint_key("plant", info.name, j, n) : joint_key(section, info.name, j, n);
+    c.finite(key, v);
+    if (!satisfies(info.rule, v)) c.fail(key, std::string(broken_rule(info.rule, v)), v);
+  }
+  // A gear ratio beyond 1e6 is no gearbox: its products overflow the motor-side angles.
+  const std::size_t iN = param_with(kShared);
+  if (p.*kParamInfo[iN].member > 1e6) c.fail(joint_key("plant", kParamInfo[iN].name, j, n), "<= 1e6 (a gear ratio)", p.*kParamInfo[iN].member);
+  // MODEL.md section 8: link k >= 2 pivots about its joint with its centre of mass at lc.
+  if (j >= 1 && p.J1 < p.m1 * p.l1 * p.l1)
+    c.fail(joint_key(section, "J1", j, n),
+           fmt::format(">= m1 l1^2 = {} (the inertia about the joint of link {}, mass {} kg at {} m)",
+                       p.m1 * p.l1 * p.l1, j + 1, p.m1, p.l1),
+           p.J1);
+}
+
+template <class C>
+void check_gains(const Checker& ch, const Scenario& s) {
+  for (int j = 0; j < s.joints; ++j)
+    for (const auto& g : C::kGains)
+      ch.non_negative(s.joints == 1 ? fmt::format("controller.{}.{}", C::kName, g.name)
+                                    : fmt::format("controller.{}.{}[{}]", C::kName, g.name, j + 1),
+                      s.gains_of<C>(j).*g.member);
 }
 
 }  // namespace
@@ -65,9 +81,16 @@ long Scenario::sample_count() const { return std::lround(simulation.t_end / simu
 
 void validate(const Scenario& s, const std::function<std::string(const std::string&)>& where) {
   const Checker c(where);
-  check_params(c, "plant", s.plant, false);
-  check_params(c, "nominal", s.nominal, true);
-  if (s.nominal.N != s.plant.N) c.fail("nominal.N", "is shared with plant.N and cannot differ");
+  if (s.joints < 1 || s.joints > kMaxJoints) c.fail("plant.joints", fmt::format("in [1, {}]", kMaxJoints), s.joints);
+  const std::size_t shared = param_with(kShared);
+  for (int j = 0; j < s.joints; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    check_params(c, "plant", s.plant[jj], j, s.joints);
+    check_params(c, "nominal", s.nominal[jj], j, s.joints);
+    if (param(s.nominal[jj], shared) != param(s.plant[jj], shared))
+      c.fail(joint_key("nominal", kParamInfo[shared].name, j, s.joints),
+             fmt::format("is shared with plant.{} and cannot differ", kParamInfo[shared].name));
+  }
 
   c.positive("drive.Vdc", s.drive.Vdc);
   c.positive("drive.Imax", s.drive.Imax);
@@ -80,8 +103,19 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   if (sim.n_sub < 1) c.fail("simulation.n_sub", ">= 1", sim.n_sub);
 
   const TrajectorySpec& tr = s.trajectory;
-  c.finite("trajectory.qi", tr.qi);
-  c.finite("trajectory.qf", tr.qf);
+  for (int j = 0; j < s.joints; ++j) {
+    c.finite(s.joints == 1 ? "trajectory.qi" : fmt::format("trajectory.qi[{}]", j + 1), tr.qi[static_cast<std::size_t>(j)]);
+    c.finite(s.joints == 1 ? "trajectory.qf" : fmt::format("trajectory.qf[{}]", j + 1), tr.qf[static_cast<std::size_t>(j)]);
+  }
+  if (s.joints > 1 && tr.type == TrajectoryType::Waypoints)
+    c.fail("trajectory.type", "cannot be \"waypoints\" for an arm (plant.joints > 1): each joint moves on its own cubic or quintic");
+  if (s.joints > 1)
+    for_each_controller([&](auto tag) {
+      using C = typename decltype(tag)::type;
+      for (int j = 0; j < s.joints; ++j)
+        if (s.gains_of<C>(j).deflection_comp)
+          c.fail(fmt::format("controller.{}.deflection_comp", C::kName), "is for one joint only (plant.joints = 1)");
+    });
   if (tr.type == TrajectoryType::Waypoints) {
     if (tr.waypoints.empty()) c.fail("trajectory.waypoints", "must hold at least one waypoint when trajectory.type = \"waypoints\"");
     for (std::size_t i = 0; i < tr.waypoints.size(); ++i) {
@@ -102,12 +136,7 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   if (s.current_loop.bandwidth_hz >= nyquist)
     c.fail("current_loop.bandwidth_hz", fmt::format("< the Nyquist frequency 1/(2 Ts) = {} Hz", nyquist), s.current_loop.bandwidth_hz);
 
-  c.non_negative("controller.pi.kp_theta", s.pi.kp_theta);
-  c.non_negative("controller.pi.kp_omega", s.pi.kp_omega);
-  c.non_negative("controller.pi.ki_omega", s.pi.ki_omega);
-  c.non_negative("controller.smc.K1", s.smc.K1);
-  c.non_negative("controller.smc.Ks", s.smc.Ks);
-  c.non_negative("controller.smc.phi", s.smc.phi);
+  for_each_controller([&](auto tag) { check_gains<typename decltype(tag)::type>(c, s); });
 
   const SensorOptions& se = s.sensors;
   c.non_negative("sensors.motor_counts", se.motor_counts);
@@ -119,26 +148,81 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   c.positive("experiment.prbs_period", s.experiment.prbs_period);
 }
 
-double& gain(Scenario& s, const GainInfo& g) {
-  if (g.name == "kp_theta") return s.pi.kp_theta;
-  if (g.name == "kp_omega") return s.pi.kp_omega;
-  if (g.name == "ki_omega") return s.pi.ki_omega;
-  if (g.name == "K1") return s.smc.K1;
-  if (g.name == "Ks") return s.smc.Ks;
-  return s.smc.phi;
+const std::vector<GainInfo>& all_gains() {
+  static const std::vector<GainInfo> gains = [] {
+    std::vector<GainInfo> v;
+    for_each_controller([&](auto tag) {
+      using C = typename decltype(tag)::type;
+      const typename C::Gains defaults{};
+      for (std::size_t i = 0; i < C::kGains.size(); ++i) {
+        const auto& g = C::kGains[i];
+        const double d = defaults.*g.member;
+        v.push_back({kind_of<C>(), i, g.name, g.unit, g.meaning, d, g.lo, g.hi});
+      }
+    });
+    return v;
+  }();
+  return gains;
 }
-
-double gain(const Scenario& s, const GainInfo& g) { return gain(const_cast<Scenario&>(s), g); }
 
 std::vector<GainInfo> gains_of(ControllerKind c) {
   std::vector<GainInfo> out;
-  for (const GainInfo& g : kGainInfo)
+  for (const GainInfo& g : all_gains())
     if (g.controller == c) out.push_back(g);
   return out;
 }
 
+const std::vector<GainInfo>& bound_gains() {
+  static const std::vector<GainInfo> unique = [] {
+    std::vector<GainInfo> v;
+    for (const GainInfo& g : all_gains())
+      if (std::none_of(v.begin(), v.end(), [&](const GainInfo& u) { return u.name == g.name; })) v.push_back(g);
+    return v;
+  }();
+  return unique;
+}
+
+std::size_t bound_index(std::string_view name) {
+  const auto& b = bound_gains();
+  for (std::size_t i = 0; i < b.size(); ++i)
+    if (b[i].name == name) return i;
+  return b.size();
+}
+
+double& gain(Scenario& s, const GainInfo& g, int j) {
+  return visit_controller(g.controller, [&](auto tag) -> double& {
+    using C = typename decltype(tag)::type;
+    return s.gains_of<C>(j).*C::kGains[g.index].member;
+  });
+}
+
+double gain(const Scenario& s, const GainInfo& g, int j) { return gain(const_cast<Scenario&>(s), g, j); }
+
+std::vector<std::string> controller_names() {
+  std::vector<std::string> names;
+  for_each_controller([&](auto tag) { names.emplace_back(decltype(tag)::type::kName); });
+  return names;
+}
+
+ControllerKind controller_kind(std::string_view name, std::string_view where) {
+  std::optional<ControllerKind> found;
+  for_each_controller([&](auto tag) {
+    using C = typename decltype(tag)::type;
+    if (C::kName == name) found = kind_of<C>();
+  });
+  if (!found)
+    throw InputError(fmt::format("{}unknown controller '{}' (one of {})", where, name, fmt::join(controller_names(), ", ")));
+  return *found;
+}
+
+std::string display_name(ControllerKind k) {
+  return visit_controller(k, [](auto tag) { return std::string(decltype(tag)::type::kDisplayName); });
+}
+
 std::string to_string(IntegratorKind k) { return k == IntegratorKind::Cvode ? "cvode" : "rk4"; }
-std::string to_string(ControllerKind k) { return k == ControllerKind::Smc ? "smc" : "pi"; }
+std::string to_string(ControllerKind k) {
+  return visit_controller(k, [](auto tag) { return std::string(decltype(tag)::type::kName); });
+}
 std::string to_string(SpeedSensing s) {
   return s == SpeedSensing::EncoderDifference ? "encoder_difference" : "ideal";
 }

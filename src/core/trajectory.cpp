@@ -4,8 +4,8 @@
 namespace fjtune {
 
 double TrajectorySpec::final_angle() const {
-  if (type != TrajectoryType::Waypoints) return qf;
-  return waypoints.empty() ? qi : waypoints.back().q;
+  if (type != TrajectoryType::Waypoints) return qf[0];
+  return waypoints.empty() ? qi[0] : waypoints.back().q;
 }
 
 double TrajectorySpec::motion_end() const {
@@ -18,17 +18,17 @@ double TrajectorySpec::motion_end() const {
   return t;
 }
 
-Trajectory::Trajectory(const TrajectorySpec& spec) : q_start_(spec.qi), q_end_(spec.final_angle()) {
+Trajectory::Trajectory(const TrajectorySpec& spec) : q_start_(spec.qi[0]), q_end_(spec.final_angle()) {
   switch (spec.type) {
     case TrajectoryType::Cubic:
-      segments_.push_back({0.0, spec.tf, spec.qi, spec.qf - spec.qi, MoveShape::Cubic});
+      segments_.push_back({0.0, spec.tf, spec.qi[0], spec.qf[0] - spec.qi[0], MoveShape::Cubic});
       break;
     case TrajectoryType::Quintic:
-      segments_.push_back({0.0, spec.tf, spec.qi, spec.qf - spec.qi, MoveShape::Quintic});
+      segments_.push_back({0.0, spec.tf, spec.qi[0], spec.qf[0] - spec.qi[0], MoveShape::Quintic});
       break;
     case TrajectoryType::Waypoints: {
       double t = 0.0;
-      double q = spec.qi;
+      double q = spec.qi[0];
       for (const Waypoint& wp : spec.waypoints) {
         segments_.push_back({t, wp.move, q, wp.q - q, spec.waypoint_shape});
         t += wp.move + wp.hold;
@@ -49,5 +49,12 @@ std::string to_string(TrajectoryType type) {
 }
 
 std::string to_string(MoveShape shape) { return shape == MoveShape::Cubic ? "cubic" : "quintic"; }
+
+TrajectorySpec TrajectorySpec::joint(int j) const {
+  TrajectorySpec t = *this;
+  t.qi[0] = qi[static_cast<std::size_t>(j)];
+  t.qf[0] = qf[static_cast<std::size_t>(j)];
+  return t;
+}
 
 }  // namespace fjtune

@@ -10,7 +10,7 @@
 
 namespace fjtune {
 Deltas tied(Deltas d, const UncertaintySpec& spec) {
-  if (spec.Kt_follows_KE) d[param_index("Kt")] = d[param_index("KE")];
+  if (spec.Kt_follows_KE) d[param_with(kTiedToKE)] = d[param_index("KE")];
   return d;
 }
 
@@ -25,7 +25,7 @@ std::array<ParamUncertainty, kParamInfo.size()> UncertaintySpec::default_params(
 std::vector<std::size_t> UncertaintySpec::varied() const {
   std::vector<std::size_t> v;
   for (std::size_t i = 0; i < params.size(); ++i)
-    if (params[i].range > 0 && !(Kt_follows_KE && kParamInfo[i].name == "Kt")) v.push_back(i);
+    if (params[i].range > 0 && !(Kt_follows_KE && kParamInfo[i].has(kTiedToKE))) v.push_back(i);
   return v;
 }
 
@@ -74,7 +74,7 @@ std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec) {
 PlantParams<double> perturbed(const PlantParams<double>& nominal, const Deltas& deltas) {
   PlantParams<double> p = nominal;
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].name == "N") continue;
+    if (kParamInfo[i].has(kShared)) continue;
     p.*kParamInfo[i].member = nominal.*kParamInfo[i].member * (1.0 + deltas[i]);
   }
   return p;

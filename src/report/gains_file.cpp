@@ -2,7 +2,9 @@
 #include "fjtune/report/gains_file.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -31,10 +33,11 @@ GainsFile read_gains_text(const std::string& text, const std::string& path) {
   }
   if (!j.is_object()) throw InputError(fmt::format("{}: expected a JSON object with \"controller\" and \"gains\"", path));
   const auto c = j.find("controller");
-  if (c == j.end() || !c->is_string() || (*c != "pi" && *c != "smc"))
-    throw InputError(fmt::format("{}: \"controller\" must be \"pi\" or \"smc\"", path));
+  const auto names = controller_names();
+  if (c == j.end() || !c->is_string() || std::find(names.begin(), names.end(), c->get<std::string>()) == names.end())
+    throw InputError(fmt::format("{}: \"controller\" must be one of \"{}\"", path, fmt::join(names, "\", \"")));
   GainsFile out;
-  out.controller = *c == "smc" ? ControllerKind::Smc : ControllerKind::Pi;
+  out.controller = controller_kind(c->get<std::string>());
   const auto g = j.find("gains");
   if (g == j.end() || !g->is_object()) throw InputError(fmt::format("{}: \"gains\" must be an object {{name: value}}", path));
   for (const auto& [name, value] : g->items()) {

@@ -17,28 +17,57 @@ namespace fs = std::filesystem;
 
 namespace fjtune::report {
 
-std::string trajectory_csv(const SimResult& r) {
-  std::string out = "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref";
-  out += r.has_surface ? ",S\n" : "\n";
+namespace {
+
+// "theta" for one joint; "theta_1,theta_2" for an arm (MODEL.md section 8's log columns).
+std::string columns(const std::vector<std::string>& names, int joints) {
+  std::string out;
+  for (const std::string& name : names)
+    for (int j = 0; j < joints; ++j)
+      out += (out.empty() ? "" : ",") + (joints == 1 ? name : fmt::format("{}_{}", name, j + 1));
+  return out;
+}
+
+// One CSV line per logged sample: `fields(row)` of each joint, signal by signal (all joints'
+// first field, then all joints' second, …), as the header of columns() says.
+template <class Fields>
+std::string table(const SimResult& r, const std::vector<std::string>& names, Fields fields) {
+  const int n = r.joints;
+  std::string out = columns(names, n) + "\n";
   auto it = std::back_inserter(out);
-  for (const LogRow& x : r.log) {
-    fmt::format_to(it, "{},{},{},{},{},{},{},{},{},{},{},{}", x.t, x.q_ref, x.q, x.w, x.theta_ref,
-                   x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref);
-    if (r.has_surface) fmt::format_to(it, ",{}", x.S);
+  const std::size_t samples = r.log.size() / static_cast<std::size_t>(n);
+  for (std::size_t k = 0; k < samples; ++k) {
+    fmt::format_to(it, "{}", r.log[k * static_cast<std::size_t>(n)].t);
+    std::array<std::vector<double>, kMaxJoints> values;
+    for (int j = 0; j < n; ++j) values[static_cast<std::size_t>(j)] = fields(r.log[k * static_cast<std::size_t>(n) + static_cast<std::size_t>(j)]);
+    for (std::size_t f = 0; f < values[0].size(); ++f)
+      for (int j = 0; j < n; ++j) fmt::format_to(it, ",{}", values[static_cast<std::size_t>(j)][f]);
     out += '\n';
   }
   return out;
 }
 
+}  // namespace
+
+std::string trajectory_csv(const SimResult& r) {
+  std::vector<std::string> names{"q_ref", "q", "w", "theta_ref", "theta", "Omega_ref", "Omega", "I_ref", "I", "V", "T_ref"};
+  for (const ChannelSpec& c : r.channels) names.emplace_back(c.name);
+  const std::size_t channels = r.channels.size();
+  return "t," + table(r, names, [channels](const LogRow& x) {
+           std::vector<double> v{x.q_ref, x.q, x.w, x.theta_ref, x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref};
+           for (std::size_t c = 0; c < channels; ++c) v.push_back(x.channels[c]);
+           return v;
+         });
+}
+
 std::string experiment_csv(const SimResult& r, bool with_q) {
-  std::string out = with_q ? "t,V,I,theta,Omega,q\n" : "t,V,I,theta,Omega\n";
-  auto it = std::back_inserter(out);
-  for (const LogRow& x : r.log) {
-    fmt::format_to(it, "{},{},{},{},{}", x.t, x.V, x.I_m, x.theta_m, x.Omega_m);
-    if (with_q) fmt::format_to(it, ",{}", x.q_m);
-    out += '\n';
-  }
-  return out;
+  std::vector<std::string> names{"V", "I", "theta", "Omega"};
+  if (with_q) names.emplace_back("q");
+  return "t," + table(r, names, [with_q](const LogRow& x) {
+           std::vector<double> v{x.V, x.I_m, x.theta_m, x.Omega_m};
+           if (with_q) v.push_back(x.q_m);
+           return v;
+         });
 }
 
 nlohmann::ordered_json json_number(double v) {

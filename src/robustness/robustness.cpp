@@ -170,8 +170,8 @@ double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spe
 
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
   Scenario s = candidate.scenario;
-  s.plant = perturbed(s.nominal, d);
-  s.plant.N = s.nominal.N;
+  s.plant[0] = perturbed(s.nominal[0], d);
+  s.plant[0].N = s.nominal[0].N;
   SimResult r = simulate(s, {log_every});
   Outcome o;
   o.status = r.status;
@@ -280,7 +280,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
     SimResult run;
     a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
-    const double Nr = candidates[c].scenario.plant.N;
+    const double Nr = candidates[c].scenario.plant[0].N;
     for (long r = 0; r < rows; ++r) {
       // A run that diverged keeps its last value (its tail is the divergence).
       const LogRow& row = run.log.empty() ? LogRow{} : run.log[std::min<std::size_t>(r, run.log.size() - 1)];

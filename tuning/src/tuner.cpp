@@ -22,8 +22,7 @@ Problem::Problem(const Config& config, ControllerKind controller, bool robust, E
       uncertainty_(config.uncertainty), gains_(gains_of(controller)), evaluator_(std::move(evaluator)) {
   base_.controller = controller;
   for (std::size_t i = 0; i < gains_.size(); ++i) {
-    for (std::size_t k = 0; k < kGainInfo.size(); ++k)
-      if (kGainInfo[k].name == gains_[i].name) bounds_.push_back(spec_.bounds[k]);
+    bounds_.push_back(spec_.bounds[bound_index(gains_[i].name)]);
     if (!bounds_.back().fixed) free_.push_back(i);
   }
   for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
@@ -101,7 +100,7 @@ Assessment Problem::assess(const std::vector<double>& g) const {
     a.constraint_values.assign(constrained_.size(), -1e300);
     for (const Deltas& d : scenarios_) {
       Scenario si = s;
-      si.plant = perturbed(s.nominal, d);
+      si.plant[0] = perturbed(s.nominal[0], d);
       const SimResult r = simulate(si);
       if (r.status != RunStatus::Ok) a.status = r.status;
       costs.push_back(scenario_cost(r));

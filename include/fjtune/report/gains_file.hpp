@@ -11,8 +11,8 @@
 namespace fjtune::report {
 
 struct GainsFile {
-  ControllerKind controller = ControllerKind::Pi;
-  std::vector<std::pair<std::string, double>> gains;  // in kGainInfo's order
+  ControllerKind controller = kind_of<CascadePi>();
+  std::vector<std::pair<std::string, double>> gains;  // in the controller's kGains order
 };
 
 GainsFile read_gains_file(const std::string& path);

@@ -1,0 +1,230 @@
+#pragma once
+// The sampled closed loop itself (MODEL.md sections 4-6 and 8), as templates over the chain
+// length, the controller and the integrator, so that nothing inside is dispatched at run time.
+// simulate() (simulator.hpp) instantiates it for every registered controller; simulate_with<C>()
+// runs any class that has a controller's shape (PositionControllerType), registered or not.
+#include <algorithm>
+#include <cmath>
+#include <concepts>
+#include <utility>
+
+#include "fjtune/cvode.hpp"
+#include "fjtune/random.hpp"
+#include "fjtune/simulator.hpp"
+
+namespace fjtune {
+
+// What the loop needs of a position controller (controllers.hpp lists the whole descriptor).
+template <class C>
+concept PositionControllerType = requires(C c, const C cc, const ControlInput& in, double* out,
+                                          const typename C::Gains& g, const PlantParams<double>& nom,
+                                          const DriveLimits& d) {
+  { C(g, nom, d, 1e-4) };
+  { c.torque(in) } -> std::convertible_to<double>;
+  { c.reset() };
+  { cc.channels(out) };
+  { C::kName } -> std::convertible_to<std::string_view>;
+  { C::kDisplayName } -> std::convertible_to<std::string_view>;
+  { C::kUsesLoadEstimate } -> std::convertible_to<bool>;
+  { g.deflection_comp } -> std::convertible_to<bool>;
+  C::kGains.size();
+  C::kFlags.size();
+  C::kChannels.size();
+};
+
+namespace loop {
+
+template <int NJ>
+struct Rk4 {
+  const typename ArmPlant<NJ>::template Params<double>& p;
+  int n_sub;
+  FJTUNE_ALWAYS_INLINE bool step(typename ArmPlant<NJ>::template State<double>& x,
+                                 const typename ArmPlant<NJ>::template Input<double>& V, double, double Ts) {
+    rk4_step<NJ>(x, V, Ts, n_sub, p);
+    return true;
+  }
+  static const std::string& error() {
+    static const std::string none;
+    return none;
+  }
+};
+
+// ±amplitude, a new seeded random bit every `samples_per_bit` samples.
+class Prbs {
+ public:
+  Prbs(const ExperimentOptions& o, double Ts, bool on, std::uint64_t stream)
+      : amplitude_(on ? o.prbs_amplitude : 0.0),
+        samples_per_bit_(std::max(1L, std::lround(o.prbs_period / Ts))), rng_(o.seed, stream) {}
+  double at(long k) {
+    if (amplitude_ == 0.0) return 0.0;
+    if (k % samples_per_bit_ == 0) value_ = (rng_.next() >> 63) ? amplitude_ : -amplitude_;
+    return value_;
+  }
+
+ private:
+  double amplitude_;
+  long samples_per_bit_;
+  Rng rng_;
+  double value_ = 0.0;
+};
+
+// Random streams of joint j: joint 1 keeps the single joint's (7 for the dither, 0 for noise).
+constexpr std::uint64_t dither_stream(int j) { return j == 0 ? 7 : 7 + 100 * static_cast<std::uint64_t>(j); }
+constexpr std::uint64_t noise_stream(int j) { return j == 0 ? 0 : 100 * static_cast<std::uint64_t>(j); }
+
+// Scalar tests, not x.allFinite(): a packet read of the just-written state stalls store
+// forwarding (see rk4_step).
+template <int NJ, class S>
+inline bool diverged(const S& x) {
+  bool finite = true;
+  for (int i = 0; i < ArmPlant<NJ>::kStates; ++i) finite = finite && std::isfinite(x[i]);
+  for (int j = 0; j < NJ; ++j) finite = finite && std::abs(x[ArmPlant<NJ>::index(kQ, j)]) <= 100.0;
+  return !finite;
+}
+
+template <std::size_t... I, class F>
+auto make_joint_array(std::index_sequence<I...>, F&& make) {
+  return std::array{make(static_cast<int>(I))...};
+}
+
+template <int NJ>
+auto per_joint(const PerJoint<PlantParams<double>>& all) {
+  typename ArmPlant<NJ>::template Params<double> p;
+  for (std::size_t j = 0; j < NJ; ++j) p[j] = all[j];
+  return p;
+}
+
+// The loop itself, compiled once per (chain length, controller, integrator) so that nothing in
+// it is dispatched at run time.
+template <int NJ, class Controller, class Stepper>
+SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains>& gains, Stepper& stepper,
+                   const RunOptions& options) {
+  using Plant = ArmPlant<NJ>;
+  const auto seq = std::make_index_sequence<NJ>{};
+  const double Ts = sc.simulation.Ts;
+  const long n = sc.sample_count();
+  const auto nom = per_joint<NJ>(sc.nominal);
+  const auto truth = per_joint<NJ>(sc.plant);
+  auto trajectory = make_joint_array(seq, [&](int j) { return Trajectory(sc.trajectory.joint(j)); });
+  auto sensors = make_joint_array(seq, [&](int j) { return Sensors(sc.sensors, Ts, noise_stream(j)); });
+  auto current_loop = make_joint_array(seq, [&](int j) {
+    return CurrentLoop(sc.current_loop, nom[static_cast<std::size_t>(j)], sc.drive, Ts);
+  });
+  auto dither = make_joint_array(seq, [&](int j) { return Prbs(sc.experiment, Ts, options.dither, dither_stream(j)); });
+  auto controller = make_joint_array(seq, [&](int j) {
+    return Controller(gains[static_cast<std::size_t>(j)], nom[static_cast<std::size_t>(j)], sc.drive, Ts);
+  });
+  auto metrics = make_joint_array(seq, [&](int j) {
+    const TrajectorySpec t = sc.trajectory.joint(j);
+    return MetricsAccumulator(Ts, truth[static_cast<std::size_t>(j)].N, truth[static_cast<std::size_t>(j)].R, t.qi[0], t.final_angle());
+  });
+  std::array<bool, NJ> deflection_comp;
+  for (int j = 0; j < NJ; ++j) deflection_comp[static_cast<std::size_t>(j)] = gains[static_cast<std::size_t>(j)].deflection_comp;
+  for (int j = 0; j < NJ; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    controller[jj].reset();
+    current_loop[jj].reset();
+    sensors[jj].reset();
+  }
+
+  const long log_every = options.log_every;
+  SimResult result;
+  result.joints = NJ;
+  for (const ChannelSpec& c : Controller::kChannels) result.channels.push_back(c);
+  static_assert(Controller::kChannels.size() <= kMaxChannels, "raise kMaxChannels");
+  if (log_every > 0) result.log.reserve(static_cast<std::size_t>(NJ * (n / log_every + 1)));
+  typename Plant::template Vec<double> qi;
+  for (int j = 0; j < NJ; ++j) qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
+  typename Plant::template State<double> x = Plant::template equilibrium<double>(truth, qi);
+  typename Plant::template Input<double> V;
+  std::array<Measurement, NJ> m;
+  std::array<double, NJ> T_ref, I_ref;
+  std::array<MotorReference, NJ> mref;
+  std::array<ReferenceSample, NJ> ref;
+
+  for (long k = 0;; ++k) {
+    const double t = static_cast<double>(k) * Ts;
+    for (int j = 0; j < NJ; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      m[jj] = sensors[jj].measure(x[Plant::index(kQ, j)], x[Plant::index(kTheta, j)], x[Plant::index(kOmega, j)],
+                                  x[Plant::index(kI, j)]);
+    }
+    typename Plant::template Vec<double> gravity = Plant::template Vec<double>::Zero();
+    if constexpr (Controller::kUsesLoadEstimate) {
+      typename Plant::template Vec<double> q_hat;  // rigid-joint estimate of the link angles
+      for (int j = 0; j < NJ; ++j) q_hat[j] = m[static_cast<std::size_t>(j)].theta / nom[static_cast<std::size_t>(j)].N;
+      gravity = Plant::template gravity<double>(nom, q_hat);
+    }
+    for (int j = 0; j < NJ; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      ref[jj] = trajectory[jj].at(t);
+      mref[jj] = motor_reference(ref[jj].q, ref[jj].w, ref[jj].a, nom[jj], deflection_comp[jj]);
+      T_ref[jj] = controller[jj].torque({mref[jj], m[jj], gravity[j]});
+      I_ref[jj] = T_ref[jj] / nom[jj].Kt + dither[jj].at(k);
+      V[j] = current_loop[jj].voltage(I_ref[jj], m[jj]);
+      metrics[jj].add({t, ref[jj].q, x[Plant::index(kQ, j)], mref[jj].theta, x[Plant::index(kTheta, j)],
+                       x[Plant::index(kI, j)], V[j]},
+                      k == n);
+    }
+    if (log_every > 0 && k % log_every == 0) {
+      for (int j = 0; j < NJ; ++j) {
+        const auto jj = static_cast<std::size_t>(j);
+        LogRow row{t, ref[jj].q, x[Plant::index(kQ, j)], x[Plant::index(kW, j)], mref[jj].theta,
+                   x[Plant::index(kTheta, j)], mref[jj].Omega, x[Plant::index(kOmega, j)], I_ref[jj],
+                   x[Plant::index(kI, j)], V[j], T_ref[jj], m[jj].q, m[jj].theta, m[jj].Omega, m[jj].I, {}};
+        controller[jj].channels(row.channels.data());
+        result.log.push_back(row);
+      }
+    }
+    result.samples = k + 1;
+    if (k == n) break;
+    if (!stepper.step(x, V, t, Ts)) {
+      result.status = RunStatus::Failed;
+      result.message = stepper.error();
+      break;
+    }
+    if (diverged<NJ>(x)) {
+      result.status = RunStatus::Diverged;
+      result.message = "diverged between t = " + std::to_string(t) + " s and " +
+                       std::to_string(t + Ts) + " s (a state is not finite or |q| > 100 rad)";
+      break;
+    }
+  }
+  result.t_stop = static_cast<double>(result.samples - 1) * Ts;
+  for (const MetricsAccumulator& a : metrics) result.joint_metrics.push_back(a.result());
+  result.metrics = aggregate_joints(result.joint_metrics);
+  return result;
+}
+
+template <int NJ, class Controller>
+SimResult run_with_integrator(const Scenario& sc, const PerJoint<typename Controller::Gains>& gains,
+                              const RunOptions& options) {
+  if (sc.simulation.integrator == IntegratorKind::Cvode) {
+    ArmCvodeStepper<NJ> stepper(per_joint<NJ>(sc.plant));
+    return run_loop<NJ, Controller>(sc, gains, stepper, options);
+  }
+  const auto truth = per_joint<NJ>(sc.plant);
+  Rk4<NJ> stepper{truth, sc.simulation.n_sub};
+  return run_loop<NJ, Controller>(sc, gains, stepper, options);
+}
+
+template <class Controller, int NJ = 1>
+SimResult run_joints(const Scenario& sc, const PerJoint<typename Controller::Gains>& gains, const RunOptions& options) {
+  if constexpr (NJ < kMaxJoints) {
+    if (sc.joints != NJ) return run_joints<Controller, NJ + 1>(sc, gains, options);
+  }
+  return run_with_integrator<NJ, Controller>(sc, gains, options);
+}
+
+}  // namespace loop
+
+// Runs the scenario with controller C and these gains through the one sampled loop, whether or
+// not C is registered (a test proves a new controller this way); validate(sc) first.
+template <PositionControllerType C>
+SimResult simulate_with(const Scenario& sc, const PerJoint<typename C::Gains>& gains, const RunOptions& options = {}) {
+  return loop::run_joints<C>(sc, gains, options);
+}
+
+}  // namespace fjtune
+
+
