@@ -589,8 +589,10 @@ std::string type_text(const Field& f) {
     case FieldType::Boolean: return "boolean";
     case FieldType::Choice: return fmt::format("{}", fmt::join(f.choices, " | "));
     case FieldType::Waypoints: return "array of tables";
-    case FieldType::JointReal: return "real, or array of plant.joints reals";
-    case FieldType::JointBoolean: return "boolean, or array of plant.joints booleans";
+    // Per-joint keys (plant.*, nominal.*, controller.*, trajectory.qi/qf) also take an array of
+    // plant.joints values; the reference (docs/config.md) says so once.
+    case FieldType::JointReal: return "real";
+    case FieldType::JointBoolean: return "boolean";
   }
   return "";
 }
