@@ -49,6 +49,8 @@ configure_file(include/fjtune/version.hpp.in ${CMAKE_BINARY_DIR}/generated/fjtun
 add_subdirectory(src)
 add_subdirectory(tuning)
 add_subdirectory(identification)
+add_subdirectory(robustness)
+add_subdirectory(report)
 
 if(BUILD_TESTING)
   find_package(GTest REQUIRED)

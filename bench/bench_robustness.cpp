@@ -5,7 +5,7 @@
 
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace {
 

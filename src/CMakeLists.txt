@@ -1,4 +1,2 @@
 add_subdirectory(core)
-add_subdirectory(report)
-add_subdirectory(robustness)
 add_subdirectory(cli)

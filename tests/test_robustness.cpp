@@ -13,7 +13,7 @@
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/report/output.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::robustness {
 namespace {

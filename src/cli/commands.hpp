@@ -13,7 +13,7 @@
 
 #include "fjtune/config.hpp"
 #include "fjtune/identification/identify.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::report {
 class OutputFolder;

@@ -1,5 +1,5 @@
 // fjtune robustness: how each controller degrades with parameter error (see
-// include/fjtune/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
+// robustness/include/fjtune/robustness/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
 #include <fmt/format.h>
 
 #include <limits>
@@ -13,7 +13,7 @@
 #include "fjtune/report/html.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::cli {
 namespace {

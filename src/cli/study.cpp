@@ -20,7 +20,7 @@
 #include "fjtune/experiment_toml.hpp"
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/report/html.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"

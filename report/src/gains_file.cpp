@@ -1,4 +1,4 @@
-// Reading gains.json: see include/fjtune/report/gains_file.hpp.
+// Reading gains.json: see report/include/fjtune/report/gains_file.hpp.
 #include "fjtune/report/gains_file.hpp"
 
 #include <fmt/format.h>

@@ -1,4 +1,4 @@
-// Output folders with staged writes: see include/fjtune/report/output.hpp.
+// Output folders with staged writes: see report/include/fjtune/report/output.hpp.
 #include "fjtune/report/output.hpp"
 
 #include <fmt/format.h>

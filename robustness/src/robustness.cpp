@@ -1,5 +1,5 @@
-// Robustness analyses: see include/fjtune/robustness.hpp.
-#include "fjtune/robustness.hpp"
+// Robustness analyses: see robustness/include/fjtune/robustness/robustness.hpp.
+#include "fjtune/robustness/robustness.hpp"
 
 #include <nlopt.hpp>
 

@@ -1,3 +1,0 @@
-add_library(fjtune_report output.cpp results.cpp gains_file.cpp html.cpp)
-add_library(fjtune::report ALIAS fjtune_report)
-target_link_libraries(fjtune_report PUBLIC fjtune_core nlohmann_json::nlohmann_json PRIVATE fmt::fmt)
