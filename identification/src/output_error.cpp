@@ -29,7 +29,6 @@
 #include <ceres/ceres.h>
 #include <ceres/covariance.h>
 #include <ceres/manifold.h>
-#include <glog/logging.h>
 
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/plant.hpp"
@@ -538,7 +537,6 @@ bool ceres_covariance(Fit& fit, Eigen::MatrixXd& cov) {
   o.sparse_linear_algebra_library_type = sparse_library();
   o.num_threads = 1;
   o.apply_loss_function = false;
-  FLAGS_minloglevel = 2;  // ceres logs a rank deficiency as a warning; we report it ourselves
   ceres::Covariance covariance(o);
   const std::vector<std::pair<const double*, const double*>> blocks{{fit.z_block(), fit.z_block()}};
   if (!covariance.Compute(blocks, &fit.problem())) return false;

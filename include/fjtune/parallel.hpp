@@ -4,7 +4,6 @@
 // depend on the thread count. fn must be safe to call concurrently for different i.
 #include <algorithm>
 #include <atomic>
-#include <cstdlib>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -12,14 +11,10 @@
 
 namespace fjtune {
 
-// Threads for a request: the request if > 0, else the environment's FJTUNE_THREADS if set (so
-// that one command line can be run with any thread count and give the same files), else every core.
+// Threads for a request: the request if > 0, else every core. (The library reads no environment:
+// the fjtune command applies FJTUNE_THREADS to the configuration it passes down.)
 inline unsigned resolve_threads(long requested) {
   if (requested > 0) return static_cast<unsigned>(requested);
-  if (const char* env = std::getenv("FJTUNE_THREADS")) {
-    const long n = std::strtol(env, nullptr, 10);
-    if (n > 0 && n <= 1024) return static_cast<unsigned>(n);
-  }
   return std::max(1u, std::thread::hardware_concurrency());
 }
 

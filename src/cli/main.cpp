@@ -1,6 +1,7 @@
 // fjtune: a thin dispatcher to one function per subcommand.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <glog/logging.h>
 
 #include <functional>
 
@@ -21,6 +22,9 @@ void add_scenario_options(CLI::App* cmd, fjtune::cli::ScenarioArgs& s) {
 
 int main(int argc, char** argv) {
   using namespace fjtune::cli;
+  // Ceres logs a rank-deficient covariance as a warning; identify reports it itself. The libraries
+  // leave glog's global flags alone: the application sets them.
+  FLAGS_minloglevel = 2;
   const std::vector<std::string> command_line(argv, argv + argc);
   CLI::App app{"fjtune: simulate, tune, identify and assess a flexible joint driven by a BLDC motor\n"
                "(PI and sliding-mode control). Units are SI throughout."};

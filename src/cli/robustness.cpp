@@ -588,7 +588,7 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   std::vector<std::string> sets = args.scenario.sets;
   if (args.samples) sets.push_back(fmt::format("robustness.samples={}", *args.samples));
   if (args.seed) sets.push_back(fmt::format("uncertainty.seed={}", *args.seed));
-  const Config config = load_config(args.scenario.config, sets);
+  const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const std::vector<rb::Candidate> candidates = robustness_candidates(config, args.controllers, args.gains);
   report::OutputFolder folder(args.out.value_or("results/robustness"), args.force);
   install_stop_handlers();

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <csignal>
+#include <cstdlib>
 #include <unistd.h>
 
 #include "commands.hpp"
@@ -21,6 +22,18 @@ std::vector<std::string> config_header(const std::vector<std::string>& command_l
   return {fmt::format("Resolved configuration written by fjtune {} ({})", kVersion, kGitDescribe),
           "command: " + command,
           "Replay: fjtune simulate --config config.toml (this file holds every key)"};
+}
+
+Config with_environment_threads(Config config) {
+  const char* env = std::getenv("FJTUNE_THREADS");
+  if (!env) return config;
+  char* end = nullptr;
+  const long n = std::strtol(env, &end, 10);
+  if (end == env || *end != '\0' || n < 1 || n > 1024)
+    throw InputError(fmt::format("FJTUNE_THREADS must be an integer in 1..1024, got '{}'", env));
+  if (config.tuning.threads == 0) config.tuning.threads = n;
+  if (config.robustness.threads == 0) config.robustness.threads = n;
+  return config;
 }
 
 namespace {

@@ -200,7 +200,7 @@ std::string conclusion_table(const std::vector<Row>& rows) {
 }  // namespace
 
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line) {
-  const Config config = load_config(args.scenario.config, args.scenario.sets);
+  const Config config = with_environment_threads(load_config(args.scenario.config, args.scenario.sets));
   report::OutputFolder folder(args.out, args.force, "study.json");
   install_stop_handlers();
   const nlohmann::ordered_json prov = report::provenance(command_line);

@@ -151,7 +151,7 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line) {
   std::vector<std::string> sets = controller_sets(args.controller, std::nullopt, args.scenario.sets);
   if (args.seed) sets.push_back(fmt::format("tuning.seed={}", *args.seed));
-  const Config config = load_config(args.scenario.config, sets);
+  const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const ControllerKind kind = config.scenario.controller;
   const std::string name = to_string(kind);
   report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "")), args.force);
