@@ -4,11 +4,15 @@ project(fjtune VERSION 0.1.0 LANGUAGES C CXX)
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-include(CTest)  # defines BUILD_TESTING
+if(PROJECT_IS_TOP_LEVEL)
+  include(CTest)  # defines BUILD_TESTING
+endif()
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
@@ -17,34 +21,46 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 
-add_compile_options(-Wall -Wextra -Wpedantic)
-
-# make test also builds everything under AddressSanitizer and UndefinedBehaviorSanitizer
+option(FJTUNE_WERROR "Treat compiler warnings as errors (on in CI: .ci/run)" OFF)
+# make check also builds everything under AddressSanitizer and UndefinedBehaviorSanitizer
 # (build-asan/); any report aborts the test that triggered it.
 option(FJTUNE_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 # libFuzzer targets (clang): make fuzz.
 option(FJTUNE_FUZZ "Build the libFuzzer targets (tests/fuzz), instrumented; needs clang" OFF)
-if(FJTUNE_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
-endif()
-if(FJTUNE_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    message(FATAL_ERROR "FJTUNE_FUZZ needs clang: configure with CC=clang CXX=clang++")
-  endif()
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
-  add_link_options(-fsanitize=address,undefined)
+option(FJTUNE_BUILD_BENCH "Build the Google Benchmark suite" ${PROJECT_IS_TOP_LEVEL})
+option(FJTUNE_PYTHON "Build the Python module (pybind11) when Python's development headers are found" ON)
+if(FJTUNE_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "FJTUNE_FUZZ needs clang: configure with CC=clang CXX=clang++")
 endif()
 
-# Where the executable finds nothing at run time but its own version.
-execute_process(COMMAND git describe --always --dirty --tags
-                WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE FJTUNE_GIT_DESCRIBE OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET)
-if(NOT FJTUNE_GIT_DESCRIBE)
-  set(FJTUNE_GIT_DESCRIBE "unknown")
-endif()
-configure_file(include/fjtune/version.hpp.in ${CMAKE_BINARY_DIR}/generated/fjtune/version.hpp @ONLY)
+# The flags of fjtune's own targets (never global, so that a project adding fjtune with
+# add_subdirectory keeps its own): warnings, position-independent code (the static libraries
+# go into the Python module), and the sanitizer or fuzzer instrumentation of those builds.
+function(fjtune_target_options target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${FJTUNE_WERROR}>:-Werror>)
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(FJTUNE_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+  if(FJTUNE_FUZZ)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                           -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()
+
+# The version every output folder records, fjtune/version.hpp, is written at build time (git
+# describe of the tree being built), and rewritten only when it changes.
+set(FJTUNE_GENERATED_DIR ${PROJECT_BINARY_DIR}/generated)
+add_custom_target(fjtune_version
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DPROJECT_VERSION=${PROJECT_VERSION}
+          -DINPUT=${PROJECT_SOURCE_DIR}/include/fjtune/version.hpp.in
+          -DOUTPUT=${FJTUNE_GENERATED_DIR}/fjtune/version.hpp
+          -P ${PROJECT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${FJTUNE_GENERATED_DIR}/fjtune/version.hpp
+  COMMENT "fjtune version header (git describe)"
+  VERBATIM)
 
 add_subdirectory(src)
 add_subdirectory(tuning)
@@ -52,16 +68,42 @@ add_subdirectory(identification)
 add_subdirectory(robustness)
 add_subdirectory(report)
 
-if(BUILD_TESTING)
+if(FJTUNE_PYTHON)
+  add_subdirectory(python)
+endif()
+if(BUILD_TESTING AND PROJECT_IS_TOP_LEVEL)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
 if(FJTUNE_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
-
-option(FJTUNE_BUILD_BENCH "Build the Google Benchmark suite" ON)
 if(FJTUNE_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
+
+# Installation: the executable, the libraries with their headers, the CMake package
+# (find_package(fjtune): fjtune::core, ::tuning, ::identification, ::robustness, ::report),
+# the bash completion and the license.
+install(TARGETS fjtune_core fjtune_tuning fjtune_log fjtune_identification fjtune_robustness fjtune_report
+        EXPORT fjtuneTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS fjtune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(dir include tuning/include identification/include robustness/include report/include)
+  install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+endforeach()
+install(FILES ${FJTUNE_GENERATED_DIR}/fjtune/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fjtune)
+set(FJTUNE_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/fjtune)
+install(EXPORT fjtuneTargets NAMESPACE fjtune:: DESTINATION ${FJTUNE_CMAKE_DIR})
+configure_package_config_file(cmake/fjtuneConfig.cmake.in ${PROJECT_BINARY_DIR}/fjtuneConfig.cmake
+                              INSTALL_DESTINATION ${FJTUNE_CMAKE_DIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/fjtuneConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/fjtuneConfig.cmake ${PROJECT_BINARY_DIR}/fjtuneConfigVersion.cmake
+        DESTINATION ${FJTUNE_CMAKE_DIR})
+install(FILES scripts/fjtune-completion.bash DESTINATION ${CMAKE_INSTALL_DATADIR}/bash-completion/completions
+        RENAME fjtune)
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -7,9 +7,15 @@ add_library(fjtune_core
   uncertainty.cpp
 )
 add_library(fjtune::core ALIAS fjtune_core)
+set_target_properties(fjtune_core PROPERTIES EXPORT_NAME core)
+fjtune_target_options(fjtune_core)
+target_compile_features(fjtune_core PUBLIC cxx_std_20)
+# The generated folder holds fjtune/version.hpp (target fjtune_version), for every target above.
 target_include_directories(fjtune_core PUBLIC
-  ${PROJECT_SOURCE_DIR}/include
-  ${PROJECT_BINARY_DIR}/generated)
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${FJTUNE_GENERATED_DIR}>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+add_dependencies(fjtune_core fjtune_version)
 target_link_libraries(fjtune_core
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense
