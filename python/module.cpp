@@ -1,0 +1,322 @@
+// The Python module `fjtune`: the four commands as functions that return their numbers
+// (dicts, and the trajectory as NumPy arrays) instead of writing folders. They read the
+// configuration exactly as the command line does (defaults, then `config`, then `set`), call
+// the same library functions, and release the GIL while they run.
+//
+//   import fjtune
+//   r = fjtune.simulate(controller="pi", set={"plant.K": 40})
+//   r.status, r.metrics["itae_theta"], r.trajectory["q"]
+#include <fmt/format.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
+#include "fjtune/identification/identify.hpp"
+#include "fjtune/report/results.hpp"
+#include "fjtune/robustness/robustness.hpp"
+#include "fjtune/simulator.hpp"
+#include "fjtune/tuning/tuner.hpp"
+#include "fjtune/version.hpp"
+
+namespace py = pybind11;
+using nlohmann::ordered_json;
+
+namespace fjtune::python {
+namespace {
+
+// A JSON value as the Python object json.loads would give.
+py::object to_python(const ordered_json& j) {
+  switch (j.type()) {
+    case ordered_json::value_t::null: return py::none();
+    case ordered_json::value_t::boolean: return py::bool_(j.get<bool>());
+    case ordered_json::value_t::number_integer: return py::int_(j.get<long long>());
+    case ordered_json::value_t::number_unsigned: return py::int_(j.get<unsigned long long>());
+    case ordered_json::value_t::number_float: return py::float_(j.get<double>());
+    case ordered_json::value_t::string: return py::str(j.get<std::string>());
+    case ordered_json::value_t::array: {
+      py::list l;
+      for (const ordered_json& e : j) l.append(to_python(e));
+      return std::move(l);
+    }
+    default: {
+      py::dict d;
+      for (const auto& [k, v] : j.items()) d[py::str(k)] = to_python(v);
+      return std::move(d);
+    }
+  }
+}
+
+// A Python value as the TOML text of `--set KEY=VALUE`: numbers exact to the bit, booleans,
+// lists as arrays; a string is taken as TOML already (as on the command line: pi, "pi", [1, 2]).
+std::string toml_value(const py::handle& v, const std::string& key) {
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+  if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
+  if (py::isinstance<py::float_>(v)) return fmt::format("{}", v.cast<double>());
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
+    std::string out = "[";
+    for (const py::handle& e : v) out += (out.size() > 1 ? ", " : "") + toml_value(e, key);
+    return out + "]";
+  }
+  throw InputError(fmt::format("set[\"{}\"]: expected a number, a boolean, a string or a list, got {}", key,
+                               py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>()));
+}
+
+std::vector<std::string> set_list(const std::optional<py::dict>& set) {
+  std::vector<std::string> sets;
+  if (!set) return sets;
+  for (const auto& [k, v] : *set) {
+    const std::string key = py::str(k).cast<std::string>();
+    sets.push_back(key + "=" + toml_value(v, key));
+  }
+  return sets;
+}
+
+ordered_json metrics_object(const Metrics& m) {
+  ordered_json j = ordered_json::object();
+  for (const MetricInfo& info : kMetricInfo) j[std::string(info.name)] = report::json_number(m.*info.member);
+  return j;
+}
+
+// The result of simulate(): status, message, t_stop, samples, metrics, trajectory.
+struct Simulation {
+  std::string controller, status, message;
+  double t_stop = 0.0;
+  long samples = 0;
+  py::dict metrics;     // name -> value (metrics.json's "metrics"; None where not finite)
+  py::dict trajectory;  // column -> numpy array (trajectory.csv's columns, and the measured ones)
+};
+
+// The trajectory columns, as trajectory.csv names them, then what the sensors measured.
+py::dict trajectory_arrays(const SimResult& r) {
+  struct Column {
+    const char* name;
+    double LogRow::*member;
+  };
+  static constexpr Column columns[] = {
+      {"t", &LogRow::t},         {"q_ref", &LogRow::q_ref},         {"q", &LogRow::q},
+      {"w", &LogRow::w},         {"theta_ref", &LogRow::theta_ref}, {"theta", &LogRow::theta},
+      {"Omega_ref", &LogRow::Omega_ref}, {"Omega", &LogRow::Omega}, {"I_ref", &LogRow::I_ref},
+      {"I", &LogRow::I},         {"V", &LogRow::V},                 {"T_ref", &LogRow::T_ref},
+      {"S", &LogRow::S},         {"q_m", &LogRow::q_m},             {"theta_m", &LogRow::theta_m},
+      {"Omega_m", &LogRow::Omega_m}, {"I_m", &LogRow::I_m}};
+  py::dict d;
+  const auto n = static_cast<py::ssize_t>(r.log.size());
+  for (const Column& c : columns) {
+    if (std::string_view(c.name) == "S" && !r.has_surface) continue;
+    py::array_t<double> a(n);
+    double* out = a.mutable_data();
+    for (py::ssize_t k = 0; k < n; ++k) out[k] = r.log[static_cast<std::size_t>(k)].*c.member;
+    d[c.name] = a;
+  }
+  return d;
+}
+
+Simulation simulate(const std::optional<std::string>& config, const std::optional<std::string>& controller,
+                    const std::optional<py::dict>& set, const std::optional<std::string>& gains, long log_every,
+                    bool experiment) {
+  if (log_every < 1) throw InputError(fmt::format("log_every must be >= 1, got {}", log_every));
+  const Scenario sc = load_scenario(config, cli::controller_sets(controller, gains, set_list(set)));
+  SimResult r;
+  {
+    const py::gil_scoped_release unlocked;
+    r = fjtune::simulate(sc, {log_every, experiment});
+  }
+  const ordered_json j = report::metrics_json(sc, r);
+  Simulation s{j["controller"].get<std::string>(), j["status"].get<std::string>(), j["message"].get<std::string>(),
+               r.t_stop, r.samples, {}, {}};
+  s.metrics = py::dict(to_python(j["metrics"]));
+  s.trajectory = trajectory_arrays(r);
+  return s;
+}
+
+ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g) {
+  ordered_json j = ordered_json::object();
+  for (std::size_t i = 0; i < p.gains().size(); ++i) j[std::string(p.gains()[i].name)] = g[i];
+  return j;
+}
+
+// gains.json's numbers: controller, gains, cost, metrics, status, evaluations, initial.
+py::object tune(const std::optional<std::string>& config, const std::optional<std::string>& controller,
+                const std::optional<py::dict>& set, bool robust, std::optional<unsigned long long> seed, long threads) {
+  std::vector<std::string> sets = cli::controller_sets(controller, std::nullopt, set_list(set));
+  if (seed) sets.push_back(fmt::format("tuning.seed={}", *seed));
+  if (threads) sets.push_back(fmt::format("tuning.threads={}", threads));
+  const Config c = load_config(config, sets);
+  const tuning::Problem problem(c, c.scenario.controller, robust);
+  tuning::TuneResult r;
+  {
+    const py::gil_scoped_release unlocked;
+    r = tuning::tune(problem);
+  }
+  const ordered_json j = {
+      {"controller", to_string(problem.controller())},
+      {"gains", gains_object(problem, r.gains)},
+      {"cost", r.best.cost},
+      {"merit", r.best.merit},
+      {"feasible", r.best.feasible},
+      {"metrics", metrics_object(r.best.metrics)},
+      {"evaluations", r.evaluations()},
+      {"algorithm", r.algorithm},
+      {"starts", r.starts},
+      {"best_start", r.best_start},
+      {"seed", c.tuning.seed},
+      {"robust", problem.robust()},
+      {"status", to_string(r.status)},
+      {"message", r.message},
+      {"initial", {{"gains", gains_object(problem, problem.initial_gains())}, {"cost", r.initial.cost},
+                   {"metrics", metrics_object(r.initial.metrics)}}}};
+  return to_python(j);
+}
+
+// identified.json's numbers: parameters, fit, encoder offsets, solver, warnings.
+py::object identify(const std::string& log_path, const std::optional<std::string>& config,
+                    const std::optional<py::dict>& set, const std::optional<std::string>& free,
+                    const std::optional<std::string>& fix, long segment, const std::string& loss, double loss_scale,
+                    int max_iterations) {
+  namespace id = identification;
+  const Config c = load_config(config, set_list(set));
+  id::IdentifyOptions options;
+  if (free) options.free = id::parse_free_list(*free, "free", {}, true);
+  if (fix) options.free = id::parse_free_list(*fix, "fix", options.free, false);
+  options.segment_samples = segment;
+  if (loss != "none" && loss != "huber" && loss != "cauchy")
+    throw InputError("loss must be none, huber or cauchy, got '" + loss + "'");
+  options.loss = loss == "huber" ? id::Loss::Huber : loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
+  options.loss_scale = loss_scale;
+  options.max_iterations = max_iterations;
+  options.validate(c.scenario.nominal);
+  const id::ExperimentLog log = id::read_log(log_path);
+  id::IdentifyResult r;
+  {
+    const py::gil_scoped_release unlocked;
+    r = id::identify(log, c.scenario.nominal, options);
+  }
+  ordered_json params = ordered_json::object();
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    const id::ParameterEstimate& e = r.parameters[i];
+    params[std::string(kParamInfo[i].name)] = {
+        {"value", report::json_number(e.value)},
+        {"std_error", e.free && !e.determined ? ordered_json(nullptr) : report::json_number(e.std_error)},
+        {"initial", e.initial}, {"equation_error", report::json_number(e.equation_error)},
+        {"free", e.free}, {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
+  }
+  ordered_json fit = ordered_json::object();
+  for (const id::ChannelFit& ch : r.fit)
+    fit[ch.name] = {{"rms", ch.rms}, {"nrmse", report::json_number(ch.nrmse)}, {"noise_std", ch.noise_std},
+                    {"residual_autocorrelation", ch.autocorrelation}};
+  const ordered_json j = {
+      {"parameters", params},
+      {"fit", fit},
+      {"encoder_offsets", {{"theta", r.theta_offset}, {"q", r.q_offset}}},
+      {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
+                  {"message", r.solver.message}, {"converged", r.solver.converged},
+                  {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost}}},
+      {"warnings", r.warnings}};
+  return to_python(j);
+}
+
+ordered_json summary_object(const robustness::Summary& s) {
+  return {{"mean", report::json_number(s.mean)}, {"min", report::json_number(s.min)},
+          {"p5", report::json_number(s.p5)},     {"p25", report::json_number(s.p25)},
+          {"p50", report::json_number(s.p50)},   {"p75", report::json_number(s.p75)},
+          {"p95", report::json_number(s.p95)},   {"max", report::json_number(s.max)}};
+}
+
+ordered_json outcome_object(const robustness::Outcome& o) {
+  return {{"status", to_string(o.status)}, {"cost", o.cost}, {"spec_margin", o.margin},
+          {"meets_spec", o.meets_spec()}, {"metrics", metrics_object(o.metrics)}};
+}
+
+// summary.json's numbers per controller: nominal, Monte Carlo, worst cases, margins.
+py::object robustness(const std::optional<std::string>& config, const std::optional<py::dict>& set,
+                      const std::string& controllers, const std::vector<std::string>& gains,
+                      std::optional<long> samples, std::optional<unsigned long long> seed, long threads) {
+  std::vector<std::string> sets = set_list(set);
+  if (samples) sets.push_back(fmt::format("robustness.samples={}", *samples));
+  if (seed) sets.push_back(fmt::format("uncertainty.seed={}", *seed));
+  if (threads) sets.push_back(fmt::format("robustness.threads={}", threads));
+  const Config c = load_config(config, sets);
+  const std::vector<robustness::Candidate> candidates = cli::robustness_candidates(c, controllers, gains);
+  robustness::Analysis a;
+  {
+    const py::gil_scoped_release unlocked;
+    a = robustness::analyse(candidates, c);
+  }
+  ordered_json per = ordered_json::object();
+  for (std::size_t k = 0; k < a.labels.size(); ++k) {
+    ordered_json metrics = ordered_json::object();
+    for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+      metrics[std::string(kMetricInfo[m].name)] = summary_object(a.metric_summary[k][m]);
+    ordered_json margins = ordered_json::object();
+    for (std::size_t j = 0; j < a.varied.size(); ++j) {
+      const robustness::Margin& m = a.margins[k][j];
+      margins[std::string(kParamInfo[a.varied[j]].name)] =
+          m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
+                                    {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
+                     : ordered_json(nullptr);
+    }
+    per[a.labels[k]] = {
+        {"nominal", outcome_object(a.nominal[k])},
+        {"monte_carlo", {{"samples", a.samples.size()}, {"cost", summary_object(a.cost_summary[k])},
+                         {"metrics", metrics}, {"spec_probability", a.spec_probability[k]},
+                         {"divergence_rate", a.divergence_rate[k]}}},
+        {"worst_case", {{"cost", outcome_object(a.worst_cost[k].outcome)},
+                        {"margin", outcome_object(a.worst_margin[k].outcome)}}},
+        {"margins", margins}};
+  }
+  const ordered_json j = {{"status", a.interrupted ? "interrupted" : "ok"}, {"candidates", a.labels},
+                          {"seed", c.uncertainty.seed}, {"samples", a.samples.size()}, {"controllers", per}};
+  return to_python(j);
+}
+
+}  // namespace
+}  // namespace fjtune::python
+
+PYBIND11_MODULE(fjtune, m) {
+  using namespace fjtune::python;
+  using py::arg;
+  m.doc() = "fjtune: simulate, tune, identify and assess a flexible joint driven by a BLDC motor. Each function "
+            "reads the configuration as the fjtune command does (defaults, then the TOML file `config`, then the "
+            "`set` overrides {key: value}) and returns the numbers the command writes. SI units throughout.";
+  m.attr("__version__") = fjtune::kVersion;
+  m.attr("git_describe") = fjtune::kGitDescribe;
+  py::register_exception<fjtune::InputError>(m, "InputError", PyExc_ValueError);
+
+  py::class_<Simulation>(m, "Simulation", "The result of simulate()")
+      .def_readonly("controller", &Simulation::controller)
+      .def_readonly("status", &Simulation::status, "ok, diverged or failed")
+      .def_readonly("message", &Simulation::message, "why it diverged or failed; empty when ok")
+      .def_readonly("t_stop", &Simulation::t_stop, "time of the last sample simulated, s")
+      .def_readonly("samples", &Simulation::samples)
+      .def_readonly("metrics", &Simulation::metrics, "metric name -> value, as metrics.json")
+      .def_readonly("trajectory", &Simulation::trajectory,
+                    "column -> numpy array: trajectory.csv's columns, then the measured q_m, theta_m, Omega_m, I_m")
+      .def("__repr__", [](const Simulation& s) {
+        return fmt::format("<fjtune.Simulation {} {}, {} samples>", s.controller, s.status, s.samples);
+      });
+
+  m.def("simulate", &simulate, "One closed-loop run (fjtune simulate), kept in memory.", arg("config") = py::none(),
+        arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(), arg("log_every") = 1,
+        arg("experiment") = false);
+  m.def("tune", &tune, "Tune the gains by optimisation (fjtune tune); returns gains.json's numbers as a dict.",
+        arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("robust") = false,
+        arg("seed") = py::none(), arg("threads") = 0);
+  m.def("identify", &identify,
+        "Identify plant parameters from an experiment log (fjtune identify); returns identified.json's numbers.",
+        arg("log"), arg("config") = py::none(), arg("set") = py::none(), arg("free") = py::none(),
+        arg("fix") = py::none(), arg("segment") = 500, arg("loss") = "none", arg("loss_scale") = 3.0,
+        arg("max_iterations") = 200);
+  m.def("robustness", &robustness,
+        "Sweeps, Monte Carlo, worst case and margins (fjtune robustness); returns summary.json's numbers.",
+        arg("config") = py::none(), arg("set") = py::none(), arg("controllers") = "pi,smc",
+        arg("gains") = std::vector<std::string>{}, arg("samples") = py::none(), arg("seed") = py::none(),
+        arg("threads") = 0);
+}

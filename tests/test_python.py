@@ -1,0 +1,130 @@
+"""ctest Python.ModuleMatchesTheCli: the module imported from the build tree gives the numbers
+the fjtune executable writes, for simulate (metrics.json, trajectory.csv), tune (gains.json),
+identify (identified.json) and robustness (summary.json).
+
+    PYTHONPATH=<build>/python python3 test_python.py <fjtune executable> <work folder>
+"""
+import json
+import math
+import pathlib
+import shutil
+import subprocess
+import sys
+import threading
+
+import numpy as np
+
+import fjtune
+
+exe, work = sys.argv[1], pathlib.Path(sys.argv[2])
+shutil.rmtree(work, ignore_errors=True)
+work.mkdir(parents=True)
+failures = []
+
+
+def check(condition, what):
+    if not condition:
+        failures.append(what)
+        print("FAIL:", what)
+
+
+def cli(*args):
+    subprocess.run([exe, *args], cwd=work, check=True, stdout=subprocess.DEVNULL)
+
+
+def read(path):
+    return json.loads((work / path).read_text())
+
+
+def same(a, b, what):
+    """Equal numbers (both None where JSON has null), dict by dict."""
+    if isinstance(a, dict):
+        check(set(a) <= set(b), f"{what}: keys {sorted(set(a) - set(b))} missing from the CLI's file")
+        for k in a:
+            if k in b:
+                same(a[k], b[k], f"{what}.{k}")
+    elif isinstance(a, float) and isinstance(b, float):
+        check(a == b or (math.isnan(a) and math.isnan(b)), f"{what}: module {a!r}, CLI {b!r}")
+    else:
+        check(a == b, f"{what}: module {a!r}, CLI {b!r}")
+
+
+# simulate: the metrics of metrics.json to the bit, and the trajectory of trajectory.csv.
+cli("simulate", "--controller", "smc", "--set", "plant.K=40", "--out", "sim")
+r = fjtune.simulate(controller="smc", set={"plant.K": 40})
+cli_metrics = read("sim/metrics.json")
+check(r.status == "ok" and r.status == cli_metrics["status"], f"simulate status {r.status}")
+check(r.controller == "smc", f"controller {r.controller}")
+same(r.metrics, cli_metrics["metrics"], "simulate.metrics")
+csv = np.genfromtxt(work / "sim/trajectory.csv", delimiter=",", names=True)
+check(len(r.trajectory["t"]) == len(csv) == r.samples, f"{len(r.trajectory['t'])} rows, CSV {len(csv)}")
+for column in ("t", "q", "theta", "I", "V", "S"):
+    check(np.allclose(r.trajectory[column], csv[column], rtol=1e-12, atol=0),
+          f"trajectory {column} differs from trajectory.csv")
+# The override took effect: plant.K = 40 is not the default run.
+check(fjtune.simulate(controller="smc").metrics != r.metrics, "set={'plant.K': 40} changed nothing")
+
+# Bad input is a ValueError naming the key.
+try:
+    fjtune.simulate(set={"plant.Jm": -1})
+    check(False, "a negative plant.Jm was accepted")
+except ValueError as e:
+    check("plant.Jm" in str(e), f"the message names the key: {e}")
+
+# The GIL is released during a run: another Python thread runs meanwhile.
+ticks = []
+stop = threading.Event()
+
+
+def tick():
+    while not stop.is_set():
+        ticks.append(1)
+        stop.wait(0.001)
+
+
+t = threading.Thread(target=tick)
+t.start()
+before = len(ticks)
+fjtune.simulate(set={"simulation.t_end": 10.0})
+during = len(ticks) - before
+stop.set()
+t.join()
+check(during > 5, f"only {during} ticks of another thread during a run: the GIL was held")
+
+# tune: the gains and cost of gains.json.
+small = {"tuning.starts": 2, "tuning.global_evaluations": 40, "tuning.local_evaluations": 20,
+         "simulation.t_end": 1.0}
+sets = [a for k, v in small.items() for a in ("--set", f"{k}={v}")]
+cli("tune", "--controller", "pi", "--seed", "5", *sets, "--out", "tune")
+t = fjtune.tune(controller="pi", seed=5, set=small)
+g = read("tune/gains.json")
+for key in ("controller", "gains", "cost", "metrics", "status", "evaluations", "feasible"):
+    same(t[key], g[key], f"tune.{key}")
+
+# identify: the parameters of identified.json from the same experiment log.
+experiment = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "experiment.toml")
+cli("simulate", "--experiment", "--config", experiment, "--out", "exp")
+cli("identify", "--log", "exp/experiment.csv", "--free", "R,L,KE,Jm,f", "--out", "id")
+i = fjtune.identify(str(work / "exp/experiment.csv"), free="R,L,KE,Jm,f")
+same(i["parameters"], read("id/identified.json")["parameters"], "identify.parameters")
+check(i["solver"]["converged"], "identification converged")
+
+# robustness: summary.json's Monte Carlo, worst cases and margins.
+rsets = {"robustness.worst_evaluations": 20, "robustness.sweep_points": 3, "simulation.t_end": 1.0}
+sets = [a for k, v in rsets.items() for a in ("--set", f"{k}={v}")]
+cli("robustness", "--samples", "12", "--seed", "3", *sets, "--out", "rob")
+b = fjtune.robustness(samples=12, seed=3, set=rsets)
+s = read("rob/summary.json")
+check(b["candidates"] == s["candidates"], f"candidates {b['candidates']}")
+for c in b["candidates"]:
+    for part in ("nominal", "monte_carlo", "margins"):
+        same(b["controllers"][c][part], s["controllers"][c][part], f"robustness.{c}.{part}")
+    for w in ("cost", "margin"):
+        same(b["controllers"][c]["worst_case"][w], s["controllers"][c]["worst_case"][w]["outcome"],
+             f"robustness.{c}.worst_case.{w}")
+
+if failures:
+    print(f"{len(failures)} failure(s)")
+    sys.exit(1)
+shutil.rmtree(work, ignore_errors=True)
+print("the module matches the CLI: simulate, tune, identify, robustness")
