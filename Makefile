@@ -1,42 +1,62 @@
-# The two commands of the README: `make study` and `make test`.
-# Both install any missing Debian package first, then build (Release) into build/.
-# `make test` then also runs every test under AddressSanitizer and UndefinedBehaviorSanitizer
-# (build-asan/) and each fuzzer for FUZZ_SECONDS (build-fuzz/, clang); any report fails it.
+# The commands of the README. Each installs any missing Debian package first, then builds
+# (Release) into build/:
+#   make            build everything (the executable, libraries, tests, benchmarks, Python module)
+#   make study      build only the fjtune executable and run the study into results/study
+#   make test       the fast and cli tests (ctest -L 'fast|cli'), a few minutes
+#   make check      every release test (slow too), then every test under AddressSanitizer and
+#                   UndefinedBehaviorSanitizer (build-asan/), then each fuzzer for FUZZ_SECONDS
+#                   (build-fuzz/, clang); any failure or sanitizer report fails it. CI runs this.
+#   make install    cmake --install into PREFIX (default /usr/local): bin/fjtune, headers,
+#                   libraries, lib/cmake/fjtune, the Python module, the bash completion
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
+PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
+WERROR ?= OFF
+CCACHE := $(shell command -v ccache 2>/dev/null)
+CMAKE_FLAGS = -DFJTUNE_WERROR=$(WERROR) $(if $(CCACHE),-DCMAKE_CXX_COMPILER_LAUNCHER=$(CCACHE))
 SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
                 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
-.PHONY: all deps build study test test-release test-sanitize fuzz bench clean
+.PHONY: all deps configure build study test check test-release test-sanitize fuzz install bench clean
 
 all: build
 
 deps:
 	scripts/install-deps
 
-build: deps
-	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release
+configure: deps
+	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+
+build: configure
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
-study: build
+study: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS) --target fjtune
 	./$(BUILD_DIR)/fjtune study
 
-test: test-release test-sanitize fuzz
+test: build
+	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) -L 'fast|cli'
+
+check: test-release test-sanitize fuzz
 
 test-release: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
 test-sanitize: deps
-	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFJTUNE_SANITIZE=ON -DFJTUNE_BUILD_BENCH=OFF
+	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFJTUNE_SANITIZE=ON -DFJTUNE_BUILD_BENCH=OFF \
+	  -DFJTUNE_PYTHON=OFF $(CMAKE_FLAGS)
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800
 
 fuzz: deps
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -DFJTUNE_FUZZ=ON -DBUILD_TESTING=OFF -DFJTUNE_BUILD_BENCH=OFF \
-	  -DCMAKE_BUILD_TYPE=RelWithDebInfo
+	  -DFJTUNE_PYTHON=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo $(CMAKE_FLAGS)
 	cmake --build build-fuzz -j $(JOBS) --target fjtune_fuzz_config fjtune_fuzz_log fjtune_fuzz_gains
 	scripts/run-fuzzers build-fuzz $(FUZZ_SECONDS)
+
+install: build
+	cmake --install $(BUILD_DIR) --prefix $(PREFIX)
 
 bench: build
 	./$(BUILD_DIR)/bench/fjtune_bench

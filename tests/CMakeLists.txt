@@ -1,5 +1,7 @@
 include(GoogleTest)
 
+# Every test carries one label (ctest -L): `fast` unless labels.cmake names it `cli` (runs the
+# fjtune executable) or `slow` (make check only). make test runs fast and cli.
 add_executable(fjtune_tests
   test_plant.cpp
   test_trajectory.cpp
@@ -14,6 +16,7 @@ add_executable(fjtune_tests
   test_fuzz_regressions.cpp
   fuzz/targets.cpp
 )
+fjtune_target_options(fjtune_tests)
 target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_cli GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(fjtune_tests PRIVATE
   FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -22,11 +25,43 @@ if(FJTUNE_SANITIZE)
   target_compile_definitions(fjtune_tests PRIVATE FJTUNE_SANITIZED=1)
 endif()
 add_dependencies(fjtune_tests fjtune)
-gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fast)
 
 # Counting allocations replaces operator new, which the address sanitizer owns: not under it.
 if(NOT FJTUNE_SANITIZE)
   add_executable(fjtune_allocation_tests test_allocation.cpp)
+  fjtune_target_options(fjtune_allocation_tests)
   target_link_libraries(fjtune_allocation_tests PRIVATE fjtune_core GTest::gtest_main)
-  gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fast)
 endif()
+
+# An external project built against the installed tree (cmake --install into a temporary
+# prefix, find_package(fjtune), fjtune::simulate) and run.
+if(NOT FJTUNE_SANITIZE)
+  set(python_args "")
+  if(TARGET fjtune_python)
+    set(python_args -DPYTHON=${Python3_EXECUTABLE} -DPYTHON_DIR=${FJTUNE_PYTHON_INSTALL_DIR})
+  endif()
+  add_test(NAME Install.ExternalConsumerFindsAndRunsFjtune
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-test -DGENERATOR=${CMAKE_GENERATOR}
+                   -DCXX=${CMAKE_CXX_COMPILER} ${python_args} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+  set_tests_properties(Install.ExternalConsumerFindsAndRunsFjtune PROPERTIES LABELS cli)
+endif()
+
+# The bash completion against every subcommand's --help.
+add_test(NAME Completion.OffersEveryFlagOfEverySubcommand
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_completion.sh $<TARGET_FILE:fjtune>
+                 ${PROJECT_SOURCE_DIR}/scripts/fjtune-completion.bash)
+set_tests_properties(Completion.OffersEveryFlagOfEverySubcommand PROPERTIES LABELS cli)
+
+# The Python module, imported from the build tree, against the fjtune executable.
+if(TARGET fjtune_python)
+  add_test(NAME Python.ModuleMatchesTheCli
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_python.py $<TARGET_FILE:fjtune>
+                   ${CMAKE_CURRENT_BINARY_DIR}/python-test)
+  set_tests_properties(Python.ModuleMatchesTheCli PROPERTIES LABELS cli
+                       ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:fjtune_python>;PYTHONDONTWRITEBYTECODE=1")
+endif()
+
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/labels.cmake)
