@@ -20,6 +20,7 @@ if(NOT Python3_FOUND OR NOT pybind11_FOUND)
   message(STATUS "fjtune: Python module not built (needs python3-dev, python3-numpy and pybind11-dev)")
   return()
 endif()
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)  # no LTO over the static libraries: a faster link, same code
 pybind11_add_module(fjtune_python module.cpp)
 set_target_properties(fjtune_python PROPERTIES OUTPUT_NAME fjtune)
 fjtune_target_options(fjtune_python)

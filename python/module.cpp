@@ -43,12 +43,12 @@ py::object to_python(const ordered_json& j) {
     case ordered_json::value_t::array: {
       py::list l;
       for (const ordered_json& e : j) l.append(to_python(e));
-      return std::move(l);
+      return l;
     }
     default: {
       py::dict d;
       for (const auto& [k, v] : j.items()) d[py::str(k)] = to_python(v);
-      return std::move(d);
+      return d;
     }
   }
 }

@@ -1,7 +1,7 @@
 include(GoogleTest)
 
-# Every test carries one label (ctest -L): `fast` unless labels.cmake names it `cli` (runs the
-# fjtune executable) or `slow` (make check only). make test runs fast and cli.
+# Every test carries one label (ctest -L): the discovered ones get theirs from labels.cmake by
+# name (fast, cli: runs the fjtune executable, slow: make check only); make test runs fast and cli.
 add_executable(fjtune_tests
   test_plant.cpp
   test_trajectory.cpp
@@ -25,14 +25,14 @@ if(FJTUNE_SANITIZE)
   target_compile_definitions(fjtune_tests PRIVATE FJTUNE_SANITIZED=1)
 endif()
 add_dependencies(fjtune_tests fjtune)
-gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fast)
+gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 
 # Counting allocations replaces operator new, which the address sanitizer owns: not under it.
 if(NOT FJTUNE_SANITIZE)
   add_executable(fjtune_allocation_tests test_allocation.cpp)
   fjtune_target_options(fjtune_allocation_tests)
   target_link_libraries(fjtune_allocation_tests PRIVATE fjtune_core GTest::gtest_main)
-  gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fast)
+  gtest_discover_tests(fjtune_allocation_tests DISCOVERY_TIMEOUT 60)
 endif()
 
 # An external project built against the installed tree (cmake --install into a temporary
@@ -47,6 +47,12 @@ if(NOT FJTUNE_SANITIZE)
                    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-test -DGENERATOR=${CMAKE_GENERATOR}
                    -DCXX=${CMAKE_CXX_COMPILER} ${python_args} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
   set_tests_properties(Install.ExternalConsumerFindsAndRunsFjtune PROPERTIES LABELS cli)
+  # fjtune built inside another project (add_subdirectory): a second build of core and report.
+  add_test(NAME Install.AddSubdirectoryBuildsTheReportLibrary
+           COMMAND ${CMAKE_COMMAND} -DFJTUNE_SOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/subdirectory-test
+                   -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/subdirectory/run.cmake)
+  set_tests_properties(Install.AddSubdirectoryBuildsTheReportLibrary PROPERTIES LABELS slow)
 endif()
 
 # The bash completion against every subcommand's --help.

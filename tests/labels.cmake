@@ -1,22 +1,33 @@
-# Labels of the discovered tests by name (ctest reads this file after gtest_discover_tests'
-# lists): `cli` for the tests that run the fjtune executable, `slow` for those make check runs
-# but make test skips. Every other test keeps its label `fast`. A new test needs no line here
-# unless it is slow: name a slow one in the pattern with what keeps it in make check.
-set(fjtune_cli_pattern "^Cli\\.")
-# The slow ones, and why make test can skip them: the whole study (make study runs it), the
-# thread-count byte identity of robustness + tune + identify (Tuning. and Robustness. test thread
-# independence in process), interruption timing of three commands (Ctrl-C of tune stays in make
-# test), the statistics of the standard errors over seeds and the identify-then-tune round trip
-# (the clean-log recovery and Cli.ExperimentThenIdentify... stay).
+# Labels of the discovered tests by name (ctest reads this file after the lists that
+# gtest_discover_tests writes, <target>_TESTS): `slow` for those make check runs but make test
+# skips, `cli` for those that run the fjtune executable, `fast` for every other. A new test file
+# or test executable needs no line here unless a test is slow: then name it in the pattern, with
+# why make test can do without it.
+#
+# The slow ones: the whole study (make study runs it), the thread-count byte identity of
+# robustness + tune + identify (Tuning. and Robustness. test thread independence in process),
+# the interruption timing of three commands (Ctrl-C of tune stays in make test), the statistics
+# of the standard errors over seeds and the identify-then-tune round trip (the clean-log
+# recovery and Cli.ExperimentThenIdentify... stay).
 set(fjtune_slow_pattern "^(Cli\\.StudyWritesEveryPartAndTiesThemTogether|\
 Cli\\.SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads|\
 Cli\\.CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused|\
 Identify\\.NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds|\
 Identify\\.TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet)$")
-foreach(test IN LISTS fjtune_tests_TESTS)
-  if(test MATCHES "${fjtune_slow_pattern}")
-    set_tests_properties("${test}" PROPERTIES LABELS slow)
-  elseif(test MATCHES "${fjtune_cli_pattern}")
-    set_tests_properties("${test}" PROPERTIES LABELS cli)
+set(fjtune_cli_pattern "^Cli\\.")
+
+get_cmake_property(fjtune_variables VARIABLES)
+foreach(list IN LISTS fjtune_variables)
+  if(NOT list MATCHES "_TESTS$")
+    continue()
   endif()
+  foreach(test IN LISTS ${list})
+    if(test MATCHES "${fjtune_slow_pattern}")
+      set_tests_properties("${test}" PROPERTIES LABELS slow)
+    elseif(test MATCHES "${fjtune_cli_pattern}")
+      set_tests_properties("${test}" PROPERTIES LABELS cli)
+    else()
+      set_tests_properties("${test}" PROPERTIES LABELS fast)
+    endif()
+  endforeach()
 endforeach()

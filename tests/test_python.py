@@ -16,7 +16,7 @@ import numpy as np
 
 import fjtune
 
-exe, work = sys.argv[1], pathlib.Path(sys.argv[2])
+exe, work = str(pathlib.Path(sys.argv[1]).resolve()), pathlib.Path(sys.argv[2])
 shutil.rmtree(work, ignore_errors=True)
 work.mkdir(parents=True)
 failures = []

@@ -1,0 +1,23 @@
+# ctest Install.AddSubdirectoryBuildsTheReportLibrary: configures tests/consumer/subdirectory,
+# which adds the fjtune source tree with add_subdirectory, builds its executable and runs it.
+#   cmake -DFJTUNE_SOURCE_DIR=... -DWORK_DIR=... -DGENERATOR=... -DCXX=... -P run.cmake
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
+  endif()
+  set(last_output "${out}" PARENT_SCOPE)
+endfunction()
+
+file(REMOVE_RECURSE ${WORK_DIR})
+set(launcher "")
+find_program(ccache ccache)
+if(ccache)
+  set(launcher -DCMAKE_CXX_COMPILER_LAUNCHER=${ccache})
+endif()
+run(${CMAKE_COMMAND} -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK_DIR} -G ${GENERATOR} -DCMAKE_BUILD_TYPE=Release
+    -DCMAKE_CXX_COMPILER=${CXX} -DFJTUNE_SOURCE_DIR=${FJTUNE_SOURCE_DIR} ${launcher})
+run(${CMAKE_COMMAND} --build ${WORK_DIR} --target app_report -j 2)
+run(${WORK_DIR}/app_report)
+message(STATUS "app_report: ${last_output}")
+file(REMOVE_RECURSE ${WORK_DIR})
