@@ -435,3 +435,17 @@ TEST_F(Cli, AnUnusableOutputFolderIsReportedBeforeAnyWork) {
     EXPECT_EQ(r.output.find("evaluations"), std::string::npos) << cmd << ": it ran before failing";
   }
 }
+
+// FJTUNE_THREADS is read by the command, which passes it down in the configuration (the
+// libraries read no environment): the run records it, and a bad value is bad usage.
+TEST_F(Cli, FjtuneThreadsIsPassedDownByTheCommand) {
+  const std::string small = "--set tuning.starts=1 --set tuning.global_evaluations=10 --set tuning.local_evaluations=5 "
+                            "--set simulation.t_end=1.2";
+  ASSERT_EQ(fjtune("tune " + small + " --out t", dir, "FJTUNE_THREADS=1 ").code, 0);
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "t/run.json"))["threads"], 1);
+  EXPECT_NE(read(dir / "t/config.toml").find("threads = 1"), std::string::npos);
+  const CommandResult r = fjtune("tune " + small + " --out u", dir, "FJTUNE_THREADS=two ");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("FJTUNE_THREADS"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "u"));
+}
