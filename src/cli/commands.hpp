@@ -150,9 +150,9 @@ class TerminalProgress {
 void install_stop_handlers();
 const std::atomic<bool>& stop_requested();
 
-// The configuration with FJTUNE_THREADS (1..1024, when set) as the thread count of the tuning
-// and robustness runs the configuration leaves at 0 (every core): one command line can then be
-// run with any thread count and give the same files.
+// The configuration with FJTUNE_THREADS (an integer from 0 to 1024; 0 or unset: every core) as
+// the thread count of the tuning and robustness runs the configuration leaves at 0: one command
+// line can then be run with any thread count and give the same files. Otherwise InputError.
 Config with_environment_threads(Config config);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.

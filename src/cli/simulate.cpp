@@ -26,11 +26,12 @@ std::vector<std::string> config_header(const std::vector<std::string>& command_l
 
 Config with_environment_threads(Config config) {
   const char* env = std::getenv("FJTUNE_THREADS");
-  if (!env) return config;
-  char* end = nullptr;
-  const long n = std::strtol(env, &end, 10);
-  if (end == env || *end != '\0' || n < 1 || n > 1024)
-    throw InputError(fmt::format("FJTUNE_THREADS must be an integer in 1..1024, got '{}'", env));
+  if (!env || !*env) return config;
+  const std::string text(env);
+  const bool digits = text.size() <= 4 && text.find_first_not_of("0123456789") == std::string::npos;
+  const long n = digits ? std::stol(text) : -1;
+  if (n < 0 || n > 1024)
+    throw InputError("FJTUNE_THREADS=" + text.substr(0, 40) + ": expected an integer from 1 to 1024 (0 or unset: every core)");
   if (config.tuning.threads == 0) config.tuning.threads = n;
   if (config.robustness.threads == 0) config.robustness.threads = n;
   return config;
