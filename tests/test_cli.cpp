@@ -9,6 +9,7 @@
 #include <regex>
 #include <sstream>
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -41,7 +42,9 @@ std::string read(const fs::path& p) {
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir = fs::temp_directory_path() / ("fjtune_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    // The process id too: several builds of fjtune may run their tests at once on one machine.
+    dir = fs::temp_directory_path() / ("fjtune_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) +
+                                       "_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
   }

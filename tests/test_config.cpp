@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <unistd.h>
 
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
@@ -13,8 +14,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// A folder of this process (several builds of fjtune may run their tests at once on one machine).
+fs::path temp_dir() { return fs::temp_directory_path() / ("fjtune_config_test_" + std::to_string(::getpid())); }
+struct RemoveTempDirAtExit {
+  ~RemoveTempDirAtExit() {
+    std::error_code ignored;
+    fs::remove_all(temp_dir(), ignored);
+  }
+} const remove_temp_dir_at_exit;
+
 fs::path write_temp(const std::string& name, const std::string& text) {
-  const fs::path dir = fs::temp_directory_path() / "fjtune_config_test";
+  const fs::path dir = temp_dir();
   fs::create_directories(dir);
   const fs::path p = dir / name;
   std::ofstream(p) << text;
@@ -86,7 +96,7 @@ TEST(Config, PaperTomlHoldsTheDefaultsWithACommentPerKey) {
 }
 
 TEST(Config, BadInputIsRefusedNamingFileLineKeyAndRule) {
-  const std::string file = (fs::temp_directory_path() / "fjtune_config_test" / "case.toml").string();
+  const std::string file = (temp_dir() / "case.toml").string();
   EXPECT_EQ(error_of("[plant]\nR = 1.0\nJx = 1e-5\n"), file + ":3: unknown key plant.Jx (did you mean plant.Jm?)");
   EXPECT_EQ(error_of("[plant]\nJm = -1e-5\n"), file + ":2: plant.Jm must be > 0, got -1e-05");
   EXPECT_EQ(error_of("", {"plant.Jm=-1e-5"}), "--set plant.Jm=-1e-5: plant.Jm must be > 0, got -1e-05");

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
@@ -162,7 +163,7 @@ TEST(Robustness, ReportIsWellFormedAndEveryFigureItReferencesExists) {
   const Config c = small_config();
   const std::vector<Candidate> cands = both(c);
   const Analysis a = analyse(cands, c);
-  const fs::path dir = fs::temp_directory_path() / "fjtune_robustness_report";
+  const fs::path dir = fs::temp_directory_path() / ("fjtune_robustness_report_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   cli::RobustnessReport rep;
   {
