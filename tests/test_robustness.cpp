@@ -8,12 +8,13 @@
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <unistd.h>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/report/output.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::robustness {
 namespace {
@@ -162,7 +163,7 @@ TEST(Robustness, ReportIsWellFormedAndEveryFigureItReferencesExists) {
   const Config c = small_config();
   const std::vector<Candidate> cands = both(c);
   const Analysis a = analyse(cands, c);
-  const fs::path dir = fs::temp_directory_path() / "fjtune_robustness_report";
+  const fs::path dir = fs::temp_directory_path() / ("fjtune_robustness_report_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   cli::RobustnessReport rep;
   {

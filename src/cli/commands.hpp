@@ -13,7 +13,7 @@
 
 #include "fjtune/config.hpp"
 #include "fjtune/identification/identify.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::report {
 class OutputFolder;
@@ -149,6 +149,11 @@ class TerminalProgress {
 // SIGINT and SIGTERM set this flag (installed by install_stop_handlers) for long commands.
 void install_stop_handlers();
 const std::atomic<bool>& stop_requested();
+
+// The configuration with FJTUNE_THREADS (an integer from 0 to 1024; 0 or unset: every core) as
+// the thread count of the tuning and robustness runs the configuration leaves at 0: one command
+// line can then be run with any thread count and give the same files. Otherwise InputError.
+Config with_environment_threads(Config config);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

@@ -1,5 +1,5 @@
 // fjtune robustness: how each controller degrades with parameter error (see
-// include/fjtune/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
+// robustness/include/fjtune/robustness/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
 #include <fmt/format.h>
 
 #include <limits>
@@ -13,7 +13,7 @@
 #include "fjtune/report/html.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
-#include "fjtune/robustness.hpp"
+#include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::cli {
 namespace {
@@ -586,7 +586,7 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   std::vector<std::string> sets = args.scenario.sets;
   if (args.samples) sets.push_back(fmt::format("robustness.samples={}", *args.samples));
   if (args.seed) sets.push_back(fmt::format("uncertainty.seed={}", *args.seed));
-  const Config config = load_config(args.scenario.config, sets);
+  const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const std::vector<rb::Candidate> candidates = robustness_candidates(config, args.controllers, args.gains);
   report::OutputFolder folder(args.out.value_or("results/robustness"), args.force);
   install_stop_handlers();

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <csignal>
+#include <cstdlib>
 #include <unistd.h>
 
 #include "commands.hpp"
@@ -21,6 +22,19 @@ std::vector<std::string> config_header(const std::vector<std::string>& command_l
   return {fmt::format("Resolved configuration written by fjtune {} ({})", kVersion, kGitDescribe),
           "command: " + command,
           "Replay: fjtune simulate --config config.toml (this file holds every key)"};
+}
+
+Config with_environment_threads(Config config) {
+  const char* env = std::getenv("FJTUNE_THREADS");
+  if (!env || !*env) return config;
+  const std::string text(env);
+  const bool digits = text.size() <= 4 && text.find_first_not_of("0123456789") == std::string::npos;
+  const long n = digits ? std::stol(text) : -1;
+  if (n < 0 || n > 1024)
+    throw InputError("FJTUNE_THREADS=" + text.substr(0, 40) + ": expected an integer from 1 to 1024 (0 or unset: every core)");
+  if (config.tuning.threads == 0) config.tuning.threads = n;
+  if (config.robustness.threads == 0) config.robustness.threads = n;
+  return config;
 }
 
 namespace {
