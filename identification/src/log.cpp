@@ -7,6 +7,7 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -38,16 +39,38 @@ void split(std::string_view line, std::vector<std::string_view>& fields) {
   }
 }
 
-// Half a unit of the last digit printed in a decimal number ("0.0003" -> 5e-5, "2e-4" -> 5e-5,
-// "0.00030000000000000003" -> 5e-21): how far the printed value may be from the true one.
-double rounding_of(std::string_view s) {
+// What a printed decimal number says about its own precision: half a unit of its last digit
+// ("0.0003" -> 5e-5, "2e-4" -> 5e-5, "0" -> 0.5), the decimal places that unit corresponds to
+// ("1e-05" -> 5) and its significant digits ("0.00030" -> 2, "0" -> 0).
+struct Printed {
+  double rounding = 0.0;
+  int decimals = 0;
+  int significant = 0;
+};
+
+Printed printed_precision(std::string_view s) {
   const std::size_t e = s.find_first_of("eE");
-  const std::string_view mantissa = s.substr(0, e);
+  std::string_view mantissa = s.substr(0, e);
   int exponent = 0;
-  if (e != std::string_view::npos) std::from_chars(s.data() + e + 1 + (s[e + 1] == '+'), s.data() + s.size(), exponent);
+  if (e != std::string_view::npos && e + 1 < s.size())
+    std::from_chars(s.data() + e + 1 + (s[e + 1] == '+'), s.data() + s.size(), exponent);
+  if (!mantissa.empty() && (mantissa.front() == '-' || mantissa.front() == '+')) mantissa.remove_prefix(1);
   const std::size_t dot = mantissa.find('.');
   const int decimals = dot == std::string_view::npos ? 0 : static_cast<int>(mantissa.size() - dot - 1);
-  return 0.5 * std::pow(10.0, exponent - decimals);
+  int significant = 0;
+  bool leading = true;
+  for (const char c : mantissa) {
+    if (c < '0' || c > '9') continue;
+    if (c != '0') leading = false;
+    if (!leading) ++significant;
+  }
+  return {0.5 * std::pow(10.0, exponent - decimals), decimals - exponent, significant};
+}
+
+// At most 40 characters of a field, for messages (a 300 MB field is not echoed whole).
+std::string shown(std::string_view s) {
+  if (s.size() <= 40) return std::string(s);
+  return fmt::format("{}... ({} characters)", s.substr(0, 40), s.size());
 }
 
 class Reader {
@@ -59,19 +82,28 @@ class Reader {
   }
 
   void header(std::string_view line) {
+    if (line.rfind("\xEF\xBB\xBF", 0) == 0)
+      fail(1, "the file starts with a UTF-8 byte-order mark; save it without one (plain UTF-8 or ASCII)");
     split(line, fields_);
     index_.fill(std::nullopt);
     for (std::size_t i = 0; i < fields_.size(); ++i) {
+      if (!fields_[i].empty() && fields_[i].front() == '"')
+        fail(1, fmt::format("column {}: quoted fields ({}) are not supported; write the names without quotes",
+                            i + 1, shown(fields_[i])));
       for (std::size_t c = 0; c < kColumns.size(); ++c) {
         if (fields_[i] != kColumns[c]) continue;
         if (index_[c]) fail(1, fmt::format("column '{}' appears twice", kColumns[c]));
         index_[c] = i;
       }
     }
-    for (std::size_t c = 0; c < kRequired; ++c)
-      if (!index_[c])
-        fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q; found: {})",
-                            kColumns[c], fmt::join(fields_, ", ")));
+    for (std::size_t c = 0; c < kRequired; ++c) {
+      if (index_[c]) continue;
+      std::string found;
+      for (std::size_t i = 0; i < fields_.size() && i < 20; ++i) found += (i ? ", " : "") + shown(fields_[i]);
+      if (fields_.size() > 20) found += fmt::format(", ... ({} columns)", fields_.size());
+      fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q; found: {})",
+                          kColumns[c], found));
+    }
     width_ = fields_.size();
   }
 
@@ -79,9 +111,16 @@ class Reader {
     const std::string_view s = fields_[*index_[column]];
     double value = 0.0;
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
-    if (s.empty() || ec != std::errc() || end != s.data() + s.size())
-      fail(line, fmt::format("column '{}': '{}' is not a number", kColumns[column], s));
-    if (!std::isfinite(value)) fail(line, fmt::format("column '{}': {} is not finite", kColumns[column], s));
+    if (ec == std::errc::result_out_of_range && end == s.data() + s.size())
+      fail(line, fmt::format("column '{}': {} is out of the range of a double", kColumns[column], shown(s)));
+    if (s.empty() || ec != std::errc() || end != s.data() + s.size()) {
+      const char* why = s.empty()                ? " (the field is empty)"
+                        : s.front() == '+'       ? " (write it without the leading '+')"
+                        : s.front() == '"'       ? " (quoted fields are not supported)"
+                                                 : "";
+      fail(line, fmt::format("column '{}': '{}' is not a number{}", kColumns[column], shown(s), why));
+    }
+    if (!std::isfinite(value)) fail(line, fmt::format("column '{}': {} is not finite", kColumns[column], shown(s)));
     return value;
   }
 
@@ -90,7 +129,7 @@ class Reader {
     if (fields_.size() != width_)
       fail(line, fmt::format("expected {} fields as in the header, found {}", width_, fields_.size()));
     const double t = number(line, 0);
-    check_time(line, t, fields_[*index_[0]]);
+    add_time(line, t, fields_[*index_[0]]);
     log.V.push_back(number(line, 1));
     log.I.push_back(number(line, 2));
     log.theta.push_back(number(line, 3));
@@ -98,38 +137,70 @@ class Reader {
     if (index_[5]) log.q.push_back(number(line, 5));
   }
 
-  void check_time(long line, double t, std::string_view printed) {
-    const double rounding = rounding_of(printed) + 4.0 * std::numeric_limits<double>::epsilon() * std::abs(t);
-    if (count_ == 0) {
-      t0_ = t;
-    } else if (t <= t_last_) {
-      fail(line, fmt::format("t must increase strictly: {} follows {}", printed, t_last_));
-    } else if (count_ == 1) {
-      step_ = t - t_last_;
-      step_rounding_ = rounding + rounding_last_;
-    } else {
-      const double step = t - t_last_;
-      const double tolerance = step_rounding_ + rounding + rounding_last_;
-      if (std::abs(step - step_) > tolerance)
-        fail(line, fmt::format("t must be uniform: the step {:.6g} s differs from the first step {:.6g} s by more "
-                               "than the rounding of the printed times ({:.2g} s)", step, step_, tolerance));
+  // Strictly increasing is checked as the rows come; uniformity needs the whole column (finish_time).
+  void add_time(long line, double t, std::string_view printed) {
+    if (!t_.empty() && t <= t_.back())
+      fail(line, fmt::format("t must increase strictly: {} follows {}", shown(printed), t_.back()));
+    const Printed p = printed_precision(printed);
+    t_.push_back(t);
+    rounding_.push_back(p.rounding);
+    if (t != 0.0) {
+      max_decimals_ = std::max(max_decimals_, p.decimals);
+      max_significant_ = std::max(max_significant_, p.significant);
     }
-    t_last_ = t;
-    rounding_last_ = rounding;
-    ++count_;
   }
 
-  double t0() const { return t0_; }
-  double t_last() const { return t_last_; }
-  std::size_t count() const { return count_; }
+  // Uniform up to the rounding of the printed times. A printer that drops trailing zeros
+  // ("0", "0.1", "1.0" among "0.1234") prints those times more exactly than their digits say:
+  // a time's rounding is at most what the column's finest format (most decimals, most
+  // significant digits) would give at its magnitude, so that no stamp, the first or any
+  // other, widens the tolerance to a whole step (a missing row, a rate change or jitter pass).
+  // Every step is compared with the first, and every time with the grid t0 + k Ts through the
+  // first and last rows (a slow drift of the rate).
+  void finish_time() const {
+    const std::size_t n = t_.size();
+    if (n < 2) return;
+    const double eps = std::numeric_limits<double>::epsilon();
+    const auto rounding = [&](std::size_t k) {
+      const double by_decimals = 0.5 * std::pow(10.0, -max_decimals_);
+      const double by_digits = 0.5 * std::abs(t_[k]) * std::pow(10.0, 1 - max_significant_);
+      return std::min(rounding_[k], std::max(by_decimals, by_digits)) + 8.0 * eps * std::abs(t_[k]);
+    };
+    const double first_step = t_[1] - t_[0];
+    const double first_rounding = rounding(0) + rounding(1);
+    for (std::size_t k = 2; k < n; ++k) {
+      const double step = t_[k] - t_[k - 1];
+      const double tolerance = first_rounding + rounding(k) + rounding(k - 1) + 1e-9 * first_step;
+      if (std::abs(step - first_step) > tolerance)
+        fail(line_of(k), fmt::format("t must be uniform: the step {:.6g} s differs from the first step {:.6g} s by more "
+                                     "than the rounding of the printed times ({:.2g} s): a missing row, a change "
+                                     "of rate or jitter", step, first_step, tolerance));
+    }
+    const double Ts = (t_[n - 1] - t_[0]) / static_cast<double>(n - 1);
+    for (std::size_t k = 1; k + 1 < n; ++k) {
+      const double a = static_cast<double>(k) / static_cast<double>(n - 1);
+      const double off = t_[k] - (t_[0] + static_cast<double>(k) * Ts);
+      const double tolerance = rounding(k) + (1 - a) * rounding(0) + a * rounding(n - 1) + 1e-9 * Ts +
+                               8.0 * eps * std::abs(t_[k]);
+      if (std::abs(off) > tolerance)
+        fail(line_of(k), fmt::format("t must be uniform: {} s is {:.3g} s off the uniform grid t0 + k Ts through the "
+                                     "first and last rows (Ts = {:.6g} s), more than the rounding of the printed "
+                                     "times ({:.2g} s): the rate drifts", t_[k], off, Ts, tolerance));
+    }
+  }
+
+  double t0() const { return t_.empty() ? 0.0 : t_.front(); }
+  double t_last() const { return t_.empty() ? 0.0 : t_.back(); }
 
  private:
+  static long line_of(std::size_t k) { return static_cast<long>(k) + 2; }
+
   std::string name_;
   std::vector<std::string_view> fields_;
   std::array<std::optional<std::size_t>, kColumns.size()> index_{};
   std::size_t width_ = 0;
-  std::size_t count_ = 0;
-  double t0_ = 0.0, t_last_ = 0.0, rounding_last_ = 0.0, step_ = 0.0, step_rounding_ = 0.0;
+  std::vector<double> t_, rounding_;  // every time and its printed rounding (16 bytes a row)
+  int max_decimals_ = -400, max_significant_ = 0;
 };
 
 }  // namespace
@@ -143,6 +214,10 @@ ExperimentLog read_log(std::istream& in, const std::string& name) {
   long blank_line = 0;  // the first blank line seen; only trailing blank lines are allowed
   while (std::getline(in, text)) {
     ++line;
+    const std::size_t cr = text.find('\r');
+    if (cr != std::string::npos && cr + 1 < text.size())
+      reader.fail(line, "a carriage return inside the line: the file has CR-only (old Mac) line endings; "
+                        "convert them to LF or CRLF");
     if (trim(text).empty()) {
       if (line == 1) reader.fail(1, "the header row is empty (expected t, V, I, theta, Omega[, q])");
       if (!blank_line) blank_line = line;
@@ -157,6 +232,7 @@ ExperimentLog read_log(std::istream& in, const std::string& name) {
   }
   if (in.bad()) reader.fail(line, "read error");
   if (line == 0) reader.fail(1, "the file is empty (expected a header row t, V, I, theta, Omega[, q])");
+  reader.finish_time();
   if (log.size() < kMinLogSamples)
     reader.fail(line, fmt::format("the log holds {} samples; identification needs at least {}", log.size(),
                                   kMinLogSamples));
@@ -166,6 +242,8 @@ ExperimentLog read_log(std::istream& in, const std::string& name) {
 }
 
 ExperimentLog read_log(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder, not a log file", path));
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot open the log for reading", path));
   return read_log(in, path);

@@ -1,6 +1,7 @@
 #pragma once
 // One function per subcommand; main() only dispatches. Each returns the process exit code:
-// 0 success, 1 a run that diverged or failed, 2 bad usage (thrown as InputError).
+// 0 success, 1 a run that diverged or failed, 2 bad usage (thrown as InputError), 3 an I/O
+// failure (IoError: a full disk, an unwritable stream), 130 interrupted (SIGINT, SIGTERM, SIGHUP).
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -146,9 +147,15 @@ class TerminalProgress {
   std::thread thread_;
 };
 
-// SIGINT and SIGTERM set this flag (installed by install_stop_handlers) for long commands.
+// SIGINT, SIGTERM and SIGHUP set this flag (installed by install_stop_handlers) for long commands.
 void install_stop_handlers();
 const std::atomic<bool>& stop_requested();
+
+// Bytes of memory a run may use: FJTUNE_MEMORY_LIMIT (bytes, or with K, M, G) if set, else the
+// system's MemAvailable. check_memory refuses (InputError) work that needs more than 90 % of it,
+// before the work starts: `what` says which input asks for it, `instead` what to do.
+double memory_available();
+void check_memory(double bytes, const std::string& what, const std::string& instead);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

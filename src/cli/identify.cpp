@@ -194,6 +194,10 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   options.validate(nominal);
 
   const id::ExperimentLog log = id::read_log(args.log);
+  // The residuals and Jacobians of every sample are held: about 4.5 kB a sample (measured:
+  // 8.4 GB for 2 million rows).
+  check_memory(static_cast<double>(log.size()) * 4608.0, fmt::format("{}: {} samples", log.source, log.size()),
+               "a shorter log (fewer rows)");
   report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };
@@ -218,7 +222,9 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   for (const std::string& w : r.warnings) fmt::print("warning: {}\n", w);
   fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}\n", folder.dir().string(),
              plotted ? ", fit.svg, residuals.svg" : "");
-  if (interrupted) return 130;
+  if (!interrupted && stop_requested().load())
+    fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot fit.gp)\n");
+  if (interrupted || stop_requested().load()) return 130;
   return r.solver.converged ? 0 : 1;
 }
 

@@ -2,7 +2,10 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <cstdio>
 #include <functional>
+#include <new>
+#include <system_error>
 
 #include "commands.hpp"
 #include "fjtune/error.hpp"
@@ -15,6 +18,13 @@ void add_scenario_options(CLI::App* cmd, fjtune::cli::ScenarioArgs& s) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--set", s.sets, "Override one key, KEY=VALUE with VALUE in TOML (repeatable), e.g. --set plant.Jm=2e-5")
       ->take_all();
+}
+
+// Prints "fjtune: <kind>: <message>" on stderr without throwing (stderr may be unwritable:
+// then the exit status alone tells) and returns `code`.
+int report_error(const char* kind, const char* message, int code) {
+  std::fprintf(stderr, "fjtune: %s: %s\n", kind, message);
+  return code;
 }
 
 }  // namespace
@@ -41,7 +51,7 @@ int main(int argc, char** argv) {
   simulate->add_flag("--experiment", sim.experiment,
                      "Identification experiment: PRBS dither on I* ([experiment]), and experiment.csv with the "
                      "measured t, V, I, theta, Omega, q (what fjtune identify reads)");
-  simulate->add_flag("--force", sim.force, "Replace the files of an existing non-empty output folder");
+  simulate->add_flag("--force", sim.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   simulate->callback([&] { run = [&] { return run_simulate(sim, command_line); }; });
 
   IdentifyArgs ident;
@@ -59,7 +69,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"none", "huber", "cauchy"}));
   id->add_option("--loss-scale", ident.loss_scale, "Where the robust loss bends, in noise standard deviations (default 3)");
   id->add_option("--max-iterations", ident.max_iterations, "Levenberg-Marquardt iterations per pass (default 200)");
-  id->add_flag("--force", ident.force, "Replace the files of an existing non-empty output folder");
+  id->add_flag("--force", ident.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
 
   RobustnessArgs rob;
@@ -71,7 +81,7 @@ int main(int argc, char** argv) {
   rb->add_option("--samples", rob.samples, "Monte Carlo draws (overrides robustness.samples, default 1000)")->check(CLI::PositiveNumber);
   rb->add_option("--seed", rob.seed, "Seed of the draws (overrides uncertainty.seed)");
   rb->add_option("--out", rob.out, "Output folder (default results/robustness)");
-  rb->add_flag("--force", rob.force, "Replace the files of an existing non-empty output folder");
+  rb->add_flag("--force", rob.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   rb->callback([&] { run = [&] { return run_robustness(rob, command_line); }; });
 
   TuneArgs tune;
@@ -82,14 +92,14 @@ int main(int argc, char** argv) {
   tn->add_option("--out", tune.out, "Output folder (default results/tune/<controller>, or <controller>_robust)");
   tn->add_flag("--robust", tune.robust, "Minimise the mean, worst case or CVaR over the [uncertainty] plants");
   tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)");
-  tn->add_flag("--force", tune.force, "Replace the files of an existing non-empty output folder");
+  tn->add_flag("--force", tune.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
   StudyArgs study;
   CLI::App* st = app.add_subcommand("study", "The paper's study: PI and SMC at the defaults, figures 5-9 side by side, metrics table");
   add_scenario_options(st, study.scenario);
   st->add_option("--out", study.out, "Output folder (default results/study; an earlier study there is replaced)");
-  st->add_flag("--force", study.force, "Replace the files of any existing non-empty output folder");
+  st->add_flag("--force", study.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   st->callback([&] { run = [&] { return run_study(study, command_line); }; });
 
   ConfigArgs config;
@@ -104,13 +114,23 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }
+  int code = 1;
   try {
-    return run();
+    code = run();
   } catch (const fjtune::InputError& e) {
-    fmt::print(stderr, "fjtune: error: {}\n", e.what());
-    return 2;
+    return report_error("error", e.what(), 2);
+  } catch (const fjtune::IoError& e) {
+    return report_error("I/O error", e.what(), 3);
+  } catch (const std::system_error& e) {  // a stream or a file system call failed (filesystem_error too)
+    return report_error("I/O error", e.what(), 3);
+  } catch (const std::bad_alloc&) {
+    return report_error("error", "out of memory", 3);
   } catch (const std::exception& e) {
-    fmt::print(stderr, "fjtune: internal error: {}\n", e.what());
-    return 1;
+    return report_error("internal error", e.what(), 1);
   }
+  // Output the user asked for that did not reach its file (a full disk, a closed pipe) is an
+  // I/O failure, not a success.
+  if (std::fflush(stdout) != 0 || std::ferror(stdout))
+    return report_error("I/O error", "cannot write the standard output", 3);
+  return code;
 }

@@ -590,6 +590,11 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   if (args.seed) sets.push_back(fmt::format("uncertainty.seed={}", *args.seed));
   const Config config = load_config(args.scenario.config, sets);
   const std::vector<rb::Candidate> candidates = robustness_candidates(config, args.controllers, args.gains);
+  // Every draw's outcome is kept for the quantiles and samples.csv: about 2 kB a draw and a
+  // candidate (measured: 43 GB for 1e7 draws of two).
+  check_memory(static_cast<double>(config.robustness.samples) * (256.0 + 2048.0 * static_cast<double>(candidates.size())),
+               fmt::format("robustness.samples = {} draws of {} candidates", config.robustness.samples, candidates.size()),
+               "fewer --samples");
   report::OutputFolder folder(args.out.value_or("results/robustness"), args.force);
   install_stop_handlers();
 
@@ -606,6 +611,8 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
                                                        config_header(command_line), "fjtune robustness report");
   folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"simulations", progress.load()}}.dump(2) + "\n");
   folder.commit();
+  // A signal while the report was written or drawn: the analysis is complete, the figures may not be.
+  const bool stopped_late = !a.interrupted && stop_requested().load();
 
   fmt::print("robustness of {} over {} draws ({} simulations, {:.1f} s){}\n", fmt::join(a.labels, ", "), a.samples.size(),
              progress.load(), elapsed, a.interrupted ? ": INTERRUPTED" : "");
@@ -619,7 +626,8 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   }
   fmt::print("wrote {}/: report.html, report.md, summary.json, samples.csv, config.toml{}\n", folder.dir().string(),
              rep.figures.empty() ? "" : fmt::format(", {} figures", rep.figures.size()));
-  return a.interrupted ? 130 : 0;
+  if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot figures.gp)\n");
+  return a.interrupted || stopped_late ? 130 : 0;
 }
 
 }  // namespace fjtune::cli

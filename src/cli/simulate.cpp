@@ -2,6 +2,10 @@
 #include <fmt/format.h>
 
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <fstream>
 #include <unistd.h>
 
 #include "commands.hpp"
@@ -12,6 +16,9 @@
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/version.hpp"
+
+#include <cmath>
+#include <limits>
 
 namespace fjtune::cli {
 
@@ -31,8 +38,42 @@ extern "C" void on_stop_signal(int) { g_stop.store(true); }
 void install_stop_handlers() {
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGHUP, on_stop_signal);  // the terminal closed: keep what is complete, as for Ctrl-C
 }
 const std::atomic<bool>& stop_requested() { return g_stop; }
+
+double memory_available() {
+  if (const char* env = std::getenv("FJTUNE_MEMORY_LIMIT")) {
+    const std::string text(env);
+    std::size_t used = 0;
+    double value = -1.0;
+    try {
+      value = std::stod(text, &used);
+    } catch (const std::exception&) {
+    }
+    const std::string unit = text.substr(used);
+    const double scale = unit.empty() ? 1.0 : unit == "K" ? 1024.0 : unit == "M" ? 1048576.0 : unit == "G" ? 1073741824.0 : -1.0;
+    if (!(value > 0) || scale < 0 || !std::isfinite(value))
+      throw InputError(fmt::format("FJTUNE_MEMORY_LIMIT={}: expected a positive number of bytes, optionally with K, M or G",
+                                   text));
+    return value * scale;
+  }
+  std::ifstream meminfo("/proc/meminfo");
+  std::string key;
+  double kib = 0.0;
+  std::string unit;
+  while (meminfo >> key >> kib >> unit)
+    if (key == "MemAvailable:") return kib * 1024.0;
+  return std::numeric_limits<double>::infinity();  // unknown: the run will tell
+}
+
+void check_memory(double bytes, const std::string& what, const std::string& instead) {
+  const double available = memory_available();
+  if (bytes <= 0.9 * available) return;
+  throw InputError(fmt::format("{}: that needs about {:.3g} GB of memory, more than the {:.3g} GB available{}; use {}",
+                               what, bytes / 1e9, available / 1e9,
+                               std::getenv("FJTUNE_MEMORY_LIMIT") ? " (FJTUNE_MEMORY_LIMIT)" : "", instead));
+}
 
 TerminalProgress::TerminalProgress(std::function<std::string(double)> line)
     : line_(std::move(line)), start_(std::chrono::steady_clock::now()) {
@@ -77,13 +118,42 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
                      " with --experiment: an identification log needs every sample (MODEL.md section 7)");
   const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
   const std::string name = to_string(sc.controller);
+  const double rows = static_cast<double>(sc.sample_count()) / static_cast<double>(args.log_every) + 1.0;
+  check_memory(rows * sizeof(LogRow), fmt::format("simulation.t_end = {:g} s at simulation.Ts = {:g} s keeps {:.3g} "
+                                                  "samples (--log-every {})", sc.simulation.t_end, sc.simulation.Ts,
+                                                  rows, args.log_every),
+               "a larger --log-every or a shorter simulation.t_end");
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
 
-  const SimResult result = simulate(sc, {args.log_every, args.experiment});
+  // The run goes on a worker so that a signal ends the command at once: nothing is written.
+  install_stop_handlers();
+  const auto interrupted = [&] {
+    folder.abandon();
+    std::fprintf(stderr, "simulate interrupted: nothing written to %s\n", folder.dir().c_str());
+    std::_Exit(130);  // the worker may still be simulating: no destructors, no join
+  };
+  SimResult result;
+  std::exception_ptr error;
+  std::atomic<bool> done{false};
+  std::thread worker([&] {
+    try {
+      result = simulate(sc, {args.log_every, args.experiment});
+    } catch (...) {
+      error = std::current_exception();
+    }
+    done = true;
+  });
+  while (!done.load()) {
+    if (stop_requested().load()) interrupted();
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  worker.join();
+  if (error) std::rethrow_exception(error);
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
   if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
   const std::vector<std::string> figures =
       report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N);
+  if (stop_requested().load()) interrupted();
   folder.commit();
 
   fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,

@@ -428,6 +428,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
     conclusion.push_back({{"situation", r.situation}, {"measure", r.measure}, {"pi", r.pi}, {"smc", r.smc},
                           {"better", r.pi == r.smc ? "tie" : (r.higher_is_better ? r.pi > r.smc : r.pi < r.smc) ? "pi" : "smc"}});
   summary["conclusion"] = conclusion;
+  if (stop_requested()) return interrupted_after(4);  // a signal while part 4's figures were drawn
   folder.write("study.json", summary.dump(2) + "\n");
   folder.commit();
 

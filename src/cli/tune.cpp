@@ -174,6 +174,8 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
                                           config_header(command_line));
   folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}}.dump(2) + "\n");
   folder.commit();
+  // A signal while the results were written or drawn: the search is complete, the figures may not be.
+  const bool stopped_late = r.status != tuning::TuneStatus::Interrupted && stop_requested().load();
 
   fmt::print("{} tuning{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", name == "pi" ? "PI" : "SMC",
              args.robust ? " (robust)" : "", to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
@@ -190,7 +192,8 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   if (args.robust) fmt::print("  (* {} over {} plants)\n", to_string(config.uncertainty.aggregate), problem.scenarios().size());
   fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder.dir().string(),
              plotted ? ", convergence.svg, response.svg" : "");
-  if (r.status == tuning::TuneStatus::Interrupted) return 130;
+  if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot tune.gp)\n");
+  if (r.status == tuning::TuneStatus::Interrupted || stopped_late) return 130;
   return r.status == tuning::TuneStatus::Ok || r.status == tuning::TuneStatus::TimeLimit ? 0 : 1;
 }
 

@@ -268,6 +268,19 @@ const Field* find_field(const std::string& key) {
   return nullptr;
 }
 
+// True when some key of the schema lies under `prefix` (a section such as "controller.pi").
+bool is_section(const std::string& prefix) {
+  for (const Field& f : schema())
+    if (f.key.size() > prefix.size() && f.key.compare(0, prefix.size(), prefix) == 0 && f.key[prefix.size()] == '.')
+      return true;
+  return false;
+}
+
+// A key for a message: at most 80 characters of it (a key nested 15,000 deep is not echoed).
+std::string shown_key(const std::string& key) {
+  return key.size() <= 80 ? key : fmt::format("{}... ({} characters)", key.substr(0, 80), key.size());
+}
+
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
   for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
@@ -423,11 +436,14 @@ void apply_table(Config& s, const toml::table& table, const std::string& prefix,
     const Field* f = find_field(key);
     if (auto it = set_arguments.find(key); it != set_arguments.end()) origins.from_set(key, it->second);
     else origins.from_file(key, node.source());
-    if (!f && node.is_table()) {
+    // Only the schema's sections are descended into: the depth is the schema's, whatever the input.
+    if (!f && node.is_table() && is_section(key)) {
       apply_table(s, *node.as_table(), key, origins, set_arguments);
       continue;
     }
-    if (!f) throw InputError(fmt::format("{}unknown key {}{}", origins(key), key, suggestion(key)));
+    if (!f)
+      throw InputError(fmt::format("{}unknown key {}{}", origins(key), shown_key(key),
+                                   key.size() <= 80 ? suggestion(key) : std::string()));
     apply(s, *f, node, origins(key));
   }
 }
@@ -441,6 +457,9 @@ std::pair<std::string, std::unique_ptr<toml::node>> parse_set(const std::string&
   std::string key = argument.substr(0, eq);
   const std::string text = argument.substr(eq + 1);
   key.erase(key.find_last_not_of(" \t") + 1);
+  if (!find_field(key))  // before building a table as deep as the key (and before TOML parses VALUE)
+    throw InputError(fmt::format("--set {}: unknown key {}{}", shown_key(argument), shown_key(key),
+                                 key.size() <= 80 ? suggestion(key) : std::string()));
   try {
     toml::table t = toml::parse("v = " + text);
     if (t.size() == 1 && t.contains("v")) {

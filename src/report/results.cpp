@@ -5,11 +5,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <fstream>
 #include <cstdio>
 #include <iterator>
+#include <sstream>
 
 #include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/version.hpp"
 
@@ -17,17 +21,27 @@ namespace fs = std::filesystem;
 
 namespace fjtune::report {
 
-std::string trajectory_csv(const SimResult& r) {
-  std::string out = "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref";
-  out += r.has_surface ? ",S\n" : "\n";
+void trajectory_csv(std::ostream& os, const SimResult& r) {
+  fmt::memory_buffer out;
   auto it = std::back_inserter(out);
+  fmt::format_to(it, "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref{}", r.has_surface ? ",S\n" : "\n");
   for (const LogRow& x : r.log) {
     fmt::format_to(it, "{},{},{},{},{},{},{},{},{},{},{},{}", x.t, x.q_ref, x.q, x.w, x.theta_ref,
                    x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref);
     if (r.has_surface) fmt::format_to(it, ",{}", x.S);
-    out += '\n';
+    out.push_back('\n');
+    if (out.size() > (1u << 20)) {
+      os.write(out.data(), static_cast<std::streamsize>(out.size()));
+      out.clear();
+    }
   }
-  return out;
+  os.write(out.data(), static_cast<std::streamsize>(out.size()));
+}
+
+std::string trajectory_csv(const SimResult& r) {
+  std::ostringstream out;
+  trajectory_csv(out, r);
+  return out.str();
 }
 
 std::string experiment_csv(const SimResult& r, bool with_q) {
@@ -94,7 +108,7 @@ void write_run(const OutputFolder& folder, const std::string& subdir, const Scen
   nlohmann::ordered_json metrics = metrics_json(sc, result);
   metrics["provenance"] = prov;
   metrics["config"] = "config.toml";
-  folder.write(prefix + "trajectory.csv", trajectory_csv(result));
+  folder.write(prefix + "trajectory.csv", [&](std::ostream& out) { trajectory_csv(out, result); });
   folder.write(prefix + "metrics.json", metrics.dump(2) + "\n");
   folder.write(prefix + "config.toml", to_toml(sc, config_header));
 }
@@ -198,12 +212,16 @@ bool gnuplot_available() {
   }
 }
 
-// Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there; true on exit 0.
-bool run_gnuplot_in(const fs::path& folder, const std::string& script) {
+namespace {
+
+enum class GnuplotExit { Ok, Failed, Signalled };
+
+// Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there.
+GnuplotExit run_gnuplot_in(const fs::path& folder, const std::string& script) {
   std::fflush(stdout);  // else the child flushes a copy of the buffer when it reopens stdout
   std::fflush(stderr);
   const pid_t pid = ::fork();
-  if (pid < 0) return false;
+  if (pid < 0) return GnuplotExit::Failed;
   if (pid == 0) {
     if (::chdir(folder.c_str()) != 0) ::_exit(127);
     if (!std::freopen("gnuplot.log", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) ::_exit(127);
@@ -211,30 +229,81 @@ bool run_gnuplot_in(const fs::path& folder, const std::string& script) {
     ::_exit(127);
   }
   int status = 0;
-  if (::waitpid(pid, &status, 0) < 0) return false;
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return GnuplotExit::Failed;  // a signal to fjtune: wait for the child still
+  }
+  if (WIFSIGNALED(status)) return GnuplotExit::Signalled;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? GnuplotExit::Ok : GnuplotExit::Failed;
 }
 
-bool run_gnuplot(const fs::path& folder, const std::string& script_name, const std::string& script) {
+// The files a script's `set output '<name>'` lines name, in order.
+std::vector<std::string> script_outputs(const std::string& script) {
+  std::vector<std::string> out;
+  const std::string key = "set output '";
+  for (std::size_t at = 0; (at = script.find(key, at)) != std::string::npos;) {
+    at += key.size();
+    const std::size_t end = script.find('\'', at);
+    if (end == std::string::npos) break;
+    out.push_back(script.substr(at, end - at));
+  }
+  return out;
+}
+
+// A complete SVG: not empty, and its end closes the document (a full disk truncates it).
+bool complete_svg(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return false;
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size <= 0) return false;
+  const std::streamoff tail = std::min<std::streamoff>(size, 64);
+  in.seekg(size - tail);
+  std::string end(static_cast<std::size_t>(tail), '\0');
+  in.read(end.data(), tail);
+  return in && end.find("</svg>") != std::string::npos;
+}
+
+}  // namespace
+
+std::vector<std::string> render_gnuplot(const fs::path& folder, const std::string& script_name,
+                                        const std::string& script) {
   write_file_atomically(folder / script_name, script);
   if (!gnuplot_available()) {
     fmt::print(stderr, "warning: gnuplot not found; figures skipped ({} is written, run it later)\n", script_name);
-    return false;
+    return {};
   }
-  if (!run_gnuplot_in(folder, script_name)) {
-    fmt::print(stderr, "warning: gnuplot failed on {}; figures skipped (see gnuplot.log)\n", script_name);
-    return false;
-  }
+  const GnuplotExit exit = run_gnuplot_in(folder, script_name);
+  std::vector<std::string> drawn, broken;
   std::error_code ec;
+  for (const std::string& name : script_outputs(script)) {
+    if (exit != GnuplotExit::Signalled && complete_svg(folder / name)) {
+      drawn.push_back(name);
+    } else {
+      broken.push_back(name);
+      fs::remove(folder / name, ec);  // never commit an empty or truncated figure
+    }
+  }
+  if (exit == GnuplotExit::Signalled) {
+    fmt::print(stderr, "warning: gnuplot was interrupted on {}; figures skipped\n", script_name);
+    return {};
+  }
+  if (exit == GnuplotExit::Ok && !broken.empty())  // gnuplot does not check its writes: the disk is full
+    throw IoError(fmt::format("{}: gnuplot could not write {} whole (disk full?)", (folder / broken.front()).string(),
+                              broken.front()));
+  if (!broken.empty())
+    fmt::print(stderr, "warning: gnuplot failed on {}: {} not drawn (see gnuplot.log)\n", script_name,
+               fmt::join(broken, ", "));
   if (fs::file_size(folder / "gnuplot.log", ec) == 0) fs::remove(folder / "gnuplot.log", ec);
-  return true;
+  return drawn;
+}
+
+bool run_gnuplot(const fs::path& folder, const std::string& script_name, const std::string& script) {
+  const std::vector<std::string> drawn = render_gnuplot(folder, script_name, script);
+  return !drawn.empty() && drawn.size() == script_outputs(script).size();
 }
 
 std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
-  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N))) return {};
-  std::vector<std::string> names;
-  for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
-  return names;
+  return render_gnuplot(folder, "plots.gp", gnuplot_script(panels, N));
 }
 
 }  // namespace fjtune::report

@@ -2,6 +2,7 @@
 // What a simulation writes: the per-sample CSV, the metrics as JSON and as a table, and the
 // paper's figures 5-9 through gnuplot.
 #include <filesystem>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@ namespace fjtune::report {
 
 // trajectory.csv: t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref (and S).
 std::string trajectory_csv(const SimResult& result);
+void trajectory_csv(std::ostream& out, const SimResult& result);  // the same, streamed
 
 // experiment.csv (MODEL.md section 7): t, V, I, theta, Omega (and q) as the sensors measured them, V
 // the voltage applied from this sample to the next.
@@ -48,18 +50,23 @@ struct Panel {
   std::size_t rows;  // data rows of the CSV (to thin the curves)
 };
 
-// The figures speed, position, position_error, motor_error, speed_error, torque (paper figs.
-// 5-9, with the motor error magnified as a sixth), panels
-// side by side (N: the gear ratio). Writes plots.gp and runs gnuplot in `folder`; returns the SVG names
-// written, or an empty list with a warning on stderr when gnuplot is absent or fails.
-// Writes `script` as `script_name` in `folder` and runs gnuplot there; false, with a warning on
-// stderr, when gnuplot is absent or fails.
+// Writes `script` as `script_name` in `folder`, runs gnuplot there and checks every figure its
+// `set output` lines name: the complete SVGs drawn are returned. A figure gnuplot left empty or
+// unfinished is removed, with a warning on stderr when gnuplot failed (degenerate data), or an
+// IoError when gnuplot reported success (it does not check its writes: a full disk). Without
+// gnuplot, or when gnuplot is killed by a signal, no figure is kept.
+std::vector<std::string> render_gnuplot(const std::filesystem::path& folder, const std::string& script_name,
+                                        const std::string& script);
+// render_gnuplot, true when every figure of the script was drawn.
 bool run_gnuplot(const std::filesystem::path& folder, const std::string& script_name,
                  const std::string& script);
 
 // The terminal line every fjtune figure script starts with.
 std::string gnuplot_terminal(int width, int height);
 
+// The figures speed, position, position_error, motor_error, speed_error, torque (paper figs.
+// 5-9, with the motor error magnified as a sixth), panels side by side (N: the gear ratio):
+// plots.gp in `folder`, drawn by render_gnuplot; the SVG names drawn.
 std::vector<std::string> plot_figures(const std::filesystem::path& folder,
                                       const std::vector<Panel>& panels, double N);
 
