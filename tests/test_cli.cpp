@@ -313,11 +313,13 @@ Interrupted interrupt(const std::string& args, double after_s, const fs::path& d
   return out;
 }
 
+// No temporary file, staging folder (.NAME.partial-<pid>, beside the folder) or lock is left.
 void expect_no_leftovers(const fs::path& folder) {
-  for (const auto& entry : fs::recursive_directory_iterator(folder)) {
+  for (const auto& entry : fs::recursive_directory_iterator(folder.parent_path())) {
     const std::string name = entry.path().filename().string();
     EXPECT_EQ(name.find(".tmp-"), std::string::npos) << entry.path();
-    EXPECT_EQ(name.find("staging"), std::string::npos) << entry.path();
+    EXPECT_EQ(name.find(".partial-"), std::string::npos) << entry.path();
+    EXPECT_EQ(name.find(".lock"), std::string::npos) << entry.path();
   }
 }
 

@@ -19,6 +19,7 @@
 
 #include "fjtune/error.hpp"
 #include "fjtune/identification/log.hpp"
+#include "fjtune/tuning/tuner.hpp"
 
 namespace fs = std::filesystem;
 using fjtune::InputError;
@@ -48,7 +49,7 @@ std::string log_rows(int n, Print print, int first = 0) {
 
 // ---- D01: the log reader's time rule, whatever the first stamp looks like ----
 
-TEST(Reliability, D01_MissingRowJitterOrRateChangeIsRefusedWhenTheFirstStampIsZero) {
+TEST(ReliabilityLog, D01_MissingRowJitterOrRateChangeIsRefusedWhenTheFirstStampIsZero) {
   const auto shortest = [](int k) { return fmt::format("{}", k * 1e-4); };  // "0", "0.0001", ...
   ASSERT_EQ(log_message(log_rows(500, shortest)), "");
   // A missing row (index 250 dropped): refused at the row after the gap, line 252.
@@ -61,10 +62,10 @@ TEST(Reliability, D01_MissingRowJitterOrRateChangeIsRefusedWhenTheFirstStampIsZe
                 .rfind("log.csv:102: t must be uniform", 0), 0u);
   // The rate doubles from row 300 on.
   EXPECT_EQ(log_message(log_rows(500, [](int k) { return fmt::format("{}", k < 300 ? k * 1e-4 : 0.03 + (k - 300) * 2e-4); }))
-                .rfind("log.csv:302: t must be uniform", 0), 0u);
+                .rfind("log.csv:303: t must be uniform", 0), 0u);
 }
 
-TEST(Reliability, D01_ARoundStampDoesNotWidenTheTolerance) {
+TEST(ReliabilityLog, D01_ARoundStampDoesNotWidenTheTolerance) {
   // Python's repr: "0.0", "0.1", "1.0" among "0.1234": a missing row next to them is refused.
   const auto python = [](int k) {
     std::string s = fmt::format("{}", k * 1e-4);
@@ -75,13 +76,13 @@ TEST(Reliability, D01_ARoundStampDoesNotWidenTheTolerance) {
   std::string csv = "t,V,I,theta,Omega\n";
   for (int k = 0; k < 3000; ++k)
     if (k != 1001) csv += python(k) + ",1,0,0,0\n";  // after the stamp "0.1"
-  EXPECT_EQ(log_message(csv).rfind("log.csv:1002: t must be uniform", 0), 0u) << log_message(csv);
+  EXPECT_EQ(log_message(csv).rfind("log.csv:1003: t must be uniform", 0), 0u) << log_message(csv);
   // Fixed decimals and %g are uniform as printed.
   EXPECT_EQ(log_message(log_rows(3000, [](int k) { return fmt::format("{:.6f}", k * 1e-4); })), "");
   EXPECT_EQ(log_message(log_rows(3000, [](int k) { return fmt::format("{:g}", 10 + k * 1e-4); })), "");
 }
 
-TEST(Reliability, D01_ASlowDriftOfTheRateIsRefused) {
+TEST(ReliabilityLog, D01_ASlowDriftOfTheRateIsRefused) {
   // The step grows by 1e-5 relative each row: each step is within a wobble of the one before,
   // the times leave the grid. Printed with 4 decimals (rounding 5e-5), the drift exceeds it.
   EXPECT_NE(log_message(log_rows(2000, [](int k) { return fmt::format("{:.4f}", 1e-4 * (k + 2e-4 * k * k)); }))
@@ -92,15 +93,15 @@ TEST(Reliability, D01_ASlowDriftOfTheRateIsRefused) {
 
 namespace {
 
-struct Run {
+struct Result {
   int code = -1;       // exit status, or 128 + signal
   std::string output;  // stdout and stderr together
 };
 
 // Runs `fjtune <args>` through the shell in `cwd` (env: assignments before the command).
-Run fjtune(const std::string& args, const fs::path& cwd, const std::string& env = "") {
+Result run_fjtune(const std::string& args, const fs::path& cwd, const std::string& env = "") {
   const std::string cmd = "cd '" + cwd.string() + "' && " + env + " '" FJTUNE_EXE "' " + args + " 2>&1";
-  Run r;
+  Result r;
   FILE* pipe = popen(cmd.c_str(), "r");
   if (!pipe) return r;
   std::array<char, 4096> buffer;
@@ -197,7 +198,7 @@ const std::string kQuickTune = " --set tuning.starts=1 --set tuning.global_evalu
 TEST_F(Reliability, D02_FiguresGnuplotCouldNotWriteAreAnIoErrorAndNothingIsCommitted) {
   // gnuplot on a full disk: it leaves 0-byte SVGs and exits 0.
   const std::string path = fake_gnuplot("for f in $(sed -n \"s/^set output '\\(.*\\)'/\\1/p\" \"$1\"); do : > \"$f\"; done; exit 0");
-  const Run r = fjtune("simulate --out run", dir, "PATH=" + path);
+  const Result r = run_fjtune("simulate --out run", dir, "PATH=" + path);
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("I/O error"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(dir / "run")) << r.output;
@@ -207,7 +208,7 @@ TEST_F(Reliability, D02_FiguresGnuplotCouldNotWriteAreAnIoErrorAndNothingIsCommi
 TEST_F(Reliability, D02_AFigureGnuplotFailedOnIsRemovedAndNotCounted) {
   // Degenerate data: gnuplot draws the first figure, leaves the second empty and fails.
   const std::string path = fake_gnuplot("printf '<svg>x</svg>\\n' > speed.svg; : > position.svg; echo 'all points y value undefined!' >&2; exit 1");
-  const Run r = fjtune("simulate --out run", dir, "PATH=" + path);
+  const Result r = run_fjtune("simulate --out run", dir, "PATH=" + path);
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(dir / "run/speed.svg"));
   EXPECT_FALSE(fs::exists(dir / "run/position.svg"));
@@ -242,12 +243,12 @@ TEST_F(Reliability, D03_SecondRunIntoLockedFolderIsRefused) {
   const std::string path = fake_gnuplot("touch ../started; sleep 20");
   const Child first = start({"simulate", "--out", "run"}, dir, dir / "log.txt", path);
   ASSERT_TRUE(wait_for(dir / "started", 30)) << read(dir / "log.txt");
-  const Run second = fjtune("simulate --out run --force", dir);
+  const Result second = run_fjtune("simulate --out run --force", dir);
   EXPECT_EQ(second.code, 2) << second.output;
   EXPECT_NE(second.output.find("PID " + std::to_string(first.pid)), std::string::npos) << second.output;
   ::kill(-first.pid, SIGTERM);
   EXPECT_EQ(first.wait(), 130);
-  const Run third = fjtune("simulate --out run --log-every 100", dir);  // the lock went with the first
+  const Result third = run_fjtune("simulate --out run --log-every 100", dir);  // the lock went with the first
   EXPECT_EQ(third.code, 0) << third.output;
   expect_no_leftovers(dir);
 }
@@ -280,12 +281,12 @@ TEST_F(Reliability, D13_SighupKeepsTheProgressLikeCtrlC) {
 // ---- D07 and the atomic commit: a folder holds one run ----
 
 TEST_F(Reliability, D07_ForceLeavesNoFileOfAnEarlierRun) {
-  ASSERT_EQ(fjtune("simulate --experiment --out run", dir).code, 0);
+  ASSERT_EQ(run_fjtune("simulate --experiment --out run", dir).code, 0);
   ASSERT_TRUE(fs::exists(dir / "run/experiment.csv"));
   ASSERT_TRUE(fs::exists(dir / "run/position.svg"));
   std::ofstream(dir / "run/notes.txt") << "an earlier file";
   // Without gnuplot, no figure is drawn: none of the earlier ones may stay beside the new run.
-  const Run r = fjtune("simulate --force --out run --set plant.Jm=2e-5", dir, "PATH=/nonexistent");
+  const Result r = run_fjtune("simulate --force --out run --set plant.Jm=2e-5", dir, "PATH=/nonexistent");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_FALSE(fs::exists(dir / "run/experiment.csv"));
   EXPECT_FALSE(fs::exists(dir / "run/position.svg"));
@@ -295,10 +296,10 @@ TEST_F(Reliability, D07_ForceLeavesNoFileOfAnEarlierRun) {
 }
 
 TEST_F(Reliability, Also_TheCommitReplacesTheFolderAtOnce) {
-  ASSERT_EQ(fjtune("simulate --out run --log-every 100", dir).code, 0);
+  ASSERT_EQ(run_fjtune("simulate --out run --log-every 100", dir).code, 0);
   const std::string before = read(dir / "run/metrics.json");
   // While the second run draws, the folder is the first run, whole and alone.
-  const std::string path = fake_gnuplot("touch ../started; sleep 1");
+  const std::string path = fake_gnuplot("touch ../started; sleep 1; exec /usr/bin/gnuplot \"$@\"");
   const Child c = start({"simulate", "--force", "--out", "run", "--log-every", "10", "--set", "plant.Jm=2e-5"}, dir,
                         dir / "log.txt", path);
   ASSERT_TRUE(wait_for(dir / "started", 30));
@@ -317,7 +318,7 @@ TEST_F(Reliability, Also_AFullDiskExitsWithThreeAndCommitsNothing) {
   fs::create_directories(dir / "small");
   if (std::system(("mount -t tmpfs -o size=64k tmpfs '" + (dir / "small").string() + "' 2>/dev/null").c_str()) != 0)
     GTEST_SKIP() << "cannot mount a small tmpfs here (not root?)";
-  const Run r = fjtune("simulate --out small/run", dir, "PATH=/nonexistent");
+  const Result r = run_fjtune("simulate --out small/run", dir, "PATH=/nonexistent");
   std::system(("umount '" + (dir / "small").string() + "'").c_str());
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("No space left on device"), std::string::npos) << r.output;
@@ -336,11 +337,11 @@ TEST_F(Reliability, D14_AnUnwritableStderrOrStdoutIsNotAnAbortNorASuccess) {
 
 TEST_F(Reliability, D04_RunsThatCannotFitInMemoryAreRefusedUpFront) {
   // 1e9 samples kept: about 140 GB.
-  Run r = fjtune("simulate --set simulation.t_end=1e5 --out a", dir);
+  Result r = run_fjtune("simulate --set simulation.t_end=1e5 --out a", dir, "FJTUNE_MEMORY_LIMIT=16G");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("GB of memory"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("--log-every"), std::string::npos) << r.output;
-  r = fjtune("robustness --samples 100000000 --out b", dir);
+  r = run_fjtune("robustness --samples 10000000 --out b", dir, "FJTUNE_MEMORY_LIMIT=16G");  // about 43 GB
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("GB of memory"), std::string::npos) << r.output;
   // With a limit of 1 MB, a log of 1,000 samples (about 4.6 MB to identify) is refused.
@@ -348,11 +349,11 @@ TEST_F(Reliability, D04_RunsThatCannotFitInMemoryAreRefusedUpFront) {
   log << "t,V,I,theta,Omega\n";
   for (int k = 0; k < 1000; ++k) log << k * 1e-4 << ",1,0,0,0\n";
   log.close();
-  r = fjtune("identify --log log.csv --out c", dir, "FJTUNE_MEMORY_LIMIT=1M");
+  r = run_fjtune("identify --log log.csv --out c", dir, "FJTUNE_MEMORY_LIMIT=1M");
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("log.csv: 1000 samples"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("(FJTUNE_MEMORY_LIMIT)"), std::string::npos) << r.output;
-  EXPECT_EQ(fjtune("identify --log log.csv --out c", dir, "FJTUNE_MEMORY_LIMIT=lots").code, 2);
+  EXPECT_EQ(run_fjtune("identify --log log.csv --out c", dir, "FJTUNE_MEMORY_LIMIT=lots").code, 2);
   for (const char* f : {"a", "b", "c"}) EXPECT_FALSE(fs::exists(dir / f)) << f;
 }
 
@@ -366,10 +367,194 @@ TEST_F(Reliability, D05_KeysNestedThousandsDeepAreRefusedNotACrash) {
   const auto started = std::chrono::steady_clock::now();
   for (const std::string& args : {std::string("config --config dotted.toml"), std::string("config --config header.toml"),
                                   "config --set " + deep + "=1", "config --set plant." + deep + "=1"}) {
-    const Run r = fjtune(args, dir);
+    const Result r = run_fjtune(args, dir);
     EXPECT_EQ(r.code, 2) << args.substr(0, 40) << ": " << r.output.substr(0, 300);
     EXPECT_NE(r.output.find("unknown key"), std::string::npos) << r.output.substr(0, 300);
     EXPECT_LT(r.output.size(), 600u);  // the key is not echoed whole
   }
   EXPECT_LT(seconds_since(started), 20.0);  // no quadratic work on the key
+}
+
+// ---- D08: empty statistics ----
+
+TEST_F(Reliability, D08_StatisticsOfNoDrawAreAbsentNotZero) {
+  // Every draw diverges (a speed gain far beyond the loop's limit, the limits opened): the metric
+  // distributions over the draws that completed are empty.
+  const Result r = run_fjtune("robustness --controllers pi --samples 4 --set controller.pi.kp_omega=1 --set drive.Vdc=1e9 "
+                       "--set drive.Imax=1e9 --set robustness.worst_evaluations=10 --set robustness.sweep_points=3 --out rob",
+                       dir, "PATH=/nonexistent");
+  ASSERT_TRUE(fs::exists(dir / "rob/summary.json")) << r.output;
+  const auto s = nlohmann::json::parse(read(dir / "rob/summary.json"));
+  const auto& mc = s["controllers"]["pi"]["monte_carlo"];
+  EXPECT_EQ(mc["divergence_rate"].get<double>(), 1.0);
+  EXPECT_TRUE(mc["metrics"]["itae_theta"]["p50"].is_null()) << mc["metrics"]["itae_theta"];
+  EXPECT_TRUE(mc["metrics"]["peak_current"]["mean"].is_null());
+  const std::string md = read(dir / "rob/report.md");
+  EXPECT_NE(md.find("| `itae_theta` | rad s^2 | - |"), std::string::npos) << md.substr(0, 3000);
+}
+
+// ---- D10, D11: tune reports what it did ----
+
+TEST_F(Reliability, D10_AConfigGainOutsideTheBoxIsRefusedNotClipped) {
+  const Result r = run_fjtune("tune --set tuning.bounds.kp_theta=[1,10] --set controller.pi.kp_theta=50 --out t" + kQuickTune, dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("controller.pi.kp_theta = 50 lies outside tuning.bounds.kp_theta = [1, 10]"), std::string::npos)
+      << r.output;
+  EXPECT_FALSE(fs::exists(dir / "t"));
+}
+
+TEST(ReliabilityTune, D11_TuneIsNotOkWhenEveryLocalStageFailed) {
+  // The local stage of every start ends in an error (here the assessment throws once the global
+  // stage's 10 evaluations are spent): the search is a failure, not "ok" with the global point.
+  fjtune::Config c;
+  c.tuning.starts = 1;
+  c.tuning.threads = 1;
+  c.tuning.global_evaluations = 10;
+  c.tuning.local_evaluations = 10;
+  std::atomic<int> calls{0};
+  const fjtune::tuning::Problem p(c, fjtune::ControllerKind::Pi, false, [&](const std::vector<double>& g) {
+    if (++calls > 11) throw std::runtime_error("the assessment failed");
+    fjtune::tuning::Assessment a;
+    a.cost = a.merit = 1.0 + std::abs(std::log10(g[0] / 300.0));
+    a.feasible = true;
+    return a;
+  });
+  const fjtune::tuning::TuneResult r = fjtune::tuning::tune(p);
+  EXPECT_EQ(r.status, fjtune::tuning::TuneStatus::Failed) << r.message;
+  EXPECT_NE(r.message.find("LN_BOBYQA"), std::string::npos) << r.message;
+}
+
+// ---- D15, D16: accepted values that meant nothing ----
+
+TEST_F(Reliability, D15_MeaninglessAnglesAndNoiseAreRefused) {
+  const std::string wp = "--set trajectory.type=waypoints --set 'trajectory.waypoints=[{q=1e300, move=0.5}]'";
+  Result r = run_fjtune("simulate " + wp + " --out a", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("trajectory.waypoints[0].q must be within"), std::string::npos) << r.output;
+  r = run_fjtune("simulate --set trajectory.type=waypoints --set 'trajectory.waypoints=[{q=60, move=0.5}, {q=120, move=0.5}]' --out b", dir);
+  EXPECT_EQ(r.code, 2) << r.output;  // a multi-turn move past the 100 rad guard, once reported as diverged
+  EXPECT_NE(r.output.find("trajectory.waypoints[1].q"), std::string::npos) << r.output;
+  r = run_fjtune("simulate --set sensors.current_noise_std=1e308 --out c", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("sensors.current_noise_std must be <= drive.Imax"), std::string::npos) << r.output;
+  EXPECT_EQ(run_fjtune("simulate --set trajectory.qf=50 --set simulation.t_end=0.5 --set trajectory.tf=0.4 --log-every 100 --out d",
+                   dir, "PATH=/nonexistent").code == 2, false);  // a large move inside the guard is fine
+}
+
+TEST_F(Reliability, D16_WaypointsWithAnotherTrajectoryTypeAreRefused) {
+  const Result r = run_fjtune("simulate --set 'trajectory.waypoints=[{q=1, move=0.5}]' --out a", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("trajectory.waypoints are set but trajectory.type is \"cubic\""), std::string::npos) << r.output;
+}
+
+// ---- D17, D18, D26: command-line and environment values ----
+
+TEST_F(Reliability, D17_D18_D26_OptionsAreRefusedInTheirOwnWords) {
+  Result r = run_fjtune("tune --seed -1 --out t", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("must be an integer >= 0, got -1"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("18446744073709551615"), std::string::npos) << r.output;
+  r = run_fjtune("robustness --samples 0 --out r", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("must be an integer >= 1, got 0"), std::string::npos) << r.output;
+  EXPECT_LT(r.output.size(), 400u) << r.output;  // no 309-digit bound
+  for (const char* threads : {"abc", "-2", "2x", "5000"}) {
+    r = run_fjtune("simulate --log-every 100 --out s", dir, std::string("FJTUNE_THREADS=") + threads);
+    EXPECT_EQ(r.code, 2) << threads << ": " << r.output;
+    EXPECT_NE(r.output.find(std::string("FJTUNE_THREADS=") + threads + ": expected an integer"), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(dir / "s"));
+}
+
+// ---- D19, D20: the key that is wrong is the one named ----
+
+TEST_F(Reliability, D19_AnEfficiencyRangeAboveOneBlamesTheRange) {
+  const Result r = run_fjtune("robustness --samples 4 --set uncertainty.eta.range=0.5 --out r", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("uncertainty.eta.range = 0.5 draws eta up to"), std::string::npos) << r.output;
+}
+
+TEST_F(Reliability, D20_ImpossibleBoundsAreRefused) {
+  for (const char* bound : {"0", "-1", "1e-300"}) {
+    Result r = run_fjtune(std::string("tune --set tuning.constraints.max_abs_e_q=") + bound + " --out t", dir);
+    EXPECT_EQ(r.code, 2) << bound << ": " << r.output;
+    EXPECT_NE(r.output.find("tuning.constraints.max_abs_e_q must be"), std::string::npos) << r.output;
+    r = run_fjtune(std::string("robustness --set spec.itae_theta=") + bound + " --out r", dir);
+    EXPECT_EQ(r.code, 2) << bound << ": " << r.output;
+  }
+  EXPECT_EQ(run_fjtune("config --set tuning.constraints.overshoot=0", dir).code, 0);  // no overshoot at all: possible
+}
+
+// ---- D21: the log reader's messages ----
+
+TEST_F(Reliability, D21_TheLogReaderExplainsWhatItRefuses) {
+  const std::string body = [] {
+    std::string s;
+    for (int k = 1; k < 300; ++k) s += fmt::format("{},1,0,0,0\n", k * 1e-4);
+    return s;
+  }();
+  const std::string header = "t,V,I,theta,Omega\n";
+  EXPECT_NE(log_message(header + "+0.5,1,0,0,0\n" + body).find("'+0.5' is not a number (write it without the leading '+')"),
+            std::string::npos) << log_message(header + "+0.5,1,0,0,0\n" + body);
+  EXPECT_EQ(log_message(header + "0,1e-400,0,0,0\n" + body), "log.csv:2: column 'V': 1e-400 is out of the range of a double");
+  EXPECT_NE(log_message("\xEF\xBB\xBF" + header + "0,1,0,0,0\n" + body).find("log.csv:1: the file starts with a UTF-8 byte-order mark"),
+            std::string::npos);
+  EXPECT_NE(log_message("\"t\",\"V\",\"I\",\"theta\",\"Omega\"\n0,1,0,0,0\n" + body).find("quoted fields"), std::string::npos);
+  std::string cr = header + "0,1,0,0,0\n" + body;
+  std::replace(cr.begin(), cr.end(), '\n', '\r');
+  EXPECT_NE(log_message(cr).find("log.csv:1: a carriage return inside the line: the file has CR-only"), std::string::npos)
+      << log_message(cr);
+  const std::string huge(10'000'000, '7');
+  const std::string m = log_message(header + "0," + huge + "x,0,0,0\n" + body);
+  EXPECT_NE(m.find("(10000001 characters)"), std::string::npos) << m.substr(0, 200);
+  EXPECT_LT(m.size(), 300u);
+  fs::create_directories(dir / "folder.csv");
+  const Result r = run_fjtune("identify --log folder.csv --out id", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("folder.csv: is a folder, not a log file"), std::string::npos) << r.output;
+}
+
+// ---- D23: staging of killed runs ----
+
+TEST_F(Reliability, D23_StagingFoldersOfKilledRunsAreRemoved) {
+  // A run killed with SIGKILL cannot clean up: the next run into the same folder does.
+  const std::string path = fake_gnuplot("touch ../started; sleep 20");
+  const Child killed = start({"simulate", "--out", "run", "--log-every", "100"}, dir, dir / "log.txt", path);
+  ASSERT_TRUE(wait_for(dir / "started", 30));
+  ::kill(-killed.pid, SIGKILL);
+  EXPECT_EQ(killed.wait(), 128 + SIGKILL);
+  ASSERT_TRUE(fs::exists(dir / fmt::format(".run.partial-{}", killed.pid)));
+  ASSERT_EQ(run_fjtune("simulate --out run --log-every 100", dir, "PATH=/nonexistent").code, 0);
+  EXPECT_FALSE(fs::exists(dir / fmt::format(".run.partial-{}", killed.pid)));
+  expect_no_leftovers(dir);
+}
+
+// ---- D24, D25: files read back, commands printed ----
+
+TEST_F(Reliability, D24_GainsOfAFailedSearchOrOfAnotherControllerAreNotUsedSilently) {
+  std::ofstream(dir / "failed.json") << R"({"controller": "pi", "status": "failed", "gains": {"kp_theta": 1, "kp_omega": 0.1, "ki_omega": 1}})";
+  Result r = run_fjtune("simulate --gains failed.json --out a", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("failed.json: the tuning that wrote it failed"), std::string::npos) << r.output;
+  std::ofstream(dir / "stopped.json") << R"({"controller": "pi", "status": "interrupted", "gains": {"kp_theta": 20, "kp_omega": 0.05, "ki_omega": 1}})";
+  r = run_fjtune("simulate --gains stopped.json --log-every 100 --out b", dir, "PATH=/nonexistent");
+  EXPECT_NE(r.output.find("warning: stopped.json: the tuning that wrote it did not finish"), std::string::npos) << r.output;
+  std::ofstream(dir / "smc.json") << R"({"controller": "smc", "status": "ok", "gains": {"K1": 100, "Ks": 0.1, "phi": 1}})";
+  r = run_fjtune("simulate --gains smc.json --set controller.type=pi --out c", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--set controller.type=pi contradicts smc.json, which holds smc gains"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "a"));
+  EXPECT_FALSE(fs::exists(dir / "c"));
+}
+
+TEST_F(Reliability, D25_ReplayCommandsAreShellQuoted) {
+  const Result r = run_fjtune("robustness --samples 4 --set robustness.worst_evaluations=10 --set robustness.sweep_points=3 "
+                       "--out \"my results/it's\"", dir, "PATH=/nonexistent");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto s = nlohmann::json::parse(read(dir / "my results/it's/summary.json"));
+  const std::string replay = s["controllers"]["pi"]["worst_case"]["cost"]["replay"].get<std::string>();
+  EXPECT_NE(replay.find("--config 'my results/it'\\''s/candidates/pi.toml'"), std::string::npos) << replay;
+  // The shell reads it back as the command it names.
+  const Result again = run_fjtune(replay.substr(7) + " --log-every 100 --out replay", dir, "PATH=/nonexistent");
+  EXPECT_EQ(again.code, 0) << again.output;
 }

@@ -7,20 +7,29 @@
 #include <cstdlib>
 #include <exception>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
+
+#include "fjtune/error.hpp"
 
 namespace fjtune {
 
 // Threads for a request: the request if > 0, else the environment's FJTUNE_THREADS if set (so
-// that one command line can be run with any thread count and give the same files), else every core.
+// that one command line can be run with any thread count and give the same files; 0 or empty:
+// every core), else every core. A FJTUNE_THREADS that is not an integer from 0 to 1024 is refused
+// (InputError), not ignored.
 inline unsigned resolve_threads(long requested) {
   if (requested > 0) return static_cast<unsigned>(requested);
-  if (const char* env = std::getenv("FJTUNE_THREADS")) {
-    const long n = std::strtol(env, nullptr, 10);
-    if (n > 0 && n <= 1024) return static_cast<unsigned>(n);
-  }
-  return std::max(1u, std::thread::hardware_concurrency());
+  const unsigned every_core = std::max(1u, std::thread::hardware_concurrency());
+  const char* env = std::getenv("FJTUNE_THREADS");
+  if (!env || !*env) return every_core;
+  const std::string text(env);
+  const bool digits = text.size() <= 4 && text.find_first_not_of("0123456789") == std::string::npos;
+  const long n = digits ? std::stol(text) : -1;
+  if (n < 0 || n > 1024)
+    throw InputError("FJTUNE_THREADS=" + text.substr(0, 40) + ": expected an integer from 1 to 1024 (0 or unset: every core)");
+  return n == 0 ? every_core : static_cast<unsigned>(n);
 }
 
 template <class Fn>

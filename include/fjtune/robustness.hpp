@@ -14,6 +14,7 @@
 // tuning cost ([tuning.cost]); the spec margin is min over the bounded metrics of
 // 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged.
 #include <atomic>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -37,8 +38,12 @@ struct Outcome {
   bool meets_spec() const { return margin >= 0.0; }
 };
 
-struct Summary {  // of one quantity over the Monte Carlo draws
-  double mean = 0, min = 0, p5 = 0, p25 = 0, p50 = 0, p75 = 0, p95 = 0, max = 0;
+// Of one quantity over the Monte Carlo draws; NaN (null in JSON, "-" in tables) when no draw
+// counts (the analysis was interrupted first, or every draw diverged): an empty set has no median.
+struct Summary {
+  static constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+  double mean = kNone, min = kNone, p5 = kNone, p25 = kNone, p50 = kNone, p75 = kNone, p95 = kNone, max = kNone;
+  long count = 0;  // values summarised
 };
 
 struct Margin {

@@ -157,6 +157,10 @@ const std::atomic<bool>& stop_requested();
 double memory_available();
 void check_memory(double bytes, const std::string& what, const std::string& instead);
 
+// `word` as one shell word: unchanged when it holds no character the shell interprets, else in
+// single quotes (a quote inside as '\'').
+std::string shell_quote(const std::string& word);
+
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);
 

@@ -9,6 +9,7 @@
 
 #include "commands.hpp"
 #include "fjtune/error.hpp"
+#include "fjtune/parallel.hpp"
 #include "fjtune/version.hpp"
 
 namespace {
@@ -25,6 +26,20 @@ void add_scenario_options(CLI::App* cmd, fjtune::cli::ScenarioArgs& s) {
 int report_error(const char* kind, const char* message, int code) {
   std::fprintf(stderr, "fjtune: %s: %s\n", kind, message);
   return code;
+}
+
+// An integer option's rule in words: CLI11's own PositiveNumber message prints the largest double
+// in full (309 digits), and an unsigned option reads -1 as 18446744073709551615.
+CLI::Validator integer_at_least(long long lowest) {
+  return CLI::Validator(
+      [lowest](std::string& s) -> std::string {
+        const std::string shown = s.size() <= 40 ? s : s.substr(0, 40) + "...";
+        const bool digits = !s.empty() && s.size() <= 18 && s.find_first_not_of("0123456789") == std::string::npos;
+        if (!digits || std::stoll(s) < lowest)
+          return fmt::format("must be an integer >= {}, got {}", lowest, shown);
+        return "";
+      },
+      fmt::format("INT>={}", lowest));
 }
 
 }  // namespace
@@ -47,7 +62,7 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   simulate->add_option("--out", sim.out, "Output folder (default results/simulate/<controller>)");
   simulate->add_option("--log-every", sim.log_every, "Keep every K-th sample in trajectory.csv (default 1)")
-      ->check(CLI::PositiveNumber);
+      ->check(integer_at_least(1));
   simulate->add_flag("--experiment", sim.experiment,
                      "Identification experiment: PRBS dither on I* ([experiment]), and experiment.csv with the "
                      "measured t, V, I, theta, Omega, q (what fjtune identify reads)");
@@ -78,8 +93,8 @@ int main(int argc, char** argv) {
   rb->add_option("--controllers", rob.controllers, "Comma-separated controllers to compare (default pi,smc)");
   rb->add_option("--gains", rob.gains, "gains.json from fjtune tune, replacing that controller's gains (repeatable, one per controller)")
       ->check(CLI::ExistingFile);
-  rb->add_option("--samples", rob.samples, "Monte Carlo draws (overrides robustness.samples, default 1000)")->check(CLI::PositiveNumber);
-  rb->add_option("--seed", rob.seed, "Seed of the draws (overrides uncertainty.seed)");
+  rb->add_option("--samples", rob.samples, "Monte Carlo draws (overrides robustness.samples, default 1000)")->check(integer_at_least(1));
+  rb->add_option("--seed", rob.seed, "Seed of the draws (overrides uncertainty.seed)")->check(integer_at_least(0));
   rb->add_option("--out", rob.out, "Output folder (default results/robustness)");
   rb->add_flag("--force", rob.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   rb->callback([&] { run = [&] { return run_robustness(rob, command_line); }; });
@@ -91,7 +106,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"pi", "smc"}));
   tn->add_option("--out", tune.out, "Output folder (default results/tune/<controller>, or <controller>_robust)");
   tn->add_flag("--robust", tune.robust, "Minimise the mean, worst case or CVaR over the [uncertainty] plants");
-  tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)");
+  tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)")->check(integer_at_least(0));
   tn->add_flag("--force", tune.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
@@ -116,6 +131,7 @@ int main(int argc, char** argv) {
   }
   int code = 1;
   try {
+    fjtune::resolve_threads(0);  // a bad FJTUNE_THREADS is bad usage, before any work
     code = run();
   } catch (const fjtune::InputError& e) {
     return report_error("error", e.what(), 2);

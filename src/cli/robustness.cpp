@@ -25,6 +25,10 @@ const std::array<const char*, 6> kColours{"#1f77b4", "#d62728", "#2ca02c", "#946
 
 std::string pname(std::size_t i) { return std::string(kParamInfo[i].name); }
 
+// A statistic for a table: "-" when there is none (NaN: no draw counted).
+std::string stat(double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("-"); }
+std::string percent(double v) { return std::isfinite(v) ? fmt::format("{:.1f} %", 100 * v) : std::string("-"); }
+
 ordered_json summary_json(const rb::Summary& s) {
   return {{"mean", report::json_number(s.mean)}, {"min", report::json_number(s.min)}, {"p5", report::json_number(s.p5)}, {"p25", report::json_number(s.p25)},
           {"p50", report::json_number(s.p50)}, {"p75", report::json_number(s.p75)}, {"p95", report::json_number(s.p95)}, {"max", report::json_number(s.max)}};
@@ -55,10 +59,10 @@ std::vector<std::size_t> delta_columns(const rb::Analysis& a, const Config& conf
 
 // `fjtune simulate` on draw `d` of candidate `label` (its config is candidates/<label>.toml).
 std::string replay_command(const std::string& dir, const rb::Candidate& c, const Deltas& d) {
-  std::string cmd = fmt::format("fjtune simulate --config {}/candidates/{}.toml", dir, c.label);
+  std::string cmd = "fjtune simulate --config " + shell_quote(fmt::format("{}/candidates/{}.toml", dir, c.label));
   const PlantParams<double> p = perturbed(c.scenario.nominal, d);
   for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-    if (d[i] != 0.0) cmd += fmt::format(" --set plant.{}={}", kParamInfo[i].name, p.*kParamInfo[i].member);
+    if (d[i] != 0.0) cmd += " --set " + shell_quote(fmt::format("plant.{}={}", kParamInfo[i].name, p.*kParamInfo[i].member));
   return cmd;
 }
 
@@ -322,11 +326,11 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
     rows.push_back(std::move(r));
   };
   add("cost, nominal plant", "cost, nominal", [&](std::size_t c) { return fmt::format("{:.4g}", a.nominal[c].cost); });
-  add("cost, Monte Carlo median", "cost, median", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p50); });
-  add("cost, Monte Carlo 95 %", "cost, 95 %", [&](std::size_t c) { return fmt::format("{:.4g}", a.cost_summary[c].p95); });
+  add("cost, Monte Carlo median", "cost, median", [&](std::size_t c) { return stat(a.cost_summary[c].p50); });
+  add("cost, Monte Carlo 95 %", "cost, 95 %", [&](std::size_t c) { return stat(a.cost_summary[c].p95); });
   add("cost, worst case found", "cost, worst case", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
-  add("P(spec met)", "P(spec met)", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.spec_probability[c]); });
-  add("diverged", "diverged", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.divergence_rate[c]); });
+  add("P(spec met)", "P(spec met)", [&](std::size_t c) { return percent(a.spec_probability[c]); });
+  add("diverged", "diverged", [&](std::size_t c) { return percent(a.divergence_rate[c]); });
   return rows;
 }
 
@@ -398,7 +402,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     for (std::size_t m = 0; m < kMetricInfo.size(); ++m) metrics[std::string(kMetricInfo[m].name)] = summary_json(a.metric_summary[c][m]);
     ordered_json wins = ordered_json::object();
     for (std::size_t d = 0; d < C; ++d)
-      if (d != c) wins[a.labels[d]] = a.win_rate[c][d];
+      if (d != c) wins[a.labels[d]] = report::json_number(a.win_rate[c][d]);
     ordered_json margins = ordered_json::object();
     for (std::size_t j = 0; j < a.varied.size(); ++j) {
       const rb::Margin& m = a.margins[c][j];
@@ -422,8 +426,8 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     };
     per[a.labels[c]] = {{"nominal", outcome_json(a.nominal[c])},
                         {"monte_carlo", {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
-                                         {"metrics", metrics}, {"spec_probability", a.spec_probability[c]},
-                                         {"divergence_rate", a.divergence_rate[c]}, {"win_rate_against", wins}}},
+                                         {"metrics", metrics}, {"spec_probability", report::json_number(a.spec_probability[c])},
+                                         {"divergence_rate", report::json_number(a.divergence_rate[c])}, {"win_rate_against", wins}}},
                         {"worst_case", {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}}},
                         {"margins", margins},
                         {"sweeps", sweeps}};
@@ -471,7 +475,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     md += "\n";
     for (std::size_t x = 0; x < C; ++x) {
       md += "| " + a.labels[x] + " |";
-      for (std::size_t y = 0; y < C; ++y) md += x == y ? " |" : fmt::format(" {:.1f} % |", 100 * a.win_rate[x][y]);
+      for (std::size_t y = 0; y < C; ++y) md += x == y ? " |" : " " + percent(a.win_rate[x][y]) + " |";
       md += "\n";
     }
     md += "\n";
@@ -486,7 +490,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     md += fmt::format("| `{}` | {} |", kMetricInfo[m].name, kMetricInfo[m].unit);
     for (std::size_t c = 0; c < C; ++c) {
       const rb::Summary& s = a.metric_summary[c][m];
-      md += fmt::format(" {:.4g} [{:.4g}, {:.4g}] |", s.p50, s.p5, s.p95);
+      md += s.count > 0 ? fmt::format(" {:.4g} [{:.4g}, {:.4g}] |", s.p50, s.p5, s.p95) : std::string(" - |");
     }
     md += "\n";
   }

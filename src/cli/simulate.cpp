@@ -1,6 +1,7 @@
 // fjtune simulate: one closed-loop run into an output folder.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -22,9 +23,22 @@
 
 namespace fjtune::cli {
 
+std::string shell_quote(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
+                                                             "0123456789_./=:,+-%@") == std::string::npos;
+  if (plain) return word;
+  std::string out = "'";
+  for (const char ch : word) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return out + "'";
+}
+
 std::vector<std::string> config_header(const std::vector<std::string>& command_line) {
   std::string command;
-  for (const std::string& a : command_line) command += (command.empty() ? "" : " ") + a;
+  for (const std::string& a : command_line) {
+    std::string word = shell_quote(a);
+    std::replace(word.begin(), word.end(), '\n', ' ');  // a comment line stays one line
+    command += (command.empty() ? "" : " ") + word;
+  }
   return {fmt::format("Resolved configuration written by fjtune {} ({})", kVersion, kGitDescribe),
           "command: " + command,
           "Replay: fjtune simulate --config config.toml (this file holds every key)"};
@@ -106,6 +120,15 @@ std::vector<std::string> controller_sets(const std::optional<std::string>& contr
       throw InputError(fmt::format("--controller {} contradicts {}, which holds {} gains", *controller,
                                    *gains_file, to_string(g.controller)));
     sets = report::gains_as_sets(g);
+    // A later controller.type would run another controller with its own gains: the file's unused.
+    for (const std::string& s : user_sets) {
+      const std::string key = "controller.type=";
+      if (s.rfind(key, 0) != 0) continue;
+      std::string value = s.substr(key.size());
+      value.erase(std::remove(value.begin(), value.end(), '"'), value.end());
+      if (value != to_string(g.controller))
+        throw InputError(fmt::format("--set {} contradicts {}, which holds {} gains", s, *gains_file, to_string(g.controller)));
+    }
   }
   if (controller) sets.push_back("controller.type=" + *controller);
   sets.insert(sets.end(), user_sets.begin(), user_sets.end());

@@ -190,7 +190,10 @@ std::string conclusion_table(const std::vector<Row>& rows) {
     const std::string by = tie ? "-"
                            : r.higher_is_better ? fmt::format("{:+.1f} points", 100 * std::abs(r.pi - r.smc))
                                                 : ratio_text(std::min(r.pi, r.smc), std::max(r.pi, r.smc));
-    const auto value = [&](double v) { return r.higher_is_better ? fmt::format("{:.1f} %", 100 * v) : fmt::format("{:.4g}", v); };
+    const auto value = [&](double v) {
+      if (!std::isfinite(v)) return std::string("-");  // no draw counted
+      return r.higher_is_better ? fmt::format("{:.1f} %", 100 * v) : fmt::format("{:.4g}", v);
+    };
     md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", r.situation, r.measure, value(r.pi), value(r.smc),
                       tie ? "tie" : pi_better ? "**PI**" : "**SMC**", by);
   }
@@ -350,7 +353,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   const RobustnessReport rep_identified = write_robustness_report(folder, "robustness/identified", identified_candidates,
                                                                   rob_identified, config, prov, header,
                                                                   "Robustness around the identified model");
-  auto pct = [](double p) { return fmt::format("{:.1f} %", 100 * p); };
+  auto pct = [](double p) { return std::isfinite(p) ? fmt::format("{:.1f} %", 100 * p) : std::string("-"); };
   md += fmt::format(
       "## 4. Robustness to parameter error\n\n"
       "The true plant is `nominal × (1 + delta)` with the default uncertainty ({} draws, seed {}; the box and "

@@ -552,13 +552,72 @@ std::string type_text(const Field& f) {
   return "";
 }
 
+// A bound on a metric (tuning constraint or robustness spec) that a run can meet: finite, not
+// negative (every metric is >= 0), > 0 but for the overshoot (0 is a run without overshoot), and
+// not below 1e-12 (no simulation in double precision meets it: the whole budget would be spent).
+std::optional<std::string> bound_rule(std::size_t metric, double bound) {
+  if (!std::isfinite(bound)) return fmt::format("must be finite, got {}", bound);
+  const bool zero_ok = kMetricInfo[metric].name == "overshoot";
+  if (bound < 0 || (bound == 0 && !zero_ok))
+    return fmt::format("must be {} 0 (the metric is >= 0: no run can meet it), got {}", zero_ok ? ">=" : ">", bound);
+  if (bound > 0 && bound < 1e-12)
+    return fmt::format("must be 0 or >= 1e-12 (no simulation meets a bound of {}: the budget would be spent)", bound);
+  return std::nullopt;
+}
+
+// Values the model accepts but that mean nothing, or that the user wrote and the run would ignore.
+void validate_meaningful(const Scenario& sc, const Origins& where) {
+  auto fail = [&](const std::string& key, const std::string& rule) {
+    throw InputError(fmt::format("{}{} {}", where(key), key, rule));
+  };
+  // The simulator stops a run whose |q| exceeds 100 rad as diverged: a reference beyond 90 rad
+  // (about 14 turns) would be reported as a divergence, or as nonsense when far beyond it.
+  constexpr double kMaxAngle = 90.0;
+  auto angle = [&](const std::string& key, double q) {
+    if (!(std::abs(q) <= kMaxAngle))
+      fail(key, fmt::format("must be within ±{:g} rad (the simulator stops runs beyond |q| = 100 rad as diverged), got {}",
+                            kMaxAngle, q));
+  };
+  const TrajectorySpec& t = sc.trajectory;
+  angle("trajectory.qi", t.qi);
+  if (t.type == TrajectoryType::Waypoints) {
+    for (std::size_t i = 0; i < t.waypoints.size(); ++i) angle(fmt::format("trajectory.waypoints[{}].q", i), t.waypoints[i].q);
+  } else {
+    angle("trajectory.qf", t.qf);
+    if (!t.waypoints.empty())
+      fail("trajectory.waypoints", fmt::format("are set but trajectory.type is \"{}\", which ignores them: set trajectory.type "
+                                               "= \"waypoints\" or remove them", t.type == TrajectoryType::Cubic ? "cubic" : "quintic"));
+  }
+  // Noise beyond the current limit measures nothing but noise.
+  if (!(sc.sensors.current_noise_std <= sc.drive.Imax))
+    fail("sensors.current_noise_std", fmt::format("must be <= drive.Imax = {} A (noise beyond the current limit), got {}",
+                                                  sc.drive.Imax, sc.sensors.current_noise_std));
+}
+
+// eta is at most 1: an uncertainty range that would draw it above 1 is the range's fault, not the
+// nominal value's (the draws would otherwise be refused as "plant.eta must be <= 1").
+void validate_efficiency_range(const Config& c, const Origins& where) {
+  const std::size_t i = param_index("eta");
+  if (i >= kParamInfo.size()) return;
+  const ParamUncertainty& p = c.uncertainty.params[i];
+  if (!(p.range > 0)) return;
+  const std::string key = "uncertainty.eta.range";
+  const double eta = c.scenario.nominal.*kParamInfo[i].member;
+  if (p.distribution == Distribution::LogNormal)
+    throw InputError(fmt::format("{}{} with a lognormal error is unbounded above, but eta <= 1: use a uniform or normal "
+                                 "error", where(key), key));
+  if (eta * (1 + p.range) > 1)
+    throw InputError(fmt::format("{}{} = {} draws eta up to nominal.eta × (1 + range) = {:.4g}, above 1 (an efficiency): "
+                                 "use a range <= {:.4g}", where(key), key, p.range, eta * (1 + p.range), 1 / eta - 1));
+}
+
 void validate_robustness(const RobustnessSpec& r, const Origins& where) {
   auto fail = [&](const std::string& key, const std::string& rule) {
     throw InputError(fmt::format("{}{} {}", where(key), key, rule));
   };
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
-    if (r.spec[i] && !std::isfinite(*r.spec[i]))
-      fail("spec." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *r.spec[i]));
+    if (r.spec[i])
+      if (const auto rule = bound_rule(i, *r.spec[i])) fail("spec." + std::string(kMetricInfo[i].name), *rule);
   if (!(r.margin_limit > 0 && r.margin_limit < 1))
     fail("robustness.margin_limit", fmt::format("must be in (0, 1) (a relative error; 1 would zero a parameter), got {}", r.margin_limit));
 }
@@ -572,8 +631,8 @@ void validate_tuning(const TuningSpec& t, const Origins& where) {
     const std::string key = "tuning.cost." + std::string(kMetricInfo[i].name);
     if (!std::isfinite(t.weights[i]) || t.weights[i] < 0) fail(key, fmt::format("must be a finite weight >= 0, got {}", t.weights[i]));
     any_weight = any_weight || t.weights[i] > 0;
-    if (t.constraints[i] && !std::isfinite(*t.constraints[i]))
-      fail("tuning.constraints." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *t.constraints[i]));
+    if (t.constraints[i])
+      if (const auto rule = bound_rule(i, *t.constraints[i])) fail("tuning.constraints." + std::string(kMetricInfo[i].name), *rule);
   }
   if (!any_weight) fail("tuning.cost", "needs at least one weight > 0");
   for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
@@ -663,8 +722,10 @@ Config load_from(toml::table root, const std::optional<std::string>& path, const
   Origins origins(path.value_or("(defaults)"));
   apply_table(c, root, "", origins, set_arguments);
   validate(c.scenario, std::cref(origins));
+  validate_meaningful(c.scenario, origins);
   validate_tuning(c.tuning, origins);
   validate_uncertainty(c.uncertainty, origins);
+  validate_efficiency_range(c, origins);
   validate_robustness(c.robustness, origins);
   return c;
 }

@@ -35,6 +35,19 @@ GainsFile read_gains_text(const std::string& text, const std::string& path) {
     throw InputError(fmt::format("{}: \"controller\" must be \"pi\" or \"smc\"", path));
   GainsFile out;
   out.controller = *c == "smc" ? ControllerKind::Smc : ControllerKind::Pi;
+  if (const auto s = j.find("status"); s != j.end()) {
+    if (!s->is_string()) throw InputError(fmt::format("{}: \"status\" must be a string", path));
+    out.status = s->get<std::string>();
+    if (out.status == "failed")
+      throw InputError(fmt::format("{}: the tuning that wrote it failed (\"status\": \"failed\"); its gains are not a "
+                                   "result: tune again", path));
+    if (out.status != "ok" && out.status != "interrupted" && out.status != "time_limit" && out.status != "infeasible")
+      throw InputError(fmt::format("{}: \"status\" must be ok, interrupted, time_limit or infeasible, got \"{}\"", path,
+                                   out.status.substr(0, 40)));
+    if (out.status != "ok")
+      fmt::print(stderr, "warning: {}: the tuning that wrote it did not finish (\"status\": \"{}\"): its gains are the "
+                         "best it had found\n", path, out.status);
+  }
   const auto g = j.find("gains");
   if (g == j.end() || !g->is_object()) throw InputError(fmt::format("{}: \"gains\" must be an object {{name: value}}", path));
   for (const auto& [name, value] : g->items()) {

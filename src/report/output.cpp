@@ -38,13 +38,17 @@ long owner_pid(const std::string& entry, const std::string& prefix) {
 
 bool process_alive(long pid) { return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM; }
 
+// The folder as the user named it (messages and "wrote" lines show it so), "run/" as "run"; a
+// symbolic link to a folder is replaced by the folder it points to, not by a folder.
 fs::path normalised(const fs::path& dir) {
-  fs::path p = fs::absolute(dir).lexically_normal();
-  if (p.filename().empty()) p = p.parent_path();  // "run/" -> "run"
+  fs::path p = dir.lexically_normal();
+  if (p.filename().empty() && p.has_parent_path()) p = p.parent_path();
   std::error_code ec;
-  if (fs::is_symlink(p, ec)) p = fs::canonical(p, ec);  // replace the folder it points to, not the link
+  if (fs::is_symlink(p, ec)) p = fs::canonical(p, ec);
   return p;
 }
+
+fs::path parent_of(const fs::path& dir) { return dir.has_parent_path() ? dir.parent_path() : fs::path("."); }
 
 }  // namespace
 
@@ -81,11 +85,12 @@ void write_file_atomically(const fs::path& path, const std::function<void(std::o
 OutputFolder::OutputFolder(fs::path dir, bool force, const std::string& replaceable_marker)
     : dir_(normalised(dir)) {
   std::error_code ec;
-  const fs::path cwd = fs::current_path(ec);
-  if (!ec && (cwd == dir_ || std::mismatch(dir_.begin(), dir_.end(), cwd.begin(), cwd.end()).first == dir_.end()))
+  const fs::path cwd = fs::current_path(ec), absolute = fs::absolute(dir_, ec).lexically_normal();
+  if (dir_.empty() || dir_ == "." || dir_ == ".." ||
+      (!ec && std::mismatch(absolute.begin(), absolute.end(), cwd.begin(), cwd.end()).first == absolute.end()))
     throw InputError(fmt::format("{}: the output folder is the current folder or holds it; choose a sub-folder with --out",
                                  dir.string()));
-  const fs::path parent = dir_.parent_path();
+  const fs::path parent = parent_of(dir_);
   fs::create_directories(parent, ec);
   if (ec || !fs::is_directory(parent))
     throw InputError(fmt::format("{}: cannot create the output folder: {}", dir.string(),
@@ -153,7 +158,7 @@ void OutputFolder::lock() {
 void OutputFolder::remove_stale_staging() const {
   std::error_code ec;
   const std::string name = dir_.filename().string();
-  for (const auto& entry : fs::directory_iterator(dir_.parent_path(), ec)) {
+  for (const auto& entry : fs::directory_iterator(parent_of(dir_), ec)) {
     const std::string e = entry.path().filename().string();
     long pid = owner_pid(e, "." + name + ".partial-");
     if (!pid) pid = owner_pid(e, "." + name + ".old-");
@@ -198,7 +203,7 @@ void OutputFolder::commit() {
     if (errno != EINVAL && errno != ENOSYS)
       throw IoError(fmt::format("{}: cannot move the result into place: {}", dir_.string(), std::strerror(errno)));
     // A file system without exchange: two renames, the earlier folder kept until the second.
-    const fs::path old = dir_.parent_path() / fmt::format(".{}.old-{}", dir_.filename().string(), ::getpid());
+    const fs::path old = parent_of(dir_) / fmt::format(".{}.old-{}", dir_.filename().string(), ::getpid());
     fs::remove_all(old, ec);
     if (::rename(dir_.c_str(), old.c_str()) != 0)
       throw IoError(fmt::format("{}: cannot move the earlier result aside: {}", dir_.string(), std::strerror(errno)));

@@ -22,6 +22,7 @@ Summary summarise(std::vector<double> v) {
   Summary s;
   if (v.empty()) return s;
   std::sort(v.begin(), v.end());
+  s.count = static_cast<long>(v.size());
   auto q = [&](double p) {  // linear interpolation between order statistics
     const double x = p * static_cast<double>(v.size() - 1);
     const std::size_t i = static_cast<std::size_t>(std::floor(x));
@@ -335,15 +336,16 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
       diverged += o.status != RunStatus::Ok;
     }
     a.cost_summary.push_back(summarise(costs));
-    a.spec_probability.push_back(static_cast<double>(met) / static_cast<double>(std::max(1L, M)));
-    a.divergence_rate.push_back(static_cast<double>(diverged) / static_cast<double>(std::max(1L, M)));
+    // No draw: no probability (NaN), not 0 %.
+    a.spec_probability.push_back(M > 0 ? static_cast<double>(met) / static_cast<double>(M) : Summary::kNone);
+    a.divergence_rate.push_back(M > 0 ? static_cast<double>(diverged) / static_cast<double>(M) : Summary::kNone);
   }
   a.win_rate.assign(C, std::vector<double>(C, 0.0));
   for (std::size_t x = 0; x < C; ++x)
     for (std::size_t y = 0; y < C; ++y) {
       long wins = 0;
       for (long i = 0; i < M; ++i) wins += a.monte_carlo[x][i].cost < a.monte_carlo[y][i].cost;
-      a.win_rate[x][y] = static_cast<double>(wins) / static_cast<double>(std::max(1L, M));
+      a.win_rate[x][y] = M > 0 ? static_cast<double>(wins) / static_cast<double>(M) : Summary::kNone;
     }
 
   // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel).

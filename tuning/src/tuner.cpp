@@ -8,6 +8,7 @@
 #include <cmath>
 #include <nlopt.hpp>
 
+#include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/random.hpp"
 
@@ -29,6 +30,16 @@ Problem::Problem(const Config& config, ControllerKind controller, bool robust, E
   for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
     if (spec_.constraints[j]) constrained_.push_back(j);
   if (robust_) scenarios_ = scenario_deltas(uncertainty_);
+  // The search starts from the config's gains and reports them as "before": one outside the box
+  // would be clipped silently, and the clipped point reported as the user's.
+  for (std::size_t i : free_) {
+    const GainBounds& b = bounds_[i];
+    const double g = gain(base_, gains_[i]);
+    if (!(g >= b.lo && g <= b.hi))
+      throw InputError(fmt::format("controller.{}.{} = {} lies outside tuning.bounds.{} = [{}, {}], where the search "
+                                   "starts from it: widen the bounds or change the gain",
+                                   to_string(controller), gains_[i].name, g, gains_[i].name, b.lo, b.hi));
+  }
 }
 
 std::vector<double> Problem::initial_gains() const {
@@ -170,6 +181,7 @@ struct Chain {
   double best_merit = 1e300;
   bool stopped = false;      // by the stop flag
   bool timed_out = false;    // by the time limit
+  bool local_failed = false; // the local stage ended in an NLopt error
   std::string error;
 
   const Assessment& at(const std::vector<double>& u, bool record) {
@@ -249,6 +261,7 @@ struct Chain {
     } catch (const nlopt::roundoff_limited&) {
     } catch (const std::exception& e) {
       error = fmt::format("{} (start {}): {}", name, start, e.what());
+      if (stage == "local") local_failed = true;
     }
     native_constraints = false;
   }
@@ -291,7 +304,9 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
   result.gains = initial;
   result.best = result.initial;
   bool stopped = false, timed_out = false;
+  bool every_local_failed = spec.local_algorithm != "none" && problem.dimension() > 0;
   for (Chain& chain : chains) {
+    every_local_failed = every_local_failed && chain.local_failed;
     stopped = stopped || chain.stopped;
     timed_out = timed_out || chain.timed_out;
     if (!chain.error.empty()) result.message += (result.message.empty() ? "" : "; ") + chain.error;
@@ -307,6 +322,7 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
   if (stopped) result.status = TuneStatus::Interrupted;
   else if (timed_out) result.status = TuneStatus::TimeLimit;
   else if (result.history.size() == 1 && !result.message.empty()) result.status = TuneStatus::Failed;
+  else if (every_local_failed) result.status = TuneStatus::Failed;  // the polish never ran: not "ok"
   else if (!result.best.feasible) result.status = TuneStatus::Infeasible;
   return result;
 }

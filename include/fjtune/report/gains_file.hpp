@@ -1,7 +1,9 @@
 #pragma once
 // gains.json, as `fjtune tune` writes it and `simulate`, `robustness` read it back:
-// {"controller": "pi" | "smc", "gains": {name: value}, ...}. Only those two keys are read;
-// they are checked strictly (the file, the key and the rule named on error).
+// {"controller": "pi" | "smc", "gains": {name: value}, "status": ..., ...}. Only those three keys
+// are read; they are checked strictly (the file, the key and the rule named on error). A file
+// whose search failed is refused; one that was interrupted, ran out of time or found no
+// feasible point is read with a warning on stderr.
 #include <string>
 #include <utility>
 #include <vector>
@@ -12,6 +14,7 @@ namespace fjtune::report {
 
 struct GainsFile {
   ControllerKind controller = ControllerKind::Pi;
+  std::string status = "ok";  // the search's status; "failed" is refused, others but "ok" warned of
   std::vector<std::pair<std::string, double>> gains;  // in kGainInfo's order
 };
 
