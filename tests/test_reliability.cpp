@@ -558,3 +558,22 @@ TEST_F(Reliability, D25_ReplayCommandsAreShellQuoted) {
   const Result again = run_fjtune(replay.substr(7) + " --log-every 100 --out replay", dir, "PATH=/nonexistent");
   EXPECT_EQ(again.code, 0) << again.output;
 }
+
+// ---- D22: the solver's own diagnostics ----
+
+TEST_F(Reliability, D22_CeresDiagnosticsGoToALogFileNotToStderr) {
+  // Values so large that the residuals overflow: Ceres logs every failed evaluation.
+  std::ofstream log(dir / "huge.csv");
+  log << "t,V,I,theta,Omega\n";
+  for (int k = 0; k < 300; ++k) log << k * 1e-4 << "," << (k % 2 ? 1e300 : -1e300) << ",1e300,0,1e300\n";
+  log.close();
+  const std::string cmd = "cd '" + dir.string() + "' && PATH=/nonexistent '" FJTUNE_EXE "' identify --log huge.csv --out id "
+                          "--max-iterations 5 2>stderr.txt >/dev/null";
+  std::system(cmd.c_str());
+  const std::string err = read(dir / "stderr.txt");
+  EXPECT_EQ(err.find("ResidualBlock"), std::string::npos) << err.substr(0, 500);
+  EXPECT_EQ(err.find("InitGoogleLogging"), std::string::npos) << err.substr(0, 500);
+  ASSERT_TRUE(fs::exists(dir / "id/solver.log"));
+  EXPECT_NE(read(dir / "id/solver.log").find("ResidualBlock"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "id/fjtune.INFO"));
+}

@@ -4,6 +4,7 @@
 // failure (IoError: a full disk, an unwritable stream), 130 interrupted (SIGINT, SIGTERM, SIGHUP).
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <functional>
 #include <thread>
 #include <optional>
@@ -105,6 +106,8 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
 std::string identification_table(const identification::IdentifyResult& result,
                                  const std::optional<PlantParams<double>>& truth, bool markdown);
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line);
+// Ceres's own diagnostics (glog) go to `file`, not to stderr (created at the first message).
+void route_solver_diagnostics(const std::filesystem::path& file);
 struct RobustnessReport {
   std::string markdown;                 // report.md
   nlohmann::ordered_json summary;       // summary.json

@@ -5,6 +5,11 @@
 #include <cmath>
 #include <optional>
 
+#include <glog/logging.h>
+
+#include <filesystem>
+#include <system_error>
+
 #include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
@@ -129,6 +134,21 @@ std::string figures_script(bool has_q, std::size_t samples) {
 
 }  // namespace
 
+void route_solver_diagnostics(const std::filesystem::path& file) {
+  if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging("fjtune");
+  FLAGS_logtostderr = false;
+  FLAGS_alsologtostderr = false;
+  FLAGS_stderrthreshold = google::GLOG_FATAL;
+  FLAGS_timestamp_in_logfile_name = false;
+  FLAGS_logbuflevel = -1;  // unbuffered: the file is complete when the folder is committed
+  // A message goes to the file of its severity and of every lower one: one file, under INFO.
+  google::SetLogDestination(google::GLOG_INFO, file.c_str());
+  for (const google::LogSeverity s : {google::GLOG_WARNING, google::GLOG_ERROR, google::GLOG_FATAL})
+    google::SetLogDestination(s, "");
+  for (const google::LogSeverity s : {google::GLOG_INFO, google::GLOG_WARNING, google::GLOG_ERROR, google::GLOG_FATAL})
+    google::SetLogSymlink(s, "");  // no fjtune.INFO link beside it
+}
+
 std::string identification_table(const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
                                  bool markdown) {
   const char* sep = markdown ? " | " : " ";
@@ -202,10 +222,14 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };
 
+  route_solver_diagnostics(folder.staged("solver.log"));
   fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}; {} free parameters\n", log.size(), log.Ts, log.source,
              log.has_q() ? " (with q)" : "", std::count(options.free.begin(), options.free.end(), true));
   const id::IdentifyResult r = id::identify(log, nominal, options);
   const bool interrupted = stop_requested().load();
+  google::FlushLogFiles(google::GLOG_INFO);
+  std::error_code ec;
+  const bool diagnostics = std::filesystem::file_size(folder.staged("solver.log"), ec) > 0 && !ec;
 
   const std::vector<std::string> header = config_header(command_line);
   const bool plotted = write_identify_outputs(folder, "", log, options, r, truth, config, report::provenance(command_line),
@@ -220,8 +244,8 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   fmt::print("solver: {} after {} iterations, {:.2f} s; covariance: {}\n", r.solver.termination, r.solver.iterations,
              r.solver.time_s, r.covariance_method);
   for (const std::string& w : r.warnings) fmt::print("warning: {}\n", w);
-  fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}\n", folder.dir().string(),
-             plotted ? ", fit.svg, residuals.svg" : "");
+  fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}{}\n", folder.dir().string(),
+             plotted ? ", fit.svg, residuals.svg" : "", diagnostics ? ", solver.log (Ceres's diagnostics)" : "");
   if (!interrupted && stop_requested().load())
     fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot fit.gp)\n");
   if (interrupted || stop_requested().load()) return 130;

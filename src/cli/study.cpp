@@ -280,6 +280,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   folder.write("identification/experiment.csv", exp_csv);
   std::istringstream exp_in(exp_csv);
   const identification::ExperimentLog log = identification::read_log(exp_in, "identification/experiment.csv");
+  route_solver_diagnostics(folder.staged("identification/solver.log"));
   identification::IdentifyOptions id_options;
   id_options.should_stop = [] { return stop_requested().load(); };
   const identification::IdentifyResult ident = identification::identify(log, exp.nominal, id_options);
