@@ -51,6 +51,8 @@ int main(int argc, char** argv) {
                "(PI and sliding-mode control). Units are SI throughout."};
   app.set_version_flag("--version", fmt::format("fjtune {} ({})", fjtune::kVersion, fjtune::kGitDescribe));
   app.require_subcommand(1);
+  app.footer("Exit status: 0 success, 1 a failed run (diverged, search failed), 2 bad usage, 3 an I/O failure "
+             "(disk full, unwritable output), 130 interrupted (SIGINT, SIGTERM, SIGHUP). See docs/hardening.md.");
   std::function<int()> run;
 
   SimulateArgs sim;

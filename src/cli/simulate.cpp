@@ -1,13 +1,15 @@
 // fjtune simulate: one closed-loop run into an output folder.
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <fstream>
-#include <unistd.h>
+#include <limits>
 
 #include "commands.hpp"
 #include "fjtune/config.hpp"
@@ -17,9 +19,6 @@
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/version.hpp"
-
-#include <cmath>
-#include <limits>
 
 namespace fjtune::cli {
 
@@ -173,7 +172,8 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   worker.join();
   if (error) std::rethrow_exception(error);
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
-  if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
+  if (args.experiment)
+    folder.write("experiment.csv", [&](std::ostream& out) { report::experiment_csv(out, result, sc.experiment.log_q); });
   const std::vector<std::string> figures =
       report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N);
   if (stop_requested().load()) interrupted();

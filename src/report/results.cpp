@@ -44,15 +44,26 @@ std::string trajectory_csv(const SimResult& r) {
   return out.str();
 }
 
-std::string experiment_csv(const SimResult& r, bool with_q) {
-  std::string out = with_q ? "t,V,I,theta,Omega,q\n" : "t,V,I,theta,Omega\n";
+void experiment_csv(std::ostream& os, const SimResult& r, bool with_q) {
+  fmt::memory_buffer out;
   auto it = std::back_inserter(out);
+  fmt::format_to(it, "{}", with_q ? "t,V,I,theta,Omega,q\n" : "t,V,I,theta,Omega\n");
   for (const LogRow& x : r.log) {
     fmt::format_to(it, "{},{},{},{},{}", x.t, x.V, x.I_m, x.theta_m, x.Omega_m);
     if (with_q) fmt::format_to(it, ",{}", x.q_m);
-    out += '\n';
+    out.push_back('\n');
+    if (out.size() > (1u << 20)) {
+      os.write(out.data(), static_cast<std::streamsize>(out.size()));
+      out.clear();
+    }
   }
-  return out;
+  os.write(out.data(), static_cast<std::streamsize>(out.size()));
+}
+
+std::string experiment_csv(const SimResult& r, bool with_q) {
+  std::ostringstream out;
+  experiment_csv(out, r, with_q);
+  return out.str();
 }
 
 nlohmann::ordered_json json_number(double v) {

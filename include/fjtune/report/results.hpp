@@ -20,6 +20,7 @@ void trajectory_csv(std::ostream& out, const SimResult& result);  // the same, s
 // experiment.csv (MODEL.md section 7): t, V, I, theta, Omega (and q) as the sensors measured them, V
 // the voltage applied from this sample to the next.
 std::string experiment_csv(const SimResult& result, bool with_q = true);
+void experiment_csv(std::ostream& out, const SimResult& result, bool with_q);  // the same, streamed
 
 // A number for JSON: the value if finite, else null (JSON has no NaN or infinity).
 nlohmann::ordered_json json_number(double v);
