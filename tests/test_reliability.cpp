@@ -8,13 +8,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "fjtune/error.hpp"
@@ -304,7 +308,8 @@ TEST_F(Reliability, Also_TheCommitReplacesTheFolderAtOnce) {
                         dir / "log.txt", path);
   ASSERT_TRUE(wait_for(dir / "started", 30));
   EXPECT_EQ(read(dir / "run/metrics.json"), before);
-  EXPECT_EQ(read(dir / "run/trajectory.csv").size() > 0, true);
+  const std::string first_csv = read(dir / "run/trajectory.csv");
+  EXPECT_EQ(std::count(first_csv.begin(), first_csv.end(), '\n'), 202);  // the first run's, every 100th
   EXPECT_EQ(c.wait(), 0) << read(dir / "log.txt");
   EXPECT_NE(read(dir / "run/metrics.json"), before);
   const std::string csv = read(dir / "run/trajectory.csv");
@@ -437,8 +442,9 @@ TEST_F(Reliability, D15_MeaninglessAnglesAndNoiseAreRefused) {
   r = run_fjtune("simulate --set sensors.current_noise_std=1e308 --out c", dir);
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("sensors.current_noise_std must be <= drive.Imax"), std::string::npos) << r.output;
-  EXPECT_EQ(run_fjtune("simulate --set trajectory.qf=50 --set simulation.t_end=0.5 --set trajectory.tf=0.4 --log-every 100 --out d",
-                   dir, "PATH=/nonexistent").code == 2, false);  // a large move inside the guard is fine
+  r = run_fjtune("simulate --set trajectory.qf=50 --set simulation.t_end=0.5 --set trajectory.tf=0.4 --log-every 100 --out d",
+                 dir, "PATH=/nonexistent");
+  EXPECT_NE(r.code, 2) << r.output;  // a large move inside the guard is accepted
 }
 
 TEST_F(Reliability, D16_WaypointsWithAnotherTrajectoryTypeAreRefused) {
