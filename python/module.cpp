@@ -105,17 +105,27 @@ py::dict trajectory_arrays(const SimResult& r) {
       {"w", &LogRow::w},         {"theta_ref", &LogRow::theta_ref}, {"theta", &LogRow::theta},
       {"Omega_ref", &LogRow::Omega_ref}, {"Omega", &LogRow::Omega}, {"I_ref", &LogRow::I_ref},
       {"I", &LogRow::I},         {"V", &LogRow::V},                 {"T_ref", &LogRow::T_ref},
-      {"S", &LogRow::S},         {"q_m", &LogRow::q_m},             {"theta_m", &LogRow::theta_m},
+      {"q_m", &LogRow::q_m},             {"theta_m", &LogRow::theta_m},
       {"Omega_m", &LogRow::Omega_m}, {"I_m", &LogRow::I_m}};
+  // An arm's columns carry the joint's suffix (q_1, q_2, …), as its trajectory.csv does.
   py::dict d;
-  const auto n = static_cast<py::ssize_t>(r.log.size());
-  for (const Column& c : columns) {
-    if (std::string_view(c.name) == "S" && !r.has_surface) continue;
+  const std::size_t joints = static_cast<std::size_t>(r.joints);
+  const auto n = static_cast<py::ssize_t>(r.log.size() / joints);
+  auto name = [&](std::string_view base, std::size_t j) {
+    return joints == 1 || base == "t" ? std::string(base) : fmt::format("{}_{}", base, j + 1);
+  };
+  auto column = [&](const std::string& key, std::size_t j, auto&& value) {
     py::array_t<double> a(n);
     double* out = a.mutable_data();
-    for (py::ssize_t k = 0; k < n; ++k) out[k] = r.log[static_cast<std::size_t>(k)].*c.member;
-    d[c.name] = a;
-  }
+    for (py::ssize_t k = 0; k < n; ++k) out[k] = value(r.log[static_cast<std::size_t>(k) * joints + j]);
+    d[key.c_str()] = a;
+  };
+  for (const Column& c : columns)
+    for (std::size_t j = 0; j < (std::string_view(c.name) == "t" ? 1 : joints); ++j)
+      column(name(c.name, j), j, [&](const LogRow& row) { return row.*c.member; });
+  for (std::size_t ch = 0; ch < r.channels.size(); ++ch)  // the controller's own channels, e.g. S
+    for (std::size_t j = 0; j < joints; ++j)
+      column(name(r.channels[ch].name, j), j, [&](const LogRow& row) { return row.channels[ch]; });
   return d;
 }
 

@@ -15,6 +15,7 @@ add_executable(fjtune_tests
   test_identification.cpp
   test_robustness.cpp
   test_fuzz_regressions.cpp
+  test_reliability.cpp
   fuzz/targets.cpp
 )
 fjtune_target_options(fjtune_tests)

@@ -5,11 +5,15 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <fstream>
 #include <cstdio>
 #include <iterator>
+#include <sstream>
 
 #include "fjtune/config.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/version.hpp"
 
@@ -28,46 +32,68 @@ std::string columns(const std::vector<std::string>& names, int joints) {
   return out;
 }
 
-// One CSV line per logged sample: `fields(row)` of each joint, signal by signal (all joints'
-// first field, then all joints' second, …), as the header of columns() says.
+// One CSV line per logged sample: `fields(row, values)` of each joint, signal by signal (all
+// joints' first field, then all joints' second, …), as the header of columns() says. Streamed
+// to `os` in chunks of about 1 MB, so that a long run is never held twice in memory.
 template <class Fields>
-std::string table(const SimResult& r, const std::vector<std::string>& names, Fields fields) {
+void table(std::ostream& os, const SimResult& r, const std::vector<std::string>& names, Fields fields) {
   const int n = r.joints;
-  std::string out = columns(names, n) + "\n";
+  fmt::memory_buffer out;
   auto it = std::back_inserter(out);
+  fmt::format_to(it, "t,{}\n", columns(names, n));
   const std::size_t samples = r.log.size() / static_cast<std::size_t>(n);
+  std::array<std::array<double, 32>, kMaxJoints> values;
+  std::size_t count = 0;
   for (std::size_t k = 0; k < samples; ++k) {
     fmt::format_to(it, "{}", r.log[k * static_cast<std::size_t>(n)].t);
-    std::array<std::vector<double>, kMaxJoints> values;
-    for (int j = 0; j < n; ++j) values[static_cast<std::size_t>(j)] = fields(r.log[k * static_cast<std::size_t>(n) + static_cast<std::size_t>(j)]);
-    for (std::size_t f = 0; f < values[0].size(); ++f)
+    for (int j = 0; j < n; ++j)
+      count = fields(r.log[k * static_cast<std::size_t>(n) + static_cast<std::size_t>(j)], values[static_cast<std::size_t>(j)].data());
+    for (std::size_t f = 0; f < count; ++f)
       for (int j = 0; j < n; ++j) fmt::format_to(it, ",{}", values[static_cast<std::size_t>(j)][f]);
-    out += '\n';
+    out.push_back('\n');
+    if (out.size() > (1u << 20)) {
+      os.write(out.data(), static_cast<std::streamsize>(out.size()));
+      out.clear();
+    }
   }
-  return out;
+  os.write(out.data(), static_cast<std::streamsize>(out.size()));
 }
 
 }  // namespace
 
-std::string trajectory_csv(const SimResult& r) {
+void trajectory_csv(std::ostream& os, const SimResult& r) {
   std::vector<std::string> names{"q_ref", "q", "w", "theta_ref", "theta", "Omega_ref", "Omega", "I_ref", "I", "V", "T_ref"};
   for (const ChannelSpec& c : r.channels) names.emplace_back(c.name);
   const std::size_t channels = r.channels.size();
-  return "t," + table(r, names, [channels](const LogRow& x) {
-           std::vector<double> v{x.q_ref, x.q, x.w, x.theta_ref, x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref};
-           for (std::size_t c = 0; c < channels; ++c) v.push_back(x.channels[c]);
-           return v;
-         });
+  table(os, r, names, [channels](const LogRow& x, double* v) {
+    const double row[] = {x.q_ref, x.q, x.w, x.theta_ref, x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref};
+    std::size_t n = 0;
+    for (double value : row) v[n++] = value;
+    for (std::size_t c = 0; c < channels; ++c) v[n++] = x.channels[c];
+    return n;
+  });
+}
+
+std::string trajectory_csv(const SimResult& r) {
+  std::ostringstream out;
+  trajectory_csv(out, r);
+  return out.str();
+}
+
+void experiment_csv(std::ostream& os, const SimResult& r, bool with_q) {
+  std::vector<std::string> names{"V", "I", "theta", "Omega"};
+  if (with_q) names.emplace_back("q");
+  table(os, r, names, [with_q](const LogRow& x, double* v) {
+    v[0] = x.V, v[1] = x.I_m, v[2] = x.theta_m, v[3] = x.Omega_m;
+    if (with_q) v[4] = x.q_m;
+    return with_q ? std::size_t{5} : std::size_t{4};
+  });
 }
 
 std::string experiment_csv(const SimResult& r, bool with_q) {
-  std::vector<std::string> names{"V", "I", "theta", "Omega"};
-  if (with_q) names.emplace_back("q");
-  return "t," + table(r, names, [with_q](const LogRow& x) {
-           std::vector<double> v{x.V, x.I_m, x.theta_m, x.Omega_m};
-           if (with_q) v.push_back(x.q_m);
-           return v;
-         });
+  std::ostringstream out;
+  experiment_csv(out, r, with_q);
+  return out.str();
 }
 
 nlohmann::ordered_json json_number(double v) {
@@ -123,7 +149,7 @@ void write_run(const OutputFolder& folder, const std::string& subdir, const Scen
   nlohmann::ordered_json metrics = metrics_json(sc, result);
   metrics["provenance"] = prov;
   metrics["config"] = "config.toml";
-  folder.write(prefix + "trajectory.csv", trajectory_csv(result));
+  folder.write(prefix + "trajectory.csv", [&](std::ostream& out) { trajectory_csv(out, result); });
   folder.write(prefix + "metrics.json", metrics.dump(2) + "\n");
   folder.write(prefix + "config.toml", to_toml(sc, config_header));
 }
@@ -227,12 +253,16 @@ bool gnuplot_available() {
   }
 }
 
-// Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there; true on exit 0.
-bool run_gnuplot_in(const fs::path& folder, const std::string& script) {
+namespace {
+
+enum class GnuplotExit { Ok, Failed, Signalled };
+
+// Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there.
+GnuplotExit run_gnuplot_in(const fs::path& folder, const std::string& script) {
   std::fflush(stdout);  // else the child flushes a copy of the buffer when it reopens stdout
   std::fflush(stderr);
   const pid_t pid = ::fork();
-  if (pid < 0) return false;
+  if (pid < 0) return GnuplotExit::Failed;
   if (pid == 0) {
     if (::chdir(folder.c_str()) != 0) ::_exit(127);
     if (!std::freopen("gnuplot.log", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) ::_exit(127);
@@ -240,30 +270,81 @@ bool run_gnuplot_in(const fs::path& folder, const std::string& script) {
     ::_exit(127);
   }
   int status = 0;
-  if (::waitpid(pid, &status, 0) < 0) return false;
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return GnuplotExit::Failed;  // a signal to fjtune: wait for the child still
+  }
+  if (WIFSIGNALED(status)) return GnuplotExit::Signalled;
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? GnuplotExit::Ok : GnuplotExit::Failed;
 }
 
-bool run_gnuplot(const fs::path& folder, const std::string& script_name, const std::string& script) {
+// The files a script's `set output '<name>'` lines name, in order.
+std::vector<std::string> script_outputs(const std::string& script) {
+  std::vector<std::string> out;
+  const std::string key = "set output '";
+  for (std::size_t at = 0; (at = script.find(key, at)) != std::string::npos;) {
+    at += key.size();
+    const std::size_t end = script.find('\'', at);
+    if (end == std::string::npos) break;
+    out.push_back(script.substr(at, end - at));
+  }
+  return out;
+}
+
+// A complete SVG: not empty, and its end closes the document (a full disk truncates it).
+bool complete_svg(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) return false;
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  if (size <= 0) return false;
+  const std::streamoff tail = std::min<std::streamoff>(size, 64);
+  in.seekg(size - tail);
+  std::string end(static_cast<std::size_t>(tail), '\0');
+  in.read(end.data(), tail);
+  return in && end.find("</svg>") != std::string::npos;
+}
+
+}  // namespace
+
+std::vector<std::string> render_gnuplot(const fs::path& folder, const std::string& script_name,
+                                        const std::string& script) {
   write_file_atomically(folder / script_name, script);
   if (!gnuplot_available()) {
     fmt::print(stderr, "warning: gnuplot not found; figures skipped ({} is written, run it later)\n", script_name);
-    return false;
+    return {};
   }
-  if (!run_gnuplot_in(folder, script_name)) {
-    fmt::print(stderr, "warning: gnuplot failed on {}; figures skipped (see gnuplot.log)\n", script_name);
-    return false;
-  }
+  const GnuplotExit exit = run_gnuplot_in(folder, script_name);
+  std::vector<std::string> drawn, broken;
   std::error_code ec;
+  for (const std::string& name : script_outputs(script)) {
+    if (exit != GnuplotExit::Signalled && complete_svg(folder / name)) {
+      drawn.push_back(name);
+    } else {
+      broken.push_back(name);
+      fs::remove(folder / name, ec);  // never commit an empty or truncated figure
+    }
+  }
+  if (exit == GnuplotExit::Signalled) {
+    fmt::print(stderr, "warning: gnuplot was interrupted on {}; figures skipped\n", script_name);
+    return {};
+  }
+  if (exit == GnuplotExit::Ok && !broken.empty())  // gnuplot does not check its writes: the disk is full
+    throw IoError(fmt::format("{}: gnuplot could not write {} whole (disk full?)", (folder / broken.front()).string(),
+                              broken.front()));
+  if (!broken.empty())
+    fmt::print(stderr, "warning: gnuplot failed on {}: {} not drawn (see gnuplot.log)\n", script_name,
+               fmt::join(broken, ", "));
   if (fs::file_size(folder / "gnuplot.log", ec) == 0) fs::remove(folder / "gnuplot.log", ec);
-  return true;
+  return drawn;
+}
+
+bool run_gnuplot(const fs::path& folder, const std::string& script_name, const std::string& script) {
+  const std::vector<std::string> drawn = render_gnuplot(folder, script_name, script);
+  return !drawn.empty() && drawn.size() == script_outputs(script).size();
 }
 
 std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
-  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N))) return {};
-  std::vector<std::string> names;
-  for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
-  return names;
+  return render_gnuplot(folder, "plots.gp", gnuplot_script(panels, N));
 }
 
 }  // namespace fjtune::report

@@ -1,8 +1,10 @@
 #pragma once
 // One function per subcommand; main() only dispatches. Each returns the process exit code:
-// 0 success, 1 a run that diverged or failed, 2 bad usage (thrown as InputError).
+// 0 success, 1 a run that diverged or failed, 2 bad usage (thrown as InputError), 3 an I/O
+// failure (IoError: a full disk, an unwritable stream), 130 interrupted (SIGINT, SIGTERM, SIGHUP).
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <functional>
 #include <thread>
 #include <optional>
@@ -104,6 +106,8 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
 std::string identification_table(const identification::IdentifyResult& result,
                                  const std::optional<PlantParams<double>>& truth, bool markdown);
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line);
+// Ceres's own diagnostics (glog) go to `file`, not to stderr (created at the first message).
+void route_solver_diagnostics(const std::filesystem::path& file);
 struct RobustnessReport {
   std::string markdown;                 // report.md
   nlohmann::ordered_json summary;       // summary.json
@@ -146,7 +150,7 @@ class TerminalProgress {
   std::thread thread_;
 };
 
-// SIGINT and SIGTERM set this flag (installed by install_stop_handlers) for long commands.
+// SIGINT, SIGTERM and SIGHUP set this flag (installed by install_stop_handlers) for long commands.
 void install_stop_handlers();
 const std::atomic<bool>& stop_requested();
 
@@ -154,6 +158,15 @@ const std::atomic<bool>& stop_requested();
 // the thread count of the tuning and robustness runs the configuration leaves at 0: one command
 // line can then be run with any thread count and give the same files. Otherwise InputError.
 Config with_environment_threads(Config config);
+// Bytes of memory a run may use: FJTUNE_MEMORY_LIMIT (bytes, or with K, M, G) if set, else the
+// system's MemAvailable. check_memory refuses (InputError) work that needs more than 90 % of it,
+// before the work starts: `what` says which input asks for it, `instead` what to do.
+double memory_available();
+void check_memory(double bytes, const std::string& what, const std::string& instead);
+
+// `word` as one shell word: unchanged when it holds no character the shell interprets, else in
+// single quotes (a quote inside as '\'').
+std::string shell_quote(const std::string& word);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

@@ -291,6 +291,19 @@ const Field* find_field(const std::string& key) {
   return nullptr;
 }
 
+// True when some key of the schema lies under `prefix` (a section such as "controller.pi").
+bool is_section(const std::string& prefix) {
+  for (const Field& f : schema())
+    if (f.key.size() > prefix.size() && f.key.compare(0, prefix.size(), prefix) == 0 && f.key[prefix.size()] == '.')
+      return true;
+  return false;
+}
+
+// A key for a message: at most 80 characters of it (a key nested 15,000 deep is not echoed).
+std::string shown_key(const std::string& key) {
+  return key.size() <= 80 ? key : fmt::format("{}... ({} characters)", key.substr(0, 80), key.size());
+}
+
 std::size_t edit_distance(const std::string& a, const std::string& b) {
   std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
   for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
@@ -473,11 +486,14 @@ void apply_table(Config& s, const toml::table& table, const std::string& prefix,
     const Field* f = find_field(key);
     if (auto it = set_arguments.find(key); it != set_arguments.end()) origins.from_set(key, it->second);
     else origins.from_file(key, node.source());
-    if (!f && node.is_table()) {
+    // Only the schema's sections are descended into: the depth is the schema's, whatever the input.
+    if (!f && node.is_table() && is_section(key)) {
       apply_table(s, *node.as_table(), key, origins, set_arguments);
       continue;
     }
-    if (!f) throw InputError(fmt::format("{}unknown key {}{}", origins(key), key, suggestion(key)));
+    if (!f)
+      throw InputError(fmt::format("{}unknown key {}{}", origins(key), shown_key(key),
+                                   key.size() <= 80 ? suggestion(key) : std::string()));
     apply(s, *f, node, origins(key));
   }
 }
@@ -491,6 +507,9 @@ std::pair<std::string, std::unique_ptr<toml::node>> parse_set(const std::string&
   std::string key = argument.substr(0, eq);
   const std::string text = argument.substr(eq + 1);
   key.erase(key.find_last_not_of(" \t") + 1);
+  if (!find_field(key))  // before building a table as deep as the key (and before TOML parses VALUE)
+    throw InputError(fmt::format("--set {}: unknown key {}{}", shown_key(argument), shown_key(key),
+                                 key.size() <= 80 ? suggestion(key) : std::string()));
   try {
     toml::table t = toml::parse("v = " + text);
     if (t.size() == 1 && t.contains("v")) {
@@ -597,13 +616,72 @@ std::string type_text(const Field& f) {
   return "";
 }
 
+// A bound on a metric (tuning constraint or robustness spec) that a run can meet: finite, not
+// negative (every metric is >= 0), > 0 but for the overshoot (0 is a run without overshoot), and
+// not below 1e-12 (no simulation in double precision meets it: the whole budget would be spent).
+std::optional<std::string> bound_rule(std::size_t metric, double bound) {
+  if (!std::isfinite(bound)) return fmt::format("must be finite, got {}", bound);
+  const bool zero_ok = kMetricInfo[metric].name == "overshoot";
+  if (bound < 0 || (bound == 0 && !zero_ok))
+    return fmt::format("must be {} 0 (the metric is >= 0: no run can meet it), got {}", zero_ok ? ">=" : ">", bound);
+  if (bound > 0 && bound < 1e-12)
+    return fmt::format("must be 0 or >= 1e-12 (no simulation meets a bound of {}: the budget would be spent)", bound);
+  return std::nullopt;
+}
+
+// Values the model accepts but that mean nothing, or that the user wrote and the run would ignore.
+void validate_meaningful(const Scenario& sc, const Origins& where) {
+  auto fail = [&](const std::string& key, const std::string& rule) {
+    throw InputError(fmt::format("{}{} {}", where(key), key, rule));
+  };
+  // The simulator stops a run whose |q| exceeds 100 rad as diverged: a reference beyond 90 rad
+  // (about 14 turns) would be reported as a divergence, or as nonsense when far beyond it.
+  constexpr double kMaxAngle = 90.0;
+  auto angle = [&](const std::string& key, double q) {
+    if (!(std::abs(q) <= kMaxAngle))
+      fail(key, fmt::format("must be within ±{:g} rad (the simulator stops runs beyond |q| = 100 rad as diverged), got {}",
+                            kMaxAngle, q));
+  };
+  const TrajectorySpec& t = sc.trajectory;
+  angle("trajectory.qi", t.qi);
+  if (t.type == TrajectoryType::Waypoints) {
+    for (std::size_t i = 0; i < t.waypoints.size(); ++i) angle(fmt::format("trajectory.waypoints[{}].q", i), t.waypoints[i].q);
+  } else {
+    angle("trajectory.qf", t.qf);
+    if (!t.waypoints.empty())
+      fail("trajectory.waypoints", fmt::format("are set but trajectory.type is \"{}\", which ignores them: set trajectory.type "
+                                               "= \"waypoints\" or remove them", t.type == TrajectoryType::Cubic ? "cubic" : "quintic"));
+  }
+  // Noise beyond the current limit measures nothing but noise.
+  if (!(sc.sensors.current_noise_std <= sc.drive.Imax))
+    fail("sensors.current_noise_std", fmt::format("must be <= drive.Imax = {} A (noise beyond the current limit), got {}",
+                                                  sc.drive.Imax, sc.sensors.current_noise_std));
+}
+
+// eta is at most 1: an uncertainty range that would draw it above 1 is the range's fault, not the
+// nominal value's (the draws would otherwise be refused as "plant.eta must be <= 1").
+void validate_efficiency_range(const Config& c, const Origins& where) {
+  const std::size_t i = param_index("eta");
+  if (i >= kParamInfo.size()) return;
+  const ParamUncertainty& p = c.uncertainty.params[i];
+  if (!(p.range > 0)) return;
+  const std::string key = "uncertainty.eta.range";
+  const double eta = c.scenario.nominal.*kParamInfo[i].member;
+  if (p.distribution == Distribution::LogNormal)
+    throw InputError(fmt::format("{}{} with a lognormal error is unbounded above, but eta <= 1: use a uniform or normal "
+                                 "error", where(key), key));
+  if (eta * (1 + p.range) > 1)
+    throw InputError(fmt::format("{}{} = {} draws eta up to nominal.eta × (1 + range) = {:.4g}, above 1 (an efficiency): "
+                                 "use a range <= {:.4g}", where(key), key, p.range, eta * (1 + p.range), 1 / eta - 1));
+}
+
 void validate_robustness(const RobustnessSpec& r, const Origins& where) {
   auto fail = [&](const std::string& key, const std::string& rule) {
     throw InputError(fmt::format("{}{} {}", where(key), key, rule));
   };
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
-    if (r.spec[i] && !std::isfinite(*r.spec[i]))
-      fail("spec." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *r.spec[i]));
+    if (r.spec[i])
+      if (const auto rule = bound_rule(i, *r.spec[i])) fail("spec." + std::string(kMetricInfo[i].name), *rule);
   if (!(r.margin_limit > 0 && r.margin_limit < 1))
     fail("robustness.margin_limit", fmt::format("must be in (0, 1) (a relative error; 1 would zero a parameter), got {}", r.margin_limit));
 }
@@ -617,8 +695,8 @@ void validate_tuning(const TuningSpec& t, const Origins& where) {
     const std::string key = "tuning.cost." + std::string(kMetricInfo[i].name);
     if (!std::isfinite(t.weights[i]) || t.weights[i] < 0) fail(key, fmt::format("must be a finite weight >= 0, got {}", t.weights[i]));
     any_weight = any_weight || t.weights[i] > 0;
-    if (t.constraints[i] && !std::isfinite(*t.constraints[i]))
-      fail("tuning.constraints." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *t.constraints[i]));
+    if (t.constraints[i])
+      if (const auto rule = bound_rule(i, *t.constraints[i])) fail("tuning.constraints." + std::string(kMetricInfo[i].name), *rule);
   }
   if (!any_weight) fail("tuning.cost", "needs at least one weight > 0");
   for (std::size_t i = 0; i < bound_gains().size(); ++i) {
@@ -718,8 +796,10 @@ Config load_from(toml::table root, const std::optional<std::string>& path, const
   }
   apply_table(c, root, "", origins, set_arguments);
   validate(c.scenario, std::cref(origins));
+  validate_meaningful(c.scenario, origins);
   validate_tuning(c.tuning, origins);
   validate_uncertainty(c.uncertainty, origins);
+  validate_efficiency_range(c, origins);
   validate_robustness(c.robustness, origins);
   return c;
 }
