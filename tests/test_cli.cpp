@@ -10,6 +10,8 @@
 #include <sstream>
 #include <sys/wait.h>
 
+#include "fjtune/report/html.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -37,6 +39,28 @@ std::string read(const fs::path& p) {
   s << in.rdbuf();
   return s.str();
 }
+
+namespace report_like {
+// The rows of the HTML tables md4c makes of `markdown`: how many cells each has, and its text.
+struct Rows {
+  std::vector<std::size_t> cells;
+  std::vector<std::string> text;
+};
+Rows table_rows(const std::string& markdown) {
+  const std::string html = fjtune::report::markdown_to_html(markdown, fs::temp_directory_path(), "t").html;
+  Rows out;
+  for (std::size_t at = 0; (at = html.find("<tr>", at)) != std::string::npos; ++at) {
+    const std::size_t end = html.find("</tr>", at);
+    const std::string row = html.substr(at, end - at);
+    std::size_t n = 0;
+    for (const char* tag : {"<td", "<th"})
+      for (std::size_t p = 0; (p = row.find(tag, p)) != std::string::npos; ++p) ++n;
+    out.cells.push_back(n);
+    out.text.push_back(row);
+  }
+  return out;
+}
+}  // namespace report_like
 
 class Cli : public ::testing::Test {
  protected:
@@ -146,6 +170,22 @@ TEST_F(Cli, ConfigPrintsPaperToml) {
   EXPECT_NE(keys.output.find("| `plant.Jm` | real | kg m^2 | `1e-05` |"), std::string::npos) << keys.output;
 }
 
+// docs/config.md is what the build prints: regenerate it with
+//   build/src/cli/fjtune config --keys --format markdown > docs/config.md
+TEST_F(Cli, ConfigReferenceInDocsIsCurrent) {
+  const CommandResult r = fjtune("config --keys --format markdown", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, read(fs::path(FJTUNE_SOURCE_DIR) / "docs/config.md"))
+      << "docs/config.md is out of date: fjtune config --keys --format markdown > docs/config.md";
+  // Every key is there, and every table row renders with its five cells (a bare | would split one).
+  const report_like::Rows rows = report_like::table_rows(r.output);
+  EXPECT_GT(rows.cells.size(), 150u);
+  for (std::size_t i = 0; i < rows.cells.size(); ++i) EXPECT_EQ(rows.cells[i], 5u) << rows.text[i];
+  const CommandResult bad = fjtune("config --format markdown", dir);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("--format markdown applies to --keys only"), std::string::npos) << bad.output;
+}
+
 TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   // Fewer draws and shorter worst-case searches than the default study: the same code paths.
   const std::string small = " --set robustness.samples=40 --set robustness.worst_evaluations=30";
@@ -202,6 +242,31 @@ TEST_F(Cli, TuneWritesGainsThatSimulateReplays) {
   const auto m = nlohmann::json::parse(read(dir / "s/metrics.json"));
   EXPECT_EQ(m["controller"], "smc");
   EXPECT_EQ(m["metrics"], g["metrics"]);  // the same run, bit for bit
+  EXPECT_EQ(s.output.find("warning:"), std::string::npos) << s.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "s/run.json"))["warnings"].size(), 0u);
+
+  // tune's config.toml replays the tuned run, not the config's gains.
+  const CommandResult c = fjtune("simulate --config t/config.toml --out c", dir);
+  ASSERT_EQ(c.code, 0) << c.output;
+  const auto mc = nlohmann::json::parse(read(dir / "c/metrics.json"));
+  EXPECT_EQ(mc["controller"], "smc");
+  EXPECT_EQ(mc["metrics"], g["metrics"]);
+  EXPECT_NE(mc["metrics"]["itae_theta"], g["initial"]["assessment"]["metrics"]["itae_theta"]);
+
+  // gains.json records the nominal model it was tuned on; simulate --gains says when it differs.
+  EXPECT_EQ(g["nominal"]["Jm"].get<double>(), 1e-5);
+  EXPECT_EQ(g["nominal"].size(), 14u);
+  const CommandResult w = fjtune("simulate --gains t/gains.json --set nominal.Jm=2e-5 --set plant.Jm=2e-5 --out w", dir);
+  ASSERT_EQ(w.code, 0) << w.output;
+  EXPECT_NE(w.output.find("warning: t/gains.json was tuned on another nominal model: Jm 2e-05 (tuned on 1e-05)\n"),
+            std::string::npos) << w.output;
+  const auto wr = nlohmann::json::parse(read(dir / "w/run.json"));
+  ASSERT_EQ(wr["warnings"].size(), 1u);
+  EXPECT_NE(wr["warnings"][0].get<std::string>().find("Jm 2e-05 (tuned on 1e-05)"), std::string::npos);
+  std::ofstream(dir / "badnominal.json") << R"({"controller": "pi", "gains": {"kp_theta": 1, "kp_omega": 1, "ki_omega": 1}, "nominal": {"Jx": 1}})";
+  const CommandResult bn = fjtune("simulate --gains badnominal.json --out x", dir);
+  EXPECT_EQ(bn.code, 2);
+  EXPECT_NE(bn.output.find("badnominal.json: nominal.Jx is not a plant parameter"), std::string::npos) << bn.output;
 
   EXPECT_EQ(fjtune("simulate --gains t/gains.json --controller pi --out x", dir).code, 2);
   std::ofstream(dir / "bad.json") << R"({"controller": "pi", "gains": {"kp_theta": 1, "Ks": 2}})";
@@ -434,4 +499,36 @@ TEST_F(Cli, AnUnusableOutputFolderIsReportedBeforeAnyWork) {
     EXPECT_NE(r.output.find("/dev/null/x"), std::string::npos) << cmd << "\n" << r.output;
     EXPECT_EQ(r.output.find("evaluations"), std::string::npos) << cmd << ": it ran before failing";
   }
+}
+
+// The Markdown of the reports through md4c: tables (with an escaped pipe), inline markup, an SVG
+// inlined, a missing figure listed and noted, raw text escaped.
+TEST(Html, MarkdownBecomesOneSelfContainedPage) {
+  const fs::path dir = fs::temp_directory_path() / "fjtune_html_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "fig.svg") << "<?xml version=\"1.0\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg>\n";
+  const std::string md =
+      "# Title\n\nA `code` and **bold** [link](sub/report.html), 1 < 2.\n\n"
+      "| a | b |\n|---|---:|\n| `x \\| y` | 1.5 |\n\n- one\n- two\n\n![the figure](fig.svg)\n\n![gone](nothere.svg)\n";
+  const fjtune::report::HtmlPage page = fjtune::report::markdown_to_html(md, dir, "T & co");
+  const std::string& h = page.html;
+  EXPECT_NE(h.find("<title>T &amp; co</title>"), std::string::npos);
+  EXPECT_NE(h.find("<h1>Title</h1>"), std::string::npos);
+  EXPECT_NE(h.find("<code>code</code>"), std::string::npos);
+  EXPECT_NE(h.find("<strong>bold</strong>"), std::string::npos);
+  EXPECT_NE(h.find("<a href=\"sub/report.html\">link</a>"), std::string::npos);
+  EXPECT_NE(h.find("1 &lt; 2"), std::string::npos);
+  EXPECT_NE(h.find("<code>x | y</code>"), std::string::npos) << h;
+  EXPECT_NE(h.find("<td align=\"right\">1.5</td>"), std::string::npos) << h;
+  EXPECT_NE(h.find("<li>two</li>"), std::string::npos);
+  EXPECT_NE(h.find("<figure><svg xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg><figcaption>the figure</figcaption></figure>"),
+            std::string::npos) << h;
+  EXPECT_EQ(h.find("<?xml"), std::string::npos);
+  EXPECT_NE(h.find("(figure nothere.svg missing)"), std::string::npos);
+  EXPECT_EQ(page.missing, std::vector<std::string>{"nothere.svg"});
+  // Linked instead of inlined, for a page that lives beside its figures.
+  const std::string linked = fjtune::report::markdown_to_html(md, dir, "T", false).html;
+  EXPECT_NE(linked.find("<img src=\"fig.svg\" alt=\"the figure\">"), std::string::npos) << linked;
+  fs::remove_all(dir);
 }

@@ -83,6 +83,7 @@ struct StudyArgs {
 struct ConfigArgs {
   ScenarioArgs scenario;
   bool keys = false;
+  std::string format = "table";  // --keys: table (the keys alone) or markdown (docs/config.md)
 };
 
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line);

@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
   IdentifyArgs ident;
   CLI::App* id = app.add_subcommand("identify", "Identify plant parameters from a logged experiment (Ceres); writes identified.json, nominal.toml, figures");
   add_scenario_options(id, ident.scenario);
-  id->add_option("--log", ident.log, "The experiment's log, CSV with columns t, V, I, theta, Omega[, q] (MODEL.md section 7)")
+  id->add_option("--log", ident.log, "The experiment's log, CSV with columns t, V, I, theta, Omega[, q] (docs/model.md section 7)")
       ->required();
   id->add_option("--free", ident.free, "Comma-separated free parameters (default R,L,KE,Jm,f,K,m1; Kt = KE unless Kt is free)");
   id->add_option("--fix", ident.fix, "Comma-separated parameters to hold at their nominal value (removed from the free set)");
@@ -96,6 +96,9 @@ int main(int argc, char** argv) {
   CLI::App* cf = app.add_subcommand("config", "Print the resolved scenario as TOML, or every key with unit and default (--keys)");
   add_scenario_options(cf, config.scenario);
   cf->add_flag("--keys", config.keys, "List every key: type, unit, default, meaning (Markdown table)");
+  cf->add_option("--format", config.format,
+                 "With --keys: table (the table alone, default) or markdown (the reference page docs/config.md)")
+      ->check(CLI::IsMember({"table", "markdown"}));
   cf->callback([&] { run = [&] { return run_config(config); }; });
 
   try {

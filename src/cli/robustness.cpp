@@ -2,6 +2,7 @@
 // include/fjtune/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
 #include <fmt/format.h>
 
+#include <ctime>
 #include <limits>
 #include <map>
 #include <cmath>
@@ -14,6 +15,7 @@
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/robustness.hpp"
+#include "fjtune/version.hpp"
 
 namespace fjtune::cli {
 namespace {
@@ -118,6 +120,28 @@ std::string tornado_csv(const rb::Analysis& a, bool margin) {
     out += "\n";
   }
   return out;
+}
+
+// Today's date in UTC, as the report's timestamp.
+std::string utc_date() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &utc);
+  return buf;
+}
+
+// The gains under test, one row per candidate, with the nominal model's differences from the defaults.
+std::string gains_table(const std::vector<rb::Candidate>& candidates) {
+  std::string md = "## Gains under test\n\n| candidate | controller | gains |\n|---|---|---|\n";
+  for (const rb::Candidate& c : candidates) {
+    std::vector<std::string> g;
+    for (const GainInfo& info : gains_of(c.scenario.controller))
+      g.push_back(fmt::format("`{}` = {:.6g} {}", info.name, gain(c.scenario, info), info.unit));
+    md += fmt::format("| {} | {} | {} |\n", c.label, to_string(c.scenario.controller), fmt::join(g, ", "));
+  }
+  return md + "\n";
 }
 
 FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log_bins) {
@@ -446,7 +470,9 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
 
   // report.md, then report.html from it.
   std::string md = fmt::format("# {}\n\n", title);
+  md += fmt::format("fjtune {} ({}), {}.\n\n", kVersion, kGitDescribe, utc_date());
   if (a.interrupted) md += "**Interrupted**: the analyses below are incomplete.\n\n";
+  md += gains_table(candidates);
   md += fmt::format(
       "Candidates: {}. Each runs on the same plants, `true = nominal × (1 + delta)`, with its own nominal model "
       "and gains (`candidates/<name>.toml`). Uncertainty: {}. Spec (acceptable): {}. Cost: the tuning cost "

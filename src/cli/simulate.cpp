@@ -74,16 +74,29 @@ std::vector<std::string> controller_sets(const std::optional<std::string>& contr
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line) {
   if (args.experiment && args.log_every != 1)
     throw InputError("--log-every " + std::to_string(args.log_every) +
-                     " with --experiment: an identification log needs every sample (MODEL.md section 7)");
+                     " with --experiment: an identification log needs every sample (docs/model.md section 7)");
   const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
   const std::string name = to_string(sc.controller);
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
+  std::vector<std::string> warnings;
+  if (args.gains) {
+    const std::vector<std::string> differ = report::nominal_differences(report::read_gains_file(*args.gains), sc.nominal);
+    if (!differ.empty()) {
+      std::string list;
+      for (const std::string& d : differ) list += (list.empty() ? "" : ", ") + d;
+      warnings.push_back(fmt::format("{} was tuned on another nominal model: {}", *args.gains, list));
+    }
+  }
+  for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
 
+  const auto start = std::chrono::steady_clock::now();
   const SimResult result = simulate(sc, {args.log_every, args.experiment});
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
   if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
   const std::vector<std::string> figures =
       report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N);
+  folder.write("run.json", nlohmann::ordered_json{{"elapsed_s", elapsed}, {"warnings", warnings}}.dump(2) + "\n");
   folder.commit();
 
   fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,

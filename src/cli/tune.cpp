@@ -21,6 +21,13 @@ ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g
   return o;
 }
 
+// The nominal model the gains were tuned on, every parameter by name: simulate --gains compares it.
+ordered_json nominal_json(const PlantParams<double>& nominal) {
+  ordered_json o = ordered_json::object();
+  for (const ParamInfo& p : kParamInfo) o[std::string(p.name)] = nominal.*p.member;
+  return o;
+}
+
 ordered_json assessment_json(const tuning::Problem& p, const tuning::Assessment& a) {
   ordered_json terms = ordered_json::object(), metrics = ordered_json::object();
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
@@ -121,6 +128,7 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
                         {"message", r.message},
                         {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
                                      {"assessment", assessment_json(problem, r.initial)}}},
+                        {"nominal", nominal_json(config.scenario.nominal)},
                         {"provenance", prov},
                         {"config", "config.toml"}};
   if (problem.robust()) {
@@ -139,7 +147,12 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
   folder.write(prefix + "gains.json", gains.dump(2) + "\n");
   folder.write(prefix + "history.csv", history_csv(problem, r));
   folder.write(prefix + "convergence.csv", convergence_csv(r));
-  folder.write(prefix + "config.toml", to_toml(config, header));
+  // config.toml replays the tuned run: the config with the tuned gains (and the tuned controller).
+  Config tuned = config;
+  tuned.scenario = problem.scenario_with(r.gains);
+  std::vector<std::string> tuned_header = header;
+  tuned_header.push_back("Gains: the tuned ones (the config's are gains.json's \"initial\")");
+  folder.write(prefix + "config.toml", to_toml(tuned, tuned_header));
   const SimResult before = simulate(problem.scenario_with(problem.initial_gains()), {10});
   const SimResult after = simulate(problem.scenario_with(r.gains), {10});
   folder.write(prefix + "default/trajectory.csv", report::trajectory_csv(before));

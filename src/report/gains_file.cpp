@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -49,6 +50,18 @@ GainsFile read_gains_text(const std::string& text, const std::string& path) {
     if (v == g->end()) throw InputError(fmt::format("{}: gains.{} is missing", path, info.name));
     out.gains.emplace_back(std::string(info.name), v->get<double>());
   }
+  if (const auto n = j.find("nominal"); n != j.end()) {
+    if (!n->is_object()) throw InputError(fmt::format("{}: \"nominal\" must be an object {{parameter: value}}", path));
+    for (const auto& [name, value] : n->items()) {
+      if (param_index(name) == kParamInfo.size())
+        throw InputError(fmt::format("{}: nominal.{} is not a plant parameter", path, name));
+      if (!value.is_number() || !std::isfinite(value.get<double>()))
+        throw InputError(fmt::format("{}: nominal.{} must be a finite number", path, name));
+    }
+    for (const ParamInfo& info : kParamInfo)
+      if (const auto v = n->find(std::string(info.name)); v != n->end())
+        out.nominal.emplace_back(std::string(info.name), v->get<double>());
+  }
   return out;
 }
 
@@ -57,6 +70,20 @@ std::vector<std::string> gains_as_sets(const GainsFile& g) {
   std::vector<std::string> sets{"controller.type=\"" + c + "\""};
   for (const auto& [name, value] : g.gains) sets.push_back(fmt::format("controller.{}.{}={:.17g}", c, name, value));
   return sets;
+}
+
+}  // namespace fjtune::report
+
+namespace fjtune::report {
+
+std::vector<std::string> nominal_differences(const GainsFile& g, const PlantParams<double>& nominal) {
+  std::vector<std::string> out;
+  for (const auto& [name, tuned_on] : g.nominal) {
+    const double here = nominal.*kParamInfo[param_index(name)].member;
+    if (std::abs(here - tuned_on) > 1e-12 * std::max(std::abs(here), std::abs(tuned_on)))
+      out.push_back(fmt::format("{} {:.6g} (tuned on {:.6g})", name, here, tuned_on));
+  }
+  return out;
 }
 
 }  // namespace fjtune::report

@@ -1,7 +1,9 @@
 #pragma once
 // gains.json, as `fjtune tune` writes it and `simulate`, `robustness` read it back:
-// {"controller": "pi" | "smc", "gains": {name: value}, ...}. Only those two keys are read;
-// they are checked strictly (the file, the key and the rule named on error).
+// {"controller": "pi" | "smc", "gains": {name: value}, "nominal": {param: value}, ...}. Only
+// those keys are read ("nominal", the model the gains were tuned on, is optional: files written
+// before it was recorded have none); they are checked strictly (the file, the key and the rule
+// named on error).
 #include <string>
 #include <utility>
 #include <vector>
@@ -13,6 +15,8 @@ namespace fjtune::report {
 struct GainsFile {
   ControllerKind controller = ControllerKind::Pi;
   std::vector<std::pair<std::string, double>> gains;  // in kGainInfo's order
+  // The nominal model the gains were tuned on, in kParamInfo's order; empty when not recorded.
+  std::vector<std::pair<std::string, double>> nominal;
 };
 
 GainsFile read_gains_file(const std::string& path);
@@ -21,5 +25,9 @@ GainsFile read_gains_text(const std::string& text, const std::string& path);
 
 // The file as --set arguments: controller.type and controller.<c>.<gain>, exact to the bit.
 std::vector<std::string> gains_as_sets(const GainsFile& g);
+
+// How `nominal` differs from the model the gains were tuned on: "Jm 2e-05 (tuned on 1e-05)" per
+// differing parameter (relative difference above 1e-12), empty when they agree or none is recorded.
+std::vector<std::string> nominal_differences(const GainsFile& g, const PlantParams<double>& nominal);
 
 }  // namespace fjtune::report

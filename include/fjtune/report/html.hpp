@@ -1,8 +1,8 @@
 #pragma once
-// The reports are written once, in the small Markdown subset fjtune emits, and turned into one
-// self-contained HTML file: headings (#, ##, ###), paragraphs, bullet lists (- ), pipe tables,
-// inline `code`, **bold**, [links](href) and images ![alt](file.svg). An SVG image that exists in
-// the folder is inlined (so the file reads offline); a missing one is listed in `missing`.
+// The reports are written once in Markdown (CommonMark with GitHub pipe tables) and turned into
+// one HTML file by md4c. An image alone on its line, ![alt](file.svg), whose SVG exists in the
+// folder is inlined (so the file reads offline); a missing one is listed in `missing` and noted
+// in the page.
 #include <filesystem>
 #include <string>
 #include <vector>
