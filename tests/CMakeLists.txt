@@ -12,6 +12,7 @@ add_executable(fjtune_tests
   test_identification.cpp
   test_robustness.cpp
   test_fuzz_regressions.cpp
+  test_report.cpp
   fuzz/targets.cpp
 )
 target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_cli GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)

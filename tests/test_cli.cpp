@@ -10,8 +10,6 @@
 #include <sstream>
 #include <sys/wait.h>
 
-#include "fjtune/report/html.hpp"
-
 namespace fs = std::filesystem;
 
 namespace {
@@ -39,28 +37,6 @@ std::string read(const fs::path& p) {
   s << in.rdbuf();
   return s.str();
 }
-
-namespace report_like {
-// The rows of the HTML tables md4c makes of `markdown`: how many cells each has, and its text.
-struct Rows {
-  std::vector<std::size_t> cells;
-  std::vector<std::string> text;
-};
-Rows table_rows(const std::string& markdown) {
-  const std::string html = fjtune::report::markdown_to_html(markdown, fs::temp_directory_path(), "t").html;
-  Rows out;
-  for (std::size_t at = 0; (at = html.find("<tr>", at)) != std::string::npos; ++at) {
-    const std::size_t end = html.find("</tr>", at);
-    const std::string row = html.substr(at, end - at);
-    std::size_t n = 0;
-    for (const char* tag : {"<td", "<th"})
-      for (std::size_t p = 0; (p = row.find(tag, p)) != std::string::npos; ++p) ++n;
-    out.cells.push_back(n);
-    out.text.push_back(row);
-  }
-  return out;
-}
-}  // namespace report_like
 
 class Cli : public ::testing::Test {
  protected:
@@ -177,10 +153,7 @@ TEST_F(Cli, ConfigReferenceInDocsIsCurrent) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_EQ(r.output, read(fs::path(FJTUNE_SOURCE_DIR) / "docs/config.md"))
       << "docs/config.md is out of date: fjtune config --keys --format markdown > docs/config.md";
-  // Every key is there, and every table row renders with its five cells (a bare | would split one).
-  const report_like::Rows rows = report_like::table_rows(r.output);
-  EXPECT_GT(rows.cells.size(), 150u);
-  for (std::size_t i = 0; i < rows.cells.size(); ++i) EXPECT_EQ(rows.cells[i], 5u) << rows.text[i];
+  // (Html.ConfigReferenceTablesRenderWithFiveCells checks that every row renders.)
   const CommandResult bad = fjtune("config --format markdown", dir);
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.output.find("--format markdown applies to --keys only"), std::string::npos) << bad.output;
@@ -501,34 +474,3 @@ TEST_F(Cli, AnUnusableOutputFolderIsReportedBeforeAnyWork) {
   }
 }
 
-// The Markdown of the reports through md4c: tables (with an escaped pipe), inline markup, an SVG
-// inlined, a missing figure listed and noted, raw text escaped.
-TEST(Html, MarkdownBecomesOneSelfContainedPage) {
-  const fs::path dir = fs::temp_directory_path() / "fjtune_html_test";
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  std::ofstream(dir / "fig.svg") << "<?xml version=\"1.0\"?>\n<svg xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg>\n";
-  const std::string md =
-      "# Title\n\nA `code` and **bold** [link](sub/report.html), 1 < 2.\n\n"
-      "| a | b |\n|---|---:|\n| `x \\| y` | 1.5 |\n\n- one\n- two\n\n![the figure](fig.svg)\n\n![gone](nothere.svg)\n";
-  const fjtune::report::HtmlPage page = fjtune::report::markdown_to_html(md, dir, "T & co");
-  const std::string& h = page.html;
-  EXPECT_NE(h.find("<title>T &amp; co</title>"), std::string::npos);
-  EXPECT_NE(h.find("<h1>Title</h1>"), std::string::npos);
-  EXPECT_NE(h.find("<code>code</code>"), std::string::npos);
-  EXPECT_NE(h.find("<strong>bold</strong>"), std::string::npos);
-  EXPECT_NE(h.find("<a href=\"sub/report.html\">link</a>"), std::string::npos);
-  EXPECT_NE(h.find("1 &lt; 2"), std::string::npos);
-  EXPECT_NE(h.find("<code>x | y</code>"), std::string::npos) << h;
-  EXPECT_NE(h.find("<td align=\"right\">1.5</td>"), std::string::npos) << h;
-  EXPECT_NE(h.find("<li>two</li>"), std::string::npos);
-  EXPECT_NE(h.find("<figure><svg xmlns=\"http://www.w3.org/2000/svg\"><rect/></svg><figcaption>the figure</figcaption></figure>"),
-            std::string::npos) << h;
-  EXPECT_EQ(h.find("<?xml"), std::string::npos);
-  EXPECT_NE(h.find("(figure nothere.svg missing)"), std::string::npos);
-  EXPECT_EQ(page.missing, std::vector<std::string>{"nothere.svg"});
-  // Linked instead of inlined, for a page that lives beside its figures.
-  const std::string linked = fjtune::report::markdown_to_html(md, dir, "T", false).html;
-  EXPECT_NE(linked.find("<img src=\"fig.svg\" alt=\"the figure\">"), std::string::npos) << linked;
-  fs::remove_all(dir);
-}

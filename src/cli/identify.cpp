@@ -109,7 +109,8 @@ std::string figures_script(bool has_q, std::size_t samples) {
   const std::size_t every = std::max<std::size_t>(1, samples / 4000);
   const int panels = has_q ? 4 : 3;
   std::string s = "# Regenerate the figures with: gnuplot fit.gp (in this folder)\n" +
-                  report::gnuplot_terminal(1000, 230 * panels) + "set key inside top right\nset xlabel 't [s]'\n";
+                  report::gnuplot_terminal(1000, 230 * panels) +
+                  "set key tmargin right horizontal\nset xlabel 't [s]'\n";  // the key above each panel, off the data
   struct Ch { const char* name; const char* label; int measured; };
   std::vector<Ch> ch{{"I", "I [A]", 3}, {"Omega", "Omega [rad/s]", 5}, {"theta", "theta [rad]", 7}};
   if (has_q) ch.push_back({"q", "q [rad]", 9});
@@ -119,7 +120,7 @@ std::string figures_script(bool has_q, std::size_t samples) {
                      "'' skip 1 every {} using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
                      c.label, every, c.measured, every, c.measured + 1);
   s += "unset multiplot\n";
-  s += fmt::format("set output 'residuals.svg'\nset multiplot layout {},1 title 'Residuals, model - measured'\n", panels);
+  s += fmt::format("set output 'residuals.svg'\nset key off\nset multiplot layout {},1 title 'Residuals, model - measured'\n", panels);
   for (const Ch& c : ch)
     s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 every {} using 1:(${}-${}) with lines lw 1 lc rgb '#1f77b4' title '{}'\n",
                      c.label, every, c.measured + 1, c.measured, c.name);

@@ -144,7 +144,7 @@ std::string gains_table(const std::vector<rb::Candidate>& candidates) {
   return md + "\n";
 }
 
-FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log_bins) {
+FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log_bins, const RobustnessSpec& spec) {
   FigureData f;
   const std::size_t C = a.labels.size(), K = a.sweeps.size();
   std::string& s = f.script;
@@ -178,9 +178,13 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
                               "(blue: low end, red: high end)",
                      ytics, K - 0.3);
     if (margin) {
-      s += fmt::format("unset logscale x\nset xrange [{}:{}]\n", mlo - 0.05, mhi + 0.05);
+      // The spec bound is margin 0: a dotted line, acceptable to its right.
+      s += fmt::format("unset logscale x\nset xrange [{}:{}]\nset xlabel 'spec margin [1]'\n"
+                       "set arrow 1 from first 0, graph 0 to first 0, graph 1 nohead dt 3 lw 2 lc rgb '#000000'\n",
+                       mlo - 0.05, mhi + 0.05);
     } else {
-      s += fmt::format("set logscale x\nset xrange [{}:{}]\n", lo / 1.3, hi * 1.3);
+      s += fmt::format("set logscale x\nset xrange [{}:{}]\nset xlabel 'cost / nominal cost [1]'\n"
+                       "set format x '%.0e'\nset xtics rotate by -30\n", lo / 1.3, hi * 1.3);
     }
     for (std::size_t c = 0; c < C; ++c) {
       const int col = 3 + 3 * static_cast<int>(c);
@@ -194,22 +198,40 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
           "'' skip 1 using {4}:1 with lines dt 2 lc rgb '#444444'\n",
           margin ? "margin" : "cost", col, col + 1, col + 2, margin ? "(0)" : "(1)");
     }
-    s += "unset multiplot\nunset logscale x\nset yrange [*:*]\nset xrange [*:*]\nset ytics autofreq\n";
+    s += "unset multiplot\nunset logscale x\nset yrange [*:*]\nset xrange [*:*]\nset ytics autofreq\n"
+         "unset arrow 1\nset format x '%g'\nset xtics norotate\nunset xlabel\n";
   }
   // Distributions of four metrics, overlaid per candidate.
-  s += "\n" + report::gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key inside top right\n"
-       "set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (fraction of draws per bin)'\n";
+  s += "\n" + report::gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key below\nset ylabel 'fraction of draws [1]'\n"
+       "set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (dotted: the spec bound)'\n";
   f.files.push_back("distributions.svg");
   for (const char* m : {"itae_theta", "max_abs_e_q", "peak_current", "tv_voltage"}) {
-    s += fmt::format("{}set xlabel '{}'\nplot ", log_bins.at(m) ? "set logscale x\n" : "unset logscale x\n", m);
+    const std::size_t mi = metric_index(m);
+    s += fmt::format("{}set xlabel '{} [{}]'\n", log_bins.at(m) ? "set logscale x\n" : "unset logscale x\n", m,
+                     kMetricInfo[mi].unit);
+    // The spec bound, when [spec] sets one for this metric; the x range stretches to show it.
+    // A bound far off the data would squash the histogram: then it is named, not drawn.
+    if (spec.spec[mi])
+      s += fmt::format(
+          "set xrange [*:*]\nstats 'dist_{1}.csv' skip 1 using 1 nooutput\nb_ = {0}; lo_ = STATS_min; hi_ = STATS_max\n"
+          "near_ = {2} ? (b_ > lo_ / 3 && b_ < hi_ * 3) : (b_ > lo_ - 0.5 * (hi_ - lo_) && b_ < hi_ + 0.5 * (hi_ - lo_))\n"
+          "if (near_) {{\n  lo_ = b_ < lo_ ? b_ : lo_; hi_ = b_ > hi_ ? b_ : hi_\n"
+          "  set xrange [{2} ? lo_ / 1.1 : lo_ - 0.05 * (hi_ - lo_) : {2} ? hi_ * 1.1 : hi_ + 0.05 * (hi_ - lo_)]\n"
+          "  set arrow 1 from first b_, graph 0 to first b_, graph 1 nohead dt 3 lw 2 lc rgb '#000000'\n  unset label 1\n"
+          "}} else {{\n  unset arrow 1\n"
+          "  set label 1 sprintf('spec bound %g, off the scale', b_) at graph 0.98, graph 0.92 right\n}}\n",
+          *spec.spec[mi], m, log_bins.at(m) ? 1 : 0);
+    else
+      s += "unset arrow 1\nunset label 1\nset xrange [*:*]\n";
+    s += "plot ";
     for (std::size_t c = 0; c < C; ++c)
       s += fmt::format("{}'dist_{}.csv' skip 1 using 1:{} with steps lw 2 lc rgb '{}' title '{}'", c ? ", " : "", m, c + 2,
                        kColours[c % kColours.size()], a.labels[c]);
     s += "\n";
   }
-  s += "unset multiplot\nunset logscale x\nset xlabel 't [s]'\n";
+  s += "unset multiplot\nunset logscale x\nunset arrow 1\nunset label 1\nset xrange [*:*]\nunset ylabel\nset xlabel 't [s]'\n";
   // Envelopes, one column per candidate, on shared y ranges.
-  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'envelope.svg'\nset key inside top left\n" +
+  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'envelope.svg'\nset key below\n" +
        fmt::format("set multiplot layout 2,{} title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'\n", C);
   f.files.push_back("envelope.svg");
   for (int which = 0; which < 2; ++which) {
@@ -232,23 +254,30 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   }
   s += "unset multiplot\nset yrange [*:*]\nunset title\n";
   // Worst-case responses against the nominal ones.
-  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'worst_case.svg'\nset key inside top left\n" +
+  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'worst_case.svg'\nset key below\n" +
        fmt::format("set multiplot layout 2,{} title 'Worst-case plant (largest cost) against the nominal plant'\n", C);
   f.files.push_back("worst_case.svg");
+  const std::optional<double> e_q_bound = spec.spec[metric_index("max_abs_e_q")];
   for (int which = 0; which < 2; ++which)
     for (std::size_t c = 0; c < C; ++c) {
       s += fmt::format("set title '{}'\nset ylabel '{}'\nplot 'worst/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' "
                        "title 'worst case', 'worst/{}_nominal.csv' skip 1 using 1:{} with lines lw 1.5 lc rgb '#1f77b4' "
-                       "title 'nominal'\n",
-                       a.labels[c], which == 0 ? "q [rad]" : "motor error [rad, link side]", a.labels[c], which == 0 ? 2 : 3,
+                       "title 'nominal'",
+                       a.labels[c], which == 0 ? "q [rad]" : "motor error, link side [rad]", a.labels[c], which == 0 ? 2 : 3,
                        a.labels[c], which == 0 ? 2 : 3);
+      // The link angle's spec: q_ref ± max_abs_e_q.
+      if (which == 0 && e_q_bound)
+        s += fmt::format(", 'worst/{0}_nominal.csv' skip 1 using 1:($4-{1}) with lines dt 3 lw 1.5 lc rgb '#000000' "
+                         "title 'q_ref ± {1} rad (spec)', '' skip 1 using 1:($4+{1}) with lines dt 3 lw 1.5 lc rgb '#000000' notitle",
+                         a.labels[c], *e_q_bound);
+      s += "\n";
     }
   s += "unset multiplot\n";
   // Sweeps: cost against each parameter's error.
   const int cols = 4, rows_n = static_cast<int>((K + cols - 1) / cols);
-  s += "\n" + report::gnuplot_terminal(1200, 300 * std::max(1, rows_n)) + plain + "set output 'sweeps.svg'\nset key inside top left\n" +
+  s += "\n" + report::gnuplot_terminal(1200, 300 * std::max(1, rows_n)) + plain + "set output 'sweeps.svg'\nset key below\n" +
        fmt::format("set multiplot layout {},{} title 'Cost against one parameter error at a time (log scale)'\n"
-                   "set logscale y\nset xlabel 'relative error'\nunset ylabel\n", std::max(1, rows_n), cols);
+                   "set logscale y\nset xlabel 'relative error [1]'\nset ylabel 'cost [1]'\n", std::max(1, rows_n), cols);
   f.files.push_back("sweeps.svg");
   for (std::size_t j = 0; j < K; ++j) {
     s += fmt::format("set title '{}'\nplot ", pname(a.sweeps[j].param));
@@ -409,7 +438,7 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     folder.write(prefix + "worst/" + a.labels[c] + ".csv", response_csv(worst, N));
     folder.write(prefix + "worst/" + a.labels[c] + "_nominal.csv", response_csv(nominal, N));
   }
-  const FigureData fig = figures(a, log_bins);
+  const FigureData fig = figures(a, log_bins, config.robustness);
   // Interrupted: the figures of a partial analysis are not drawn (figures.gp still is written).
   const bool plotted = !a.interrupted && report::run_gnuplot(dir, "figures.gp", fig.script);
   if (a.interrupted) folder.write(prefix + "figures.gp", fig.script);

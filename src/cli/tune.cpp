@@ -84,7 +84,7 @@ std::string convergence_csv(const tuning::TuneResult& r) {
 std::string figures_script(long starts, double N, const std::string& controller) {
   std::string s = "# Regenerate with: gnuplot tune.gp (in this folder)\n" + report::gnuplot_terminal(760, 420);
   s += "set output 'convergence.svg'\nset title 'Convergence: best merit so far, per start'\n"
-       "set xlabel 'evaluation (within the start)'\nset ylabel 'merit'\nset logscale xy\nset format y '%.0e'\nplot ";
+       "set xlabel 'evaluation (within the start) [1]'\nset ylabel 'merit [1]'\nset logscale xy\nset format y '%.0e'\nplot ";
   for (long k = 0; k < starts; ++k)
     s += fmt::format("{}'convergence.csv' skip 1 using 1:{} with lines lw 1.5 title 'start {}'", k ? ", " : "", k + 2, k);
   s += "\nunset logscale xy\nset format y '%g'\n";
