@@ -184,7 +184,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
                        mlo - 0.05, mhi + 0.05);
     } else {
       s += fmt::format("set logscale x\nset xrange [{}:{}]\nset xlabel 'cost / nominal cost [1]'\n"
-                       "set format x '%.0e'\nset xtics rotate by -30\n", lo / 1.3, hi * 1.3);
+                       "", lo / 1.3, hi * 1.3);
     }
     for (std::size_t c = 0; c < C; ++c) {
       const int col = 3 + 3 * static_cast<int>(c);
@@ -199,10 +199,10 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
           margin ? "margin" : "cost", col, col + 1, col + 2, margin ? "(0)" : "(1)");
     }
     s += "unset multiplot\nunset logscale x\nset yrange [*:*]\nset xrange [*:*]\nset ytics autofreq\n"
-         "unset arrow 1\nset format x '%g'\nset xtics norotate\nunset xlabel\n";
+         "unset arrow 1\nunset xlabel\n";
   }
   // Distributions of four metrics, overlaid per candidate.
-  s += "\n" + report::gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key below\nset ylabel 'fraction of draws [1]'\n"
+  s += "\n" + report::gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key tmargin right horizontal\nset format x '%g'\nset ylabel 'fraction of draws [1]'\n"
        "set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (dotted: the spec bound)'\n";
   f.files.push_back("distributions.svg");
   for (const char* m : {"itae_theta", "max_abs_e_q", "peak_current", "tv_voltage"}) {
@@ -219,8 +219,8 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
           "  set xrange [{2} ? lo_ / 1.1 : lo_ - 0.05 * (hi_ - lo_) : {2} ? hi_ * 1.1 : hi_ + 0.05 * (hi_ - lo_)]\n"
           "  set arrow 1 from first b_, graph 0 to first b_, graph 1 nohead dt 3 lw 2 lc rgb '#000000'\n  unset label 1\n"
           "}} else {{\n  unset arrow 1\n"
-          "  set label 1 sprintf('spec bound %g, off the scale', b_) at graph 0.98, graph 0.92 right\n}}\n",
-          *spec.spec[mi], m, log_bins.at(m) ? 1 : 0);
+          "  set label 1 sprintf('spec bound %g {3}, off the scale', b_) at graph 0.98, graph 0.92 right\n}}\n",
+          *spec.spec[mi], m, log_bins.at(m) ? 1 : 0, kMetricInfo[mi].unit);
     else
       s += "unset arrow 1\nunset label 1\nset xrange [*:*]\n";
     s += "plot ";
@@ -277,16 +277,19 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   const int cols = 4, rows_n = static_cast<int>((K + cols - 1) / cols);
   s += "\n" + report::gnuplot_terminal(1200, 300 * std::max(1, rows_n)) + plain + "set output 'sweeps.svg'\nset key below\n" +
        fmt::format("set multiplot layout {},{} title 'Cost against one parameter error at a time (log scale)'\n"
-                   "set logscale y\nset xlabel 'relative error [1]'\nset ylabel 'cost [1]'\n", std::max(1, rows_n), cols);
+                   "set logscale y\nset format y '%.0e'\nset xlabel 'relative error [1]'\nset ylabel 'cost [1]'\n", std::max(1, rows_n), cols);
   f.files.push_back("sweeps.svg");
   for (std::size_t j = 0; j < K; ++j) {
-    s += fmt::format("set title '{}'\nplot ", pname(a.sweeps[j].param));
+    // Five ticks across the box, so that the labels of a narrow panel do not run together.
+    const double lo_j = a.sweeps[j].deltas.front(), hi_j = a.sweeps[j].deltas.back();
+    s += fmt::format("set title '{}'\nset xtics ({:g}, {:g}, 0, {:g}, {:g})\nplot ", pname(a.sweeps[j].param), lo_j, lo_j / 2,
+                     hi_j / 2, hi_j);
     for (std::size_t c = 0; c < C; ++c)
       s += fmt::format("{}'sweeps.csv' skip 1 using ($1=={} ? $2 : NaN):{} with linespoints lw 1.5 pt 7 ps 0.4 lc rgb '{}' title '{}'",
                        c ? ", " : "", j, 3 + 2 * c, kColours[c % kColours.size()], a.labels[c]);
     s += "\n";
   }
-  s += "unset multiplot\nunset logscale y\n";
+  s += "unset multiplot\nunset logscale y\nset format y '%g'\nset xtics autofreq\n";
   return f;
 }
 

@@ -75,7 +75,8 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   if (args.experiment && args.log_every != 1)
     throw InputError("--log-every " + std::to_string(args.log_every) +
                      " with --experiment: an identification log needs every sample (docs/model.md section 7)");
-  const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
+  const Config config = load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
+  const Scenario& sc = config.scenario;
   const std::string name = to_string(sc.controller);
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
   std::vector<std::string> warnings;
@@ -95,7 +96,8 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
   if (args.experiment) folder.write("experiment.csv", report::experiment_csv(result, sc.experiment.log_q));
   const std::vector<std::string> figures =
-      report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N);
+      report::plot_figures(folder.staging(), {{name == "pi" ? "PI" : "SMC", "trajectory.csv", sc.plant.Kt, result.log.size()}}, sc.plant.N,
+                           report::spec_bounds(config.robustness));
   folder.write("run.json", nlohmann::ordered_json{{"elapsed_s", elapsed}, {"warnings", warnings}}.dump(2) + "\n");
   folder.commit();
 

@@ -142,7 +142,17 @@ std::string gnuplot_terminal(int width, int height) {
 namespace {
 
 // At most about 5,000 points a curve: the SVGs stay small enough to commit and to inline.
-std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
+// The dotted spec lines of one figure for a panel (an empty list when no bound applies): the
+// value of the bound and the legend title of the line.
+std::vector<std::pair<double, std::string>> spec_lines(const std::string& figure, const Panel& p, const FigureBounds& b) {
+  if (figure == "position_error" && b.max_abs_e_q)
+    return {{*b.max_abs_e_q, fmt::format("spec: |q_{{ref}} - q| ≤ {:g} rad", *b.max_abs_e_q)}};
+  if (figure == "torque" && b.peak_current)
+    return {{p.Kt_true * *b.peak_current, fmt::format("spec: |I| ≤ {:g} A", *b.peak_current)}};
+  return {};
+}
+
+std::string gnuplot_script(const std::vector<Panel>& panels, double N, const FigureBounds& bounds) {
   std::vector<std::size_t> every;
   for (const Panel& p : panels) every.push_back(std::max<std::size_t>(1, (p.rows + 4999) / 5000));
   std::string out;
@@ -165,6 +175,9 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
                          p.csv, y);
         }
       }
+      for (const Panel& p : panels)
+        for (const auto& [v, title] : spec_lines(fig.name, p, bounds))
+          fmt::format_to(it, "lo = {0} < lo ? {0} : lo; hi = {1} > hi ? {1} : hi\n", -v, v);
       out += "pad = 0.05 * (hi - lo) + 1e-12\nset yrange [lo - pad : hi + pad]\n";
     }
     for (std::size_t k = 0; k < panels.size(); ++k) {
@@ -176,6 +189,9 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N) {
         fmt::format_to(it, "{}'{}' skip 1 every {} using {} with lines lw 1.5 title '{}'", i ? ", " : "",
                        p.csv, every[k], use, fig.curves[i].second);
       }
+      for (const auto& [v, title] : spec_lines(fig.name, p, bounds))
+        fmt::format_to(it, ", {0} with lines dt 3 lw 1.5 lc rgb '#000000' title '{1}', {2} with lines dt 3 lw 1.5 "
+                           "lc rgb '#000000' notitle", v, title, -v);
       out += "\n";
     }
     out += "unset multiplot\nset autoscale y\n";
@@ -230,8 +246,13 @@ bool run_gnuplot(const fs::path& folder, const std::string& script_name, const s
   return true;
 }
 
-std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N) {
-  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N))) return {};
+FigureBounds spec_bounds(const RobustnessSpec& spec) {
+  return {spec.spec[metric_index("max_abs_e_q")], spec.spec[metric_index("peak_current")]};
+}
+
+std::vector<std::string> plot_figures(const fs::path& folder, const std::vector<Panel>& panels, double N,
+                                      const FigureBounds& bounds) {
+  if (!run_gnuplot(folder, "plots.gp", gnuplot_script(panels, N, bounds))) return {};
   std::vector<std::string> names;
   for (const Figure& fig : figures()) names.push_back(std::string(fig.name) + ".svg");
   return names;

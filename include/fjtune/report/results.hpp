@@ -2,6 +2,7 @@
 // What a simulation writes: the per-sample CSV, the metrics as JSON and as a table, and the
 // paper's figures 5-9 through gnuplot.
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -9,6 +10,10 @@
 
 #include "fjtune/scenario.hpp"
 #include "fjtune/simulator.hpp"
+
+namespace fjtune {
+struct RobustnessSpec;
+}
 
 namespace fjtune::report {
 
@@ -60,7 +65,17 @@ bool run_gnuplot(const std::filesystem::path& folder, const std::string& script_
 // The terminal line every fjtune figure script starts with.
 std::string gnuplot_terminal(int width, int height);
 
+// Spec bounds drawn on the figures as dotted lines at ± the bound, when set: the link error on
+// position_error, the current (times each panel's Kt) on torque.
+struct FigureBounds {
+  std::optional<double> max_abs_e_q;   // rad
+  std::optional<double> peak_current;  // A
+};
+
+// The bounds of a [spec] that the figures can show.
+FigureBounds spec_bounds(const RobustnessSpec& spec);
+
 std::vector<std::string> plot_figures(const std::filesystem::path& folder,
-                                      const std::vector<Panel>& panels, double N);
+                                      const std::vector<Panel>& panels, double N, const FigureBounds& bounds = {});
 
 }  // namespace fjtune::report
