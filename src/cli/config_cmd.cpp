@@ -35,7 +35,25 @@ std::string reference_page() {
       "`fjtune config` prints the resolved configuration with every key, its unit and meaning;\n"
       "[`configs/paper.toml`](../configs/paper.toml) is that output at the defaults.\n\n"
       "Types: `real`, `integer`, `boolean`, a choice of words (`a \\| b`: one of them, as a string),\n"
-      "`real (optional)` (a number, or unset / `\"none\"` for no bound). Units are SI.\n";
+      "`real (optional)` (a number, or unset / `\"none\"` for no bound). Units are SI.\n\n"
+      "- `[plant]` is the true plant, `[nominal]` the model every controller, the current loop and every\n"
+      "  feedforward use; setting one leaves the other alone ([model.md section 3](model.md#3-true-plant-and-nominal-model)).\n"
+      "  `N` is shared.\n"
+      "- Waypoints are written `waypoints = [{ q = 1.0, move = 0.8, hold = 0.3 }, { q = 0.0, move = 0.8 }]`\n"
+      "  (moves from `qi`, each `move` s long, then held `hold` s); `trajectory.qf` and `trajectory.tf`\n"
+      "  apply to the cubic and quintic only.\n"
+      "- Sensors are ideal by default. Encoders quantise by `floor` to whole counts; `sensors.speed =\n"
+      "  \"encoder_difference\"` replaces the speed by the filtered difference of successive (quantised)\n"
+      "  motor angles; Gaussian noise is added to the measured current and speed from a portable\n"
+      "  generator (xoshiro256**), so the same seed gives the same run on any machine. Metrics always use\n"
+      "  the true states.\n"
+      "- `[uncertainty]` (robust tuning and `fjtune robustness`): per parameter a relative `range` and a\n"
+      "  `distribution` (`uniform`: U(-range, range); `normal`: N(0, (range/3)²) clipped to ±range;\n"
+      "  `lognormal`: `1 + delta = exp(s z)`, `s = ln(1 + range)/3`); draw i depends only on the seed and i.\n"
+      "- Options beyond the model, each off by default so that the defaults are the model's: the quintic\n"
+      "  and waypoint trajectories, `deflection_comp` (adds the nominal static spring deflection\n"
+      "  `N m1 g l1 sin(q_ref)/K` and its derivatives to the motor references, so that the link reaches\n"
+      "  `qf`), the sensor models, `Ds` and `b1`.\n";
   std::string section;
   for (const KeyDoc& k : config_keys()) {
     const std::string head = k.key.substr(0, k.key.find('.'));
