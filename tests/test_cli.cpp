@@ -91,6 +91,10 @@ TEST_F(Cli, SimulateWritesTheRunAndItsReplayableConfig) {
                                                      e.path().string().find(".tmp-") != std::string::npos; }), 0);
 
   // The folder replays itself.
+  // The spec bounds of [spec] are drawn on the position error and the torque.
+  const std::string gp = read(out / "plots.gp");
+  EXPECT_NE(gp.find("0.08 with lines dt 3 lw 1.5 lc rgb '#000000' title 'spec: |q_{ref} - q| ≤ 0.08 rad'"), std::string::npos);
+  EXPECT_NE(gp.find("title 'spec: |I| ≤ 8 A'"), std::string::npos);
   const CommandResult again = fjtune("simulate --config results/simulate/smc/config.toml --out replay", dir);
   ASSERT_EQ(again.code, 0) << again.output;
   EXPECT_EQ(nlohmann::json::parse(read(dir / "replay/metrics.json"))["metrics"], m["metrics"]);
@@ -178,6 +182,12 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   const std::string html = read(dir / "s/report.html");
   EXPECT_NE(html.find("href=\"robustness/datasheet/report.html\""), std::string::npos);
   EXPECT_EQ(html.find("missing)"), std::string::npos);
+  // Self-contained: every figure inlined, none linked.
+  EXPECT_GE(static_cast<int>(std::count(html.begin(), html.end(), '\n')), 100);
+  std::size_t svgs = 0;
+  for (std::size_t at = 0; (at = html.find("<figure><svg", at)) != std::string::npos; ++at) ++svgs;
+  EXPECT_GE(svgs, 12u);
+  EXPECT_EQ(html.find("<img"), std::string::npos);
   const std::string md = read(dir / "s/report.md");
   for (std::size_t at = 0; (at = md.find("](", at)) != std::string::npos; ++at) {
     const std::string target = md.substr(at + 2, md.find(')', at) - at - 2);
@@ -317,6 +327,15 @@ TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) 
   const auto& worst = s["controllers"]["smc"]["worst_case"]["cost"];
   const std::string replay = worst["replay"].get<std::string>();
   ASSERT_EQ(replay.rfind("fjtune simulate ", 0), 0u) << replay;
+  // The report names the gains under test, the version and the date.
+  const std::string md = read(dir / "rob/report.md");
+  EXPECT_NE(md.find("## Gains under test"), std::string::npos);
+  EXPECT_NE(md.find("| smc | smc | `K1` = 50 1/s, `Ks` = 0.02 N m, `phi` = 2 rad/s |"), std::string::npos) << md;
+  EXPECT_TRUE(std::regex_search(md, std::regex(R"(fjtune \S+ \(\S+\), 20\d\d-\d\d-\d\d \d\d:\d\d UTC\.)"))) << md.substr(0, 300);
+  // The spec bounds are drawn: a dotted line per bound near the data.
+  const std::string gp = read(dir / "rob/figures.gp");
+  EXPECT_NE(gp.find("b_ = 0.08;"), std::string::npos);
+  EXPECT_NE(gp.find("title 'q_ref ± 0.08 rad (spec)'"), std::string::npos);
   r = fjtune(replay.substr(7) + " --out replay", dir);
   ASSERT_EQ(r.code, 0) << r.output;
   const auto m = nlohmann::json::parse(read(dir / "replay/metrics.json"));
