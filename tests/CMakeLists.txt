@@ -16,6 +16,7 @@ add_executable(fjtune_tests
   test_robustness.cpp
   test_fuzz_regressions.cpp
   test_reliability.cpp
+  test_report.cpp
   fuzz/targets.cpp
 )
 fjtune_target_options(fjtune_tests)

@@ -94,6 +94,10 @@ TEST_F(Cli, SimulateWritesTheRunAndItsReplayableConfig) {
                                                      e.path().string().find(".tmp-") != std::string::npos; }), 0);
 
   // The folder replays itself.
+  // The spec bounds of [spec] are drawn on the position error and the torque.
+  const std::string gp = read(out / "plots.gp");
+  EXPECT_NE(gp.find("0.08 with lines dt 3 lw 1.5 lc rgb '#000000' title 'spec: |q_{ref} - q| ≤ 0.08 rad'"), std::string::npos);
+  EXPECT_NE(gp.find("title 'spec: |I| ≤ 8 A'"), std::string::npos);
   const CommandResult again = fjtune("simulate --config results/simulate/smc/config.toml --out replay", dir);
   ASSERT_EQ(again.code, 0) << again.output;
   EXPECT_EQ(nlohmann::json::parse(read(dir / "replay/metrics.json"))["metrics"], m["metrics"]);
@@ -149,6 +153,19 @@ TEST_F(Cli, ConfigPrintsPaperToml) {
   EXPECT_NE(keys.output.find("| `plant.Jm` | real | kg m^2 | `1e-05` |"), std::string::npos) << keys.output;
 }
 
+// docs/config.md is what the build prints: regenerate it with
+//   build/src/cli/fjtune config --keys --format markdown > docs/config.md
+TEST_F(Cli, ConfigReferenceInDocsIsCurrent) {
+  const CommandResult r = fjtune("config --keys --format markdown", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output, read(fs::path(FJTUNE_SOURCE_DIR) / "docs/config.md"))
+      << "docs/config.md is out of date: fjtune config --keys --format markdown > docs/config.md";
+  // (Html.ConfigReferenceTablesRenderWithFiveCells checks that every row renders.)
+  const CommandResult bad = fjtune("config --format markdown", dir);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("--format markdown applies to --keys only"), std::string::npos) << bad.output;
+}
+
 TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   // Fewer draws and shorter worst-case searches than the default study: the same code paths.
   const std::string small = " --set robustness.samples=40 --set robustness.worst_evaluations=30";
@@ -168,6 +185,12 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   const std::string html = read(dir / "s/report.html");
   EXPECT_NE(html.find("href=\"robustness/datasheet/report.html\""), std::string::npos);
   EXPECT_EQ(html.find("missing)"), std::string::npos);
+  // Self-contained: every figure inlined, none linked.
+  EXPECT_GE(static_cast<int>(std::count(html.begin(), html.end(), '\n')), 100);
+  std::size_t svgs = 0;
+  for (std::size_t at = 0; (at = html.find("<figure><svg", at)) != std::string::npos; ++at) ++svgs;
+  EXPECT_GE(svgs, 12u);
+  EXPECT_EQ(html.find("<img"), std::string::npos);
   const std::string md = read(dir / "s/report.md");
   for (std::size_t at = 0; (at = md.find("](", at)) != std::string::npos; ++at) {
     const std::string target = md.substr(at + 2, md.find(')', at) - at - 2);
@@ -205,6 +228,31 @@ TEST_F(Cli, TuneWritesGainsThatSimulateReplays) {
   const auto m = nlohmann::json::parse(read(dir / "s/metrics.json"));
   EXPECT_EQ(m["controller"], "smc");
   EXPECT_EQ(m["metrics"], g["metrics"]);  // the same run, bit for bit
+  EXPECT_EQ(s.output.find("warning:"), std::string::npos) << s.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "s/run.json"))["warnings"].size(), 0u);
+
+  // tune's config.toml replays the tuned run, not the config's gains.
+  const CommandResult c = fjtune("simulate --config t/config.toml --out c", dir);
+  ASSERT_EQ(c.code, 0) << c.output;
+  const auto mc = nlohmann::json::parse(read(dir / "c/metrics.json"));
+  EXPECT_EQ(mc["controller"], "smc");
+  EXPECT_EQ(mc["metrics"], g["metrics"]);
+  EXPECT_NE(mc["metrics"]["itae_theta"], g["initial"]["assessment"]["metrics"]["itae_theta"]);
+
+  // gains.json records the nominal model it was tuned on; simulate --gains says when it differs.
+  EXPECT_EQ(g["nominal"]["Jm"].get<double>(), 1e-5);
+  EXPECT_EQ(g["nominal"].size(), 14u);
+  const CommandResult w = fjtune("simulate --gains t/gains.json --set nominal.Jm=2e-5 --set plant.Jm=2e-5 --out w", dir);
+  ASSERT_EQ(w.code, 0) << w.output;
+  EXPECT_NE(w.output.find("warning: t/gains.json was tuned on another nominal model: Jm 2e-05 (tuned on 1e-05)\n"),
+            std::string::npos) << w.output;
+  const auto wr = nlohmann::json::parse(read(dir / "w/run.json"));
+  ASSERT_EQ(wr["warnings"].size(), 1u);
+  EXPECT_NE(wr["warnings"][0].get<std::string>().find("Jm 2e-05 (tuned on 1e-05)"), std::string::npos);
+  std::ofstream(dir / "badnominal.json") << R"({"controller": "pi", "gains": {"kp_theta": 1, "kp_omega": 1, "ki_omega": 1}, "nominal": {"Jx": 1}})";
+  const CommandResult bn = fjtune("simulate --gains badnominal.json --out x", dir);
+  EXPECT_EQ(bn.code, 2);
+  EXPECT_NE(bn.output.find("badnominal.json: nominal.Jx is not a plant parameter"), std::string::npos) << bn.output;
 
   EXPECT_EQ(fjtune("simulate --gains t/gains.json --controller pi --out x", dir).code, 2);
   std::ofstream(dir / "bad.json") << R"({"controller": "pi", "gains": {"kp_theta": 1, "Ks": 2}})";
@@ -282,6 +330,15 @@ TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) 
   const auto& worst = s["controllers"]["smc"]["worst_case"]["cost"];
   const std::string replay = worst["replay"].get<std::string>();
   ASSERT_EQ(replay.rfind("fjtune simulate ", 0), 0u) << replay;
+  // The report names the gains under test, the version and the date.
+  const std::string md = read(dir / "rob/report.md");
+  EXPECT_NE(md.find("## Gains under test"), std::string::npos);
+  EXPECT_NE(md.find("| smc | smc | `K1` = 50 1/s, `Ks` = 0.02 N m, `phi` = 2 rad/s |"), std::string::npos) << md;
+  EXPECT_TRUE(std::regex_search(md, std::regex(R"(fjtune \S+ \(\S+\), 20\d\d-\d\d-\d\d \d\d:\d\d UTC\.)"))) << md.substr(0, 300);
+  // The spec bounds are drawn: a dotted line per bound near the data.
+  const std::string gp = read(dir / "rob/figures.gp");
+  EXPECT_NE(gp.find("b_ = 0.08;"), std::string::npos);
+  EXPECT_NE(gp.find("title 'q_ref ± 0.08 rad (spec)'"), std::string::npos);
   r = fjtune(replay.substr(7) + " --out replay", dir);
   ASSERT_EQ(r.code, 0) << r.output;
   const auto m = nlohmann::json::parse(read(dir / "replay/metrics.json"));

@@ -153,8 +153,9 @@ std::vector<std::string> controller_sets(const std::optional<std::string>& contr
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line) {
   if (args.experiment && args.log_every != 1)
     throw InputError("--log-every " + std::to_string(args.log_every) +
-                     " with --experiment: an identification log needs every sample (MODEL.md section 7)");
-  const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
+                     " with --experiment: an identification log needs every sample (docs/model.md section 7)");
+  const Config config = load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
+  const Scenario& sc = config.scenario;
   const std::string name = to_string(sc.controller);
   const double rows = static_cast<double>(sc.sample_count()) / static_cast<double>(args.log_every) + 1.0;
   check_memory(rows * sizeof(LogRow), fmt::format("simulation.t_end = {:g} s at simulation.Ts = {:g} s keeps {:.3g} "
@@ -162,6 +163,16 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
                                                   rows, args.log_every),
                "a larger --log-every or a shorter simulation.t_end");
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
+  std::vector<std::string> warnings;
+  if (args.gains) {
+    const std::vector<std::string> differ = report::nominal_differences(report::read_gains_file(*args.gains), sc.nominal);
+    if (!differ.empty()) {
+      std::string list;
+      for (const std::string& d : differ) list += (list.empty() ? "" : ", ") + d;
+      warnings.push_back(fmt::format("{} was tuned on another nominal model: {}", *args.gains, list));
+    }
+  }
+  for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
 
   // The run goes on a worker so that a signal ends the command at once: nothing is written.
   install_stop_handlers();
@@ -173,6 +184,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   SimResult result;
   std::exception_ptr error;
   std::atomic<bool> done{false};
+  const auto start = std::chrono::steady_clock::now();
   std::thread worker([&] {
     try {
       result = simulate(sc, {args.log_every, args.experiment});
@@ -187,12 +199,15 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   }
   worker.join();
   if (error) std::rethrow_exception(error);
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   report::write_run(folder, "", sc, result, report::provenance(command_line), config_header(command_line));
   if (args.experiment)
     folder.write("experiment.csv", [&](std::ostream& out) { report::experiment_csv(out, result, sc.experiment.log_q); });
   const std::vector<std::string> figures =
-      report::plot_figures(folder.staging(), {{display_name(sc.controller), "trajectory.csv", sc.plant[0].Kt, result.log.size()}}, sc.plant[0].N);
+      report::plot_figures(folder.staging(), {{display_name(sc.controller), "trajectory.csv", sc.plant[0].Kt, result.log.size()}}, sc.plant[0].N,
+                           report::spec_bounds(config.robustness));
   if (stop_requested().load()) interrupted();
+  folder.write("run.json", nlohmann::ordered_json{{"elapsed_s", elapsed}, {"warnings", warnings}}.dump(2) + "\n");
   folder.commit();
 
   fmt::print("{} on {} s, {} samples: {}{}\n", display_name(sc.controller), sc.simulation.t_end,
