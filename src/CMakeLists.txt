@@ -1,4 +1,5 @@
 add_subdirectory(core)
+add_subdirectory(analysis)
 add_subdirectory(report)
 add_subdirectory(robustness)
 add_subdirectory(cli)

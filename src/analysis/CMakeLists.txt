@@ -1,0 +1,5 @@
+# Linear analysis of the sampled loop (MODEL.md section 10): linearisation by AutoDiff, zero-order
+# hold, the controllers' linear parts, margins and frequency responses.
+add_library(fjtune_analysis linearise.cpp controllers_linear.cpp margins.cpp)
+add_library(fjtune::analysis ALIAS fjtune_analysis)
+target_link_libraries(fjtune_analysis PUBLIC fjtune_core PRIVATE fmt::fmt)

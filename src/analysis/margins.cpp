@@ -1,0 +1,247 @@
+// The loop L(z) = -C(z) P(z) broken at T*, its crossings, margins, sensitivity peak, closed-loop
+// eigenvalues, resonance and anti-resonance (MODEL.md section 10). See analysis.hpp.
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "fjtune/analysis.hpp"
+#include "fjtune/plant.hpp"
+
+namespace fjtune::analysis {
+namespace {
+
+// L = -C P in series: states [x_P; x_C], input T*, output -T*_C.
+StateSpace series_loop(const StateSpace& P, const StateSpace& C) {
+  const Eigen::Index np = P.A.rows(), nc = C.A.rows();
+  StateSpace L;
+  L.A = Eigen::MatrixXd::Zero(np + nc, np + nc);
+  L.A.topLeftCorner(np, np) = P.A;
+  L.A.bottomLeftCorner(nc, np) = C.B * P.C;
+  L.A.bottomRightCorner(nc, nc) = C.A;
+  L.B = Eigen::MatrixXd::Zero(np + nc, 1);
+  L.B.topRows(np) = P.B;
+  L.C = Eigen::MatrixXd::Zero(1, np + nc);
+  L.C.leftCols(np) = -C.D * P.C;
+  L.C.rightCols(nc) = -C.C;
+  L.D = -C.D * P.D;
+  return L;
+}
+
+// Closing u = -y: x+ = (A - B (1 + D)^-1 C) x.
+Eigen::MatrixXd closed_loop_matrix(const StateSpace& L) {
+  return L.A - L.B * (L.C / (1.0 + L.D(0, 0)));
+}
+
+// Frequencies (Hz, 0 < f < Nyquist) of the loop's poles and transmission zeros near the unit
+// circle: the grid is refined around them, where an undamped mode turns the phase abruptly.
+std::vector<double> critical_frequencies(const StateSpace& L, double Ts) {
+  std::vector<std::complex<double>> roots;
+  const Eigen::VectorXcd poles = L.A.eigenvalues();
+  roots.insert(roots.end(), poles.data(), poles.data() + poles.size());
+  const Eigen::Index n = L.A.rows();
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + 1, n + 1), E = Eigen::MatrixXd::Zero(n + 1, n + 1);
+  M << L.A, L.B, L.C, L.D;
+  E.topLeftCorner(n, n).setIdentity();
+  Eigen::GeneralizedEigenSolver<Eigen::MatrixXd> zeros(M, E, false);
+  for (Eigen::Index i = 0; i < zeros.betas().size(); ++i) {
+    const double beta = zeros.betas()(i);
+    if (std::abs(beta) > 1e-12 * std::abs(zeros.alphas()(i))) roots.push_back(zeros.alphas()(i) / beta);
+  }
+  std::vector<double> f;
+  const double nyquist = 0.5 / Ts;
+  for (const std::complex<double>& r : roots) {
+    const double fr = std::arg(r) / (2.0 * M_PI * Ts);
+    if (std::abs(r) > 0.2 && std::abs(r) < 5.0 && fr > 0.0 && fr < nyquist) f.push_back(fr);
+  }
+  return f;
+}
+
+std::vector<double> analysis_grid(const StateSpace& L, double Ts, int n) {
+  const double nyquist = 0.5 / Ts, f_min = 1e-3, f_max = nyquist * (1.0 - 1e-9);
+  std::vector<double> f;
+  for (int i = 0; i < n; ++i) f.push_back(f_min * std::pow(f_max / f_min, double(i) / (n - 1)));
+  for (double fc : critical_frequencies(L, Ts))
+    for (int k = 0; k <= 60; ++k) {
+      const double r = std::pow(10.0, -10.0 + 9.0 * k / 60.0);
+      for (double s : {-1.0, 1.0}) {
+        const double fk = fc * (1.0 + s * r);
+        if (fk > f_min && fk < f_max) f.push_back(fk);
+      }
+    }
+  std::sort(f.begin(), f.end());
+  f.erase(std::unique(f.begin(), f.end()), f.end());
+  return f;
+}
+
+// The root of g on [a, b] (g(a), g(b) of opposite signs) by bisection.
+template <class G>
+std::pair<double, double> bisect(const G& g, double a, double b) {
+  double ga = g(a);
+  for (int i = 0; i < 200 && b - a > 1e-14 * b; ++i) {
+    const double m = 0.5 * (a + b);
+    const double gm = g(m);
+    if ((gm > 0) == (ga > 0)) { a = m; ga = gm; } else { b = m; }
+  }
+  return {a, b};
+}
+
+void find_crossings(LoopAnalysis& a, const std::vector<double>& grid) {
+  const auto L = [&](double f) { return frequency_response(a.loop, a.Ts, f); };
+  const auto log_gain = [&](double f) { return std::log(std::abs(L(f))); };
+  const auto imag = [&](double f) { return L(f).imag(); };
+  std::complex<double> prev = L(grid[0]);
+  for (std::size_t i = 1; i < grid.size(); ++i) {
+    const std::complex<double> cur = L(grid[i]);
+    if ((std::abs(prev) > 1.0) != (std::abs(cur) > 1.0)) {
+      const auto [lo, hi] = bisect(log_gain, grid[i - 1], grid[i]);
+      const double f = 0.5 * (lo + hi);
+      const std::complex<double> l = L(f);
+      if (std::abs(std::log(std::abs(l))) < 1e-6) {
+        const double phase = std::arg(l) * 180.0 / M_PI;
+        a.gain_crossovers.push_back({f, phase, 180.0 - std::abs(phase)});
+      }
+    }
+    if ((prev.imag() > 0.0) != (cur.imag() > 0.0)) {
+      // A genuine crossing of the negative real axis is continuous; passing through a zero or a
+      // pole on the circle flips the sign of the real part or the size of |L| instead.
+      const auto [lo, hi] = bisect(imag, grid[i - 1], grid[i]);
+      const std::complex<double> la = L(lo), lb = L(hi);
+      const double ratio = std::abs(la) / std::abs(lb);
+      if (la.real() < 0.0 && lb.real() < 0.0 && std::abs(ratio - 1.0) < 1e-3) {
+        const double f = 0.5 * (lo + hi), m = std::abs(L(f));
+        a.phase_crossovers.push_back({f, m, 1.0 / m});
+      }
+    }
+    prev = cur;
+  }
+  for (const GainCrossover& c : a.gain_crossovers)
+    if (!a.phase_margin_deg || c.phase_margin_deg < *a.phase_margin_deg) {
+      a.phase_margin_deg = c.phase_margin_deg;
+      a.crossover_hz = c.frequency_hz;
+    }
+  for (const PhaseCrossover& c : a.phase_crossovers) {
+    if (c.margin > 1.0 && (!a.gain_margin || c.margin < *a.gain_margin)) {
+      a.gain_margin = c.margin;
+      a.phase_crossover_hz = c.frequency_hz;
+    }
+    if (c.margin < 1.0 && (!a.gain_margin_low || c.margin > *a.gain_margin_low)) {
+      a.gain_margin_low = c.margin;
+      a.gain_margin_low_hz = c.frequency_hz;
+    }
+  }
+}
+
+// max |1/(1 + L)| over the grid, refined by golden section around the largest sample.
+void sensitivity_peak(LoopAnalysis& a, const std::vector<double>& grid) {
+  const auto S = [&](double f) { return 1.0 / std::abs(1.0 + frequency_response(a.loop, a.Ts, f)); };
+  std::size_t best = 0;
+  double best_value = -1.0;
+  for (std::size_t i = 0; i < grid.size(); ++i) {
+    const double s = S(grid[i]);
+    if (s > best_value) { best_value = s; best = i; }
+  }
+  double lo = grid[best > 0 ? best - 1 : 0], hi = grid[std::min(best + 1, grid.size() - 1)];
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  for (int i = 0; i < 100 && hi - lo > 1e-12 * hi; ++i) {
+    const double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+    if (S(x1) > S(x2)) hi = x2; else lo = x1;
+  }
+  const double f = 0.5 * (lo + hi), s = S(f);
+  a.Ms = std::max(s, best_value);
+  a.Ms_hz = s >= best_value ? f : grid[best];
+}
+
+void eigen_analysis(LoopAnalysis& a, const PlantParams<double>& plant) {
+  const Eigen::VectorXcd eig = a.closed_loop.eigenvalues();
+  a.spectral_radius = eig.cwiseAbs().maxCoeff();
+  a.stable = a.spectral_radius < 1.0;
+  a.slowest_time_constant = -a.Ts / std::log(a.spectral_radius);
+
+  const ContinuousPlant lin = linearise_plant(plant, a.q_hold);
+  const Eigen::VectorXcd mech = Eigen::Matrix4d(lin.A.topLeftCorner(4, 4)).eigenvalues();
+  a.resonance_hz = mech.imag().maxCoeff() / (2.0 * M_PI);
+  const double d = (plant.Ds + plant.b1) / (2.0 * plant.J1);
+  const double w2 = (plant.K + plant.m1 * kGravity * plant.l1 * std::cos(a.q_hold)) / plant.J1 - d * d;
+  a.antiresonance_hz = w2 > 0.0 ? std::sqrt(w2) / (2.0 * M_PI) : 0.0;
+}
+
+}  // namespace
+
+std::complex<double> frequency_response(const StateSpace& sys, double Ts, double f_hz) {
+  const std::complex<double> z = std::polar(1.0, 2.0 * M_PI * f_hz * Ts);
+  const Eigen::Index n = sys.A.rows();
+  std::complex<double> d = sys.D(0, 0);
+  if (n == 0) return d;
+  Eigen::MatrixXcd M = -sys.A.cast<std::complex<double>>();
+  M.diagonal().array() += z;
+  const Eigen::VectorXcd x = M.partialPivLu().solve(sys.B.col(0).cast<std::complex<double>>());
+  return (sys.C.row(0).cast<std::complex<double>>() * x)(0) + d;
+}
+
+LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
+  LoopAnalysis a;
+  a.Ts = sc.simulation.Ts;
+  a.q_hold = options.q_hold.value_or(sc.trajectory.final_angle());
+  std::optional<StateSpace> C = controller_linear_part(sc, a.q_hold, &a.why_not);
+  if (!C) return a;
+  a.available = true;
+  a.controller = *C;
+  a.plant = torque_to_measurement(sc.plant, sc.nominal, sc.current_loop, a.Ts, a.q_hold);
+  a.loop = series_loop(a.plant, a.controller);
+  a.closed_loop = closed_loop_matrix(a.loop);
+  eigen_analysis(a, sc.plant);
+  if (options.frequency_response) {
+    const std::vector<double> grid = analysis_grid(a.loop, a.Ts, std::max(options.grid_points, 100));
+    find_crossings(a, grid);
+    sensitivity_peak(a, grid);
+    a.has_frequency_response = true;
+  }
+  return a;
+}
+
+Margins margins_of(const LoopAnalysis& a) {
+  Margins m;
+  m.available = a.available;
+  if (!a.available) return m;
+  m.stable = a.stable;
+  m.spectral_radius = a.spectral_radius;
+  m.slowest_time_constant = a.slowest_time_constant;
+  m.has_frequency_response = a.has_frequency_response;
+  m.phase_margin_deg = a.phase_margin_deg;
+  m.crossover_hz = a.crossover_hz;
+  m.gain_margin = a.gain_margin;
+  m.phase_crossover_hz = a.phase_crossover_hz;
+  m.gain_margin_low = a.gain_margin_low;
+  m.Ms = a.Ms;
+  return m;
+}
+
+std::vector<BodePoint> bode(const LoopAnalysis& a, int points, double f_min) {
+  std::vector<BodePoint> out;
+  if (!a.available || points < 2) return out;
+  const double f_max = 0.5 / a.Ts * (1.0 - 1e-6);
+  for (int i = 0; i < points; ++i) {
+    const double f = f_min * std::pow(f_max / f_min, double(i) / (points - 1));
+    const std::complex<double> L = frequency_response(a.loop, a.Ts, f);
+    out.push_back({f, L, 1.0 / (1.0 + L), L / (1.0 + L)});
+  }
+  return out;
+}
+
+std::string summary_line(const LoopAnalysis& a) {
+  if (!a.available) return "no linearisation: " + a.why_not;
+  std::string s = a.stable ? fmt::format("stable (slowest mode {:.3g} s)", a.slowest_time_constant)
+                           : fmt::format("UNSTABLE (slowest mode {:.3g} s, growing)", a.slowest_time_constant);
+  s += a.phase_margin_deg ? fmt::format(", phase margin {:.2f} deg at {:.2f} Hz", *a.phase_margin_deg, *a.crossover_hz)
+                          : ", no gain crossover";
+  s += a.gain_margin ? fmt::format(", gain margin {:.4g} ({:.1f} dB) at {:.1f} Hz", *a.gain_margin,
+                                   20.0 * std::log10(*a.gain_margin), *a.phase_crossover_hz)
+                     : ", no gain margin above 1";
+  s += fmt::format(", Ms {:.3g}", a.Ms);
+  return s;
+}
+
+}  // namespace fjtune::analysis

@@ -1,0 +1,235 @@
+// Linear analysis of the sampled loop (MODEL.md section 10): reference values, and cross-checks
+// against the nonlinear loop of section 4 (finite differences, a small injected sine, the gain
+// margin at qf = 0).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include <Eigen/Dense>
+
+#include "fjtune/analysis.hpp"
+#include "fjtune/plant.hpp"
+#include "fjtune/simulator.hpp"
+
+using namespace fjtune;
+using namespace fjtune::analysis;
+
+namespace {
+
+Scenario defaults(ControllerKind c) {
+  Scenario s;
+  s.controller = c;
+  return s;
+}
+
+// The study's PI gains that minimise the default 2 s cost (MODEL.md section 10).
+Scenario tuned_pi() {
+  Scenario s = defaults(ControllerKind::Pi);
+  s.pi.kp_theta = 541.5;
+  s.pi.kp_omega = 0.0135;
+  s.pi.ki_omega = 7.151;
+  return s;
+}
+
+// MODEL.md prints the values rounded: 0.1 % of the value plus half the last printed digit.
+void expect_value(double got, double printed, double last_digit, const char* what) {
+  EXPECT_NEAR(got, printed, 1e-3 * std::abs(printed) + 0.5 * last_digit) << what;
+}
+
+}  // namespace
+
+TEST(Analysis, AutoDiffPlantLinearisationMatchesTheHandJacobian) {
+  const PlantParams<double> p;
+  for (double q : {0.0, 0.7, M_PI / 2}) {
+    const ContinuousPlant lin = linearise_plant(p, q);
+    const Eigen::Matrix<double, 5, 5> hand = plant_jacobian(equilibrium_state(p, q), p);
+    EXPECT_LT((lin.A - hand).cwiseAbs().maxCoeff(), 1e-9 * hand.cwiseAbs().maxCoeff()) << q;
+    EXPECT_DOUBLE_EQ(lin.B(kI), 1.0 / p.L);
+    EXPECT_EQ(lin.B.head<4>().cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
+TEST(Analysis, ZeroOrderHoldOfAnIntegratorIsExact) {
+  // x' = a x + b u: Ad = exp(a Ts), Bd = b (exp(a Ts) - 1)/a.
+  const Eigen::MatrixXd A = Eigen::MatrixXd::Constant(1, 1, -3.0), B = Eigen::MatrixXd::Constant(1, 1, 2.0);
+  const StateSpace d = zero_order_hold(A, B, 0.1);
+  EXPECT_NEAR(d.A(0, 0), std::exp(-0.3), 1e-15);
+  EXPECT_NEAR(d.B(0, 0), 2.0 * (std::exp(-0.3) - 1.0) / -3.0, 1e-15);
+}
+
+TEST(Analysis, PiDefaultsReproduceMODELSection10) {
+  const LoopAnalysis a = analyze_loop(defaults(ControllerKind::Pi));
+  ASSERT_TRUE(a.available);
+  ASSERT_TRUE(a.phase_margin_deg && a.gain_margin);
+  EXPECT_NEAR(*a.phase_margin_deg, 14.04, 0.1);
+  expect_value(*a.crossover_hz, 13.78, 0.01, "crossover_hz");
+  expect_value(*a.gain_margin, 54.57, 0.01, "gain_margin");
+  expect_value(*a.phase_crossover_hz, 1280.2, 0.1, "phase_crossover_hz");
+  expect_value(a.Ms, 4.25, 0.01, "Ms");
+  EXPECT_TRUE(a.stable);
+  expect_value(a.slowest_time_constant, 3.5, 0.1, "slowest_time_constant");
+  expect_value(a.resonance_hz, 14.391, 0.001, "resonance_hz");
+  expect_value(a.antiresonance_hz, 13.959, 0.001, "antiresonance_hz");
+}
+
+TEST(Analysis, SmcDefaultsReproduceMODELSection10) {
+  const LoopAnalysis a = analyze_loop(defaults(ControllerKind::Smc));
+  ASSERT_TRUE(a.available);
+  ASSERT_TRUE(a.phase_margin_deg && a.gain_margin);
+  EXPECT_NEAR(*a.phase_margin_deg, 62.92, 0.1);
+  expect_value(*a.crossover_hz, 13.86, 0.01, "crossover_hz");
+  expect_value(*a.gain_margin, 21.94, 0.01, "gain_margin");
+  expect_value(*a.phase_crossover_hz, 1299.9, 0.1, "phase_crossover_hz");
+  expect_value(a.Ms, 1.199, 0.001, "Ms");
+  EXPECT_TRUE(a.stable);
+  expect_value(a.resonance_hz, 14.391, 0.001, "resonance_hz");
+  expect_value(a.antiresonance_hz, 13.959, 0.001, "antiresonance_hz");
+}
+
+TEST(Analysis, TunedPiOfTheDefaultCostIsUnstableAtTheHold) {
+  const LoopAnalysis a = analyze_loop(tuned_pi());
+  ASSERT_TRUE(a.available);
+  EXPECT_FALSE(a.stable);
+  EXPECT_GT(a.spectral_radius, 1.0);
+  expect_value(a.slowest_time_constant, -85.0, 1.0, "slowest_time_constant");
+}
+
+TEST(Analysis, SmcWithoutBoundaryLayerHasNoLinearisation) {
+  Scenario s = defaults(ControllerKind::Smc);
+  s.smc.phi = 0.0;
+  const LoopAnalysis a = analyze_loop(s);
+  EXPECT_FALSE(a.available);
+  EXPECT_NE(a.why_not.find("phi"), std::string::npos);
+}
+
+namespace {
+
+// A scenario holding still at q (references constant), limits out of the way.
+Scenario hold_at(ControllerKind c, double q, bool wide_limits) {
+  Scenario s = defaults(c);
+  s.trajectory.qi = s.trajectory.qf = q;
+  s.trajectory.tf = s.simulation.Ts;  // qi = qf: the reference is constant anyway
+  if (wide_limits) {
+    s.drive.Vdc = 1e6;
+    s.drive.Imax = 1e6;
+  }
+  return s;
+}
+
+Eigen::Matrix<double, 5, 1> log_state(const LogRow& r) {
+  Eigen::Matrix<double, 5, 1> x;
+  x << r.q, r.w, r.theta, r.Omega, r.I;
+  return x;
+}
+
+// Least-squares amplitude of exp(j 2 pi f t) in y over the samples from index `from`, the
+// regressors sin, cos and a quadratic trend (what is left of slow transients).
+std::complex<double> phasor(const std::vector<double>& t, const std::vector<double>& y, std::size_t from, double f) {
+  const Eigen::Index n = static_cast<Eigen::Index>(t.size() - from);
+  Eigen::MatrixXd X(n, 5);
+  Eigen::VectorXd Y(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double ti = t[from + i], w = 2.0 * M_PI * f * ti, tr = ti - t[from];
+    X.row(i) << std::cos(w), std::sin(w), 1.0, tr, tr * tr;
+    Y(i) = y[from + i];
+  }
+  const Eigen::VectorXd c = X.colPivHouseholderQr().solve(Y);
+  return {c(0), -c(1)};  // y = Re(A exp(j w t)) = Re A cos - Im A sin
+}
+
+}  // namespace
+
+// The linearised closed loop against central differences of the nonlinear sampled loop (the
+// simulator, RK4 with 4 substeps): the plant block of A_cl^m is d x_m / d x_0 for m = 1, 2, 3
+// (integrators start at their value; no limit active).
+TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
+  const double q0 = 1.0;
+  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+    Scenario s = hold_at(c, q0, true);
+    s.simulation.n_sub = 4;
+    s.simulation.t_end = 3 * s.simulation.Ts;
+    const LoopAnalysis a = analyze_loop(s);
+    ASSERT_TRUE(a.available);
+    const State x0 = equilibrium_state(s.plant, q0);
+    const double scale[5] = {1e-6, 1e-5, 1e-4, 1e-3, 1e-5};
+    Eigen::MatrixXd Am = Eigen::MatrixXd::Identity(a.closed_loop.rows(), a.closed_loop.cols());
+    for (int m = 1; m <= 3; ++m) {
+      Am = a.closed_loop * Am;
+      for (int j = 0; j < 5; ++j) {
+        State xp = x0, xm = x0;
+        xp[j] += scale[j];
+        xm[j] -= scale[j];
+        RunOptions op{1}, om{1};
+        op.initial_state = &xp;
+        om.initial_state = &xm;
+        const SimResult rp = simulate(s, op), rm = simulate(s, om);
+        ASSERT_EQ(rp.log.size(), 4u);
+        const Eigen::Matrix<double, 5, 1> fd =
+            (log_state(rp.log[m]) - log_state(rm.log[m])) / (2.0 * scale[j]);
+        const Eigen::Matrix<double, 5, 1> lin = Am.block(0, j, 5, 1);
+        for (int i = 0; i < 5; ++i)
+          EXPECT_NEAR(fd[i], lin[i], 1e-6 * std::abs(lin[i]) + 1e-6 * scale[i] / scale[j] + 1e-12)
+              << to_string(c) << " m " << m << " d x" << i << "/d x" << j;
+      }
+    }
+  }
+}
+
+// A small sine injected at T* in the nonlinear loop at qf = 0: the controller's answer over what
+// enters the current loop is -L(e^{j w Ts}); amplitude within 1 %, phase within 1 deg.
+TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
+  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+    Scenario s = hold_at(c, 0.0, false);
+    const LoopAnalysis a = analyze_loop(s);
+    ASSERT_TRUE(a.available);
+    for (double f : {5.0, 30.0, 300.0}) {
+      const double amplitude = 1e-3, ramp = 1.0;  // N·m, s
+      s.simulation.t_end = 6.0;
+      RunOptions o{1};
+      o.torque_injection = [&](double t) {
+        const double w = t < ramp ? 0.5 * (1.0 - std::cos(M_PI * t / ramp)) : 1.0;
+        return amplitude * w * std::sin(2.0 * M_PI * f * t);
+      };
+      const SimResult r = simulate(s, o);
+      ASSERT_EQ(r.status, RunStatus::Ok);
+      std::vector<double> t, applied, controller;
+      for (const LogRow& row : r.log) {
+        t.push_back(row.t);
+        applied.push_back(row.T_ref);
+        controller.push_back(row.T_ref - o.torque_injection(row.t));
+      }
+      const std::size_t from = t.size() - 20000;  // the last 2 s, whole periods of every f
+      const std::complex<double> L_sim = -phasor(t, controller, from, f) / phasor(t, applied, from, f);
+      const std::complex<double> L_lin = frequency_response(a.loop, a.Ts, f);
+      EXPECT_NEAR(std::abs(L_sim) / std::abs(L_lin), 1.0, 0.01) << to_string(c) << " at " << f << " Hz";
+      EXPECT_NEAR(std::arg(L_sim / L_lin) * 180.0 / M_PI, 0.0, 1.0) << to_string(c) << " at " << f << " Hz";
+    }
+  }
+}
+
+// The gain margin in the nonlinear loop at qf = 0 (no feedforward saturates): with the loop gain
+// at 0.9x the margin a small perturbation of the hold dies out, at 1.1x it grows.
+TEST(Analysis, GainMarginMatchesTheNonlinearLoop) {
+  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+    Scenario s = hold_at(c, 0.0, false);
+    const LoopAnalysis a = analyze_loop(s);
+    ASSERT_TRUE(a.available && a.gain_margin);
+    s.simulation.t_end = 0.5;
+    State x0 = equilibrium_state(s.plant, 0.0);
+    x0[kTheta] += 1e-4;
+    const auto envelope = [&](double factor) {
+      RunOptions o{1};
+      o.initial_state = &x0;
+      o.loop_gain = factor * *a.gain_margin;
+      const SimResult r = simulate(s, o);
+      double first = 0.0, last = 0.0;
+      for (const LogRow& row : r.log) {
+        if (row.t < 0.05) first = std::max(first, std::abs(row.T_ref));
+        if (row.t > s.simulation.t_end - 0.05) last = std::max(last, std::abs(row.T_ref));
+      }
+      return last / first;
+    };
+    EXPECT_LT(envelope(0.9), 0.1) << to_string(c) << ", gain margin " << *a.gain_margin;
+    EXPECT_GT(envelope(1.1), 10.0) << to_string(c) << ", gain margin " << *a.gain_margin;
+  }
+}
