@@ -141,11 +141,17 @@ std::complex<double> phasor(const std::vector<double>& t, const std::vector<doub
 
 // The linearised closed loop against central differences of the nonlinear sampled loop (the
 // simulator, RK4 with 4 substeps): the plant block of A_cl^m is d x_m / d x_0 for m = 1, 2, 3
-// (integrators start at their value; no limit active).
+// (integrators start at their value; no limit active). MODEL.md linearises the SMC's load estimate
+// at cos(qf), the nonlinear law at cos(theta/N) = cos(qf + deflection): 5e-5 of dT*/dtheta apart
+// at q = 1 rad, nothing at q = 0.
 TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
-  const double q0 = 1.0;
-  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+  struct Case { ControllerKind c; double q0, relative; };
+  for (const Case& k : {Case{ControllerKind::Pi, 1.0, 1e-6}, Case{ControllerKind::Smc, 0.0, 1e-6},
+                        Case{ControllerKind::Smc, 1.0, 1e-4}}) {
+    const ControllerKind c = k.c;
+    const double q0 = k.q0;
     Scenario s = hold_at(c, q0, true);
+    s.pi.deflection_comp = s.smc.deflection_comp = true;  // theta_ref = theta at the hold: S = 0
     s.simulation.n_sub = 4;
     s.simulation.t_end = 3 * s.simulation.Ts;
     const LoopAnalysis a = analyze_loop(s);
@@ -168,8 +174,8 @@ TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
             (log_state(rp.log[m]) - log_state(rm.log[m])) / (2.0 * scale[j]);
         const Eigen::Matrix<double, 5, 1> lin = Am.block(0, j, 5, 1);
         for (int i = 0; i < 5; ++i)
-          EXPECT_NEAR(fd[i], lin[i], 1e-6 * std::abs(lin[i]) + 1e-6 * scale[i] / scale[j] + 1e-12)
-              << to_string(c) << " m " << m << " d x" << i << "/d x" << j;
+          EXPECT_NEAR(fd[i], lin[i], k.relative * std::abs(lin[i]) + 1e-6 * scale[i] / scale[j] + 1e-12)
+              << to_string(c) << " q " << q0 << " m " << m << " d x" << i << "/d x" << j;
       }
     }
   }
@@ -208,28 +214,33 @@ TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
 }
 
 // The gain margin in the nonlinear loop at qf = 0 (no feedforward saturates): with the loop gain
-// at 0.9x the margin a small perturbation of the hold dies out, at 1.1x it grows.
+// at 0.9x the margin a small perturbation of the hold dies out, at 1.1x it grows. The mode at the
+// phase crossover (about 1.3 kHz) is watched through the sample-to-sample change of T*, which the
+// slow modes (the integrators, the link) hardly move; the perturbation is small enough that no
+// limit is reached within the 50 ms watched.
 TEST(Analysis, GainMarginMatchesTheNonlinearLoop) {
   for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
     Scenario s = hold_at(c, 0.0, false);
     const LoopAnalysis a = analyze_loop(s);
     ASSERT_TRUE(a.available && a.gain_margin);
-    s.simulation.t_end = 0.5;
+    s.simulation.t_end = 0.05;
     State x0 = equilibrium_state(s.plant, 0.0);
-    x0[kTheta] += 1e-4;
-    const auto envelope = [&](double factor) {
+    x0[kI] += 1e-9;
+    const auto growth = [&](double factor) {
       RunOptions o{1};
       o.initial_state = &x0;
       o.loop_gain = factor * *a.gain_margin;
       const SimResult r = simulate(s, o);
+      EXPECT_EQ(r.status, RunStatus::Ok);
       double first = 0.0, last = 0.0;
-      for (const LogRow& row : r.log) {
-        if (row.t < 0.05) first = std::max(first, std::abs(row.T_ref));
-        if (row.t > s.simulation.t_end - 0.05) last = std::max(last, std::abs(row.T_ref));
+      for (std::size_t k = 1; k < r.log.size(); ++k) {
+        const double change = std::abs(r.log[k].T_ref - r.log[k - 1].T_ref);
+        if (r.log[k].t < 0.005) first = std::max(first, change);
+        if (r.log[k].t > s.simulation.t_end - 0.005) last = std::max(last, change);
       }
       return last / first;
     };
-    EXPECT_LT(envelope(0.9), 0.1) << to_string(c) << ", gain margin " << *a.gain_margin;
-    EXPECT_GT(envelope(1.1), 10.0) << to_string(c) << ", gain margin " << *a.gain_margin;
+    EXPECT_LT(growth(0.9), 0.1) << to_string(c) << ", gain margin " << *a.gain_margin;
+    EXPECT_GT(growth(1.1), 10.0) << to_string(c) << ", gain margin " << *a.gain_margin;
   }
 }

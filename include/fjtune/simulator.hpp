@@ -3,6 +3,7 @@
 // evaluate the references, compute T* and V_k, hold V_k over [t_k, t_k+1) while the plant is
 // integrated (RK4 with n_sub substeps, or CVODE restarted at every sample). Metrics are
 // accumulated on the fly; the per-sample log is optional. The loop does not allocate.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,10 @@ struct LogRow {
 struct RunOptions {
   long log_every = 0;  // keep every K-th sample in SimResult::log; 0 keeps none
   bool dither = false; // add the scenario's PRBS dither to I* (an identification experiment)
+  // Hooks of the linear-analysis cross-checks (MODEL.md section 10); the defaults change nothing.
+  const State* initial_state = nullptr;  // start here instead of at rest in equilibrium at qi
+  double loop_gain = 1.0;                // the current loop gets loop_gain T* + torque_injection(t)
+  std::function<double(double)> torque_injection{};  // N·m added to T* at t_k (LogRow::T_ref has both)
 };
 
 struct SimResult {

@@ -73,14 +73,17 @@ SimResult run_loop(const Scenario& sc, Controller& controller, Stepper& stepper,
   if (log_every > 0) result.log.reserve(static_cast<std::size_t>(n / log_every + 1));
   MetricsAccumulator metrics(Ts, sc.plant.N, sc.plant.R, sc.trajectory.qi,
                              sc.trajectory.final_angle());
-  State x = equilibrium_state(sc.plant, sc.trajectory.qi);
+  State x = options.initial_state ? *options.initial_state : equilibrium_state(sc.plant, sc.trajectory.qi);
+  const bool hooked = options.loop_gain != 1.0 || options.torque_injection != nullptr;
 
   for (long k = 0;; ++k) {
     const double t = static_cast<double>(k) * Ts;
     const Measurement m = sensors.measure(x);
     const ReferenceSample ref = trajectory.at(t);
     const MotorReference mref = motor_reference(ref.q, ref.w, ref.a, nom, deflection_comp);
-    const double T_ref = controller.torque(mref, m);
+    double T_ref = controller.torque(mref, m);
+    if (hooked)
+      T_ref = options.loop_gain * T_ref + (options.torque_injection ? options.torque_injection(t) : 0.0);
     const double I_ref = T_ref / nom.Kt + dither.at(k);
     const double V = current_loop.voltage(I_ref, m);
     metrics.add({t, ref.q, x[kQ], mref.theta, x[kTheta], x[kI], V}, k == n);
