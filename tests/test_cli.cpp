@@ -435,3 +435,36 @@ TEST_F(Cli, AnUnusableOutputFolderIsReportedBeforeAnyWork) {
     EXPECT_EQ(r.output.find("evaluations"), std::string::npos) << cmd << ": it ran before failing";
   }
 }
+
+TEST_F(Cli, AnalyzeWritesMarginsBodeFiguresAndExplainsSta) {
+  const CommandResult r = fjtune("analyze", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fs::path out = dir / "results/analyze/pi";
+  for (const char* f : {"margins.json", "bode.csv", "report.md", "run.json", "config.toml", "bode.svg",
+                        "sensitivity.svg", "nyquist.svg"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const auto m = nlohmann::json::parse(read(out / "margins.json"));
+  EXPECT_TRUE(m["stable"].get<bool>());
+  EXPECT_NEAR(m["phase_margin_deg"].get<double>(), 14.04, 0.1);
+  EXPECT_TRUE(m["gain_margin_low"].is_null());
+  EXPECT_EQ(m["gain_crossovers"].size(), 3u);
+  const std::string csv = read(out / "bode.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "f_hz,L_mag,L_db,L_phase_deg,L_re,L_im,S_db,T_db");
+  EXPECT_EQ(nlohmann::json::parse(read(out / "run.json"))["provenance"]["fjtune_version"], "0.1.0");
+
+  // The resolved config replays the same margins; a different hold moves them.
+  const CommandResult again = fjtune("analyze --config results/analyze/pi/config.toml --out replay", dir);
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "replay/margins.json"))["phase_margin_deg"], m["phase_margin_deg"]);
+  ASSERT_EQ(fjtune("analyze --at q=0 --out at0", dir).code, 0);
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "at0/margins.json"))["q_hold"].get<double>(), 0.0);
+
+  const CommandResult sta = fjtune("analyze --controller sta --out sta", dir);
+  EXPECT_EQ(sta.code, 2);
+  EXPECT_NE(sta.output.find("super-twisting law has no linearisation"), std::string::npos) << sta.output;
+  EXPECT_EQ(fjtune("analyze --at theta=1 --out bad", dir).code, 2);
+  EXPECT_EQ(fjtune("analyze --controller smc --set controller.smc.phi=0 --out bad", dir).code, 2);
+  EXPECT_FALSE(fs::exists(dir / "sta"));
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+  EXPECT_EQ(fjtune("analyze", dir).code, 2);  // the earlier result stays
+}

@@ -134,7 +134,8 @@ struct BodePoint {
   double frequency_hz;
   std::complex<double> L, S, T;  // loop, 1/(1+L), L/(1+L)
 };
-// `points` log-spaced frequencies from f_min to just below the Nyquist frequency.
+// `points` log-spaced frequencies from f_min to just below the Nyquist frequency, plus denser
+// points around the loop's lightly damped poles and zeros.
 std::vector<BodePoint> bode(const LoopAnalysis& a, int points = 600, double f_min = 0.1);
 
 // The one-line verdict: "stable, phase margin 14.04 deg at 13.78 Hz, gain margin 54.57 ..., Ms 4.25".

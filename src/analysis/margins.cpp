@@ -223,8 +223,17 @@ std::vector<BodePoint> bode(const LoopAnalysis& a, int points, double f_min) {
   std::vector<BodePoint> out;
   if (!a.available || points < 2) return out;
   const double f_max = 0.5 / a.Ts * (1.0 - 1e-6);
-  for (int i = 0; i < points; ++i) {
-    const double f = f_min * std::pow(f_max / f_min, double(i) / (points - 1));
+  std::vector<double> grid;
+  for (int i = 0; i < points; ++i) grid.push_back(f_min * std::pow(f_max / f_min, double(i) / (points - 1)));
+  // Denser around the lightly damped poles and zeros, where the curves turn fast.
+  for (double fc : critical_frequencies(a.loop, a.Ts))
+    for (int k = 0; k <= 40; ++k)
+      for (double sgn : {-1.0, 1.0}) {
+        const double f = fc * (1.0 + sgn * std::pow(10.0, -5.0 + 4.0 * k / 40.0));
+        if (f > f_min && f < f_max) grid.push_back(f);
+      }
+  std::sort(grid.begin(), grid.end());
+  for (double f : grid) {
     const std::complex<double> L = frequency_response(a.loop, a.Ts, f);
     out.push_back({f, L, 1.0 / (1.0 + L), L / (1.0 + L)});
   }

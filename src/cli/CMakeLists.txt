@@ -1,7 +1,7 @@
 # The commands as a library (the tests call them too), and the thin executable.
-add_library(fjtune_cli simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp)
+add_library(fjtune_cli analyze.cpp simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp)
 target_include_directories(fjtune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness
+target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis
                       PRIVATE fmt::fmt)
 add_executable(fjtune main.cpp)
 target_link_libraries(fjtune PRIVATE fjtune_cli CLI11::CLI11 fmt::fmt)

@@ -80,6 +80,15 @@ struct StudyArgs {
   bool force = false;
 };
 
+struct AnalyzeArgs {
+  ScenarioArgs scenario;
+  std::optional<std::string> gains;       // --gains gains.json (from fjtune tune)
+  std::optional<std::string> controller;  // pi | smc | sta (sta: no linearisation, exit 2)
+  std::optional<std::string> out;         // default results/analyze/<controller>
+  std::optional<std::string> at;          // --at q=VALUE: the hold's link angle, rad
+  bool force = false;
+};
+
 struct ConfigArgs {
   ScenarioArgs scenario;
   bool keys = false;
@@ -123,6 +132,7 @@ std::vector<robustness::Candidate> robustness_candidates(const Config& config, c
 int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& command_line);
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line);
 int run_config(const ConfigArgs& args);
+int run_analyze(const AnalyzeArgs& args, const std::vector<std::string>& command_line);
 
 // --set arguments for a --controller flag and a --gains file, to go before the user's own.
 std::vector<std::string> controller_sets(const std::optional<std::string>& controller,

@@ -92,6 +92,20 @@ int main(int argc, char** argv) {
   st->add_flag("--force", study.force, "Replace the files of any existing non-empty output folder");
   st->callback([&] { run = [&] { return run_study(study, command_line); }; });
 
+  AnalyzeArgs an;
+  CLI::App* az = app.add_subcommand("analyze", "Linear analysis of the sampled loop at the final hold (MODEL.md section 10): "
+                                               "margins.json, bode.csv, Bode/sensitivity/Nyquist figures, report.md");
+  add_scenario_options(az, an.scenario);
+  az->add_option("--controller", an.controller, "Position controller (overrides controller.type; default pi; sta has no "
+                                                "linearisation: exit 2 with the reason)")
+      ->check(CLI::IsMember({"pi", "smc", "sta"}));
+  az->add_option("--gains", an.gains, "gains.json from fjtune tune: its controller and gains (before --set)")
+      ->check(CLI::ExistingFile);
+  az->add_option("--out", an.out, "Output folder (default results/analyze/<controller>)");
+  az->add_option("--at", an.at, "Operating point q=VALUE: the hold's link angle in rad (default trajectory.qf)");
+  az->add_flag("--force", an.force, "Replace the files of an existing non-empty output folder");
+  az->callback([&] { run = [&] { return run_analyze(an, command_line); }; });
+
   ConfigArgs config;
   CLI::App* cf = app.add_subcommand("config", "Print the resolved scenario as TOML, or every key with unit and default (--keys)");
   add_scenario_options(cf, config.scenario);
