@@ -158,3 +158,56 @@ TEST(Tuning, AStopRequestEndsTheSearchWithTheBestSoFar) {
   EXPECT_EQ(r.gains, p.initial_gains());
   EXPECT_EQ(r.best.cost, r.initial.cost);
 }
+
+// MODEL.md section 10: the PI gains that minimise the default 2 s cost leave the link mode
+// undamped and the loop unstable at the hold; tuning.constraints.stable (the default) refuses them.
+TEST(Tuning, TheUnstableTunedPiIsRefusedAndWhatTuneReturnsIsStable) {
+  const std::vector<double> unstable{541.5, 0.0135, 7.151};
+  Config c = small_budget(2, 150, 150);
+  {
+    const Problem p(c, ControllerKind::Pi, false);
+    const Assessment a = p.assess(unstable);
+    ASSERT_TRUE(a.loop_checked && a.loop.available);
+    EXPECT_TRUE(a.loop_unstable());
+    EXPECT_FALSE(a.feasible);
+    EXPECT_GE(a.violation, 1.0);
+    EXPECT_EQ(a.status, RunStatus::Ok);  // the 2 s run itself sees nothing wrong
+  }
+  {
+    Config off = c;
+    off.tuning.loop.stable = false;
+    const Assessment a = Problem(off, ControllerKind::Pi, false).assess(unstable);
+    EXPECT_FALSE(a.loop_checked);
+    EXPECT_TRUE(a.feasible);  // without the check the 2 s cost accepts them
+  }
+  // A search that starts from them returns stable gains, and says how many it refused.
+  c.scenario.pi.kp_theta = unstable[0];
+  c.scenario.pi.kp_omega = unstable[1];
+  c.scenario.pi.ki_omega = unstable[2];
+  const Problem p(c, ControllerKind::Pi, false);
+  const TuneResult r = tune(p);
+  ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
+  EXPECT_TRUE(r.initial.loop_unstable());
+  EXPECT_GE(r.rejected_unstable, 1);
+  ASSERT_TRUE(r.best.loop_checked && r.best.loop.available);
+  EXPECT_TRUE(r.best.loop.stable);
+  EXPECT_TRUE(analysis::analyze_loop(p.scenario_with(r.gains)).stable);
+  long unstable_seen = 0;
+  for (const Evaluation& e : r.history) unstable_seen += e.assessment.loop_unstable() ? 1 : 0;
+  EXPECT_EQ(unstable_seen, r.rejected_unstable);
+}
+
+TEST(Tuning, MarginConstraintsAreHonouredByTheReturnedGains) {
+  Config c = small_budget(2, 150, 150);
+  c.tuning.loop.phase_margin_deg = 30.0;
+  c.tuning.loop.Ms = 2.0;
+  const Problem p(c, ControllerKind::Pi, false);
+  const TuneResult r = tune(p);
+  ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
+  EXPECT_FALSE(r.initial.feasible);  // the default PI has 14 deg and Ms 4.25
+  const analysis::LoopAnalysis a = analysis::analyze_loop(p.scenario_with(r.gains));
+  ASSERT_TRUE(a.phase_margin_deg);
+  EXPECT_GE(*a.phase_margin_deg, 30.0 - 0.5);  // the search's grid is coarser than the analysis's
+  EXPECT_LE(a.Ms, 2.0 * 1.01);
+  EXPECT_TRUE(a.stable);
+}

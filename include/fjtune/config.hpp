@@ -29,6 +29,16 @@ struct TuningSpec {
   std::array<double, kMetricInfo.size()> weights = default_weights();
   // metric <= bound, in kMetricInfo's order; empty: no constraint.
   std::array<std::optional<double>, kMetricInfo.size()> constraints{};
+  // The linearised loop at the hold (MODEL.md section 10), on the config's plant:
+  // tuning.constraints.stable, .phase_margin_deg (>=), .gain_margin (>=), .Ms (<=).
+  struct LoopConstraints {
+    bool stable = true;                      // never return gains whose linearised loop is unstable
+    std::optional<double> phase_margin_deg;  // deg, >= value (unset: none)
+    std::optional<double> gain_margin;       // 1, >= value (unset: none)
+    std::optional<double> Ms;                // 1, <= value (unset: none)
+    bool any() const { return stable || phase_margin_deg || gain_margin || Ms; }
+    bool needs_margins() const { return phase_margin_deg || gain_margin || Ms; }
+  } loop;
   // Search box of each gain, in kGainInfo's order: two decades either side of MODEL.md's value.
   std::array<GainBounds, kGainInfo.size()> bounds = default_bounds();
   std::string global_algorithm = "GN_CRS2_LM";  // or GN_DIRECT_L, GN_ISRES, GN_MLSL_LDS, none

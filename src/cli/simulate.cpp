@@ -7,6 +7,8 @@
 #include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
+#include "fjtune/analysis.hpp"
+#include "fjtune/report/analysis.hpp"
 #include "fjtune/report/gains_file.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
@@ -89,6 +91,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   fmt::print("{} on {} s, {} samples: {}{}\n", name == "pi" ? "PI" : "SMC", sc.simulation.t_end,
              result.samples, to_string(result.status), result.message.empty() ? "" : " (" + result.message + ")");
   fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
+  fmt::print("{}\n", report::margins_line(analysis::margins_of(analysis::analyze_loop(sc))));
   fmt::print("wrote {}/: metrics.json, trajectory.csv, {}config.toml{}\n", folder.dir().string(),
              args.experiment ? "experiment.csv, " : "",
              figures.empty() ? "" : fmt::format(", {} figures", figures.size()));

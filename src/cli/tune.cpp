@@ -6,6 +6,8 @@
 #include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
+#include "fjtune/analysis.hpp"
+#include "fjtune/report/analysis.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -96,6 +98,21 @@ std::string figures_script(long starts, double N, const std::string& controller)
   return s;
 }
 
+// The full linear analysis (MODEL.md section 10) of a gain set on the config's plant.
+analysis::Margins margins_with(const tuning::Problem& p, const std::vector<double>& g) {
+  return analysis::margins_of(analysis::analyze_loop(p.scenario_with(g)));
+}
+
+ordered_json tuned_margins_json(const tuning::Problem& p, const std::vector<double>& g) {
+  return report::margins_json(margins_with(p, g));
+}
+
+ordered_json loop_constraints_json(const TuningSpec::LoopConstraints& c) {
+  const auto opt = [](const std::optional<double>& v) { return v ? ordered_json(*v) : ordered_json(nullptr); };
+  return {{"stable", c.stable}, {"phase_margin_deg", opt(c.phase_margin_deg)}, {"gain_margin", opt(c.gain_margin)},
+          {"Ms", opt(c.Ms)}};
+}
+
 }  // namespace
 
 bool write_tune_outputs(const report::OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
@@ -119,6 +136,9 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
                         {"robust", problem.robust()},
                         {"status", to_string(r.status)},
                         {"message", r.message},
+                        {"margins", tuned_margins_json(problem, r.gains)},
+                        {"loop_constraints", loop_constraints_json(config.tuning.loop)},
+                        {"rejected_unstable", r.rejected_unstable},
                         {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
                                      {"assessment", assessment_json(problem, r.initial)}}},
                         {"provenance", prov},
@@ -188,6 +208,11 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
     if (config.tuning.weights[i] > 0)
       fmt::print("  {:<14} {:>12.6g} {:>14.6g}\n", kMetricInfo[i].name, r.initial.terms[i], r.best.terms[i]);
   if (args.robust) fmt::print("  (* {} over {} plants)\n", to_string(config.uncertainty.aggregate), problem.scenarios().size());
+  fmt::print("before: {}\nafter:  {}\n", report::margins_line(margins_with(problem, g0)),
+             report::margins_line(margins_with(problem, r.gains)));
+  if (config.tuning.loop.stable)
+    fmt::print("  {} of {} candidates refused: their linearised loop is unstable (tuning.constraints.stable)\n",
+               r.rejected_unstable, r.evaluations());
   fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder.dir().string(),
              plotted ? ", convergence.svg, response.svg" : "");
   if (r.status == tuning::TuneStatus::Interrupted) return 130;

@@ -119,6 +119,22 @@ void add_tuning_fields(std::vector<Field>& v) {
     f.optional_real = [i](Config& c) -> std::optional<double>& { return c.tuning.constraints[i]; };
     v.push_back(f);
   }
+  v.push_back(boolean("tuning.constraints.stable", "the linearised loop at the hold must be stable (MODEL.md section 10)",
+                      [](Config& c) -> bool& { return c.tuning.loop.stable; }));
+  {
+    Field pm{"tuning.constraints.phase_margin_deg", FieldType::OptionalReal, "deg",
+             "lower bound: phase margin of the linearised loop >= value (unset: none)"};
+    pm.optional_real = [](Config& c) -> std::optional<double>& { return c.tuning.loop.phase_margin_deg; };
+    v.push_back(pm);
+    Field gm{"tuning.constraints.gain_margin", FieldType::OptionalReal, "1",
+             "lower bound: gain margin of the linearised loop >= value (unset: none)"};
+    gm.optional_real = [](Config& c) -> std::optional<double>& { return c.tuning.loop.gain_margin; };
+    v.push_back(gm);
+    Field ms{"tuning.constraints.Ms", FieldType::OptionalReal, "1",
+             "upper bound: sensitivity peak max |1/(1+L)| <= value (unset: none)"};
+    ms.optional_real = [](Config& c) -> std::optional<double>& { return c.tuning.loop.Ms; };
+    v.push_back(ms);
+  }
   for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
     const GainInfo& g = kGainInfo[i];
     Field f{"tuning.bounds." + std::string(g.name), FieldType::Bounds, std::string(g.unit),
@@ -557,6 +573,12 @@ void validate_tuning(const TuningSpec& t, const Origins& where) {
       fail("tuning.constraints." + std::string(kMetricInfo[i].name), fmt::format("must be finite, got {}", *t.constraints[i]));
   }
   if (!any_weight) fail("tuning.cost", "needs at least one weight > 0");
+  if (t.loop.phase_margin_deg && !(*t.loop.phase_margin_deg > 0 && *t.loop.phase_margin_deg < 180))
+    fail("tuning.constraints.phase_margin_deg", fmt::format("must be in (0, 180) deg, got {}", *t.loop.phase_margin_deg));
+  if (t.loop.gain_margin && !(*t.loop.gain_margin > 1 && std::isfinite(*t.loop.gain_margin)))
+    fail("tuning.constraints.gain_margin", fmt::format("must be a finite number > 1, got {}", *t.loop.gain_margin));
+  if (t.loop.Ms && !(*t.loop.Ms >= 1 && std::isfinite(*t.loop.Ms)))
+    fail("tuning.constraints.Ms", fmt::format("must be a finite number >= 1 (Ms is never below 1 at high frequency), got {}", *t.loop.Ms));
   for (std::size_t i = 0; i < kGainInfo.size(); ++i) {
     const GainBounds& b = t.bounds[i];
     const std::string key = "tuning.bounds." + std::string(kGainInfo[i].name);

@@ -1,6 +1,8 @@
 // Simulation outputs: CSV, JSON, tables and gnuplot figures (paper figs. 5-9).
 #include "fjtune/report/results.hpp"
 
+#include "fjtune/report/analysis.hpp"
+
 #include <fmt/format.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -92,6 +94,7 @@ void write_run(const OutputFolder& folder, const std::string& subdir, const Scen
                const std::vector<std::string>& config_header) {
   const std::string prefix = subdir.empty() ? "" : subdir + "/";
   nlohmann::ordered_json metrics = metrics_json(sc, result);
+  metrics["margins"] = margins_json(analysis::margins_of(analysis::analyze_loop(sc)));
   metrics["provenance"] = prov;
   metrics["config"] = "config.toml";
   folder.write(prefix + "trajectory.csv", trajectory_csv(result));

@@ -111,12 +111,35 @@ Assessment Problem::assess(const std::vector<double>& g) const {
     a.cost = aggregate(costs, uncertainty_.aggregate, uncertainty_.cvar_alpha);
     a.worst_scenario = std::max_element(costs.begin(), costs.end()) - costs.begin();
   }
+  check_loop(a, s);
   return finish(std::move(a));
+}
+
+// The loop constraints of [tuning.constraints] on the linearised loop at the hold.
+void Problem::check_loop(Assessment& a, const Scenario& s) const {
+  const TuningSpec::LoopConstraints& lc = spec_.loop;
+  if (!lc.any()) return;
+  analysis::AnalysisOptions o;
+  o.frequency_response = lc.needs_margins();
+  o.grid_points = 1500;
+  a.loop = analysis::margins_of(analysis::analyze_loop(s, o));
+  a.loop_checked = true;
+  if (!a.loop.available) return;  // no linearisation (SMC with phi = 0): nothing to check
+  if (lc.stable) {
+    const double growth = std::log(a.loop.spectral_radius) / s.simulation.Ts;  // 1/s
+    a.loop_constraint_values.push_back(100.0 * growth + (a.loop.stable ? 0.0 : 1.0));
+  }
+  if (lc.phase_margin_deg)
+    a.loop_constraint_values.push_back(a.loop.phase_margin_deg ? 1.0 - *a.loop.phase_margin_deg / *lc.phase_margin_deg : -1.0);
+  if (lc.gain_margin)
+    a.loop_constraint_values.push_back(a.loop.gain_margin ? 1.0 - *a.loop.gain_margin / *lc.gain_margin : -1.0);
+  if (lc.Ms) a.loop_constraint_values.push_back(a.loop.Ms / *lc.Ms - 1.0);
 }
 
 Assessment Problem::finish(Assessment a) const {
   a.violation = 0.0;
   for (double v : a.constraint_values) a.violation += std::max(0.0, v);
+  for (double v : a.loop_constraint_values) a.violation += std::max(0.0, v);
   a.feasible = a.violation == 0.0 && a.status == RunStatus::Ok;
   a.merit = a.cost + spec_.penalty_weight * a.violation;
   return a;
@@ -208,7 +231,11 @@ struct Chain {
   };
   static double constraint(unsigned n, const double* x, double*, void* data) {
     auto* ref = static_cast<ConstraintRef*>(data);
-    return ref->chain->at(std::vector<double>(x, x + n), false).constraint_values[ref->j];
+    const Assessment& a = ref->chain->at(std::vector<double>(x, x + n), false);
+    const std::size_t metrics = a.constraint_values.size();
+    if (ref->j < metrics) return a.constraint_values[ref->j];
+    // The loop constraints follow; none when the controller has no linearisation.
+    return ref->j - metrics < a.loop_constraint_values.size() ? a.loop_constraint_values[ref->j - metrics] : -1.0;
   }
 
   void run_stage(const std::string& name, long evaluations, std::vector<double> x0, double step) {
@@ -233,11 +260,12 @@ struct Chain {
       opt.set_ftol_rel(problem.spec().ftol_rel);
       opt.set_initial_step(step);
     }
-    native_constraints = takes_constraints(name) && !problem.constrained_metrics().empty();
+    const std::size_t constraints = problem.constrained_metrics().size() + problem.loop_constraint_count();
+    native_constraints = takes_constraints(name) && constraints > 0;
     std::vector<ConstraintRef> refs;
     if (native_constraints) {
-      refs.reserve(problem.constrained_metrics().size());
-      for (std::size_t j = 0; j < problem.constrained_metrics().size(); ++j) {
+      refs.reserve(constraints);
+      for (std::size_t j = 0; j < constraints; ++j) {
         refs.push_back({this, j});
         opt.add_inequality_constraint(&Chain::constraint, &refs.back(), 0.0);
       }
@@ -287,16 +315,25 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
                       spec.global_algorithm == "none" ? 0.1 : 0.02);
   });
 
+  // With tuning.constraints.stable a candidate whose linearised loop is unstable never wins,
+  // whatever its merit: stable first, then merit.
+  const bool refuse_unstable = spec.loop.stable;
+  const auto better = [&](const Assessment& a, const Assessment& b) {
+    if (refuse_unstable && a.loop_unstable() != b.loop_unstable()) return !a.loop_unstable();
+    return a.merit < b.merit;
+  };
   result.history.push_back({0, "initial", initial, result.initial});
   result.gains = initial;
   result.best = result.initial;
+  if (result.initial.loop_unstable()) ++result.rejected_unstable;
   bool stopped = false, timed_out = false;
   for (Chain& chain : chains) {
     stopped = stopped || chain.stopped;
     timed_out = timed_out || chain.timed_out;
     if (!chain.error.empty()) result.message += (result.message.empty() ? "" : "; ") + chain.error;
     for (Evaluation& e : chain.history) {
-      if (e.assessment.merit < result.best.merit) {
+      if (e.assessment.loop_unstable()) ++result.rejected_unstable;
+      if (better(e.assessment, result.best)) {
         result.best = e.assessment;
         result.gains = e.gains;
         result.best_start = e.start;
@@ -308,6 +345,11 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
   else if (timed_out) result.status = TuneStatus::TimeLimit;
   else if (result.history.size() == 1 && !result.message.empty()) result.status = TuneStatus::Failed;
   else if (!result.best.feasible) result.status = TuneStatus::Infeasible;
+  if (refuse_unstable && result.best.loop_unstable()) {
+    result.status = TuneStatus::Infeasible;
+    result.message += std::string(result.message.empty() ? "" : "; ") +
+                      "no candidate had a stable linearised loop at the hold (tuning.constraints.stable)";
+  }
   return result;
 }
 

@@ -6,6 +6,10 @@
 //   violation    = Σ_j max(0, metric_j / b_j - 1)            ([tuning.constraints], metric <= b)
 //   merit        = cost + penalty_weight × violation         (what ranks every evaluated point)
 //   diverged or non-finite run: cost = 1e6 × (2 - t_stop / t_end), never NaN
+//   loop constraints (MODEL.md section 10, on the config's plant at the hold): stable (default
+//   on: 100 s × ln(spectral radius)/Ts, plus 1 when unstable), phase_margin_deg and gain_margin
+//   (1 - value/bound), Ms (value/bound - 1); they add to the violation like the others, and
+//   with `stable` the result is never a candidate whose linearised loop is unstable.
 //
 // Robust tuning replaces the single plant by a set of perturbed plants (true = nominal × (1 +
 // delta), [uncertainty]) and the cost by their mean, worst case or CVaR; a constraint must hold on
@@ -23,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "fjtune/analysis.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/simulator.hpp"
 
@@ -42,6 +47,13 @@ struct Assessment {
   // metric_j / b_j - 1 for each constrained metric (constrained_metrics()), worst over the
   // plants; 1e3 for a run that diverged. <= 0 where the constraint holds.
   std::vector<double> constraint_values;
+  // The linearised loop at the hold on the config's plant (MODEL.md section 10), when a loop
+  // constraint ([tuning.constraints] stable, phase_margin_deg, gain_margin, Ms) asks for it.
+  bool loop_checked = false;
+  analysis::Margins loop;
+  bool loop_unstable() const { return loop_checked && loop.available && !loop.stable; }
+  // <= 0 where it holds, in the order stable, phase_margin_deg, gain_margin, Ms (the active ones).
+  std::vector<double> loop_constraint_values;
 };
 
 class Problem {
@@ -69,9 +81,15 @@ class Problem {
   // Thread-safe: the problem holds no mutable state.
   Assessment assess(const std::vector<double>& gains) const;
   const std::vector<std::size_t>& constrained_metrics() const { return constrained_; }  // into kMetricInfo
+  // How many loop constraints (stable, phase_margin_deg, gain_margin, Ms) are active.
+  std::size_t loop_constraint_count() const {
+    const TuningSpec::LoopConstraints& l = spec_.loop;
+    return (l.stable ? 1u : 0u) + (l.phase_margin_deg ? 1u : 0u) + (l.gain_margin ? 1u : 0u) + (l.Ms ? 1u : 0u);
+  }
 
  private:
   Assessment finish(Assessment a) const;  // violation, feasibility and merit from the rest
+  void check_loop(Assessment& a, const Scenario& s) const;  // the loop constraints
   double scenario_cost(const SimResult& r) const;
   std::vector<double> scenario_constraints(const SimResult& r) const;
 
@@ -114,6 +132,7 @@ struct TuneResult {
   std::string algorithm;          // e.g. "GN_CRS2_LM + LN_BOBYQA"
   long starts = 0;
   long evaluations() const { return static_cast<long>(history.size()); }
+  long rejected_unstable = 0;     // evaluations refused because their linearised loop is unstable
 };
 
 // Runs the search. `stop` (may be null) ends it early, as soon as every chain notices (within one
