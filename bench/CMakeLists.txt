@@ -1,3 +1,3 @@
-add_executable(fjtune_bench bench_simulate.cpp bench_tune.cpp bench_identify.cpp bench_robustness.cpp)
-target_link_libraries(fjtune_bench PRIVATE fjtune_core fjtune_tuning fjtune_identification fjtune_robustness fjtune_report benchmark::benchmark_main)
+add_executable(fjtune_bench bench_simulate.cpp bench_tune.cpp bench_identify.cpp bench_robustness.cpp bench_analyze.cpp)
+target_link_libraries(fjtune_bench PRIVATE fjtune_core fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis fjtune_report benchmark::benchmark_main)
 target_compile_definitions(fjtune_bench PRIVATE FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

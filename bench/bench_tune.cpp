@@ -9,8 +9,10 @@ using namespace fjtune;
 
 namespace {
 
-void BM_TuneDefault(benchmark::State& state, ControllerKind kind) {
-  const Config c;
+// `stability_check`: tuning.constraints.stable (the default); off, the search of before issue 14.
+void BM_TuneDefault(benchmark::State& state, ControllerKind kind, bool stability_check) {
+  Config c;
+  c.tuning.loop.stable = stability_check;
   for (auto _ : state) {
     const tuning::TuneResult r = tuning::tune(tuning::Problem(c, kind, false));
     state.counters["evaluations"] = static_cast<double>(r.evaluations());
@@ -36,7 +38,8 @@ void BM_TuneRobustFourCorners(benchmark::State& state, ControllerKind kind) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(BM_TuneDefault, pi, ControllerKind::Pi)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneDefault, smc, ControllerKind::Smc)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneDefault, pi, ControllerKind::Pi, true)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneDefault, pi_no_stability_check, ControllerKind::Pi, false)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneDefault, smc, ControllerKind::Smc, true)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi, ControllerKind::Pi)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc, ControllerKind::Smc)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -210,5 +210,37 @@ TEST(Robustness, RefusesBadCandidatesAndSpecs) {
   EXPECT_TRUE(Config{}.robustness.spec[metric_index("peak_current")].has_value());
 }
 
+
+// The Monte Carlo records the linearised loop of every draw: the fine analysis on the nominal
+// plant, Ms of the stable draws (the coarse grid within 1 % of the fine one) and the fraction of
+// unstable draws, which the study's tuned PI (unstable at the hold on the nominal plant) raises.
+TEST(Robustness, MonteCarloRecordsMsAndTheFractionOfUnstableLoops) {
+  const Config c = small_config();
+  std::vector<Candidate> cands = both(c);
+  Candidate tuned = cands.front();
+  tuned.label = "pi_unstable";
+  tuned.scenario.pi.kp_theta = 541.5;
+  tuned.scenario.pi.kp_omega = 0.0135;
+  tuned.scenario.pi.ki_omega = 7.151;
+  cands.push_back(tuned);
+  const Analysis a = analyse(cands, c);
+  ASSERT_EQ(a.Ms_summary.size(), 3u);
+  for (std::size_t k = 0; k < cands.size(); ++k) {
+    Scenario s = cands[k].scenario;
+    s.plant = s.nominal;
+    const analysis::LoopAnalysis fine = analysis::analyze_loop(s);
+    EXPECT_EQ(a.nominal[k].loop.stable, fine.stable) << a.labels[k];
+    EXPECT_NEAR(a.nominal[k].loop.Ms, fine.Ms, 1e-9 * fine.Ms) << a.labels[k];
+    EXPECT_NEAR(loop_margins(cands[k], Deltas{}).Ms, fine.Ms, 0.01 * fine.Ms) << a.labels[k];
+    EXPECT_EQ(a.linearised_draws[k], static_cast<long>(a.samples.size()));
+    long unstable = 0;
+    for (const Outcome& o : a.monte_carlo[k]) unstable += o.loop.stable ? 0 : 1;
+    EXPECT_DOUBLE_EQ(a.unstable_rate[k], static_cast<double>(unstable) / static_cast<double>(a.samples.size()));
+  }
+  EXPECT_FALSE(a.nominal[2].loop.stable);
+  EXPECT_GT(a.unstable_rate[2], a.unstable_rate[0]);
+  EXPECT_GE(a.Ms_summary[0].min, 1.0);
+}
+
 }  // namespace
 }  // namespace fjtune::robustness

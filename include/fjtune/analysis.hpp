@@ -75,7 +75,8 @@ struct PhaseCrossover {
 struct AnalysisOptions {
   std::optional<double> q_hold;  // operating point, rad (default: the trajectory's final angle)
   bool frequency_response = true;  // false: eigenvalues only (stable, slowest mode), no margins
-  int grid_points = 4000;          // log-spaced frequencies searched for crossings (plus refinements)
+  int grid_points = 4000;          // log-spaced frequencies searched for crossings, plus
+  int refine_points = 60;          // per side of each lightly damped pole or zero, geometric
 };
 
 struct LoopAnalysis {

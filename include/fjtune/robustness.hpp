@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "fjtune/analysis.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/simulator.hpp"
 
@@ -34,6 +35,9 @@ struct Outcome {
   double cost = 0.0;    // the tuning cost (finite even for a diverged run)
   double margin = 0.0;  // spec margin, >= 0 when every bound holds
   bool ran = false;     // false: not simulated (the analysis was interrupted first)
+  // Monte Carlo draws and the nominal plant: the linearised loop at the hold on this plant
+  // (MODEL.md section 10; available = false for a controller without a linearisation).
+  analysis::Margins loop;
   bool meets_spec() const { return margin >= 0.0; }
 };
 
@@ -79,6 +83,11 @@ struct Analysis {
   std::vector<std::array<Summary, kMetricInfo.size()>> metric_summary;  // [candidate][metric]
   std::vector<Summary> cost_summary;
   std::vector<double> spec_probability, divergence_rate;  // [candidate]
+  // [candidate], over the draws whose loop has a linearisation: Ms (of the stable draws) and
+  // the fraction of draws whose linearised loop at the hold is unstable.
+  std::vector<Summary> Ms_summary;
+  std::vector<double> unstable_rate;
+  std::vector<long> linearised_draws;
   std::vector<std::vector<double>> win_rate;  // [a][b]: fraction of draws where a's cost < b's
   Envelope envelope;
   std::vector<WorstCase> worst_cost, worst_margin;  // [candidate]
@@ -93,6 +102,10 @@ std::pair<double, double> box_of(const ParamUncertainty& u);
 // One run of `candidate` on the plant nominal × (1 + d). `log_every` > 0 keeps a log in `run`.
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every = 0,
                  SimResult* run = nullptr);
+
+// The linearised loop of `candidate` at the hold on the plant nominal × (1 + d): stability and
+// margins on a grid coarse enough for a Monte Carlo (Ms within about 1 %), or `fine` (analyze's).
+analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine = false);
 
 // The spec margin of a run's metrics (see above).
 double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec);

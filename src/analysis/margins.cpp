@@ -59,13 +59,13 @@ std::vector<double> critical_frequencies(const StateSpace& L, double Ts) {
   return f;
 }
 
-std::vector<double> analysis_grid(const StateSpace& L, double Ts, int n) {
+std::vector<double> analysis_grid(const StateSpace& L, double Ts, int n, int refine) {
   const double nyquist = 0.5 / Ts, f_min = 1e-3, f_max = nyquist * (1.0 - 1e-9);
   std::vector<double> f;
   for (int i = 0; i < n; ++i) f.push_back(f_min * std::pow(f_max / f_min, double(i) / (n - 1)));
   for (double fc : critical_frequencies(L, Ts))
-    for (int k = 0; k <= 60; ++k) {
-      const double r = std::pow(10.0, -10.0 + 9.0 * k / 60.0);
+    for (int k = 0; k <= refine; ++k) {
+      const double r = std::pow(10.0, -10.0 + 9.0 * k / refine);
       for (double s : {-1.0, 1.0}) {
         const double fk = fc * (1.0 + s * r);
         if (fk > f_min && fk < f_max) f.push_back(fk);
@@ -194,7 +194,7 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   a.closed_loop = closed_loop_matrix(a.loop);
   eigen_analysis(a, sc.plant);
   if (options.frequency_response) {
-    const std::vector<double> grid = analysis_grid(a.loop, a.Ts, std::max(options.grid_points, 100));
+    const std::vector<double> grid = analysis_grid(a.loop, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
     find_crossings(a, grid);
     sensitivity_peak(a, grid);
     a.has_frequency_response = true;

@@ -11,6 +11,7 @@
 #include "fjtune/error.hpp"
 #include "fjtune/report/gains_file.hpp"
 #include "fjtune/report/html.hpp"
+#include "fjtune/report/analysis.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/robustness.hpp"
@@ -34,7 +35,7 @@ ordered_json outcome_json(const rb::Outcome& o) {
   ordered_json m = ordered_json::object();
   for (const MetricInfo& info : kMetricInfo) m[std::string(info.name)] = report::json_number(o.metrics.*info.member);
   return {{"status", to_string(o.status)}, {"cost", o.cost}, {"spec_margin", o.margin}, {"meets_spec", o.meets_spec()},
-          {"metrics", m}};
+          {"metrics", m}, {"margins", report::margins_json(o.loop)}};
 }
 
 ordered_json deltas_json(const Deltas& d, const std::vector<std::size_t>& varied) {
@@ -68,7 +69,7 @@ std::string samples_csv(const rb::Analysis& a, const Config& config) {
   for (std::size_t i : cols) out += ",d_" + pname(i);
   for (const std::string& l : a.labels) {
     for (const MetricInfo& m : kMetricInfo) out += fmt::format(",{}.{}", l, m.name);
-    out += fmt::format(",{0}.status,{0}.cost,{0}.spec_margin", l);
+    out += fmt::format(",{0}.status,{0}.cost,{0}.spec_margin,{0}.loop_stable,{0}.Ms", l);
   }
   out += "\n";
   auto it = std::back_inserter(out);
@@ -79,6 +80,8 @@ std::string samples_csv(const rb::Analysis& a, const Config& config) {
       const rb::Outcome& o = a.monte_carlo[c][k];
       for (const MetricInfo& m : kMetricInfo) fmt::format_to(it, ",{}", o.metrics.*m.member);
       fmt::format_to(it, ",{},{},{}", to_string(o.status), o.cost, o.margin);
+      if (o.loop.available) fmt::format_to(it, ",{},{}", o.loop.stable ? 1 : 0, o.loop.Ms);
+      else out += ",,";
     }
     out += "\n";
   }
@@ -327,6 +330,26 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
   add("cost, worst case found", "cost, worst case", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
   add("P(spec met)", "P(spec met)", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.spec_probability[c]); });
   add("diverged", "diverged", [&](std::size_t c) { return fmt::format("{:.1f} %", 100 * a.divergence_rate[c]); });
+  // The linearised loop at the hold (MODEL.md section 10): nominal plant, then over the draws.
+  const auto linearised = [&](std::size_t c) { return a.nominal[c].loop.available; };
+  add("loop at the hold, nominal", "loop, nominal", [&](std::size_t c) {
+    const analysis::Margins& m = a.nominal[c].loop;
+    if (!m.available) return std::string("no linearisation");
+    return fmt::format("{}, PM {}", m.stable ? "stable" : "UNSTABLE",
+                       m.phase_margin_deg ? fmt::format("{:.1f} deg", *m.phase_margin_deg) : std::string("none"));
+  });
+  add("Ms, nominal plant", "Ms, nominal", [&](std::size_t c) {
+    return linearised(c) ? fmt::format("{:.3g}", a.nominal[c].loop.Ms) : std::string("-");
+  });
+  add("Ms, Monte Carlo median (stable draws)", "Ms, median", [&](std::size_t c) {
+    return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].p50) : std::string("-");
+  });
+  add("Ms, Monte Carlo 95 % (stable draws)", "Ms, 95 %", [&](std::size_t c) {
+    return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].p95) : std::string("-");
+  });
+  add("linearised loop unstable", "loop unstable", [&](std::size_t c) {
+    return linearised(c) ? fmt::format("{:.1f} %", 100 * a.unstable_rate[c]) : std::string("-");
+  });
   return rows;
 }
 
@@ -423,7 +446,10 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
     per[a.labels[c]] = {{"nominal", outcome_json(a.nominal[c])},
                         {"monte_carlo", {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
                                          {"metrics", metrics}, {"spec_probability", a.spec_probability[c]},
-                                         {"divergence_rate", a.divergence_rate[c]}, {"win_rate_against", wins}}},
+                                         {"divergence_rate", a.divergence_rate[c]}, {"win_rate_against", wins},
+                                         {"linearised_draws", a.linearised_draws[c]},
+                                         {"unstable_rate", a.unstable_rate[c]},
+                                         {"Ms", summary_json(a.Ms_summary[c])}}},
                         {"worst_case", {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}}},
                         {"margins", margins},
                         {"sweeps", sweeps}};

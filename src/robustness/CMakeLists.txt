@@ -2,4 +2,4 @@
 find_package(NLopt REQUIRED)
 add_library(fjtune_robustness robustness.cpp)
 add_library(fjtune::robustness ALIAS fjtune_robustness)
-target_link_libraries(fjtune_robustness PUBLIC fjtune_core PRIVATE NLopt::nlopt)
+target_link_libraries(fjtune_robustness PUBLIC fjtune_core fjtune_analysis PRIVATE NLopt::nlopt)

@@ -183,6 +183,18 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
   return o;
 }
 
+analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
+  Scenario s = candidate.scenario;
+  s.plant = perturbed(s.nominal, d);
+  s.plant.N = s.nominal.N;
+  analysis::AnalysisOptions o;
+  if (!fine) {
+    o.grid_points = 600;
+    o.refine_points = 12;
+  }
+  return analysis::margins_of(analysis::analyze_loop(s, o));
+}
+
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config) {
   Margin m;
   m.computed = true;
@@ -241,6 +253,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   a.nominal.resize(C);
   parallel_for(static_cast<long>(C), threads, [&](long c) {
     a.nominal[c] = evaluate(candidates[c], Deltas{}, config);
+    a.nominal[c].loop = loop_margins(candidates[c], Deltas{}, true);
     tick();
   });
 
@@ -280,6 +293,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
     SimResult run;
     a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
+    a.monte_carlo[c][i].loop = loop_margins(candidates[c], a.samples[i]);
     const double Nr = candidates[c].scenario.plant.N;
     for (long r = 0; r < rows; ++r) {
       // A run that diverged keeps its last value (its tail is the divergence).
@@ -337,6 +351,17 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     a.cost_summary.push_back(summarise(costs));
     a.spec_probability.push_back(static_cast<double>(met) / static_cast<double>(std::max(1L, M)));
     a.divergence_rate.push_back(static_cast<double>(diverged) / static_cast<double>(std::max(1L, M)));
+    std::vector<double> Ms;
+    long linearised = 0, unstable = 0;
+    for (const Outcome& o : a.monte_carlo[c]) {
+      if (!o.loop.available) continue;
+      ++linearised;
+      if (!o.loop.stable) ++unstable;
+      else Ms.push_back(o.loop.Ms);
+    }
+    a.Ms_summary.push_back(summarise(Ms));
+    a.unstable_rate.push_back(static_cast<double>(unstable) / static_cast<double>(std::max(1L, linearised)));
+    a.linearised_draws.push_back(linearised);
   }
   a.win_rate.assign(C, std::vector<double>(C, 0.0));
   for (std::size_t x = 0; x < C; ++x)
