@@ -12,13 +12,17 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "commands.hpp"
+#include "fjtune/analysis.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/experiment_toml.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/analysis.hpp"
 #include "fjtune/report/html.hpp"
 #include "fjtune/robustness.hpp"
 #include "fjtune/report/output.hpp"
@@ -170,6 +174,19 @@ std::vector<Row> comparison_rows(const robustness::Analysis& a, std::size_t pi, 
   rows.push_back({pair + ", Monte Carlo", "95 % cost", a.cost_summary[pi].p95, a.cost_summary[smc].p95});
   rows.push_back({pair + ", Monte Carlo", "P(spec met)", a.spec_probability[pi], a.spec_probability[smc], true});
   rows.push_back({pair + ", worst case in the box", "cost", a.worst_cost[pi].outcome.cost, a.worst_cost[smc].outcome.cost});
+  // The linearised loop at the hold (MODEL.md section 10): an unstable loop counts as infinitely
+  // sensitive, so a controller whose gains are unstable at the hold never wins these rows.
+  const auto Ms_of = [](const analysis::Margins& m) {
+    return m.available && m.stable ? m.Ms : std::numeric_limits<double>::infinity();
+  };
+  if (a.nominal[pi].loop.available && a.nominal[smc].loop.available) {
+    rows.push_back({pair + ", linearised loop at the hold, nominal plant", "Ms (unstable: inf)", Ms_of(a.nominal[pi].loop),
+                    Ms_of(a.nominal[smc].loop)});
+    rows.push_back({pair + ", linearised loop at the hold, Monte Carlo", "fraction of draws unstable", a.unstable_rate[pi],
+                    a.unstable_rate[smc]});
+    rows.push_back({pair + ", linearised loop at the hold, Monte Carlo", "95 % Ms of the stable draws", a.Ms_summary[pi].p95,
+                    a.Ms_summary[smc].p95});
+  }
   for (const char* m : {"itae_theta", "max_abs_e_q", "tv_voltage", "peak_current"}) {
     const std::size_t k = metric_index(m);
     rows.push_back({pair + ", Monte Carlo", fmt::format("median `{}`", m), a.metric_summary[pi][k].p50, a.metric_summary[smc][k].p50});
@@ -193,6 +210,38 @@ std::string conclusion_table(const std::vector<Row>& rows) {
     const auto value = [&](double v) { return r.higher_is_better ? fmt::format("{:.1f} %", 100 * v) : fmt::format("{:.4g}", v); };
     md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", r.situation, r.measure, value(r.pi), value(r.smc),
                       tie ? "tie" : pi_better ? "**PI**" : "**SMC**", by);
+  }
+  return md;
+}
+
+// The linearised loops at the hold (MODEL.md section 10) of the paper's and the tuned gains: the
+// margins table, loops/<label>_bode.csv and the Bode, sensitivity and Nyquist figures of all four.
+std::string loop_section(const report::OutputFolder& folder, const std::vector<std::pair<std::string, Scenario>>& loops,
+                         nlohmann::ordered_json& summary) {
+  std::vector<std::string> names;
+  std::vector<analysis::LoopAnalysis> analyses;
+  std::vector<report::BodeCurve> curves;
+  nlohmann::ordered_json margins = nlohmann::ordered_json::object();
+  for (const auto& [label, scenario] : loops) {
+    const analysis::LoopAnalysis a = analysis::analyze_loop(scenario);
+    std::string file = label;
+    std::replace(file.begin(), file.end(), ' ', '_');
+    std::transform(file.begin(), file.end(), file.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    file = "loops/" + file + "_bode.csv";
+    folder.write(file, report::bode_csv(a));
+    names.push_back(label);
+    curves.push_back({label, file});
+    margins[label] = report::margins_json(analysis::margins_of(a));
+    analyses.push_back(a);
+  }
+  summary["margins"] = margins;
+  std::string md = "### The linearised loops at the hold\n\nMODEL.md section 10: the sampled loop linearised at rest at `qf`, "
+                   "broken at `T*`. A 2 s metric cannot see an unstable hold; these can.\n\n";
+  md += report::margins_table(names, analyses, true) + "\n";
+  if (report::run_gnuplot(folder.staging(), "loops.gp", report::analysis_figures_script(curves, "loops_"))) {
+    for (const std::string& f : report::analysis_figure_names("loops_")) md += fmt::format("![{}]({})\n\n", f, f);
+  } else {
+    md += "(gnuplot was not available: run `gnuplot loops.gp` to draw the Bode figures.)\n\n";
   }
   return md;
 }
@@ -262,6 +311,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
                     "history.csv, convergence.svg, response.svg).\n\n{}\n",
                     cost_text, tuned_pi.algorithm, tuned_pi.starts, tuning_table(problem_pi, tuned_pi, problem_smc, tuned_smc));
   md += write_comparison(folder, "tuned", tuned, prov, header, figures_2);
+  md += loop_section(folder, {{"PI", defaults.pi}, {"SMC", defaults.smc}, {"PI tuned", tuned.pi}, {"SMC tuned", tuned.smc}}, summary);
   folder.write("metrics.md", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"},
                                                    {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics}, true));
   summary["tuned"] = {{"pi", report::metrics_json(tuned.pi, tuned.r_pi)}, {"smc", report::metrics_json(tuned.smc, tuned.r_smc)}};
