@@ -78,7 +78,9 @@ TEST(Config, PaperTomlHoldsTheDefaultsWithACommentPerKey) {
   text << in.rdbuf();
   for (const KeyDoc& k : config_keys()) {
     const std::string leaf = k.key.substr(k.key.rfind('.') + 1);
-    const auto at = text.str().find("\n" + leaf + " = ");
+    // A key unset by default (an optional bound) is documented commented out: "# key = (unset)".
+    auto at = text.str().find("\n" + leaf + " = ");
+    if (at == std::string::npos) at = text.str().find("\n# " + leaf + " = ");
     ASSERT_NE(at, std::string::npos) << k.key;
     const std::string line = text.str().substr(at + 1, text.str().find('\n', at + 1) - at - 1);
     EXPECT_NE(line.find(" # "), std::string::npos) << "no comment on " << k.key;
