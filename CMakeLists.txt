@@ -86,7 +86,7 @@ endif()
 # Installation: the executable, the libraries with their headers, the CMake package
 # (find_package(fjtune): fjtune::core, ::tuning, ::identification, ::robustness, ::report),
 # the bash completion and the license.
-install(TARGETS fjtune_core fjtune_tuning fjtune_log fjtune_identification fjtune_robustness fjtune_report
+install(TARGETS fjtune_core fjtune_analysis fjtune_tuning fjtune_log fjtune_identification fjtune_robustness fjtune_report
         EXPORT fjtuneTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

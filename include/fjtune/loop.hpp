@@ -136,6 +136,10 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   typename Plant::template Vec<double> qi;
   for (int j = 0; j < NJ; ++j) qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
   typename Plant::template State<double> x = Plant::template equilibrium<double>(truth, qi);
+  if constexpr (NJ == 1) {
+    if (options.initial_state) x = *options.initial_state;
+  }
+  const bool hooked = options.loop_gain != 1.0 || options.torque_injection != nullptr;
   typename Plant::template Input<double> V;
   std::array<Measurement, NJ> m;
   std::array<double, NJ> T_ref, I_ref;
@@ -160,6 +164,8 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
       ref[jj] = trajectory[jj].at(t);
       mref[jj] = motor_reference(ref[jj].q, ref[jj].w, ref[jj].a, nom[jj], deflection_comp[jj]);
       T_ref[jj] = controller[jj].torque({mref[jj], m[jj], gravity[j]});
+      if (hooked)
+        T_ref[jj] = options.loop_gain * T_ref[jj] + (options.torque_injection ? options.torque_injection(t) : 0.0);
       I_ref[jj] = T_ref[jj] / nom[jj].Kt + dither[jj].at(k);
       V[j] = current_loop[jj].voltage(I_ref[jj], m[jj]);
       metrics[jj].add({t, ref[jj].q, x[Plant::index(kQ, j)], mref[jj].theta, x[Plant::index(kTheta, j)],

@@ -1,9 +1,9 @@
 # The commands as a library (the tests call them too), and the thin executable.
-add_library(fjtune_cli simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp)
+add_library(fjtune_cli analyze.cpp simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp)
 fjtune_target_options(fjtune_cli)
 target_include_directories(fjtune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(fjtune_cli fjtune_version)  # simulate.cpp includes fjtune/version.hpp
-target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness
+target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis
                       PRIVATE fmt::fmt)
 add_executable(fjtune main.cpp)
 fjtune_target_options(fjtune)
