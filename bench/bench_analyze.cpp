@@ -44,9 +44,9 @@ void BM_OneSimulation(benchmark::State& state, ControllerKind c) {
 
 }  // namespace
 
-BENCHMARK_CAPTURE(BM_AnalyzeLoop, pi, ControllerKind::Pi)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AnalyzeLoop, smc, ControllerKind::Smc)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_AnalyzeLoopMonteCarloGrid, pi, ControllerKind::Pi)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_StabilityOnly, pi, ControllerKind::Pi)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_StabilityOnly, smc, ControllerKind::Smc)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_OneSimulation, pi, ControllerKind::Pi)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AnalyzeLoop, pi, kind_of<CascadePi>())->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AnalyzeLoop, smc, kind_of<SlidingMode>())->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AnalyzeLoopMonteCarloGrid, pi, kind_of<CascadePi>())->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_StabilityOnly, pi, kind_of<CascadePi>())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_StabilityOnly, smc, kind_of<SlidingMode>())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_OneSimulation, pi, kind_of<CascadePi>())->Unit(benchmark::kMillisecond);

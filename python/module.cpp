@@ -202,12 +202,12 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   options.loss = loss == "huber" ? id::Loss::Huber : loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
   options.loss_scale = loss_scale;
   options.max_iterations = max_iterations;
-  options.validate(c.scenario.nominal);
+  options.validate(c.scenario.nominal[0]);
   const id::ExperimentLog log = id::read_log(log_path);
   id::IdentifyResult r;
   {
     const py::gil_scoped_release unlocked;
-    r = id::identify(log, c.scenario.nominal, options);
+    r = id::identify(log, c.scenario.nominal[0], options);
   }
   ordered_json params = ordered_json::object();
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {

@@ -24,10 +24,10 @@ Scenario defaults(ControllerKind c) {
 
 // The study's PI gains that minimise the default 2 s cost (MODEL.md section 10).
 Scenario tuned_pi() {
-  Scenario s = defaults(ControllerKind::Pi);
-  s.pi.kp_theta = 541.5;
-  s.pi.kp_omega = 0.0135;
-  s.pi.ki_omega = 7.151;
+  Scenario s = defaults(kind_of<CascadePi>());
+  s.gains_of<CascadePi>().kp_theta = 541.5;
+  s.gains_of<CascadePi>().kp_omega = 0.0135;
+  s.gains_of<CascadePi>().ki_omega = 7.151;
   return s;
 }
 
@@ -58,7 +58,7 @@ TEST(Analysis, ZeroOrderHoldOfAnIntegratorIsExact) {
 }
 
 TEST(Analysis, PiDefaultsReproduceMODELSection10) {
-  const LoopAnalysis a = analyze_loop(defaults(ControllerKind::Pi));
+  const LoopAnalysis a = analyze_loop(defaults(kind_of<CascadePi>()));
   ASSERT_TRUE(a.available);
   ASSERT_TRUE(a.phase_margin_deg && a.gain_margin);
   EXPECT_NEAR(*a.phase_margin_deg, 14.04, 0.1);
@@ -73,7 +73,7 @@ TEST(Analysis, PiDefaultsReproduceMODELSection10) {
 }
 
 TEST(Analysis, SmcDefaultsReproduceMODELSection10) {
-  const LoopAnalysis a = analyze_loop(defaults(ControllerKind::Smc));
+  const LoopAnalysis a = analyze_loop(defaults(kind_of<SlidingMode>()));
   ASSERT_TRUE(a.available);
   ASSERT_TRUE(a.phase_margin_deg && a.gain_margin);
   EXPECT_NEAR(*a.phase_margin_deg, 62.92, 0.1);
@@ -95,8 +95,8 @@ TEST(Analysis, TunedPiOfTheDefaultCostIsUnstableAtTheHold) {
 }
 
 TEST(Analysis, SmcWithoutBoundaryLayerHasNoLinearisation) {
-  Scenario s = defaults(ControllerKind::Smc);
-  s.smc.phi = 0.0;
+  Scenario s = defaults(kind_of<SlidingMode>());
+  s.gains_of<SlidingMode>().phi = 0.0;
   const LoopAnalysis a = analyze_loop(s);
   EXPECT_FALSE(a.available);
   EXPECT_NE(a.why_not.find("phi"), std::string::npos);
@@ -107,7 +107,7 @@ namespace {
 // A scenario holding still at q (references constant), limits out of the way.
 Scenario hold_at(ControllerKind c, double q, bool wide_limits) {
   Scenario s = defaults(c);
-  s.trajectory.qi = s.trajectory.qf = q;
+  s.trajectory.qi[0] = s.trajectory.qf[0] = q;
   s.trajectory.tf = s.simulation.Ts;  // qi = qf: the reference is constant anyway
   if (wide_limits) {
     s.drive.Vdc = 1e6;
@@ -146,17 +146,17 @@ std::complex<double> phasor(const std::vector<double>& t, const std::vector<doub
 // at q = 1 rad, nothing at q = 0.
 TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
   struct Case { ControllerKind c; double q0, relative; };
-  for (const Case& k : {Case{ControllerKind::Pi, 1.0, 1e-6}, Case{ControllerKind::Smc, 0.0, 1e-6},
-                        Case{ControllerKind::Smc, 1.0, 1e-4}}) {
+  for (const Case& k : {Case{kind_of<CascadePi>(), 1.0, 1e-6}, Case{kind_of<SlidingMode>(), 0.0, 1e-6},
+                        Case{kind_of<SlidingMode>(), 1.0, 1e-4}}) {
     const ControllerKind c = k.c;
     const double q0 = k.q0;
     Scenario s = hold_at(c, q0, true);
-    s.pi.deflection_comp = s.smc.deflection_comp = true;  // theta_ref = theta at the hold: S = 0
+    s.gains_of<CascadePi>().deflection_comp = s.gains_of<SlidingMode>().deflection_comp = true;  // theta_ref = theta at the hold: S = 0
     s.simulation.n_sub = 4;
     s.simulation.t_end = 3 * s.simulation.Ts;
     const LoopAnalysis a = analyze_loop(s);
     ASSERT_TRUE(a.available);
-    const State x0 = equilibrium_state(s.plant, q0);
+    const State x0 = equilibrium_state(s.plant[0], q0);
     const double scale[5] = {1e-6, 1e-5, 1e-4, 1e-3, 1e-5};
     Eigen::MatrixXd Am = Eigen::MatrixXd::Identity(a.closed_loop.rows(), a.closed_loop.cols());
     for (int m = 1; m <= 3; ++m) {
@@ -184,7 +184,7 @@ TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
 // A small sine injected at T* in the nonlinear loop at qf = 0: the controller's answer over what
 // enters the current loop is -L(e^{j w Ts}); amplitude within 1 %, phase within 1 deg.
 TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
-  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     Scenario s = hold_at(c, 0.0, false);
     const LoopAnalysis a = analyze_loop(s);
     ASSERT_TRUE(a.available);
@@ -219,12 +219,12 @@ TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
 // slow modes (the integrators, the link) hardly move; the perturbation is small enough that no
 // limit is reached within the 50 ms watched.
 TEST(Analysis, GainMarginMatchesTheNonlinearLoop) {
-  for (ControllerKind c : {ControllerKind::Pi, ControllerKind::Smc}) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     Scenario s = hold_at(c, 0.0, false);
     const LoopAnalysis a = analyze_loop(s);
     ASSERT_TRUE(a.available && a.gain_margin);
     s.simulation.t_end = 0.05;
-    State x0 = equilibrium_state(s.plant, 0.0);
+    State x0 = equilibrium_state(s.plant[0], 0.0);
     x0[kI] += 1e-9;
     const auto growth = [&](double factor) {
       RunOptions o{1};

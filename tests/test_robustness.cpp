@@ -220,9 +220,9 @@ TEST(Robustness, MonteCarloRecordsMsAndTheFractionOfUnstableLoops) {
   std::vector<Candidate> cands = both(c);
   Candidate tuned = cands.front();
   tuned.label = "pi_unstable";
-  tuned.scenario.pi.kp_theta = 541.5;
-  tuned.scenario.pi.kp_omega = 0.0135;
-  tuned.scenario.pi.ki_omega = 7.151;
+  tuned.scenario.gains_of<CascadePi>().kp_theta = 541.5;
+  tuned.scenario.gains_of<CascadePi>().kp_omega = 0.0135;
+  tuned.scenario.gains_of<CascadePi>().ki_omega = 7.151;
   cands.push_back(tuned);
   const Analysis a = analyse(cands, c);
   ASSERT_EQ(a.Ms_summary.size(), 3u);

@@ -165,7 +165,7 @@ TEST(Tuning, TheUnstableTunedPiIsRefusedAndWhatTuneReturnsIsStable) {
   const std::vector<double> unstable{541.5, 0.0135, 7.151};
   Config c = small_budget(2, 150, 150);
   {
-    const Problem p(c, ControllerKind::Pi, false);
+    const Problem p(c, kind_of<CascadePi>(), false);
     const Assessment a = p.assess(unstable);
     ASSERT_TRUE(a.loop_checked && a.loop.available);
     EXPECT_TRUE(a.loop_unstable());
@@ -176,15 +176,15 @@ TEST(Tuning, TheUnstableTunedPiIsRefusedAndWhatTuneReturnsIsStable) {
   {
     Config off = c;
     off.tuning.loop.stable = false;
-    const Assessment a = Problem(off, ControllerKind::Pi, false).assess(unstable);
+    const Assessment a = Problem(off, kind_of<CascadePi>(), false).assess(unstable);
     EXPECT_FALSE(a.loop_checked);
     EXPECT_TRUE(a.feasible);  // without the check the 2 s cost accepts them
   }
   // A search that starts from them returns stable gains, and says how many it refused.
-  c.scenario.pi.kp_theta = unstable[0];
-  c.scenario.pi.kp_omega = unstable[1];
-  c.scenario.pi.ki_omega = unstable[2];
-  const Problem p(c, ControllerKind::Pi, false);
+  c.scenario.gains_of<CascadePi>().kp_theta = unstable[0];
+  c.scenario.gains_of<CascadePi>().kp_omega = unstable[1];
+  c.scenario.gains_of<CascadePi>().ki_omega = unstable[2];
+  const Problem p(c, kind_of<CascadePi>(), false);
   const TuneResult r = tune(p);
   ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
   EXPECT_TRUE(r.initial.loop_unstable());
@@ -201,7 +201,7 @@ TEST(Tuning, MarginConstraintsAreHonouredByTheReturnedGains) {
   Config c = small_budget(2, 150, 150);
   c.tuning.loop.phase_margin_deg = 30.0;
   c.tuning.loop.Ms = 2.0;
-  const Problem p(c, ControllerKind::Pi, false);
+  const Problem p(c, kind_of<CascadePi>(), false);
   const TuneResult r = tune(p);
   ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
   EXPECT_FALSE(r.initial.feasible);  // the default PI has 14 deg and Ms 4.25

@@ -55,11 +55,11 @@ StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantPa
 // measured (theta_m, Omega_m) deviations, output T*; the references are constant at the hold.
 // Cascade PI: state the speed integral xi;  e = -kp_theta theta_m - Omega_m,
 //   T* = kp_omega e + xi,  xi+ = xi + ki_omega Ts e.
-StateSpace pi_linear_part(const PiGains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
+StateSpace pi_linear_part(const CascadePi::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
 // SMC inside its boundary layer (phi > 0), no state: S = -K1 theta_m - Omega_m,
 //   T* = -Jm_nom K1 Omega_m + f_nom Omega_m + c theta_m + (Ks/phi) S,
 //   c = m1_nom g l1_nom cos(q_hold) / (eta_nom N^2) with the load estimate on, else 0.
-StateSpace smc_linear_part(const SmcGains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
+StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
 
 struct GainCrossover {
   double frequency_hz;

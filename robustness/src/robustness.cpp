@@ -186,8 +186,8 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
 
 analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
   Scenario s = candidate.scenario;
-  s.plant = perturbed(s.nominal, d);
-  s.plant.N = s.nominal.N;
+  s.plant[0] = perturbed(s.nominal[0], d);
+  s.plant[0].N = s.nominal[0].N;
   analysis::AnalysisOptions o;
   if (!fine) {
     o.grid_points = 600;

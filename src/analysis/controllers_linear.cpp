@@ -1,12 +1,15 @@
 // The position controllers' linear parts at the hold (MODEL.md section 10), each derived from its
 // equations in controllers.hpp; inputs (theta_m, Omega_m), output T*. See analysis.hpp.
+#include <fmt/format.h>
+
 #include <cmath>
+#include <type_traits>
 
 #include "fjtune/analysis.hpp"
 
 namespace fjtune::analysis {
 
-StateSpace pi_linear_part(const PiGains& g, const PlantParams<double>&, double Ts, double) {
+StateSpace pi_linear_part(const CascadePi::Gains& g, const PlantParams<double>&, double Ts, double) {
   // Omega* = Omega_ref + kp_theta (theta_ref - theta_m), e = Omega* - Omega_m: de = [-kp_theta, -1].
   Eigen::RowVector2d de(-g.kp_theta, -1.0);
   StateSpace c;
@@ -17,7 +20,7 @@ StateSpace pi_linear_part(const PiGains& g, const PlantParams<double>&, double T
   return c;
 }
 
-StateSpace smc_linear_part(const SmcGains& g, const PlantParams<double>& nom, double, double q_hold) {
+StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double>& nom, double, double q_hold) {
   // S = K1 e_th + e_Om: dS = [-K1, -1]; u_eq = Jm (dOmega_ref + K1 e_Om) + f Omega_m + tauL;
   // u_s = Ks S / phi inside the boundary layer.
   const double dtauL = g.load_comp ? nom.m1 * kGravity * nom.l1 * std::cos(q_hold) / (nom.eta * nom.N * nom.N) : 0.0;
@@ -31,22 +34,43 @@ StateSpace smc_linear_part(const SmcGains& g, const PlantParams<double>& nom, do
   return c;
 }
 
-std::optional<StateSpace> controller_linear_part(const Scenario& sc, double q_hold, std::string* why_not) {
-  const double Ts = sc.simulation.Ts;
-  switch (sc.controller) {
-    case ControllerKind::Pi:
-      return pi_linear_part(sc.pi, sc.nominal, Ts, q_hold);
-    case ControllerKind::Smc:
-      if (!(sc.smc.phi > 0.0)) {
-        if (why_not)
-          *why_not = "the SMC with phi = 0 switches on sign(S), which has no derivative at S = 0: "
-                     "no linearisation (set controller.smc.phi > 0 for a boundary layer)";
-        return std::nullopt;
-      }
-      return smc_linear_part(sc.smc, sc.nominal, Ts, q_hold);
-  }
-  if (why_not) *why_not = "unknown controller";
+namespace {
+
+// Each controller's linear part, found by overload on the controller's type: a controller with
+// none (a new one, until it gets its overload here) says so instead of being taken for another.
+template <class C>
+std::optional<StateSpace> linear_part(std::type_identity<C>, const typename C::Gains&, const PlantParams<double>&, double,
+                                      double, std::string* why_not) {
+  if (why_not) *why_not = fmt::format("the {} controller has no linear part in fjtune's analysis yet", C::kName);
   return std::nullopt;
+}
+std::optional<StateSpace> linear_part(std::type_identity<CascadePi>, const CascadePi::Gains& g, const PlantParams<double>& nom,
+                                      double Ts, double q_hold, std::string*) {
+  return pi_linear_part(g, nom, Ts, q_hold);
+}
+std::optional<StateSpace> linear_part(std::type_identity<SlidingMode>, const SlidingMode::Gains& g,
+                                      const PlantParams<double>& nom, double Ts, double q_hold, std::string* why_not) {
+  if (!(g.phi > 0.0)) {
+    if (why_not)
+      *why_not = "the SMC with phi = 0 switches on sign(S), which has no derivative at S = 0: "
+                 "no linearisation (set controller.gains_of<SlidingMode>().phi > 0 for a boundary layer)";
+    return std::nullopt;
+  }
+  return smc_linear_part(g, nom, Ts, q_hold);
+}
+
+}  // namespace
+
+std::optional<StateSpace> controller_linear_part(const Scenario& sc, double q_hold, std::string* why_not) {
+  if (sc.joints != 1) {
+    if (why_not)
+      *why_not = fmt::format("the linear analysis (MODEL.md section 10) is of one joint; this arm has plant.joints = {}", sc.joints);
+    return std::nullopt;
+  }
+  return visit_controller(sc.controller, [&](auto tag) {
+    using C = typename decltype(tag)::type;
+    return linear_part(tag, sc.gains_of<C>(), sc.nominal[0], sc.simulation.Ts, q_hold, why_not);
+  });
 }
 
 }  // namespace fjtune::analysis

@@ -189,10 +189,10 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   if (!C) return a;
   a.available = true;
   a.controller = *C;
-  a.plant = torque_to_measurement(sc.plant, sc.nominal, sc.current_loop, a.Ts, a.q_hold);
+  a.plant = torque_to_measurement(sc.plant[0], sc.nominal[0], sc.current_loop, a.Ts, a.q_hold);
   a.loop = series_loop(a.plant, a.controller);
   a.closed_loop = closed_loop_matrix(a.loop);
-  eigen_analysis(a, sc.plant);
+  eigen_analysis(a, sc.plant[0]);
   if (options.frequency_response) {
     const std::vector<double> grid = analysis_grid(a.loop, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
     find_crossings(a, grid);

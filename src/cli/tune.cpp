@@ -148,7 +148,7 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
                         {"rejected_unstable", r.rejected_unstable},
                         {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
                                      {"assessment", assessment_json(problem, r.initial)}}},
-                        {"nominal", nominal_json(config.scenario.nominal)},
+                        {"nominal", nominal_json(config.scenario.nominal[0])},
                         {"provenance", prov},
                         {"config", "config.toml"}};
   if (problem.robust()) {

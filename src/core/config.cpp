@@ -660,11 +660,12 @@ void validate_meaningful(const Scenario& sc, const Origins& where) {
                             kMaxAngle, q));
   };
   const TrajectorySpec& t = sc.trajectory;
-  angle("trajectory.qi", t.qi);
+  auto joint_key = [&](const char* key, int j) { return sc.joints == 1 ? std::string(key) : fmt::format("{}[{}]", key, j + 1); };
+  for (int j = 0; j < sc.joints; ++j) angle(joint_key("trajectory.qi", j), t.qi[static_cast<std::size_t>(j)]);
   if (t.type == TrajectoryType::Waypoints) {
     for (std::size_t i = 0; i < t.waypoints.size(); ++i) angle(fmt::format("trajectory.waypoints[{}].q", i), t.waypoints[i].q);
   } else {
-    angle("trajectory.qf", t.qf);
+    for (int j = 0; j < sc.joints; ++j) angle(joint_key("trajectory.qf", j), t.qf[static_cast<std::size_t>(j)]);
     if (!t.waypoints.empty())
       fail("trajectory.waypoints", fmt::format("are set but trajectory.type is \"{}\", which ignores them: set trajectory.type "
                                                "= \"waypoints\" or remove them", t.type == TrajectoryType::Cubic ? "cubic" : "quintic"));
@@ -683,7 +684,8 @@ void validate_efficiency_range(const Config& c, const Origins& where) {
   const ParamUncertainty& p = c.uncertainty.params[i];
   if (!(p.range > 0)) return;
   const std::string key = "uncertainty.eta.range";
-  const double eta = c.scenario.nominal.*kParamInfo[i].member;
+  double eta = 0.0;  // the highest of the joints'
+  for (int j = 0; j < c.scenario.joints; ++j) eta = std::max(eta, c.scenario.nominal[static_cast<std::size_t>(j)].*kParamInfo[i].member);
   if (p.distribution == Distribution::LogNormal)
     throw InputError(fmt::format("{}{} with a lognormal error is unbounded above, but eta <= 1: use a uniform or normal "
                                  "error", where(key), key));
