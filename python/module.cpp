@@ -211,6 +211,7 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   }
   ordered_json params = ordered_json::object();
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    if (kParamInfo[i].has(kArmOnly)) continue;  // as identified.json: no effect on one joint
     const id::ParameterEstimate& e = r.parameters[i];
     params[std::string(kParamInfo[i].name)] = {
         {"value", report::json_number(e.value)},

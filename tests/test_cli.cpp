@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+
 #include <regex>
 #include <sstream>
 #include <sys/wait.h>
@@ -137,7 +138,7 @@ TEST_F(Cli, BadUsageExitsWithTwoAndCreatesNothing) {
 
 TEST_F(Cli, ADivergedRunExitsWithOneAndSaysSo) {
   // A speed gain far beyond the sampled loop's stability limit, with the limits opened.
-  const CommandResult r = fjtune("simulate --out run --set controller.gains_of<CascadePi>().kp_omega=1 --set drive.Vdc=1e9 --set drive.Imax=1e9", dir);
+  const CommandResult r = fjtune("simulate --out run --set controller.pi.kp_omega=1 --set drive.Vdc=1e9 --set drive.Imax=1e9", dir);
   EXPECT_EQ(r.code, 1) << r.output;
   const auto m = nlohmann::json::parse(read(dir / "run/metrics.json"));
   EXPECT_EQ(m["status"], "diverged");
@@ -241,7 +242,7 @@ TEST_F(Cli, TuneWritesGainsThatSimulateReplays) {
 
   // gains.json records the nominal model it was tuned on; simulate --gains says when it differs.
   EXPECT_EQ(g["nominal"]["Jm"].get<double>(), 1e-5);
-  EXPECT_EQ(g["nominal"].size(), 14u);
+  EXPECT_EQ(g["nominal"].size(), 15u);  // every parameter of the one table (params.hpp)
   const CommandResult w = fjtune("simulate --gains t/gains.json --set nominal.Jm=2e-5 --set plant.Jm=2e-5 --out w", dir);
   ASSERT_EQ(w.code, 0) << w.output;
   EXPECT_NE(w.output.find("warning: t/gains.json was tuned on another nominal model: Jm 2e-05 (tuned on 1e-05)\n"),
@@ -449,7 +450,7 @@ TEST_F(Cli, NumericalFaultsEndInAClearStatusWithoutNaNs) {
     std::string file;
   };
   const std::vector<Case> cases{
-      {"simulate --set controller.gains_of<CascadePi>().kp_theta=1e7 --out a", "a/metrics.json"},               // unstable gains
+      {"simulate --set controller.pi.kp_theta=1e7 --out a", "a/metrics.json"},               // unstable gains
       {"simulate --set plant.Jm=1e-14 --out b", "b/metrics.json"},                           // 1e-9 relative
       {"simulate --set plant.Jm=1e4 --set plant.J1=6.5e6 --out c", "c/metrics.json"},        // 1e9 relative
       {"simulate --set nominal.K=5e10 --controller smc --out d", "d/metrics.json"},          // extreme model
@@ -539,7 +540,7 @@ TEST_F(Cli, AnalyzeWritesMarginsBodeFiguresAndExplainsSta) {
   EXPECT_EQ(sta.code, 2);
   EXPECT_NE(sta.output.find("super-twisting law has no linearisation"), std::string::npos) << sta.output;
   EXPECT_EQ(fjtune("analyze --at theta=1 --out bad", dir).code, 2);
-  EXPECT_EQ(fjtune("analyze --controller smc --set controller.gains_of<SlidingMode>().phi=0 --out bad", dir).code, 2);
+  EXPECT_EQ(fjtune("analyze --controller smc --set controller.smc.phi=0 --out bad", dir).code, 2);
   EXPECT_FALSE(fs::exists(dir / "sta"));
   EXPECT_FALSE(fs::exists(dir / "bad"));
   EXPECT_EQ(fjtune("analyze", dir).code, 2);  // the earlier result stays

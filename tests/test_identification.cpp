@@ -139,11 +139,11 @@ TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
   const long begin = 4000, count = 300;
   x0 << log.theta[begin] / sc.nominal[0].N, 0.1, log.theta[begin], log.Omega[begin], log.I[begin];
   const SegmentJacobian j = segment_jacobian(log, sc.nominal[0], o, begin, count, z, x0);
-  ASSERT_EQ(j.d_z.cols(), 14);
+  ASSERT_EQ(j.d_z.cols(), static_cast<long>(kParamInfo.size()));
   double worst = 0;
-  for (int i = 0; i < 14; ++i) {
+  for (int i = 0; i < static_cast<int>(kParamInfo.size()); ++i) {
     // Nominal 0: no effect; Kt follows KE by default.
-    if (kParamInfo[i].name == "Ds" || kParamInfo[i].name == "b1" || kParamInfo[i].name == "Kt") continue;
+    if (kParamInfo[i].name == "Ds" || kParamInfo[i].name == "b1" || kParamInfo[i].name == "Kt" || kParamInfo[i].has(kArmOnly)) continue;
     auto zp = z, zm = z;
     const double h = 1e-6;
     zp[i] += h;

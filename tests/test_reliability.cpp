@@ -385,7 +385,7 @@ TEST_F(Reliability, D05_KeysNestedThousandsDeepAreRefusedNotACrash) {
 TEST_F(Reliability, D08_StatisticsOfNoDrawAreAbsentNotZero) {
   // Every draw diverges (a speed gain far beyond the loop's limit, the limits opened): the metric
   // distributions over the draws that completed are empty.
-  const Result r = run_fjtune("robustness --controllers pi --samples 4 --set controller.gains_of<CascadePi>().kp_omega=1 --set drive.Vdc=1e9 "
+  const Result r = run_fjtune("robustness --controllers pi --samples 4 --set controller.pi.kp_omega=1 --set drive.Vdc=1e9 "
                        "--set drive.Imax=1e9 --set robustness.worst_evaluations=10 --set robustness.sweep_points=3 --out rob",
                        dir, "PATH=/nonexistent");
   ASSERT_TRUE(fs::exists(dir / "rob/summary.json")) << r.output;
@@ -401,9 +401,9 @@ TEST_F(Reliability, D08_StatisticsOfNoDrawAreAbsentNotZero) {
 // ---- D10, D11: tune reports what it did ----
 
 TEST_F(Reliability, D10_AConfigGainOutsideTheBoxIsRefusedNotClipped) {
-  const Result r = run_fjtune("tune --set tuning.bounds.kp_theta=[1,10] --set controller.gains_of<CascadePi>().kp_theta=50 --out t" + kQuickTune, dir);
+  const Result r = run_fjtune("tune --set tuning.bounds.kp_theta=[1,10] --set controller.pi.kp_theta=50 --out t" + kQuickTune, dir);
   EXPECT_EQ(r.code, 2) << r.output;
-  EXPECT_NE(r.output.find("controller.gains_of<CascadePi>().kp_theta = 50 lies outside tuning.bounds.kp_theta = [1, 10]"), std::string::npos)
+  EXPECT_NE(r.output.find("controller.pi.kp_theta = 50 lies outside tuning.bounds.kp_theta = [1, 10]"), std::string::npos)
       << r.output;
   EXPECT_FALSE(fs::exists(dir / "t"));
 }

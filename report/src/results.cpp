@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <cstdio>
@@ -102,19 +103,28 @@ nlohmann::ordered_json json_number(double v) {
   return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(nullptr);
 }
 
+namespace {
+nlohmann::ordered_json metric_values(const Metrics& m) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::object();
+  for (const MetricInfo& info : kMetricInfo) out[std::string(info.name)] = json_number(m.*info.member);
+  return out;
+}
+}  // namespace
+
 nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
-  nlohmann::ordered_json metrics = nlohmann::ordered_json::object();
-  for (const MetricInfo& m : kMetricInfo) {
-    const double v = r.metrics.*m.member;
-    metrics[std::string(m.name)] = json_number(v);
+  nlohmann::ordered_json out = {{"controller", to_string(sc.controller)},
+                                {"status", to_string(r.status)},
+                                {"message", r.message},
+                                {"t_stop", r.t_stop},
+                                {"samples", r.samples},
+                                {"integrator", to_string(sc.simulation.integrator)},
+                                {"metrics", metric_values(r.metrics)}};
+  // An arm (MODEL.md section 8): `metrics` aggregates the joints, `joints` holds each one's.
+  if (r.joints > 1) {
+    out["joints"] = nlohmann::ordered_json::array();
+    for (const Metrics& m : r.joint_metrics) out["joints"].push_back(metric_values(m));
   }
-  return {{"controller", to_string(sc.controller)},
-          {"status", to_string(r.status)},
-          {"message", r.message},
-          {"t_stop", r.t_stop},
-          {"samples", r.samples},
-          {"integrator", to_string(sc.simulation.integrator)},
-          {"metrics", metrics}};
+  return out;
 }
 
 nlohmann::ordered_json provenance(const std::vector<std::string>& command_line) {
@@ -210,24 +220,50 @@ std::vector<std::pair<double, std::string>> spec_lines(const std::string& figure
   return {};
 }
 
+// A curve's `using` clause for panel p: %N% and %KT% replaced, and for a joint of an arm every
+// column number k >= 2 of the single-joint layout (1:k, $k) moved to that joint's column.
+std::string using_clause(const std::string& curve, const Panel& p, double N) {
+  std::string use = replace_all(curve, "%N%", fmt::format("{}", p.N > 0 ? p.N : N));
+  use = replace_all(use, "%KT%", fmt::format("{}", p.Kt_true));
+  if (p.joints == 1) return use;
+  std::string out;
+  for (std::size_t i = 0; i < use.size();) {
+    const bool column = (use[i] == '$' || (use[i] == ':' && i > 0 && use[i - 1] == '1')) && i + 1 < use.size() &&
+                        std::isdigit(static_cast<unsigned char>(use[i + 1]));
+    if (!column) {
+      out += use[i++];
+      continue;
+    }
+    out += use[i++];
+    std::size_t end = i;
+    while (end < use.size() && std::isdigit(static_cast<unsigned char>(use[end]))) ++end;
+    const int k = std::stoi(use.substr(i, end - i));
+    out += std::to_string(k >= 2 ? 2 + (k - 2) * p.joints + p.joint : k);
+    i = end;
+  }
+  return out;
+}
+
 std::string gnuplot_script(const std::vector<Panel>& panels, double N, const FigureBounds& bounds) {
   std::vector<std::size_t> every;
   for (const Panel& p : panels) every.push_back(std::max<std::size_t>(1, (p.rows + 4999) / 5000));
   std::string out;
   auto it = std::back_inserter(out);
-  const int width = panels.size() > 1 ? 1200 : 760;
-  out += "# Regenerate the figures with: gnuplot plots.gp (in this folder)\n" + gnuplot_terminal(width, 420) +
+  const bool rows = !panels.empty() && panels.front().joints > 1;  // an arm: one panel row per joint
+  const int width = panels.size() > 1 && !rows ? 1200 : 760;
+  const int height = rows ? 300 * static_cast<int>(panels.size()) : 420;
+  out += "# Regenerate the figures with: gnuplot plots.gp (in this folder)\n" + gnuplot_terminal(width, height) +
          "set xlabel 't [s]'\n";
   for (const Figure& fig : figures()) {
-    fmt::format_to(it, "\nset output '{}.svg'\nset multiplot layout 1,{} title '{}'\nset ylabel '{}'\n",
-                   fig.name, panels.size(), fig.title, fig.ylabel);
-    if (panels.size() > 1) {
+    fmt::format_to(it, "\nset output '{}.svg'\nset multiplot layout {},{} title '{}'\nset ylabel '{}'\n",
+                   fig.name, rows ? panels.size() : 1, rows ? 1 : panels.size(), fig.title, fig.ylabel);
+    if (panels.size() > 1 && !rows) {
       // One y range for all panels, so that side by side means comparable at a glance.
       out += "lo = 1e300; hi = -1e300\n";
       for (const Panel& p : panels) {
         for (const auto& curve : fig.curves) {
-          std::string y = curve.first.substr(curve.first.find(':') + 1);
-          y = replace_all(replace_all(y, "%N%", fmt::format("{}", N)), "%KT%", fmt::format("{}", p.Kt_true));
+          const std::string use = using_clause(curve.first, p, N);
+          const std::string y = use.substr(use.find(':') + 1);
           fmt::format_to(it, "stats '{}' skip 1 using {} nooutput\n"
                              "lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi\n",
                          p.csv, y);
@@ -242,8 +278,7 @@ std::string gnuplot_script(const std::vector<Panel>& panels, double N, const Fig
       const Panel& p = panels[k];
       fmt::format_to(it, "set title '{}'\nplot ", p.title);
       for (std::size_t i = 0; i < fig.curves.size(); ++i) {
-        std::string use = replace_all(fig.curves[i].first, "%N%", fmt::format("{}", N));
-        use = replace_all(use, "%KT%", fmt::format("{}", p.Kt_true));
+        const std::string use = using_clause(fig.curves[i].first, p, N);
         fmt::format_to(it, "{}'{}' skip 1 every {} using {} with lines lw 1.5 title '{}'", i ? ", " : "",
                        p.csv, every[k], use, fig.curves[i].second);
       }

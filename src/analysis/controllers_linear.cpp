@@ -53,7 +53,7 @@ std::optional<StateSpace> linear_part(std::type_identity<SlidingMode>, const Sli
   if (!(g.phi > 0.0)) {
     if (why_not)
       *why_not = "the SMC with phi = 0 switches on sign(S), which has no derivative at S = 0: "
-                 "no linearisation (set controller.gains_of<SlidingMode>().phi > 0 for a boundary layer)";
+                 "no linearisation (set controller.smc.phi > 0 for a boundary layer)";
     return std::nullopt;
   }
   return smc_linear_part(g, nom, Ts, q_hold);

@@ -32,7 +32,7 @@ double parse_operating_point(const std::string& at) {
 int run_analyze(const AnalyzeArgs& args, const std::vector<std::string>& command_line) {
   if (args.controller && *args.controller == "sta")
     throw InputError("--controller sta: " + std::string(analysis::kSuperTwistingNoLinearisation));
-  const Scenario sc = load_scenario(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
+  const Scenario sc = with_environment_threads(load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets))).scenario;
   analysis::AnalysisOptions options;
   if (args.at) options.q_hold = parse_operating_point(*args.at);
   const std::string name = to_string(sc.controller);

@@ -201,7 +201,7 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
 }
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
-  const Config config = load_config(args.scenario.config, args.scenario.sets);
+  const Config config = with_environment_threads(load_config(args.scenario.config, args.scenario.sets));
   const PlantParams<double>& nominal = config.scenario.nominal[0];
   std::optional<PlantParams<double>> truth;
   if (args.truth) truth = load_config(*args.truth).scenario.plant[0];

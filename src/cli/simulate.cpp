@@ -152,11 +152,23 @@ std::vector<std::string> controller_sets(const std::optional<std::string>& contr
   return sets;
 }
 
+// One panel for a joint; an arm's joints one panel row each.
+std::vector<report::Panel> figure_panels(const Scenario& sc, const SimResult& result) {
+  const std::size_t rows = result.log.size() / static_cast<std::size_t>(result.joints);
+  if (sc.joints == 1) return {{display_name(sc.controller), "trajectory.csv", sc.plant[0].Kt, rows}};
+  std::vector<report::Panel> panels;
+  for (int j = 0; j < sc.joints; ++j) {
+    const PlantParams<double>& p = sc.plant[static_cast<std::size_t>(j)];
+    panels.push_back({fmt::format("{}, joint {}", display_name(sc.controller), j + 1), "trajectory.csv", p.Kt, rows, j, sc.joints, p.N});
+  }
+  return panels;
+}
+
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line) {
   if (args.experiment && args.log_every != 1)
     throw InputError("--log-every " + std::to_string(args.log_every) +
                      " with --experiment: an identification log needs every sample (docs/model.md section 7)");
-  const Config config = load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets));
+  const Config config = with_environment_threads(load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets)));
   const Scenario& sc = config.scenario;
   const std::string name = to_string(sc.controller);
   const double rows = static_cast<double>(sc.sample_count()) / static_cast<double>(args.log_every) + 1.0;
@@ -206,7 +218,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   if (args.experiment)
     folder.write("experiment.csv", [&](std::ostream& out) { report::experiment_csv(out, result, sc.experiment.log_q); });
   const std::vector<std::string> figures =
-      report::plot_figures(folder.staging(), {{display_name(sc.controller), "trajectory.csv", sc.plant[0].Kt, result.log.size()}}, sc.plant[0].N,
+      report::plot_figures(folder.staging(), figure_panels(sc, result), sc.plant[0].N,
                            report::spec_bounds(config.robustness));
   if (stop_requested().load()) interrupted();
   folder.write("run.json", nlohmann::ordered_json{{"elapsed_s", elapsed}, {"warnings", warnings}}.dump(2) + "\n");
@@ -214,7 +226,16 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
 
   fmt::print("{} on {} s, {} samples: {}{}\n", display_name(sc.controller), sc.simulation.t_end,
              result.samples, to_string(result.status), result.message.empty() ? "" : " (" + result.message + ")");
-  fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
+  if (result.joints == 1) {
+    fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
+  } else {  // an arm: each joint, then the aggregate of MODEL.md section 8
+    std::vector<std::string> columns;
+    for (int j = 1; j <= result.joints; ++j) columns.push_back(fmt::format("joint {}", j));
+    columns.push_back("arm");
+    std::vector<Metrics> runs = result.joint_metrics;
+    runs.push_back(result.metrics);
+    fmt::print("{}", report::metrics_table(columns, runs, false));
+  }
   fmt::print("{}\n", report::margins_line(analysis::margins_of(analysis::analyze_loop(sc))));
   fmt::print("wrote {}/: metrics.json, trajectory.csv, {}config.toml{}\n", folder.dir().string(),
              args.experiment ? "experiment.csv, " : "",

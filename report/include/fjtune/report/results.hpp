@@ -54,6 +54,12 @@ struct Panel {
   std::string csv;
   double Kt_true;    // to turn the current into electromagnetic torque
   std::size_t rows;  // data rows of the CSV (to thin the curves)
+  // An arm's trajectory.csv holds every joint (columns suffixed _1 … _n): this panel shows joint
+  // `joint` (0-based) of `joints`, with its own gear ratio N (0: the figure's). Arm panels stack
+  // in rows, one per joint.
+  int joint = 0;
+  int joints = 1;
+  double N = 0.0;
 };
 
 // Writes `script` as `script_name` in `folder`, runs gnuplot there and checks every figure its
