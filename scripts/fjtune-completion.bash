@@ -12,7 +12,7 @@ _fjtune() {
     cword=$COMP_CWORD
   fi
 
-  local commands="simulate identify robustness tune study config"
+  local commands="simulate analyze identify robustness tune study config"
   local scenario="--config --set --help"
   local -A flags=(
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
@@ -20,7 +20,8 @@ _fjtune() {
     [robustness]="$scenario --controllers --gains --samples --seed --out --force"
     [tune]="$scenario --controller --out --robust --seed --force"
     [study]="$scenario --out --force"
-    [config]="$scenario --keys"
+    [config]="$scenario --keys --format"
+    [analyze]="$scenario --controller --gains --out --at --force"
   )
 
   local command="" i
@@ -58,7 +59,10 @@ _fjtune() {
     --loss)
       COMPREPLY=($(compgen -W "none huber cauchy" -- "$cur"))
       return ;;
-    --set | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed)
+    --format)
+      COMPREPLY=($(compgen -W "table markdown" -- "$cur"))
+      return ;;
+    --set | --at | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed)
       return ;;  # a value the user types
   esac
 

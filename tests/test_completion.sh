@@ -13,7 +13,7 @@ complete_words() {  # the completions of the words given, the last being complet
   printf '%s\n' "${COMPREPLY[@]}" | sort -u
 }
 status=0
-commands=$("$exe" --help | awk 'tolower($0) ~ /^subcommands:/ {on = 1; next} on && NF {print $1}' | sort -u)
+commands=$("$exe" --help | awk 'tolower($0) ~ /^subcommands:/ {on = 1; next} on && /^  [a-z]/ {print $1}' | sort -u)
 offered=$(complete_words fjtune "" | grep -v '^--' || true)
 if [[ "$commands" != "$offered" ]]; then
   echo "subcommands: fjtune --help lists [$(echo $commands)], the completion offers [$(echo $offered)]"

@@ -105,6 +105,7 @@ struct LoopAnalysis {
 // The verdict and margins alone (what tuning, robustness and simulate record): no matrices.
 struct Margins {
   bool available = false;  // the controller has a linearisation
+  std::string why_not;     // when not available, the reason
   bool stable = false;
   double spectral_radius = 0.0;
   double slowest_time_constant = 0.0;  // s (negative: growing)

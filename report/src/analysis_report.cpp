@@ -67,7 +67,7 @@ ordered_json margins_json(const analysis::Margins& m) {
 }
 
 std::string margins_line(const analysis::Margins& m) {
-  if (!m.available) return "linearised loop: no linearisation for this controller";
+  if (!m.available) return "linearised loop: no linearisation (" + m.why_not + ")";
   std::string s = fmt::format("linearised loop at the hold: {} (slowest mode {:.3g} s)", m.stable ? "stable" : "UNSTABLE",
                               m.slowest_time_constant);
   if (!m.has_frequency_response) return s;

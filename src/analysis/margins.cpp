@@ -205,6 +205,7 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
 Margins margins_of(const LoopAnalysis& a) {
   Margins m;
   m.available = a.available;
+  m.why_not = a.why_not;
   if (!a.available) return m;
   m.stable = a.stable;
   m.spectral_radius = a.spectral_radius;

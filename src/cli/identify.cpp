@@ -138,6 +138,7 @@ std::string figures_script(bool has_q, std::size_t samples) {
 
 void route_solver_diagnostics(const std::filesystem::path& file) {
   if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging("fjtune");
+  FLAGS_minloglevel = 0;  // main() silences glog; here everything goes to the file
   FLAGS_logtostderr = false;
   FLAGS_alsologtostderr = false;
   FLAGS_stderrthreshold = google::GLOG_FATAL;
