@@ -63,12 +63,14 @@ stats 'smc/trajectory.csv' skip 1 using ($2-$3) nooutput
 lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 stats 'smc/trajectory.csv' skip 1 using (($5-$6)/74) nooutput
 lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
+lo = -0.08 < lo ? -0.08 : lo; hi = 0.08 > hi ? 0.08 : hi
+lo = -0.08 < lo ? -0.08 : lo; hi = 0.08 > hi ? 0.08 : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 every 5 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'pi/trajectory.csv' skip 1 every 5 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'pi/trajectory.csv' skip 1 every 5 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)', 0.08 with lines dt 3 lw 1.5 lc rgb '#000000' title 'spec: |q_{ref} - q| ≤ 0.08 rad', -0.08 with lines dt 3 lw 1.5 lc rgb '#000000' notitle
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 every 5 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'smc/trajectory.csv' skip 1 every 5 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:($2-$3) with lines lw 1.5 title 'q_{ref} - q (link)', 'smc/trajectory.csv' skip 1 every 5 using 1:(($5-$6)/74) with lines lw 1.5 title '(θ_{ref} - θ)/N (motor)', 0.08 with lines dt 3 lw 1.5 lc rgb '#000000' title 'spec: |q_{ref} - q| ≤ 0.08 rad', -0.08 with lines dt 3 lw 1.5 lc rgb '#000000' notitle
 unset multiplot
 set autoscale y
 
@@ -118,11 +120,13 @@ stats 'smc/trajectory.csv' skip 1 using 12 nooutput
 lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
 stats 'smc/trajectory.csv' skip 1 using (0.0382*$10) nooutput
 lo = STATS_min < lo ? STATS_min : lo; hi = STATS_max > hi ? STATS_max : hi
+lo = -0.3056 < lo ? -0.3056 : lo; hi = 0.3056 > hi ? 0.3056 : hi
+lo = -0.3056 < lo ? -0.3056 : lo; hi = 0.3056 > hi ? 0.3056 : hi
 pad = 0.05 * (hi - lo) + 1e-12
 set yrange [lo - pad : hi + pad]
 set title 'PI'
-plot 'pi/trajectory.csv' skip 1 every 5 using 1:12 with lines lw 1.5 title 'T* (command)', 'pi/trajectory.csv' skip 1 every 5 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)'
+plot 'pi/trajectory.csv' skip 1 every 5 using 1:12 with lines lw 1.5 title 'T* (command)', 'pi/trajectory.csv' skip 1 every 5 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)', 0.3056 with lines dt 3 lw 1.5 lc rgb '#000000' title 'spec: |I| ≤ 8 A', -0.3056 with lines dt 3 lw 1.5 lc rgb '#000000' notitle
 set title 'SMC'
-plot 'smc/trajectory.csv' skip 1 every 5 using 1:12 with lines lw 1.5 title 'T* (command)', 'smc/trajectory.csv' skip 1 every 5 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)'
+plot 'smc/trajectory.csv' skip 1 every 5 using 1:12 with lines lw 1.5 title 'T* (command)', 'smc/trajectory.csv' skip 1 every 5 using 1:(0.0382*$10) with lines lw 1.5 title 'K_t I (electromagnetic)', 0.3056 with lines dt 3 lw 1.5 lc rgb '#000000' title 'spec: |I| ≤ 8 A', -0.3056 with lines dt 3 lw 1.5 lc rgb '#000000' notitle
 unset multiplot
 set autoscale y

@@ -3,7 +3,7 @@ set terminal svg size 1000,920 dynamic enhanced font 'Sans,11' background rgb 'w
 set datafile separator ','
 set grid
 set key below
-set key inside top right
+set key tmargin right horizontal
 set xlabel 't [s]'
 set output 'fit.svg'
 set multiplot layout 4,1 title 'Measured and identified model'
@@ -17,6 +17,7 @@ set ylabel 'q [rad]'
 plot 'fit.csv' skip 1 every 7 using 1:9 with lines lw 1 lc rgb '#999999' title 'measured', '' skip 1 every 7 using 1:10 with lines lw 1.5 lc rgb '#d62728' title 'model'
 unset multiplot
 set output 'residuals.svg'
+set key off
 set multiplot layout 4,1 title 'Residuals, model - measured'
 set ylabel 'I [A]'
 plot 'fit.csv' skip 1 every 7 using 1:($4-$3) with lines lw 1 lc rgb '#1f77b4' title 'I'

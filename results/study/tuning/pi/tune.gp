@@ -5,8 +5,8 @@ set grid
 set key below
 set output 'convergence.svg'
 set title 'Convergence: best merit so far, per start'
-set xlabel 'evaluation (within the start)'
-set ylabel 'merit'
+set xlabel 'evaluation (within the start) [1]'
+set ylabel 'merit [1]'
 set logscale xy
 set format y '%.0e'
 plot 'convergence.csv' skip 1 using 1:2 with lines lw 1.5 title 'start 0', 'convergence.csv' skip 1 using 1:3 with lines lw 1.5 title 'start 1', 'convergence.csv' skip 1 using 1:4 with lines lw 1.5 title 'start 2', 'convergence.csv' skip 1 using 1:5 with lines lw 1.5 title 'start 3'
