@@ -703,11 +703,11 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   fmt::print("robustness of {} over {} draws ({} simulations, {:.1f} s){}\n", fmt::join(a.labels, ", "), a.samples.size(),
              progress.load(), elapsed, a.interrupted ? ": INTERRUPTED" : "");
   fmt::print("{:<28}", "");
-  for (const std::string& l : a.labels) fmt::print("{:>14}", l);
+  for (const std::string& l : a.labels) fmt::print("  {:>20}", l);
   fmt::print("\n");
   for (const GlanceRow& r : glance(a)) {
     fmt::print("{:<28}", r.short_label);
-    for (const std::string& v : r.values) fmt::print("{:>14}", v);
+    for (const std::string& v : r.values) fmt::print("  {:>20}", v);
     fmt::print("\n");
   }
   fmt::print("wrote {}/: report.html, report.md, summary.json, samples.csv, config.toml{}\n", folder.dir().string(),
