@@ -37,7 +37,10 @@ endif()
 # add_subdirectory keeps its own): warnings, position-independent code (the static libraries
 # go into the Python module), and the sanitizer or fuzzer instrumentation of those builds.
 function(fjtune_target_options target)
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${FJTUNE_WERROR}>:-Werror>)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${FJTUNE_WERROR}>:-Werror>
+                         # g++ 12 warns of a memcpy overlap inside std::string's own operator+ at -O2
+                         # (a false positive of its -Wrestrict, GCC bug 105329): not ours to fix.
+                         $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
   set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   if(FJTUNE_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)

@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "fjtune/error.hpp"
+#include "fjtune/simulator.hpp"
 #include "fjtune/identification/log.hpp"
 #include "fjtune/tuning/tuner.hpp"
 
@@ -582,4 +583,24 @@ TEST_F(Reliability, D22_CeresDiagnosticsGoToALogFileNotToStderr) {
   ASSERT_TRUE(fs::exists(dir / "id/solver.log"));
   EXPECT_NE(read(dir / "id/solver.log").find("ResidualBlock"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "id/fjtune.INFO"));
+}
+
+// ---- D09: a step too long for RK4 is said to be the integrator's, not the loop's ----
+
+TEST_F(Reliability, D09_Rk4StepSizeInstabilityIsNamedNotCalledADivergedLoop) {
+  fjtune::Scenario s;
+  s.plant[0].K = 1e9, s.plant[0].L = 1e-9, s.plant[0].Jm = 1e-12;
+  s.simulation.t_end = 0.05;
+  const fjtune::SimResult r = fjtune::simulate(s);
+  ASSERT_EQ(r.status, fjtune::RunStatus::Diverged);
+  EXPECT_NE(r.message.find("RK4 is numerically unstable at this step"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("simulation.n_sub"), std::string::npos) << r.message;
+  EXPECT_NE(r.message.find("cvode"), std::string::npos) << r.message;
+  // A loop that really diverges (a huge speed gain, no limits) is not blamed on the integrator.
+  fjtune::Scenario loop;
+  loop.gains_of<fjtune::CascadePi>().kp_omega = 1.0;
+  loop.drive.Vdc = loop.drive.Imax = 1e9;
+  const fjtune::SimResult d = fjtune::simulate(loop);
+  ASSERT_EQ(d.status, fjtune::RunStatus::Diverged);
+  EXPECT_EQ(d.message.find("RK4"), std::string::npos) << d.message;
 }

@@ -8,6 +8,9 @@
 #include <concepts>
 #include <utility>
 
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+
 #include "fjtune/cvode.hpp"
 #include "fjtune/random.hpp"
 #include "fjtune/simulator.hpp"
@@ -46,6 +49,24 @@ struct Rk4 {
   static const std::string& error() {
     static const std::string none;
     return none;
+  }
+  // Why a run diverged, when the cause is the integrator and not the loop: RK4 is stable for a
+  // linear mode lambda only while |lambda h| stays inside its stability region (about 2.78 on the
+  // real axis, 2.83 on the imaginary one). Checked at the start of the run, on the plant's own
+  // (differentiated) Jacobian; empty when the step was small enough there.
+  std::string divergence_cause(const typename ArmPlant<NJ>::template State<double>& x0, double Ts) const {
+    constexpr double kRk4Limit = 2.78;
+    const auto A = ArmPlant<NJ>::jacobian(x0, p);
+    const Eigen::EigenSolver<Eigen::Matrix<double, ArmPlant<NJ>::kStates, ArmPlant<NJ>::kStates>> eig(A, false);
+    double fastest = 0.0;
+    for (int i = 0; i < eig.eigenvalues().size(); ++i) fastest = std::max(fastest, std::abs(eig.eigenvalues()[i]));
+    const double h = Ts / n_sub;
+    if (!(fastest * h > kRk4Limit)) return {};
+    const long needed = static_cast<long>(std::ceil(fastest * Ts / kRk4Limit * 1.25));
+    return fmt::format("RK4 is numerically unstable at this step, not the closed loop: the plant's fastest mode has "
+                       "|lambda| = {:.3g} 1/s, and RK4 needs |lambda| h < {} (h = Ts/n_sub = {:.3g} s). Raise "
+                       "simulation.n_sub to {} or more, or use simulation.integrator = \"cvode\"",
+                       fastest, kRk4Limit, h, needed);
   }
 };
 
@@ -193,6 +214,10 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
       result.status = RunStatus::Diverged;
       result.message = "diverged between t = " + std::to_string(t) + " s and " +
                        std::to_string(t + Ts) + " s (a state is not finite or |q| > 100 rad)";
+      if constexpr (requires { stepper.divergence_cause(x, Ts); }) {
+        const std::string cause = stepper.divergence_cause(Plant::template equilibrium<double>(truth, qi), Ts);
+        if (!cause.empty()) result.message += ": " + cause;
+      }
       break;
     }
   }
