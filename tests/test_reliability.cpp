@@ -590,8 +590,7 @@ TEST_F(Reliability, D22_CeresDiagnosticsGoToALogFileNotToStderr) {
 TEST_F(Reliability, D09_Rk4StepSizeInstabilityIsNamedNotCalledADivergedLoop) {
   fjtune::Scenario s;
   s.plant[0].K = 1e9, s.plant[0].L = 1e-9, s.plant[0].Jm = 1e-12;
-  s.simulation.t_end = 0.05;
-  const fjtune::SimResult r = fjtune::simulate(s);
+  const fjtune::SimResult r = fjtune::simulate(s);  // diverges within the first samples
   ASSERT_EQ(r.status, fjtune::RunStatus::Diverged);
   EXPECT_NE(r.message.find("RK4 is numerically unstable at this step"), std::string::npos) << r.message;
   EXPECT_NE(r.message.find("simulation.n_sub"), std::string::npos) << r.message;
