@@ -43,7 +43,11 @@ function(fjtune_target_options target)
                          $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>)
   set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
   if(FJTUNE_SANITIZE)
-    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+    # -fsanitize changes what g++ 12 can prove initialised: it reports -Wmaybe-uninitialized inside
+    # libstdc++'s own std::regex and std::function (GCC's manual warns of false positives under the
+    # sanitizers; the release build, which keeps the warning, is the one that judges our code).
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+                           $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
   if(FJTUNE_FUZZ)

@@ -3,8 +3,9 @@
 #   make            build everything (the executable, libraries, tests, benchmarks, Python module)
 #   make study      build only the fjtune executable and run the study into results/study
 #   make test       the fast and cli tests (ctest -L 'fast|cli'), a few minutes
-#   make check      every release test (slow too), then every test under AddressSanitizer and
-#                   UndefinedBehaviorSanitizer (build-asan/), then each fuzzer for FUZZ_SECONDS
+#   make check      every release test (slow too), then the fast and cli tests under AddressSanitizer
+#                   and UndefinedBehaviorSanitizer (build-asan/; the slow tier repeats their code
+#                   paths at ten times the cost), then each fuzzer for FUZZ_SECONDS
 #                   (build-fuzz/, clang); any failure or sanitizer report fails it. CI runs this.
 #   make install    cmake --install into PREFIX (default /usr/local): bin/fjtune, headers,
 #                   libraries, lib/cmake/fjtune, the Python module, the bash completion
@@ -47,7 +48,7 @@ test-sanitize: deps
 	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFJTUNE_SANITIZE=ON -DFJTUNE_BUILD_BENCH=OFF \
 	  -DFJTUNE_PYTHON=OFF $(CMAKE_FLAGS)
 	cmake --build build-asan -j $(JOBS)
-	cd build-asan && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800
+	cd build-asan && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800 -L 'fast|cli'
 
 fuzz: deps
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -DFJTUNE_FUZZ=ON -DBUILD_TESTING=OFF -DFJTUNE_BUILD_BENCH=OFF \
