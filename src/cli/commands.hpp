@@ -20,10 +20,6 @@
 namespace fjtune::report {
 class OutputFolder;
 }
-namespace fjtune::tuning {
-class Problem;
-struct TuneResult;
-}  // namespace fjtune::tuning
 
 namespace fjtune::cli {
 
@@ -98,12 +94,6 @@ struct ConfigArgs {
 };
 
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line);
-// Writes a tuning result into `subdir` of the folder: gains.json, history.csv, convergence.csv,
-// config.toml, the default and tuned trajectories and the figures; true if they were drawn.
-bool write_tune_outputs(const report::OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
-                        const tuning::TuneResult& result, const Config& config, const nlohmann::ordered_json& provenance,
-                        const std::vector<std::string>& config_header);
-
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line);
 // Writes an identification into `subdir` of the folder: identified.json, nominal.toml (the
 // identified set as [nominal] and [plant]), config.toml, fit.csv and the figures; true if drawn.

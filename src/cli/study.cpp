@@ -27,6 +27,7 @@
 #include "fjtune/robustness/robustness.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
+#include "fjtune/report/tune.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/tuning/tuner.hpp"
 
@@ -302,8 +303,8 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   const tuning::TuneResult tuned_pi = tuning::tune(problem_pi, &stop_requested());
   const tuning::TuneResult tuned_smc = tuning::tune(problem_smc, &stop_requested());
   if (stop_requested()) return interrupted_after(1);  // part 2 is not complete: nothing of it is written
-  write_tune_outputs(folder, "tuning/pi", problem_pi, tuned_pi, config, prov, header);
-  write_tune_outputs(folder, "tuning/smc", problem_smc, tuned_smc, config, prov, header);
+  report::write_tune_outputs(folder, "tuning/pi", problem_pi, tuned_pi, config, prov, header);
+  report::write_tune_outputs(folder, "tuning/smc", problem_smc, tuned_smc, config, prov, header);
   const Pair tuned = run_pair(problem_pi.scenario_with(tuned_pi.gains), problem_smc.scenario_with(tuned_smc.gains));
   std::string cost_text;
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)

@@ -1,0 +1,203 @@
+// What fjtune tune writes and prints (see fjtune/report/tune.hpp).
+#include "fjtune/report/tune.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "fjtune/analysis.hpp"
+#include "fjtune/report/analysis.hpp"
+#include "fjtune/report/output.hpp"
+#include "fjtune/report/results.hpp"
+
+namespace fjtune::report {
+namespace {
+
+using nlohmann::ordered_json;
+
+ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g) {
+  ordered_json o = ordered_json::object();
+  for (std::size_t i = 0; i < p.gains().size(); ++i) o[std::string(p.gains()[i].name)] = g[i];
+  return o;
+}
+
+// The nominal model the gains were tuned on, every parameter by name: simulate --gains compares it.
+ordered_json nominal_json(const PlantParams<double>& nominal) {
+  ordered_json o = ordered_json::object();
+  for (const ParamInfo& p : kParamInfo) o[std::string(p.name)] = nominal.*p.member;
+  return o;
+}
+
+ordered_json assessment_json(const tuning::Problem& p, const tuning::Assessment& a) {
+  ordered_json terms = ordered_json::object(), metrics = ordered_json::object();
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    if (p.spec().weights[i] > 0) terms[std::string(kMetricInfo[i].name)] = a.terms[i];
+    metrics[std::string(kMetricInfo[i].name)] = a.metrics.*kMetricInfo[i].member;
+  }
+  ordered_json constraints = ordered_json::object();
+  for (std::size_t k = 0; k < p.constrained_metrics().size(); ++k) {
+    const std::size_t j = p.constrained_metrics()[k];
+    constraints[std::string(kMetricInfo[j].name)] = {{"bound", *p.spec().constraints[j]},
+                                                     {"value", a.metrics.*kMetricInfo[j].member},
+                                                     {"worst_relative", a.constraint_values[k]},
+                                                     {"ok", a.constraint_values[k] <= 0}};
+  }
+  return {{"cost", a.cost}, {"merit", a.merit}, {"feasible", a.feasible}, {"run_status", to_string(a.status)},
+          {"terms", terms}, {"metrics", metrics}, {"constraints", constraints}};
+}
+
+std::string history_csv(const tuning::Problem& p, const tuning::TuneResult& r) {
+  std::string out = "index,start,stage";
+  for (const GainInfo& g : p.gains()) out += fmt::format(",{}", g.name);
+  out += ",cost,merit,feasible,run_status\n";
+  for (std::size_t i = 0; i < r.history.size(); ++i) {
+    const tuning::Evaluation& e = r.history[i];
+    out += fmt::format("{},{},{}", i, e.start, e.stage);
+    for (double g : e.gains) out += fmt::format(",{}", g);
+    out += fmt::format(",{},{},{},{}\n", e.assessment.cost, e.assessment.merit, e.assessment.feasible ? 1 : 0,
+                       to_string(e.assessment.status));
+  }
+  return out;
+}
+
+// Best merit so far, start by start: n, start_0, start_1, … (NaN past a start's end).
+std::string convergence_csv(const tuning::TuneResult& r) {
+  std::vector<std::vector<double>> best(static_cast<std::size_t>(r.starts));
+  for (const tuning::Evaluation& e : r.history) {
+    if (e.stage == "initial") continue;
+    auto& b = best[static_cast<std::size_t>(e.start)];
+    b.push_back(b.empty() ? e.assessment.merit : std::min(b.back(), e.assessment.merit));
+  }
+  std::size_t rows = 0;
+  for (const auto& b : best) rows = std::max(rows, b.size());
+  std::string out = "n";
+  for (long k = 0; k < r.starts; ++k) out += fmt::format(",start_{}", k);
+  out += "\n";
+  for (std::size_t n = 0; n < rows; ++n) {
+    out += fmt::format("{}", n + 1);
+    for (const auto& b : best) out += n < b.size() ? fmt::format(",{}", b[n]) : std::string(",NaN");
+    out += "\n";
+  }
+  return out;
+}
+
+std::string figures_script(long starts, double N, const std::string& controller) {
+  std::string s = "# Regenerate with: gnuplot tune.gp (in this folder)\n" + gnuplot_terminal(760, 420);
+  s += "set output 'convergence.svg'\nset title 'Convergence: best merit so far, per start'\n"
+       "set xlabel 'evaluation (within the start) [1]'\nset ylabel 'merit [1]'\nset logscale xy\nset format y '%.0e'\nplot ";
+  for (long k = 0; k < starts; ++k)
+    s += fmt::format("{}'convergence.csv' skip 1 using 1:{} with lines lw 1.5 title 'start {}'", k ? ", " : "", k + 2, k);
+  s += "\nunset logscale xy\nset format y '%g'\n";
+  s += gnuplot_terminal(1200, 420);
+  s += fmt::format(
+      "set output 'response.svg'\nset multiplot layout 1,2 title '{} before and after tuning (config plant)'\n"
+      "set xlabel 't [s]'\nset title 'Link angle'\nset ylabel 'angle [rad]'\n"
+      "plot 'default/trajectory.csv' skip 1 using 1:2 with lines lw 1.5 title 'q_{{ref}}', "
+      "'default/trajectory.csv' skip 1 using 1:3 with lines lw 1.5 title 'q, default gains', "
+      "'tuned/trajectory.csv' skip 1 using 1:3 with lines lw 1.5 title 'q, tuned gains'\n"
+      "set title 'Motor position error, referred to the link'\nset ylabel 'error [mrad]'\n"
+      "plot 'default/trajectory.csv' skip 1 using 1:(1000*($5-$6)/{}) with lines lw 1.5 title 'default gains', "
+      "'tuned/trajectory.csv' skip 1 using 1:(1000*($5-$6)/{}) with lines lw 1.5 title 'tuned gains'\n"
+      "unset multiplot\n",
+      controller, N, N);
+  return s;
+}
+
+// The full linear analysis (MODEL.md section 10) of a gain set on the config's plant.
+analysis::Margins margins_with(const tuning::Problem& p, const std::vector<double>& g) {
+  return analysis::margins_of(analysis::analyze_loop(p.scenario_with(g)));
+}
+
+ordered_json tuned_margins_json(const tuning::Problem& p, const std::vector<double>& g) {
+  return margins_json(margins_with(p, g));
+}
+
+ordered_json loop_constraints_json(const TuningSpec::LoopConstraints& c) {
+  const auto opt = [](const std::optional<double>& v) { return v ? ordered_json(*v) : ordered_json(nullptr); };
+  return {{"stable", c.stable}, {"phase_margin_deg", opt(c.phase_margin_deg)}, {"gain_margin", opt(c.gain_margin)},
+          {"Ms", opt(c.Ms)}};
+}
+
+}  // namespace
+
+bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
+                        const tuning::TuneResult& r, const Config& config, const nlohmann::ordered_json& prov,
+                        const std::vector<std::string>& header) {
+  const std::string prefix = subdir.empty() ? "" : subdir + "/";
+  const std::string name = to_string(problem.controller());
+  const ordered_json best = assessment_json(problem, r.best);
+  ordered_json gains = {{"controller", name},
+                        {"gains", gains_object(problem, r.gains)},
+                        {"cost", r.best.cost},
+                        {"terms", best["terms"]},
+                        {"metrics", best["metrics"]},
+                        {"feasible", r.best.feasible},
+                        {"constraints", best["constraints"]},
+                        {"evaluations", r.evaluations()},
+                        {"algorithm", r.algorithm},
+                        {"starts", r.starts},
+                        {"best_start", r.best_start},
+                        {"seed", config.tuning.seed},
+                        {"robust", problem.robust()},
+                        {"status", to_string(r.status)},
+                        {"message", r.message},
+                        {"margins", tuned_margins_json(problem, r.gains)},
+                        {"loop_constraints", loop_constraints_json(config.tuning.loop)},
+                        {"rejected_unstable", r.rejected_unstable},
+                        {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
+                                     {"assessment", assessment_json(problem, r.initial)}}},
+                        {"nominal", nominal_json(config.scenario.nominal[0])},
+                        {"provenance", prov},
+                        {"config", "config.toml"}};
+  if (problem.robust()) {
+    ordered_json worst = ordered_json::object();
+    if (r.best.worst_scenario >= 0) {
+      const Deltas& d = problem.scenarios()[static_cast<std::size_t>(r.best.worst_scenario)];
+      for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+        if (d[i] != 0) worst[std::string(kParamInfo[i].name)] = d[i];
+    }
+    gains["uncertainty"] = {{"set", to_string(config.uncertainty.set)},
+                            {"scenarios", problem.scenarios().size()},
+                            {"aggregate", to_string(config.uncertainty.aggregate)},
+                            {"worst_scenario", r.best.worst_scenario},
+                            {"worst_deltas", worst}};
+  }
+  folder.write(prefix + "gains.json", gains.dump(2) + "\n");
+  folder.write(prefix + "history.csv", history_csv(problem, r));
+  folder.write(prefix + "convergence.csv", convergence_csv(r));
+  // config.toml replays the tuned run: the config with the tuned gains (and the tuned controller).
+  Config tuned = config;
+  tuned.scenario = problem.scenario_with(r.gains);
+  std::vector<std::string> tuned_header = header;
+  tuned_header.push_back("Gains: the tuned ones (the config's are gains.json's \"initial\")");
+  folder.write(prefix + "config.toml", to_toml(tuned, tuned_header));
+  const SimResult before = simulate(problem.scenario_with(problem.initial_gains()), {10});
+  const SimResult after = simulate(problem.scenario_with(r.gains), {10});
+  folder.write(prefix + "default/trajectory.csv", trajectory_csv(before));
+  folder.write(prefix + "tuned/trajectory.csv", trajectory_csv(after));
+  return run_gnuplot(folder.staged(prefix + "tune.gp").parent_path(), "tune.gp",
+                             figures_script(r.starts, config.scenario.plant[0].N, display_name(config.scenario.controller)));
+}
+
+
+std::string tune_summary(const tuning::Problem& problem, const tuning::TuneResult& r, const Config& config) {
+  std::string out = fmt::format("{:<10} {:>14} {:>14}\n", "gain", "before", "after");
+  const std::vector<double> g0 = problem.initial_gains();
+  for (std::size_t i = 0; i < problem.gains().size(); ++i)
+    out += fmt::format("{:<10} {:>14.6g} {:>14.6g}   [{}]\n", problem.gains()[i].name, g0[i], r.gains[i], problem.gains()[i].unit);
+  out += fmt::format("{:<10} {:>14.6g} {:>14.6g}   ({:.1f} % lower)\n", problem.robust() ? "cost*" : "cost", r.initial.cost,
+                     r.best.cost, 100.0 * (1.0 - r.best.cost / r.initial.cost));
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (config.tuning.weights[i] > 0)
+      out += fmt::format("  {:<14} {:>12.6g} {:>14.6g}\n", kMetricInfo[i].name, r.initial.terms[i], r.best.terms[i]);
+  if (problem.robust())
+    out += fmt::format("  (* {} over {} plants)\n", to_string(config.uncertainty.aggregate), problem.scenarios().size());
+  out += fmt::format("before: {}\nafter:  {}\n", margins_line(margins_with(problem, g0)), margins_line(margins_with(problem, r.gains)));
+  if (config.tuning.loop.stable)
+    out += fmt::format("  {} of {} candidates refused: their linearised loop is unstable (tuning.constraints.stable)\n",
+                       r.rejected_unstable, r.evaluations());
+  return out;
+}
+
+}  // namespace fjtune::report
