@@ -95,16 +95,6 @@ struct ConfigArgs {
 
 int run_simulate(const SimulateArgs& args, const std::vector<std::string>& command_line);
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line);
-// Writes an identification into `subdir` of the folder: identified.json, nominal.toml (the
-// identified set as [nominal] and [plant]), config.toml, fit.csv and the figures; true if drawn.
-bool write_identify_outputs(const report::OutputFolder& folder, const std::string& subdir,
-                            const identification::ExperimentLog& log, const identification::IdentifyOptions& options,
-                            const identification::IdentifyResult& result, const std::optional<PlantParams<double>>& truth,
-                            const Config& config, const nlohmann::ordered_json& provenance,
-                            const std::vector<std::string>& config_header, bool interrupted);
-// The table of initial, equation-error, identified (± standard error) and, with `truth`, true values.
-std::string identification_table(const identification::IdentifyResult& result,
-                                 const std::optional<PlantParams<double>>& truth, bool markdown);
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line);
 // Ceres's own diagnostics (glog) go to `file`, not to stderr (created at the first message).
 void route_solver_diagnostics(const std::filesystem::path& file);

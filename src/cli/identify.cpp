@@ -1,4 +1,5 @@
-// fjtune identify: parameters from a logged experiment (see identification/…/identify.hpp).
+// fjtune identify: parameters from a logged experiment (see identification/…/identify.hpp); the
+// files and the terminal table are fjtune/report/identify.hpp's.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -14,127 +15,13 @@
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/identify.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 
 namespace fjtune::cli {
-namespace {
-
 using nlohmann::ordered_json;
 namespace id = identification;
-
-bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[param_with(kTiedToKE)].free; }
-
-ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
-                             const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
-                             const ordered_json& provenance) {
-  ordered_json params = ordered_json::object();
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].has(kArmOnly)) continue;  // no effect on one joint
-    const id::ParameterEstimate& e = r.parameters[i];
-    const std::string name(kParamInfo[i].name);
-    ordered_json p = {{"value", report::json_number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : report::json_number(e.std_error)},
-                      {"initial", e.initial}, {"equation_error", report::json_number(e.equation_error)}, {"free", e.free},
-                      {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
-    if (kParamInfo[i].has(kTiedToKE) && tied_kt(r)) p["tied_to"] = "KE";
-    if (truth) p["true"] = (*truth).*kParamInfo[i].member;
-    params[name] = p;
-  }
-  ordered_json names = ordered_json::array(), matrix = ordered_json::array();
-  for (int i : r.free_index) names.push_back(std::string(kParamInfo[i].name));
-  for (Eigen::Index a = 0; a < r.correlation.rows(); ++a) {
-    ordered_json row = ordered_json::array();
-    for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(report::json_number(r.correlation(a, b)));
-    matrix.push_back(row);
-  }
-  ordered_json fit = ordered_json::object();
-  for (const id::ChannelFit& c : r.fit)
-    fit[c.name] = {{"rms", c.rms}, {"nrmse", report::json_number(c.nrmse)}, {"noise_std", c.noise_std},
-                   {"residual_autocorrelation", c.autocorrelation}};
-  ordered_json free = ordered_json::array();
-  for (int i : r.free_index) free.push_back(std::string(kParamInfo[i].name));
-  return {
-      {"log", {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}}},
-      {"options", {{"free", free}, {"Kt_equals_KE", tied_kt(r)}, {"segment_samples", options.segment_samples},
-                   {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
-                   {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
-                   {"encoder_offsets", options.encoder_offsets}}},
-      {"parameters", params},
-      {"correlation", {{"names", names}, {"matrix", matrix}}},
-      {"fit", fit},
-      {"encoder_offsets", {{"theta", r.theta_offset}, {"q", r.q_offset}}},
-      {"covariance", {{"method", r.covariance_method}, {"condition_number", report::json_number(r.condition_number)},
-                      {"se_inflation_for_correlated_residuals", r.se_inflation}}},
-      {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
-                  {"message", r.solver.message}, {"converged", r.solver.converged},
-                  {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost},
-                  {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
-      {"warnings", r.warnings},
-      {"provenance", provenance}};
-}
-
-// The identified set as a [nominal] section that every command reads with --config, and the
-// same values as [plant], so that tune and simulate design on the identified model.
-std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::string>& header) {
-  std::string out;
-  for (const std::string& h : header)
-    if (h.rfind("Replay", 0) != 0) out += "# " + h + "\n";  // this file is not a full config
-  out += "# The identified parameters as the controllers' nominal model, for fjtune tune|simulate|robustness --config.\n"
-         "# [plant] repeats them so that tune and simulate design on the identified model; to assess the\n"
-         "# design against another true plant, override plant.* with --set. Fixed parameters keep the\n"
-         "# value the identification started from.\n";
-  for (const char* section : {"nominal", "plant"}) {
-    out += fmt::format("\n[{}]\n", section);
-    for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-      if (kParamInfo[i].has(kShared) || kParamInfo[i].has(kArmOnly)) continue;  // N: set under [plant] only, never identified
-      const id::ParameterEstimate& e = r.parameters[i];
-      const std::string how = !e.free ? (kParamInfo[i].has(kTiedToKE) && tied_kt(r) ? "= KE" : "fixed")
-                              : std::isfinite(e.std_error) ? fmt::format("+- {:.3g}", e.std_error)
-                                                           : "NOT DETERMINED by the data";
-      out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, e.value, kParamInfo[i].unit, how);
-    }
-  }
-  return out;
-}
-
-std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
-  std::string out = log.has_q() ? "t,V,I,I_model,Omega,Omega_model,theta,theta_model,q,q_model\n"
-                                : "t,V,I,I_model,Omega,Omega_model,theta,theta_model\n";
-  auto it = std::back_inserter(out);
-  for (std::size_t k = 0; k < r.I_sim.size(); ++k) {
-    fmt::format_to(it, "{},{},{},{},{},{},{},{}", log.t0 + k * log.Ts, log.V[k], log.I[k], r.I_sim[k], log.Omega[k],
-                   r.Omega_sim[k], log.theta[k], r.theta_sim[k]);
-    if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[k], r.q_sim[k]);
-    out += '\n';
-  }
-  return out;
-}
-
-std::string figures_script(bool has_q, std::size_t samples) {
-  // At most ~4000 points a curve: the figures stay small enough to commit and to open.
-  const std::size_t every = std::max<std::size_t>(1, samples / 4000);
-  const int panels = has_q ? 4 : 3;
-  std::string s = "# Regenerate the figures with: gnuplot fit.gp (in this folder)\n" +
-                  report::gnuplot_terminal(1000, 230 * panels) +
-                  "set key tmargin right horizontal\nset xlabel 't [s]'\n";  // the key above each panel, off the data
-  struct Ch { const char* name; const char* label; int measured; };
-  std::vector<Ch> ch{{"I", "I [A]", 3}, {"Omega", "Omega [rad/s]", 5}, {"theta", "theta [rad]", 7}};
-  if (has_q) ch.push_back({"q", "q [rad]", 9});
-  s += fmt::format("set output 'fit.svg'\nset multiplot layout {},1 title 'Measured and identified model'\n", panels);
-  for (const Ch& c : ch)
-    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 every {} using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
-                     "'' skip 1 every {} using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
-                     c.label, every, c.measured, every, c.measured + 1);
-  s += "unset multiplot\n";
-  s += fmt::format("set output 'residuals.svg'\nset key off\nset multiplot layout {},1 title 'Residuals, model - measured'\n", panels);
-  for (const Ch& c : ch)
-    s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 every {} using 1:(${}-${}) with lines lw 1 lc rgb '#1f77b4' title '{}'\n",
-                     c.label, every, c.measured + 1, c.measured, c.name);
-  s += "unset multiplot\n";
-  return s;
-}
-
-}  // namespace
 
 void route_solver_diagnostics(const std::filesystem::path& file) {
   if (!google::IsGoogleLoggingInitialized()) google::InitGoogleLogging("fjtune");
@@ -150,55 +37,6 @@ void route_solver_diagnostics(const std::filesystem::path& file) {
     google::SetLogDestination(s, "");
   for (const google::LogSeverity s : {google::GLOG_INFO, google::GLOG_WARNING, google::GLOG_ERROR, google::GLOG_FATAL})
     google::SetLogSymlink(s, "");  // no fjtune.INFO link beside it
-}
-
-std::string identification_table(const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
-                                 bool markdown) {
-  const char* sep = markdown ? " | " : " ";
-  std::string out = markdown ? "| " : "";
-  out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}{}{}{}{}{}" : "{:<5}{}{:>11}{}{:>11}{}{:>11}{}{:>12}{}{:>8}"), "param", sep,
-                     "initial", sep, "eq. error", sep, "identified", sep, "std error", sep, "rel");
-  if (truth) out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}" : "{}{:>11}{}{:>8}{}{:>6}"), sep, "true", sep, "error", sep, "/ s.e.");
-  out += markdown ? " |\n" : "\n";
-  if (markdown) out += truth ? "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n" : "|---|---:|---:|---:|---:|---:|\n";
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    const id::ParameterEstimate& e = r.parameters[i];
-    const bool tied = kParamInfo[i].has(kTiedToKE) && tied_kt(r);
-    if (!e.free && !tied) continue;
-    const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}", e.std_error) : "undetermined";
-    const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
-    out += markdown ? "| " : "";
-    out += fmt::format(fmt::runtime(markdown ? "`{}`{}{:.5g}{}{:.5g}{}{:.5g}{}{}{}{}" : "{:<5}{}{:>11.5g}{}{:>11.5g}{}{:>11.5g}{}{:>12}{}{:>8}"),
-                       kParamInfo[i].name, sep, e.initial, sep, e.equation_error, sep, e.value, sep, se, sep, rel);
-    if (truth) {
-      const double t = (*truth).*kParamInfo[i].member;
-      const double err = e.value - t;
-      const std::string z = std::isfinite(e.std_error) && e.std_error > 0 ? fmt::format("{:.1f}", err / e.std_error) : "";
-      out += fmt::format(fmt::runtime(markdown ? "{}{:.5g}{}{:.2f} %{}{}" : "{}{:>11.5g}{}{:>6.2f} %{}{:>6}"), sep, t, sep, 100 * err / t, sep, z);
-    }
-    out += markdown ? " |\n" : "\n";
-  }
-  return out;
-}
-
-bool write_identify_outputs(const report::OutputFolder& folder, const std::string& subdir, const id::ExperimentLog& log,
-                            const id::IdentifyOptions& options, const id::IdentifyResult& r,
-                            const std::optional<PlantParams<double>>& truth, const Config& config,
-                            const nlohmann::ordered_json& provenance, const std::vector<std::string>& header,
-                            bool interrupted) {
-  const std::string prefix = subdir.empty() ? "" : subdir + "/";
-  ordered_json json = identified_json(log, options, r, truth, provenance);
-  if (interrupted) json["interrupted"] = true;
-  folder.write(prefix + "identified.json", json.dump(2) + "\n");
-  folder.write(prefix + "nominal.toml", nominal_toml(r, header));
-  folder.write(prefix + "config.toml", to_toml(config, header));
-  folder.write(prefix + "fit.csv", fit_csv(log, r));
-  if (interrupted) {  // the figures of a cut-short fit are not drawn (fit.gp still is written)
-    folder.write(prefix + "fit.gp", figures_script(log.has_q(), log.size()));
-    return false;
-  }
-  return report::run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "fit.gp",
-                             figures_script(log.has_q(), log.size()));
 }
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
@@ -235,18 +73,13 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   const bool diagnostics = std::filesystem::file_size(folder.staged("solver.log"), ec) > 0 && !ec;
 
   const std::vector<std::string> header = config_header(command_line);
-  const bool plotted = write_identify_outputs(folder, "", log, options, r, truth, config, report::provenance(command_line),
-                                              header, interrupted);
+  const bool plotted = report::write_identify_outputs(folder, "", log, options, r, truth, config,
+                                                      report::provenance(command_line), header, interrupted);
   // Kept out of identified.json, so that it is the same file for any thread count.
   folder.write("run.json", ordered_json{{"elapsed_s", r.solver.time_s}}.dump(2) + "\n");
   folder.commit();
 
-  fmt::print("{}", identification_table(r, truth, false));
-  for (const id::ChannelFit& c : r.fit)
-    fmt::print("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}\n", c.name, c.rms, c.nrmse, c.noise_std);
-  fmt::print("solver: {} after {} iterations, {:.2f} s; covariance: {}\n", r.solver.termination, r.solver.iterations,
-             r.solver.time_s, r.covariance_method);
-  for (const std::string& w : r.warnings) fmt::print("warning: {}\n", w);
+  fmt::print("{}{}", report::identification_table(r, truth, false), report::identification_summary(r));
   fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}{}\n", folder.dir().string(),
              plotted ? ", fit.svg, residuals.svg" : "", diagnostics ? ", solver.log (Ceres's diagnostics)" : "");
   if (!interrupted && stop_requested().load())

@@ -24,6 +24,7 @@
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/report/analysis.hpp"
 #include "fjtune/report/html.hpp"
+#include "fjtune/report/identify.hpp"
 #include "fjtune/robustness/robustness.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
@@ -335,7 +336,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   identification::IdentifyOptions id_options;
   id_options.should_stop = [] { return stop_requested().load(); };
   const identification::IdentifyResult ident = identification::identify(log, exp.nominal[0], id_options);
-  const bool id_plotted = write_identify_outputs(folder, "identification", log, id_options, ident, exp.plant[0], exp_config,
+  const bool id_plotted = report::write_identify_outputs(folder, "identification", log, id_options, ident, exp.plant[0], exp_config,
                                                  prov, header, stop_requested().load());
   if (stop_requested()) return interrupted_after(2);
   fmt::print(stderr, "study: tuning on the identified model and on the truth ...\n");
@@ -369,7 +370,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
       "and on the true plant, then run on the true plant with that model as its nominal one:\n\n{}\n",
       mismatch, exp.experiment.prbs_amplitude, 1e-3 / exp.simulation.Ts, exp.sensors.motor_counts, exp.sensors.link_counts,
       exp.sensors.current_noise_std, exp.sensors.speed_noise_std, ident.solver.segments, ident.solver.time_s,
-      ident.solver.termination, ident.solver.iterations, identification_table(ident, exp.plant[0], true), fit_text,
+      ident.solver.termination, ident.solver.iterations, report::identification_table(ident, exp.plant[0], true), fit_text,
       ident.warnings.empty() ? std::string("No warnings.")
                              : "Warnings: " + fmt::format("{}", fmt::join(ident.warnings, "; ")) + ".",
       round_trip_table(round_trip));

@@ -1,0 +1,34 @@
+#pragma once
+// What `fjtune identify` writes (identified.json, nominal.toml, config.toml, fit.csv, fit.svg,
+// residuals.svg) and prints (the table of the estimates).
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "fjtune/config.hpp"
+#include "fjtune/identification/identify.hpp"
+
+namespace fjtune::report {
+
+class OutputFolder;
+
+// Writes an identification into `subdir` of the folder ("" for the top): identified.json,
+// nominal.toml (the identified set as [nominal] and [plant]), config.toml, fit.csv and the
+// figures; true if drawn. `interrupted`: marked in identified.json, and the figures not drawn.
+bool write_identify_outputs(const OutputFolder& folder, const std::string& subdir,
+                            const identification::ExperimentLog& log, const identification::IdentifyOptions& options,
+                            const identification::IdentifyResult& result, const std::optional<PlantParams<double>>& truth,
+                            const Config& config, const nlohmann::ordered_json& provenance,
+                            const std::vector<std::string>& config_header, bool interrupted);
+
+// The table of initial, equation-error, identified (± standard error) and, with `truth`, true
+// values: Markdown, or fixed-width for the terminal.
+std::string identification_table(const identification::IdentifyResult& result,
+                                  const std::optional<PlantParams<double>>& truth, bool markdown);
+
+// The terminal's lines after the table: each channel's fit, the solver, the warnings.
+std::string identification_summary(const identification::IdentifyResult& result);
+
+}  // namespace fjtune::report
