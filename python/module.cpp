@@ -20,6 +20,7 @@
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/report/results.hpp"
+#include "fjtune/report/robustness.hpp"
 #include "fjtune/robustness/robustness.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -255,7 +256,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   if (seed) sets.push_back(fmt::format("uncertainty.seed={}", *seed));
   if (threads) sets.push_back(fmt::format("robustness.threads={}", threads));
   const Config c = load_config(config, sets);
-  const std::vector<robustness::Candidate> candidates = cli::robustness_candidates(c, controllers, gains);
+  const std::vector<robustness::Candidate> candidates = report::robustness_candidates(c, controllers, gains);
   robustness::Analysis a;
   {
     const py::gil_scoped_release unlocked;

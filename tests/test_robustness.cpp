@@ -10,10 +10,10 @@
 #include <sstream>
 #include <unistd.h>
 
-#include "commands.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/report/output.hpp"
+#include "fjtune/report/robustness.hpp"
 #include "fjtune/robustness/robustness.hpp"
 
 namespace fjtune::robustness {
@@ -27,7 +27,7 @@ Config small_config(long threads = 0) {
                                     fmt::format("robustness.threads={}", threads)});
 }
 
-std::vector<Candidate> both(const Config& c) { return cli::robustness_candidates(c, "pi,smc", {}); }
+std::vector<Candidate> both(const Config& c) { return report::robustness_candidates(c, "pi,smc", {}); }
 
 bool same(const Outcome& a, const Outcome& b) {
   if (a.status != b.status || a.cost != b.cost || a.margin != b.margin) return false;
@@ -165,10 +165,10 @@ TEST(Robustness, ReportIsWellFormedAndEveryFigureItReferencesExists) {
   const Analysis a = analyse(cands, c);
   const fs::path dir = fs::temp_directory_path() / ("fjtune_robustness_report_" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  cli::RobustnessReport rep;
+  report::RobustnessReport rep;
   {
     report::OutputFolder folder(dir, false);
-    rep = cli::write_robustness_report(folder, "", cands, a, c, {}, {}, "test");
+    rep = report::write_robustness_report(folder, "", cands, a, c, {}, {}, "test");
     folder.commit();
   }
   std::ifstream in(dir / "report.html");
@@ -202,8 +202,8 @@ TEST(Robustness, ReportIsWellFormedAndEveryFigureItReferencesExists) {
 
 TEST(Robustness, RefusesBadCandidatesAndSpecs) {
   const Config c = small_config();
-  EXPECT_THROW(cli::robustness_candidates(c, "pi,lqr", {}), InputError);
-  EXPECT_THROW(cli::robustness_candidates(c, "pi,pi", {}), InputError);
+  EXPECT_THROW(report::robustness_candidates(c, "pi,lqr", {}), InputError);
+  EXPECT_THROW(report::robustness_candidates(c, "pi,pi", {}), InputError);
   EXPECT_THROW(load_config(std::nullopt, {"robustness.margin_limit=1.5"}), InputError);
   EXPECT_THROW(load_config(std::nullopt, {"spec.peak_currnt=3"}), InputError);
   const Config none = load_config(std::nullopt, {"spec.peak_current=\"none\""});

@@ -131,6 +131,15 @@ nlohmann::ordered_json provenance(const std::vector<std::string>& command_line) 
   return {{"fjtune_version", kVersion}, {"git", kGitDescribe}, {"command", command_line}};
 }
 
+std::string shell_quote(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
+                                                             "0123456789_./=:,+-%@") == std::string::npos;
+  if (plain) return word;
+  std::string out = "'";
+  for (const char ch : word) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return out + "'";
+}
+
 std::string metrics_table(const std::vector<std::string>& names, const std::vector<Metrics>& runs,
                           bool markdown) {
   std::string out;

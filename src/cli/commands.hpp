@@ -98,22 +98,6 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line);
 // Ceres's own diagnostics (glog) go to `file`, not to stderr (created at the first message).
 void route_solver_diagnostics(const std::filesystem::path& file);
-struct RobustnessReport {
-  std::string markdown;                 // report.md
-  nlohmann::ordered_json summary;       // summary.json
-  std::vector<std::string> figures;     // SVGs drawn (empty without gnuplot)
-  std::vector<std::string> missing_figures;  // referenced by report.html but absent
-};
-// Writes a robustness analysis into `subdir` of the folder: report.md, report.html (figures
-// inlined), summary.json, samples.csv, config.toml, candidates/<label>.toml, the figures' data.
-RobustnessReport write_robustness_report(const report::OutputFolder& folder, const std::string& subdir,
-                                         const std::vector<robustness::Candidate>& candidates,
-                                         const robustness::Analysis& analysis, const Config& config,
-                                         const nlohmann::ordered_json& provenance,
-                                         const std::vector<std::string>& config_header, const std::string& title);
-// The candidates of --controllers pi,smc, their gains replaced by --gains files.
-std::vector<robustness::Candidate> robustness_candidates(const Config& config, const std::string& controllers,
-                                                         const std::vector<std::string>& gains_files);
 int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& command_line);
 int run_study(const StudyArgs& args, const std::vector<std::string>& command_line);
 int run_config(const ConfigArgs& args);
@@ -154,10 +138,6 @@ Config with_environment_threads(Config config);
 // before the work starts: `what` says which input asks for it, `instead` what to do.
 double memory_available();
 void check_memory(double bytes, const std::string& what, const std::string& instead);
-
-// `word` as one shell word: unchanged when it holds no character the shell interprets, else in
-// single quotes (a quote inside as '\'').
-std::string shell_quote(const std::string& word);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

@@ -27,19 +27,10 @@
 
 namespace fjtune::cli {
 
-std::string shell_quote(const std::string& word) {
-  const bool plain = !word.empty() && word.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz"
-                                                             "0123456789_./=:,+-%@") == std::string::npos;
-  if (plain) return word;
-  std::string out = "'";
-  for (const char ch : word) out += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
-  return out + "'";
-}
-
 std::vector<std::string> config_header(const std::vector<std::string>& command_line) {
   std::string command;
   for (const std::string& a : command_line) {
-    std::string word = shell_quote(a);
+    std::string word = report::shell_quote(a);
     std::replace(word.begin(), word.end(), '\n', ' ');  // a comment line stays one line
     command += (command.empty() ? "" : " ") + word;
   }

@@ -28,6 +28,7 @@
 #include "fjtune/robustness/robustness.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
+#include "fjtune/report/robustness.hpp"
 #include "fjtune/report/tune.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -401,9 +402,9 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   const robustness::Analysis rob_datasheet = robustness::analyse(datasheet_candidates, config, &stop_requested());
   const robustness::Analysis rob_identified = robustness::analyse(identified_candidates, config, &stop_requested());
   if (stop_requested()) return interrupted_after(3);
-  const RobustnessReport rep_datasheet = write_robustness_report(folder, "robustness/datasheet", datasheet_candidates, rob_datasheet,
+  const report::RobustnessReport rep_datasheet = report::write_robustness_report(folder, "robustness/datasheet", datasheet_candidates, rob_datasheet,
                                                                  config, prov, header, "Robustness around the datasheet");
-  const RobustnessReport rep_identified = write_robustness_report(folder, "robustness/identified", identified_candidates,
+  const report::RobustnessReport rep_identified = report::write_robustness_report(folder, "robustness/identified", identified_candidates,
                                                                   rob_identified, config, prov, header,
                                                                   "Robustness around the identified model");
   auto pct = [](double p) { return std::isfinite(p) ? fmt::format("{:.1f} %", 100 * p) : std::string("-"); };

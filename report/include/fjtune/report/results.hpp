@@ -36,6 +36,10 @@ nlohmann::ordered_json metrics_json(const Scenario& scenario, const SimResult& r
 // Provenance shared by every output: fjtune version, git description, command line.
 nlohmann::ordered_json provenance(const std::vector<std::string>& command_line);
 
+// `word` as one shell word: unchanged when it holds no character the shell interprets, else in
+// single quotes (a quote inside as '\'').
+std::string shell_quote(const std::string& word);
+
 // A fixed-width table of the metrics, one column per run.
 std::string metrics_table(const std::vector<std::string>& names, const std::vector<Metrics>& runs,
                           bool markdown);

@@ -1,0 +1,42 @@
+#pragma once
+// What `fjtune robustness` writes (report.md, report.html with its figures inlined, summary.json,
+// samples.csv, config.toml, candidates/<label>.toml, the figures and their data) and prints, and
+// the candidates its command line names.
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "fjtune/config.hpp"
+#include "fjtune/robustness/robustness.hpp"
+
+namespace fjtune::report {
+
+class OutputFolder;
+
+struct RobustnessReport {
+  std::string markdown;                      // report.md
+  nlohmann::ordered_json summary;            // summary.json
+  std::vector<std::string> figures;          // SVGs drawn (empty without gnuplot)
+  std::vector<std::string> missing_figures;  // referenced by report.html but absent
+};
+
+// Writes a robustness analysis into `subdir` of the folder ("" for the top): report.md,
+// report.html (figures inlined), summary.json, samples.csv, config.toml, candidates/<label>.toml,
+// the figures' data and the figures (not drawn when the analysis was interrupted).
+RobustnessReport write_robustness_report(const OutputFolder& folder, const std::string& subdir,
+                                         const std::vector<robustness::Candidate>& candidates,
+                                         const robustness::Analysis& analysis, const Config& config,
+                                         const nlohmann::ordered_json& provenance,
+                                         const std::vector<std::string>& config_header, const std::string& title);
+
+// The terminal's table: report.md's "at a glance" rows with short labels, one column a candidate.
+std::string robustness_glance_table(const robustness::Analysis& analysis);
+
+// The candidates of --controllers pi,smc (labels pi, smc; pi_tuned, … when a --gains file
+// replaces their gains). InputError on an unknown or repeated controller, two files for one
+// controller, or a file for a controller not listed.
+std::vector<robustness::Candidate> robustness_candidates(const Config& config, const std::string& controllers,
+                                                         const std::vector<std::string>& gains_files);
+
+}  // namespace fjtune::report
