@@ -74,6 +74,7 @@ add_subdirectory(tuning)
 add_subdirectory(identification)
 add_subdirectory(robustness)
 add_subdirectory(report)
+add_subdirectory(study)
 
 if(FJTUNE_PYTHON)
   add_subdirectory(python)
@@ -91,16 +92,16 @@ if(FJTUNE_BUILD_BENCH)
 endif()
 
 # Installation: the executable, the libraries with their headers, the CMake package
-# (find_package(fjtune): fjtune::core, ::tuning, ::identification, ::robustness, ::report),
+# (find_package(fjtune): fjtune::core, ::tuning, ::identification, ::robustness, ::report, ::study),
 # the bash completion and the license.
-install(TARGETS fjtune_core fjtune_analysis fjtune_tuning fjtune_log fjtune_identification fjtune_robustness fjtune_report
+install(TARGETS fjtune_core fjtune_analysis fjtune_tuning fjtune_log fjtune_identification fjtune_robustness fjtune_report fjtune_study
         EXPORT fjtuneTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS fjtune RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-foreach(dir include tuning/include identification/include robustness/include report/include)
+foreach(dir include tuning/include identification/include robustness/include report/include study/include)
   install(DIRECTORY ${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
 endforeach()
 install(FILES ${FJTUNE_GENERATED_DIR}/fjtune/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fjtune)

@@ -3,7 +3,7 @@ add_library(fjtune_cli analyze.cpp simulate.cpp tune.cpp identify.cpp robustness
 fjtune_target_options(fjtune_cli)
 target_include_directories(fjtune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(fjtune_cli fjtune_version)  # simulate.cpp includes fjtune/version.hpp
-target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis
+target_link_libraries(fjtune_cli PUBLIC fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis fjtune_study
                       PRIVATE fmt::fmt)
 add_executable(fjtune main.cpp)
 fjtune_target_options(fjtune)
@@ -11,8 +11,3 @@ add_dependencies(fjtune fjtune_version)
 find_package(glog REQUIRED)  # the executable sets glog flags (Ceres logs through it)
 target_link_libraries(fjtune PRIVATE fjtune_cli CLI11::CLI11 fmt::fmt glog::glog)
 set_target_properties(fjtune PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
-# The study's identification experiment is configs/experiment.toml, embedded so that the
-# executable runs from any folder.
-file(READ ${PROJECT_SOURCE_DIR}/configs/experiment.toml FJTUNE_EXPERIMENT_TOML)
-configure_file(experiment_toml.hpp.in ${FJTUNE_GENERATED_DIR}/fjtune/experiment_toml.hpp @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/experiment.toml)
