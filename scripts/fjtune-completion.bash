@@ -51,10 +51,10 @@ _fjtune() {
       COMPREPLY=($(compgen -d -- "$cur"))
       return ;;
     --controller)
-      COMPREPLY=($(compgen -W "pi smc" -- "$cur"))
+      COMPREPLY=($(compgen -W "pi smc ismc sta" -- "$cur"))
       return ;;
     --controllers)
-      COMPREPLY=($(compgen -W "pi,smc pi smc" -- "$cur"))
+      COMPREPLY=($(compgen -W "pi,smc pi,smc,ismc,sta pi smc ismc sta" -- "$cur"))
       return ;;
     --loss)
       COMPREPLY=($(compgen -W "none huber cauchy" -- "$cur"))

@@ -147,11 +147,12 @@ std::complex<double> phasor(const std::vector<double>& t, const std::vector<doub
 TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
   struct Case { ControllerKind c; double q0, relative; };
   for (const Case& k : {Case{kind_of<CascadePi>(), 1.0, 1e-6}, Case{kind_of<SlidingMode>(), 0.0, 1e-6},
-                        Case{kind_of<SlidingMode>(), 1.0, 1e-4}}) {
+                        Case{kind_of<SlidingMode>(), 1.0, 1e-4}, Case{kind_of<IntegralSlidingMode>(), 0.0, 1e-6}}) {
     const ControllerKind c = k.c;
     const double q0 = k.q0;
     Scenario s = hold_at(c, q0, true);
-    s.gains_of<CascadePi>().deflection_comp = s.gains_of<SlidingMode>().deflection_comp = true;  // theta_ref = theta at the hold: S = 0
+    s.gains_of<CascadePi>().deflection_comp = s.gains_of<SlidingMode>().deflection_comp =
+        s.gains_of<IntegralSlidingMode>().deflection_comp = true;  // theta_ref = theta at the hold: S = 0
     s.simulation.n_sub = 4;
     s.simulation.t_end = 3 * s.simulation.Ts;
     const LoopAnalysis a = analyze_loop(s);
@@ -184,7 +185,7 @@ TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
 // A small sine injected at T* in the nonlinear loop at qf = 0: the controller's answer over what
 // enters the current loop is -L(e^{j w Ts}); amplitude within 1 %, phase within 1 deg.
 TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
-  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>(), kind_of<IntegralSlidingMode>()}) {
     Scenario s = hold_at(c, 0.0, false);
     const LoopAnalysis a = analyze_loop(s);
     ASSERT_TRUE(a.available);

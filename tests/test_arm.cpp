@@ -123,6 +123,29 @@ void expect_matches_lagrangian(unsigned seed) {
   EXPECT_LT((G - L.gravity(q)).cwiseAbs().maxCoeff(), 1e-6 * (1 + G.cwiseAbs().maxCoeff())) << "n = " << NJ;
   EXPECT_LT((c - L.coriolis(q, w)).cwiseAbs().maxCoeff(), 1e-4 * (1 + c.cwiseAbs().maxCoeff())) << "n = " << NJ;
   EXPECT_GT(A.llt().matrixLLT().diagonal().minCoeff(), 0.0);  // positive definite
+  // The simulation's fused pass gives the same A and c, and derivative's link accelerations solve
+  // A w' = tau_s - c - G - b w with the Lagrangian's A, c and G.
+  typename Arm<NJ>::template Mat<double> A2;
+  typename Arm<NJ>::template Vec<double> c2;
+  Arm<NJ>::template links<double>(L.p, q, w, A2, c2);
+  EXPECT_LT((A2 - A).cwiseAbs().maxCoeff(), 1e-13 * A.cwiseAbs().maxCoeff()) << "n = " << NJ;
+  EXPECT_LT((c2 - c).cwiseAbs().maxCoeff(), 1e-12 * (1 + c.cwiseAbs().maxCoeff())) << "n = " << NJ;
+  typename Arm<NJ>::template State<double> x = Arm<NJ>::template State<double>::Zero();
+  std::uniform_real_distribution<double> wind(-50.0, 50.0);
+  for (int j = 0; j < NJ; ++j) {
+    x[Arm<NJ>::index(kQ, j)] = q[j], x[Arm<NJ>::index(kW, j)] = w[j];
+    x[Arm<NJ>::index(kTheta, j)] = wind(rng), x[Arm<NJ>::index(kOmega, j)] = wind(rng);
+  }
+  const auto dx = Arm<NJ>::template derivative<double>(x, Arm<NJ>::template Input<double>::Zero(), L.p);
+  Eigen::VectorXd tau(NJ), acc(NJ);
+  for (int j = 0; j < NJ; ++j) {
+    const auto& pj = L.p[static_cast<std::size_t>(j)];
+    tau[j] = pj.K * (x[Arm<NJ>::index(kTheta, j)] / pj.N - q[j]) + pj.Ds * (x[Arm<NJ>::index(kOmega, j)] / pj.N - w[j]) -
+             pj.b1 * w[j];
+    acc[j] = dx[Arm<NJ>::index(kW, j)];
+  }
+  const Eigen::VectorXd expected = L.mass(q).ldlt().solve(tau - L.coriolis(q, w) - L.gravity(q));
+  EXPECT_LT((acc - expected).cwiseAbs().maxCoeff(), 1e-4 * (1 + expected.cwiseAbs().maxCoeff())) << "n = " << NJ;
 }
 
 TEST(Arm, MassMatrixCoriolisAndGravityAreTheLagrangians) {

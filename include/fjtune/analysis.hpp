@@ -60,6 +60,11 @@ StateSpace pi_linear_part(const CascadePi::Gains& g, const PlantParams<double>& 
 //   T* = -Jm_nom K1 Omega_m + f_nom Omega_m + c theta_m + (Ks/phi) S,
 //   c = m1_nom g l1_nom cos(q_hold) / (eta_nom N^2) with the load estimate on, else 0.
 StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
+// ISMC inside its boundary layer, state z:  e_th = -theta_m,  S = -K1 theta_m - Omega_m + K0 z,
+//   T* = the SMC's - Jm_nom K0 theta_m + (Ks/phi) K0 z,  z+ = z - Ts theta_m.
+StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts,
+                            double q_hold);
+// (STA has none: alpha sqrt(|S|) sign(S) has an infinite slope at S = 0.)
 
 struct GainCrossover {
   double frequency_hz;

@@ -13,6 +13,10 @@
 //              tauL = G_nom(theta_m/N) / (eta_nom N)   (0 when switched off; for one joint
 //                     m1 g l1 sin(theta_m/N)/(eta N), for an arm the nominal gravity of the chain),
 //              u_s = Ks sign(S) (phi = 0) or Ks sat(S/phi, 1) (phi > 0),  T* = sat(u_eq + u_s, .)
+// ISMC:        S = K1 e_th + e_Om + K0 z,  z += e_th Ts after the output,
+//              u_eq = the SMC's + Jm_nom K0 e_th,  u_s and T* as the SMC's       (MODEL.md section 9)
+// STA:         on the SMC's S, T* = sat(u_eq + alpha sqrt(|S|) sign(S) + v, .),
+//              then v = sat(v + beta sign(S) Ts, .)                               (MODEL.md section 9)
 // Current loop: e = I* - I_m,  u = L_nom wc e + xi + KE_nom Omega_m,  V = sat(u, Vdc),
 //              xi += R_nom wc e Ts (clamped)
 // Clamping anti-windup: the integral is updated only if u == sat(u) or e·u < 0.
@@ -168,6 +172,18 @@ class CascadePi {
   ClampedPi speed_pi_;
 };
 
+// The SMC family's equivalent control and switching term (MODEL.md sections 4 and 9).
+struct SlidingTerms {
+  static double equivalent(const ControlInput& in, const PlantParams<double>& nom, double K1, double e_Om, bool load_comp) {
+    const double tauL = load_comp ? in.gravity / (nom.eta * nom.N) : 0.0;
+    return nom.Jm * (in.r.dOmega + K1 * e_Om) + nom.f * in.m.Omega + tauL;
+  }
+  static double sign(double S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
+  static double switching(double S, double Ks, double phi) {
+    return phi > 0.0 ? Ks * saturate(S / phi, 1.0) : Ks * sign(S);
+  }
+};
+
 class SlidingMode {
  public:
   struct Gains {
@@ -198,15 +214,8 @@ class SlidingMode {
     const double e_th = in.r.theta - in.m.theta;
     const double e_Om = in.r.Omega - in.m.Omega;
     S_ = g_.K1 * e_th + e_Om;
-    const double tauL = g_.load_comp ? in.gravity / (nom_.eta * nom_.N) : 0.0;
-    const double u_eq = nom_.Jm * (in.r.dOmega + g_.K1 * e_Om) + nom_.f * in.m.Omega + tauL;
-    double u_s;
-    if (g_.phi > 0.0) {
-      u_s = g_.Ks * saturate(S_ / g_.phi, 1.0);
-    } else {
-      u_s = g_.Ks * static_cast<double>((S_ > 0.0) - (S_ < 0.0));
-    }
-    return saturate(u_eq + u_s, torque_limit_);
+    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp);
+    return saturate(u_eq + SlidingTerms::switching(S_, g_.Ks, g_.phi), torque_limit_);
   }
   void reset() { S_ = 0.0; }
   void channels(double* out) const { out[0] = S_; }
@@ -217,6 +226,105 @@ class SlidingMode {
   PlantParams<double> nom_;
   double torque_limit_;
   double S_ = 0.0;
+};
+
+// Integral sliding mode (MODEL.md section 9): the SMC's surface plus K0 times the integral z of
+// the position error, so that a constant load leaves no static motor error.
+class IntegralSlidingMode {
+ public:
+  struct Gains {
+    double K1 = 50.0;   // surface slope, 1/s
+    double K0 = 500.0;  // integral weight, 1/s²
+    double Ks = 0.02;   // switching gain, N·m
+    double phi = 2.0;   // boundary layer width, rad/s (0: pure sign)
+    bool load_comp = true;
+    bool deflection_comp = false;
+  };
+  static constexpr std::string_view kName = "ismc";
+  static constexpr std::string_view kDisplayName = "ISMC";
+  static constexpr std::string_view kDescription = "integral sliding mode, S = K1 e_theta + e_Omega + K0 z (MODEL.md section 9)";
+  static constexpr std::array<GainField<Gains>, 4> kGains{{
+      {"K1", "1/s", "sliding-surface slope", &Gains::K1, 0.5, 5000.0},
+      {"K0", "1/s^2", "weight of the integral of e_theta in S", &Gains::K0, 5.0, 50000.0},
+      {"Ks", "N m", "switching gain", &Gains::Ks, 2e-4, 2.0},
+      {"phi", "rad/s", "boundary-layer width (0: pure sign)", &Gains::phi, 0.02, 200.0},
+  }};
+  static constexpr std::array<FlagField<Gains>, 2> kFlags{{
+      {"load_comp", "rigid-joint gravity load estimate in u_eq", &Gains::load_comp},
+      {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+  }};
+  static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
+                                                         {"z", "rad s", "integral of the motor position error"}}};
+  static constexpr bool kUsesLoadEstimate = true;
+
+  IntegralSlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+  double torque(const ControlInput& in) {
+    const double e_th = in.r.theta - in.m.theta;
+    const double e_Om = in.r.Omega - in.m.Omega;
+    S_ = g_.K1 * e_th + e_Om + g_.K0 * z_;
+    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp) + nom_.Jm * g_.K0 * e_th;
+    const double T = saturate(u_eq + SlidingTerms::switching(S_, g_.Ks, g_.phi), torque_limit_);
+    z_ += e_th * Ts_;  // after the sample's output
+    return T;
+  }
+  void reset() { S_ = z_ = 0.0; }
+  void channels(double* out) const { out[0] = S_, out[1] = z_; }
+
+ private:
+  Gains g_;
+  PlantParams<double> nom_;
+  double torque_limit_, Ts_;
+  double S_ = 0.0, z_ = 0.0;
+};
+
+// Super-twisting sliding mode (MODEL.md section 9): a continuous second-order sliding mode on
+// the SMC's surface, T* = u_eq + alpha sqrt(|S|) sign(S) + v, v' = beta sign(S).
+class SuperTwisting {
+ public:
+  struct Gains {
+    double K1 = 50.0;      // surface slope, 1/s
+    double alpha = 0.002;  // proportional twisting gain, N·m/(rad/s)^½
+    double beta = 0.1;     // integral twisting gain, N·m/s
+    bool load_comp = true;
+    bool deflection_comp = false;
+  };
+  static constexpr std::string_view kName = "sta";
+  static constexpr std::string_view kDisplayName = "STA";
+  static constexpr std::string_view kDescription = "super-twisting sliding mode on the SMC's surface (MODEL.md section 9)";
+  static constexpr std::array<GainField<Gains>, 3> kGains{{
+      {"K1", "1/s", "sliding-surface slope", &Gains::K1, 0.5, 5000.0},
+      {"alpha", "N m/(rad/s)^0.5", "gain of sqrt(|S|) sign(S)", &Gains::alpha, 2e-5, 0.2},
+      {"beta", "N m/s", "rate of the integral term v", &Gains::beta, 1e-3, 10.0},
+  }};
+  static constexpr std::array<FlagField<Gains>, 2> kFlags{{
+      {"load_comp", "rigid-joint gravity load estimate in u_eq", &Gains::load_comp},
+      {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+  }};
+  static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
+                                                         {"v", "N m", "integral term of the super-twisting law"}}};
+  static constexpr bool kUsesLoadEstimate = true;
+
+  SuperTwisting(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), beta_Ts_(g.beta * Ts) {}
+  double torque(const ControlInput& in) {
+    const double e_th = in.r.theta - in.m.theta;
+    const double e_Om = in.r.Omega - in.m.Omega;
+    S_ = g_.K1 * e_th + e_Om;
+    const double sgn = SlidingTerms::sign(S_);
+    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp);
+    const double T = saturate(u_eq + g_.alpha * std::sqrt(std::abs(S_)) * sgn + v_, torque_limit_);
+    v_ = saturate(v_ + beta_Ts_ * sgn, torque_limit_);
+    return T;
+  }
+  void reset() { S_ = v_ = 0.0; }
+  void channels(double* out) const { out[0] = S_, out[1] = v_; }
+
+ private:
+  Gains g_;
+  PlantParams<double> nom_;
+  double torque_limit_, beta_Ts_;
+  double S_ = 0.0, v_ = 0.0;
 };
 
 class CurrentLoop {
@@ -241,7 +349,7 @@ class CurrentLoop {
 // ---- The registry ------------------------------------------------------------------------
 // Every position controller, in the order of the CLI's choices. Adding one here (and its class)
 // is the whole change: the compiler names whatever the class still lacks.
-using ControllerTypes = std::tuple<CascadePi, SlidingMode>;
+using ControllerTypes = std::tuple<CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting>;
 inline constexpr std::size_t kControllerCount = std::tuple_size_v<ControllerTypes>;
 
 // Which controller: an index into ControllerTypes.

@@ -130,12 +130,6 @@ struct ArmPlant {
     Vec<T> q, rhs;
     for (int j = 0; j < NJ; ++j) q[j] = x[index(kQ, j)];
     const Vec<T> G = gravity<T>(p, q);
-    Vec<T> c;
-    if constexpr (NJ > 1) {
-      Vec<T> w;
-      for (int j = 0; j < NJ; ++j) w[j] = x[index(kW, j)];
-      c = coriolis<T>(p, q, w);
-    }
     for (int j = 0; j < NJ; ++j) {
       const PlantParams<T>& pj = p[j];
       const T& qj = x[index(kQ, j)];
@@ -144,8 +138,7 @@ struct ArmPlant {
       const T& Om = x[index(kOmega, j)];
       const T& I = x[index(kI, j)];
       const T tau_s = pj.K * (th / pj.N - qj) + pj.Ds * (Om / pj.N - wj);
-      if constexpr (NJ > 1) rhs[j] = tau_s - c[j] - G[j] - pj.b1 * wj;
-      else rhs[j] = tau_s - G[j] - pj.b1 * wj;
+      rhs[j] = tau_s - G[j] - pj.b1 * wj;
       dx[index(kQ, j)] = wj;
       dx[index(kTheta, j)] = Om;
       dx[index(kOmega, j)] = (pj.Kt * I - pj.f * Om - tau_s / (pj.eta * pj.N)) / pj.Jm;
@@ -154,10 +147,47 @@ struct ArmPlant {
     if constexpr (NJ == 1) {
       dx[index(kW, 0)] = rhs[0] / p[0].J1;  // A = J1
     } else {
-      const Vec<T> acc = mass_matrix<T>(p, q).llt().solve(rhs);
+      Vec<T> w;
+      for (int j = 0; j < NJ; ++j) w[j] = x[index(kW, j)];
+      Mat<T> A;
+      Vec<T> c;
+      links(p, q, w, A, c);
+      const Vec<T> acc = A.llt().solve(Vec<T>(rhs - c));
       for (int j = 0; j < NJ; ++j) dx[index(kW, j)] = acc[j];
     }
     return dx;
+  }
+
+  // A(q) and c(q, w) together, as `mass_matrix` and `coriolis` give them, with one sine and one
+  // cosine per pair of links (the inner loop of the arm's simulation): for n = 2, two
+  // transcendental calls instead of four.
+  template <typename T, class P>
+  static void links(const P& p, const Vec<T>& q, const Vec<T>& w, Mat<T>& A, Vec<T>& c) {
+    using std::cos;
+    using std::sin;
+    Vec<T> phi, s, rate;
+    T mass(0);
+    Mat<T> M;
+    for (int i = NJ - 1; i >= 0; --i) {
+      M(i, i) = p[i].J1 + p[i].a * p[i].a * mass;
+      s[i] = p[i].m1 * p[i].l1 + p[i].a * mass;
+      mass = mass + p[i].m1;
+    }
+    phi[0] = q[0];
+    rate[0] = w[0];
+    for (int i = 1; i < NJ; ++i) phi[i] = phi[i - 1] + q[i], rate[i] = rate[i - 1] + w[i];
+    Vec<T> c_abs = Vec<T>::Zero();
+    for (int i = 0; i < NJ; ++i)
+      for (int l = i + 1; l < NJ; ++l) {
+        const T d = phi[i] - phi[l];
+        const T h = p[i].a * s[l];
+        M(i, l) = M(l, i) = h * cos(d);
+        const T hs = h * sin(d);  // H(i, l) = hs, H(l, i) = -hs
+        c_abs[i] = c_abs[i] + hs * rate[l] * rate[l];
+        c_abs[l] = c_abs[l] - hs * rate[i] * rate[i];
+      }
+    A = chain_transform(M);
+    for (int j = NJ - 1; j >= 0; --j) c[j] = j < NJ - 1 ? T(c_abs[j] + c[j + 1]) : c_abs[j];
   }
 
   // d(derivative)/dx at x, by differentiating `derivative` itself (forward-mode AD): for CVODE's

@@ -34,7 +34,27 @@ StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double
   return c;
 }
 
+StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nom, double Ts,
+                            double q_hold) {
+  // The SMC's part plus the integral z of e_th = -theta_m: S gains K0 z, u_eq gains Jm K0 e_th.
+  const SlidingMode::Gains smc{g.K1, g.Ks, g.phi, g.load_comp, g.deflection_comp};
+  const StateSpace base = smc_linear_part(smc, nom, Ts, q_hold);
+  const double ks = g.Ks / g.phi;
+  StateSpace c;
+  c.A = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  c.B = Eigen::MatrixXd(1, 2);
+  c.B << -Ts, 0.0;
+  c.C = Eigen::MatrixXd::Constant(1, 1, ks * g.K0);
+  c.D = base.D;
+  c.D(0, 0) -= nom.Jm * g.K0;
+  return c;
+}
+
 namespace {
+
+constexpr const char* kNoBoundaryLayer =
+    "with phi = 0 it switches on sign(S), which has no derivative at S = 0: no linearisation (set phi > 0 for a "
+    "boundary layer)";
 
 // Each controller's linear part, found by overload on the controller's type: a controller with
 // none (a new one, until it gets its overload here) says so instead of being taken for another.
@@ -51,12 +71,25 @@ std::optional<StateSpace> linear_part(std::type_identity<CascadePi>, const Casca
 std::optional<StateSpace> linear_part(std::type_identity<SlidingMode>, const SlidingMode::Gains& g,
                                       const PlantParams<double>& nom, double Ts, double q_hold, std::string* why_not) {
   if (!(g.phi > 0.0)) {
-    if (why_not)
-      *why_not = "the SMC with phi = 0 switches on sign(S), which has no derivative at S = 0: "
-                 "no linearisation (set controller.smc.phi > 0 for a boundary layer)";
+    if (why_not) *why_not = fmt::format("the SMC {} (controller.smc.phi)", kNoBoundaryLayer);
     return std::nullopt;
   }
   return smc_linear_part(g, nom, Ts, q_hold);
+}
+std::optional<StateSpace> linear_part(std::type_identity<IntegralSlidingMode>, const IntegralSlidingMode::Gains& g,
+                                      const PlantParams<double>& nom, double Ts, double q_hold, std::string* why_not) {
+  if (!(g.phi > 0.0)) {
+    if (why_not) *why_not = fmt::format("the ISMC {} (controller.ismc.phi)", kNoBoundaryLayer);
+    return std::nullopt;
+  }
+  return ismc_linear_part(g, nom, Ts, q_hold);
+}
+std::optional<StateSpace> linear_part(std::type_identity<SuperTwisting>, const SuperTwisting::Gains&,
+                                      const PlantParams<double>&, double, double, std::string* why_not) {
+  if (why_not)
+    *why_not = "the STA's term alpha sqrt(|S|) sign(S) has an infinite slope at S = 0: no linearisation "
+               "(its stability is not a margin question; judge it by simulation and robustness)";
+  return std::nullopt;
 }
 
 }  // namespace

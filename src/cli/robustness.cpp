@@ -1,6 +1,7 @@
 // fjtune robustness: how each controller degrades with parameter error (see
 // robustness/include/fjtune/robustness/robustness.hpp), as report.md, report.html, samples.csv, summary.json, figures.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <ctime>
 #include <limits>
@@ -666,7 +667,9 @@ std::vector<robustness::Candidate> robustness_candidates(const Config& config, c
       throw InputError(fmt::format("--gains: a file holds {} gains, but --controllers {} does not include {}",
                                    to_string(g.controller), controllers, to_string(g.controller)));
   }
-  if (out.empty()) throw InputError("--controllers: no controller given (pi, smc or pi,smc)");
+  if (out.empty())
+    throw InputError(fmt::format("--controllers: no controller given (a comma-separated list of {})",
+                                 fmt::join(controller_names(), ", ")));
   return out;
 }
 

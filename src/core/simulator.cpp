@@ -6,7 +6,7 @@
 #include <utility>
 
 #include "fjtune/error.hpp"
-#include "fjtune/loop.hpp"
+#include "simulate_joints.hpp"
 
 namespace fjtune {
 Metrics aggregate_joints(const std::vector<Metrics>& joints) {
@@ -31,13 +31,19 @@ Metrics aggregate_joints(const std::vector<Metrics>& joints) {
   return a;
 }
 
+namespace {
+template <int NJ = 1>
+SimResult simulate_chain(const Scenario& sc, const RunOptions& options) {
+  if constexpr (NJ < kMaxJoints) {
+    if (sc.joints != NJ) return simulate_chain<NJ + 1>(sc, options);
+  }
+  return simulate_joints<NJ>(sc, options);
+}
+}  // namespace
+
 SimResult simulate(const Scenario& sc, const RunOptions& options) {
   validate(sc);
-  return visit_controller(sc.controller, [&](auto tag) {
-    using C = typename decltype(tag)::type;
-    static_assert(PositionControllerType<C>);
-    return simulate_with<C>(sc, std::get<kind_of<C>().index>(sc.gains), options);
-  });
+  return simulate_chain(sc, options);
 }
 
 std::string to_string(RunStatus s) {
