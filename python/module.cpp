@@ -269,7 +269,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
     ordered_json margins = ordered_json::object();
     for (std::size_t j = 0; j < a.varied.size(); ++j) {
       const robustness::Margin& m = a.margins[k][j];
-      margins[std::string(kParamInfo[a.varied[j]].name)] =
+      margins[a.varied[j].name] =
           m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
                                     {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
                      : ordered_json(nullptr);

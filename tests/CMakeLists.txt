@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(fjtune_tests
   test_plant.cpp
   test_arm.cpp
+  test_arm_tune.cpp
   test_trajectory.cpp
   test_integrators.cpp
   test_controllers.cpp

@@ -545,3 +545,52 @@ TEST_F(Cli, AnalyzeWritesMarginsBodeFiguresAndExplainsSta) {
   EXPECT_FALSE(fs::exists(dir / "bad"));
   EXPECT_EQ(fjtune("analyze", dir).code, 2);  // the earlier result stays
 }
+
+// The arm (MODEL.md section 8) from the command line: tune both joints in one search, replay the
+// gains with simulate, tune one joint, and assess the tuned gains with robustness.
+TEST_F(Cli, ArmTuneWritesPerJointGainsThatSimulateAndRobustnessReplay) {
+  const std::string arm = std::string(" --config '") + FJTUNE_SOURCE_DIR + "/configs/arm2.toml'";
+  const std::string small = " --set tuning.starts=1 --set tuning.global_evaluations=30 --set tuning.local_evaluations=20";
+  const CommandResult r = fjtune("tune" + arm + small + " --out t", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("not checked: the linear analysis (MODEL.md section 10) is of one joint"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("candidates refused"), std::string::npos) << r.output;  // no claim of stability
+  const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
+  EXPECT_EQ(g["joints"], 2);
+  EXPECT_EQ(g["joint"], "all");
+  ASSERT_EQ(g["gains"]["kp_theta"].size(), 2u);
+  EXPECT_EQ(g["nominal"]["K"], nlohmann::json::parse("[50.0, 30.0]"));
+  EXPECT_FALSE(g["loop_constraints"]["checked"].get<bool>());
+  EXPECT_LT(g["cost"].get<double>(), g["initial"]["assessment"]["cost"].get<double>());
+  const std::string history = read(dir / "t/history.csv");
+  EXPECT_EQ(history.substr(0, history.find('\n')),
+            "index,start,stage,kp_theta_1,kp_theta_2,kp_omega_1,kp_omega_2,ki_omega_1,ki_omega_2,cost,merit,feasible,run_status");
+
+  const CommandResult s = fjtune("simulate" + arm + " --gains t/gains.json --out s", dir);
+  ASSERT_EQ(s.code, 0) << s.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "s/metrics.json"))["metrics"], g["metrics"]);  // the same run
+  EXPECT_EQ(s.output.find("warning:"), std::string::npos) << s.output;
+  // An arm's gains on a single joint: refused, naming the file.
+  const CommandResult one = fjtune("simulate --gains t/gains.json --out x", dir);
+  EXPECT_EQ(one.code, 2);
+
+  const CommandResult j2 = fjtune("tune" + arm + small + " --joint 2 --out j2", dir);
+  ASSERT_EQ(j2.code, 0) << j2.output;
+  const auto g2 = nlohmann::json::parse(read(dir / "j2/gains.json"));
+  EXPECT_EQ(g2["joint"], 2);
+  for (const auto& [name, values] : g2["gains"].items()) EXPECT_EQ(values[0], g2["initial"]["gains"][name][0]) << name;
+  const CommandResult j3 = fjtune("tune" + arm + small + " --joint 3 --out j3", dir);
+  EXPECT_EQ(j3.code, 2);
+  EXPECT_NE(j3.output.find("--joint 3: the arm has plant.joints = 2"), std::string::npos) << j3.output;
+  EXPECT_FALSE(fs::exists(dir / "j3"));
+
+  std::string rob = "robustness" + arm + " --controllers pi --gains t/gains.json --samples 4 --set robustness.sweep_points=3"
+                    " --set robustness.worst_evaluations=10 --out rob";
+  for (const char* p : {"R", "L", "KE", "Jm", "f", "J1", "K"}) rob += std::string(" --set uncertainty.") + p + ".range=0";
+  const CommandResult rb = fjtune(rob, dir);
+  ASSERT_EQ(rb.code, 0) << rb.output;
+  const std::string samples = read(dir / "rob/samples.csv");
+  EXPECT_EQ(samples.substr(0, samples.find(",pi_tuned.")), "index,d_m1_1,d_m1_2");
+  const auto sum = nlohmann::json::parse(read(dir / "rob/summary.json"));
+  EXPECT_TRUE(sum["controllers"]["pi_tuned"]["margins"].contains("m1_2"));
+}

@@ -43,13 +43,13 @@ Summary summarise(std::vector<double> v) {
 }
 
 // Unit-cube coordinates of the varied parameters <-> deltas.
-Deltas deltas_from_unit(const std::vector<double>& u, const std::vector<std::size_t>& varied,
+Deltas deltas_from_unit(const std::vector<double>& u, const std::vector<UncertainParam>& varied,
                         const std::vector<std::pair<double, double>>& box, const UncertaintySpec& spec) {
   Deltas d{};
   for (std::size_t j = 0; j < varied.size(); ++j) d[varied[j]] = box[j].first + (box[j].second - box[j].first) * u[j];
   return tied(d, spec);
 }
-std::vector<double> unit_from_deltas(const Deltas& d, const std::vector<std::size_t>& varied,
+std::vector<double> unit_from_deltas(const Deltas& d, const std::vector<UncertainParam>& varied,
                                      const std::vector<std::pair<double, double>>& box) {
   std::vector<double> u(varied.size());
   for (std::size_t j = 0; j < varied.size(); ++j)
@@ -60,7 +60,7 @@ std::vector<double> unit_from_deltas(const Deltas& d, const std::vector<std::siz
 struct SearchState {
   const Candidate* candidate = nullptr;
   const Config* config = nullptr;
-  const std::vector<std::size_t>* varied = nullptr;
+  const std::vector<UncertainParam>* varied = nullptr;
   const std::vector<std::pair<double, double>>* box = nullptr;
   bool margin = false;  // minimise the margin, else maximise the cost
   const std::atomic<bool>* stop = nullptr;
@@ -91,7 +91,7 @@ double objective(unsigned n, const double* u, double*, void* data) {
 
 // DIRECT-L over the box (deterministic), then BOBYQA from the worse of its best point and the
 // worst Monte Carlo draw; the answer is the worst point seen, the draw included.
-WorstCase search_worst(const Candidate& c, const Config& config, const std::vector<std::size_t>& varied,
+WorstCase search_worst(const Candidate& c, const Config& config, const std::vector<UncertainParam>& varied,
                        const std::vector<std::pair<double, double>>& box, bool margin, const Deltas& worst_draw,
                        const Outcome& worst_draw_outcome, const std::atomic<bool>* stop, std::atomic<long>* progress) {
   SearchState s;
@@ -171,8 +171,7 @@ double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spe
 
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
   Scenario s = candidate.scenario;
-  s.plant[0] = perturbed(s.nominal[0], d);
-  s.plant[0].N = s.nominal[0].N;
+  perturb_plant(s.plant, s.nominal, s.joints, d);
   SimResult r = simulate(s, {log_every});
   Outcome o;
   o.status = r.status;
@@ -186,8 +185,7 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
 
 analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
   Scenario s = candidate.scenario;
-  s.plant[0] = perturbed(s.nominal[0], d);
-  s.plant[0].N = s.nominal[0].N;
+  perturb_plant(s.plant, s.nominal, s.joints, d);
   analysis::AnalysisOptions o;
   if (!fine) {
     o.grid_points = 600;
@@ -197,6 +195,10 @@ analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool
 }
 
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config) {
+  return find_margin(candidate, UncertainParam{param, 0, std::string(kParamInfo[param].name)}, config);
+}
+
+Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
   Margin m;
   m.computed = true;
   auto holds = [&](double delta) {
@@ -244,8 +246,9 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   const std::size_t C = candidates.size();
   Analysis a;
   for (const Candidate& c : candidates) a.labels.push_back(c.label);
-  a.varied = us.varied();
-  for (std::size_t i : a.varied) a.box.push_back(box_of(us.params[i]));
+  a.joints = candidates.front().scenario.joints;
+  a.varied = us.coordinates(a.joints);
+  for (const UncertainParam& u : a.varied) a.box.push_back(box_of(us.params[u.param]));
   auto tick = [&] {
     if (progress) ++*progress;
   };
@@ -280,14 +283,16 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
 
   // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
   const long N = rs.samples;
-  for (long i = 0; i < N; ++i) a.samples.push_back(sample_deltas(us, i));
+  for (long i = 0; i < N; ++i) a.samples.push_back(sample_deltas(us, i, a.joints));
   a.monte_carlo.assign(C, std::vector<Outcome>(N));
   const Scenario& base = candidates.front().scenario;
   const long n_samples = base.sample_count();
   const long E = std::max(2L, std::min(rs.envelope_points, n_samples + 1));
   const long log_every = std::max(1L, n_samples / (E - 1));
   const long rows = n_samples / log_every + 1;
-  std::vector<std::vector<float>> q_rows(C, std::vector<float>(static_cast<std::size_t>(N * rows)));
+  const long J = a.joints;
+  // [candidate * J + joint][draw * rows + row]
+  std::vector<std::vector<float>> q_rows(C * J, std::vector<float>(static_cast<std::size_t>(N * rows)));
   std::vector<std::vector<float>> e_rows = q_rows;
   parallel_for(N * static_cast<long>(C), threads, [&](long job) {
     if (stopped(stop)) return;
@@ -295,12 +300,15 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     SimResult run;
     a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
     a.monte_carlo[c][i].loop = loop_margins(candidates[c], a.samples[i]);
-    const double Nr = candidates[c].scenario.plant[0].N;
-    for (long r = 0; r < rows; ++r) {
-      // A run that diverged keeps its last value (its tail is the divergence).
-      const LogRow& row = run.log.empty() ? LogRow{} : run.log[std::min<std::size_t>(r, run.log.size() - 1)];
-      q_rows[c][i * rows + r] = static_cast<float>(row.q);
-      e_rows[c][i * rows + r] = static_cast<float>((row.theta_ref - row.theta) / Nr);
+    const long logged = static_cast<long>(run.log.size()) / J;  // rows of each joint
+    for (long j = 0; j < J; ++j) {
+      const double Nr = candidates[c].scenario.plant[static_cast<std::size_t>(j)].N;
+      for (long r = 0; r < rows; ++r) {
+        // A run that diverged keeps its last value (its tail is the divergence).
+        const LogRow& row = logged == 0 ? LogRow{} : run.log[static_cast<std::size_t>(std::min(r, logged - 1) * J + j)];
+        q_rows[c * J + j][i * rows + r] = static_cast<float>(row.q);
+        e_rows[c * J + j][i * rows + r] = static_cast<float>((row.theta_ref - row.theta) / Nr);
+      }
     }
     tick();
   });
@@ -313,9 +321,10 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   }
   const long M = static_cast<long>(a.samples.size());
   for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
-  a.envelope.q.resize(C);
-  a.envelope.motor_error.resize(C);
-  for (std::size_t c = 0; c < C; ++c) {
+  a.envelope.joints = a.joints;
+  a.envelope.q.resize(C * J);
+  a.envelope.motor_error.resize(C * J);
+  for (std::size_t c = 0; c < C * J; ++c) {
     for (auto* env : {&a.envelope.q[c], &a.envelope.motor_error[c]})
       for (auto& band : *env) band.resize(rows);
     std::vector<double> column(M);

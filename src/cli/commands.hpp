@@ -48,6 +48,7 @@ struct TuneArgs {
   std::optional<std::string> controller;  // pi | smc, overrides controller.type
   std::optional<std::string> out;         // default results/tune/<controller>[_robust]
   std::optional<unsigned long long> seed; // overrides tuning.seed
+  std::optional<long> joint;              // --joint J (1-based): an arm's joint J only, the others held
   bool robust = false;
   bool force = false;
 };

@@ -113,6 +113,8 @@ int main(int argc, char** argv) {
   tn->add_option("--out", tune.out, "Output folder (default results/tune/<controller>, or <controller>_robust)");
   tn->add_flag("--robust", tune.robust, "Minimise the mean, worst case or CVaR over the [uncertainty] plants");
   tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)")->check(integer_at_least(0));
+  tn->add_option("--joint", tune.joint, "An arm: tune joint J's gains only (1 … plant.joints), the others held at the "
+                                        "config's values (default: every joint's gains in one search)");
   tn->add_flag("--force", tune.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 

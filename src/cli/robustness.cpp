@@ -26,7 +26,8 @@ namespace rb = robustness;
 
 const std::array<const char*, 6> kColours{"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
 
-std::string pname(std::size_t i) { return std::string(kParamInfo[i].name); }
+// A coordinate's name: "K", or an arm's "K_2" (MODEL.md section 8).
+const std::string& pname(const UncertainParam& u) { return u.name; }
 
 // A statistic for a table: "-" when there is none (NaN: no draw counted).
 std::string stat(double v) { return std::isfinite(v) ? fmt::format("{:.4g}", v) : std::string("-"); }
@@ -44,35 +45,49 @@ ordered_json outcome_json(const rb::Outcome& o) {
           {"metrics", m}, {"margins", report::margins_json(o.loop)}};
 }
 
-ordered_json deltas_json(const Deltas& d, const std::vector<std::size_t>& varied) {
+ordered_json deltas_json(const Deltas& d, const std::vector<UncertainParam>& varied) {
   ordered_json j = ordered_json::object();
-  for (std::size_t i : varied) j[pname(i)] = d[i];
+  for (const UncertainParam& u : varied) j[pname(u)] = d[u];
   return j;
 }
 
-// The columns of d_<param>: the varied parameters, and Kt when it follows KE.
-std::vector<std::size_t> delta_columns(const rb::Analysis& a, const Config& config) {
-  std::vector<std::size_t> cols = a.varied;
+// The columns of d_<param>: the varied coordinates, and Kt (each joint's) when it follows KE.
+std::vector<UncertainParam> delta_columns(const rb::Analysis& a, const Config& config) {
+  std::vector<UncertainParam> cols = a.varied;
   if (config.uncertainty.Kt_follows_KE) {
-    for (std::size_t i : a.varied)
-      if (kParamInfo[i].name == "KE") cols.push_back(param_with(kTiedToKE));
+    const std::size_t kt = param_with(kTiedToKE);
+    for (const UncertainParam& u : a.varied)
+      if (kParamInfo[u.param].name == "KE")
+        cols.push_back({kt, u.joint, a.joints == 1 ? std::string(kParamInfo[kt].name) : fmt::format("{}_{}", kParamInfo[kt].name, u.joint + 1)});
   }
   return cols;
 }
 
-// `fjtune simulate` on draw `d` of candidate `label` (its config is candidates/<label>.toml).
+// `fjtune simulate` on draw `d` of candidate `label` (its config is candidates/<label>.toml); an
+// arm's perturbed parameters as arrays of every joint's value.
 std::string replay_command(const std::string& dir, const rb::Candidate& c, const Deltas& d) {
   std::string cmd = "fjtune simulate --config " + shell_quote(fmt::format("{}/candidates/{}.toml", dir, c.label));
-  const PlantParams<double> p = perturbed(c.scenario.nominal[0], d);
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-    if (d[i] != 0.0) cmd += " --set " + shell_quote(fmt::format("plant.{}={}", kParamInfo[i].name, p.*kParamInfo[i].member));
+  const int n = c.scenario.joints;
+  std::array<PlantParams<double>, kMaxJoints> plant = c.scenario.plant;
+  perturb_plant(plant, c.scenario.nominal, n, d);
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+    std::vector<std::string> values;
+    bool changed = false;
+    for (int j = 0; j < n; ++j) {
+      changed = changed || d.joint[static_cast<std::size_t>(j)][i] != 0.0;
+      values.push_back(fmt::format("{}", plant[static_cast<std::size_t>(j)].*kParamInfo[i].member));
+    }
+    if (changed)
+      cmd += " --set " + shell_quote(n == 1 ? fmt::format("plant.{}={}", kParamInfo[i].name, values[0])
+                                            : fmt::format("plant.{}=[{}]", kParamInfo[i].name, fmt::join(values, ",")));
+  }
   return cmd;
 }
 
 std::string samples_csv(const rb::Analysis& a, const Config& config) {
-  const std::vector<std::size_t> cols = delta_columns(a, config);
+  const std::vector<UncertainParam> cols = delta_columns(a, config);
   std::string out = "index";
-  for (std::size_t i : cols) out += ",d_" + pname(i);
+  for (const UncertainParam& u : cols) out += ",d_" + pname(u);
   for (const std::string& l : a.labels) {
     for (const MetricInfo& m : kMetricInfo) out += fmt::format(",{}.{}", l, m.name);
     out += fmt::format(",{0}.status,{0}.cost,{0}.spec_margin,{0}.loop_stable,{0}.Ms", l);
@@ -81,7 +96,7 @@ std::string samples_csv(const rb::Analysis& a, const Config& config) {
   auto it = std::back_inserter(out);
   for (std::size_t k = 0; k < a.samples.size(); ++k) {
     fmt::format_to(it, "{}", k);
-    for (std::size_t i : cols) fmt::format_to(it, ",{}", a.samples[k][i]);
+    for (const UncertainParam& u : cols) fmt::format_to(it, ",{}", a.samples[k][u]);
     for (std::size_t c = 0; c < a.labels.size(); ++c) {
       const rb::Outcome& o = a.monte_carlo[c][k];
       for (const MetricInfo& m : kMetricInfo) fmt::format_to(it, ",{}", o.metrics.*m.member);
@@ -145,7 +160,13 @@ std::string gains_table(const std::vector<rb::Candidate>& candidates) {
   for (const rb::Candidate& c : candidates) {
     std::vector<std::string> g;
     for (const GainInfo& info : gains_of(c.scenario.controller))
-      g.push_back(fmt::format("`{}` = {:.6g} {}", info.name, gain(c.scenario, info), info.unit));
+      if (c.scenario.joints == 1) {
+        g.push_back(fmt::format("`{}` = {:.6g} {}", info.name, gain(c.scenario, info), info.unit));
+      } else {  // an arm: joint by joint
+        std::vector<std::string> v;
+        for (int j = 0; j < c.scenario.joints; ++j) v.push_back(fmt::format("{:.6g}", gain(c.scenario, info, j)));
+        g.push_back(fmt::format("`{}` = [{}] {}", info.name, fmt::join(v, ", "), info.unit));
+      }
     md += fmt::format("| {} | {} | {} |\n", c.label, to_string(c.scenario.controller), fmt::join(g, ", "));
   }
   return md + "\n";
@@ -238,45 +259,52 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   }
   s += "unset multiplot\nunset logscale x\nunset arrow 1\nunset label 1\nset xrange [*:*]\nunset ylabel\nset xlabel 't [s]'\n";
   // Envelopes, one column per candidate, on shared y ranges.
-  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'envelope.svg'\nset key below\n" +
-       fmt::format("set multiplot layout 2,{} title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'\n", C);
+  // An arm: two rows per joint.
+  const std::size_t J = static_cast<std::size_t>(a.envelope.joints);
+  s += "\n" + report::gnuplot_terminal(1200, 380 * 2 * static_cast<int>(J)) + plain + "set output 'envelope.svg'\nset key below\n" +
+       fmt::format("set multiplot layout {},{} title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'\n", 2 * J, C);
   f.files.push_back("envelope.svg");
+  for (std::size_t j = 0; j < J; ++j)
   for (int which = 0; which < 2; ++which) {
     double lo = 1e300, hi = -1e300;
     for (std::size_t c = 0; c < C; ++c) {
-      const auto& band = which == 0 ? a.envelope.q[c] : a.envelope.motor_error[c];
+      const auto& band = which == 0 ? a.envelope.q[c * J + j] : a.envelope.motor_error[c * J + j];
       for (double v : band[0]) lo = std::min(lo, v);
       for (double v : band[2]) hi = std::max(hi, v);
     }
     if (!(hi > lo)) hi = lo + 1e-9;
     const double pad = 0.05 * (hi - lo);
+    const std::string joint = J == 1 ? "" : fmt::format(", joint {}", j + 1);
     for (std::size_t c = 0; c < C; ++c) {
-      const int base = 2 + 6 * static_cast<int>(c) + 3 * which;
-      s += fmt::format("set title '{}'\nset ylabel '{}'\nset yrange [{}:{}]\nplot 'envelope.csv' skip 1 using 1:{}:{} with filledcurves "
+      const int base = 2 + 6 * static_cast<int>(c * J + j) + 3 * which;
+      s += fmt::format("set title '{}{}'\nset ylabel '{}'\nset yrange [{}:{}]\nplot 'envelope.csv' skip 1 using 1:{}:{} with filledcurves "
                        "fs transparent solid 0.3 lc rgb '{}' title '5-95 %', '' skip 1 using 1:{} with lines lw 2 lc rgb '{}' "
                        "title 'median'\n",
-                       a.labels[c], which == 0 ? "link angle q [rad]" : "motor error (theta_ref - theta)/N [rad]", lo - pad,
+                       a.labels[c], joint, which == 0 ? "link angle q [rad]" : "motor error (theta_ref - theta)/N [rad]", lo - pad,
                        hi + pad, base, base + 2, kColours[c % kColours.size()], base + 1, kColours[c % kColours.size()]);
     }
   }
   s += "unset multiplot\nset yrange [*:*]\nunset title\n";
   // Worst-case responses against the nominal ones.
-  s += "\n" + report::gnuplot_terminal(1200, 760) + plain + "set output 'worst_case.svg'\nset key below\n" +
-       fmt::format("set multiplot layout 2,{} title 'Worst-case plant (largest cost) against the nominal plant'\n", C);
+  s += "\n" + report::gnuplot_terminal(1200, 380 * 2 * static_cast<int>(J)) + plain + "set output 'worst_case.svg'\nset key below\n" +
+       fmt::format("set multiplot layout {},{} title 'Worst-case plant (largest cost) against the nominal plant'\n", 2 * J, C);
   f.files.push_back("worst_case.svg");
   const std::optional<double> e_q_bound = spec.spec[metric_index("max_abs_e_q")];
+  for (std::size_t j = 0; j < J; ++j)
   for (int which = 0; which < 2; ++which)
     for (std::size_t c = 0; c < C; ++c) {
-      s += fmt::format("set title '{}'\nset ylabel '{}'\nplot 'worst/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' "
+      const int col = 2 + 3 * static_cast<int>(j) + which;  // worst/<label>.csv: q, motor_error, q_ref per joint
+      const std::string joint = J == 1 ? "" : fmt::format(", joint {}", j + 1);
+      s += fmt::format("set title '{}{}'\nset ylabel '{}'\nplot 'worst/{}.csv' skip 1 using 1:{} with lines lw 2 lc rgb '#d62728' "
                        "title 'worst case', 'worst/{}_nominal.csv' skip 1 using 1:{} with lines lw 1.5 lc rgb '#1f77b4' "
                        "title 'nominal'",
-                       a.labels[c], which == 0 ? "q [rad]" : "motor error, link side [rad]", a.labels[c], which == 0 ? 2 : 3,
-                       a.labels[c], which == 0 ? 2 : 3);
+                       a.labels[c], joint, which == 0 ? "q [rad]" : "motor error, link side [rad]", a.labels[c], col,
+                       a.labels[c], col);
       // The link angle's spec: q_ref ± max_abs_e_q.
       if (which == 0 && e_q_bound)
-        s += fmt::format(", 'worst/{0}_nominal.csv' skip 1 using 1:($4-{1}) with lines dt 3 lw 1.5 lc rgb '#000000' "
-                         "title 'q_ref ± {1} rad (spec)', '' skip 1 using 1:($4+{1}) with lines dt 3 lw 1.5 lc rgb '#000000' notitle",
-                         a.labels[c], *e_q_bound);
+        s += fmt::format(", 'worst/{0}_nominal.csv' skip 1 using 1:(${2}-{1}) with lines dt 3 lw 1.5 lc rgb '#000000' "
+                         "title 'q_ref ± {1} rad (spec)', '' skip 1 using 1:(${2}+{1}) with lines dt 3 lw 1.5 lc rgb '#000000' notitle",
+                         a.labels[c], *e_q_bound, col + 2);
       s += "\n";
     }
   s += "unset multiplot\n";
@@ -334,13 +362,18 @@ std::string distribution_csv(const rb::Analysis& a, std::size_t metric, bool& lo
   return out;
 }
 
+// Per candidate (and an arm's joint, suffixed _j): q5, q50, q95, e5, e50, e95.
 std::string envelope_csv(const rb::Analysis& a) {
+  const int J = a.envelope.joints;
   std::string out = "t";
-  for (const std::string& l : a.labels) out += fmt::format(",{0}.q5,{0}.q50,{0}.q95,{0}.e5,{0}.e50,{0}.e95", l);
+  for (const std::string& l : a.labels)
+    for (int j = 0; j < J; ++j)
+      out += fmt::format(",{0}.q5{1},{0}.q50{1},{0}.q95{1},{0}.e5{1},{0}.e50{1},{0}.e95{1}", l,
+                         J == 1 ? std::string() : fmt::format("_{}", j + 1));
   out += "\n";
   for (std::size_t r = 0; r < a.envelope.t.size(); ++r) {
     out += fmt::format("{}", a.envelope.t[r]);
-    for (std::size_t c = 0; c < a.labels.size(); ++c) {
+    for (std::size_t c = 0; c < a.labels.size() * static_cast<std::size_t>(J); ++c) {
       for (int k = 0; k < 3; ++k) out += fmt::format(",{}", a.envelope.q[c][k][r]);
       for (int k = 0; k < 3; ++k) out += fmt::format(",{}", a.envelope.motor_error[c][k][r]);
     }
@@ -365,10 +398,22 @@ std::string sweeps_csv(const rb::Analysis& a) {
   return out;
 }
 
-// t, q, motor error of a run (thinned), for the worst-case figure.
-std::string response_csv(const SimResult& r, double N) {
-  std::string out = "t,q,motor_error,q_ref\n";
-  for (const LogRow& x : r.log) out += fmt::format("{},{},{},{}\n", x.t, x.q, (x.theta_ref - x.theta) / N, x.q_ref);
+// t, q, motor error, q_ref of a run (thinned), for the worst-case figure; an arm's joint by
+// joint (q_1, motor_error_1, q_ref_1, q_2, …).
+std::string response_csv(const SimResult& r, const Scenario& sc) {
+  const std::size_t J = static_cast<std::size_t>(sc.joints);
+  std::string out = "t";
+  for (std::size_t j = 0; j < J; ++j)
+    out += J == 1 ? std::string(",q,motor_error,q_ref") : fmt::format(",q_{0},motor_error_{0},q_ref_{0}", j + 1);
+  out += "\n";
+  for (std::size_t k = 0; k + J <= r.log.size(); k += J) {
+    out += fmt::format("{}", r.log[k].t);
+    for (std::size_t j = 0; j < J; ++j) {
+      const LogRow& x = r.log[k + j];
+      out += fmt::format(",{},{},{}", x.q, (x.theta_ref - x.theta) / sc.plant[j].N, x.q_ref);
+    }
+    out += "\n";
+  }
   return out;
 }
 
@@ -422,12 +467,13 @@ std::string spec_text(const RobustnessSpec& rs) {
 
 std::string uncertainty_text(const rb::Analysis& a, const Config& config) {
   std::string s;
-  for (std::size_t j = 0; j < a.varied.size(); ++j) {
-    const std::size_t i = a.varied[j];
-    s += fmt::format("{}`{}` {} ±{:g} %", s.empty() ? "" : ", ", pname(i), to_string(config.uncertainty.params[i].distribution),
+  for (std::size_t i : config.uncertainty.varied())
+    s += fmt::format("{}`{}` {} ±{:g} %", s.empty() ? "" : ", ", kParamInfo[i].name, to_string(config.uncertainty.params[i].distribution),
                      100 * config.uncertainty.params[i].range);
-  }
   if (config.uncertainty.Kt_follows_KE) s += " (`Kt` follows `KE`)";
+  if (a.joints > 1)
+    s += fmt::format(", on each of the {} joints, drawn independently (`K_1`, `K_2`, …: joint 1's, joint 2's); the sweeps "
+                     "and margins take one joint's parameter at a time", a.joints);
   return s;
 }
 
@@ -460,13 +506,12 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
   folder.write(prefix + "envelope.csv", envelope_csv(a));
   folder.write(prefix + "sweeps.csv", sweeps_csv(a));
   for (std::size_t c = 0; c < C; ++c) {
-    const double N = candidates[c].scenario.plant[0].N;
     const long every = std::max(1L, candidates[c].scenario.sample_count() / 1000);
     SimResult worst, nominal;
     rb::evaluate(candidates[c], a.worst_cost[c].deltas, config, every, &worst);
     rb::evaluate(candidates[c], Deltas{}, config, every, &nominal);
-    folder.write(prefix + "worst/" + a.labels[c] + ".csv", response_csv(worst, N));
-    folder.write(prefix + "worst/" + a.labels[c] + "_nominal.csv", response_csv(nominal, N));
+    folder.write(prefix + "worst/" + a.labels[c] + ".csv", response_csv(worst, candidates[c].scenario));
+    folder.write(prefix + "worst/" + a.labels[c] + "_nominal.csv", response_csv(nominal, candidates[c].scenario));
   }
   const FigureData fig = figures(a, log_bins, config.robustness);
   // Interrupted: the figures of a partial analysis are not drawn (figures.gp still is written).
@@ -649,9 +694,11 @@ std::vector<robustness::Candidate> robustness_candidates(const Config& config, c
     for (std::size_t k = 0; k < gains.size(); ++k) {
       if (gains[k].controller != c.scenario.controller) continue;
       if (++used > 1) throw InputError(fmt::format("--gains: two files hold {} gains (one per controller)", name));
+      report::check_joints(gains[k], c.scenario.joints, gains_files[k]);
       for (const auto& [g, v] : gains[k].gains)
         for (const GainInfo& info : gains_of(c.scenario.controller))
-          if (info.name == g) gain(c.scenario, info) = v;
+          if (info.name == g)
+            for (int j = 0; j < c.scenario.joints; ++j) gain(c.scenario, info, j) = v[static_cast<std::size_t>(j)];
       c.label = name + "_tuned";
     }
     for (const rb::Candidate& other : out)

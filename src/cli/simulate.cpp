@@ -179,7 +179,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
   std::vector<std::string> warnings;
   if (args.gains) {
-    const std::vector<std::string> differ = report::nominal_differences(report::read_gains_file(*args.gains), sc.nominal[0]);
+    const std::vector<std::string> differ = report::nominal_differences(report::read_gains_file(*args.gains), sc);
     if (!differ.empty()) {
       std::string list;
       for (const std::string& d : differ) list += (list.empty() ? "" : ", ") + d;

@@ -192,7 +192,7 @@ std::vector<Row> comparison_rows(const robustness::Analysis& a, std::size_t pi, 
     rows.push_back({pair + ", Monte Carlo", fmt::format("median `{}`", m), a.metric_summary[pi][k].p50, a.metric_summary[smc][k].p50});
   }
   for (const robustness::Sweep& sw : a.sweeps) {
-    rows.push_back({fmt::format("{}, `{}` error alone (worse end of ±{:.0f} %)", pair, kParamInfo[sw.param].name,
+    rows.push_back({fmt::format("{}, `{}` error alone (worse end of ±{:.0f} %)", pair, sw.param.name,
                                 100 * std::max(std::abs(sw.deltas.front()), std::abs(sw.deltas.back()))),
                     "cost", worse_end_cost(sw, pi), worse_end_cost(sw, smc)});
   }
@@ -443,7 +443,7 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
       rows.size(), pi_wins, smc_wins, conclusion_table(rows));
   std::vector<std::pair<double, std::string>> hurts;  // the paper's SMC against the paper's PI, one error at a time
   for (const robustness::Sweep& sw : rob_datasheet.sweeps) {
-    hurts.emplace_back(worse_end_cost(sw, 1) / worse_end_cost(sw, 0), std::string(kParamInfo[sw.param].name));
+    hurts.emplace_back(worse_end_cost(sw, 1) / worse_end_cost(sw, 0), sw.param.name);
   }
   std::sort(hurts.rbegin(), hurts.rend());
   std::string hurt_text;

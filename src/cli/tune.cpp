@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "commands.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/analysis.hpp"
@@ -17,16 +18,27 @@ namespace {
 
 using nlohmann::ordered_json;
 
+// {gain: value}; an arm's {gain: [joint 1, …, joint n]} (MODEL.md section 8).
 ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g) {
   ordered_json o = ordered_json::object();
-  for (std::size_t i = 0; i < p.gains().size(); ++i) o[std::string(p.gains()[i].name)] = g[i];
+  for (std::size_t i = 0; i < p.gains().size(); ++i) {
+    const std::string name(p.gains()[i].name);
+    if (p.joints() == 1) o[name] = g[i];
+    else o[name].push_back(g[i]);  // gain by gain, joint by joint
+  }
   return o;
 }
 
-// The nominal model the gains were tuned on, every parameter by name: simulate --gains compares it.
-ordered_json nominal_json(const PlantParams<double>& nominal) {
+// The nominal model the gains were tuned on, every parameter by name (an arm's per joint):
+// simulate --gains compares it.
+ordered_json nominal_json(const Scenario& s) {
   ordered_json o = ordered_json::object();
-  for (const ParamInfo& p : kParamInfo) o[std::string(p.name)] = nominal.*p.member;
+  for (const ParamInfo& p : kParamInfo)
+    for (int j = 0; j < s.joints; ++j) {
+      const double v = s.nominal[static_cast<std::size_t>(j)].*p.member;
+      if (s.joints == 1) o[std::string(p.name)] = v;
+      else o[std::string(p.name)].push_back(v);
+    }
   return o;
 }
 
@@ -50,7 +62,7 @@ ordered_json assessment_json(const tuning::Problem& p, const tuning::Assessment&
 
 std::string history_csv(const tuning::Problem& p, const tuning::TuneResult& r) {
   std::string out = "index,start,stage";
-  for (const GainInfo& g : p.gains()) out += fmt::format(",{}", g.name);
+  for (std::size_t i = 0; i < p.gains().size(); ++i) out += fmt::format(",{}", p.gain_label(i));
   out += ",cost,merit,feasible,run_status\n";
   for (std::size_t i = 0; i < r.history.size(); ++i) {
     const tuning::Evaluation& e = r.history[i];
@@ -83,25 +95,37 @@ std::string convergence_csv(const tuning::TuneResult& r) {
   return out;
 }
 
-std::string figures_script(long starts, double N, const std::string& controller) {
+// trajectory.csv's column (1-based) of signal `s` (0-based in its order: q_ref, q, w, theta_ref,
+// theta, …) of joint j of n: an arm's signals hold one column per joint (report/results.hpp).
+int column(int s, int j, int n) { return 2 + s * n + j; }
+
+std::string figures_script(long starts, const Scenario& sc, const std::string& controller) {
   std::string s = "# Regenerate with: gnuplot tune.gp (in this folder)\n" + report::gnuplot_terminal(760, 420);
   s += "set output 'convergence.svg'\nset title 'Convergence: best merit so far, per start'\n"
        "set xlabel 'evaluation (within the start) [1]'\nset ylabel 'merit [1]'\nset logscale xy\nset format y '%.0e'\nplot ";
   for (long k = 0; k < starts; ++k)
     s += fmt::format("{}'convergence.csv' skip 1 using 1:{} with lines lw 1.5 title 'start {}'", k ? ", " : "", k + 2, k);
   s += "\nunset logscale xy\nset format y '%g'\n";
-  s += report::gnuplot_terminal(1200, 420);
-  s += fmt::format(
-      "set output 'response.svg'\nset multiplot layout 1,2 title '{} before and after tuning (config plant)'\n"
-      "set xlabel 't [s]'\nset title 'Link angle'\nset ylabel 'angle [rad]'\n"
-      "plot 'default/trajectory.csv' skip 1 using 1:2 with lines lw 1.5 title 'q_{{ref}}', "
-      "'default/trajectory.csv' skip 1 using 1:3 with lines lw 1.5 title 'q, default gains', "
-      "'tuned/trajectory.csv' skip 1 using 1:3 with lines lw 1.5 title 'q, tuned gains'\n"
-      "set title 'Motor position error, referred to the link'\nset ylabel 'error [mrad]'\n"
-      "plot 'default/trajectory.csv' skip 1 using 1:(1000*($5-$6)/{}) with lines lw 1.5 title 'default gains', "
-      "'tuned/trajectory.csv' skip 1 using 1:(1000*($5-$6)/{}) with lines lw 1.5 title 'tuned gains'\n"
-      "unset multiplot\n",
-      controller, N, N);
+  const int n = sc.joints;
+  s += report::gnuplot_terminal(1200, 420 * n);
+  s += fmt::format("set output 'response.svg'\nset multiplot layout {},2 title '{} before and after tuning (config plant)'\n"
+                   "set xlabel 't [s]'\n",
+                   n, controller);
+  for (int j = 0; j < n; ++j) {
+    const std::string joint = n == 1 ? "" : fmt::format(", joint {}", j + 1);
+    const double N = sc.plant[static_cast<std::size_t>(j)].N;
+    const int q_ref = column(0, j, n), q = column(1, j, n), theta_ref = column(3, j, n), theta = column(4, j, n);
+    s += fmt::format(
+        "set title 'Link angle{0}'\nset ylabel 'angle [rad]'\n"
+        "plot 'default/trajectory.csv' skip 1 using 1:{1} with lines lw 1.5 title 'q_{{ref}}', "
+        "'default/trajectory.csv' skip 1 using 1:{2} with lines lw 1.5 title 'q, default gains', "
+        "'tuned/trajectory.csv' skip 1 using 1:{2} with lines lw 1.5 title 'q, tuned gains'\n"
+        "set title 'Motor position error, referred to the link{0}'\nset ylabel 'error [mrad]'\n"
+        "plot 'default/trajectory.csv' skip 1 using 1:(1000*(${3}-${4})/{5}) with lines lw 1.5 title 'default gains', "
+        "'tuned/trajectory.csv' skip 1 using 1:(1000*(${3}-${4})/{5}) with lines lw 1.5 title 'tuned gains'\n",
+        joint, q_ref, q, theta_ref, theta, N);
+  }
+  s += "unset multiplot\n";
   return s;
 }
 
@@ -114,10 +138,12 @@ ordered_json tuned_margins_json(const tuning::Problem& p, const std::vector<doub
   return report::margins_json(margins_with(p, g));
 }
 
-ordered_json loop_constraints_json(const TuningSpec::LoopConstraints& c) {
+ordered_json loop_constraints_json(const TuningSpec::LoopConstraints& c, const tuning::TuneResult& r) {
   const auto opt = [](const std::optional<double>& v) { return v ? ordered_json(*v) : ordered_json(nullptr); };
-  return {{"stable", c.stable}, {"phase_margin_deg", opt(c.phase_margin_deg)}, {"gain_margin", opt(c.gain_margin)},
-          {"Ms", opt(c.Ms)}};
+  ordered_json o = {{"stable", c.stable}, {"phase_margin_deg", opt(c.phase_margin_deg)}, {"gain_margin", opt(c.gain_margin)},
+                    {"Ms", opt(c.Ms)}};
+  if (!r.loop_unchecked.empty()) o["checked"] = false, o["why_not"] = r.loop_unchecked;  // an arm
+  return o;
 }
 
 }  // namespace
@@ -144,19 +170,26 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
                         {"status", to_string(r.status)},
                         {"message", r.message},
                         {"margins", tuned_margins_json(problem, r.gains)},
-                        {"loop_constraints", loop_constraints_json(config.tuning.loop)},
+                        {"loop_constraints", loop_constraints_json(config.tuning.loop, r)},
                         {"rejected_unstable", r.rejected_unstable},
                         {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
                                      {"assessment", assessment_json(problem, r.initial)}}},
-                        {"nominal", nominal_json(config.scenario.nominal[0])},
+                        {"nominal", nominal_json(config.scenario)},
                         {"provenance", prov},
                         {"config", "config.toml"}};
+  if (problem.joints() > 1) {  // an arm: the joints, and the one tuned (--joint)
+    gains["joints"] = problem.joints();
+    gains["joint"] = problem.tuned_joint() ? ordered_json(*problem.tuned_joint() + 1) : ordered_json("all");
+  }
   if (problem.robust()) {
     ordered_json worst = ordered_json::object();
     if (r.best.worst_scenario >= 0) {
       const Deltas& d = problem.scenarios()[static_cast<std::size_t>(r.best.worst_scenario)];
-      for (std::size_t i = 0; i < kParamInfo.size(); ++i)
-        if (d[i] != 0) worst[std::string(kParamInfo[i].name)] = d[i];
+      for (int j = 0; j < problem.joints(); ++j)
+        for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+          const double v = d.joint[static_cast<std::size_t>(j)][i];
+          if (v != 0) worst[problem.joints() == 1 ? std::string(kParamInfo[i].name) : fmt::format("{}_{}", kParamInfo[i].name, j + 1)] = v;
+        }
     }
     gains["uncertainty"] = {{"set", to_string(config.uncertainty.set)},
                             {"scenarios", problem.scenarios().size()},
@@ -178,7 +211,7 @@ bool write_tune_outputs(const report::OutputFolder& folder, const std::string& s
   folder.write(prefix + "default/trajectory.csv", report::trajectory_csv(before));
   folder.write(prefix + "tuned/trajectory.csv", report::trajectory_csv(after));
   return report::run_gnuplot(folder.staged(prefix + "tune.gp").parent_path(), "tune.gp",
-                             figures_script(r.starts, config.scenario.plant[0].N, display_name(config.scenario.controller)));
+                             figures_script(r.starts, config.scenario, display_name(config.scenario.controller)));
 }
 
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line) {
@@ -188,7 +221,12 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   const ControllerKind kind = config.scenario.controller;
   const std::string name = to_string(kind);
   report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "")), args.force);
-  const tuning::Problem problem(config, kind, args.robust);
+  const int n = config.scenario.joints;
+  if (args.joint && (*args.joint < 1 || *args.joint > n))
+    throw InputError(n == 1 ? fmt::format("--joint {}: the config has one joint (plant.joints = 1); --joint is for an arm", *args.joint)
+                            : fmt::format("--joint {}: the arm has plant.joints = {} (joints 1 … {})", *args.joint, n, n));
+  const tuning::Problem problem(config, kind, args.robust, nullptr,
+                                args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 
   install_stop_handlers();
   tuning::Progress progress;
@@ -210,22 +248,26 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   // A signal while the results were written or drawn: the search is complete, the figures may not be.
   const bool stopped_late = r.status != tuning::TuneStatus::Interrupted && stop_requested().load();
 
-  fmt::print("{} tuning{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
-             args.robust ? " (robust)" : "", to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
+  const std::string which = n == 1 ? "" : args.joint ? fmt::format(", joint {} of {}", *args.joint, n) : fmt::format(", {} joints", n);
+  fmt::print("{} tuning{}{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
+             args.robust ? " (robust)" : "", which, to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
   if (!r.message.empty()) fmt::print("  note: {}\n", r.message);
   fmt::print("{:<10} {:>14} {:>14}\n", "gain", "before", "after");
   const std::vector<double> g0 = problem.initial_gains();
   for (std::size_t i = 0; i < problem.gains().size(); ++i)
-    fmt::print("{:<10} {:>14.6g} {:>14.6g}   [{}]\n", problem.gains()[i].name, g0[i], r.gains[i], problem.gains()[i].unit);
+    fmt::print("{:<10} {:>14.6g} {:>14.6g}   [{}]\n", problem.gain_label(i), g0[i], r.gains[i], problem.gains()[i].unit);
   fmt::print("{:<10} {:>14.6g} {:>14.6g}   ({:.1f} % lower)\n", args.robust ? "cost*" : "cost", r.initial.cost, r.best.cost,
              100.0 * (1.0 - r.best.cost / r.initial.cost));
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
     if (config.tuning.weights[i] > 0)
       fmt::print("  {:<14} {:>12.6g} {:>14.6g}\n", kMetricInfo[i].name, r.initial.terms[i], r.best.terms[i]);
   if (args.robust) fmt::print("  (* {} over {} plants)\n", to_string(config.uncertainty.aggregate), problem.scenarios().size());
-  fmt::print("before: {}\nafter:  {}\n", report::margins_line(margins_with(problem, g0)),
-             report::margins_line(margins_with(problem, r.gains)));
-  if (config.tuning.loop.stable)
+  if (!r.loop_unchecked.empty())  // an arm: once, the analysis's own reason
+    fmt::print("loop constraints (tuning.constraints.stable, …) not checked: {}\n", r.loop_unchecked);
+  else
+    fmt::print("before: {}\nafter:  {}\n", report::margins_line(margins_with(problem, g0)),
+               report::margins_line(margins_with(problem, r.gains)));
+  if (config.tuning.loop.stable && r.loop_unchecked.empty())
     fmt::print("  {} of {} candidates refused: their linearised loop is unstable (tuning.constraints.stable)\n",
                r.rejected_unstable, r.evaluations());
   fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder.dir().string(),

@@ -6,11 +6,14 @@
 #include <functional>
 #include <numeric>
 
+#include <fmt/format.h>
+
 #include "fjtune/random.hpp"
 
 namespace fjtune {
 Deltas tied(Deltas d, const UncertaintySpec& spec) {
-  if (spec.Kt_follows_KE) d[param_with(kTiedToKE)] = d[param_index("KE")];
+  if (spec.Kt_follows_KE)
+    for (JointDeltas& j : d.joint) j[param_with(kTiedToKE)] = j[param_index("KE")];
   return d;
 }
 
@@ -29,38 +32,51 @@ std::vector<std::size_t> UncertaintySpec::varied() const {
   return v;
 }
 
-Deltas sample_deltas(const UncertaintySpec& spec, long index) {
+std::vector<UncertainParam> UncertaintySpec::coordinates(int joints) const {
+  std::vector<UncertainParam> c;
+  for (std::size_t i : varied())
+    for (int j = 0; j < joints; ++j)
+      c.push_back({i, j, joints == 1 ? std::string(kParamInfo[i].name) : fmt::format("{}_{}", kParamInfo[i].name, j + 1)});
+  return c;
+}
+
+Deltas sample_deltas(const UncertaintySpec& spec, long index, int joints) {
   Rng rng(spec.seed, static_cast<std::uint64_t>(index) + 1);
   Deltas d{};
-  for (std::size_t i = 0; i < spec.params.size(); ++i) {
-    // Every parameter consumes its draws, varied or not, so that varying one more parameter
-    // leaves the others' draws alone.
-    const double u = rng.uniform();
-    const double z = rng.gaussian();
-    const ParamUncertainty& p = spec.params[i];
-    if (p.range <= 0) continue;
-    switch (p.distribution) {
-      case Distribution::Uniform: d[i] = p.range * (2.0 * u - 1.0); break;
-      case Distribution::Normal: d[i] = std::clamp(z * p.range / 3.0, -p.range, p.range); break;
-      case Distribution::LogNormal: d[i] = std::exp(z * std::log1p(p.range) / 3.0) - 1.0; break;
+  // Joint by joint from one stream: joint 1 draws what the single joint draws, each further
+  // joint the next values (independent of the others').
+  for (int j = 0; j < joints; ++j) {
+    for (std::size_t i = 0; i < spec.params.size(); ++i) {
+      // Every parameter consumes its draws, varied or not, so that varying one more parameter
+      // leaves the others' draws alone.
+      const double u = rng.uniform();
+      const double z = rng.gaussian();
+      const ParamUncertainty& p = spec.params[i];
+      if (p.range <= 0) continue;
+      double& x = d.joint[static_cast<std::size_t>(j)][i];
+      switch (p.distribution) {
+        case Distribution::Uniform: x = p.range * (2.0 * u - 1.0); break;
+        case Distribution::Normal: x = std::clamp(z * p.range / 3.0, -p.range, p.range); break;
+        case Distribution::LogNormal: x = std::exp(z * std::log1p(p.range) / 3.0) - 1.0; break;
+      }
     }
   }
   d = tied(d, spec);
   return d;
 }
 
-std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec) {
+std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec, int joints) {
   std::vector<Deltas> out;
   if (spec.set == ScenarioSet::Samples) {
-    for (long i = 0; i < spec.samples; ++i) out.push_back(sample_deltas(spec, i));
+    for (long i = 0; i < spec.samples; ++i) out.push_back(sample_deltas(spec, i, joints));
     return out;
   }
-  const std::vector<std::size_t> v = spec.varied();
+  const std::vector<UncertainParam> v = spec.coordinates(joints);
   out.push_back(Deltas{});  // the centre
   for (unsigned long mask = 0; mask < (1ul << v.size()); ++mask) {
     Deltas d{};
     for (std::size_t j = 0; j < v.size(); ++j) {
-      const ParamUncertainty& p = spec.params[v[j]];
+      const ParamUncertainty& p = spec.params[v[j].param];
       const bool high = (mask >> j) & 1ul;
       d[v[j]] = p.distribution == Distribution::LogNormal ? (high ? p.range : 1.0 / (1.0 + p.range) - 1.0)
                                                           : (high ? p.range : -p.range);
@@ -71,13 +87,21 @@ std::vector<Deltas> scenario_deltas(const UncertaintySpec& spec) {
   return out;
 }
 
-PlantParams<double> perturbed(const PlantParams<double>& nominal, const Deltas& deltas) {
+PlantParams<double> perturbed(const PlantParams<double>& nominal, const JointDeltas& deltas) {
   PlantParams<double> p = nominal;
   for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
     if (kParamInfo[i].has(kShared)) continue;
     p.*kParamInfo[i].member = nominal.*kParamInfo[i].member * (1.0 + deltas[i]);
   }
   return p;
+}
+
+void perturb_plant(std::array<PlantParams<double>, kMaxJoints>& plant,
+                   const std::array<PlantParams<double>, kMaxJoints>& nominal, int joints, const Deltas& d) {
+  for (std::size_t j = 0; j < static_cast<std::size_t>(joints); ++j) {
+    plant[j] = perturbed(nominal[j], d.joint[j]);
+    plant[j].N = nominal[j].N;
+  }
 }
 
 double aggregate(const std::vector<double>& costs, Aggregate how, double alpha) {

@@ -44,8 +44,9 @@ void log_input(const std::uint8_t* data, std::size_t size) {
 void gains_input(const std::uint8_t* data, std::size_t size) {
   try {
     const report::GainsFile g = report::read_gains_text(std::string(reinterpret_cast<const char*>(data), size), "fuzz.json");
-    for (const auto& [name, value] : g.gains)
-      if (!std::isfinite(value) || value < 0) std::abort();
+    for (const auto& [name, values] : g.gains)
+      for (double value : values)
+        if (!std::isfinite(value) || value < 0 || static_cast<int>(values.size()) != g.joints) std::abort();
   } catch (const InputError&) {
   }
 }

@@ -18,26 +18,44 @@ namespace {
 constexpr double kDivergedViolation = 1e3;
 }
 
-Problem::Problem(const Config& config, ControllerKind controller, bool robust, Evaluator evaluator)
+Problem::Problem(const Config& config, ControllerKind controller, bool robust, Evaluator evaluator,
+                 std::optional<int> joint)
     : base_(config.scenario), controller_(controller), robust_(robust), spec_(config.tuning),
-      uncertainty_(config.uncertainty), gains_(gains_of(controller)), evaluator_(std::move(evaluator)) {
+      uncertainty_(config.uncertainty), joint_(joint), evaluator_(std::move(evaluator)) {
   base_.controller = controller;
+  const int n = base_.joints;
+  if (joint_ && (*joint_ < 0 || *joint_ >= n))
+    throw InputError(fmt::format("joint {} is not a joint of this arm: plant.joints = {} (joints 1 … {})", *joint_ + 1, n, n));
+  for (const GainInfo& g : gains_of(controller))
+    for (int j = 0; j < n; ++j) {
+      gains_.push_back(g);
+      gain_joints_.push_back(j);
+      labels_.push_back(n == 1 ? std::string(g.name) : fmt::format("{}_{}", g.name, j + 1));
+    }
   for (std::size_t i = 0; i < gains_.size(); ++i) {
     bounds_.push_back(spec_.bounds[bound_index(gains_[i].name)]);
-    if (!bounds_.back().fixed) free_.push_back(i);
+    if (!bounds_.back().fixed && (!joint_ || *joint_ == gain_joints_[i])) free_.push_back(i);
   }
   for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
     if (spec_.constraints[j]) constrained_.push_back(j);
-  if (robust_) scenarios_ = scenario_deltas(uncertainty_);
+  if (robust_) {
+    const std::size_t k = uncertainty_.coordinates(n).size();
+    if (uncertainty_.set == ScenarioSet::Corners && n > 1 && k > 12)
+      throw InputError(fmt::format("uncertainty.set = \"corners\" on an arm of {} joints varies {} parameters (each varied "
+                                   "parameter on every joint), 2^{} corners: at most 12; use uncertainty.set = \"samples\"",
+                                   n, k, k));
+    scenarios_ = scenario_deltas(uncertainty_, n);
+  }
   // The search starts from the config's gains and reports them as "before": one outside the box
   // would be clipped silently, and the clipped point reported as the user's.
   for (std::size_t i : free_) {
     const GainBounds& b = bounds_[i];
-    const double g = gain(base_, gains_[i]);
+    const double g = gain(base_, gains_[i], gain_joints_[i]);
     if (!(g >= b.lo && g <= b.hi))
-      throw InputError(fmt::format("controller.{}.{} = {} lies outside tuning.bounds.{} = [{}, {}], where the search "
+      throw InputError(fmt::format("controller.{}.{}{} = {} lies outside tuning.bounds.{} = [{}, {}], where the search "
                                    "starts from it: widen the bounds or change the gain",
-                                   to_string(controller), gains_[i].name, g, gains_[i].name, b.lo, b.hi));
+                                   to_string(controller), gains_[i].name,
+                                   n == 1 ? std::string() : fmt::format("[{}]", gain_joints_[i] + 1), g, gains_[i].name, b.lo, b.hi));
   }
 }
 
@@ -45,7 +63,10 @@ std::vector<double> Problem::initial_gains() const {
   std::vector<double> g;
   for (std::size_t i = 0; i < gains_.size(); ++i) {
     const GainBounds& b = bounds_[i];
-    g.push_back(b.fixed ? b.lo : std::clamp(gain(base_, gains_[i]), b.lo, b.hi));
+    const double configured = gain(base_, gains_[i], gain_joints_[i]);
+    // Another joint's gains (--joint) are held exactly at the config's values.
+    if (joint_ && *joint_ != gain_joints_[i]) g.push_back(configured);
+    else g.push_back(b.fixed ? b.lo : std::clamp(configured, b.lo, b.hi));
   }
   return g;
 }
@@ -72,7 +93,7 @@ std::vector<double> Problem::unit_from_gains(const std::vector<double>& g) const
 
 Scenario Problem::scenario_with(const std::vector<double>& g) const {
   Scenario s = base_;
-  for (std::size_t i = 0; i < gains_.size(); ++i) gain(s, gains_[i]) = g[i];
+  for (std::size_t i = 0; i < gains_.size(); ++i) gain(s, gains_[i], gain_joints_[i]) = g[i];
   return s;
 }
 
@@ -111,7 +132,7 @@ Assessment Problem::assess(const std::vector<double>& g) const {
     a.constraint_values.assign(constrained_.size(), -1e300);
     for (const Deltas& d : scenarios_) {
       Scenario si = s;
-      si.plant[0] = perturbed(s.nominal[0], d);
+      perturb_plant(si.plant, s.nominal, s.joints, d);
       const SimResult r = simulate(si);
       if (r.status != RunStatus::Ok) a.status = r.status;
       costs.push_back(scenario_cost(r));
@@ -338,6 +359,8 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
   result.gains = initial;
   result.best = result.initial;
   if (result.initial.loop_unstable()) ++result.rejected_unstable;
+  if (result.initial.loop_checked && !result.initial.loop.available && problem.joints() > 1)
+    result.loop_unchecked = result.initial.loop.why_not;
   bool stopped = false, timed_out = false;
   bool every_local_failed = spec.local_algorithm != "none" && problem.dimension() > 0;
   for (Chain& chain : chains) {

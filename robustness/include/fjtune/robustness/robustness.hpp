@@ -10,6 +10,11 @@
 //                 ─► margins (per parameter and side: the largest error for which [spec] holds,
 //                    the others nominal; a grid, then bisection)
 //
+// An arm (MODEL.md section 8): every varied parameter is a coordinate per joint (K_1, K_2, …; see
+// uncertainty.hpp), each joint drawn independently; the sweeps and margins take one joint's
+// parameter at a time (K_1 alone, then K_2 alone), the worst-case search runs over every
+// coordinate, and the costs and spec are on the arm's aggregate metrics.
+//
 // Every candidate is run on the same plants, so the comparison is pairwise. The cost is the
 // tuning cost ([tuning.cost]); the spec margin is min over the bounded metrics of
 // 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged.
@@ -66,21 +71,24 @@ struct WorstCase {
 };
 
 struct Sweep {
-  std::size_t param = 0;                      // index into kParamInfo
+  UncertainParam param;                       // the coordinate swept
   std::vector<double> deltas;
   std::vector<std::vector<Outcome>> outcomes;  // [candidate][point]
 };
 
 struct Envelope {
   std::vector<double> t;
-  // [candidate]: 5, 50 and 95 % of the link angle q and of the motor error (theta_ref - theta) / N.
+  int joints = 1;
+  // [candidate * joints + joint]: 5, 50 and 95 % of the link angle q and of the motor error
+  // (theta_ref - theta) / N (a single joint: [candidate]).
   std::vector<std::array<std::vector<double>, 3>> q, motor_error;
 };
 
 struct Analysis {
   std::vector<std::string> labels;
-  std::vector<std::size_t> varied;             // indices into kParamInfo
-  std::vector<std::pair<double, double>> box;  // [lo, hi] per varied parameter
+  int joints = 1;                              // of the candidates' arm
+  std::vector<UncertainParam> varied;          // the coordinates (UncertaintySpec::coordinates)
+  std::vector<std::pair<double, double>> box;  // [lo, hi] per coordinate
   std::vector<Outcome> nominal;                // [candidate], delta = 0
   std::vector<Sweep> sweeps;                   // per varied parameter
   std::vector<Deltas> samples;                 // the Monte Carlo draws (interrupted: the complete prefix)
@@ -115,7 +123,9 @@ analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool
 // The spec margin of a run's metrics (see above).
 double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec);
 
-// The largest error of parameter `param` either way within ±limit for which the spec holds.
+// The largest error of coordinate `param` either way within ±limit for which the spec holds.
+Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config);
+// The same for parameter `param` of the single joint (of joint 1).
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config);
 
 // All of it. `progress` (may be null) counts simulations; `stop` ends it early (interrupted).

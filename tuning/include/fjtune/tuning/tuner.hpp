@@ -21,9 +21,18 @@
 // result (the best merit, ties to the lower start) does not depend on the thread count.
 // Algorithms that take inequality constraints (LN_COBYLA, GN_ISRES) get them as such; the others
 // see the merit.
+//
+// An arm (MODEL.md section 8): the search vector is every gain of every joint (gain by gain, joint
+// by joint: Kp_1, Kp_2, Ki_1, …; tuning.bounds.<gain> for each joint), in one search with the same
+// chains; the cost and the constraints are on the arm's aggregate metrics (sums and maxima over
+// the joints, so the default cost is the joints' costs summed). With `joint`, only that joint's
+// gains are searched, the others held at the config's values. The loop constraints need the
+// linear analysis, which is of one joint: on an arm they are not checked, and the result says
+// why (TuneResult::loop_unchecked). Robust tuning perturbs every joint (uncertainty.hpp).
 #include <array>
 #include <atomic>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,12 +71,20 @@ class Problem {
   // search, scaling and bookkeeping, another cost). Must be thread-safe.
   using Evaluator = std::function<Assessment(const std::vector<double>& gains)>;
 
-  // The problem of tuning `controller` in `config`; robust uses config.uncertainty's set.
-  Problem(const Config& config, ControllerKind controller, bool robust, Evaluator evaluator = nullptr);
+  // The problem of tuning `controller` in `config`; robust uses config.uncertainty's set. On an
+  // arm, `joint` (0-based) tunes that joint's gains only; InputError when it is not a joint.
+  Problem(const Config& config, ControllerKind controller, bool robust, Evaluator evaluator = nullptr,
+          std::optional<int> joint = std::nullopt);
 
   ControllerKind controller() const { return controller_; }
   bool robust() const { return robust_; }
-  const std::vector<GainInfo>& gains() const { return gains_; }   // all of the controller's
+  int joints() const { return base_.joints; }
+  std::optional<int> tuned_joint() const { return joint_; }  // 0-based; none: every joint
+  // Every gain of every joint (one joint: the controller's kGains in order; an arm: each gain
+  // once per joint, gain by gain), with its joint (0-based) and its label ("Kp", or "Kp_2").
+  const std::vector<GainInfo>& gains() const { return gains_; }
+  int gain_joint(std::size_t i) const { return gain_joints_[i]; }
+  const std::string& gain_label(std::size_t i) const { return labels_[i]; }
   const std::vector<std::size_t>& free() const { return free_; }  // indices into gains()
   std::size_t dimension() const { return free_.size(); }
   const std::vector<Deltas>& scenarios() const { return scenarios_; }
@@ -98,7 +115,10 @@ class Problem {
   bool robust_;
   TuningSpec spec_;
   UncertaintySpec uncertainty_;
+  std::optional<int> joint_;
   std::vector<GainInfo> gains_;
+  std::vector<int> gain_joints_;
+  std::vector<std::string> labels_;
   std::vector<GainBounds> bounds_;
   std::vector<std::size_t> free_;
   std::vector<std::size_t> constrained_;
@@ -133,6 +153,9 @@ struct TuneResult {
   long starts = 0;
   long evaluations() const { return static_cast<long>(history.size()); }
   long rejected_unstable = 0;     // evaluations refused because their linearised loop is unstable
+  // Loop constraints asked for but not checked: why the linearised loop has no analysis (e.g.
+  // an arm: the analysis is of one joint); empty when they were checked or none was asked for.
+  std::string loop_unchecked;
 };
 
 // Runs the search. `stop` (may be null) ends it early, as soon as every chain notices (within one
