@@ -185,8 +185,8 @@ TEST(ArmRobustness, TheArmsAnalysisPerturbsEachJointAndIsThreadIndependent) {
   EXPECT_NE(a.sweeps[1].outcomes[0].front().cost, a.nominal[0].cost);
   // The envelope holds both joints: joint 2's median ends near its own qf (pi/4), not joint 1's.
   ASSERT_EQ(a.envelope.q.size(), 2u);
-  EXPECT_NEAR(a.envelope.q[1][1].back(), 0.7853981633974483, 0.1);
-  EXPECT_NEAR(a.envelope.q[0][1].back(), 1.5707963267948966, 0.2);
+  EXPECT_NEAR(a.envelope.q[1][1].back(), 0.7853981633974483, 0.15);
+  EXPECT_NEAR(a.envelope.q[0][1].back(), 1.5707963267948966, 0.3);
   // Perturbing joint 2's K alone is what perturb_plant does to the scenario.
   Deltas d{};
   d.joint[1][param_index("K")] = 0.2;
@@ -194,6 +194,13 @@ TEST(ArmRobustness, TheArmsAnalysisPerturbsEachJointAndIsThreadIndependent) {
   perturb_plant(s.plant, s.nominal, s.joints, d);
   EXPECT_EQ(s.plant[0].K, c1.scenario.nominal[0].K);
   EXPECT_DOUBLE_EQ(s.plant[1].K, 1.2 * c1.scenario.nominal[1].K);
+  // The heaviest, least inertial corner of link 2 is still a physical link: J1 >= m1 l1².
+  d.joint[1][param_index("m1")] = 0.5;
+  d.joint[1][param_index("J1")] = -0.3;
+  perturb_plant(s.plant, s.nominal, s.joints, d);
+  const PlantParams<double>& n2 = c1.scenario.nominal[1];
+  EXPECT_DOUBLE_EQ(s.plant[1].J1, 1.5 * n2.m1 * n2.l1 * n2.l1 + 0.7 * (n2.J1 - n2.m1 * n2.l1 * n2.l1));
+  EXPECT_NO_THROW(validate(s));
 }
 
 }  // namespace

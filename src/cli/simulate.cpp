@@ -176,10 +176,16 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
                                                   "samples (--log-every {})", sc.simulation.t_end, sc.simulation.Ts,
                                                   rows, args.log_every),
                "a larger --log-every or a shorter simulation.t_end");
+  std::optional<report::GainsFile> gains_file;
+  if (args.gains) {
+    gains_file = report::read_gains_file(*args.gains);
+    // A single joint's gains on an arm would run every joint with joint 1's gains: refused.
+    report::check_joints(*gains_file, sc.joints, *args.gains);
+  }
   report::OutputFolder folder(args.out.value_or("results/simulate/" + name), args.force);
   std::vector<std::string> warnings;
-  if (args.gains) {
-    const std::vector<std::string> differ = report::nominal_differences(report::read_gains_file(*args.gains), sc);
+  if (gains_file) {
+    const std::vector<std::string> differ = report::nominal_differences(*gains_file, sc);
     if (!differ.empty()) {
       std::string list;
       for (const std::string& d : differ) list += (list.empty() ? "" : ", ") + d;

@@ -220,11 +220,11 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const ControllerKind kind = config.scenario.controller;
   const std::string name = to_string(kind);
-  report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "")), args.force);
   const int n = config.scenario.joints;
   if (args.joint && (*args.joint < 1 || *args.joint > n))
     throw InputError(n == 1 ? fmt::format("--joint {}: the config has one joint (plant.joints = 1); --joint is for an arm", *args.joint)
                             : fmt::format("--joint {}: the arm has plant.joints = {} (joints 1 … {})", *args.joint, n, n));
+  report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "")), args.force);
   const tuning::Problem problem(config, kind, args.robust, nullptr,
                                 args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 

@@ -98,9 +98,17 @@ PlantParams<double> perturbed(const PlantParams<double>& nominal, const JointDel
 
 void perturb_plant(std::array<PlantParams<double>, kMaxJoints>& plant,
                    const std::array<PlantParams<double>, kMaxJoints>& nominal, int joints, const Deltas& d) {
+  const std::size_t iJ = param_index("J1");
   for (std::size_t j = 0; j < static_cast<std::size_t>(joints); ++j) {
     plant[j] = perturbed(nominal[j], d.joint[j]);
     plant[j].N = nominal[j].N;
+    // Link k >= 2 pivots about its joint (J1 >= m1 l1², MODEL.md section 8): its J1 error is that
+    // of its inertia about its centre of mass, so that a heavier link stays a physical one.
+    if (j >= 1) {
+      const PlantParams<double>& n = nominal[j];
+      PlantParams<double>& p = plant[j];
+      p.J1 = p.m1 * p.l1 * p.l1 + (n.J1 - n.m1 * n.l1 * n.l1) * (1.0 + d.joint[j][iJ]);
+    }
   }
 }
 
