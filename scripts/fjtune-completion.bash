@@ -18,7 +18,7 @@ _fjtune() {
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
     [identify]="$scenario --log --free --fix --truth --out --segment --loss --loss-scale --max-iterations --force"
     [robustness]="$scenario --controllers --gains --samples --seed --out --force"
-    [tune]="$scenario --controller --out --robust --seed --force"
+    [tune]="$scenario --controller --out --robust --seed --joint --force"
     [study]="$scenario --out --force"
     [config]="$scenario --keys --format"
     [analyze]="$scenario --controller --gains --out --at --force"
