@@ -663,7 +663,9 @@ RobustnessReport write_robustness_report(const report::OutputFolder& folder, con
   md += "\n\n" + figure("worst case", "worst_case.svg") + "Replay a worst case:\n\n";
   for (std::size_t c = 0; c < C; ++c) md += "- `" + replay_command(shown_dir, candidates[c], a.worst_cost[c].deltas) + "`\n";
   md += "\nReplay Monte Carlo draw i: the same command with `plant.<p> = nominal.<p> × (1 + d_<p>)` from row i of "
-        "`samples.csv`.\n";
+        "`samples.csv`" +
+        std::string(a.joints > 1 ? " (an arm's link k >= 2: `J1 = m1 l1² + (J1 - m1 l1²)(1 + d_J1_k)` with the perturbed "
+                                   "`m1`, `l1` on the nominal's central inertia)" : "") + ".\n";
   if (!plotted)
     md += a.interrupted ? "\n(Interrupted: the figures were not drawn; `gnuplot figures.gp` in this folder draws them.)\n"
                         : "\n(gnuplot was not available: run `gnuplot figures.gp` in this folder to draw the figures.)\n";
