@@ -13,6 +13,7 @@ add_executable(fjtune_tests
   test_cli.cpp
   test_tuning.cpp
   test_identification.cpp
+  test_arm_identify.cpp
   test_robustness.cpp
   test_analysis.cpp
   test_fuzz_regressions.cpp

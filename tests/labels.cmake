@@ -14,7 +14,7 @@ Cli\\.SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads|\
 Cli\\.CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused|\
 Identify\\.NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds|\
 Identify\\.TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet)$")
-set(fjtune_cli_pattern "^Cli\\.")
+set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 
 get_cmake_property(fjtune_variables VARIABLES)
 foreach(list IN LISTS fjtune_variables)

@@ -60,23 +60,82 @@ std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, con
 }
 
 void IdentifyOptions::validate(const PlantParams<double>& nominal) const {
+  validate(std::vector<PlantParams<double>>{nominal});
+}
+
+void IdentifyOptions::validate(const std::vector<PlantParams<double>>& nominal) const {
+  const int joints = static_cast<int>(nominal.size());
+  if (joints < 1 || joints > kMaxIdentifyJoints)
+    throw InputError(fmt::format("identify: {} joints; identification is built for 1 to {} joints (kMaxIdentifyJoints)",
+                                 joints, kMaxIdentifyJoints));
+  if (!joint_free.empty() && static_cast<int>(joint_free.size()) != joints)
+    throw InputError(fmt::format("identify: free sets for {} joints, but the model has {}", joint_free.size(), joints));
   bool any = false;
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (!free[i]) continue;
-    any = true;
-    if (kParamInfo[i].has(kShared))
-      throw InputError(fmt::format("--free {}: the gear ratio is known exactly (MODEL.md section 3) and is never identified", kParamInfo[i].name));
-    if (kParamInfo[i].has(kArmOnly))
-      throw InputError(fmt::format("--free {}: a link length has no effect on a single joint", kParamInfo[i].name));
-    const double v = nominal.*kParamInfo[i].member;
-    if (!(v > 0))
-      throw InputError(fmt::format("--free {}: its nominal value is {}, and a free parameter must start > 0 "
-                                   "(set nominal.{} to a positive guess)", kParamInfo[i].name, v, kParamInfo[i].name));
+  for (int j = 0; j < joints; ++j) {
+    const FreeSet& f = free_of(j);
+    for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
+      if (!f[i]) continue;
+      any = true;
+      const std::string name = parameter_name(static_cast<std::size_t>(j) * kParamInfo.size() + i, joints);
+      if (kParamInfo[i].has(kShared))
+        throw InputError(fmt::format("--free {}: the gear ratio is known exactly (MODEL.md section 3) and is never identified", name));
+      if (kParamInfo[i].has(kArmOnly) && joints == 1)
+        throw InputError(fmt::format("--free {}: a link length has no effect on a single joint", name));
+      if (kParamInfo[i].has(kArmOnly) && j == joints - 1)
+        throw InputError(fmt::format("--free {}: the last link's length reaches no further joint and has no effect "
+                                     "(MODEL.md section 8)", name));
+      const double v = nominal[static_cast<std::size_t>(j)].*kParamInfo[i].member;
+      if (!(v > 0))
+        throw InputError(fmt::format("--free {}: its nominal value is {}, and a free parameter must start > 0 "
+                                     "(set nominal.{} to a positive guess)", name, v, kParamInfo[i].name));
+    }
   }
   if (!any) throw InputError("--free/--fix: no parameter is left free; there is nothing to identify");
   if (segment_samples < 20) throw InputError(fmt::format("--segment {}: a segment needs at least 20 samples", segment_samples));
   if (!(loss_scale > 0)) throw InputError(fmt::format("--loss-scale {}: must be > 0", loss_scale));
   if (max_iterations < 1) throw InputError(fmt::format("--max-iterations {}: must be >= 1", max_iterations));
+}
+
+std::string parameter_name(std::size_t index, int joints) {
+  const std::string base(kParamInfo[index % kParamInfo.size()].name);
+  return joints == 1 ? base : fmt::format("{}_{}", base, index / kParamInfo.size() + 1);
+}
+
+std::vector<FreeSet> parse_joint_free_list(const std::string& list, const std::string& option, std::vector<FreeSet> base,
+                                           bool value) {
+  const int joints = static_cast<int>(base.size());
+  std::stringstream in(list);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
+    name = b == std::string::npos ? "" : name.substr(b, e - b + 1);
+    if (name.empty()) continue;
+    // No parameter name holds '_': "m1_2" is m1 of joint 2.
+    const std::size_t underscore = name.rfind('_');
+    const std::string bare = underscore == std::string::npos ? name : name.substr(0, underscore);
+    const std::size_t i = param_index(bare);
+    if (i == kParamInfo.size()) {
+      std::string known;
+      for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
+      throw InputError(fmt::format("{} {}: unknown parameter '{}' (one of {}{})", option, list, bare, known,
+                                   joints > 1 ? fmt::format(", suffixed _1 .. _{} for one joint", joints) : ""));
+    }
+    if (underscore == std::string::npos) {
+      for (FreeSet& f : base) f[i] = value;  // every joint's
+      continue;
+    }
+    const std::string suffix = name.substr(underscore + 1);
+    const bool digits = !suffix.empty() && suffix.size() <= 2 && suffix.find_first_not_of("0123456789") == std::string::npos;
+    const int j = digits ? std::stoi(suffix) : 0;
+    if (joints == 1)
+      throw InputError(fmt::format("{} {}: '{}' names a joint, but the model is a single joint (plant.joints = 1): "
+                                   "write '{}'", option, list, name, bare));
+    if (!digits || j < 1 || j > joints)
+      throw InputError(fmt::format("{} {}: '{}' names joint {}, but the arm has {} joints (suffixes _1 .. _{}, "
+                                   "MODEL.md section 8)", option, list, name, suffix, joints, joints));
+    base[static_cast<std::size_t>(j - 1)][i] = value;
+  }
+  return base;
 }
 
 namespace {

@@ -12,8 +12,10 @@
 #include <limits>
 #include <optional>
 #include <string_view>
+#include <utility>
 
 #include "fjtune/error.hpp"
+#include "fjtune/plant.hpp"
 
 namespace fjtune::identification {
 namespace {
@@ -85,42 +87,61 @@ class Reader {
     if (line.rfind("\xEF\xBB\xBF", 0) == 0)
       fail(1, "the file starts with a UTF-8 byte-order mark; save it without one (plain UTF-8 or ASCII)");
     split(line, fields_);
-    index_.fill(std::nullopt);
+    for (auto& joint : index_) joint.fill(std::nullopt);
+    bool unsuffixed = false, suffixed = false;
     for (std::size_t i = 0; i < fields_.size(); ++i) {
       if (!fields_[i].empty() && fields_[i].front() == '"')
         fail(1, fmt::format("column {}: quoted fields ({}) are not supported; write the names without quotes",
                             i + 1, shown(fields_[i])));
-      for (std::size_t c = 0; c < kColumns.size(); ++c) {
-        if (fields_[i] != kColumns[c]) continue;
-        if (index_[c]) fail(1, fmt::format("column '{}' appears twice", kColumns[c]));
-        index_[c] = i;
-      }
+      const auto [c, j] = column_of(fields_[i]);
+      if (c == kColumns.size()) continue;  // an extra column
+      auto& slot = index_[static_cast<std::size_t>(j)][c];
+      if (slot) fail(1, fmt::format("column '{}' appears twice", shown(fields_[i])));
+      slot = i;
+      if (c == 0) continue;
+      (fields_[i] == kColumns[c] ? unsuffixed : suffixed) = true;
+      if (fields_[i] != kColumns[c]) joints_ = std::max(joints_, j + 1);
     }
-    for (std::size_t c = 0; c < kRequired; ++c) {
-      if (index_[c]) continue;
+    if (unsuffixed && suffixed)
+      fail(1, "both unsuffixed (a single joint's) and suffixed (an arm's, V_1 .. V_n) signal columns: a log is one "
+              "or the other (MODEL.md section 8)");
+    const auto missing = [&](std::size_t c, int j) {
       std::string found;
       for (std::size_t i = 0; i < fields_.size() && i < 20; ++i) found += (i ? ", " : "") + shown(fields_[i]);
       if (fields_.size() > 20) found += fmt::format(", ... ({} columns)", fields_.size());
-      fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q; found: {})",
-                          kColumns[c], found));
-    }
+      const std::string arm = suffixed ? fmt::format(" for each of its {} joints, suffixed _1 .. _{}", joints_, joints_) : "";
+      fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q{}; found: {})",
+                          name_of(c, j), arm, found));
+    };
+    if (!index_[0][0]) missing(0, 0);
+    for (int j = 0; j < joints_; ++j)
+      for (std::size_t c = 1; c < kRequired; ++c)
+        if (!index_[static_cast<std::size_t>(j)][c]) missing(c, j);
+    has_q_ = index_[0][5].has_value();
+    for (int j = 1; j < joints_; ++j)
+      if (index_[static_cast<std::size_t>(j)][5].has_value() != has_q_)
+        fail(1, fmt::format("column '{}' is {} but '{}' is {}: log the link angle q for every joint or for none",
+                            name_of(5, 0), has_q_ ? "present" : "missing", name_of(5, j), has_q_ ? "missing" : "present"));
     width_ = fields_.size();
   }
 
-  double number(long line, std::size_t column) const {
-    const std::string_view s = fields_[*index_[column]];
+  int joints() const { return joints_; }
+
+  double number(long line, std::size_t column, int joint = 0) const {
+    const std::string_view s = fields_[*index_[static_cast<std::size_t>(joint)][column]];
+    const std::string name = name_of(column, joint);
     double value = 0.0;
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
     if (ec == std::errc::result_out_of_range && end == s.data() + s.size())
-      fail(line, fmt::format("column '{}': {} is out of the range of a double", kColumns[column], shown(s)));
+      fail(line, fmt::format("column '{}': {} is out of the range of a double", name, shown(s)));
     if (s.empty() || ec != std::errc() || end != s.data() + s.size()) {
       const char* why = s.empty()                ? " (the field is empty)"
                         : s.front() == '+'       ? " (write it without the leading '+')"
                         : s.front() == '"'       ? " (quoted fields are not supported)"
                                                  : "";
-      fail(line, fmt::format("column '{}': '{}' is not a number{}", kColumns[column], shown(s), why));
+      fail(line, fmt::format("column '{}': '{}' is not a number{}", name, shown(s), why));
     }
-    if (!std::isfinite(value)) fail(line, fmt::format("column '{}': {} is not finite", kColumns[column], shown(s)));
+    if (!std::isfinite(value)) fail(line, fmt::format("column '{}': {} is not finite", name, shown(s)));
     return value;
   }
 
@@ -129,12 +150,14 @@ class Reader {
     if (fields_.size() != width_)
       fail(line, fmt::format("expected {} fields as in the header, found {}", width_, fields_.size()));
     const double t = number(line, 0);
-    add_time(line, t, fields_[*index_[0]]);
-    log.V.push_back(number(line, 1));
-    log.I.push_back(number(line, 2));
-    log.theta.push_back(number(line, 3));
-    log.Omega.push_back(number(line, 4));
-    if (index_[5]) log.q.push_back(number(line, 5));
+    add_time(line, t, fields_[*index_[0][0]]);
+    for (int j = 0; j < joints_; ++j) {
+      log.V.push_back(number(line, 1, j));
+      log.I.push_back(number(line, 2, j));
+      log.theta.push_back(number(line, 3, j));
+      log.Omega.push_back(number(line, 4, j));
+      if (has_q_) log.q.push_back(number(line, 5, j));
+    }
   }
 
   // Strictly increasing is checked as the rows come; uniformity needs the whole column (finish_time).
@@ -196,8 +219,35 @@ class Reader {
   static long line_of(std::size_t k) { return static_cast<long>(k) + 2; }
 
   std::string name_;
+  // Column c of joint j: "theta" (single joint, j = 0) or "theta_2" (an arm, j = 1); t is joint 0's.
+  std::string name_of(std::size_t c, int j) const {
+    return c == 0 || (joints_ == 1 && !arm_) ? std::string(kColumns[c]) : fmt::format("{}_{}", kColumns[c], j + 1);
+  }
+  // Which column a header field names: (c, j), or (kColumns.size(), 0) for an extra column.
+  // "V_2" is joint 2's V; a suffix 1 .. kMaxJoints written plainly (no sign, no leading zero).
+  std::pair<std::size_t, int> column_of(std::string_view field) {
+    for (std::size_t c = 0; c < kColumns.size(); ++c) {
+      if (field == kColumns[c]) return {c, 0};
+      if (c == 0 || field.size() <= kColumns[c].size() + 1 || field.substr(0, kColumns[c].size()) != kColumns[c] ||
+          field[kColumns[c].size()] != '_')
+        continue;
+      const std::string_view suffix = field.substr(kColumns[c].size() + 1);
+      int n = 0;
+      const auto [end, ec] = std::from_chars(suffix.data(), suffix.data() + suffix.size(), n);
+      if (ec != std::errc() || end != suffix.data() + suffix.size() || suffix.front() == '0') continue;
+      if (n > kMaxJoints)
+        fail(1, fmt::format("column '{}': joint {}, but an arm has at most {} joints (MODEL.md section 8)", shown(field), n,
+                            kMaxJoints));
+      arm_ = true;
+      return {c, n - 1};
+    }
+    return {kColumns.size(), 0};
+  }
+
   std::vector<std::string_view> fields_;
-  std::array<std::optional<std::size_t>, kColumns.size()> index_{};
+  std::array<std::array<std::optional<std::size_t>, kColumns.size()>, kMaxJoints> index_{};
+  int joints_ = 1;
+  bool arm_ = false, has_q_ = false;
   std::size_t width_ = 0;
   std::vector<double> t_, rounding_;  // every time and its printed rounding (16 bytes a row)
   int max_decimals_ = -400, max_significant_ = 0;
@@ -236,9 +286,26 @@ ExperimentLog read_log(std::istream& in, const std::string& name) {
   if (log.size() < kMinLogSamples)
     reader.fail(line, fmt::format("the log holds {} samples; identification needs at least {}", log.size(),
                                   kMinLogSamples));
+  log.joints = reader.joints();
   log.t0 = reader.t0();
   log.Ts = (reader.t_last() - reader.t0()) / static_cast<double>(log.size() - 1);
   return log;
+}
+
+ExperimentLog ExperimentLog::joint(int j) const {
+  ExperimentLog out;
+  out.source = source;
+  out.t0 = t0;
+  out.Ts = Ts;
+  const std::size_t n = size(), stride = static_cast<std::size_t>(joints), at = static_cast<std::size_t>(j);
+  const std::array<std::pair<const std::vector<double>*, std::vector<double>*>, 5> channels{
+      {{&V, &out.V}, {&I, &out.I}, {&theta, &out.theta}, {&Omega, &out.Omega}, {&q, &out.q}}};
+  for (const auto& [from, to] : channels) {
+    if (from->empty()) continue;
+    to->reserve(n);
+    for (std::size_t k = 0; k < n; ++k) to->push_back((*from)[k * stride + at]);
+  }
+  return out;
 }
 
 ExperimentLog read_log(const std::string& path) {

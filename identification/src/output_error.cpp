@@ -1,8 +1,9 @@
 // The output-error fit (Ceres) and its statistics: see include/fjtune/identification/identify.hpp.
 // All of the Ceres code of the project is in this one translation unit (it is slow to compile).
 //
-// Unknowns: z (14, z_i = log(p_i / p_nominal,i), the fixed ones held by a SubsetManifold) and
-// the start state of each shooting segment (5 each). A segment's residual block simulates the
+// Unknowns: z (15 a joint, z_i = log(p_i / p_nominal,i), the fixed ones held by a SubsetManifold)
+// and the start state of each shooting segment (5 a joint). Everything is templated on the
+// chain length NJ (ArmPlant<NJ>, MODEL.md section 8); the single joint is NJ = 1, number for number. A segment's residual block simulates the
 // plant from its start state with the logged V (RK4 at the log's step, zero-order hold) and
 // returns, per sample, (model - measured) / noise for I, Omega, theta (and q), then the gap
 // between its end state and the next segment's start state, per state scale, times a weight.
@@ -30,6 +31,7 @@
 #include <ceres/covariance.h>
 #include <ceres/manifold.h>
 
+#include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/plant.hpp"
 
@@ -52,41 +54,59 @@ double scalar(const J& j) { return j.a; }
 enum Channel : int { kChI = 0, kChOmega = 1, kChTheta = 2, kChQ = 3 };
 constexpr std::array<const char*, 4> kChannelNames{"I", "Omega", "theta", "q"};
 
+template <int NJ, typename T>
+using StateOf = typename ArmPlant<NJ>::template State<T>;
+template <int NJ, typename T>
+using ParamsOf = typename ArmPlant<NJ>::template Params<T>;
+
 // RK4 over one sample at constant V, on any scalar.
-template <typename T>
-void rk4(StateT<T>& x, const T& V, double h, const PlantParams<T>& p) {
-  const InputT<T> u{V};
-  const StateT<T> k1 = plant_derivative<T>(x, u, p);
-  const StateT<T> k2 = plant_derivative<T>(StateT<T>(x + (0.5 * h) * k1), u, p);
-  const StateT<T> k3 = plant_derivative<T>(StateT<T>(x + (0.5 * h) * k2), u, p);
-  const StateT<T> k4 = plant_derivative<T>(StateT<T>(x + h * k3), u, p);
+template <int NJ, typename T>
+void rk4(StateOf<NJ, T>& x, const typename ArmPlant<NJ>::template Input<T>& u, double h, const ParamsOf<NJ, T>& p) {
+  using S = StateOf<NJ, T>;
+  using Plant = ArmPlant<NJ>;
+  const S k1 = Plant::template derivative<T>(x, u, p);
+  const S k2 = Plant::template derivative<T>(S(x + (0.5 * h) * k1), u, p);
+  const S k3 = Plant::template derivative<T>(S(x + (0.5 * h) * k2), u, p);
+  const S k4 = Plant::template derivative<T>(S(x + h * k3), u, p);
   x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
 }
 
-// What every segment's residual block reads: the log, the nominal set, the weights.
+// What every segment's residual block reads: the log, the nominal set, the weights. Joint j's
+// parameter i is z[j * kP + i]; its channel c is at 4 j + c; its encoder offsets are
+// offsets[2 j] (theta) and offsets[2 j + 1] (q).
+template <int NJ>
 struct Model {
+  using Plant = ArmPlant<NJ>;
+  static constexpr int kStates = Plant::kStates;
+  static constexpr int kZ = kP * NJ;
+  static constexpr int kOffsets = 2 * NJ;
   const ExperimentLog* log = nullptr;
-  PlantParams<double> nominal;
-  bool kt_tied = true;  // Kt = KE
+  ParamsOf<NJ, double> nominal;
+  std::array<bool, NJ> kt_tied{};  // Kt = KE, per joint
   bool use_q = false;
-  int channels = 3;
-  std::array<double, 4> inv_sigma{};        // per channel
-  std::array<double, 5> inv_state_scale{};  // per state, for the continuity gaps
+  int channels = 3;  // per joint
+  std::array<double, 4 * NJ> inv_sigma{};        // per joint and channel
+  std::array<double, kStates> inv_state_scale{};  // per state, for the continuity gaps
   double continuity_weight = 100.0;
   Loss loss = Loss::None;
   double loss_c = 3.0;
   const std::function<bool()>* should_stop = nullptr;  // Ctrl-C: every evaluation then fails at once
 
   template <typename T>
-  PlantParams<T> params(const T* z) const {
-    PlantParams<T> p = nominal.cast<T>();
-    const auto m = members<T>();
-    for (int i = 0; i < kP; ++i) {
-      using std::exp;
-      p.*m[i] = T(nominal.*members<double>()[i]) * exp(z[i]);
+  ParamsOf<NJ, T> params(const T* z) const {
+    ParamsOf<NJ, T> all;
+    for (int j = 0; j < NJ; ++j) {
+      const PlantParams<double>& nom = nominal[static_cast<std::size_t>(j)];
+      PlantParams<T>& p = all[static_cast<std::size_t>(j)];
+      p = nom.cast<T>();
+      const auto m = members<T>();
+      for (int i = 0; i < kP; ++i) {
+        using std::exp;
+        p.*m[i] = T(nom.*members<double>()[i]) * exp(z[j * kP + i]);
+      }
+      if (kt_tied[static_cast<std::size_t>(j)]) p.Kt = p.KE;
     }
-    if (kt_tied) p.Kt = p.KE;
-    return p;
+    return all;
   }
 
   // sqrt(rho(r²)) sign(r): least squares on this is the robust loss rho on r.
@@ -102,37 +122,46 @@ struct Model {
     return sign * T(loss_c) * sqrt(log(T(1) + r * r / T(loss_c * loss_c)));
   }
 
-  long residual_count(long count, bool continuity) const { return count * channels + (continuity ? 5 : 0); }
+  long residual_count(long count, bool continuity) const { return count * channels * NJ + (continuity ? kStates : 0); }
 
   // The residuals of samples [begin, begin + count) from start state x0; with x_next, the gap
   // between the state at begin + count and x_next. `trace`, when given, gets the model's states.
   template <typename T>
   void evaluate(const T* z, const T* offsets, const T* x0, const T* x_next, long begin, long count, T* r,
-                std::vector<StateT<double>>* trace = nullptr) const {
-    const PlantParams<T> p = params(z);
-    StateT<T> x;
-    for (int i = 0; i < 5; ++i) x[i] = x0[i];
+                std::vector<StateOf<NJ, double>>* trace = nullptr) const {
+    const ParamsOf<NJ, T> p = params(z);
+    StateOf<NJ, T> x;
+    for (int i = 0; i < kStates; ++i) x[i] = x0[i];
     const double h = log->Ts;
     T* out = r;
+    typename Plant::template Input<T> u;
     for (long k = begin; k < begin + count; ++k) {
       if (trace) {
-        StateT<double> xd;
-        for (int i = 0; i < 5; ++i) xd[i] = scalar(x[i]);
+        StateOf<NJ, double> xd;
+        for (int i = 0; i < kStates; ++i) xd[i] = scalar(x[i]);
         trace->push_back(xd);
       }
-      *out++ = robust(T((x[kI] - log->I[k]) * inv_sigma[kChI]));
-      *out++ = robust(T((x[kOmega] - log->Omega[k]) * inv_sigma[kChOmega]));
-      *out++ = robust(T((x[kTheta] + offsets[0] - log->theta[k]) * inv_sigma[kChTheta]));
-      if (use_q) *out++ = robust(T((x[kQ] + offsets[1] - log->q[k]) * inv_sigma[kChQ]));
-      if (k + 1 < begin + count || x_next) rk4(x, T(log->V[k]), h, p);
+      for (int j = 0; j < NJ; ++j) {
+        const std::size_t at = static_cast<std::size_t>(k * NJ + j);
+        const double* w = &inv_sigma[static_cast<std::size_t>(4 * j)];
+        *out++ = robust(T((x[Plant::index(kI, j)] - log->I[at]) * w[kChI]));
+        *out++ = robust(T((x[Plant::index(kOmega, j)] - log->Omega[at]) * w[kChOmega]));
+        *out++ = robust(T((x[Plant::index(kTheta, j)] + offsets[2 * j] - log->theta[at]) * w[kChTheta]));
+        if (use_q) *out++ = robust(T((x[Plant::index(kQ, j)] + offsets[2 * j + 1] - log->q[at]) * w[kChQ]));
+      }
+      if (k + 1 < begin + count || x_next) {
+        for (int j = 0; j < NJ; ++j) u[j] = T(log->V[static_cast<std::size_t>(k * NJ + j)]);
+        rk4<NJ, T>(x, u, h, p);
+      }
     }
     if (x_next)
-      for (int i = 0; i < 5; ++i) *out++ = (x[i] - x_next[i]) * (inv_state_scale[i] * continuity_weight);
+      for (int i = 0; i < kStates; ++i) *out++ = (x[i] - x_next[i]) * (inv_state_scale[i] * continuity_weight);
   }
 };
 
+template <int NJ>
 struct SegmentCost {
-  const Model* model;
+  const Model<NJ>* model;
   long begin, count;
   template <typename T>
   bool operator()(const T* z, const T* offsets, const T* x0, const T* x_next, T* r) const {
@@ -201,23 +230,43 @@ Segments make_segments(long n, long M) {
   return s;
 }
 
-// A segment's start state from the measurements (q, w estimated when not logged).
-StateT<double> measured_state(const ExperimentLog& log, const PlantParams<double>& p, long k) {
-  StateT<double> x;
+// A segment's start state from the measurements (q, w estimated when not logged: each spring
+// holding the arm's gravity at the rigid-joint estimate theta / N).
+template <int NJ>
+StateOf<NJ, double> measured_state(const ExperimentLog& log, const ParamsOf<NJ, double>& p, long k) {
+  using Plant = ArmPlant<NJ>;
+  StateOf<NJ, double> x;
   const long n = static_cast<long>(log.size());
   const long a = std::max(0L, k - 5), b = std::min(n - 1, k + 5);
-  if (log.has_q()) {
-    x[kQ] = log.q[k];
-    x[kW] = b > a ? (log.q[b] - log.q[a]) / ((b - a) * log.Ts) : 0.0;
-  } else {
-    const double qm = log.theta[k] / p.N;
-    x[kQ] = qm - gravity_torque(p, qm) / p.K;
-    x[kW] = log.Omega[k] / p.N;
+  const auto at = [](long sample, int j) { return static_cast<std::size_t>(sample * NJ + j); };
+  typename Plant::template Vec<double> q_hat, G = Plant::template Vec<double>::Zero();
+  if (!log.has_q()) {
+    for (int j = 0; j < NJ; ++j) q_hat[j] = log.theta[at(k, j)] / p[static_cast<std::size_t>(j)].N;
+    G = Plant::template gravity<double>(p, q_hat);
   }
-  x[kTheta] = log.theta[k];
-  x[kOmega] = log.Omega[k];
-  x[kI] = log.I[k];
+  for (int j = 0; j < NJ; ++j) {
+    const PlantParams<double>& pj = p[static_cast<std::size_t>(j)];
+    if (log.has_q()) {
+      x[Plant::index(kQ, j)] = log.q[at(k, j)];
+      x[Plant::index(kW, j)] = b > a ? (log.q[at(b, j)] - log.q[at(a, j)]) / ((b - a) * log.Ts) : 0.0;
+    } else {
+      x[Plant::index(kQ, j)] = q_hat[j] - G[j] / pj.K;
+      x[Plant::index(kW, j)] = log.Omega[at(k, j)] / pj.N;
+    }
+    x[Plant::index(kTheta, j)] = log.theta[at(k, j)];
+    x[Plant::index(kOmega, j)] = log.Omega[at(k, j)];
+    x[Plant::index(kI, j)] = log.I[at(k, j)];
+  }
   return x;
+}
+
+// Joint j's samples of one of the log's signals.
+std::vector<double> joint_signal(const ExperimentLog& log, const std::vector<double>& all, int j) {
+  if (log.joints == 1) return all;
+  std::vector<double> out;
+  out.reserve(log.size());
+  for (std::size_t k = 0; k < log.size(); ++k) out.push_back(all[k * static_cast<std::size_t>(log.joints) + static_cast<std::size_t>(j)]);
+  return out;
 }
 
 std::string termination_name(ceres::TerminationType t) {
@@ -246,13 +295,22 @@ struct StopCallback : ceres::IterationCallback {
 };
 
 // The whole problem: the model, the unknowns and Ceres's view of them.
+template <int NJ>
 class Fit {
  public:
-  Fit(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options)
+  using M = Model<NJ>;
+  using Plant = ArmPlant<NJ>;
+  static constexpr int kStates = M::kStates, kZ = M::kZ, kOffsets = M::kOffsets;
+
+  Fit(const ExperimentLog& log, const ParamsOf<NJ, double>& nominal, const IdentifyOptions& options)
       : log_(log), options_(options), segments_(make_segments(static_cast<long>(log.size()), options.segment_samples)) {
     model_.log = &log;
     model_.nominal = nominal;
-    model_.kt_tied = !options.free[kKt];
+    for (int j = 0; j < NJ; ++j) {
+      const FreeSet& f = options.free_of(j);
+      model_.kt_tied[static_cast<std::size_t>(j)] = !f[kKt];
+      for (int i = 0; i < kP; ++i) free_[static_cast<std::size_t>(j * kP + i)] = f[static_cast<std::size_t>(i)];
+    }
     model_.use_q = log.has_q();
     model_.channels = model_.use_q ? 4 : 3;
     model_.continuity_weight = options.continuity_weight;
@@ -260,29 +318,48 @@ class Fit {
     model_.loss_c = options.loss_scale;
     model_.should_stop = &options_.should_stop;
     z_.fill(0.0);
-    for (std::size_t s = 0; s < segments_.begin.size(); ++s) states_.push_back(measured_state(log, nominal, segments_.begin[s]));
-    signal_rms_ = {rms_of(log.I), rms_of(log.Omega), rms_of(log.theta), model_.use_q ? rms_of(log.q) : 0.0};
-    set_noise({noise_from_differences(log.I), noise_from_differences(log.Omega), noise_from_differences(log.theta),
-               model_.use_q ? noise_from_differences(log.q) : 1.0});
+    for (std::size_t s = 0; s < segments_.begin.size(); ++s)
+      states_.push_back(measured_state<NJ>(log, nominal, segments_.begin[s]));
+    std::array<double, 4 * NJ> noise{};
+    for (int j = 0; j < NJ; ++j) {
+      const std::size_t c0 = static_cast<std::size_t>(4 * j);
+      const std::array<const std::vector<double>*, 4> all{&log.I, &log.Omega, &log.theta, &log.q};
+      for (int c = 0; c < 4; ++c) {
+        const bool used = c < model_.channels;
+        const std::vector<double> y = used ? joint_signal(log, *all[static_cast<std::size_t>(c)], j) : std::vector<double>{};
+        signal_rms_[c0 + static_cast<std::size_t>(c)] = used ? rms_of(y) : 0.0;
+        noise[c0 + static_cast<std::size_t>(c)] = used ? noise_from_differences(y) : 1.0;
+      }
+    }
+    set_noise(noise);
     build();
   }
 
-  void set_start(const PlantParams<double>& start) {
+  void set_start(const ParamsOf<NJ, double>& start) {
     const auto m = members<double>();
-    for (int i = 0; i < kP; ++i)
-      if (options_.free[i]) z_[i] = std::log((start.*m[i]) / (model_.nominal.*m[i]));
-    for (std::size_t s = 0; s < states_.size(); ++s) states_[s] = measured_state(log_, start, segments_.begin[s]);
+    for (int j = 0; j < NJ; ++j)
+      for (int i = 0; i < kP; ++i)
+        if (free_[static_cast<std::size_t>(j * kP + i)])
+          z_[static_cast<std::size_t>(j * kP + i)] = std::log((start[static_cast<std::size_t>(j)].*m[i]) /
+                                                              (model_.nominal[static_cast<std::size_t>(j)].*m[i]));
+    for (std::size_t s = 0; s < states_.size(); ++s) states_[s] = measured_state<NJ>(log_, start, segments_.begin[s]);
   }
 
-  void set_noise(std::array<double, 4> sigma) {
-    for (int c = 0; c < 4; ++c) sigma_[c] = floor_sigma(sigma[c], signal_rms_[c]);
-    for (int c = 0; c < 4; ++c) model_.inv_sigma[c] = 1.0 / sigma_[c];
-    const double N = model_.nominal.N;
-    const double q_scale = model_.use_q ? sigma_[kChQ] : sigma_[kChTheta] / N;
-    model_.inv_state_scale = {1.0 / q_scale, N / sigma_[kChOmega], 1.0 / sigma_[kChTheta], 1.0 / sigma_[kChOmega],
-                              1.0 / sigma_[kChI]};
+  void set_noise(std::array<double, 4 * NJ> sigma) {
+    for (int c = 0; c < 4 * NJ; ++c) sigma_[c] = floor_sigma(sigma[c], signal_rms_[c]);
+    for (int c = 0; c < 4 * NJ; ++c) model_.inv_sigma[c] = 1.0 / sigma_[c];
+    for (int j = 0; j < NJ; ++j) {
+      const double* sg = &sigma_[static_cast<std::size_t>(4 * j)];
+      const double N = model_.nominal[static_cast<std::size_t>(j)].N;
+      const double q_scale = model_.use_q ? sg[kChQ] : sg[kChTheta] / N;
+      model_.inv_state_scale[Plant::index(kQ, j)] = 1.0 / q_scale;
+      model_.inv_state_scale[Plant::index(kW, j)] = N / sg[kChOmega];
+      model_.inv_state_scale[Plant::index(kTheta, j)] = 1.0 / sg[kChTheta];
+      model_.inv_state_scale[Plant::index(kOmega, j)] = 1.0 / sg[kChOmega];
+      model_.inv_state_scale[Plant::index(kI, j)] = 1.0 / sg[kChI];
+    }
   }
-  const std::array<double, 4>& sigma() const { return sigma_; }
+  const std::array<double, 4 * NJ>& sigma() const { return sigma_; }
 
   ceres::Solver::Summary solve() {
     ceres::Solver::Options o;
@@ -304,22 +381,22 @@ class Fit {
   }
 
   // Model signals over the whole log, segment by segment, at the current unknowns.
-  std::vector<StateT<double>> trace() const {
-    std::vector<StateT<double>> out;
+  std::vector<StateOf<NJ, double>> trace() const {
+    std::vector<StateOf<NJ, double>> out;
     out.reserve(log_.size());
     std::vector<double> r;
     for (std::size_t s = 0; s < segments_.begin.size(); ++s) {
       r.resize(model_.residual_count(segments_.count[s], false));
-      model_.evaluate<double>(z_.data(), offsets_.data(), states_[s].data(), nullptr, segments_.begin[s],
-                              segments_.count[s], r.data(), &out);
+      model_.template evaluate<double>(z_.data(), offsets_.data(), states_[s].data(), nullptr, segments_.begin[s],
+                                       segments_.count[s], r.data(), &out);
     }
     return out;
   }
 
-  PlantParams<double> params() const { return model_.params(z_.data()); }
-  const std::array<double, kP>& z() const { return z_; }
-  const std::array<double, 2>& offsets() const { return offsets_; }
-  const Model& model() const { return model_; }
+  ParamsOf<NJ, double> params() const { return model_.params(z_.data()); }
+  const std::array<double, kZ>& z() const { return z_; }
+  const std::array<double, kOffsets>& offsets() const { return offsets_; }
+  const M& model() const { return model_; }
   ceres::Problem& problem() { return problem_; }
   double* z_block() { return z_.data(); }
   long segment_count() const { return static_cast<long>(segments_.begin.size()); }
@@ -329,15 +406,16 @@ class Fit {
       m += model_.residual_count(segments_.count[s], s + 1 < segments_.begin.size());
     return m;
   }
-  long free_count() const { return std::count(options_.free.begin(), options_.free.end(), true); }
-  long unknown_count() const { return free_count() + 5 * segment_count(); }
-  // Row layout of the Jacobian: channel of each row, -1 for a continuity row.
+  long free_count() const { return std::count(free_.begin(), free_.end(), true); }
+  long unknown_count() const { return free_count() + kStates * segment_count(); }
+  // Row layout of the Jacobian: channel of each row (4 j + c), -1 for a continuity row.
   std::vector<int> row_channels() const {
     std::vector<int> rows;
     for (std::size_t s = 0; s < segments_.begin.size(); ++s) {
       for (long k = 0; k < segments_.count[s]; ++k)
-        for (int c = 0; c < model_.channels; ++c) rows.push_back(c);
-      if (s + 1 < segments_.begin.size()) rows.insert(rows.end(), 5, -1);
+        for (int j = 0; j < NJ; ++j)
+          for (int c = 0; c < model_.channels; ++c) rows.push_back(4 * j + c);
+      if (s + 1 < segments_.begin.size()) rows.insert(rows.end(), kStates, -1);
     }
     return rows;
   }
@@ -345,25 +423,27 @@ class Fit {
  private:
   void build() {
     std::vector<int> fixed;
-    for (int i = 0; i < kP; ++i)
-      if (!options_.free[i]) fixed.push_back(i);
-    problem_.AddParameterBlock(z_.data(), kP, fixed.empty() ? nullptr : new ceres::SubsetManifold(kP, fixed));
-    problem_.AddParameterBlock(offsets_.data(), 2);
+    for (int i = 0; i < kZ; ++i)
+      if (!free_[static_cast<std::size_t>(i)]) fixed.push_back(i);
+    problem_.AddParameterBlock(z_.data(), kZ, fixed.empty() ? nullptr : new ceres::SubsetManifold(kZ, fixed));
+    problem_.AddParameterBlock(offsets_.data(), kOffsets);
     if (!options_.encoder_offsets) {
       problem_.SetParameterBlockConstant(offsets_.data());
     } else if (!model_.use_q) {
-      problem_.SetManifold(offsets_.data(), new ceres::SubsetManifold(2, {1}));
+      std::vector<int> q_offsets;
+      for (int j = 0; j < NJ; ++j) q_offsets.push_back(2 * j + 1);
+      problem_.SetManifold(offsets_.data(), new ceres::SubsetManifold(kOffsets, q_offsets));
     }
-    for (auto& x : states_) problem_.AddParameterBlock(x.data(), 5);
+    for (auto& x : states_) problem_.AddParameterBlock(x.data(), kStates);
     const std::size_t S = segments_.begin.size();
     for (std::size_t s = 0; s < S; ++s) {
-      auto* cost = new SegmentCost{&model_, segments_.begin[s], segments_.count[s]};
+      auto* cost = new SegmentCost<NJ>{&model_, segments_.begin[s], segments_.count[s]};
       if (s + 1 < S) {
-        auto* f = new ceres::AutoDiffCostFunction<SegmentCost, ceres::DYNAMIC, kP, 2, 5, 5>(
+        auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kZ, kOffsets, kStates, kStates>(
             cost, static_cast<int>(model_.residual_count(segments_.count[s], true)));
         problem_.AddResidualBlock(f, nullptr, z_.data(), offsets_.data(), states_[s].data(), states_[s + 1].data());
       } else {
-        auto* f = new ceres::AutoDiffCostFunction<SegmentCost, ceres::DYNAMIC, kP, 2, 5>(
+        auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kZ, kOffsets, kStates>(
             cost, static_cast<int>(model_.residual_count(segments_.count[s], false)));
         problem_.AddResidualBlock(f, nullptr, z_.data(), offsets_.data(), states_[s].data());
       }
@@ -373,28 +453,35 @@ class Fit {
   const ExperimentLog& log_;
   IdentifyOptions options_;
   Segments segments_;
-  Model model_;
-  std::array<double, kP> z_{};
-  std::array<double, 2> offsets_{};  // encoder zero offsets of theta and q, rad (nuisance)
-  std::vector<StateT<double>> states_;
-  std::array<double, 4> signal_rms_{}, sigma_{};
+  M model_;
+  std::array<bool, kZ> free_{};
+  std::array<double, kZ> z_{};
+  std::array<double, kOffsets> offsets_{};  // encoder zero offsets of theta and q per joint, rad (nuisance)
+  std::vector<StateOf<NJ, double>> states_;
+  std::array<double, 4 * NJ> signal_rms_{}, sigma_{};
   ceres::Problem problem_;
 };
 
-// Residuals of the trace per channel (model - measured), and their statistics.
+// Residuals of the trace per joint and channel (model - measured, at 4 j + c), and their statistics.
+template <int NJ>
 struct ChannelResiduals {
-  std::array<std::vector<double>, 4> r;
+  std::array<std::vector<double>, 4 * NJ> r;
 };
-ChannelResiduals residuals_of(const ExperimentLog& log, const std::vector<StateT<double>>& trace,
-                              const std::array<double, 2>& offsets) {
-  ChannelResiduals out;
+template <int NJ>
+ChannelResiduals<NJ> residuals_of(const ExperimentLog& log, const std::vector<StateOf<NJ, double>>& trace,
+                                  const std::array<double, 2 * NJ>& offsets) {
+  using Plant = ArmPlant<NJ>;
+  ChannelResiduals<NJ> out;
   for (auto& v : out.r) v.reserve(trace.size());
-  for (std::size_t k = 0; k < trace.size(); ++k) {
-    out.r[kChI].push_back(trace[k][kI] - log.I[k]);
-    out.r[kChOmega].push_back(trace[k][kOmega] - log.Omega[k]);
-    out.r[kChTheta].push_back(trace[k][kTheta] + offsets[0] - log.theta[k]);
-    if (log.has_q()) out.r[kChQ].push_back(trace[k][kQ] + offsets[1] - log.q[k]);
-  }
+  for (std::size_t k = 0; k < trace.size(); ++k)
+    for (int j = 0; j < NJ; ++j) {
+      const std::size_t at = k * NJ + static_cast<std::size_t>(j);
+      auto* r = &out.r[static_cast<std::size_t>(4 * j)];
+      r[kChI].push_back(trace[k][Plant::index(kI, j)] - log.I[at]);
+      r[kChOmega].push_back(trace[k][Plant::index(kOmega, j)] - log.Omega[at]);
+      r[kChTheta].push_back(trace[k][Plant::index(kTheta, j)] + offsets[2 * j] - log.theta[at]);
+      if (log.has_q()) r[kChQ].push_back(trace[k][Plant::index(kQ, j)] + offsets[2 * j + 1] - log.q[at]);
+    }
   return out;
 }
 
@@ -429,10 +516,10 @@ struct Statistics {
 // tridiagonal (a segment's residuals see its own start state and the next one's).
 class BlockGram {
  public:
-  BlockGram(int parameter_columns, int segments)
-      : np_(parameter_columns), S_(segments), pp_(Eigen::MatrixXd::Zero(np_, np_)),
-        ps_(Eigen::MatrixXd::Zero(np_, 5 * S_)), diag_(S_, Eigen::Matrix<double, 5, 5>::Zero()),
-        off_(std::max(0, S_ - 1), Eigen::Matrix<double, 5, 5>::Zero()) {}
+  BlockGram(int parameter_columns, int segments, int states)
+      : np_(parameter_columns), S_(segments), B_(states), pp_(Eigen::MatrixXd::Zero(np_, np_)),
+        ps_(Eigen::MatrixXd::Zero(np_, B_ * S_)), diag_(S_, Eigen::MatrixXd::Zero(B_, B_)),
+        off_(std::max(0, S_ - 1), Eigen::MatrixXd::Zero(B_, B_)) {}
 
   // Adds w² × (row)ᵀ(row) for one sparse row (columns ascending).
   void add(const int* cols, const double* vals, int n, double w2) {
@@ -446,7 +533,7 @@ class BlockGram {
         } else if (ca < np_) {
           ps_(ca, cb - np_) += v;
         } else {
-          const int sa = (ca - np_) / 5, sb = (cb - np_) / 5, ia = (ca - np_) % 5, ib = (cb - np_) % 5;
+          const int sa = (ca - np_) / B_, sb = (cb - np_) / B_, ia = (ca - np_) % B_, ib = (cb - np_) % B_;
           if (sa == sb) {
             diag_[sa](ia, ib) += v;
           } else {
@@ -465,7 +552,7 @@ class BlockGram {
 
   Eigen::SparseMatrix<double> matrix(double ridge) const {
     std::vector<Eigen::Triplet<double>> t;
-    const int n = np_ + 5 * S_;
+    const int n = np_ + B_ * S_;
     auto both = [&](int i, int j, double v) {
       t.emplace_back(i, j, v);
       if (i != j) t.emplace_back(j, i, v);
@@ -473,14 +560,14 @@ class BlockGram {
     for (int i = 0; i < np_; ++i)
       for (int j = i; j < np_; ++j) both(i, j, pp_(i, j));
     for (int i = 0; i < np_; ++i)
-      for (int j = 0; j < 5 * S_; ++j)
+      for (int j = 0; j < B_ * S_; ++j)
         if (ps_(i, j) != 0.0) both(i, np_ + j, ps_(i, j));
     for (int s = 0; s < S_; ++s)
-      for (int i = 0; i < 5; ++i)
-        for (int j = i; j < 5; ++j) both(np_ + 5 * s + i, np_ + 5 * s + j, diag_[s](i, j));
+      for (int i = 0; i < B_; ++i)
+        for (int j = i; j < B_; ++j) both(np_ + B_ * s + i, np_ + B_ * s + j, diag_[s](i, j));
     for (int s = 0; s + 1 < S_; ++s)
-      for (int i = 0; i < 5; ++i)
-        for (int j = 0; j < 5; ++j) both(np_ + 5 * s + i, np_ + 5 * (s + 1) + j, off_[s](i, j));
+      for (int i = 0; i < B_; ++i)
+        for (int j = 0; j < B_; ++j) both(np_ + B_ * s + i, np_ + B_ * (s + 1) + j, off_[s](i, j));
     for (int i = 0; i < n; ++i) t.emplace_back(i, i, ridge);
     Eigen::SparseMatrix<double> m(n, n);
     m.setFromTriplets(t.begin(), t.end());
@@ -488,12 +575,14 @@ class BlockGram {
   }
 
  private:
-  int np_, S_;
+  int np_, S_, B_;  // parameter columns, segments, states per segment
   Eigen::MatrixXd pp_, ps_;  // upper triangle of pp_ used
-  std::vector<Eigen::Matrix<double, 5, 5>> diag_, off_;
+  std::vector<Eigen::MatrixXd> diag_, off_;
 };
 
-Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
+template <int NJ>
+Statistics eigen_statistics(Fit<NJ>& fit, const std::array<double, 4 * NJ>& g) {
+  constexpr int B = Fit<NJ>::kStates;
   Statistics st;
   ceres::CRSMatrix crs;
   ceres::Problem::EvaluateOptions eo;
@@ -501,9 +590,9 @@ Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
   if (!fit.problem().Evaluate(eo, nullptr, nullptr, nullptr, &crs)) return st;
   const std::vector<int> rows = fit.row_channels();
   const int S = static_cast<int>(fit.segment_count());
-  const int np = crs.num_cols - 5 * S;
+  const int np = crs.num_cols - B * S;
   if (static_cast<int>(rows.size()) != crs.num_rows || np < 0) return st;
-  BlockGram plain(np, S), weighted(np, S);
+  BlockGram plain(np, S, B), weighted(np, S, B);
   for (int i = 0; i < crs.num_rows; ++i) {
     const int b = crs.rows[i], n = crs.rows[i + 1] - b;
     plain.add(&crs.cols[b], &crs.values[b], n, 1.0);
@@ -529,7 +618,8 @@ Statistics eigen_statistics(Fit& fit, const std::array<double, 4>& g) {
 
 // ceres::Covariance of the z block in its tangent space (the free parameters); false when it
 // finds the Jacobian rank deficient.
-bool ceres_covariance(Fit& fit, Eigen::MatrixXd& cov) {
+template <int NJ>
+bool ceres_covariance(Fit<NJ>& fit, Eigen::MatrixXd& cov) {
   ceres::Covariance::Options o;
   o.algorithm_type = ceres::SPARSE_QR;
   o.sparse_linear_algebra_library_type = sparse_library();
@@ -550,10 +640,10 @@ bool ceres_covariance(Fit& fit, Eigen::MatrixXd& cov) {
 SegmentJacobian segment_jacobian(const ExperimentLog& log, const PlantParams<double>& nominal,
                                  const IdentifyOptions& options, long begin, long count,
                                  const std::array<double, kParamInfo.size()>& z, const Eigen::Matrix<double, 5, 1>& x0) {
-  Fit fit(log, nominal, options);
-  const SegmentCost cost{&fit.model(), begin, count};
+  Fit<1> fit(log, {nominal}, options);
+  const SegmentCost<1> cost{&fit.model(), begin, count};
   const int m = static_cast<int>(fit.model().residual_count(count, false));
-  ceres::AutoDiffCostFunction<SegmentCost, ceres::DYNAMIC, kP, 2, 5> f(new SegmentCost(cost), m);
+  ceres::AutoDiffCostFunction<SegmentCost<1>, ceres::DYNAMIC, kP, 2, 5> f(new SegmentCost<1>(cost), m);
   SegmentJacobian out;
   out.residuals.resize(m);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jz(m, kP), jo(m, 2), jx(m, 5);
@@ -566,52 +656,68 @@ SegmentJacobian segment_jacobian(const ExperimentLog& log, const PlantParams<dou
   return out;
 }
 
-IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options) {
-  options.validate(nominal);
-  const auto clock_start = std::chrono::steady_clock::now();
-  IdentifyResult result;
-  const auto m = members<double>();
-  for (int i = 0; i < kP; ++i) {
-    ParameterEstimate& e = result.parameters[i];
-    e.initial = e.equation_error = e.value = nominal.*m[i];
-    e.free = options.free[i];
-    if (e.free) result.free_index.push_back(i);
-  }
+namespace {
 
-  // 1. Equation error: starting values.
-  PlantParams<double> start = nominal;
-  if (options.equation_error_start) {
-    const EquationErrorEstimate ee = equation_error(log, nominal, options);
-    start = ee.params;
-    for (int i = 0; i < kP; ++i) result.parameters[i].equation_error = start.*m[i];
-    for (const std::string& note : ee.notes) result.warnings.push_back(note);
+// The whole method on a chain of NJ joints (see identify() below).
+template <int NJ>
+IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantParams<double>>& nominal_joints,
+                              const IdentifyOptions& options) {
+  using Plant = ArmPlant<NJ>;
+  const auto clock_start = std::chrono::steady_clock::now();
+  ParamsOf<NJ, double> nominal;
+  for (int j = 0; j < NJ; ++j) nominal[static_cast<std::size_t>(j)] = nominal_joints[static_cast<std::size_t>(j)];
+  IdentifyResult result;
+  result.joints = NJ;
+  result.parameters.resize(static_cast<std::size_t>(NJ * kP));
+  const auto m = members<double>();
+  for (int j = 0; j < NJ; ++j)
+    for (int i = 0; i < kP; ++i) {
+      ParameterEstimate& e = result.parameters[static_cast<std::size_t>(j * kP + i)];
+      e.initial = e.equation_error = e.value = nominal[static_cast<std::size_t>(j)].*m[i];
+      e.free = options.free_of(j)[static_cast<std::size_t>(i)];
+      if (e.free) result.free_index.push_back(j * kP + i);
+    }
+  const auto name_of = [&](int index) { return parameter_name(static_cast<std::size_t>(index), NJ); };
+
+  // 1. Equation error: starting values (single joint; an arm starts from the nominal values).
+  ParamsOf<NJ, double> start = nominal;
+  if constexpr (NJ == 1) {
+    if (options.equation_error_start) {
+      const EquationErrorEstimate ee = equation_error(log, nominal[0], options);
+      start[0] = ee.params;
+      for (int i = 0; i < kP; ++i) result.parameters[i].equation_error = start[0].*m[i];
+      for (const std::string& note : ee.notes) result.warnings.push_back(note);
+      result.equation_error_start = true;
+    }
   }
-  if (!options.free[kKt]) start.Kt = start.KE;
+  for (int j = 0; j < NJ; ++j)
+    if (!options.free_of(j)[kKt]) start[static_cast<std::size_t>(j)].Kt = start[static_cast<std::size_t>(j)].KE;
 
   // 2. Output error, twice: with noise levels from the data's second differences, then with
   // the residuals' own levels (so each channel weighs by what it really carries).
-  Fit fit(log, nominal, options);
+  Fit<NJ> fit(log, nominal, options);
   fit.set_start(start);
   const ceres::Solver::Summary first = fit.solve();
-  std::vector<StateT<double>> trace = fit.trace();
-  ChannelResiduals res = residuals_of(log, trace, fit.offsets());
+  std::vector<StateOf<NJ, double>> trace = fit.trace();
+  ChannelResiduals<NJ> res = residuals_of<NJ>(log, trace, fit.offsets());
   ceres::Solver::Summary second = first;
   int iterations = static_cast<int>(first.iterations.size());
   for (int pass = 0; pass < 4; ++pass) {
-    std::array<double, 4> sigma = fit.sigma();
+    std::array<double, 4 * NJ> sigma = fit.sigma();
     double change = 0;
-    for (int c = 0; c < fit.model().channels; ++c) {
-      const double s = options.loss == Loss::None ? rms_of(res.r[c]) : mad_scale(res.r[c]);
-      change = std::max(change, std::abs(std::log(std::max(s, 1e-300) / sigma[c])));
-      sigma[c] = s;
-    }
+    for (int j = 0; j < NJ; ++j)
+      for (int c = 4 * j; c < 4 * j + fit.model().channels; ++c) {
+        const double s = options.loss == Loss::None ? rms_of(res.r[c]) : mad_scale(res.r[c]);
+        change = std::max(change, std::abs(std::log(std::max(s, 1e-300) / sigma[c])));
+        sigma[c] = s;
+      }
     if (pass > 0 && change < 0.05) break;  // the weights are the residuals' levels to 5 %
     fit.set_noise(sigma);
     if (options.should_stop && options.should_stop()) break;
     second = fit.solve();
     iterations += static_cast<int>(second.iterations.size());
     trace = fit.trace();
-    res = residuals_of(log, trace, fit.offsets());
+    res = residuals_of<NJ>(log, trace, fit.offsets());
   }
 
   SolverReport& sr = result.solver;
@@ -627,37 +733,49 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
   if (!sr.converged)
     result.warnings.push_back(fmt::format("the output-error fit did not converge ({}: {})", sr.termination, sr.message));
 
-  result.identified = fit.params();
+  const ParamsOf<NJ, double> identified = fit.params();
+  result.identified_joints.assign(identified.begin(), identified.end());
+  result.identified = identified[0];
+  for (int j = 0; j < NJ; ++j) {
+    result.theta_offsets.push_back(fit.offsets()[2 * j]);
+    result.q_offsets.push_back(fit.offsets()[2 * j + 1]);
+  }
   result.theta_offset = fit.offsets()[0];
   result.q_offset = fit.offsets()[1];
-  for (int i = 0; i < kP; ++i) result.parameters[i].value = result.identified.*m[i];
-  result.I_sim.reserve(trace.size());
-  for (const auto& x : trace) {
-    result.I_sim.push_back(x[kI]);
-    result.Omega_sim.push_back(x[kOmega]);
-    result.theta_sim.push_back(x[kTheta] + fit.offsets()[0]);
-    if (log.has_q()) result.q_sim.push_back(x[kQ] + fit.offsets()[1]);
-  }
+  for (int j = 0; j < NJ; ++j)
+    for (int i = 0; i < kP; ++i)
+      result.parameters[static_cast<std::size_t>(j * kP + i)].value = identified[static_cast<std::size_t>(j)].*m[i];
+  result.I_sim.reserve(trace.size() * NJ);
+  for (const auto& x : trace)
+    for (int j = 0; j < NJ; ++j) {
+      result.I_sim.push_back(x[Plant::index(kI, j)]);
+      result.Omega_sim.push_back(x[Plant::index(kOmega, j)]);
+      result.theta_sim.push_back(x[Plant::index(kTheta, j)] + fit.offsets()[2 * j]);
+      if (log.has_q()) result.q_sim.push_back(x[Plant::index(kQ, j)] + fit.offsets()[2 * j + 1]);
+    }
 
-  // 3. Fit quality per channel.
-  std::array<double, 4> g{1, 1, 1, 1};
+  // 3. Fit quality per joint and channel.
+  std::array<double, 4 * NJ> g;
+  g.fill(1.0);
   double chi2 = 0;
   long data_residuals = 0;
   const std::array<const std::vector<double>*, 4> measured{&log.I, &log.Omega, &log.theta, &log.q};
-  for (int c = 0; c < fit.model().channels; ++c) {
-    ChannelFit cf;
-    cf.name = kChannelNames[c];
-    cf.noise_std = fit.sigma()[c];
-    cf.rms = rms_of(res.r[c]);
-    const double spread = std_of(*measured[c]);
-    cf.nrmse = spread > 0 ? cf.rms / spread : std::numeric_limits<double>::quiet_NaN();
-    cf.autocorrelation = lag1_autocorrelation(res.r[c]);
-    const double rho = std::clamp(cf.autocorrelation, 0.0, 0.99);
-    g[c] = (1 + rho) / (1 - rho);
-    for (double r : res.r[c]) chi2 += (r / cf.noise_std) * (r / cf.noise_std);
-    data_residuals += static_cast<long>(res.r[c].size());
-    result.fit.push_back(cf);
-  }
+  for (int j = 0; j < NJ; ++j)
+    for (int c = 0; c < fit.model().channels; ++c) {
+      const int at = 4 * j + c;
+      ChannelFit cf;
+      cf.name = NJ == 1 ? std::string(kChannelNames[c]) : fmt::format("{}_{}", kChannelNames[c], j + 1);
+      cf.noise_std = fit.sigma()[at];
+      cf.rms = rms_of(res.r[at]);
+      const double spread = std_of(NJ == 1 ? *measured[c] : joint_signal(log, *measured[c], j));
+      cf.nrmse = spread > 0 ? cf.rms / spread : std::numeric_limits<double>::quiet_NaN();
+      cf.autocorrelation = lag1_autocorrelation(res.r[at]);
+      const double rho = std::clamp(cf.autocorrelation, 0.0, 0.99);
+      g[at] = (1 + rho) / (1 - rho);
+      for (double r : res.r[at]) chi2 += (r / cf.noise_std) * (r / cf.noise_std);
+      data_residuals += static_cast<long>(res.r[at].size());
+      result.fit.push_back(cf);
+    }
   const long dof = std::max(1L, data_residuals - fit.unknown_count());
   const double s2 = chi2 / static_cast<double>(dof);
 
@@ -674,9 +792,9 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
     sr.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
     return result;
   }
-  const Statistics st = eigen_statistics(fit, g);
+  const Statistics st = eigen_statistics<NJ>(fit, g);
   Eigen::MatrixXd cov;
-  const bool ceres_ok = ceres_covariance(fit, cov);
+  const bool ceres_ok = ceres_covariance<NJ>(fit, cov);
   if (ceres_ok) {
     result.covariance_method = "ceres::Covariance (SPARSE_QR)";
     if (st.ok) {  // the same matrix, factorised independently
@@ -729,7 +847,7 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
       for (int j = 0; j < nf; ++j) {
         if (std::abs(v[j]) < 0.2) continue;
         undetermined[j] = true;
-        names.push_back(fmt::format("{:+.2f} log {}", v[j], kParamInfo[result.free_index[j]].name));
+        names.push_back(fmt::format("{:+.2f} log {}", v[j], name_of(result.free_index[j])));
       }
       const std::string how = null
                                   ? std::string("the Jacobian is rank deficient in this direction")
@@ -747,7 +865,7 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
     e.std_error = e.determined ? e.value * rel : std::numeric_limits<double>::quiet_NaN();
     if (e.determined && rel > 0.5)
       result.warnings.push_back(fmt::format("{}: standard error {:.0f} % of its value; the data hardly determine it",
-                                            kParamInfo[result.free_index[a]].name, 100 * rel));
+                                            name_of(result.free_index[a]), 100 * rel));
     for (int b = 0; b < nf; ++b)
       if (cov_z(a, a) > 0 && cov_z(b, b) > 0) result.correlation(a, b) = cov_z(a, b) / std::sqrt(cov_z(a, a) * cov_z(b, b));
   }
@@ -755,13 +873,41 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
     for (int b = a + 1; b < nf; ++b)
       if (!undetermined[a] && !undetermined[b] && std::abs(result.correlation(a, b)) > 0.99)
         result.warnings.push_back(fmt::format("{} and {} are correlated {:+.4f}: the data determine a combination of them better than either",
-                                              kParamInfo[result.free_index[a]].name,
-                                              kParamInfo[result.free_index[b]].name, result.correlation(a, b)));
-  for (int i = 0; i < kP; ++i)
-    if (!result.parameters[i].free) result.parameters[i].std_error = 0.0;
-  if (!options.free[kKt]) result.parameters[kKt].std_error = result.parameters[kKE].std_error;
+                                              name_of(result.free_index[a]), name_of(result.free_index[b]),
+                                              result.correlation(a, b)));
+  for (ParameterEstimate& e : result.parameters)
+    if (!e.free) e.std_error = 0.0;
+  for (int j = 0; j < NJ; ++j)
+    if (!options.free_of(j)[kKt])
+      result.parameters[static_cast<std::size_t>(j * kP) + kKt].std_error =
+          result.parameters[static_cast<std::size_t>(j * kP) + kKE].std_error;
   sr.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
   return result;
+}
+
+}  // namespace
+
+IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options) {
+  options.validate(nominal);
+  return identify(log, std::vector<PlantParams<double>>{nominal}, options);
+}
+
+IdentifyResult identify(const ExperimentLog& log, const std::vector<PlantParams<double>>& nominal,
+                        const IdentifyOptions& options) {
+  options.validate(nominal);
+  if (log.joints != static_cast<int>(nominal.size()))
+    throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the model has {} (plant.joints = {})", log.source,
+                                 log.joints, log.joints == 1 ? "" : "s",
+                                 log.joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log.joints),
+                                 nominal.size(), nominal.size()));
+  static_assert(kMaxIdentifyJoints == 3, "add the chain lengths to the dispatch below");
+  switch (nominal.size()) {
+    case 1: return identify_chain<1>(log, nominal, options);
+    case 2: return identify_chain<2>(log, nominal, options);
+    case 3: return identify_chain<3>(log, nominal, options);
+    default: break;
+  }
+  throw InputError(fmt::format("identify: {} joints; identification is built for 1 to {}", nominal.size(), kMaxIdentifyJoints));
 }
 
 }  // namespace fjtune::identification

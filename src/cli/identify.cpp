@@ -23,25 +23,41 @@ namespace {
 using nlohmann::ordered_json;
 namespace id = identification;
 
-bool tied_kt(const id::IdentifyResult& r) { return !r.parameters[param_with(kTiedToKE)].free; }
+// The true values joint by joint (--truth), or none: empty.
+using Truth = std::vector<PlantParams<double>>;
+Truth truth_of(const std::optional<PlantParams<double>>& truth) { return truth ? Truth{*truth} : Truth{}; }
+
+// Whether joint j's Kt follows its KE; parameter `index` of `parameters` shown (an arm's last
+// link length and a single joint's reach no further joint: not shown).
+bool tied_kt(const id::IdentifyResult& r, std::size_t j = 0) {
+  return !r.parameters[j * kParamInfo.size() + param_with(kTiedToKE)].free;
+}
+bool shown(const id::IdentifyResult& r, std::size_t index) {
+  return !kParamInfo[index % kParamInfo.size()].has(kArmOnly) || index / kParamInfo.size() + 1 < static_cast<std::size_t>(r.joints);
+}
+double true_value(const Truth& truth, std::size_t index) {
+  return truth[index / kParamInfo.size()].*kParamInfo[index % kParamInfo.size()].member;
+}
 
 ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
-                             const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
+                             const id::IdentifyResult& r, const Truth& truth,
                              const ordered_json& provenance) {
   ordered_json params = ordered_json::object();
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].has(kArmOnly)) continue;  // no effect on one joint
-    const id::ParameterEstimate& e = r.parameters[i];
-    const std::string name(kParamInfo[i].name);
+  for (std::size_t index = 0; index < r.parameters.size(); ++index) {
+    const std::size_t i = index % kParamInfo.size();
+    if (!shown(r, index)) continue;  // no effect
+    const id::ParameterEstimate& e = r.parameters[index];
+    const std::string name = id::parameter_name(index, r.joints);
     ordered_json p = {{"value", report::json_number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : report::json_number(e.std_error)},
                       {"initial", e.initial}, {"equation_error", report::json_number(e.equation_error)}, {"free", e.free},
                       {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
-    if (kParamInfo[i].has(kTiedToKE) && tied_kt(r)) p["tied_to"] = "KE";
-    if (truth) p["true"] = (*truth).*kParamInfo[i].member;
+    if (kParamInfo[i].has(kTiedToKE) && tied_kt(r, index / kParamInfo.size()))
+      p["tied_to"] = id::parameter_name(index - i + param_index("KE"), r.joints);
+    if (!truth.empty()) p["true"] = true_value(truth, index);
     params[name] = p;
   }
   ordered_json names = ordered_json::array(), matrix = ordered_json::array();
-  for (int i : r.free_index) names.push_back(std::string(kParamInfo[i].name));
+  for (int i : r.free_index) names.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
   for (Eigen::Index a = 0; a < r.correlation.rows(); ++a) {
     ordered_json row = ordered_json::array();
     for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(report::json_number(r.correlation(a, b)));
@@ -52,9 +68,19 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
     fit[c.name] = {{"rms", c.rms}, {"nrmse", report::json_number(c.nrmse)}, {"noise_std", c.noise_std},
                    {"residual_autocorrelation", c.autocorrelation}};
   ordered_json free = ordered_json::array();
-  for (int i : r.free_index) free.push_back(std::string(kParamInfo[i].name));
-  return {
-      {"log", {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}}},
+  for (int i : r.free_index) free.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
+  ordered_json log_json = {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}};
+  ordered_json offsets = {{"theta", r.theta_offset}, {"q", r.q_offset}};
+  if (r.joints > 1) {  // an arm (MODEL.md section 8): its joints, offsets per joint, the fit's start
+    log_json["joints"] = r.joints;
+    offsets = ordered_json::object();
+    for (int j = 0; j < r.joints; ++j) {
+      offsets[fmt::format("theta_{}", j + 1)] = r.theta_offsets[static_cast<std::size_t>(j)];
+      offsets[fmt::format("q_{}", j + 1)] = r.q_offsets[static_cast<std::size_t>(j)];
+    }
+  }
+  ordered_json out = {
+      {"log", log_json},
       {"options", {{"free", free}, {"Kt_equals_KE", tied_kt(r)}, {"segment_samples", options.segment_samples},
                    {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
                    {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
@@ -62,7 +88,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"parameters", params},
       {"correlation", {{"names", names}, {"matrix", matrix}}},
       {"fit", fit},
-      {"encoder_offsets", {{"theta", r.theta_offset}, {"q", r.q_offset}}},
+      {"encoder_offsets", offsets},
       {"covariance", {{"method", r.covariance_method}, {"condition_number", report::json_number(r.condition_number)},
                       {"se_inflation_for_correlated_residuals", r.se_inflation}}},
       {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
@@ -71,6 +97,8 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
                   {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
       {"warnings", r.warnings},
       {"provenance", provenance}};
+  if (r.joints > 1) out["options"]["start"] = r.equation_error_start ? "equation error" : "nominal (the equation-error start is single-joint)";
+  return out;
 }
 
 // The identified set as a [nominal] section that every command reads with --config, and the
@@ -83,21 +111,56 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
          "# [plant] repeats them so that tune and simulate design on the identified model; to assess the\n"
          "# design against another true plant, override plant.* with --set. Fixed parameters keep the\n"
          "# value the identification started from.\n";
+  const std::size_t n = static_cast<std::size_t>(r.joints);
   for (const char* section : {"nominal", "plant"}) {
     out += fmt::format("\n[{}]\n", section);
+    if (n > 1 && section == std::string("plant")) {  // an arm: its size and gear ratios (known exactly)
+      out += fmt::format("joints = {}\n", n);
+      std::vector<double> N;
+      for (std::size_t j = 0; j < n; ++j) N.push_back(r.parameters[j * kParamInfo.size() + param_with(kShared)].value);
+      out += fmt::format("N = [{}]  # shared with the nominal model, never identified\n", fmt::join(N, ", "));
+    }
     for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-      if (kParamInfo[i].has(kShared) || kParamInfo[i].has(kArmOnly)) continue;  // N: set under [plant] only, never identified
-      const id::ParameterEstimate& e = r.parameters[i];
-      const std::string how = !e.free ? (kParamInfo[i].has(kTiedToKE) && tied_kt(r) ? "= KE" : "fixed")
-                              : std::isfinite(e.std_error) ? fmt::format("+- {:.3g}", e.std_error)
-                                                           : "NOT DETERMINED by the data";
-      out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, e.value, kParamInfo[i].unit, how);
+      if (kParamInfo[i].has(kShared) || (kParamInfo[i].has(kArmOnly) && n == 1)) continue;  // N: set under [plant] only, never identified
+      std::vector<std::string> values, hows;
+      for (std::size_t j = 0; j < n; ++j) {
+        const id::ParameterEstimate& e = r.parameters[j * kParamInfo.size() + i];
+        values.push_back(fmt::format("{}", e.value));
+        hows.push_back(!e.free ? (kParamInfo[i].has(kTiedToKE) && tied_kt(r, j) ? "= KE" : "fixed")
+                       : std::isfinite(e.std_error) ? fmt::format("+- {:.3g}", e.std_error)
+                                                    : "NOT DETERMINED by the data");
+      }
+      if (n == 1)
+        out += fmt::format("{} = {}  # {}, {}\n", kParamInfo[i].name, values[0], kParamInfo[i].unit, hows[0]);
+      else
+        out += fmt::format("{} = [{}]  # {}, {}\n", kParamInfo[i].name, fmt::join(values, ", "), kParamInfo[i].unit,
+                           fmt::join(hows, " / "));
     }
   }
   return out;
 }
 
 std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
+  if (log.joints > 1) {  // an arm: each joint's columns suffixed _1 .. _n, joint by joint
+    const std::size_t n = static_cast<std::size_t>(log.joints);
+    std::string out = "t";
+    for (std::size_t j = 1; j <= n; ++j) {
+      out += fmt::format(",V_{0},I_{0},I_model_{0},Omega_{0},Omega_model_{0},theta_{0},theta_model_{0}", j);
+      if (log.has_q()) out += fmt::format(",q_{0},q_model_{0}", j);
+    }
+    out += '\n';
+    auto it = std::back_inserter(out);
+    for (std::size_t k = 0; k * n < r.I_sim.size(); ++k) {
+      fmt::format_to(it, "{}", log.t0 + k * log.Ts);
+      for (std::size_t at = k * n; at < k * n + n; ++at) {
+        fmt::format_to(it, ",{},{},{},{},{},{},{}", log.V[at], log.I[at], r.I_sim[at], log.Omega[at], r.Omega_sim[at],
+                       log.theta[at], r.theta_sim[at]);
+        if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[at], r.q_sim[at]);
+      }
+      out += '\n';
+    }
+    return out;
+  }
   std::string out = log.has_q() ? "t,V,I,I_model,Omega,Omega_model,theta,theta_model,q,q_model\n"
                                 : "t,V,I,I_model,Omega,Omega_model,theta,theta_model\n";
   auto it = std::back_inserter(out);
@@ -110,16 +173,30 @@ std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
   return out;
 }
 
-std::string figures_script(bool has_q, std::size_t samples) {
+std::string figures_script(bool has_q, std::size_t samples, int joints = 1) {
   // At most ~4000 points a curve: the figures stay small enough to commit and to open.
   const std::size_t every = std::max<std::size_t>(1, samples / 4000);
-  const int panels = has_q ? 4 : 3;
+  const int panels = (has_q ? 4 : 3) * joints;
   std::string s = "# Regenerate the figures with: gnuplot fit.gp (in this folder)\n" +
                   report::gnuplot_terminal(1000, 230 * panels) +
                   "set key tmargin right horizontal\nset xlabel 't [s]'\n";  // the key above each panel, off the data
   struct Ch { const char* name; const char* label; int measured; };
   std::vector<Ch> ch{{"I", "I [A]", 3}, {"Omega", "Omega [rad/s]", 5}, {"theta", "theta [rad]", 7}};
   if (has_q) ch.push_back({"q", "q [rad]", 9});
+  std::vector<std::string> arm_names;  // an arm: each joint's channels, labels suffixed (fit_csv's columns)
+  if (joints > 1) {
+    const int width = has_q ? 9 : 7;
+    std::vector<Ch> all;
+    arm_names.reserve(2 * ch.size() * static_cast<std::size_t>(joints));
+    for (int j = 0; j < joints; ++j)
+      for (const Ch& c : ch) {
+        arm_names.push_back(fmt::format("{}_{}", c.name, j + 1));
+        const char* name = arm_names.back().c_str();
+        arm_names.push_back(fmt::format("{} joint {}", c.label, j + 1));
+        all.push_back({name, arm_names.back().c_str(), c.measured + width * j});
+      }
+    ch = all;
+  }
   s += fmt::format("set output 'fit.svg'\nset multiplot layout {},1 title 'Measured and identified model'\n", panels);
   for (const Ch& c : ch)
     s += fmt::format("set ylabel '{}'\nplot 'fit.csv' skip 1 every {} using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
@@ -133,6 +210,12 @@ std::string figures_script(bool has_q, std::size_t samples) {
   s += "unset multiplot\n";
   return s;
 }
+
+std::string table_of(const id::IdentifyResult& r, const Truth& truth, bool markdown);
+bool write_outputs(const report::OutputFolder& folder, const std::string& subdir, const id::ExperimentLog& log,
+                   const id::IdentifyOptions& options, const id::IdentifyResult& r, const Truth& truth,
+                   const Config& config, const nlohmann::ordered_json& provenance, const std::vector<std::string>& header,
+                   bool interrupted);
 
 }  // namespace
 
@@ -154,24 +237,31 @@ void route_solver_diagnostics(const std::filesystem::path& file) {
 
 std::string identification_table(const id::IdentifyResult& r, const std::optional<PlantParams<double>>& truth,
                                  bool markdown) {
+  return table_of(r, truth_of(truth), markdown);
+}
+
+namespace {
+std::string table_of(const id::IdentifyResult& r, const Truth& truth, bool markdown) {
   const char* sep = markdown ? " | " : " ";
   std::string out = markdown ? "| " : "";
   out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}{}{}{}{}{}" : "{:<5}{}{:>11}{}{:>11}{}{:>11}{}{:>12}{}{:>8}"), "param", sep,
                      "initial", sep, "eq. error", sep, "identified", sep, "std error", sep, "rel");
-  if (truth) out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}" : "{}{:>11}{}{:>8}{}{:>6}"), sep, "true", sep, "error", sep, "/ s.e.");
+  if (!truth.empty()) out += fmt::format(fmt::runtime(markdown ? "{}{}{}{}{}{}" : "{}{:>11}{}{:>8}{}{:>6}"), sep, "true", sep, "error", sep, "/ s.e.");
   out += markdown ? " |\n" : "\n";
-  if (markdown) out += truth ? "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n" : "|---|---:|---:|---:|---:|---:|\n";
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    const id::ParameterEstimate& e = r.parameters[i];
-    const bool tied = kParamInfo[i].has(kTiedToKE) && tied_kt(r);
+  if (markdown) out += !truth.empty() ? "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n" : "|---|---:|---:|---:|---:|---:|\n";
+  for (std::size_t index = 0; index < r.parameters.size(); ++index) {
+    const std::size_t i = index % kParamInfo.size();
+    const id::ParameterEstimate& e = r.parameters[index];
+    const bool tied = kParamInfo[i].has(kTiedToKE) && tied_kt(r, index / kParamInfo.size());
+    const std::string name = id::parameter_name(index, r.joints);
     if (!e.free && !tied) continue;
     const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}", e.std_error) : "undetermined";
     const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
     out += markdown ? "| " : "";
     out += fmt::format(fmt::runtime(markdown ? "`{}`{}{:.5g}{}{:.5g}{}{:.5g}{}{}{}{}" : "{:<5}{}{:>11.5g}{}{:>11.5g}{}{:>11.5g}{}{:>12}{}{:>8}"),
-                       kParamInfo[i].name, sep, e.initial, sep, e.equation_error, sep, e.value, sep, se, sep, rel);
-    if (truth) {
-      const double t = (*truth).*kParamInfo[i].member;
+                       name, sep, e.initial, sep, e.equation_error, sep, e.value, sep, se, sep, rel);
+    if (!truth.empty()) {
+      const double t = true_value(truth, index);
       const double err = e.value - t;
       const std::string z = std::isfinite(e.std_error) && e.std_error > 0 ? fmt::format("{:.1f}", err / e.std_error) : "";
       out += fmt::format(fmt::runtime(markdown ? "{}{:.5g}{}{:.2f} %{}{}" : "{}{:>11.5g}{}{:>6.2f} %{}{:>6}"), sep, t, sep, 100 * err / t, sep, z);
@@ -180,12 +270,21 @@ std::string identification_table(const id::IdentifyResult& r, const std::optiona
   }
   return out;
 }
+}  // namespace
 
 bool write_identify_outputs(const report::OutputFolder& folder, const std::string& subdir, const id::ExperimentLog& log,
                             const id::IdentifyOptions& options, const id::IdentifyResult& r,
                             const std::optional<PlantParams<double>>& truth, const Config& config,
                             const nlohmann::ordered_json& provenance, const std::vector<std::string>& header,
                             bool interrupted) {
+  return write_outputs(folder, subdir, log, options, r, truth_of(truth), config, provenance, header, interrupted);
+}
+
+namespace {
+bool write_outputs(const report::OutputFolder& folder, const std::string& subdir, const id::ExperimentLog& log,
+                   const id::IdentifyOptions& options, const id::IdentifyResult& r, const Truth& truth,
+                   const Config& config, const nlohmann::ordered_json& provenance, const std::vector<std::string>& header,
+                   bool interrupted) {
   const std::string prefix = subdir.empty() ? "" : subdir + "/";
   ordered_json json = identified_json(log, options, r, truth, provenance);
   if (interrupted) json["interrupted"] = true;
@@ -194,22 +293,36 @@ bool write_identify_outputs(const report::OutputFolder& folder, const std::strin
   folder.write(prefix + "config.toml", to_toml(config, header));
   folder.write(prefix + "fit.csv", fit_csv(log, r));
   if (interrupted) {  // the figures of a cut-short fit are not drawn (fit.gp still is written)
-    folder.write(prefix + "fit.gp", figures_script(log.has_q(), log.size()));
+    folder.write(prefix + "fit.gp", figures_script(log.has_q(), log.size(), log.joints));
     return false;
   }
   return report::run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "fit.gp",
-                             figures_script(log.has_q(), log.size()));
+                             figures_script(log.has_q(), log.size(), log.joints));
 }
+}  // namespace
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
   const Config config = with_environment_threads(load_config(args.scenario.config, args.scenario.sets));
-  const PlantParams<double>& nominal = config.scenario.nominal[0];
-  std::optional<PlantParams<double>> truth;
-  if (args.truth) truth = load_config(*args.truth).scenario.plant[0];
+  // An arm (plant.joints > 1, MODEL.md section 8): one nominal set, one free set per joint.
+  const int joints = config.scenario.joints;
+  const std::vector<PlantParams<double>> nominal(config.scenario.nominal.begin(), config.scenario.nominal.begin() + joints);
+  Truth truth;
+  if (args.truth) {
+    const Scenario t = load_config(*args.truth).scenario;
+    if (t.joints != joints)
+      throw InputError(fmt::format("--truth {}: plant.joints = {}, but the model has {}", *args.truth, t.joints, joints));
+    truth.assign(t.plant.begin(), t.plant.begin() + joints);
+  }
 
   id::IdentifyOptions options;
-  if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);
-  if (args.fix) options.free = id::parse_free_list(*args.fix, "--fix", options.free, false);
+  if (joints == 1) {
+    if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);
+    if (args.fix) options.free = id::parse_free_list(*args.fix, "--fix", options.free, false);
+  } else {
+    options.joint_free.assign(static_cast<std::size_t>(joints), args.free ? id::FreeSet{} : options.free);
+    if (args.free) options.joint_free = id::parse_joint_free_list(*args.free, "--free", options.joint_free, true);
+    if (args.fix) options.joint_free = id::parse_joint_free_list(*args.fix, "--fix", options.joint_free, false);
+  }
   options.segment_samples = args.segment;
   options.loss = args.loss == "huber" ? id::Loss::Huber : args.loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
   options.loss_scale = args.loss_scale;
@@ -217,17 +330,25 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   options.validate(nominal);
 
   const id::ExperimentLog log = id::read_log(args.log);
+  if (log.joints != joints)
+    throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the config has plant.joints = {}", log.source,
+                                 log.joints, log.joints == 1 ? "" : "s",
+                                 log.joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log.joints),
+                                 joints));
   // The residuals and Jacobians of every sample are held: about 4.5 kB a sample (measured:
-  // 8.4 GB for 2 million rows).
-  check_memory(static_cast<double>(log.size()) * 4608.0, fmt::format("{}: {} samples", log.source, log.size()),
+  // 8.4 GB for 2 million rows); an arm's grow with the square of its joints.
+  check_memory(static_cast<double>(log.size()) * 4608.0 * joints * joints, fmt::format("{}: {} samples", log.source, log.size()),
                "a shorter log (fewer rows)");
   report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };
 
   route_solver_diagnostics(folder.staged("solver.log"));
-  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}; {} free parameters\n", log.size(), log.Ts, log.source,
-             log.has_q() ? " (with q)" : "", std::count(options.free.begin(), options.free.end(), true));
+  long free_count = 0;
+  for (int j = 0; j < joints; ++j) free_count += std::count(options.free_of(j).begin(), options.free_of(j).end(), true);
+  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}{}; {} free parameters{}\n", log.size(), log.Ts, log.source,
+             log.has_q() ? " (with q)" : "", joints > 1 ? fmt::format(", {} joints", joints) : "", free_count,
+             joints > 1 ? " (an arm starts from the nominal values)" : "");
   const id::IdentifyResult r = id::identify(log, nominal, options);
   const bool interrupted = stop_requested().load();
   google::FlushLogFiles(google::GLOG_INFO);
@@ -235,13 +356,13 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   const bool diagnostics = std::filesystem::file_size(folder.staged("solver.log"), ec) > 0 && !ec;
 
   const std::vector<std::string> header = config_header(command_line);
-  const bool plotted = write_identify_outputs(folder, "", log, options, r, truth, config, report::provenance(command_line),
-                                              header, interrupted);
+  const bool plotted = write_outputs(folder, "", log, options, r, truth, config, report::provenance(command_line),
+                                     header, interrupted);
   // Kept out of identified.json, so that it is the same file for any thread count.
   folder.write("run.json", ordered_json{{"elapsed_s", r.solver.time_s}}.dump(2) + "\n");
   folder.commit();
 
-  fmt::print("{}", identification_table(r, truth, false));
+  fmt::print("{}", table_of(r, truth, false));
   for (const id::ChannelFit& c : r.fit)
     fmt::print("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}\n", c.name, c.rms, c.nrmse, c.noise_std);
   fmt::print("solver: {} after {} iterations, {:.2f} s; covariance: {}\n", r.solver.termination, r.solver.iterations,

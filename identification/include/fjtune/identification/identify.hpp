@@ -13,6 +13,14 @@
 // Parameters are searched as z = log(p / p_nominal), so they stay positive and z's standard
 // error is p's relative one. The (eta, K, J1, m1) scaling leaves every logged signal unchanged
 // and (Kt, Jm, f, 1/eta) likewise when Kt is free: such sets are reported, not "identified".
+//
+// An arm (MODEL.md section 8; a log with columns V_1 .. V_n) is the same method over
+// ArmPlant<n> (n = 1 .. kMaxIdentifyJoints): one z per joint and parameter (joint j's parameter
+// i at j * kParamCount + i, named "R_2", "m1_2"), per-joint channels and encoder offsets, the
+// arm's coupled dynamics in every segment. A planar arm's links are seen only through their base
+// parameters (e.g. m_1 lc_1 + m_2 a_1, not m_1 and lc_1): free link parameters that the data do
+// not separate are reported as combinations by the same covariance analysis. The equation-error
+// start is single-joint: an arm's fit starts from the nominal values.
 #include <array>
 #include <functional>
 #include <string>
@@ -28,9 +36,16 @@ namespace fjtune::identification {
 enum class Loss { None, Huber, Cauchy };
 std::string to_string(Loss loss);
 
+// Joints an arm's identification is compiled for (the residual model is templated on the count).
+inline constexpr int kMaxIdentifyJoints = 3;
+
+using FreeSet = std::array<bool, kParamInfo.size()>;
+
 struct IdentifyOptions {
-  // Free parameters, in kParamInfo's order. Default: R, L, KE, Jm, f, K, m1.
+  // Free parameters, in kParamInfo's order. Default: R, L, KE, Jm, f, K, m1. An arm: every
+  // joint's free set, unless joint_free gives them joint by joint.
   std::array<bool, kParamInfo.size()> free = default_free();
+  std::vector<FreeSet> joint_free;  // an arm's free sets, base outwards (--free R_1,K_2); empty: `free` each
   long segment_samples = 500;      // samples per shooting segment (at least 20)
   Loss loss = Loss::None;          // robust loss on each sample's residual, against outliers
   double loss_scale = 3.0;         // where the robust loss bends, in noise standard deviations
@@ -45,11 +60,24 @@ struct IdentifyOptions {
   // Refuses (InputError) what cannot be identified: N free, a free parameter whose nominal
   // value is not > 0, no free parameter, a segment shorter than 20 samples, a bad loss scale.
   void validate(const PlantParams<double>& nominal) const;
+  // The same for a chain of nominal.size() joints; also refuses the last link's length a_n
+  // (it reaches no further joint) and more joints than kMaxIdentifyJoints.
+  void validate(const std::vector<PlantParams<double>>& nominal) const;
+  // Joint j's free set.
+  const FreeSet& free_of(int j) const { return joint_free.empty() ? free : joint_free[static_cast<std::size_t>(j)]; }
 };
 
 // `--free R,L,KE` / `--fix K`: parameter names from kParamInfo; InputError naming the bad one.
 std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
                                                     std::array<bool, kParamInfo.size()> base, bool value);
+// The same for a chain of base.size() joints: `R_2` is joint 2's R, a bare `R` every joint's;
+// InputError for a joint the chain does not have (`R_3` on 2 joints) or a suffix on a single joint.
+std::vector<FreeSet> parse_joint_free_list(const std::string& list, const std::string& option,
+                                           std::vector<FreeSet> base, bool value);
+
+// The name of parameter `index` (joint index / kParamCount's parameter index % kParamCount):
+// "R" for a single joint, "R_2" for joint 2's of an arm (MODEL.md section 8).
+std::string parameter_name(std::size_t index, int joints);
 
 struct ParameterEstimate {
   double initial = 0.0;          // the nominal value the search started from
@@ -79,18 +107,23 @@ struct SolverReport {
 };
 
 struct IdentifyResult {
-  PlantParams<double> identified;
-  std::array<ParameterEstimate, kParamInfo.size()> parameters{};
-  std::vector<int> free_index;     // indices into kParamInfo of the free parameters
+  int joints = 1;
+  PlantParams<double> identified;               // the single joint's (an arm: joint 1's)
+  std::vector<PlantParams<double>> identified_joints;  // every joint's, base outwards
+  std::vector<ParameterEstimate> parameters;    // joint j's parameter i at j * kParamCount + i
+  std::vector<int> free_index;     // indices into `parameters` of the free parameters
   Eigen::MatrixXd correlation;     // among the free parameters (NaN rows where undetermined)
   std::string covariance_method;   // "ceres::Covariance (SPARSE_QR)" or the Eigen fallback
   double condition_number = 0.0;   // of the scaled marginal information of the free parameters
   double se_inflation = 1.0;       // factor on the standard errors for correlated residuals
   double theta_offset = 0.0, q_offset = 0.0;  // rad, measured minus model (encoder zero offsets)
+  std::vector<double> theta_offsets, q_offsets;  // every joint's (the first: theta_offset, q_offset)
+  bool equation_error_start = false;  // the fit started from the equation-error values (else nominal)
   std::vector<ChannelFit> fit;
   SolverReport solver;
   std::vector<std::string> warnings;
-  // The model's signals over the log (segment by segment), for the fit plot.
+  // The model's signals over the log (segment by segment), for the fit plot; an arm's laid out
+  // as the log's (sample k of joint j at k * joints + j).
   std::vector<double> I_sim, Omega_sim, theta_sim, q_sim;
 };
 
@@ -108,6 +141,9 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
 // Runs the whole method. Never throws for data that cannot be fitted (the report says so);
 // throws InputError for options that do not validate.
 IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options);
+// An arm's log (log.joints joints, nominal one set per joint; a single joint: the same as above).
+IdentifyResult identify(const ExperimentLog& log, const std::vector<PlantParams<double>>& nominal,
+                        const IdentifyOptions& options);
 
 // For tests: the weighted output-error residuals of one segment [begin, begin + count) and
 // their Jacobian with respect to z (14 columns) by ceres::Jet, at parameters z and start state x0.
