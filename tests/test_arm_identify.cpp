@@ -166,7 +166,9 @@ void expect_recovered(const IdentifyResult& r, const Scenario& sc, double rel, b
     EXPECT_NEAR(e.value, t, rel * t) << name;
     EXPECT_NEAR(r.identified_joints[j].*kParamInfo[i].member, e.value, 0.0) << name;
     ASSERT_TRUE(e.determined && e.std_error > 0) << name;
-    if (covered) EXPECT_LT(std::abs(e.value - t), 3.0 * e.std_error) << name << ": " << e.value << " +- " << e.std_error;
+    if (covered) {
+      EXPECT_LT(std::abs(e.value - t), 3.0 * e.std_error) << name << ": " << e.value << " +- " << e.std_error;
+    }
   }
   for (std::size_t j = 0; j < 2; ++j)  // Kt follows KE on each joint
     EXPECT_EQ(r.identified_joints[j].Kt, r.identified_joints[j].KE);

@@ -69,6 +69,8 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
                    {"residual_autocorrelation", c.autocorrelation}};
   ordered_json free = ordered_json::array();
   for (int i : r.free_index) free.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
+  bool all_tied = true;  // every joint's Kt follows its KE
+  for (int j = 0; j < r.joints; ++j) all_tied = all_tied && tied_kt(r, static_cast<std::size_t>(j));
   ordered_json log_json = {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}};
   ordered_json offsets = {{"theta", r.theta_offset}, {"q", r.q_offset}};
   if (r.joints > 1) {  // an arm (MODEL.md section 8): its joints, offsets per joint, the fit's start
@@ -81,7 +83,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   }
   ordered_json out = {
       {"log", log_json},
-      {"options", {{"free", free}, {"Kt_equals_KE", tied_kt(r)}, {"segment_samples", options.segment_samples},
+      {"options", {{"free", free}, {"Kt_equals_KE", all_tied}, {"segment_samples", options.segment_samples},
                    {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
                    {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
                    {"encoder_offsets", options.encoder_offsets}}},
