@@ -18,7 +18,7 @@ _fjtune() {
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
     [identify]="$scenario --log --free --fix --truth --out --segment --loss --loss-scale --max-iterations --force"
     [robustness]="$scenario --controllers --gains --samples --seed --out --force"
-    [tune]="$scenario --controller --out --robust --seed --force"
+    [tune]="$scenario --controller --out --robust --seed --joint --force"
     [study]="$scenario --out --force"
     [config]="$scenario --keys --format"
     [analyze]="$scenario --controller --gains --out --at --force"
@@ -51,10 +51,10 @@ _fjtune() {
       COMPREPLY=($(compgen -d -- "$cur"))
       return ;;
     --controller)
-      COMPREPLY=($(compgen -W "pi smc" -- "$cur"))
+      COMPREPLY=($(compgen -W "pi smc ismc sta" -- "$cur"))
       return ;;
     --controllers)
-      COMPREPLY=($(compgen -W "pi,smc pi smc" -- "$cur"))
+      COMPREPLY=($(compgen -W "pi,smc pi,smc,ismc,sta pi smc ismc sta" -- "$cur"))
       return ;;
     --loss)
       COMPREPLY=($(compgen -W "none huber cauchy" -- "$cur"))

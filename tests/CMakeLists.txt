@@ -5,14 +5,17 @@ include(GoogleTest)
 add_executable(fjtune_tests
   test_plant.cpp
   test_arm.cpp
+  test_arm_tune.cpp
   test_trajectory.cpp
   test_integrators.cpp
   test_controllers.cpp
+  test_sliding_family.cpp
   test_sensors_metrics.cpp
   test_config.cpp
   test_cli.cpp
   test_tuning.cpp
   test_identification.cpp
+  test_arm_identify.cpp
   test_robustness.cpp
   test_analysis.cpp
   test_fuzz_regressions.cpp

@@ -30,8 +30,6 @@ double parse_operating_point(const std::string& at) {
 }  // namespace
 
 int run_analyze(const AnalyzeArgs& args, const std::vector<std::string>& command_line) {
-  if (args.controller && *args.controller == "sta")
-    throw InputError("--controller sta: " + std::string(analysis::kSuperTwistingNoLinearisation));
   const Scenario sc = with_environment_threads(load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets))).scenario;
   analysis::AnalysisOptions options;
   if (args.at) options.q_hold = parse_operating_point(*args.at);
@@ -49,7 +47,7 @@ int run_analyze(const AnalyzeArgs& args, const std::vector<std::string>& command
   std::vector<std::string> header = config_header(command_line);
   header.back() = "Replay: fjtune analyze --config config.toml" + (args.at ? " --at " + *args.at : std::string());
   folder.write("config.toml", to_toml(sc, header));
-  const std::string label = name == "pi" ? "PI" : "SMC";
+  const std::string label = display_name(sc.controller);
   std::vector<std::string> figures;
   if (report::run_gnuplot(folder.staging(), "analysis.gp", report::analysis_figures_script({{label, "bode.csv"}})))
     figures = report::analysis_figure_names();

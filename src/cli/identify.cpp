@@ -41,13 +41,26 @@ void route_solver_diagnostics(const std::filesystem::path& file) {
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
   const Config config = with_environment_threads(load_config(args.scenario.config, args.scenario.sets));
-  const PlantParams<double>& nominal = config.scenario.nominal[0];
-  std::optional<PlantParams<double>> truth;
-  if (args.truth) truth = load_config(*args.truth).scenario.plant[0];
+  // An arm (plant.joints > 1, MODEL.md section 8): one nominal set, one free set per joint.
+  const int joints = config.scenario.joints;
+  const std::vector<PlantParams<double>> nominal(config.scenario.nominal.begin(), config.scenario.nominal.begin() + joints);
+  report::Truth truth;
+  if (args.truth) {
+    const Scenario t = load_config(*args.truth).scenario;
+    if (t.joints != joints)
+      throw InputError(fmt::format("--truth {}: plant.joints = {}, but the model has {}", *args.truth, t.joints, joints));
+    truth.assign(t.plant.begin(), t.plant.begin() + joints);
+  }
 
   id::IdentifyOptions options;
-  if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);
-  if (args.fix) options.free = id::parse_free_list(*args.fix, "--fix", options.free, false);
+  if (joints == 1) {
+    if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);
+    if (args.fix) options.free = id::parse_free_list(*args.fix, "--fix", options.free, false);
+  } else {
+    options.joint_free.assign(static_cast<std::size_t>(joints), args.free ? id::FreeSet{} : options.free);
+    if (args.free) options.joint_free = id::parse_joint_free_list(*args.free, "--free", options.joint_free, true);
+    if (args.fix) options.joint_free = id::parse_joint_free_list(*args.fix, "--fix", options.joint_free, false);
+  }
   options.segment_samples = args.segment;
   options.loss = args.loss == "huber" ? id::Loss::Huber : args.loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
   options.loss_scale = args.loss_scale;
@@ -55,17 +68,25 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   options.validate(nominal);
 
   const id::ExperimentLog log = id::read_log(args.log);
+  if (log.joints != joints)
+    throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the config has plant.joints = {}", log.source,
+                                 log.joints, log.joints == 1 ? "" : "s",
+                                 log.joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log.joints),
+                                 joints));
   // The residuals and Jacobians of every sample are held: about 4.5 kB a sample (measured:
-  // 8.4 GB for 2 million rows).
-  check_memory(static_cast<double>(log.size()) * 4608.0, fmt::format("{}: {} samples", log.source, log.size()),
+  // 8.4 GB for 2 million rows); an arm's grow with the square of its joints.
+  check_memory(static_cast<double>(log.size()) * 4608.0 * joints * joints, fmt::format("{}: {} samples", log.source, log.size()),
                "a shorter log (fewer rows)");
   report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };
 
   route_solver_diagnostics(folder.staged("solver.log"));
-  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}; {} free parameters\n", log.size(), log.Ts, log.source,
-             log.has_q() ? " (with q)" : "", std::count(options.free.begin(), options.free.end(), true));
+  long free_count = 0;
+  for (int j = 0; j < joints; ++j) free_count += std::count(options.free_of(j).begin(), options.free_of(j).end(), true);
+  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}{}; {} free parameters{}\n", log.size(), log.Ts, log.source,
+             log.has_q() ? " (with q)" : "", joints > 1 ? fmt::format(", {} joints", joints) : "", free_count,
+             joints > 1 ? " (an arm starts from the nominal values)" : "");
   const id::IdentifyResult r = id::identify(log, nominal, options);
   const bool interrupted = stop_requested().load();
   google::FlushLogFiles(google::GLOG_INFO);
@@ -87,5 +108,6 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   if (interrupted || stop_requested().load()) return 130;
   return r.solver.converged ? 0 : 1;
 }
+
 
 }  // namespace fjtune::cli

@@ -113,6 +113,8 @@ int main(int argc, char** argv) {
   tn->add_option("--out", tune.out, "Output folder (default results/tune/<controller>, or <controller>_robust)");
   tn->add_flag("--robust", tune.robust, "Minimise the mean, worst case or CVaR over the [uncertainty] plants");
   tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)")->check(integer_at_least(0));
+  tn->add_option("--joint", tune.joint, "An arm: tune joint J's gains only (1 … plant.joints), the others held at the "
+                                        "config's values (default: every joint's gains in one search)");
   tn->add_flag("--force", tune.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
@@ -127,9 +129,9 @@ int main(int argc, char** argv) {
   CLI::App* az = app.add_subcommand("analyze", "Linear analysis of the sampled loop at the final hold (MODEL.md section 10): "
                                                "margins.json, bode.csv, Bode/sensitivity/Nyquist figures, report.md");
   add_scenario_options(az, an.scenario);
-  az->add_option("--controller", an.controller, "Position controller (overrides controller.type; default pi; sta has no "
-                                                "linearisation: exit 2 with the reason)")
-      ->check(CLI::IsMember({"pi", "smc", "sta"}));
+  az->add_option("--controller", an.controller, "Position controller (overrides controller.type; default pi; one without a "
+                                                "linearisation, such as sta: exit 2 with the reason)")
+      ->check(CLI::IsMember(fjtune::controller_names()));
   az->add_option("--gains", an.gains, "gains.json from fjtune tune: its controller and gains (before --set)")
       ->check(CLI::ExistingFile);
   az->add_option("--out", an.out, "Output folder (default results/analyze/<controller>)");

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/report/output.hpp"
@@ -20,8 +21,13 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const ControllerKind kind = config.scenario.controller;
   const std::string name = to_string(kind);
+  const int n = config.scenario.joints;
+  if (args.joint && (*args.joint < 1 || *args.joint > n))
+    throw InputError(n == 1 ? fmt::format("--joint {}: the config has one joint (plant.joints = 1); --joint is for an arm", *args.joint)
+                            : fmt::format("--joint {}: the arm has plant.joints = {} (joints 1 … {})", *args.joint, n, n));
   report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "")), args.force);
-  const tuning::Problem problem(config, kind, args.robust);
+  const tuning::Problem problem(config, kind, args.robust, nullptr,
+                                args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 
   install_stop_handlers();
   tuning::Progress progress;
@@ -43,8 +49,9 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   // A signal while the results were written or drawn: the search is complete, the figures may not be.
   const bool stopped_late = r.status != tuning::TuneStatus::Interrupted && stop_requested().load();
 
-  fmt::print("{} tuning{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
-             args.robust ? " (robust)" : "", to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
+  const std::string which = n == 1 ? "" : args.joint ? fmt::format(", joint {} of {}", *args.joint, n) : fmt::format(", {} joints", n);
+  fmt::print("{} tuning{}{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
+             args.robust ? " (robust)" : "", which, to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
   if (!r.message.empty()) fmt::print("  note: {}\n", r.message);
   fmt::print("{}", report::tune_summary(problem, r, config));
   fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder.dir().string(),

@@ -59,7 +59,7 @@ std::vector<Row> comparison_rows(const robustness::Analysis& a, std::size_t pi, 
     rows.push_back({pair + ", Monte Carlo", fmt::format("median `{}`", m), a.metric_summary[pi][k].p50, a.metric_summary[smc][k].p50});
   }
   for (const robustness::Sweep& sw : a.sweeps) {
-    rows.push_back({fmt::format("{}, `{}` error alone (worse end of ±{:.0f} %)", pair, kParamInfo[sw.param].name,
+    rows.push_back({fmt::format("{}, `{}` error alone (worse end of ±{:.0f} %)", pair, sw.param.name,
                                 100 * std::max(std::abs(sw.deltas.front()), std::abs(sw.deltas.back()))),
                     "cost", worse_end_cost(sw, pi), worse_end_cost(sw, smc)});
   }
@@ -78,7 +78,7 @@ Tally tally(const std::vector<Row>& rows) {
 std::vector<std::pair<double, std::string>> errors_that_hurt(const robustness::Analysis& a, std::size_t pi, std::size_t smc) {
   std::vector<std::pair<double, std::string>> hurts;
   for (const robustness::Sweep& sw : a.sweeps)
-    hurts.emplace_back(worse_end_cost(sw, smc) / worse_end_cost(sw, pi), std::string(kParamInfo[sw.param].name));
+    hurts.emplace_back(worse_end_cost(sw, smc) / worse_end_cost(sw, pi), sw.param.name);
   std::sort(hurts.rbegin(), hurts.rend());
   return hurts;
 }

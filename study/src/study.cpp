@@ -1,4 +1,4 @@
-// fjtune study (see fjtune/study/study.hpp): the five parts, their files and report.md.
+// fjtune study (see fjtune/study/study.hpp): the six parts, their files and report.md.
 #include "fjtune/study/study.hpp"
 
 #include <fmt/format.h>
@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "fjtune/analysis.hpp"
+#include "fjtune/arm_toml.hpp"
 #include "fjtune/experiment_toml.hpp"
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/report/analysis.hpp"
@@ -90,7 +91,7 @@ std::string tuning_table(const tuning::Problem& pp, const tuning::TuneResult& rp
   for (const auto& [p, r] : {std::pair{&pp, &rp}, std::pair{&ps, &rs}}) {
     const std::vector<double> g0 = p->initial_gains();
     for (std::size_t i = 0; i < p->gains().size(); ++i)
-      md += fmt::format("| {} | `{}` | {:.4g} | {:.4g} | {} |\n", to_string(p->controller()), p->gains()[i].name, g0[i],
+      md += fmt::format("| {} | `{}` | {:.4g} | {:.4g} | {} |\n", to_string(p->controller()), p->gain_label(i), g0[i],
                         r->gains[i], p->gains()[i].unit);
     md += fmt::format("| {} | **cost** | {:.4g} | {:.4g} | ({:.0f} % lower; {} evaluations, {}) |\n", to_string(p->controller()),
                       r->initial.cost, r->best.cost, 100.0 * (1.0 - r->best.cost / r->initial.cost), r->evaluations(),
@@ -176,6 +177,45 @@ std::string loop_section(const report::OutputFolder& folder, const std::vector<s
   } else {
     md += "(gnuplot was not available: run `gnuplot loops.gp` to draw the Bode figures.)\n\n";
   }
+  return md;
+}
+
+// Part 6's arm: configs/arm2.toml with the study's budget (two starts, 200 draws) and a spec for
+// two joints: the sums of itae_theta and tv_voltage get twice the single joint's bound, the link
+// error the room of the shoulder's static deflection (about 0.09 rad at qf; neither controller
+// compensates it). The study's seeds and thread counts.
+constexpr const char* kArmStudySettings = R"toml(
+# fjtune study, part 6: the study's budget and a spec for two joints
+[tuning]
+starts = 2
+[robustness]
+samples = 200
+worst_evaluations = 100
+[spec]
+itae_theta = 1e-3
+max_abs_e_q = 0.2
+tv_voltage = 1000.0
+)toml";
+
+Config arm_config(const Config& study) {
+  Config arm = load_config_text(std::string(kArmToml) + kArmStudySettings, "configs/arm2.toml (part 6)");
+  arm.tuning.seed = study.tuning.seed;
+  arm.tuning.threads = study.tuning.threads;
+  arm.robustness.threads = study.robustness.threads;
+  arm.uncertainty.seed = study.uncertainty.seed;
+  arm.robustness.samples = std::min(arm.robustness.samples, study.robustness.samples);  // a smaller study, a smaller arm
+  arm.robustness.worst_evaluations = std::min(arm.robustness.worst_evaluations, study.robustness.worst_evaluations);
+  return arm;
+}
+
+std::string robustness_rows(const std::vector<const robustness::Analysis*>& analyses) {
+  auto pct = [](double p) { return std::isfinite(p) ? fmt::format("{:.1f} %", 100 * p) : std::string("-"); };
+  std::string md = "| candidate | nominal cost | median cost | 95 % cost | worst case | P(spec met) | diverged |\n|---|---:|---:|---:|---:|---:|---:|\n";
+  for (const robustness::Analysis* an : analyses)
+    for (std::size_t c = 0; c < an->labels.size(); ++c)
+      md += fmt::format("| {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {} | {} |\n", an->labels[c], an->nominal[c].cost,
+                        an->cost_summary[c].p50, an->cost_summary[c].p95, an->worst_cost[c].outcome.cost,
+                        pct(an->spec_probability[c]), pct(an->divergence_rate[c]));
   return md;
 }
 
@@ -334,7 +374,6 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   const report::RobustnessReport rep_identified = report::write_robustness_report(folder, "robustness/identified", identified_candidates,
                                                                   rob_identified, config, prov, header,
                                                                   "Robustness around the identified model");
-  auto pct = [](double p) { return std::isfinite(p) ? fmt::format("{:.1f} %", 100 * p) : std::string("-"); };
   md += fmt::format(
       "## 4. Robustness to parameter error\n\n"
       "The true plant is `nominal × (1 + delta)` with the default uncertainty ({} draws, seed {}; the box and "
@@ -349,12 +388,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
           if (config.robustness.spec[i]) t += fmt::format("{}`{} <= {:g}`", t.empty() ? "" : ", ", kMetricInfo[i].name, *config.robustness.spec[i]);
         return t.empty() ? std::string("empty") : t;
       }());
-  md += "| candidate | nominal cost | median cost | 95 % cost | worst case | P(spec met) | diverged |\n|---|---:|---:|---:|---:|---:|---:|\n";
-  for (const robustness::Analysis* an : {&rob_datasheet, &rob_identified})
-    for (std::size_t c = 0; c < an->labels.size(); ++c)
-      md += fmt::format("| {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {} | {} |\n", an->labels[c], an->nominal[c].cost,
-                        an->cost_summary[c].p50, an->cost_summary[c].p95, an->worst_cost[c].outcome.cost,
-                        pct(an->spec_probability[c]), pct(an->divergence_rate[c]));
+  md += robustness_rows({&rob_datasheet, &rob_identified});
   md += "\n![tornado](robustness/datasheet/tornado_cost.svg)\n\n![envelope](robustness/datasheet/envelope.svg)\n\n";
 
   // 5. Conclusion.
@@ -387,6 +421,64 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
       rob_datasheet.cost_summary[1].p50, rob_datasheet.cost_summary[0].p50,
       gravity_torque(ident.identified, config.scenario.trajectory.final_angle()) / ident.identified.K,
       100 * std::max(rob_identified.spec_probability[0], rob_identified.spec_probability[1]));
+  if (stopped()) return interrupted_after(5);
+
+  // 6. The two-link arm (MODEL.md section 8): both controllers tuned on it with the same cost,
+  // compared joint by joint, and their robustness with every joint's parameters drawn apart.
+  progress("study: the two-link arm: tuning PI and SMC, robustness ...");
+  const Config arm = arm_config(config);
+  folder.write("arm/config.toml", to_toml(arm, header));
+  const tuning::Problem arm_problem_pi(arm, kind_of<CascadePi>(), false), arm_problem_smc(arm, kind_of<SlidingMode>(), false);
+  const tuning::TuneResult arm_pi = tuning::tune(arm_problem_pi, hooks.stop);
+  const tuning::TuneResult arm_smc = tuning::tune(arm_problem_smc, hooks.stop);
+  if (stopped()) return interrupted_after(5);
+  report::write_tune_outputs(folder, "arm/tuning/pi", arm_problem_pi, arm_pi, arm, prov, header);
+  report::write_tune_outputs(folder, "arm/tuning/smc", arm_problem_smc, arm_smc, arm, prov, header);
+  const Pair arm_tuned = run_pair(arm_problem_pi.scenario_with(arm_pi.gains), arm_problem_smc.scenario_with(arm_smc.gains));
+  report::write_run(folder, "arm/tuned/pi", arm_tuned.pi, arm_tuned.r_pi, prov, header);
+  report::write_run(folder, "arm/tuned/smc", arm_tuned.smc, arm_tuned.r_smc, prov, header);
+  const std::vector<robustness::Candidate> arm_candidates{{"pi_tuned", arm_tuned.pi}, {"smc_tuned", arm_tuned.smc}};
+  const robustness::Analysis rob_arm = robustness::analyse(arm_candidates, arm, hooks.stop);
+  if (stopped()) return interrupted_after(5);
+  report::write_robustness_report(folder, "arm/robustness", arm_candidates, rob_arm, arm, prov, header,
+                                  "Robustness of the tuned two-link arm");
+  std::vector<std::string> arm_names;
+  std::vector<Metrics> arm_metrics;
+  for (const auto& [label, r] : {std::pair{"PI", &arm_tuned.r_pi}, std::pair{"SMC", &arm_tuned.r_smc}}) {
+    for (std::size_t j = 0; j < r->joint_metrics.size(); ++j) {
+      arm_names.push_back(fmt::format("{} joint {}", label, j + 1));
+      arm_metrics.push_back(r->joint_metrics[j]);
+    }
+    arm_names.push_back(fmt::format("{} arm", label));
+    arm_metrics.push_back(r->metrics);
+  }
+  const std::vector<Row> arm_rows = comparison_rows(rob_arm, 0, 1, "the arm, tuned");
+  const Tally arm_wins = tally(arm_rows);
+  md += fmt::format(
+      "## 6. The two-link arm\n\n"
+      "The default arm of docs/model.md section 8 (`configs/arm2.toml`, resolved in [`arm/config.toml`](arm/config.toml)): "
+      "shoulder and elbow in a vertical plane, coupled through the mass matrix, Coriolis and gravity, each joint "
+      "under its own controller. Both controllers tuned on it with the cost of part 2 summed over the joints, every "
+      "joint's gains in one search ({} starts; `arm/tuning/pi/`, `arm/tuning/smc/`); the linearised-loop constraint "
+      "is not checked on an arm (the linear analysis is of one joint):\n\n{}\n"
+      "Per joint and for the whole arm (sums and maxima over the joints), true plant = nominal model:\n\n{}\n"
+      "![PI on the arm](arm/tuning/pi/response.svg)\n\n![SMC on the arm](arm/tuning/smc/response.svg)\n\n"
+      "Robustness ([report](arm/robustness/report.html), [md](arm/robustness/report.md)): the uncertainty of part 4 "
+      "on every joint, each joint's parameters drawn independently ({} draws), spec {}:\n\n{}\n"
+      "Over the {} comparisons of the arm the PI is better in {} and the SMC in {}:\n\n{}\n",
+      arm.tuning.starts, tuning_table(arm_problem_pi, arm_pi, arm_problem_smc, arm_smc),
+      report::metrics_table(arm_names, arm_metrics, true), rob_arm.samples.size(),
+      [&] {
+        std::string t;
+        for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+          if (arm.robustness.spec[i]) t += fmt::format("{}`{} <= {:g}`", t.empty() ? "" : ", ", kMetricInfo[i].name, *arm.robustness.spec[i]);
+        return t;
+      }(),
+      robustness_rows({&rob_arm}), arm_rows.size(), arm_wins.pi, arm_wins.smc, conclusion_table(arm_rows));
+  nlohmann::ordered_json arm_json = {{"tuned", {{"pi", report::metrics_json(arm_tuned.pi, arm_tuned.r_pi)},
+                                                {"smc", report::metrics_json(arm_tuned.smc, arm_tuned.r_smc)}}},
+                                     {"cost", {{"pi", arm_pi.best.cost}, {"smc", arm_smc.best.cost}}},
+                                     {"wins", {{"pi", arm_wins.pi}, {"smc", arm_wins.smc}}}};
   write_report();
   nlohmann::ordered_json id_json = nlohmann::ordered_json::object();
   for (int i : ident.free_index)
@@ -405,11 +497,13 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
     conclusion.push_back({{"situation", r.situation}, {"measure", r.measure}, {"pi", r.pi}, {"smc", r.smc},
                           {"better", winner_name(winner(r))}});
   summary["conclusion"] = conclusion;
-  if (stopped()) return interrupted_after(4);  // a signal while part 4's figures were drawn
+  summary["arm"] = arm_json;
+  if (stopped()) return interrupted_after(5);  // a signal while part 6's figures were drawn
   folder.write("study.json", summary.dump(2) + "\n");
   outcome.metrics = {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics};
   outcome.runs_ok = defaults.r_pi.status == RunStatus::Ok && defaults.r_smc.status == RunStatus::Ok &&
-                    tuned.r_pi.status == RunStatus::Ok && tuned.r_smc.status == RunStatus::Ok;
+                    tuned.r_pi.status == RunStatus::Ok && tuned.r_smc.status == RunStatus::Ok &&
+                    arm_tuned.r_pi.status == RunStatus::Ok && arm_tuned.r_smc.status == RunStatus::Ok;
   return outcome;
 }
 

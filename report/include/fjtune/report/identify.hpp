@@ -14,6 +14,9 @@ namespace fjtune::report {
 
 class OutputFolder;
 
+// The true values joint by joint (--truth; an arm's n sets), or none: empty.
+using Truth = std::vector<PlantParams<double>>;
+
 // Writes an identification into `subdir` of the folder ("" for the top): identified.json,
 // nominal.toml (the identified set as [nominal] and [plant]), config.toml, fit.csv and the
 // figures; true if drawn. `interrupted`: marked in identified.json, and the figures not drawn.
@@ -22,11 +25,17 @@ bool write_identify_outputs(const OutputFolder& folder, const std::string& subdi
                             const identification::IdentifyResult& result, const std::optional<PlantParams<double>>& truth,
                             const Config& config, const nlohmann::ordered_json& provenance,
                             const std::vector<std::string>& config_header, bool interrupted);
+bool write_identify_outputs(const OutputFolder& folder, const std::string& subdir,
+                            const identification::ExperimentLog& log, const identification::IdentifyOptions& options,
+                            const identification::IdentifyResult& result, const Truth& truth, const Config& config,
+                            const nlohmann::ordered_json& provenance, const std::vector<std::string>& config_header,
+                            bool interrupted);
 
 // The table of initial, equation-error, identified (± standard error) and, with `truth`, true
 // values: Markdown, or fixed-width for the terminal.
 std::string identification_table(const identification::IdentifyResult& result,
                                   const std::optional<PlantParams<double>>& truth, bool markdown);
+std::string identification_table(const identification::IdentifyResult& result, const Truth& truth, bool markdown);
 
 // The terminal's lines after the table: each channel's fit, the solver, the warnings.
 std::string identification_summary(const identification::IdentifyResult& result);

@@ -36,8 +36,8 @@ struct Hooks {
 };
 
 struct Outcome {
-  int completed_parts = 5;  // fewer: interrupted after that part
-  bool interrupted() const { return completed_parts < 5; }
+  int completed_parts = 6;  // fewer: interrupted after that part
+  bool interrupted() const { return completed_parts < 6; }
   // The runs of parts 1 and 2, in the order PI, SMC, PI tuned, SMC tuned (those run).
   std::vector<Metrics> metrics;
   bool runs_ok = false;  // every one of those four runs Ok
