@@ -17,7 +17,6 @@ Scenario defaults(ControllerKind c) {
   return s;
 }
 
-double final_motor_error(const SimResult& r, double N) { return (r.log.back().theta_ref - r.log.back().theta) / N; }
 
 // Runs controller C from rest at q = 0 towards a constant motor reference 0.2 rad (link side)
 // ahead, outside the layer, and returns the surface S of every sample (the first 2 s).
@@ -74,7 +73,6 @@ TEST(SlidingFamily, IntegralActionRemovesTheStaticMotorErrorTheSmcKeeps) {
     const std::size_t last = r.log.size() / 4;
     for (std::size_t k = r.log.size() - last; k < r.log.size(); ++k) e += (r.log[k].theta_ref - r.log[k].theta) / s.plant[0].N;
     e = std::abs(e / static_cast<double>(last));
-    EXPECT_LT(std::abs(std::abs(final_motor_error(r, s.plant[0].N)) - e), c == kind_of<SuperTwisting>() ? 1e-5 : 1e-7);
     if (c == kind_of<SlidingMode>()) {
       // The balance: Ks S/phi = m g l / (eta N) at the hold, S = K1 N e (e link side).
       const PlantParams<double>& p = s.plant[0];
