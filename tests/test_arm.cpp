@@ -126,10 +126,11 @@ void expect_matches_lagrangian(unsigned seed) {
   // The simulation's fused pass gives the same A and c, and derivative's link accelerations solve
   // A w' = tau_s - c - G - b w with the Lagrangian's A, c and G.
   typename Arm<NJ>::template Mat<double> A2;
-  typename Arm<NJ>::template Vec<double> c2;
-  Arm<NJ>::template links<double>(L.p, q, w, A2, c2);
+  typename Arm<NJ>::template Vec<double> c2, G2;
+  Arm<NJ>::template links<double>(L.p, q, w, A2, c2, G2);
   EXPECT_LT((A2 - A).cwiseAbs().maxCoeff(), 1e-13 * A.cwiseAbs().maxCoeff()) << "n = " << NJ;
   EXPECT_LT((c2 - c).cwiseAbs().maxCoeff(), 1e-12 * (1 + c.cwiseAbs().maxCoeff())) << "n = " << NJ;
+  EXPECT_LT((G2 - G).cwiseAbs().maxCoeff(), 1e-12 * (1 + G.cwiseAbs().maxCoeff())) << "n = " << NJ;
   typename Arm<NJ>::template State<double> x = Arm<NJ>::template State<double>::Zero();
   std::uniform_real_distribution<double> wind(-50.0, 50.0);
   for (int j = 0; j < NJ; ++j) {

@@ -129,7 +129,15 @@ struct ArmPlant {
     State<T> dx;
     Vec<T> q, rhs;
     for (int j = 0; j < NJ; ++j) q[j] = x[index(kQ, j)];
-    const Vec<T> G = gravity<T>(p, q);
+    Vec<T> G, c;
+    Mat<T> A;
+    if constexpr (NJ == 1) {
+      G = gravity<T>(p, q);
+    } else {
+      Vec<T> w;
+      for (int j = 0; j < NJ; ++j) w[j] = x[index(kW, j)];
+      links(p, q, w, A, c, G);
+    }
     for (int j = 0; j < NJ; ++j) {
       const PlantParams<T>& pj = p[j];
       const T& qj = x[index(kQ, j)];
@@ -146,26 +154,27 @@ struct ArmPlant {
     }
     if constexpr (NJ == 1) {
       dx[index(kW, 0)] = rhs[0] / p[0].J1;  // A = J1
+    } else if constexpr (NJ == 2) {  // A w' = rhs - c by Cramer's rule (A is symmetric positive definite)
+      const T r0 = rhs[0] - c[0], r1 = rhs[1] - c[1];
+      const T det = A(0, 0) * A(1, 1) - A(0, 1) * A(0, 1);
+      dx[index(kW, 0)] = (A(1, 1) * r0 - A(0, 1) * r1) / det;
+      dx[index(kW, 1)] = (A(0, 0) * r1 - A(0, 1) * r0) / det;
     } else {
-      Vec<T> w;
-      for (int j = 0; j < NJ; ++j) w[j] = x[index(kW, j)];
-      Mat<T> A;
-      Vec<T> c;
-      links(p, q, w, A, c);
       const Vec<T> acc = A.llt().solve(Vec<T>(rhs - c));
       for (int j = 0; j < NJ; ++j) dx[index(kW, j)] = acc[j];
     }
     return dx;
   }
 
-  // A(q) and c(q, w) together, as `mass_matrix` and `coriolis` give them, with one sine and one
-  // cosine per pair of links (the inner loop of the arm's simulation): for n = 2, two
-  // transcendental calls instead of four.
+  // A(q), c(q, w) and G(q) together, as `mass_matrix`, `coriolis` and `gravity` give them, from
+  // one sine and cosine per joint angle (the inner loop of the arm's simulation): the absolute
+  // angles' by angle addition, the pairs' differences by the difference formulas. For n = 2,
+  // two sincos calls instead of six transcendental calls.
   template <typename T, class P>
-  static void links(const P& p, const Vec<T>& q, const Vec<T>& w, Mat<T>& A, Vec<T>& c) {
+  static void links(const P& p, const Vec<T>& q, const Vec<T>& w, Mat<T>& A, Vec<T>& c, Vec<T>& G) {
     using std::cos;
     using std::sin;
-    Vec<T> phi, s, rate;
+    Vec<T> s, rate, sin_phi, cos_phi;
     T mass(0);
     Mat<T> M;
     for (int i = NJ - 1; i >= 0; --i) {
@@ -173,21 +182,29 @@ struct ArmPlant {
       s[i] = p[i].m1 * p[i].l1 + p[i].a * mass;
       mass = mass + p[i].m1;
     }
-    phi[0] = q[0];
+    sin_phi[0] = sin(q[0]), cos_phi[0] = cos(q[0]);
     rate[0] = w[0];
-    for (int i = 1; i < NJ; ++i) phi[i] = phi[i - 1] + q[i], rate[i] = rate[i - 1] + w[i];
+    for (int i = 1; i < NJ; ++i) {
+      const T sq = sin(q[i]), cq = cos(q[i]);
+      sin_phi[i] = sin_phi[i - 1] * cq + cos_phi[i - 1] * sq;
+      cos_phi[i] = cos_phi[i - 1] * cq - sin_phi[i - 1] * sq;
+      rate[i] = rate[i - 1] + w[i];
+    }
     Vec<T> c_abs = Vec<T>::Zero();
     for (int i = 0; i < NJ; ++i)
       for (int l = i + 1; l < NJ; ++l) {
-        const T d = phi[i] - phi[l];
         const T h = p[i].a * s[l];
-        M(i, l) = M(l, i) = h * cos(d);
-        const T hs = h * sin(d);  // H(i, l) = hs, H(l, i) = -hs
+        M(i, l) = M(l, i) = h * (cos_phi[i] * cos_phi[l] + sin_phi[i] * sin_phi[l]);  // h cos(phi_i - phi_l)
+        const T hs = h * (sin_phi[i] * cos_phi[l] - cos_phi[i] * sin_phi[l]);           // H(i, l) = hs, H(l, i) = -hs
         c_abs[i] = c_abs[i] + hs * rate[l] * rate[l];
         c_abs[l] = c_abs[l] - hs * rate[i] * rate[i];
       }
     A = chain_transform(M);
-    for (int j = NJ - 1; j >= 0; --j) c[j] = j < NJ - 1 ? T(c_abs[j] + c[j + 1]) : c_abs[j];
+    for (int j = NJ - 1; j >= 0; --j) {
+      const T Gj = T(kGravity) * s[j] * sin_phi[j];
+      G[j] = j < NJ - 1 ? T(Gj + G[j + 1]) : Gj;
+      c[j] = j < NJ - 1 ? T(c_abs[j] + c[j + 1]) : c_abs[j];
+    }
   }
 
   // d(derivative)/dx at x, by differentiating `derivative` itself (forward-mode AD): for CVODE's
