@@ -234,7 +234,8 @@ class Reader {
       const std::string_view suffix = field.substr(kColumns[c].size() + 1);
       int n = 0;
       const auto [end, ec] = std::from_chars(suffix.data(), suffix.data() + suffix.size(), n);
-      if (ec != std::errc() || end != suffix.data() + suffix.size() || suffix.front() == '0') continue;
+      if (suffix.front() < '1' || suffix.front() > '9') continue;  // no sign, no leading zero (fuzzer: "theta_-05")
+      if (ec != std::errc() || end != suffix.data() + suffix.size()) continue;
       if (n > kMaxJoints)
         fail(1, fmt::format("column '{}': joint {}, but an arm has at most {} joints (MODEL.md section 8)", shown(field), n,
                             kMaxJoints));
