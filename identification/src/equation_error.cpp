@@ -40,18 +40,35 @@ std::array<bool, kParamInfo.size()> IdentifyOptions::default_free() {
   return free;
 }
 
-std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
-                                                    std::array<bool, kParamInfo.size()> base, bool value) {
+namespace {
+
+// The names of a comma-separated --free/--fix list, trimmed of spaces, empty ones skipped.
+std::vector<std::string> list_names(const std::string& list) {
+  std::vector<std::string> names;
   std::stringstream in(list);
   std::string name;
   while (std::getline(in, name, ',')) {
     const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
-    name = b == std::string::npos ? "" : name.substr(b, e - b + 1);
-    if (name.empty()) continue;
+    if (b != std::string::npos) names.push_back(name.substr(b, e - b + 1));
+  }
+  return names;
+}
+
+// Every parameter's name, for the messages: "R, L, Jm, ...".
+std::string known_names() {
+  std::string known;
+  for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
+  return known;
+}
+
+}  // namespace
+
+std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
+                                                    std::array<bool, kParamInfo.size()> base, bool value) {
+  for (const std::string& name : list_names(list)) {
     const std::size_t i = param_index(name);
     if (i == kParamInfo.size()) {
-      std::string known;
-      for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
+      const std::string known = known_names();
       throw InputError(fmt::format("{} {}: unknown parameter '{}' (one of {})", option, list, name, known));
     }
     base[i] = value;
@@ -104,19 +121,13 @@ std::string parameter_name(std::size_t index, int joints) {
 std::vector<FreeSet> parse_joint_free_list(const std::string& list, const std::string& option, std::vector<FreeSet> base,
                                            bool value) {
   const int joints = static_cast<int>(base.size());
-  std::stringstream in(list);
-  std::string name;
-  while (std::getline(in, name, ',')) {
-    const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
-    name = b == std::string::npos ? "" : name.substr(b, e - b + 1);
-    if (name.empty()) continue;
+  for (const std::string& name : list_names(list)) {
     // No parameter name holds '_': "m1_2" is m1 of joint 2.
     const std::size_t underscore = name.rfind('_');
     const std::string bare = underscore == std::string::npos ? name : name.substr(0, underscore);
     const std::size_t i = param_index(bare);
     if (i == kParamInfo.size()) {
-      std::string known;
-      for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
+      const std::string known = known_names();
       throw InputError(fmt::format("{} {}: unknown parameter '{}' (one of {}{})", option, list, bare, known,
                                    joints > 1 ? fmt::format(", suffixed _1 .. _{} for one joint", joints) : ""));
     }
