@@ -5,9 +5,13 @@
 
 #include <fmt/format.h>
 #include <sys/wait.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
+#include <optional>
+#include <thread>
 #include <cctype>
 #include <cmath>
 #include <fstream>
@@ -320,21 +324,49 @@ namespace {
 
 enum class GnuplotExit { Ok, Failed, Signalled };
 
+std::atomic<const std::atomic<bool>*> g_figure_stop{nullptr};
+
 // Runs `gnuplot <script>` in `folder`, its errors to gnuplot.log there.
 GnuplotExit run_gnuplot_in(const fs::path& folder, const std::string& script) {
   std::fflush(stdout);  // else the child flushes a copy of the buffer when it reopens stdout
   std::fflush(stderr);
+  const std::atomic<bool>* stop = g_figure_stop.load();
   const pid_t pid = ::fork();
   if (pid < 0) return GnuplotExit::Failed;
   if (pid == 0) {
+    if (stop) ::setpgid(0, 0);  // its own group: fjtune ends it when asked (see stop_figures_on)
     if (::chdir(folder.c_str()) != 0) ::_exit(127);
     if (!std::freopen("gnuplot.log", "w", stderr) || !std::freopen("/dev/null", "w", stdout)) ::_exit(127);
     ::execlp("gnuplot", "gnuplot", script.c_str(), static_cast<char*>(nullptr));
     ::_exit(127);
   }
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return GnuplotExit::Failed;  // a signal to fjtune: wait for the child still
+  if (!stop) {
+    while (::waitpid(pid, &status, 0) < 0) {
+      if (errno != EINTR) return GnuplotExit::Failed;  // a signal to fjtune: wait for the child still
+    }
+  } else {
+    ::setpgid(pid, pid);  // also here, so the group exists before any kill below (one of the two wins)
+    using clock = std::chrono::steady_clock;
+    std::optional<clock::time_point> terminated;
+    bool killed = false;
+    for (;;) {
+      const pid_t done = ::waitpid(pid, &status, WNOHANG);
+      if (done == pid) break;
+      if (done < 0 && errno != EINTR) return GnuplotExit::Failed;
+      if (stop->load() && !terminated) {
+        ::kill(-pid, SIGTERM);
+        terminated = clock::now();
+      } else if (terminated && !killed && clock::now() - *terminated > std::chrono::seconds(2)) {
+        ::kill(-pid, SIGKILL);
+        killed = true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (terminated) {
+      ::kill(-pid, SIGKILL);  // what the group started and left behind
+      return GnuplotExit::Signalled;
+    }
   }
   if (WIFSIGNALED(status)) return GnuplotExit::Signalled;
   return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? GnuplotExit::Ok : GnuplotExit::Failed;
@@ -368,6 +400,8 @@ bool complete_svg(const fs::path& p) {
 }
 
 }  // namespace
+
+void stop_figures_on(const std::atomic<bool>* flag) { g_figure_stop.store(flag); }
 
 std::vector<std::string> render_gnuplot(const fs::path& folder, const std::string& script_name,
                                         const std::string& script) {

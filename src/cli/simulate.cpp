@@ -61,6 +61,7 @@ void install_stop_handlers() {
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   std::signal(SIGHUP, on_stop_signal);  // the terminal closed: keep what is complete, as for Ctrl-C
+  report::stop_figures_on(&g_stop);  // gnuplot is ended by the flag, not by a race with the signal
 }
 const std::atomic<bool>& stop_requested() { return g_stop; }
 

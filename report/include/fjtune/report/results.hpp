@@ -1,6 +1,7 @@
 #pragma once
 // What a simulation writes: the per-sample CSV, the metrics as JSON and as a table, and the
 // paper's figures 5-9 through gnuplot.
+#include <atomic>
 #include <filesystem>
 #include <ostream>
 #include <optional>
@@ -73,6 +74,12 @@ struct Panel {
 // gnuplot, or when gnuplot is killed by a signal, no figure is kept.
 std::vector<std::string> render_gnuplot(const std::filesystem::path& folder, const std::string& script_name,
                                         const std::string& script);
+// The flag a command's stop handlers set (Ctrl-C, SIGTERM, SIGHUP): once given, gnuplot runs in a
+// process group of its own and, when the flag is set while it draws, that whole group (gnuplot and
+// anything it started) is sent SIGTERM, then SIGKILL after 2 s. Without it gnuplot shares fjtune's
+// group and a terminal's Ctrl-C reaches it directly. A signal that reached only the group would
+// race with the shell or program between two children: the flag does not.
+void stop_figures_on(const std::atomic<bool>* flag);
 // render_gnuplot, true when every figure of the script was drawn.
 bool run_gnuplot(const std::filesystem::path& folder, const std::string& script_name,
                  const std::string& script);
