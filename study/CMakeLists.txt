@@ -1,6 +1,6 @@
-# The study (fjtune study): its analysis (comparison.hpp) and its report (study.hpp), over the
-# tuning, identification, robustness and report libraries.
-add_library(fjtune_study src/comparison.cpp src/study.cpp)
+# The study (fjtune study): its analysis (comparison.hpp), its contest (contest.hpp) and its report
+# (study.hpp), over the tuning, identification, robustness and report libraries.
+add_library(fjtune_study src/comparison.cpp src/contest.cpp src/study.cpp)
 add_library(fjtune::study ALIAS fjtune_study)
 set_target_properties(fjtune_study PROPERTIES EXPORT_NAME study)
 fjtune_target_options(fjtune_study)

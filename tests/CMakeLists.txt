@@ -21,10 +21,11 @@ add_executable(fjtune_tests
   test_fuzz_regressions.cpp
   test_reliability.cpp
   test_report.cpp
+  test_study_contest.cpp
   fuzz/targets.cpp
 )
 fjtune_target_options(fjtune_tests)
-target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis fjtune_cli GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(fjtune_tests PRIVATE fjtune_core fjtune_report fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis fjtune_study fjtune_cli GTest::gtest_main fmt::fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(fjtune_tests PRIVATE
   FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   FJTUNE_EXE="$<TARGET_FILE:fjtune>")

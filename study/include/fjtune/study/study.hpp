@@ -8,7 +8,12 @@
 //      datasheet, on the identified model and on the truth, each assessed on the true plant.
 //   4. robustness of both controllers (sweeps, Monte Carlo, worst case, margins), with the paper's
 //      gains and the gains tuned on the datasheet, then with the gains tuned on the identified model;
-//   5. a conclusion table: which controller is better on which measure, under which error, by how much.
+//      and the row-by-row comparison of those designs;
+//   5. the contest (fjtune/study/contest.hpp): PI, SMC, ISMC and STA, each at the paper's gains,
+//      tuned on the nominal model, tuned under Ms <= 2, robust-tuned and (the sliding-mode family)
+//      sized by the matched-uncertainty bound, scored on held-out draws with the untrackable
+//      plants apart, bootstrap intervals on P(spec) and on the median-cost ratio;
+//   6. the two-link arm (MODEL.md section 8): both controllers tuned on it, and their robustness.
 // report.html ties it together and links the robustness sub-reports. The analysis of parts 3-5
 // is fjtune/study/comparison.hpp's.
 #include <atomic>

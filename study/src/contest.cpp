@@ -1,0 +1,356 @@
+// The study's contest (see fjtune/study/contest.hpp).
+#include "fjtune/study/contest.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "fjtune/parallel.hpp"
+#include "fjtune/trajectory.hpp"
+
+namespace fjtune::study {
+namespace {
+
+// SplitMix64: a small generator whose output is the same on every platform (std::
+// uniform_int_distribution's is not), so a bootstrap interval is reproducible anywhere.
+struct SplitMix64 {
+  std::uint64_t state;
+  std::uint64_t next() {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+  // Uniform in 0 … n-1 (the modulo's bias is n / 2^64: below 1e-15 for any draw count here).
+  std::size_t below(std::size_t n) { return static_cast<std::size_t>(next() % n); }
+};
+
+// The `level` percentile interval of the sorted resampled statistics.
+Interval percentile_interval(double estimate, std::vector<double> stats, double level) {
+  Interval out;
+  out.estimate = estimate;
+  std::erase_if(stats, [](double v) { return !std::isfinite(v); });
+  if (stats.empty()) return out;
+  std::sort(stats.begin(), stats.end());
+  const double tail = 0.5 * (1.0 - level);
+  const auto at = [&](double p) {  // linear interpolation between order statistics
+    const double pos = p * static_cast<double>(stats.size() - 1);
+    const std::size_t k = static_cast<std::size_t>(std::floor(pos));
+    const double frac = pos - static_cast<double>(k);
+    return k + 1 < stats.size() ? stats[k] + frac * (stats[k + 1] - stats[k]) : stats[k];
+  };
+  out.lo = at(tail);
+  out.hi = at(1.0 - tail);
+  return out;
+}
+
+double median_of(std::vector<double>& v) {  // reorders v
+  if (v.empty()) return Interval::kNone;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  const double upper = v[mid];
+  if (v.size() % 2 == 1) return upper;
+  const double lower = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
+  return 0.5 * (lower + upper);
+}
+
+double mean_of(const std::vector<char>& v) {
+  long n = 0;
+  for (char c : v) n += c ? 1 : 0;
+  return v.empty() ? Interval::kNone : static_cast<double>(n) / static_cast<double>(v.size());
+}
+
+}  // namespace
+
+Interval bootstrap_probability(const std::vector<char>& met, int resamples, std::uint64_t seed, double level) {
+  if (met.empty()) return {};
+  SplitMix64 rng{seed};
+  std::vector<double> stats(static_cast<std::size_t>(resamples));
+  for (double& s : stats) {
+    long n = 0;
+    for (std::size_t k = 0; k < met.size(); ++k) n += met[rng.below(met.size())] ? 1 : 0;
+    s = static_cast<double>(n) / static_cast<double>(met.size());
+  }
+  return percentile_interval(mean_of(met), std::move(stats), level);
+}
+
+Interval bootstrap_probability_difference(const std::vector<char>& a, const std::vector<char>& b, int resamples,
+                                          std::uint64_t seed, double level) {
+  if (a.empty() || a.size() != b.size()) return {};
+  SplitMix64 rng{seed};
+  std::vector<double> stats(static_cast<std::size_t>(resamples));
+  for (double& s : stats) {
+    long d = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      const std::size_t i = rng.below(a.size());
+      d += (a[i] ? 1 : 0) - (b[i] ? 1 : 0);
+    }
+    s = static_cast<double>(d) / static_cast<double>(a.size());
+  }
+  return percentile_interval(mean_of(a) - mean_of(b), std::move(stats), level);
+}
+
+Interval bootstrap_median_ratio(const std::vector<double>& a, const std::vector<double>& b, int resamples,
+                                std::uint64_t seed, double level) {
+  if (a.empty() || a.size() != b.size()) return {};
+  std::vector<double> ra = a, rb = b;
+  const double estimate = median_of(ra) / median_of(rb);
+  SplitMix64 rng{seed};
+  std::vector<double> stats(static_cast<std::size_t>(resamples));
+  for (double& s : stats) {
+    for (std::size_t k = 0; k < a.size(); ++k) {
+      const std::size_t i = rng.below(a.size());
+      ra[k] = a[i];
+      rb[k] = b[i];
+    }
+    s = median_of(ra) / median_of(rb);
+  }
+  return percentile_interval(estimate, std::move(stats), level);
+}
+
+Demand reference_demand(const Scenario& scenario, const PlantParams<double>& p) {
+  const Trajectory trajectory(scenario.trajectory);
+  const double Ts = scenario.simulation.Ts;
+  Demand d;
+  for (long k = 0, n = scenario.sample_count(); k <= n; ++k) {
+    const double t = static_cast<double>(k) * Ts;
+    const ReferenceSample r = trajectory.at(t);
+    const double Omega = p.N * r.w, dOmega = p.N * r.a;
+    const double link = p.J1 * r.a + p.b1 * r.w + gravity_torque(p, r.q);
+    const double current = (p.Jm * dOmega + p.f * Omega + link / (p.eta * p.N)) / p.Kt;
+    const double voltage = p.R * current + p.KE * Omega;
+    if (std::abs(current) > d.peak_current) d.peak_current = std::abs(current), d.current_at = t;
+    if (std::abs(voltage) > d.peak_voltage) d.peak_voltage = std::abs(voltage), d.voltage_at = t;
+  }
+  return d;
+}
+
+bool within_limits(const Demand& d, const DriveLimits& limits) {
+  return d.peak_current <= limits.Imax && d.peak_voltage <= limits.Vdc;
+}
+
+std::string design_name(DesignKind k, double Ms_bound) {
+  switch (k) {
+    case DesignKind::Paper: return "paper";
+    case DesignKind::Nominal: return "nominal";
+    case DesignKind::SensitivityBound: return fmt::format("Ms<={:g}", Ms_bound);
+    case DesignKind::Robust: return "robust";
+    case DesignKind::Bound: return "bound";
+  }
+  return "?";
+}
+
+namespace {
+
+std::string short_name(ControllerKind c) {
+  std::string s = to_string(c);
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return static_cast<char>(std::toupper(ch)); });
+  return s;
+}
+
+bool has_linearisation(const Scenario& s, std::string* why_not) {
+  return analysis::controller_linear_part(s, s.trajectory.final_angle(), why_not).has_value();
+}
+
+Entry tuned_entry(Entry e, const tuning::Problem& problem, const std::atomic<bool>* stop) {
+  tuning::TuneResult r = tuning::tune(problem, stop);
+  e.scenario = problem.scenario_with(r.gains);
+  e.tuned = std::move(r);
+  return e;
+}
+
+}  // namespace
+
+Contest run_contest(const Config& config, const ContestOptions& options,
+                    const std::vector<std::pair<ControllerKind, tuning::TuneResult>>& tuned_nominal,
+                    const BoundDesigner& bound_designer, const std::atomic<bool>* stop) {
+  const auto stopped = [&] { return stop && stop->load(); };
+  Contest out;
+  out.options = options;
+
+  Config robust_config = config;
+  robust_config.uncertainty.set = ScenarioSet::Samples;
+  robust_config.uncertainty.samples = options.tuning_draws;
+  robust_config.uncertainty.aggregate = options.robust_aggregate;
+  robust_config.tuning.starts = options.robust_starts;
+  robust_config.tuning.global_evaluations = options.robust_global_evaluations;
+  robust_config.tuning.local_evaluations = options.robust_local_evaluations;
+  Config sensitivity_config = config;
+  sensitivity_config.tuning.loop.Ms = options.Ms_bound;
+
+  // 1. The designs, controller by controller in registry order.
+  for_each_controller([&]<class C>(std::type_identity<C>) {
+    const ControllerKind c = kind_of<C>();
+    for (DesignKind k : kDesignKinds) {
+      Entry e;
+      e.controller = c;
+      e.design = k;
+      e.label = short_name(c) + " " + design_name(k, options.Ms_bound);
+      e.scenario = config.scenario;
+      e.scenario.controller = c;
+      if (stopped()) {
+        out.interrupted = true;
+        return;
+      }
+      switch (k) {
+        case DesignKind::Paper: break;
+        case DesignKind::Nominal: {
+          const auto it = std::find_if(tuned_nominal.begin(), tuned_nominal.end(), [&](const auto& p) { return p.first == c; });
+          const tuning::Problem problem(config, c, false);
+          if (it != tuned_nominal.end()) {
+            e.scenario = problem.scenario_with(it->second.gains);
+            e.tuned = it->second;
+          } else {
+            e = tuned_entry(std::move(e), problem, stop);
+          }
+          break;
+        }
+        case DesignKind::SensitivityBound:
+          if (!has_linearisation(e.scenario, &e.why_not)) {
+            e.available = false;
+          } else {
+            e = tuned_entry(std::move(e), tuning::Problem(sensitivity_config, c, false), stop);
+          }
+          break;
+        case DesignKind::Robust: {
+          const tuning::Problem problem(robust_config, c, true);
+          if (out.tuning_draws.empty()) out.tuning_draws = problem.scenarios();
+          e = tuned_entry(std::move(e), problem, stop);
+          break;
+        }
+        case DesignKind::Bound:
+          if (c == kind_of<CascadePi>()) {
+            e.available = false;
+            e.why_not = "the PI has no switching gain to size";
+          } else if (!bound_designer) {
+            e.available = false;
+            e.why_not = "no bound designer";
+          } else {
+            Entry designed = bound_designer(config, c, stop);
+            designed.controller = c;
+            designed.design = k;
+            designed.label = e.label;
+            e = std::move(designed);
+          }
+          break;
+      }
+      if (e.tuned && e.tuned->status == tuning::TuneStatus::Interrupted) out.interrupted = true;
+      if (e.available) e.loop = robustness::loop_margins({e.label, e.scenario}, Deltas{});
+      out.entries.push_back(std::move(e));
+    }
+  });
+  if (out.interrupted || stopped()) {
+    out.interrupted = true;
+    return out;
+  }
+
+  // 2. The held-out draws and what each plant asks of the drive.
+  UncertaintySpec held_out = config.uncertainty;
+  held_out.seed = config.uncertainty.seed + options.evaluation_seed_offset;
+  out.evaluation_seed = held_out.seed;
+  const long n = config.robustness.samples;
+  out.evaluation_draws.resize(static_cast<std::size_t>(n));
+  out.demand.resize(static_cast<std::size_t>(n));
+  out.trackable.resize(static_cast<std::size_t>(n));
+  for (long i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    out.evaluation_draws[u] = sample_deltas(held_out, i);
+    PlantParams<double> truth = perturbed(config.scenario.nominal[0], out.evaluation_draws[u].joint[0]);
+    truth.N = config.scenario.nominal[0].N;
+    out.demand[u] = reference_demand(config.scenario, truth);
+    out.trackable[u] = within_limits(out.demand[u], config.scenario.drive) ? 1 : 0;
+    out.trackable_count += out.trackable[u];
+  }
+
+  // 3. Every available entry on every draw, in parallel; each result belongs to its index.
+  const std::size_t E = out.entries.size();
+  out.outcomes.assign(E, {});
+  for (std::size_t e = 0; e < E; ++e)
+    if (out.entries[e].available) out.outcomes[e].resize(static_cast<std::size_t>(n));
+  parallel_for(static_cast<long>(E) * n, config.robustness.threads, [&](long job) {
+    const std::size_t e = static_cast<std::size_t>(job / n), i = static_cast<std::size_t>(job % n);
+    if (!out.entries[e].available || stopped()) return;
+    out.outcomes[e][i] = robustness::evaluate({out.entries[e].label, out.entries[e].scenario}, out.evaluation_draws[i], config);
+  });
+  if (stopped()) {
+    out.interrupted = true;
+    return out;
+  }
+
+  // 4. Standings over the trackable draws.
+  out.standings.resize(E);
+  std::vector<std::vector<char>> met(E);
+  std::vector<std::vector<double>> cost(E);
+  for (std::size_t e = 0; e < E; ++e) {
+    if (!out.entries[e].available) continue;
+    Standing& s = out.standings[e];
+    s.nominal = robustness::evaluate({out.entries[e].label, out.entries[e].scenario}, Deltas{}, config);
+    std::vector<double> itae_q, max_e, tv;
+    long diverged = 0;
+    for (long i = 0; i < n; ++i) {
+      const robustness::Outcome& o = out.outcomes[e][static_cast<std::size_t>(i)];
+      if (!out.trackable[static_cast<std::size_t>(i)]) {
+        s.met_on_untrackable += o.meets_spec() ? 1 : 0;
+        continue;
+      }
+      met[e].push_back(o.meets_spec() ? 1 : 0);
+      cost[e].push_back(o.cost);
+      itae_q.push_back(o.metrics.itae_q);
+      max_e.push_back(o.metrics.max_abs_e_q);
+      tv.push_back(o.metrics.tv_voltage);
+      diverged += o.status == RunStatus::Ok ? 0 : 1;
+    }
+    s.p_spec = bootstrap_probability(met[e], options.bootstrap_resamples, options.bootstrap_seed + e, options.level);
+    std::vector<double> sorted = cost[e];
+    s.median_cost = median_of(sorted);
+    if (!cost[e].empty()) {
+      std::sort(sorted.begin(), sorted.end());
+      s.p95_cost = sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(sorted.size()))) - 1)];
+    }
+    s.median_itae_q = median_of(itae_q);
+    s.median_max_abs_e_q = median_of(max_e);
+    s.median_tv_voltage = median_of(tv);
+    s.diverged = met[e].empty() ? 0.0 : static_cast<double>(diverged) / static_cast<double>(met[e].size());
+  }
+
+  // 5. The best design of each controller, and the duels.
+  out.best.assign(kControllerCount, E);
+  for (std::size_t e = 0; e < E; ++e) {
+    if (!out.entries[e].available) continue;
+    std::size_t& b = out.best[out.entries[e].controller.index];
+    const auto better = [&](std::size_t x, std::size_t y) {
+      const Standing &sx = out.standings[x], &sy = out.standings[y];
+      if (sx.p_spec.estimate != sy.p_spec.estimate) return sx.p_spec.estimate > sy.p_spec.estimate;
+      return sx.median_cost < sy.median_cost;
+    };
+    if (b == E || better(e, b)) b = e;
+  }
+  const auto find = [&](ControllerKind c, DesignKind k) {
+    for (std::size_t e = 0; e < E; ++e)
+      if (out.entries[e].controller == c && out.entries[e].design == k && out.entries[e].available) return e;
+    return E;
+  };
+  std::uint64_t duel_seed = options.bootstrap_seed + 7919;
+  const auto duel = [&](std::size_t a, std::size_t b) {
+    if (a == E || b == E) return;
+    Duel d;
+    d.a = a;
+    d.b = b;
+    d.p_difference = bootstrap_probability_difference(met[a], met[b], options.bootstrap_resamples, duel_seed, options.level);
+    d.cost_ratio = bootstrap_median_ratio(cost[a], cost[b], options.bootstrap_resamples, duel_seed, options.level);
+    ++duel_seed;
+    out.duels.push_back(d);
+  };
+  const ControllerKind pi = kind_of<CascadePi>();
+  for (std::size_t e = 0; e < E; ++e) {
+    const Entry& x = out.entries[e];
+    if (x.controller == pi || !x.available) continue;
+    duel(e, find(pi, x.design == DesignKind::Bound ? DesignKind::Robust : x.design));
+  }
+  for (std::size_t c = 0; c < kControllerCount; ++c)
+    if (c != pi.index) duel(out.best[c], out.best[pi.index]);
+  return out;
+}
+
+}  // namespace fjtune::study
