@@ -58,7 +58,8 @@ StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantPa
 StateSpace pi_linear_part(const CascadePi::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
 // SMC inside its boundary layer (phi > 0), no state: S = -K1 theta_m - Omega_m,
 //   T* = -Jm_nom K1 Omega_m + f_nom Omega_m + c theta_m + (Ks/phi) S,
-//   c = m1_nom g l1_nom cos(q_hold) / (eta_nom N^2) with the load estimate on, else 0.
+//   c = m1_nom g l1_nom cos(q_hold) / (eta_nom N^2) with the load estimate on, else 0;
+//   without the f_nom Omega_m term when friction_at_reference (f_nom Omega_ref is constant).
 StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
 // ISMC inside its boundary layer, state z:  e_th = -theta_m,  S = -K1 theta_m - Omega_m + K0 z,
 //   T* = the SMC's - Jm_nom K0 theta_m + (Ks/phi) K0 z,  z+ = z - Ts theta_m.

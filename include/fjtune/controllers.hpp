@@ -10,6 +10,8 @@
 //              u = kp_omega e + xi,  T* = sat(u, Kt_nom Imax),  xi += ki_omega e Ts (clamped)
 // SMC:         S = K1 e_th + e_Om,
 //              u_eq = Jm_nom (dOmega_ref + K1 e_Om) + f_nom Omega_m + tauL,
+//                     (f_nom Omega_ref instead with friction_at_reference: no feedback of the
+//                     measured speed through the friction estimate, default off),
 //              tauL = G_nom(theta_m/N) / (eta_nom N)   (0 when switched off; for one joint
 //                     m1 g l1 sin(theta_m/N)/(eta N), for an arm the nominal gravity of the chain),
 //              u_s = Ks sign(S) (phi = 0) or Ks sat(S/phi, 1) (phi > 0),  T* = sat(u_eq + u_s, .)
@@ -173,10 +175,15 @@ class CascadePi {
 };
 
 // The SMC family's equivalent control and switching term (MODEL.md sections 4 and 9).
+// The friction feedforward is f_nom Omega_m (MODEL.md) or, with `friction_at_reference`,
+// f_nom Omega_ref: the measured-speed form is a positive speed feedback of gain f_nom, which a
+// true friction below f_nom cannot absorb (the motor runs away); the reference form is open loop.
 struct SlidingTerms {
-  static double equivalent(const ControlInput& in, const PlantParams<double>& nom, double K1, double e_Om, bool load_comp) {
+  static double equivalent(const ControlInput& in, const PlantParams<double>& nom, double K1, double e_Om, bool load_comp,
+                           bool friction_at_reference = false) {
     const double tauL = load_comp ? in.gravity / (nom.eta * nom.N) : 0.0;
-    return nom.Jm * (in.r.dOmega + K1 * e_Om) + nom.f * in.m.Omega + tauL;
+    const double friction_speed = friction_at_reference ? in.r.Omega : in.m.Omega;
+    return nom.Jm * (in.r.dOmega + K1 * e_Om) + nom.f * friction_speed + tauL;
   }
   static double sign(double S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
   static double switching(double S, double Ks, double phi) {
@@ -192,6 +199,7 @@ class SlidingMode {
     double phi = 2.0;    // boundary layer width, rad/s (0: pure sign)
     bool load_comp = true;        // rigid-joint load estimate in u_eq
     bool deflection_comp = false;
+    bool friction_at_reference = false;  // friction feedforward at Omega_ref, not Omega_m
   };
   static constexpr std::string_view kName = "smc";
   static constexpr std::string_view kDisplayName = "SMC";
@@ -201,9 +209,10 @@ class SlidingMode {
       {"Ks", "N m", "switching gain", &Gains::Ks, 2e-4, 2.0},
       {"phi", "rad/s", "boundary-layer width (0: pure sign)", &Gains::phi, 0.02, 200.0},
   }};
-  static constexpr std::array<FlagField<Gains>, 2> kFlags{{
+  static constexpr std::array<FlagField<Gains>, 3> kFlags{{
       {"load_comp", "rigid-joint gravity load estimate in u_eq", &Gains::load_comp},
       {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+      {"friction_at_reference", "friction feedforward f_nom Omega_ref instead of f_nom Omega_m", &Gains::friction_at_reference},
   }};
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"S", "rad/s", "sliding surface"}}};
   static constexpr bool kUsesLoadEstimate = true;
@@ -214,7 +223,7 @@ class SlidingMode {
     const double e_th = in.r.theta - in.m.theta;
     const double e_Om = in.r.Omega - in.m.Omega;
     S_ = g_.K1 * e_th + e_Om;
-    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp);
+    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
     return saturate(u_eq + SlidingTerms::switching(S_, g_.Ks, g_.phi), torque_limit_);
   }
   void reset() { S_ = 0.0; }
@@ -239,6 +248,7 @@ class IntegralSlidingMode {
     double phi = 2.0;   // boundary layer width, rad/s (0: pure sign)
     bool load_comp = true;
     bool deflection_comp = false;
+    bool friction_at_reference = false;  // friction feedforward at Omega_ref, not Omega_m
   };
   static constexpr std::string_view kName = "ismc";
   static constexpr std::string_view kDisplayName = "ISMC";
@@ -249,9 +259,10 @@ class IntegralSlidingMode {
       {"Ks", "N m", "switching gain", &Gains::Ks, 2e-4, 2.0},
       {"phi", "rad/s", "boundary-layer width (0: pure sign)", &Gains::phi, 0.02, 200.0},
   }};
-  static constexpr std::array<FlagField<Gains>, 2> kFlags{{
+  static constexpr std::array<FlagField<Gains>, 3> kFlags{{
       {"load_comp", "rigid-joint gravity load estimate in u_eq", &Gains::load_comp},
       {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+      {"friction_at_reference", "friction feedforward f_nom Omega_ref instead of f_nom Omega_m", &Gains::friction_at_reference},
   }};
   static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
                                                          {"z", "rad s", "integral of the motor position error"}}};
@@ -263,7 +274,7 @@ class IntegralSlidingMode {
     const double e_th = in.r.theta - in.m.theta;
     const double e_Om = in.r.Omega - in.m.Omega;
     S_ = g_.K1 * e_th + e_Om + g_.K0 * z_;
-    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp) + nom_.Jm * g_.K0 * e_th;
+    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference) + nom_.Jm * g_.K0 * e_th;
     const double T = saturate(u_eq + SlidingTerms::switching(S_, g_.Ks, g_.phi), torque_limit_);
     z_ += e_th * Ts_;  // after the sample's output
     return T;
@@ -288,6 +299,7 @@ class SuperTwisting {
     double beta = 0.1;     // integral twisting gain, N·m/s
     bool load_comp = true;
     bool deflection_comp = false;
+    bool friction_at_reference = false;  // friction feedforward at Omega_ref, not Omega_m
   };
   static constexpr std::string_view kName = "sta";
   static constexpr std::string_view kDisplayName = "STA";
@@ -297,9 +309,10 @@ class SuperTwisting {
       {"alpha", "N m/(rad/s)^0.5", "gain of sqrt(|S|) sign(S)", &Gains::alpha, 2e-5, 0.2},
       {"beta", "N m/s", "rate of the integral term v", &Gains::beta, 1e-3, 10.0},
   }};
-  static constexpr std::array<FlagField<Gains>, 2> kFlags{{
+  static constexpr std::array<FlagField<Gains>, 3> kFlags{{
       {"load_comp", "rigid-joint gravity load estimate in u_eq", &Gains::load_comp},
       {"deflection_comp", "add the nominal static spring deflection to theta_ref", &Gains::deflection_comp},
+      {"friction_at_reference", "friction feedforward f_nom Omega_ref instead of f_nom Omega_m", &Gains::friction_at_reference},
   }};
   static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
                                                          {"v", "N m", "integral term of the super-twisting law"}}};
@@ -312,7 +325,7 @@ class SuperTwisting {
     const double e_Om = in.r.Omega - in.m.Omega;
     S_ = g_.K1 * e_th + e_Om;
     const double sgn = SlidingTerms::sign(S_);
-    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp);
+    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
     const double T = saturate(u_eq + g_.alpha * std::sqrt(std::abs(S_)) * sgn + v_, torque_limit_);
     v_ = saturate(v_ + beta_Ts_ * sgn, torque_limit_);
     return T;

@@ -2,10 +2,13 @@
 // The reference integrator (MODEL.md section 5): SUNDIALS CVODE, BDF, dense Newton with the
 // plant's own (differentiated) Jacobian, rtol 1e-10, atol 1e-12, re-initialised at every sample
 // because V jumps there, and stopped exactly at the next sample (CVodeSetStopTime). Allocates
-// once, at construction. One instance per chain length (1 … kMaxJoints joints).
+// once, at construction. One instance per chain length (1 … kMaxJoints joints). An active link
+// disturbance (disturbance.hpp) enters the right-hand side at CVODE's own times; an interval that
+// contains its step is integrated in two parts, re-initialised at the step.
 #include <memory>
 #include <string>
 
+#include "fjtune/disturbance.hpp"
 #include "fjtune/plant.hpp"
 
 namespace fjtune {
@@ -18,7 +21,8 @@ class ArmCvodeStepper {
   using InputV = typename Plant::template Input<double>;
   using ParamsV = typename Plant::template Params<double>;
 
-  explicit ArmCvodeStepper(const ParamsV& p, double rtol = 1e-10, double atol = 1e-12);
+  explicit ArmCvodeStepper(const ParamsV& p, double rtol = 1e-10, double atol = 1e-12,
+                           const LinkDisturbance& disturbance = {});
   ~ArmCvodeStepper();
   ArmCvodeStepper(const ArmCvodeStepper&) = delete;
   ArmCvodeStepper& operator=(const ArmCvodeStepper&) = delete;

@@ -41,10 +41,32 @@ template <int NJ>
 struct Rk4 {
   const typename ArmPlant<NJ>::template Params<double>& p;
   int n_sub;
+  const LinkDisturbance* disturbance = nullptr;  // an active one, or none (MODEL.md's plant)
   FJTUNE_ALWAYS_INLINE bool step(typename ArmPlant<NJ>::template State<double>& x,
-                                 const typename ArmPlant<NJ>::template Input<double>& V, double, double Ts) {
-    rk4_step<NJ>(x, V, Ts, n_sub, p);
+                                 const typename ArmPlant<NJ>::template Input<double>& V, double t, double Ts) {
+    if (!disturbance) {
+      rk4_step<NJ>(x, V, Ts, n_sub, p);
+      return true;
+    }
+    // The step of the disturbance splits its interval in two, each with n_sub substeps.
+    const double t1 = t + Ts;
+    if (disturbance->splits(t, t1)) {
+      disturbed(x, V, t, disturbance->step_time - t);
+      disturbed(x, V, disturbance->step_time, t1 - disturbance->step_time);
+    } else {
+      disturbed(x, V, t, Ts);
+    }
     return true;
+  }
+  void disturbed(typename ArmPlant<NJ>::template State<double>& x, const typename ArmPlant<NJ>::template Input<double>& V,
+                 double t0, double h) const {
+    using Vec = typename ArmPlant<NJ>::template Vec<double>;
+    const LinkDisturbance& d = *disturbance;
+    rk4_step_loaded<NJ>(x, V, t0, h, n_sub, p, [&d](double time, double start) {
+      Vec tau = Vec::Zero();
+      tau[d.joint - 1] = d.torque(time, start);
+      return tau;
+    });
   }
   static const std::string& error() {
     static const std::string none;
@@ -137,7 +159,8 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   });
   auto metrics = make_joint_array(seq, [&](int j) {
     const TrajectorySpec t = sc.trajectory.joint(j);
-    return MetricsAccumulator(Ts, truth[static_cast<std::size_t>(j)].N, truth[static_cast<std::size_t>(j)].R, t.qi[0], t.final_angle());
+    return MetricsAccumulator(Ts, truth[static_cast<std::size_t>(j)].N, truth[static_cast<std::size_t>(j)].R, t.qi[0], t.final_angle(),
+                              t.motion_end());
   });
   std::array<bool, NJ> deflection_comp;
   for (int j = 0; j < NJ; ++j) deflection_comp[static_cast<std::size_t>(j)] = gains[static_cast<std::size_t>(j)].deflection_comp;
@@ -231,11 +254,11 @@ template <int NJ, class Controller>
 SimResult run_with_integrator(const Scenario& sc, const PerJoint<typename Controller::Gains>& gains,
                               const RunOptions& options) {
   if (sc.simulation.integrator == IntegratorKind::Cvode) {
-    ArmCvodeStepper<NJ> stepper(per_joint<NJ>(sc.plant));
+    ArmCvodeStepper<NJ> stepper(per_joint<NJ>(sc.plant), 1e-10, 1e-12, sc.disturbance);
     return run_loop<NJ, Controller>(sc, gains, stepper, options);
   }
   const auto truth = per_joint<NJ>(sc.plant);
-  Rk4<NJ> stepper{truth, sc.simulation.n_sub};
+  Rk4<NJ> stepper{truth, sc.simulation.n_sub, sc.disturbance.active() ? &sc.disturbance : nullptr};
   return run_loop<NJ, Controller>(sc, gains, stepper, options);
 }
 

@@ -3,6 +3,12 @@
 // Integrals are left Riemann sums over k = 0 … n-1; maxima and the final error over k = 0 … n;
 // tv_voltage sums |V_k - V_k-1| for k = 1 … n.
 // When qf == qi (no net move) overshoot is 0 and the settling band is 0.02 rad.
+// residual_vibration: how much the link still shakes once the reference has stopped, the RMS
+// of q about its own mean over the samples of the hold, t_k in [t_move_end, t_end] (k = n
+// included; t_move_end = tf for a cubic or quintic, the end of the last move for waypoints):
+//   residual_vibration = sqrt(mean_k (q_k - mean_k q)²)
+// A static offset (the spring's deflection) does not count, only the motion about it; a
+// sinusoid of amplitude a reads a/sqrt(2). 0 when the hold has fewer than two samples.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -24,6 +30,7 @@ struct Metrics {
   double peak_voltage = 0.0;   // V
   double tv_voltage = 0.0;     // V
   double copper_energy = 0.0;  // J
+  double residual_vibration = 0.0;  // RMS of q about its mean after the move, rad
 };
 
 struct MetricInfo {
@@ -32,7 +39,7 @@ struct MetricInfo {
   double Metrics::*member;
 };
 
-inline constexpr std::array<MetricInfo, 13> kMetricInfo{{
+inline constexpr std::array<MetricInfo, 14> kMetricInfo{{
     {"iae_q", "rad s", &Metrics::iae_q},
     {"ise_q", "rad^2 s", &Metrics::ise_q},
     {"itae_q", "rad s^2", &Metrics::itae_q},
@@ -46,6 +53,7 @@ inline constexpr std::array<MetricInfo, 13> kMetricInfo{{
     {"peak_voltage", "V", &Metrics::peak_voltage},
     {"tv_voltage", "V", &Metrics::tv_voltage},
     {"copper_energy", "J", &Metrics::copper_energy},
+    {"residual_vibration", "rad", &Metrics::residual_vibration},
 }};
 
 // Index of a metric in kMetricInfo by name; kMetricInfo.size() when there is none.
@@ -78,11 +86,13 @@ struct MetricSample {
 
 class MetricsAccumulator {
  public:
-  MetricsAccumulator(double Ts, double N, double R_true, double qi, double qf)
+  // `move_end`: when the reference stops moving (s), the start of residual_vibration's window.
+  MetricsAccumulator(double Ts, double N, double R_true, double qi, double qf, double move_end)
       : Ts_(Ts), N_(N), R_(R_true), qf_(qf),
         direction_(qf > qi ? 1.0 : (qf < qi ? -1.0 : 0.0)),
         span_(std::abs(qf - qi)),
-        band_(span_ > 0 ? 0.02 * span_ : 0.02) {}
+        band_(span_ > 0 ? 0.02 * span_ : 0.02),
+        hold_from_(move_end - 0.5 * Ts) {}
 
   // Call for k = 0 … n in order; `last` marks k = n (excluded from the Riemann sums).
   void add(const MetricSample& s, bool last) {
@@ -102,6 +112,12 @@ class MetricsAccumulator {
     m_.peak_current = std::max(m_.peak_current, std::abs(s.I));
     sum_I2_ += s.I * s.I;
     m_.peak_voltage = std::max(m_.peak_voltage, std::abs(s.V));
+    if (s.t >= hold_from_) {  // about qf, so that the sums keep their digits
+      const double d = s.q - qf_;
+      hold_sum_ += d;
+      hold_sum2_ += d * d;
+      ++hold_count_;
+    }
     if (count_ > 0) m_.tv_voltage += std::abs(s.V - V_previous_);
     V_previous_ = s.V;
     ++count_;
@@ -111,11 +127,18 @@ class MetricsAccumulator {
     Metrics m = m_;
     m.overshoot = span_ > 0 ? std::max(0.0, overshoot_) / span_ : 0.0;
     m.rms_current = count_ > 0 ? std::sqrt(sum_I2_ / static_cast<double>(count_)) : 0.0;
+    if (hold_count_ > 1) {
+      const double c = static_cast<double>(hold_count_);
+      const double mean = hold_sum_ / c;
+      m.residual_vibration = std::sqrt(std::max(0.0, hold_sum2_ / c - mean * mean));
+    }
     return m;
   }
 
  private:
-  double Ts_, N_, R_, qf_, direction_, span_, band_;
+  double Ts_, N_, R_, qf_, direction_, span_, band_, hold_from_;
+  double hold_sum_ = 0.0, hold_sum2_ = 0.0;  // Σ (q - qf), Σ (q - qf)² over the hold
+  long hold_count_ = 0;
   Metrics m_;
   double overshoot_ = 0.0;
   double sum_I2_ = 0.0;

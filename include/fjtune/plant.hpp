@@ -126,6 +126,19 @@ struct ArmPlant {
 
   template <typename T, class P>
   FJTUNE_ALWAYS_INLINE static State<T> derivative(const State<T>& x, const Input<T>& u, const P& p) {
+    return derivative_with<false, T, P>(x, u, p, nullptr);
+  }
+  // The same with a torque on every link (N m, in the +q direction; disturbance.hpp):
+  // A w' + c + G + b∘w = tau_s + link_torque.
+  template <typename T, class P>
+  FJTUNE_ALWAYS_INLINE static State<T> derivative(const State<T>& x, const Input<T>& u, const P& p,
+                                                  const Vec<T>& link_torque) {
+    return derivative_with<true, T, P>(x, u, p, &link_torque);
+  }
+
+  template <bool kLinkTorque, typename T, class P>
+  FJTUNE_ALWAYS_INLINE static State<T> derivative_with(const State<T>& x, const Input<T>& u, const P& p,
+                                                       const Vec<T>* link_torque) {
     State<T> dx;
     Vec<T> q, rhs;
     for (int j = 0; j < NJ; ++j) q[j] = x[index(kQ, j)];
@@ -147,6 +160,7 @@ struct ArmPlant {
       const T& I = x[index(kI, j)];
       const T tau_s = pj.K * (th / pj.N - qj) + pj.Ds * (Om / pj.N - wj);
       rhs[j] = tau_s - G[j] - pj.b1 * wj;
+      if constexpr (kLinkTorque) rhs[j] = rhs[j] + (*link_torque)[j];
       dx[index(kQ, j)] = wj;
       dx[index(kTheta, j)] = Om;
       dx[index(kOmega, j)] = (pj.Kt * I - pj.f * Om - tau_s / (pj.eta * pj.N)) / pj.Jm;

@@ -2,7 +2,7 @@
 // Everything one closed-loop run needs: the true plant, the nominal model the controllers use,
 // the drive, the trajectory, the controllers' gains, the sensors and the integrator. An arm
 // (MODEL.md section 8) has `joints` joints; every per-joint value is held for kMaxJoints and
-// the first `joints` are used (the single joint: index 0).
+// the first `joints` are used (the single joint: index 0). `disturbance` acts on the plant only.
 // In-class defaults are MODEL.md's; validate() refuses what cannot be simulated.
 #include <array>
 #include <cstdint>
@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "fjtune/controllers.hpp"
+#include "fjtune/disturbance.hpp"
 #include "fjtune/params.hpp"
 #include "fjtune/plant.hpp"
 #include "fjtune/sensors.hpp"
@@ -64,6 +65,7 @@ struct Scenario {
   ControllerGains gains;
   SensorOptions sensors;
   ExperimentOptions experiment;
+  LinkDisturbance disturbance;  // a load torque on one link, unknown to the controllers (default none)
 
   // Controller C's gains of joint j.
   template <class C>

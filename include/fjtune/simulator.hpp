@@ -83,6 +83,32 @@ FJTUNE_ALWAYS_INLINE void rk4_step(typename ArmPlant<NJ>::template State<double>
   }
 }
 
+// The same over [t, t + Ts) with a time-varying torque on the links: link_torque(time, t)
+// returns the Vec of link torques (N m) at `time`, within the interval that starts at t.
+template <int NJ, class P, class LinkTorque>
+inline void rk4_step_loaded(typename ArmPlant<NJ>::template State<double>& x,
+                            const typename ArmPlant<NJ>::template Input<double>& u, double t, double Ts, int n_sub,
+                            const P& p, const LinkTorque& link_torque) {
+  using Plant = ArmPlant<NJ>;
+  using S = typename Plant::template State<double>;
+  using V = typename Plant::template Vec<double>;
+  constexpr int n = Plant::kStates;
+  const double h = Ts / n_sub;
+  S stage;
+  for (int s = 0; s < n_sub; ++s) {
+    const double ts = t + s * h;
+    const V d0 = link_torque(ts, t), d1 = link_torque(ts + 0.5 * h, t), d2 = link_torque(ts + h, t);
+    const S k1 = Plant::template derivative<double>(x, u, p, d0);
+    for (int i = 0; i < n; ++i) stage[i] = x[i] + 0.5 * h * k1[i];
+    const S k2 = Plant::template derivative<double>(stage, u, p, d1);
+    for (int i = 0; i < n; ++i) stage[i] = x[i] + 0.5 * h * k2[i];
+    const S k3 = Plant::template derivative<double>(stage, u, p, d1);
+    for (int i = 0; i < n; ++i) stage[i] = x[i] + h * k3[i];
+    const S k4 = Plant::template derivative<double>(stage, u, p, d2);
+    for (int i = 0; i < n; ++i) x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+  }
+}
+
 // The single joint's step at voltage V.
 FJTUNE_ALWAYS_INLINE void rk4_step(State& x, double V, double Ts, int n_sub, const PlantParams<double>& p) {
   rk4_step<1>(x, Input{V}, Ts, n_sub, OneJoint<double>{p});

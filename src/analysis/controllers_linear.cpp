@@ -22,7 +22,9 @@ StateSpace pi_linear_part(const CascadePi::Gains& g, const PlantParams<double>&,
 
 StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double>& nom, double, double q_hold) {
   // S = K1 e_th + e_Om: dS = [-K1, -1]; u_eq = Jm (dOmega_ref + K1 e_Om) + f Omega_m + tauL;
-  // u_s = Ks S / phi inside the boundary layer.
+  // u_s = Ks S / phi inside the boundary layer. With friction_at_reference the friction term is
+  // f Omega_ref, constant at the hold: it leaves the loop.
+  const double df = g.friction_at_reference ? 0.0 : nom.f;
   const double dtauL = g.load_comp ? nom.m1 * kGravity * nom.l1 * std::cos(q_hold) / (nom.eta * nom.N * nom.N) : 0.0;
   const double ks = g.Ks / g.phi;
   StateSpace c;
@@ -30,14 +32,14 @@ StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double
   c.B = Eigen::MatrixXd::Zero(0, 2);
   c.C = Eigen::MatrixXd::Zero(1, 0);
   c.D = Eigen::MatrixXd(1, 2);
-  c.D << dtauL - ks * g.K1, -nom.Jm * g.K1 + nom.f - ks;
+  c.D << dtauL - ks * g.K1, -nom.Jm * g.K1 + df - ks;
   return c;
 }
 
 StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nom, double Ts,
                             double q_hold) {
   // The SMC's part plus the integral z of e_th = -theta_m: S gains K0 z, u_eq gains Jm K0 e_th.
-  const SlidingMode::Gains smc{g.K1, g.Ks, g.phi, g.load_comp, g.deflection_comp};
+  const SlidingMode::Gains smc{g.K1, g.Ks, g.phi, g.load_comp, g.deflection_comp, g.friction_at_reference};
   const StateSpace base = smc_linear_part(smc, nom, Ts, q_hold);
   const double ks = g.Ks / g.phi;
   StateSpace c;

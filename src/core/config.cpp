@@ -294,6 +294,14 @@ const std::vector<Field>& schema() {
                         [](Config& c, long long n) { c.scenario.experiment.seed = static_cast<std::uint64_t>(n); },
                         [](const Config& c) { return static_cast<long long>(c.scenario.experiment.seed); }));
     v.push_back(boolean("experiment.log_q", "write the link angle q in experiment.csv (a link encoder is fitted)", [](Config& c) -> bool& { return c.scenario.experiment.log_q; }));
+    v.push_back(real("disturbance.step_time", "s", "load-torque step on the link: when it starts", [](Config& c) -> double& { return c.scenario.disturbance.step_time; }));
+    v.push_back(real("disturbance.step_amplitude", "N m", "load-torque step on the link, +q direction (0: none)", [](Config& c) -> double& { return c.scenario.disturbance.step_amplitude; }));
+    v.push_back(real("disturbance.sine_amplitude", "N m", "sinusoidal load torque on the link, +q direction (0: none)", [](Config& c) -> double& { return c.scenario.disturbance.sine_amplitude; }));
+    v.push_back(real("disturbance.sine_frequency", "Hz", "frequency of the sinusoidal load torque", [](Config& c) -> double& { return c.scenario.disturbance.sine_frequency; }));
+    v.push_back(real("disturbance.sine_start", "s", "when the sinusoid starts, with phase 0", [](Config& c) -> double& { return c.scenario.disturbance.sine_start; }));
+    v.push_back(integer("disturbance.joint", "the joint whose link takes the disturbance (1 … plant.joints)", {1, kMaxJoints},
+                        [](Config& c, long long n) { c.scenario.disturbance.joint = static_cast<int>(n); },
+                        [](const Config& c) { return static_cast<long long>(c.scenario.disturbance.joint); }));
     add_tuning_fields(v);
     add_uncertainty_fields(v);
     add_robustness_fields(v);

@@ -16,6 +16,8 @@ struct ArmCvodeStepper<NJ>::Impl {
   static constexpr int n = Plant::kStates;
   ParamsV params;
   InputV V = InputV::Zero();
+  LinkDisturbance disturbance;
+  double interval_start = 0.0;  // start of the part being integrated (the step is on or off over it)
   SUNContext ctx = nullptr;
   N_Vector y = nullptr;
   SUNMatrix A = nullptr;
@@ -23,12 +25,19 @@ struct ArmCvodeStepper<NJ>::Impl {
   void* mem = nullptr;
   std::string error;
 
-  static int rhs(sunrealtype, N_Vector y, N_Vector ydot, void* user) {
+  static int rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* user) {
     const auto* self = static_cast<const Impl*>(user);
     const double* in = N_VGetArrayPointer(y);
     StateV x;
     for (int i = 0; i < n; ++i) x[i] = in[i];
-    const StateV dx = Plant::template derivative<double>(x, self->V, self->params);
+    StateV dx;
+    if (self->disturbance.active()) {
+      typename Plant::template Vec<double> d = Plant::template Vec<double>::Zero();
+      d[self->disturbance.joint - 1] = self->disturbance.torque(t, self->interval_start);
+      dx = Plant::template derivative<double>(x, self->V, self->params, d);
+    } else {
+      dx = Plant::template derivative<double>(x, self->V, self->params);
+    }
     double* out = N_VGetArrayPointer(ydot);
     for (int i = 0; i < n; ++i) out[i] = dx[i];
     return 0;
@@ -56,10 +65,11 @@ struct ArmCvodeStepper<NJ>::Impl {
 };
 
 template <int NJ>
-ArmCvodeStepper<NJ>::ArmCvodeStepper(const ParamsV& p, double rtol, double atol)
+ArmCvodeStepper<NJ>::ArmCvodeStepper(const ParamsV& p, double rtol, double atol, const LinkDisturbance& disturbance)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.params = p;
+  s.disturbance = disturbance;
   auto check = [](bool ok, const char* what) {
     if (!ok) throw std::runtime_error(std::string("CVODE set-up failed: ") + what);
   };
@@ -90,15 +100,28 @@ bool ArmCvodeStepper<NJ>::step(StateV& x, const InputV& V, double t, double Ts) 
   double* y = N_VGetArrayPointer(s.y);
   for (int i = 0; i < Impl::n; ++i) y[i] = x[i];
   const double t_next = t + Ts;
-  if (CVodeReInit(s.mem, t, s.y) != CV_SUCCESS || CVodeSetStopTime(s.mem, t_next) != CV_SUCCESS) {
-    s.error = "CVODE could not be re-initialised at t = " + std::to_string(t);
-    return false;
-  }
-  sunrealtype t_reached = t;
-  const int flag = CVode(s.mem, t_next, s.y, &t_reached, CV_NORMAL);
-  if (flag < 0) {
-    s.error = std::string("CVODE failed at t = ") + std::to_string(t_reached) + ": " +
-              CVodeGetReturnFlagName(flag);
+  // From t0 to t1 with the step on or off throughout.
+  auto part = [&](double t0, double t1) {
+    s.interval_start = t0;
+    // A step a rounding error away from the sample (k Ts against step_time): CVODE refuses so
+    // short an interval (CV_TOO_CLOSE), and the state cannot move over it anyway.
+    if (t1 - t0 < 1e-9 * Ts) return true;
+    if (CVodeReInit(s.mem, t0, s.y) != CV_SUCCESS || CVodeSetStopTime(s.mem, t1) != CV_SUCCESS) {
+      s.error = "CVODE could not be re-initialised at t = " + std::to_string(t0);
+      return false;
+    }
+    sunrealtype t_reached = t0;
+    const int flag = CVode(s.mem, t1, s.y, &t_reached, CV_NORMAL);
+    if (flag < 0) {
+      s.error = std::string("CVODE failed at t = ") + std::to_string(t_reached) + ": " +
+                CVodeGetReturnFlagName(flag);
+      return false;
+    }
+    return true;
+  };
+  if (s.disturbance.splits(t, t_next)) {
+    if (!part(t, s.disturbance.step_time) || !part(s.disturbance.step_time, t_next)) return false;
+  } else if (!part(t, t_next)) {
     return false;
   }
   for (int i = 0; i < Impl::n; ++i) x[i] = y[i];

@@ -146,6 +146,20 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   c.non_negative("sensors.speed_noise_std", se.speed_noise_std);
   c.non_negative("experiment.prbs_amplitude", s.experiment.prbs_amplitude);
   c.positive("experiment.prbs_period", s.experiment.prbs_period);
+
+  const LinkDisturbance& d = s.disturbance;
+  c.non_negative("disturbance.step_time", d.step_time);
+  c.finite("disturbance.step_amplitude", d.step_amplitude);
+  c.finite("disturbance.sine_amplitude", d.sine_amplitude);
+  c.non_negative("disturbance.sine_frequency", d.sine_frequency);
+  c.non_negative("disturbance.sine_start", d.sine_start);
+  if (d.joint < 1 || d.joint > s.joints) c.fail("disturbance.joint", fmt::format("in [1, plant.joints = {}]", s.joints), d.joint);
+  if (d.sine_frequency >= nyquist)
+    c.fail("disturbance.sine_frequency", fmt::format("< the Nyquist frequency 1/(2 Ts) = {} Hz", nyquist), d.sine_frequency);
+  if (d.step_amplitude != 0.0 && d.step_time > sim.t_end)
+    c.fail("disturbance.step_time", fmt::format("<= simulation.t_end = {} s (a later step never acts)", sim.t_end), d.step_time);
+  if (d.sine_amplitude != 0.0 && d.sine_start > sim.t_end)
+    c.fail("disturbance.sine_start", fmt::format("<= simulation.t_end = {} s (a later sinusoid never acts)", sim.t_end), d.sine_start);
 }
 
 const std::vector<GainInfo>& all_gains() {

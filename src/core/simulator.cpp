@@ -24,6 +24,7 @@ Metrics aggregate_joints(const std::vector<Metrics>& joints) {
     a.settling_time = std::max(a.settling_time, m.settling_time);
     a.peak_current = std::max(a.peak_current, m.peak_current);
     a.peak_voltage = std::max(a.peak_voltage, m.peak_voltage);
+    a.residual_vibration = std::max(a.residual_vibration, m.residual_vibration);  // the joint that shakes most
     if (std::abs(m.final_e_q) > std::abs(a.final_e_q)) a.final_e_q = m.final_e_q;
     a.rms_current += m.rms_current * m.rms_current;  // every joint has the same samples: pooled
   }
