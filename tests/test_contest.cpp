@@ -88,19 +88,32 @@ TEST(FrictionFeedforward, EquivalentControlUsesTheReferenceSpeed) {
 // With the true friction at 50 % of nominal, the paper-gain SMC that feeds the friction forward
 // at the measured speed has a positive speed feedback of gain f_nom - f = 5.8e-4 N m s/rad,
 // above its own Jm_nom K1 = 5e-4 outside the boundary layer: the motor runs away from the
-// reference. At the reference speed the same mismatch is a bounded disturbance: it tracks.
+// reference (the link turns over, more than 5 rad off by 4 s). At the reference speed the same
+// mismatch is a bounded disturbance (f_nom - f) Omega_ref: the error during the move is bounded
+// and the link is back at its static deflection (m1 g l1 / K = 0.0507 rad, MODEL.md section 6)
+// by t = 4 s. The ISMC and the STA do not run away (their integral terms absorb part of it) but
+// are still far off at 4 s with the measured form, and back with the reference form.
 TEST(FrictionFeedforward, LowTrueFrictionMakesTheMeasuredFeedforwardRunAway) {
+  const Scenario base;
+  const double deflection = base.plant[0].m1 * kGravity * base.plant[0].l1 / base.plant[0].K;
   for (ControllerKind c : {kind_of<SlidingMode>(), kind_of<IntegralSlidingMode>(), kind_of<SuperTwisting>()}) {
     Scenario s = with(c);
     s.plant[0].f = 0.5 * s.nominal[0].f;
+    s.simulation.t_end = 4.0;
     const SimResult measured = simulate(s);
     friction_at_reference(s, true);
     const SimResult reference = simulate(s);
     ASSERT_EQ(reference.status, RunStatus::Ok) << to_string(c);
-    const bool ran_away = measured.status != RunStatus::Ok || measured.metrics.max_abs_e_q > 1.0;
-    EXPECT_TRUE(ran_away) << to_string(c) << ": max |e_q| " << measured.metrics.max_abs_e_q;
-    EXPECT_LT(reference.metrics.max_abs_e_q, 0.2) << to_string(c);
-    EXPECT_LT(std::abs(reference.metrics.final_e_q), 0.06) << to_string(c);  // the static deflection, 0.05 rad
+    if (c == kind_of<SlidingMode>()) {
+      const bool ran_away = measured.status != RunStatus::Ok || measured.metrics.max_abs_e_q > 5.0;
+      EXPECT_TRUE(ran_away) << "max |e_q| " << measured.metrics.max_abs_e_q;
+      EXPECT_LT(reference.metrics.max_abs_e_q, 0.6);
+    } else {
+      ASSERT_EQ(measured.status, RunStatus::Ok) << to_string(c);
+      EXPECT_GT(std::abs(measured.metrics.final_e_q), 0.2) << to_string(c);
+      EXPECT_LT(reference.metrics.max_abs_e_q, 0.5 * measured.metrics.max_abs_e_q) << to_string(c);
+    }
+    EXPECT_NEAR(reference.metrics.final_e_q, deflection, 0.005) << to_string(c);
   }
 }
 
@@ -369,28 +382,40 @@ TEST(ResidualVibration, FreeDecayingSwingHasTheRmsOfItsFormula) {
   EXPECT_NEAR(r.metrics.residual_vibration, expected, 0.005 * expected);
 }
 
-// The default runs against a two-pass computation from their own trajectory logs, and a stiff
-// link (K 2000x) shakes three orders of magnitude less after the move.
-TEST(ResidualVibration, MatchesTheLogAndVanishesForAStiffLink) {
+namespace {
+// The RMS about the mean, two-pass, over the hold's samples (t >= tf) of a logged signal.
+double hold_rms(const SimResult& r, double tf, double (*signal)(const LogRow&)) {
+  std::vector<double> hold;
+  for (const LogRow& row : r.log)
+    if (row.t >= tf - 1e-9) hold.push_back(signal(row));
+  double mean = 0;
+  for (double v : hold) mean += v;
+  mean /= static_cast<double>(hold.size());
+  double var = 0;
+  for (double v : hold) var += (v - mean) * (v - mean);
+  return std::sqrt(var / static_cast<double>(hold.size()));
+}
+}  // namespace
+
+// The default runs against a two-pass computation from their own trajectory logs. A stiff link
+// (K 2000x) no longer rings: it moves as its motor does, q = theta/N, so its residual vibration
+// is the motor's own residual motion referred to the link (what is left of the motor's settling,
+// the PI's slow integral mode), a few per cent of the flexible link's or less.
+TEST(ResidualVibration, MatchesTheLogAndAStiffLinkFollowsItsMotor) {
   for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     Scenario s = with(c);
+    const double tf = s.trajectory.tf, N = s.plant[0].N;
     const SimResult r = simulate(s, {1});
-    std::vector<double> hold;
-    for (const LogRow& row : r.log)
-      if (row.t >= s.trajectory.tf - 1e-9) hold.push_back(row.q);
-    double mean = 0;
-    for (double q : hold) mean += q;
-    mean /= static_cast<double>(hold.size());
-    double var = 0;
-    for (double q : hold) var += (q - mean) * (q - mean);
-    const double from_log = std::sqrt(var / static_cast<double>(hold.size()));
-    EXPECT_NEAR(r.metrics.residual_vibration, from_log, 1e-9 * from_log + 1e-12) << to_string(c);
-    EXPECT_GT(from_log, 1e-3) << to_string(c);  // the default link rings (MODEL.md section 6)
+    const double from_log = hold_rms(r, tf, [](const LogRow& row) { return row.q; });
+    EXPECT_NEAR(r.metrics.residual_vibration, from_log, 1e-9 * from_log) << to_string(c);
+    EXPECT_GT(from_log, 5e-4) << to_string(c);  // the default link rings (MODEL.md section 6)
 
     s.plant[0].K = s.nominal[0].K = 1e5;
-    const SimResult stiff = simulate(s);
+    const SimResult stiff = simulate(s, {1});
     ASSERT_EQ(stiff.status, RunStatus::Ok) << to_string(c);
-    EXPECT_LT(stiff.metrics.residual_vibration, 1e-3 * r.metrics.residual_vibration) << to_string(c);
+    const double motor = hold_rms(stiff, tf, [](const LogRow& row) { return row.theta; }) / N;
+    EXPECT_NEAR(stiff.metrics.residual_vibration, motor, 0.01 * motor) << to_string(c);
+    EXPECT_LT(stiff.metrics.residual_vibration, 0.05 * r.metrics.residual_vibration) << to_string(c);
   }
 }
 

@@ -96,7 +96,7 @@ TEST(Metrics, SumsMatchClosedForms) {
   // Constant link error c over n = 100 samples, alternating voltage, current 2 A.
   const double Ts = 0.01, c = 0.1, N = 10, R = 0.5;
   const long n = 100;
-  MetricsAccumulator acc(Ts, N, R, 0.0, 1.0);
+  MetricsAccumulator acc(Ts, N, R, 0.0, 1.0, 0.5);
   for (long k = 0; k <= n; ++k) {
     const double t = k * Ts;
     acc.add({t, 1.0, 1.0 - c, N * 1.0, N * (1.0 - 2 * c), 2.0, (k % 2) ? 3.0 : -1.0}, k == n);
@@ -115,12 +115,13 @@ TEST(Metrics, SumsMatchClosedForms) {
   EXPECT_EQ(m.peak_voltage, 3.0);
   EXPECT_NEAR(m.tv_voltage, 4.0 * n, 1e-9);
   EXPECT_NEAR(m.copper_energy, R * 4.0 * n * Ts, 1e-12);
+  EXPECT_NEAR(m.residual_vibration, 0.0, 1e-7);  // q is constant over the hold
 }
 
 TEST(Metrics, OvershootAndSettlingOfAMoveDownwards) {
   // qi = 1 -> qf = 0: q passes 0 to -0.1 (10 % overshoot), then settles at k = 50.
   const double Ts = 0.01;
-  MetricsAccumulator acc(Ts, 1.0, 1.0, 1.0, 0.0);
+  MetricsAccumulator acc(Ts, 1.0, 1.0, 1.0, 0.0, 0.3);  // the move ends at k = 30
   for (long k = 0; k <= 100; ++k) {
     const double q = k < 30 ? 1.0 - k / 30.0 : (k < 50 ? -0.1 : -0.01);
     acc.add({k * Ts, 0.0, q, 0.0, 0.0, 0.0, 0.0}, k == 100);
@@ -128,6 +129,10 @@ TEST(Metrics, OvershootAndSettlingOfAMoveDownwards) {
   const Metrics m = acc.result();
   EXPECT_NEAR(m.overshoot, 0.1, 1e-12);
   EXPECT_NEAR(m.settling_time, 49 * Ts + Ts, 1e-12);
+  // The hold, k = 30 … 100: 20 samples at -0.1, 51 at -0.01. The RMS about the mean of a
+  // two-level signal is |a - b| sqrt(p (1 - p)), p the fraction at one level.
+  const double p = 20.0 / 71.0;
+  EXPECT_NEAR(m.residual_vibration, 0.09 * std::sqrt(p * (1 - p)), 1e-12);
 }
 
 TEST(Random, UniformAndGaussianMoments) {
