@@ -10,7 +10,7 @@ add_executable(fjtune_tests
   test_integrators.cpp
   test_controllers.cpp
   test_sliding_family.cpp
-  test_contest.cpp
+  test_disturbance_vibration.cpp
   test_sensors_metrics.cpp
   test_config.cpp
   test_cli.cpp
