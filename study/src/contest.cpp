@@ -263,15 +263,22 @@ Contest run_contest(const Config& config, const ContestOptions& options,
     out.trackable_count += out.trackable[u];
   }
 
-  // 3. Every available entry on every draw, in parallel; each result belongs to its index.
+  // 3. Every available entry on every draw, in parallel; each result belongs to its index. The
+  // held-out runs carry the disturbance (the config's, or the options' load step).
   const std::size_t E = out.entries.size();
+  out.disturbance = config.scenario.disturbance.active() ? config.scenario.disturbance : options.hold_disturbance;
+  std::vector<robustness::Candidate> scored(E);
+  for (std::size_t e = 0; e < E; ++e) {
+    scored[e] = {out.entries[e].label, out.entries[e].scenario};
+    scored[e].scenario.disturbance = out.disturbance;
+  }
   out.outcomes.assign(E, {});
   for (std::size_t e = 0; e < E; ++e)
     if (out.entries[e].available) out.outcomes[e].resize(static_cast<std::size_t>(n));
   parallel_for(static_cast<long>(E) * n, config.robustness.threads, [&](long job) {
     const std::size_t e = static_cast<std::size_t>(job / n), i = static_cast<std::size_t>(job % n);
     if (!out.entries[e].available || stopped()) return;
-    out.outcomes[e][i] = robustness::evaluate({out.entries[e].label, out.entries[e].scenario}, out.evaluation_draws[i], config);
+    out.outcomes[e][i] = robustness::evaluate(scored[e], out.evaluation_draws[i], config);
   });
   if (stopped()) {
     out.interrupted = true;
@@ -285,8 +292,8 @@ Contest run_contest(const Config& config, const ContestOptions& options,
   for (std::size_t e = 0; e < E; ++e) {
     if (!out.entries[e].available) continue;
     Standing& s = out.standings[e];
-    s.nominal = robustness::evaluate({out.entries[e].label, out.entries[e].scenario}, Deltas{}, config);
-    std::vector<double> itae_q, max_e, tv;
+    s.nominal = robustness::evaluate(scored[e], Deltas{}, config);
+    std::vector<double> itae_q, max_e, tv, vibration;
     long diverged = 0;
     for (long i = 0; i < n; ++i) {
       const robustness::Outcome& o = out.outcomes[e][static_cast<std::size_t>(i)];
@@ -299,6 +306,7 @@ Contest run_contest(const Config& config, const ContestOptions& options,
       itae_q.push_back(o.metrics.itae_q);
       max_e.push_back(o.metrics.max_abs_e_q);
       tv.push_back(o.metrics.tv_voltage);
+      vibration.push_back(o.metrics.residual_vibration);
       diverged += o.status == RunStatus::Ok ? 0 : 1;
     }
     s.p_spec = bootstrap_probability(met[e], options.bootstrap_resamples, options.bootstrap_seed + e, options.level);
@@ -311,6 +319,7 @@ Contest run_contest(const Config& config, const ContestOptions& options,
     s.median_itae_q = median_of(itae_q);
     s.median_max_abs_e_q = median_of(max_e);
     s.median_tv_voltage = median_of(tv);
+    s.median_residual_vibration = median_of(vibration);
     s.diverged = met[e].empty() ? 0.0 : static_cast<double>(diverged) / static_cast<double>(met[e].size());
   }
 

@@ -261,6 +261,16 @@ std::string loop_text(const analysis::Margins& m) {
   return m.has_frequency_response ? fmt::format("Ms {:.3g}", m.Ms) : std::string("stable");
 }
 
+// "a 0.25 N·m load step on the link at t = 1.5 s" (and the sinusoid's part).
+std::string disturbance_text(const LinkDisturbance& d) {
+  std::string t;
+  if (d.step_amplitude != 0) t = fmt::format("a {:g} N·m load step on link {} at t = {:g} s", d.step_amplitude, d.joint, d.step_time);
+  if (d.sine_amplitude != 0)
+    t += fmt::format("{}a {:g} N·m, {:g} Hz sinusoidal load on link {} from t = {:g} s", t.empty() ? "" : " and ", d.sine_amplitude,
+                     d.sine_frequency, d.joint, d.sine_start);
+  return t.empty() ? std::string("no disturbance") : t;
+}
+
 std::string contest_section(const Contest& k, const Config& config, nlohmann::ordered_json& json) {
   const ContestOptions& o = k.options;
   const long n = static_cast<long>(k.evaluation_draws.size());
@@ -274,13 +284,14 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
       "(the cost of part 2), tuned under the sensitivity bound `Ms <= {:g}` of the linearised loop at the hold (section 10), "
       "robust-tuned (CVaR of the worst {:.0f} % over {} seeded draws of the uncertainty set, {} starts of {} + {} "
       "evaluations) and, for the sliding-mode family, `Ks` sized by the matched-uncertainty bound. Every design is "
-      "scored on **{} held-out draws** (seed {}: never a draw a design was tuned on; part 4's draws are seed {}).\n\n"
+      "scored on **{} held-out draws** (seed {}: never a draw a design was tuned on; part 4's draws are seed {}), "
+      "each run with {}, which no design knows of.\n\n"
       "**Plants no controller can track.** Following the reference on the true plant asks the drive for the rigid-joint "
       "inverse dynamics `Kt I = Jm dOmega_ref + f Omega_ref + (J1 a_ref + m1 g l1 sin q_ref)/(eta N)`; {} of the {} draws "
       "({:.1f} %) ask for more than `Imax = {:g} A` (up to {:.1f} A) or more than `Vdc = {:g} V`. No design can meet the "
       "reference there: they are counted apart, and every P(spec) and median below is over the {} others.\n\n",
       o.Ms_bound, 100 * config.uncertainty.cvar_alpha, o.tuning_draws, o.robust_starts, o.robust_global_evaluations,
-      o.robust_local_evaluations, n, k.evaluation_seed, config.uncertainty.seed, untrackable, n,
+      o.robust_local_evaluations, n, k.evaluation_seed, config.uncertainty.seed, disturbance_text(k.disturbance), untrackable, n,
       n ? 100.0 * static_cast<double>(untrackable) / static_cast<double>(n) : 0.0, config.scenario.drive.Imax, worst_current,
       config.scenario.drive.Vdc, k.trackable_count);
   // The spec's ceiling: trackable draws on which no design met the spec (e.g. a static link
@@ -295,21 +306,22 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   md += fmt::format("On {} of the {} trackable draws no design meets the spec: {:.1f} % is the ceiling of P(spec) below.\n\n", nobody,
                     k.trackable_count, k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0);
   md += "| design | gains | loop at the hold | nominal cost | P(spec met), 95 % CI | median cost | 95 % cost | median `itae_q` | "
-        "median `max_abs_e_q` | diverged | met on untrackable |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "median `max_abs_e_q` | median `residual_vibration` | diverged | met on untrackable |\n"
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   nlohmann::ordered_json entries = nlohmann::ordered_json::array();
   for (std::size_t e = 0; e < k.entries.size(); ++e) {
     const Entry& x = k.entries[e];
     if (!x.available) {
-      md += fmt::format("| {} | not available: {} | | | | | | | | | |\n", x.label, x.why_not);
+      md += fmt::format("| {} | not available: {} | | | | | | | | | | |\n", x.label, x.why_not);
       entries.push_back({{"label", x.label}, {"available", false}, {"why_not", x.why_not}});
       continue;
     }
     const Standing& s = k.standings[e];
     const bool best = k.best[x.controller.index] == e;
-    md += fmt::format("| {}{}{} | {} | {} | {:.4g} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {:.1f} % | {} of {} |\n",
+    md += fmt::format("| {}{}{} | {} | {} | {:.4g} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.1f} % | {} of {} |\n",
                       best ? "**" : "", x.label, best ? "**" : "", gains_text(x.scenario), loop_text(x.loop), s.nominal.cost,
                       interval_text(s.p_spec, 100, " %", 1), s.median_cost, s.p95_cost, s.median_itae_q, s.median_max_abs_e_q,
-                      100 * s.diverged, s.met_on_untrackable, untrackable);
+                      s.median_residual_vibration, 100 * s.diverged, s.met_on_untrackable, untrackable);
     nlohmann::ordered_json gains = nlohmann::ordered_json::object();
     for (const GainInfo& g : gains_of(x.controller)) gains[std::string(g.name)] = gain(x.scenario, g);
     entries.push_back({{"label", x.label},
@@ -322,6 +334,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                        {"p_spec", {{"estimate", s.p_spec.estimate}, {"lo", s.p_spec.lo}, {"hi", s.p_spec.hi}}},
                        {"median_cost", report::json_number(s.median_cost)},
                        {"p95_cost", report::json_number(s.p95_cost)},
+                       {"median_residual_vibration", report::json_number(s.median_residual_vibration)},
                        {"diverged", s.diverged},
                        {"met_on_untrackable", s.met_on_untrackable},
                        {"note", x.note}});
@@ -377,6 +390,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   json = {{"evaluation_seed", k.evaluation_seed},
           {"tuning_seed", config.uncertainty.seed},
           {"draws", n},
+          {"disturbance", disturbance_text(k.disturbance)},
           {"untrackable", untrackable},
           {"met_by_no_design", nobody},
           {"entries", entries},

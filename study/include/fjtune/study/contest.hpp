@@ -9,7 +9,7 @@
 //   designs (tuning::tune, one per controller and design)
 //     ─► held-out draws (seed uncertainty.seed + evaluation_seed_offset), each draw's demand
 //        (can the true plant follow the reference within Imax and Vdc at all?)
-//     ─► every design on every draw (robustness::evaluate) ─► standings (P(spec) over the
+//     ─► every design on every draw, with a load step on the link during the hold (robustness::evaluate) ─► standings (P(spec) over the
 //        trackable draws, median cost) and duels (each sliding-mode design against the PI's
 //        design of the same kind: P difference and median-cost ratio, bootstrap intervals)
 #include <atomic>
@@ -79,6 +79,10 @@ struct ContestOptions {
   long robust_starts = 2, robust_global_evaluations = 300, robust_local_evaluations = 150;
   // The held-out draws: robustness.samples of them, seed uncertainty.seed + this offset.
   std::uint64_t evaluation_seed_offset = 1000;
+  // What the held-out runs add to the config's scenario when it has no disturbance of its own: a
+  // load step on the link during the hold (the tool picks up a part), unknown to every design,
+  // so the contest also scores disturbance rejection on the link.
+  LinkDisturbance hold_disturbance = {.step_time = 1.5, .step_amplitude = 0.25};
   int bootstrap_resamples = 2000;
   std::uint64_t bootstrap_seed = 1;
   double level = 0.95;
@@ -102,6 +106,7 @@ struct Standing {
   Interval p_spec;
   double median_cost = Interval::kNone, p95_cost = Interval::kNone;
   double median_itae_q = Interval::kNone, median_max_abs_e_q = Interval::kNone, median_tv_voltage = Interval::kNone;
+  double median_residual_vibration = Interval::kNone;
   double diverged = 0.0;           // fraction of the trackable draws on which it diverged
   long met_on_untrackable = 0;     // untrackable draws on which it met the spec anyway
   robustness::Outcome nominal;     // on the nominal plant
@@ -122,6 +127,7 @@ struct Contest {
   std::vector<Deltas> tuning_draws;      // what the robust designs were tuned on
   std::vector<Deltas> evaluation_draws;  // the held-out draws
   std::uint64_t evaluation_seed = 0;
+  LinkDisturbance disturbance;           // what the held-out runs had
   std::vector<Demand> demand;            // [draw]
   std::vector<char> trackable;           // [draw]
   long trackable_count = 0;
