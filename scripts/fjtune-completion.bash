@@ -17,8 +17,8 @@ _fjtune() {
   local -A flags=(
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
     [identify]="$scenario --log --free --fix --truth --out --segment --loss --loss-scale --max-iterations --force"
-    [robustness]="$scenario --controllers --gains --samples --seed --out --force"
-    [tune]="$scenario --controller --out --robust --seed --joint --force"
+    [robustness]="$scenario --controllers --gains --candidate --samples --seed --out --force"
+    [tune]="$scenario --controller --out --robust --seed --joint --design --force"
     [study]="$scenario --out --force"
     [config]="$scenario --keys --format"
     [analyze]="$scenario --controller --gains --out --at --force"
@@ -56,13 +56,16 @@ _fjtune() {
     --controllers)
       COMPREPLY=($(compgen -W "pi,smc pi,smc,ismc,sta pi smc ismc sta" -- "$cur"))
       return ;;
+    --design)
+      COMPREPLY=($(compgen -W "bound" -- "$cur"))
+      return ;;
     --loss)
       COMPREPLY=($(compgen -W "none huber cauchy" -- "$cur"))
       return ;;
     --format)
       COMPREPLY=($(compgen -W "table markdown" -- "$cur"))
       return ;;
-    --set | --at | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed)
+    --set | --candidate | --at | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed)
       return ;;  # a value the user types
   esac
 

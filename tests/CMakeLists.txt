@@ -14,6 +14,7 @@ add_executable(fjtune_tests
   test_config.cpp
   test_cli.cpp
   test_tuning.cpp
+  test_design.cpp
   test_identification.cpp
   test_arm_identify.cpp
   test_robustness.cpp

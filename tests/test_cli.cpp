@@ -602,3 +602,81 @@ TEST_F(Cli, ArmTuneWritesPerJointGainsThatSimulateAndRobustnessReplay) {
   const auto sum = nlohmann::json::parse(read(dir / "rob/summary.json"));
   EXPECT_TRUE(sum["controllers"]["pi_tuned"]["margins"].contains("m1_2"));
 }
+
+// robustness --candidate "LABEL=PATH": gain sets of one controller side by side under their labels;
+// the paper's gains under a label give the numbers of a plain run of that controller.
+TEST_F(Cli, RobustnessAssessesLabelledCandidatesSideBySide) {
+  std::ofstream(dir / "paper.json") << R"({"controller": "pi", "gains": {"kp_theta": 78.5, "kp_omega": 3.66e-3, "ki_omega": 0.287}})";
+  std::ofstream(dir / "fast.json") << R"({"controller": "pi", "gains": {"kp_theta": 150, "kp_omega": 5e-3, "ki_omega": 0.5}})";
+  std::ofstream(dir / "arm.json") << R"({"controller": "pi", "joints": 2, "gains": {"kp_theta": [78.5, 78.5], "kp_omega": [3.66e-3, 3.66e-3], "ki_omega": [0.287, 0.287]}})";
+  const std::string small = " --samples 8 --set robustness.worst_evaluations=20 --set robustness.sweep_points=3";
+  CommandResult r = fjtune(R"(robustness --candidate "pi paper=paper.json" --candidate "pi fast=fast.json")" + small + " --out two", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto two = nlohmann::json::parse(read(dir / "two/summary.json"));
+  EXPECT_EQ(two["candidates"], nlohmann::json::parse(R"(["pi paper", "pi fast"])"));
+  EXPECT_TRUE(fs::exists(dir / "two/candidates/pi paper.toml"));
+  EXPECT_TRUE(fs::exists(dir / "two/worst/pi fast.csv"));
+  const std::string md = read(dir / "two/report.md");
+  EXPECT_NE(md.find("| pi paper | pi | `kp_theta` = 78.5 1/s"), std::string::npos) << md;
+  EXPECT_NE(md.find("| pi fast | pi | `kp_theta` = 150 1/s"), std::string::npos) << md;
+  EXPECT_NE(r.output.find("robustness of pi paper, pi fast over 8 draws"), std::string::npos) << r.output;
+  EXPECT_NE(two["controllers"]["pi fast"]["nominal"], two["controllers"]["pi paper"]["nominal"]);
+
+  r = fjtune("robustness --controllers pi" + small + " --out plain", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto plain = nlohmann::json::parse(read(dir / "plain/summary.json"));
+  auto paper = two["controllers"]["pi paper"], pi = plain["controllers"]["pi"];
+  for (auto* j : {&paper, &pi}) {  // what names the other candidates or the candidate's own file
+    (*j)["monte_carlo"].erase("win_rate_against");
+    for (const char* w : {"cost", "margin"}) (*j)["worst_case"][w].erase("replay");
+  }
+  EXPECT_EQ(paper, pi);
+
+  // With --controllers too, theirs come first; --gains needs --controllers.
+  r = fjtune(R"(robustness --controllers smc --candidate "pi paper=paper.json")" + small + " --out mixed", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "mixed/summary.json"))["candidates"], nlohmann::json::parse(R"(["smc", "pi paper"])"));
+
+  // Refusals name the option and the file, exit 2 and create nothing.
+  struct Bad { std::string args, message; };
+  for (const Bad& b : {Bad{R"(--candidate "a=paper.json" --candidate "a=fast.json")", R"(--candidate "a=fast.json": the label 'a' is used twice)"},
+                       Bad{R"(--controllers pi --candidate "pi=paper.json")", R"(--candidate "pi=paper.json": the label 'pi' is used twice)"},
+                       Bad{R"(--candidate "a=missing.json")", R"(--candidate "a=missing.json": missing.json: no such file)"},
+                       Bad{R"(--candidate "a=arm.json")", R"(--candidate "a=arm.json": arm.json)"},
+                       Bad{R"(--candidate "paper.json")", R"(--candidate "paper.json": expected LABEL=PATH)"},
+                       Bad{R"(--candidate "a/b=paper.json")", R"(the label 'a/b' may hold letters)"},
+                       Bad{R"(--gains paper.json --candidate "a=fast.json")", R"(--gains paper.json: with --candidate)"}}) {
+    r = fjtune("robustness " + b.args + small + " --out bad", dir);
+    EXPECT_EQ(r.code, 2) << b.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(b.message), std::string::npos) << b.args << "\n" << r.output;
+    EXPECT_FALSE(fs::exists(dir / "bad")) << b.args;
+  }
+}
+
+// tune --design bound: Ks from the uncertainty set, held; the record in gains.json and the line
+// on the terminal; the PI is refused.
+TEST_F(Cli, TuneDesignBoundHoldsTheImpliedKsAndRecordsTheBound) {
+  const std::string small = " --set tuning.starts=1 --set tuning.global_evaluations=30 --set tuning.local_evaluations=20";
+  CommandResult r = fjtune("tune --controller smc --design bound" + small + " --out t", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("matched uncertainty bound "), std::string::npos) << r.output;
+  const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
+  const auto& d = g["design"];
+  EXPECT_EQ(d["kind"], "bound");
+  EXPECT_EQ(d["margin"], 1.2);
+  EXPECT_EQ(d["scenarios"], 16);  // the default set: 16 draws
+  EXPECT_DOUBLE_EQ(d["Ks"].get<double>(), 1.2 * d["bound"].get<double>());
+  EXPECT_EQ(g["gains"]["Ks"], d["Ks"]);
+  EXPECT_EQ(g["initial"]["gains"]["Ks"], d["Ks"]);
+  EXPECT_GT(d["bound"].get<double>(), 0.1);
+  // The config it wrote replays the designed search: Ks held at the value.
+  EXPECT_NE(read(dir / "t/config.toml").find("Ks = " + nlohmann::json(d["Ks"]).dump()), std::string::npos);
+
+  r = fjtune("tune --controller pi --design bound" + small + " --out p", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--design bound: the PI controller has no switching gain Ks"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "p"));
+  r = fjtune("tune --controller sta --design bound" + small + " --out p", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("super-twisting"), std::string::npos) << r.output;
+}

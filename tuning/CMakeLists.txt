@@ -1,6 +1,6 @@
 # Gain tuning by optimisation (NLopt).
 find_package(NLopt REQUIRED)
-add_library(fjtune_tuning src/tuner.cpp)
+add_library(fjtune_tuning src/tuner.cpp src/design.cpp)
 add_library(fjtune::tuning ALIAS fjtune_tuning)
 set_target_properties(fjtune_tuning PROPERTIES EXPORT_NAME tuning)
 fjtune_target_options(fjtune_tuning)

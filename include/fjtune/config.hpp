@@ -51,6 +51,7 @@ struct TuningSpec {
   double xtol_rel = 1e-5;          // local stage: relative tolerance on the (scaled) gains
   double ftol_rel = 1e-9;          // local stage: relative tolerance on the cost
   double penalty_weight = 1e3;     // cost added per unit of relative constraint violation
+  double bound_margin = 1.2;       // tune --design bound: Ks = bound_margin × the matched-uncertainty bound
   std::uint64_t seed = 1;          // seeds the stochastic algorithms, start by start
   long threads = 0;                // 0: every core
 

@@ -5,8 +5,10 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <ctime>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -719,6 +721,64 @@ std::vector<robustness::Candidate> robustness_candidates(const Config& config, c
   if (out.empty())
     throw InputError(fmt::format("--controllers: no controller given (a comma-separated list of {})",
                                  fmt::join(controller_names(), ", ")));
+  return out;
+}
+
+namespace {
+
+// A --candidate label names files (candidates/<label>.toml, worst/<label>.csv), CSV columns,
+// gnuplot titles and markdown cells: the characters that none of them treats specially.
+void check_label(const std::string& label, const std::string& argument) {
+  const auto allowed = [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == ' ' || ch == '_' || ch == '-' || ch == '.' || ch == '+';
+  };
+  if (label.empty()) throw InputError(fmt::format("--candidate \"{}\": the label before '=' is empty", argument));
+  if (!std::all_of(label.begin(), label.end(), allowed) || label.front() == ' ' || label.back() == ' ' || label.front() == '.')
+    throw InputError(fmt::format("--candidate \"{}\": the label '{}' may hold letters, digits, spaces and _ - . + "
+                                 "(not first a space or a dot, not last a space): it names the report's files",
+                                 argument, label));
+}
+
+}  // namespace
+
+std::vector<robustness::Candidate> robustness_candidates(const Config& config, const std::optional<std::string>& controllers,
+                                                         const std::vector<std::string>& gains_files,
+                                                         const std::vector<std::string>& labelled) {
+  if (labelled.empty()) return robustness_candidates(config, controllers.value_or("pi,smc"), gains_files);
+  if (!controllers && !gains_files.empty())
+    throw InputError(fmt::format("--gains {}: with --candidate, --gains replaces the gains of a --controllers controller "
+                                 "and needs --controllers; or give the file its own --candidate \"LABEL={}\"",
+                                 gains_files.front(), gains_files.front()));
+  std::vector<rb::Candidate> out;
+  if (controllers) out = robustness_candidates(config, *controllers, gains_files);
+  for (const std::string& arg : labelled) {
+    const std::size_t eq = arg.find('=');
+    if (eq == std::string::npos)
+      throw InputError(fmt::format("--candidate \"{}\": expected LABEL=PATH (a label, '=', a gains.json from fjtune tune)", arg));
+    const std::string label = arg.substr(0, eq), path = arg.substr(eq + 1);
+    check_label(label, arg);
+    if (path.empty()) throw InputError(fmt::format("--candidate \"{}\": no gains file after '='", arg));
+    if (!std::filesystem::is_regular_file(path))
+      throw InputError(fmt::format("--candidate \"{}\": {}: no such file (a gains.json from fjtune tune)", arg, path));
+    for (const rb::Candidate& other : out)
+      if (other.label == label)
+        throw InputError(fmt::format("--candidate \"{}\": the label '{}' is used twice (each candidate needs its own)", arg, label));
+    GainsFile g;
+    try {
+      g = read_gains_file(path);
+      report::check_joints(g, config.scenario.joints, path);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("--candidate \"{}\": {}", arg, e.what()));
+    }
+    rb::Candidate c{label, config.scenario};
+    c.scenario.controller = g.controller;
+    for (const auto& [name, v] : g.gains)
+      for (const GainInfo& info : gains_of(g.controller))
+        if (info.name == name)
+          for (int j = 0; j < c.scenario.joints; ++j) gain(c.scenario, info, j) = v[static_cast<std::size_t>(j)];
+    validate(c.scenario);
+    out.push_back(std::move(c));
+  }
   return out;
 }
 

@@ -148,7 +148,7 @@ ordered_json loop_constraints_json(const TuningSpec::LoopConstraints& c, const t
 
 bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
                         const tuning::TuneResult& r, const Config& config, const nlohmann::ordered_json& prov,
-                        const std::vector<std::string>& header) {
+                        const std::vector<std::string>& header, const tuning::UncertaintyBound* design) {
   const std::string prefix = subdir.empty() ? "" : subdir + "/";
   const std::string name = to_string(problem.controller());
   const ordered_json best = assessment_json(problem, r.best);
@@ -195,6 +195,7 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
                             {"worst_scenario", r.best.worst_scenario},
                             {"worst_deltas", worst}};
   }
+  if (design) gains["design"] = design_json(*design);
   folder.write(prefix + "gains.json", gains.dump(2) + "\n");
   folder.write(prefix + "history.csv", history_csv(problem, r));
   folder.write(prefix + "convergence.csv", convergence_csv(r));
@@ -212,6 +213,25 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
                              figures_script(r.starts, config.scenario, display_name(config.scenario.controller)));
 }
 
+ordered_json design_json(const tuning::UncertaintyBound& b) {
+  ordered_json deltas = ordered_json::object();
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    if (b.deltas[i] != 0) deltas[std::string(kParamInfo[i].name)] = b.deltas[i];
+  return {{"kind", "bound"},
+          {"bound", b.bound},
+          {"unit", "N m"},
+          {"at_time", b.at_time},
+          {"scenario", b.scenario},
+          {"scenarios", b.scenarios},
+          {"set", b.set},
+          {"deltas", deltas},
+          {"terms", {{"inertia", b.terms.inertia}, {"friction", b.terms.friction}, {"load", b.terms.load}}},
+          {"margin", b.margin},
+          {"Ks", b.Ks},
+          {"peak_torque", b.peak_torque},
+          {"torque_limit", b.torque_limit},
+          {"along", "the ideal sliding motion (motor on its reference, link on each scenario's true parameters)"}};
+}
 
 std::string tune_summary(const tuning::Problem& problem, const tuning::TuneResult& r, const Config& config) {
   std::string out = fmt::format("{:<10} {:>14} {:>14}\n", "gain", "before", "after");

@@ -45,6 +45,7 @@ struct TuneArgs {
   std::optional<std::string> out;         // default results/tune/<controller>[_robust]
   std::optional<unsigned long long> seed; // overrides tuning.seed
   std::optional<long> joint;              // --joint J (1-based): an arm's joint J only, the others held
+  std::optional<std::string> design;      // --design bound: Ks from the uncertainty set (tuning/design.hpp)
   bool robust = false;
   bool force = false;
 };
@@ -65,8 +66,9 @@ struct IdentifyArgs {
 
 struct RobustnessArgs {
   ScenarioArgs scenario;
-  std::string controllers = "pi,smc";       // --controllers
+  std::optional<std::string> controllers;   // --controllers (default pi,smc without --candidate)
   std::vector<std::string> gains;           // --gains gains.json, one per controller
+  std::vector<std::string> candidates;      // --candidate "LABEL=PATH", repeatable
   std::optional<long> samples;              // overrides robustness.samples
   std::optional<unsigned long long> seed;   // overrides uncertainty.seed
   std::optional<std::string> out;           // default results/robustness

@@ -96,9 +96,13 @@ int main(int argc, char** argv) {
   RobustnessArgs rob;
   CLI::App* rb = app.add_subcommand("robustness", "How each controller degrades with parameter error: sweeps, Monte Carlo, worst case, margins; report.html");
   add_scenario_options(rb, rob.scenario);
-  rb->add_option("--controllers", rob.controllers, "Comma-separated controllers to compare (default pi,smc)");
+  rb->add_option("--controllers", rob.controllers, "Comma-separated controllers to compare (default pi,smc; none with --candidate "
+                                                   "unless given)");
   rb->add_option("--gains", rob.gains, "gains.json from fjtune tune, replacing that controller's gains (repeatable, one per controller)")
       ->check(CLI::ExistingFile);
+  rb->add_option("--candidate", rob.candidates, "LABEL=PATH: a gains.json of any controller assessed under LABEL, side by side "
+                                                "with the others (repeatable; the label names it in the report and summary.json)")
+      ->take_all();
   rb->add_option("--samples", rob.samples, "Monte Carlo draws (overrides robustness.samples, default 1000)")->check(integer_at_least(1));
   rb->add_option("--seed", rob.seed, "Seed of the draws (overrides uncertainty.seed)")->check(integer_at_least(0));
   rb->add_option("--out", rob.out, "Output folder (default results/robustness)");
@@ -115,6 +119,10 @@ int main(int argc, char** argv) {
   tn->add_option("--seed", tune.seed, "Seed of the stochastic algorithms (overrides tuning.seed)")->check(integer_at_least(0));
   tn->add_option("--joint", tune.joint, "An arm: tune joint J's gains only (1 … plant.joints), the others held at the "
                                         "config's values (default: every joint's gains in one search)");
+  tn->add_option("--design", tune.design, "bound: size the sliding modes' Ks from the [uncertainty] set (Ks = "
+                                          "tuning.bound_margin x the matched-uncertainty bound, held) and search the other gains "
+                                          "(smc, ismc)")
+      ->check(CLI::IsMember({"bound"}));
   tn->add_flag("--force", tune.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 

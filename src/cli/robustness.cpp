@@ -20,7 +20,7 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   if (args.samples) sets.push_back(fmt::format("robustness.samples={}", *args.samples));
   if (args.seed) sets.push_back(fmt::format("uncertainty.seed={}", *args.seed));
   const Config config = with_environment_threads(load_config(args.scenario.config, sets));
-  const std::vector<rb::Candidate> candidates = report::robustness_candidates(config, args.controllers, args.gains);
+  const std::vector<rb::Candidate> candidates = report::robustness_candidates(config, args.controllers, args.gains, args.candidates);
   // Every draw's outcome is kept for the quantiles and samples.csv: about 2 kB a draw and a
   // candidate (measured: 43 GB for 1e7 draws of two).
   check_memory(static_cast<double>(config.robustness.samples) * (256.0 + 2048.0 * static_cast<double>(candidates.size())),

@@ -9,6 +9,7 @@
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/tune.hpp"
+#include "fjtune/tuning/design.hpp"
 #include "fjtune/tuning/tuner.hpp"
 
 namespace fjtune::cli {
@@ -18,14 +19,20 @@ using nlohmann::ordered_json;
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line) {
   std::vector<std::string> sets = controller_sets(args.controller, std::nullopt, args.scenario.sets);
   if (args.seed) sets.push_back(fmt::format("tuning.seed={}", *args.seed));
-  const Config config = with_environment_threads(load_config(args.scenario.config, sets));
+  Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const ControllerKind kind = config.scenario.controller;
+  // --design bound: Ks from the uncertainty set, held in the search (before the folder exists).
+  std::optional<tuning::UncertaintyBound> design;
+  if (args.design) {
+    design = tuning::matched_uncertainty_bound(config, kind);
+    config = tuning::with_designed_switching_gain(std::move(config), *design);
+  }
   const std::string name = to_string(kind);
   const int n = config.scenario.joints;
   if (args.joint && (*args.joint < 1 || *args.joint > n))
     throw InputError(n == 1 ? fmt::format("--joint {}: the config has one joint (plant.joints = 1); --joint is for an arm", *args.joint)
                             : fmt::format("--joint {}: the arm has plant.joints = {} (joints 1 … {})", *args.joint, n, n));
-  report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "")), args.force);
+  report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
   const tuning::Problem problem(config, kind, args.robust, nullptr,
                                 args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 
@@ -43,7 +50,7 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   }
 
   const bool plotted = report::write_tune_outputs(folder, "", problem, r, config, report::provenance(command_line),
-                                                  config_header(command_line));
+                                                  config_header(command_line), design ? &*design : nullptr);
   folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}}.dump(2) + "\n");
   folder.commit();
   // A signal while the results were written or drawn: the search is complete, the figures may not be.
@@ -53,6 +60,7 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   fmt::print("{} tuning{}{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
              args.robust ? " (robust)" : "", which, to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
   if (!r.message.empty()) fmt::print("  note: {}\n", r.message);
+  if (design) fmt::print("{}", tuning::bound_line(*design));
   fmt::print("{}", report::tune_summary(problem, r, config));
   fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder.dir().string(),
              plotted ? ", convergence.svg, response.svg" : "");

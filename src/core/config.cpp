@@ -116,6 +116,7 @@ void add_tuning_fields(std::vector<Field>& v) {
   v.push_back(real("tuning.xtol_rel", "1", "local stage: relative tolerance on the scaled gains", [](Config& c) -> double& { return c.tuning.xtol_rel; }));
   v.push_back(real("tuning.ftol_rel", "1", "local stage: relative tolerance on the cost", [](Config& c) -> double& { return c.tuning.ftol_rel; }));
   v.push_back(real("tuning.penalty_weight", "cost", "penalty per unit of relative constraint violation (algorithms without constraints)", [](Config& c) -> double& { return c.tuning.penalty_weight; }));
+  v.push_back(real("tuning.bound_margin", "1", "tune --design bound: Ks = bound_margin x the matched-uncertainty bound (> 1 for a margin)", [](Config& c) -> double& { return c.tuning.bound_margin; }));
   v.push_back(integer("tuning.seed", "seed of the stochastic algorithms (--seed overrides)", {0, kMaxSeed},
                       [](Config& c, long long n) { c.tuning.seed = static_cast<std::uint64_t>(n); },
                       [](const Config& c) { return static_cast<long long>(c.tuning.seed); }));
@@ -735,6 +736,8 @@ void validate_tuning(const TuningSpec& t, const Origins& where) {
   if (!(t.xtol_rel >= 0)) fail("tuning.xtol_rel", fmt::format("must be >= 0, got {}", t.xtol_rel));
   if (!(t.ftol_rel >= 0)) fail("tuning.ftol_rel", fmt::format("must be >= 0, got {}", t.ftol_rel));
   if (!(t.penalty_weight > 0)) fail("tuning.penalty_weight", fmt::format("must be > 0, got {}", t.penalty_weight));
+  if (!(t.bound_margin > 0) || !std::isfinite(t.bound_margin))
+    fail("tuning.bound_margin", fmt::format("must be finite and > 0, got {}", t.bound_margin));
   if (t.global_algorithm == "none" && t.local_algorithm == "none")
     fail("tuning.local_algorithm", "cannot be \"none\" when tuning.global_algorithm is \"none\" too");
   if (t.global_algorithm != "none" && t.global_evaluations < 1)

@@ -2,6 +2,7 @@
 // What `fjtune robustness` writes (report.md, report.html with its figures inlined, summary.json,
 // samples.csv, config.toml, candidates/<label>.toml, the figures and their data) and prints, and
 // the candidates its command line names.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,5 +39,16 @@ std::string robustness_glance_table(const robustness::Analysis& analysis);
 // controller, or a file for a controller not listed.
 std::vector<robustness::Candidate> robustness_candidates(const Config& config, const std::string& controllers,
                                                          const std::vector<std::string>& gains_files);
+
+// The candidates of a command line with --candidate "LABEL=PATH" (repeatable): each a gains.json of
+// any controller under its own label (letters, digits, spaces and _ - . +; it names the files of
+// the report). Without any, robustness_candidates(controllers or "pi,smc", gains_files); with
+// some, the --controllers ones first (only when --controllers is given; --gains needs it), then
+// each --candidate in order. InputError, naming the option and the file, on a malformed
+// argument, a bad label, a label used twice (by a --candidate or a --controllers candidate), a
+// file that cannot be read or a file for another joint count.
+std::vector<robustness::Candidate> robustness_candidates(const Config& config, const std::optional<std::string>& controllers,
+                                                         const std::vector<std::string>& gains_files,
+                                                         const std::vector<std::string>& labelled);
 
 }  // namespace fjtune::report
