@@ -144,8 +144,8 @@ TEST(Design, DesignedKsKeepsTheSlidingConditionOnTheWorstCorner) {
   s.drive.Imax = 30.0;
   perturb_plant(s.plant, s.nominal, 1, b.deltas);
   SlidingMode::Gains& g = s.gains_of<SlidingMode>();
-  g.K1 = 50.0;
-  g.phi = 2.0;
+  g.K1 = 1420.0;  // the bound-sized SMC; a layer gain Ks/phi the current loop can follow
+  g.phi = 15.0;
   RunOptions o;
   o.log_every = 1;
 

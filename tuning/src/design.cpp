@@ -147,7 +147,7 @@ UncertaintyBound matched_uncertainty_bound(const Config& config, ControllerKind 
     }
   }
   b.Ks = b.margin * b.bound;
-  b.peak_torque = peak_needed + b.Ks;
+  b.peak_torque = peak_needed;
   return b;
 }
 
@@ -170,14 +170,15 @@ std::string bound_line(const UncertaintyBound& b) {
   for (std::size_t i = 0; i < kParamInfo.size(); ++i)
     if (b.deltas[i] != 0) deltas += fmt::format("{}{} {:+.3g}", deltas.empty() ? "" : ", ", kParamInfo[i].name, b.deltas[i]);
   std::string out = fmt::format(
-      "matched uncertainty bound {:.4g} N·m at t = {:.4f} s on scenario {} of {} ({}; {})\n"
+      "matched uncertainty bound {:.4g} N·m at t = {:.4f} s on scenario {} of {} (uncertainty.set = {}): {}\n"
       "  inertia {:+.4g}, friction {:+.4g}, load {:+.4g} N·m;  Ks = {} × {:.4g} = {:.4g} N·m (held; the other gains searched)\n",
       b.bound, b.at_time, b.scenario, b.scenarios, b.set, deltas.empty() ? "the nominal plant" : deltas, b.terms.inertia,
       b.terms.friction, b.terms.load, b.margin, b.bound, b.Ks);
-  if (b.peak_torque > b.torque_limit)
-    out += fmt::format("  note: the ideal motion needs up to |T*| = {:.4g} N·m with Ks on some scenario, above the torque "
-                       "limit Kt_nom Imax = {:.4g} N·m: there the limit, not Ks, decides the sliding condition\n",
-                       b.peak_torque, b.torque_limit);
+  if (b.peak_torque + b.Ks > b.torque_limit)
+    out += fmt::format("  note: the ideal motion needs up to |u_eq + delta| = {:.4g} N·m on some scenario ({:.4g} with Ks), "
+                       "above the torque limit Kt_nom Imax = {:.4g} N·m: there the limit, not Ks, decides the sliding "
+                       "condition\n",
+                       b.peak_torque, b.peak_torque + b.Ks, b.torque_limit);
   return out;
 }
 

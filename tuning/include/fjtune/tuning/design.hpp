@@ -59,8 +59,9 @@ struct UncertaintyBound {
   std::string set;          // "corners" or "samples"
   double margin = 1.2;      // tuning.bound_margin
   double Ks = 0.0;          // margin × bound, N·m
-  // The largest |T*| the ideal motion needs on any scenario plus Ks: above Kt_nom Imax the
-  // torque limit, not Ks, decides whether the sliding condition can hold there.
+  // The largest |T*| = |u_eq + delta| the ideal motion needs on any scenario: when it (plus Ks,
+  // outside the layer) passes Kt_nom Imax, the torque limit, not Ks, decides whether the sliding
+  // condition can hold there.
   double peak_torque = 0.0;  // N·m
   double torque_limit = 0.0; // Kt_nom Imax, N·m
 };
@@ -73,8 +74,8 @@ UncertaintyBound matched_uncertainty_bound(const Config& config, ControllerKind 
 // `tune --design bound` searches, the other gains by the usual search.
 Config with_designed_switching_gain(Config config, const UncertaintyBound& b);
 
-// "matched uncertainty bound 0.183 N·m at t = 0.500 s on scenario 7 of 16 (Jm +0.12, …): Ks =
-// 1.2 × 0.183 = 0.22 N·m"
+// "matched uncertainty bound 0.1579 N·m at t = 0.5250 s on scenario 185 of 257
+// (uncertainty.set = corners): R -0.2, …", its terms and "Ks = 1.2 × 0.1579 = 0.1895 N·m", and a note when the torque limit is in the way.
 std::string bound_line(const UncertaintyBound& b);
 
 }  // namespace fjtune::tuning
