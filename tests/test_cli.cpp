@@ -657,18 +657,19 @@ TEST_F(Cli, RobustnessAssessesLabelledCandidatesSideBySide) {
 // on the terminal; the PI is refused.
 TEST_F(Cli, TuneDesignBoundHoldsTheImpliedKsAndRecordsTheBound) {
   const std::string small = " --set tuning.starts=1 --set tuning.global_evaluations=30 --set tuning.local_evaluations=20";
-  CommandResult r = fjtune("tune --controller smc --design bound" + small + " --out t", dir);
+  CommandResult r = fjtune("tune --controller smc --design bound --set 'uncertainty.set=\"corners\"'" + small + " --out t", dir);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("matched uncertainty bound "), std::string::npos) << r.output;
   const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
   const auto& d = g["design"];
   EXPECT_EQ(d["kind"], "bound");
   EXPECT_EQ(d["margin"], 1.2);
-  EXPECT_EQ(d["scenarios"], 16);  // the default set: 16 draws
+  EXPECT_EQ(d["scenarios"], 257);  // the default box's 2^8 corners and its centre
   EXPECT_DOUBLE_EQ(d["Ks"].get<double>(), 1.2 * d["bound"].get<double>());
   EXPECT_EQ(g["gains"]["Ks"], d["Ks"]);
   EXPECT_EQ(g["initial"]["gains"]["Ks"], d["Ks"]);
-  EXPECT_GT(d["bound"].get<double>(), 0.1);
+  EXPECT_GT(d["bound"].get<double>(), 0.15);  // where the issue measured it (Design.DefaultBoxBound…)
+  EXPECT_LT(d["bound"].get<double>(), 0.21);
   // The config it wrote replays the designed search: Ks held at the value.
   EXPECT_NE(read(dir / "t/config.toml").find("Ks = " + nlohmann::json(d["Ks"]).dump()), std::string::npos);
 

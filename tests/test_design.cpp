@@ -41,17 +41,18 @@ void stiff_massless_link(Config& c) {
   c.scenario.trajectory.type = TrajectoryType::Quintic;
 }
 
-// The first sample after which S stays checked: the first with |S| <= phi (the reaching phase
-// ends there); then every k with |S_k| > phi must have S_k (S_k+1 - S_k) < 0. Returns the number
-// of samples that break it, and the number checked outside the layer.
+// S dS/dt < 0 wherever |S| > phi, sampled: from the first sample with |S| <= phi (the reaching
+// phase ends there), |S| must not grow into a sample outside the layer (|S_k+1| > phi and
+// |S_k+1| > |S_k|: this also catches S leaving the layer). Returns the samples that break it
+// and the samples outside the layer.
 std::pair<long, long> sliding_violations(const SimResult& r, double phi) {
   long first = -1, broken = 0, outside = 0;
   for (std::size_t k = 0; k + 1 < r.log.size(); ++k) {
     const double S = r.log[k].channels[0], next = r.log[k + 1].channels[0];
     if (first < 0 && std::abs(S) <= phi) first = static_cast<long>(k);
-    if (first < 0 || std::abs(S) <= phi) continue;
-    ++outside;
-    if (S * (next - S) >= 0) ++broken;
+    if (first < 0) continue;
+    if (std::abs(next) > phi) ++outside;
+    if (std::abs(next) > phi && std::abs(next) > std::abs(S)) ++broken;
   }
   return {broken, outside};
 }
@@ -155,6 +156,10 @@ TEST(Design, DesignedKsKeepsTheSlidingConditionOnTheWorstCorner) {
   ASSERT_EQ(designed.channels.at(0).name, "S");
   const auto [broken, outside] = sliding_violations(designed, g.phi);
   EXPECT_EQ(broken, 0) << "of " << outside << " samples outside the layer";
+  // Not vacuous: the trajectory comes near the layer's edge (|S| above phi/2 somewhere).
+  double peak = 0.0;
+  for (const LogRow& row : designed.log) peak = std::max(peak, std::abs(row.channels[0]));
+  EXPECT_GT(peak, 0.5 * g.phi);
 
   g.Ks = 0.5 * b.bound;
   const SimResult undersized = simulate(s, o);
