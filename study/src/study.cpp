@@ -24,6 +24,7 @@
 #include "fjtune/study/comparison.hpp"
 #include "fjtune/study/contest.hpp"
 #include "fjtune/trajectory.hpp"
+#include "fjtune/tuning/design.hpp"
 #include "fjtune/tuning/tuner.hpp"
 
 namespace fjtune::study {
@@ -237,8 +238,41 @@ double smc_ks_over_phi(const Scenario& s) {
   return g.phi > 0 ? g.Ks / g.phi : std::numeric_limits<double>::infinity();
 }
 
-// The bound design of the contest: Ks sized by the matched-uncertainty bound.
-BoundDesigner bound_designer() { return nullptr; }
+// The bound design of the contest: Ks = tuning.bound_margin × the matched-uncertainty bound over
+// the corners of the uncertainty box (a design for every plant of the box; the study's 16 random
+// draws miss the worst corner), held, and the other gains tuned on the nominal model with the
+// cost of part 2 (tune --design bound with uncertainty.set = "corners").
+BoundDesigner bound_designer() {
+  return [](const Config& config, ControllerKind c, const std::atomic<bool>* stop) {
+    Entry e;
+    e.controller = c;
+    e.scenario = config.scenario;
+    e.scenario.controller = c;
+    if (c == kind_of<SuperTwisting>()) {
+      e.available = false;
+      e.why_not = "the super-twisting gains are sized from the derivative of the matched uncertainty, which the bound "
+                  "helper does not compute";
+      return e;
+    }
+    Config corners = config;
+    corners.uncertainty.set = ScenarioSet::Corners;
+    const tuning::UncertaintyBound b = tuning::matched_uncertainty_bound(corners, c);
+    const tuning::Problem problem(tuning::with_designed_switching_gain(config, b), c, false);
+    tuning::TuneResult r = tuning::tune(problem, stop);
+    e.scenario = problem.scenario_with(r.gains);
+    e.tuned = std::move(r);
+    e.note = fmt::format("Ks = {:g} × {:.4g} N·m = {:.4g} N·m, the bound at t = {:.3f} s on corner {} of {} (friction {:+.3g}, "
+                         "load {:+.3g}, inertia {:+.3g} N·m){}",
+                         b.margin, b.bound, b.Ks, b.at_time, b.scenario + 1, b.scenarios, b.terms.friction, b.terms.load,
+                         b.terms.inertia,
+                         b.peak_torque + b.Ks > b.torque_limit
+                             ? fmt::format("; the ideal motion with Ks needs up to {:.3g} N·m on some corner, above the "
+                                           "torque limit {:.3g} N·m: there the limit, not Ks, decides",
+                                           b.peak_torque + b.Ks, b.torque_limit)
+                             : "");
+    return e;
+  };
+}
 
 // Part 5: the contest's tables, its reading and its JSON.
 // "77.6 % [74.9, 80.2]" (digits after the point), or with digits < 0, -digits significant ones.
