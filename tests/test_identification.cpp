@@ -5,6 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <iterator>
+#include <random>
 #include <sstream>
 
 #include "fjtune/config.hpp"
@@ -100,6 +103,7 @@ TEST(LogReader, ReadsWhatSimulateExperimentWrites) {
   std::istringstream in(report::experiment_csv(r));
   const ExperimentLog log = read_log(in, "experiment.csv");
   ASSERT_EQ(log.size(), r.log.size());
+  EXPECT_GE(log.size(), 30000u);  // 3 s at 10 kHz
   EXPECT_NEAR(log.Ts, sc.simulation.Ts, 1e-15);
   for (std::size_t k : {0ul, 1234ul, log.size() - 1}) {
     EXPECT_EQ(log.V[k], r.log[k].V);
@@ -107,6 +111,152 @@ TEST(LogReader, ReadsWhatSimulateExperimentWrites) {
     EXPECT_EQ(log.theta[k], r.log[k].theta_m);
     EXPECT_EQ(log.q[k], r.log[k].q_m);
   }
+}
+
+// The time rule (issue 10), on times as fjtune prints them (the shortest form that reads back:
+// the first stamp is "0"): refused at the first offending row, with the numbers and a diagnosis.
+std::string stamps(int n, const std::function<double(int)>& t, const std::function<bool(int)>& keep = {}) {
+  std::string csv = kHeader;
+  for (int k = 0; k < n; ++k)
+    if (!keep || keep(k)) csv += fmt::format("{},1,0.5,0,0,0\n", t(k));
+  return csv;
+}
+const auto kGrid = [](int k) { return k * 1e-4; };
+
+TEST(LogReader, TheTimeRuleIsStrictWhateverTheFirstStamp) {
+  ASSERT_EQ(stamps(1000, kGrid).substr(kHeader.size(), 2), "0,");
+  EXPECT_EQ(message_of(stamps(1000, kGrid)), "");
+  // 20 missing rows (300 .. 319): the row after the gap, line 302 (row 320 is the 301st kept).
+  std::string m = message_of(stamps(1000, kGrid, [](int k) { return k < 300 || k >= 320; }));
+  EXPECT_EQ(m.rfind("log.csv:302: t must be uniform: time step 0.0021 s (t = 0.032 after 0.029900000000000003), "
+                    "expected 0.0001 s (the rows before it)", 0), 0u) << m;
+  EXPECT_NE(m.find("20 missing rows?"), std::string::npos) << m;
+  // Jitter: row 150 stamped 20 us late (a fifth of a step; the stamps print 17 digits' worth).
+  m = message_of(stamps(1000, [](int k) { return k * 1e-4 + (k == 150 ? 2e-5 : 0.0); }));
+  EXPECT_EQ(m.rfind("log.csv:152: t must be uniform: time step 0.00012 s", 0), 0u) << m;
+  EXPECT_NE(m.find("jitter?"), std::string::npos) << m;
+  // A rate change: 10 kHz, then 5 kHz from row 400 on.
+  m = message_of(stamps(1000, [](int k) { return k < 400 ? k * 1e-4 : 0.0399 + (k - 399) * 2e-4; }));
+  EXPECT_EQ(m.rfind("log.csv:402: t must be uniform: time step 0.0002 s", 0), 0u) << m;
+  EXPECT_NE(m.find("a change of rate?"), std::string::npos) << m;
+  // The first stamp "0" and the first step the odd one (row 1 missing): refused at line 3,
+  // against the steps after it.
+  m = message_of(stamps(1000, kGrid, [](int k) { return k != 1; }));
+  EXPECT_EQ(m.rfind("log.csv:3: t must be uniform: time step 0.0002 s (t = 0.0002 after 0), expected 0.0001 s "
+                    "(the steps after it)", 0), 0u) << m;
+  EXPECT_NE(m.find("a missing row?"), std::string::npos) << m;
+  // Jitter on the first stamp itself: "0" then a late second stamp.
+  m = message_of(stamps(1000, [](int k) { return k * 1e-4 + (k == 1 ? 3e-5 : 0.0); }));
+  EXPECT_EQ(m.rfind("log.csv:3: t must be uniform", 0), 0u) << m;
+  // Within the printed rounding: 30 kHz stamps printed with 5 decimals step 0.00003 or 0.00004.
+  std::string csv = kHeader;
+  for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0);
+  EXPECT_EQ(message_of(csv), "");
+  // ... but a stamp 2 units of the last digit off is beyond it.
+  csv = kHeader;
+  for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0 + (k == 1000 ? 5e-5 : 0.0));
+  EXPECT_EQ(message_of(csv).rfind("log.csv:1002: t must be uniform", 0), 0u) << message_of(csv);
+}
+
+TEST(LogReader, LongLogsAsFjtunePrintsThemAreUniform) {
+  // k Ts printed in the shortest form: the stamps' own rounding never trips the rule, at any
+  // length (300,000 rows: 30 s at 10 kHz) or step.
+  for (const double Ts : {1e-4, 2.5e-4, 1e-3 / 3, 5e-5}) {
+    std::string csv = kHeader;
+    csv.reserve(300000 * 30);
+    for (int k = 0; k < 300000; ++k) fmt::format_to(std::back_inserter(csv), "{},1,0.5,0,0,0\n", k * Ts);
+    std::istringstream in(csv);
+    const ExperimentLog log = read_log(in, "long.csv");
+    EXPECT_EQ(log.size(), 300000u);
+    EXPECT_NEAR(log.Ts, Ts, 1e-12 * Ts);
+  }
+}
+
+// ---- The verdict on the model: its parts against known answers ----
+
+TEST(Adequacy, ChiSquareQuantilesMatchTheTables) {
+  EXPECT_NEAR(chi_square_quantile(0.95, 1), 3.8415, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.99, 1), 6.6349, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.5, 10), 9.3418, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.99, 20), 37.5662, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.999, 50), 86.6608, 1e-4);
+}
+
+TEST(Adequacy, NoiseFloorFromTheRawSignal) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> normal;
+  const int n = 30000;
+  const double Ts = 1e-4;
+  // White noise on a smooth signal (a few hertz, 20 000 times the noise's scale in amplitude).
+  std::vector<double> y(n);
+  for (int k = 0; k < n; ++k) y[k] = 400 * std::sin(2 * M_PI * 3 * k * Ts) + 0.02 * normal(rng);
+  NoiseFloor f = noise_floor(y);
+  EXPECT_NEAR(f.value, 0.02, 0.03 * 0.02) << f.method;
+  EXPECT_NE(f.method.find("MAD of the second differences"), std::string::npos);
+  // An encoder's angle moving several counts a sample: its rounding error, step / sqrt(12).
+  const double step = 2 * M_PI / 16384;
+  for (int k = 0; k < n; ++k) y[k] = std::floor((30.0 * k * Ts + 5 * std::sin(7.0 * k * Ts)) / step) * step;
+  f = noise_floor(y);
+  EXPECT_NEAR(f.value, step / std::sqrt(12.0), 0.05 * step / std::sqrt(12.0)) << f.method;
+  EXPECT_NE(f.method.find("quantised"), std::string::npos);
+  // ... or mostly at rest (most second differences zero): still the rounding error.
+  for (int k = 0; k < n; ++k) y[k] = std::floor(0.01 * std::sin(2.0 * k * Ts) / step) * step;
+  f = noise_floor(y);
+  EXPECT_DOUBLE_EQ(f.value, step / std::sqrt(12.0)) << f.method;
+  // Noise of 5 steps before the quantiser: the noise and the rounding together.
+  for (int k = 0; k < n; ++k) y[k] = std::floor((std::sin(2.0 * k * Ts) + 5 * step * normal(rng)) / step) * step;
+  f = noise_floor(y);
+  const double both = std::sqrt(25 * step * step + step * step / 12);
+  EXPECT_NEAR(f.value, both, 0.05 * both) << f.method;
+}
+
+TEST(Adequacy, LjungBoxAcceptsWhiteAndRefusesCorrelatedResiduals) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  const int n = 30000;
+  int refused = 0;
+  std::vector<double> e(n), ar(n), diff(n);
+  for (int seed = 0; seed < 20; ++seed) {
+    for (double& v : e) v = normal(rng);
+    const Whiteness w = whiteness(e, 20, 0.01);
+    ASSERT_EQ(w.autocorrelation.size(), 20u);
+    EXPECT_NEAR(w.threshold, 37.5662, 1e-3);
+    refused += !w.white;
+    for (double rho : w.autocorrelation) EXPECT_LT(std::abs(rho), 5 / std::sqrt(n));
+  }
+  EXPECT_LE(refused, 2);  // 1 % significance: 0.2 of 20 expected; 3 or more has probability 1e-3
+  ar[0] = e[0];
+  for (int k = 1; k < n; ++k) ar[k] = 0.2 * ar[k - 1] + e[k];
+  Whiteness w = whiteness(ar, 20, 0.01);
+  EXPECT_FALSE(w.white);
+  EXPECT_NEAR(w.autocorrelation[0], 0.2, 0.02);
+  EXPECT_NEAR(w.autocorrelation[1], 0.04, 0.02);
+  for (int k = 1; k < n; ++k) diff[k] = e[k] - e[k - 1];  // an encoder difference's error: -1/2 at lag 1
+  w = whiteness(diff, 20, 0.01);
+  EXPECT_FALSE(w.white);
+  EXPECT_NEAR(w.autocorrelation[0], -0.5, 0.02);
+}
+
+TEST(Adequacy, AChannelIsInadequateOnlyWellAboveItsFloorAndNotWhite) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  const AdequacyRule rule;
+  std::vector<double> white(20000), slow(20000);
+  for (double& v : white) v = 3.0 * normal(rng);  // 3 x a floor of 1, white
+  for (std::size_t k = 0; k < slow.size(); ++k) slow[k] = 3.0 * std::sin(0.01 * k);  // 3 x, a slow misfit
+  const NoiseFloor floor{1.0, "given"};
+  ChannelAdequacy a = assess_channel(floor, white, rule);
+  EXPECT_NEAR(a.floor_ratio, 3.0, 0.1);
+  EXPECT_NEAR(a.unexplained_fraction, 1 - 1 / 9.0, 0.02);
+  EXPECT_TRUE(a.whiteness.white);
+  EXPECT_TRUE(a.adequate);  // more noise than the floor says, but nothing left for a model to explain
+  a = assess_channel(floor, slow, rule);
+  EXPECT_FALSE(a.whiteness.white);
+  EXPECT_FALSE(a.adequate);
+  for (double& v : slow) v /= 2.5;  // 1.2 x: near the noise, correlated (an encoder's rounding)
+  a = assess_channel(floor, slow, rule);
+  EXPECT_FALSE(a.whiteness.white);
+  EXPECT_TRUE(a.adequate);
 }
 
 TEST(IdentifyOptions, RefusesWhatCannotBeIdentified) {

@@ -110,6 +110,10 @@ void IdentifyOptions::validate(const std::vector<PlantParams<double>>& nominal) 
   if (!any) throw InputError("--free/--fix: no parameter is left free; there is nothing to identify");
   if (segment_samples < 20) throw InputError(fmt::format("--segment {}: a segment needs at least 20 samples", segment_samples));
   if (!(loss_scale > 0)) throw InputError(fmt::format("--loss-scale {}: must be > 0", loss_scale));
+  if (!(adequacy.max_floor_ratio > 0) || adequacy.lags < 1 || !(adequacy.significance > 0 && adequacy.significance < 1))
+    throw InputError(fmt::format("the adequacy rule (floor ratio {}, {} lags, significance {}) needs a ratio > 0, at "
+                                 "least 1 lag and a significance in (0, 1)",
+                                 adequacy.max_floor_ratio, adequacy.lags, adequacy.significance));
   if (max_iterations < 1) throw InputError(fmt::format("--max-iterations {}: must be >= 1", max_iterations));
 }
 

@@ -178,8 +178,10 @@ class Reader {
   // a time's rounding is at most what the column's finest format (most decimals, most
   // significant digits) would give at its magnitude, so that no stamp, the first or any
   // other, widens the tolerance to a whole step (a missing row, a rate change or jitter pass).
-  // Every step is compared with the first, and every time with the grid t0 + k Ts through the
-  // first and last rows (a slow drift of the rate).
+  // Every step is compared with the first (or, when the first step alone disagrees with the two
+  // after it, the first step is the one refused), and every time with the grid t0 + k Ts
+  // through the first and last rows (a slow drift of the rate). Two steps agree when they
+  // differ by at most the rounding of the four times that make them, plus 1e-9 of a step.
   void finish_time() const {
     const std::size_t n = t_.size();
     if (n < 2) return;
@@ -189,26 +191,40 @@ class Reader {
       const double by_digits = 0.5 * std::abs(t_[k]) * std::pow(10.0, 1 - max_significant_);
       return std::min(rounding_[k], std::max(by_decimals, by_digits)) + 8.0 * eps * std::abs(t_[k]);
     };
-    const double first_step = t_[1] - t_[0];
-    const double first_rounding = rounding(0) + rounding(1);
-    for (std::size_t k = 2; k < n; ++k) {
-      const double step = t_[k] - t_[k - 1];
-      const double tolerance = first_rounding + rounding(k) + rounding(k - 1) + 1e-9 * first_step;
-      if (std::abs(step - first_step) > tolerance)
-        fail(line_of(k), fmt::format("t must be uniform: the step {:.6g} s differs from the first step {:.6g} s by more "
-                                     "than the rounding of the printed times ({:.2g} s): a missing row, a change "
-                                     "of rate or jitter", step, first_step, tolerance));
-    }
+    const auto step = [&](std::size_t k) { return t_[k] - t_[k - 1]; };  // k >= 1: the step into row k
+    const auto tolerance = [&](std::size_t a, std::size_t b) {
+      return rounding(a) + rounding(a - 1) + rounding(b) + rounding(b - 1) + 1e-9 * step(b);
+    };
+    const auto agree = [&](std::size_t a, std::size_t b) { return std::abs(step(a) - step(b)) <= tolerance(a, b); };
+    // Step k refused against step `ref`: the rule, the numbers and what the rows around it suggest.
+    const auto refuse = [&](std::size_t k, std::size_t ref, const char* whence) {
+      const double s = step(k), expected = step(ref);
+      const double m = std::round(s / expected);
+      std::string why;
+      if (m >= 2 && m < 1e9 && std::abs(s - m * expected) <= tolerance(k, ref) + (m - 1) * (rounding(ref) + rounding(ref - 1)) &&
+          (k + 1 >= n || agree(k + 1, ref)))
+        why = m == 2 ? "a missing row?" : fmt::format("{:.0f} missing rows?", m - 1);
+      else if (k + 1 < n && agree(k + 1, k))
+        why = fmt::format("a change of rate? (the step after it is {:.6g} s too)", step(k + 1));
+      else
+        why = "jitter? (a time off its row's slot by more than its printed rounding)";
+      fail(line_of(k), fmt::format("t must be uniform: time step {:.6g} s (t = {} after {}), expected {:.6g} s ({}), a "
+                                   "difference beyond the rounding of the printed times ({:.2g} s); {}",
+                                   s, t_[k], t_[k - 1], expected, whence, tolerance(k, ref), why));
+    };
+    if (n >= 4 && !agree(1, 2) && agree(2, 3)) refuse(1, 2, "the steps after it");
+    for (std::size_t k = 2; k < n; ++k)
+      if (!agree(k, 1)) refuse(k, 1, "the rows before it");
     const double Ts = (t_[n - 1] - t_[0]) / static_cast<double>(n - 1);
     for (std::size_t k = 1; k + 1 < n; ++k) {
       const double a = static_cast<double>(k) / static_cast<double>(n - 1);
       const double off = t_[k] - (t_[0] + static_cast<double>(k) * Ts);
-      const double tolerance = rounding(k) + (1 - a) * rounding(0) + a * rounding(n - 1) + 1e-9 * Ts +
-                               8.0 * eps * std::abs(t_[k]);
-      if (std::abs(off) > tolerance)
+      const double grid_tolerance = rounding(k) + (1 - a) * rounding(0) + a * rounding(n - 1) + 1e-9 * Ts +
+                                    8.0 * eps * std::abs(t_[k]);
+      if (std::abs(off) > grid_tolerance)
         fail(line_of(k), fmt::format("t must be uniform: {} s is {:.3g} s off the uniform grid t0 + k Ts through the "
                                      "first and last rows (Ts = {:.6g} s), more than the rounding of the printed "
-                                     "times ({:.2g} s): the rate drifts", t_[k], off, Ts, tolerance));
+                                     "times ({:.2g} s): the rate drifts", t_[k], off, Ts, grid_tolerance));
     }
   }
 

@@ -679,6 +679,14 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
     }
   const auto name_of = [&](int index) { return parameter_name(static_cast<std::size_t>(index), NJ); };
 
+  // 0. Each channel's noise floor, from the raw log alone (before any fit: the verdict on the
+  // model must not take the noise level from the model's own residuals).
+  const std::array<const std::vector<double>*, 4> raw{&log.I, &log.Omega, &log.theta, &log.q};
+  std::array<NoiseFloor, 4 * NJ> floors{};
+  for (int j = 0; j < NJ; ++j)
+    for (int c = 0; c < (log.has_q() ? 4 : 3); ++c)
+      floors[static_cast<std::size_t>(4 * j + c)] = noise_floor(joint_signal(log, *raw[static_cast<std::size_t>(c)], j));
+
   // 1. Equation error: starting values (single joint; an arm starts from the nominal values).
   ParamsOf<NJ, double> start = nominal;
   if constexpr (NJ == 1) {
@@ -774,8 +782,11 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
       g[at] = (1 + rho) / (1 - rho);
       for (double r : res.r[at]) chi2 += (r / cf.noise_std) * (r / cf.noise_std);
       data_residuals += static_cast<long>(res.r[at].size());
+      cf.adequacy = assess_channel(floors[static_cast<std::size_t>(at)], res.r[at], options.adequacy);
       result.fit.push_back(cf);
     }
+  result.adequacy_rule = options.adequacy;
+  judge_model(result, log.Ts);
   const long dof = std::max(1L, data_residuals - fit.unknown_count());
   const double s2 = chi2 / static_cast<double>(dof);
 

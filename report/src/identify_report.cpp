@@ -57,9 +57,26 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
     matrix.push_back(row);
   }
   ordered_json fit = ordered_json::object();
-  for (const id::ChannelFit& c : r.fit)
+  for (const id::ChannelFit& c : r.fit) {
+    const id::ChannelAdequacy& a = c.adequacy;
+    ordered_json acf = ordered_json::array();
+    for (double v : a.whiteness.autocorrelation) acf.push_back(json_number(v));
     fit[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
-                   {"residual_autocorrelation", c.autocorrelation}};
+                   {"residual_autocorrelation", c.autocorrelation},
+                   {"adequacy",
+                    {{"adequate", a.adequate},
+                     {"noise_floor", json_number(a.noise_floor.value)},
+                     {"noise_floor_method", a.noise_floor.method},
+                     {"floor_ratio", json_number(a.floor_ratio)},
+                     {"max_floor_ratio", r.adequacy_rule.max_floor_ratio},
+                     {"unexplained_fraction", json_number(a.unexplained_fraction)},
+                     {"whiteness", {{"test", "Ljung-Box"}, {"lags", a.whiteness.autocorrelation.size()},
+                                    {"statistic", json_number(a.whiteness.ljung_box)},
+                                    {"threshold", json_number(a.whiteness.threshold)},
+                                    {"significance", r.adequacy_rule.significance}, {"white", a.whiteness.white},
+                                    {"lag1_autocorrelation", json_number(acf.empty() ? 0.0 : a.whiteness.autocorrelation.front())},
+                                    {"autocorrelation", acf}}}}}};
+  }
   ordered_json free = ordered_json::array();
   for (int i : r.free_index) free.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
   bool all_tied = true;  // every joint's Kt follows its KE
@@ -82,6 +99,9 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
                    {"encoder_offsets", options.encoder_offsets}}},
       {"parameters", params},
       {"correlation", {{"names", names}, {"matrix", matrix}}},
+      {"adequate", r.adequate},
+      {"standard_errors_honest", r.standard_errors_honest},
+      {"inadequacy", r.inadequacy},
       {"fit", fit},
       {"encoder_offsets", offsets},
       {"covariance", {{"method", r.covariance_method}, {"condition_number", json_number(r.condition_number)},
@@ -106,6 +126,9 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
          "# [plant] repeats them so that tune and simulate design on the identified model; to assess the\n"
          "# design against another true plant, override plant.* with --set. Fixed parameters keep the\n"
          "# value the identification started from.\n";
+  if (!r.standard_errors_honest)
+    out += "# NOT ADEQUATE: the model does not explain the log (identified.json: \"adequate\": false); the +- standard\n"
+           "# errors below assume it does and are not honest.\n";
   const std::size_t n = static_cast<std::size_t>(r.joints);
   for (const char* section : {"nominal", "plant"}) {
     out += fmt::format("\n[{}]\n", section);
@@ -223,7 +246,8 @@ std::string identification_table(const id::IdentifyResult& r, const Truth& truth
     const bool tied = kParamInfo[i].has(kTiedToKE) && tied_kt(r, index / kParamInfo.size());
     const std::string name = id::parameter_name(index, r.joints);
     if (!e.free && !tied) continue;
-    const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}", e.std_error) : "undetermined";
+    const char* mark = r.standard_errors_honest ? "" : "*";  // not honest: the model does not explain the log
+    const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}{}", e.std_error, mark) : "undetermined";
     const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
     out += markdown ? "| " : "";
     out += fmt::format(fmt::runtime(markdown ? "`{}`{}{:.5g}{}{:.5g}{}{:.5g}{}{}{}{}" : "{:<5}{}{:>11.5g}{}{:>11.5g}{}{:>11.5g}{}{:>12}{}{:>8}"),
@@ -236,6 +260,9 @@ std::string identification_table(const id::IdentifyResult& r, const Truth& truth
     }
     out += markdown ? " |\n" : "\n";
   }
+  if (!r.standard_errors_honest)
+    out += markdown ? "\n\\* not honest: the model does not explain the log (`adequate: false`); they assume it does.\n"
+                    : "* not honest: the model does not explain the log (adequate: false); they assume it does\n";
   return out;
 }
 
@@ -272,8 +299,19 @@ bool write_identify_outputs(const OutputFolder& folder, const std::string& subdi
 
 std::string identification_summary(const id::IdentifyResult& r) {
   std::string out;
-  for (const id::ChannelFit& c : r.fit)
-    out += fmt::format("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}\n", c.name, c.rms, c.nrmse, c.noise_std);
+  for (const id::ChannelFit& c : r.fit) {
+    const id::ChannelAdequacy& a = c.adequacy;
+    out += fmt::format("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}  floor {:.3g} (rms x{:.2f})  Ljung-Box {:.3g} {} {:.3g}{}\n",
+                       c.name, c.rms, c.nrmse, c.noise_std, a.noise_floor.value, a.floor_ratio, a.whiteness.ljung_box,
+                       a.whiteness.white ? "<=" : ">", a.whiteness.threshold, a.adequate ? "" : "  NOT EXPLAINED");
+  }
+  if (r.adequate) {
+    out += fmt::format("model: adequate (no channel has residuals both above {:g} x its noise floor and not white)\n",
+                       r.adequacy_rule.max_floor_ratio);
+  } else {
+    out += "model: NOT ADEQUATE: the model does not explain the log, and the standard errors are not honest\n";
+    for (const std::string& line : r.inadequacy) out += fmt::format("  {}\n", line);
+  }
   out += fmt::format("solver: {} after {} iterations, {:.2f} s; covariance: {}\n", r.solver.termination, r.solver.iterations,
                      r.solver.time_s, r.covariance_method);
   for (const std::string& w : r.warnings) out += fmt::format("warning: {}\n", w);

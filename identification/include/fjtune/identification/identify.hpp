@@ -41,6 +41,50 @@ inline constexpr int kMaxIdentifyJoints = 3;
 
 using FreeSet = std::array<bool, kParamInfo.size()>;
 
+// The verdict on the model (docs/commands.md, "Is the model adequate?"). A fit always finds the
+// parameters that explain the log best; whether the model explains the log at all is judged per
+// channel from what the fit cannot tune: the residual level against a noise floor estimated from
+// the raw log before the fit, and whether the residuals are white.
+struct AdequacyRule {
+  double max_floor_ratio = 1.5;  // residual RMS / noise floor above this: well above the noise (56 % unexplained)
+  int lags = 20;                 // autocorrelation lags 1 .. lags of the whiteness test
+  double significance = 0.01;    // of the Ljung-Box test
+};
+
+// A channel's noise floor from its raw samples alone (no model): on an encoder's lattice
+// (every change a whole number of one step), the rounding error's step / sqrt(12), or more
+// when the samples scatter over several steps; otherwise white noise on a smooth signal,
+// 1.4826 × the MAD of the second differences / sqrt(6) (the second difference of white noise of
+// standard deviation s has standard deviation s sqrt(6)). `method` says which.
+struct NoiseFloor {
+  double value = 0.0;
+  std::string method;
+};
+NoiseFloor noise_floor(const std::vector<double>& y);
+
+// Normalised autocorrelation of r at lags 1 .. lags (r's mean removed), and the Ljung-Box
+// statistic Q = n (n + 2) Σ_k rho_k² / (n - k), chi-square with `lags` degrees of freedom for
+// white residuals; white when Q is below the chi-square quantile at 1 - significance.
+struct Whiteness {
+  std::vector<double> autocorrelation;  // lags 1 .. lags
+  double ljung_box = 0.0, threshold = 0.0;
+  bool white = true;
+};
+Whiteness whiteness(const std::vector<double>& r, int lags, double significance);
+// The p-quantile of the chi-square distribution with `dof` degrees of freedom (0 < p < 1).
+double chi_square_quantile(double p, int dof);
+
+struct ChannelAdequacy {
+  NoiseFloor noise_floor;            // estimated from the raw log before the fit
+  double floor_ratio = 0.0;          // residual RMS / noise floor
+  double unexplained_fraction = 0.0; // of the residual variance, beyond the noise floor: max(0, 1 - floor² / rms²)
+  Whiteness whiteness;
+  bool adequate = true;              // not (floor_ratio > rule.max_floor_ratio and not white)
+};
+
+// One channel's verdict from its noise floor and its residuals (model - measured).
+ChannelAdequacy assess_channel(const NoiseFloor& floor, const std::vector<double>& residuals, const AdequacyRule& rule);
+
 struct IdentifyOptions {
   // Free parameters, in kParamInfo's order. Default: R, L, KE, Jm, f, K, m1. An arm: every
   // joint's free set, unless joint_free gives them joint by joint.
@@ -54,6 +98,7 @@ struct IdentifyOptions {
                                    // an encoder's mean rounding error, step / 2 when it truncates)
   bool equation_error_start = true;  // start the output-error fit from the equation-error values
   double continuity_weight = 100.0;  // weight of a segment-joint gap, per noise standard deviation
+  AdequacyRule adequacy;             // the thresholds of the verdict on the model
   std::function<bool()> should_stop;  // polled every iteration (Ctrl-C): the fit ends as USER_FAILURE
 
   static std::array<bool, kParamInfo.size()> default_free();
@@ -94,6 +139,7 @@ struct ChannelFit {
   double rms = 0;         // RMS of (simulated - measured)
   double nrmse = 0;       // rms / standard deviation of the measured signal
   double autocorrelation = 0;  // lag-1 autocorrelation of the residuals
+  ChannelAdequacy adequacy;
 };
 
 struct SolverReport {
@@ -122,10 +168,21 @@ struct IdentifyResult {
   std::vector<ChannelFit> fit;
   SolverReport solver;
   std::vector<std::string> warnings;
+  // The verdict: adequate when every channel is (ChannelAdequacy). When not, the standard
+  // errors (which take the model as true and its residuals as the noise) are not honest, and
+  // `inadequacy` says why (channel, numbers) and what to try, a line each.
+  AdequacyRule adequacy_rule;
+  bool adequate = true;
+  bool standard_errors_honest = true;
+  std::vector<std::string> inadequacy;
   // The model's signals over the log (segment by segment), for the fit plot; an arm's laid out
   // as the log's (sample k of joint j at k * joints + j).
   std::vector<double> I_sim, Omega_sim, theta_sim, q_sim;
 };
+
+// Fills result.adequate, standard_errors_honest and inadequacy from the channels' adequacy
+// (identify() calls it; Ts: the log's step, for the advice).
+void judge_model(IdentifyResult& result, double Ts);
 
 // The equation-error estimate alone: L, R, KE from the winding equation, then Jm, f and the
 // load terms from the motor (and, with q, the link) equation. Values it could not estimate, or
