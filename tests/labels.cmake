@@ -7,8 +7,9 @@
 # The slow ones: the whole study (make study runs it), the thread-count byte identity of
 # robustness + tune + identify (Tuning. and Robustness. test thread independence in process),
 # the interruption timing of three commands (Ctrl-C of tune stays in make test), the statistics
-# of the standard errors over seeds and the identify-then-tune round trip (the clean-log
-# recovery and Cli.ExperimentThenIdentify... stay); the arm's identifications (ArmIdentify.,
+# of the standard errors over seeds, the adequacy verdict over six clean logs and the
+# identify-then-tune round trip (the clean-log recovery, the fault logs' verdicts and
+# Cli.ExperimentThenIdentify... stay); the arm's identifications (ArmIdentify.,
 # CliArm.: each fits the coupled 2-joint arm over 20,000 samples, about 20 s of CPU apiece; the
 # arm's log reader and free-set rules, ArmLog. and ArmIdentifyOptions., stay).
 set(fjtune_slow_pattern "^(Cli\\.StudyWritesEveryPartAndTiesThemTogether|\
@@ -16,6 +17,7 @@ Cli\\.SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads|\
 Cli\\.CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused|\
 Identify\\.NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds|\
 Identify\\.TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet|\
+Identify\\.CleanLogsStayAdequateOverSeedsAndIntegrators|\
 ArmIdentify\\..*|CliArm\\..*)$")
 set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 

@@ -9,8 +9,10 @@
 
 #include <regex>
 #include <sstream>
+#include <string>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -307,6 +309,52 @@ TEST_F(Cli, ExperimentThenIdentifyWritesANominalSetTheOtherCommandsRead) {
   }
   EXPECT_EQ(j["parameters"]["Kt"]["tied_to"], "KE");
   EXPECT_EQ(j["correlation"]["names"].size(), 7u);
+  // The verdict: the model explains its own experiment's log (noise, quantised encoders).
+  EXPECT_TRUE(j["adequate"].get<bool>());
+  EXPECT_TRUE(j["standard_errors_honest"].get<bool>());
+  for (const char* c : {"I", "Omega", "theta", "q"}) {
+    const auto& a = j["fit"][c]["adequacy"];
+    EXPECT_TRUE(a["adequate"].get<bool>()) << c;
+    EXPECT_GT(a["noise_floor"].get<double>(), 0.0) << c;
+    EXPECT_LT(a["floor_ratio"].get<double>(), 1.5) << c;
+    EXPECT_EQ(a["whiteness"]["autocorrelation"].size(), 20u) << c;
+    EXPECT_EQ(a["whiteness"]["lag1_autocorrelation"], a["whiteness"]["autocorrelation"][0]) << c;
+  }
+  EXPECT_NE(r.output.find("model: adequate"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("not honest"), std::string::npos) << r.output;
+
+  // The same log with its current column delayed by two samples: the fit converges, and says
+  // that the model does not explain the log, naming the channel, and that the errors are not honest.
+  {
+    std::istringstream in(read(dir / "exp/experiment.csv"));
+    std::ofstream out(dir / "delayed.csv");
+    std::string line;
+    std::getline(in, line);
+    out << line << "\n";
+    std::vector<std::string> I;  // the I column (the third) of the rows so far
+    for (std::size_t k = 0; std::getline(in, line); ++k) {
+      std::vector<std::string> f;
+      std::stringstream fields(line);
+      for (std::string v; std::getline(fields, v, ',');) f.push_back(v);
+      I.push_back(f[2]);
+      f[2] = I[k >= 2 ? k - 2 : 0];
+      for (std::size_t i = 0; i < f.size(); ++i) out << (i ? "," : "") << f[i];
+      out << "\n";
+    }
+  }
+  r = fjtune("identify --log delayed.csv --out id_delayed", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto d = nlohmann::json::parse(read(dir / "id_delayed/identified.json"));
+  EXPECT_FALSE(d["adequate"].get<bool>());
+  EXPECT_FALSE(d["standard_errors_honest"].get<bool>());
+  EXPECT_FALSE(d["fit"]["I"]["adequacy"]["adequate"].get<bool>());
+  EXPECT_FALSE(d["fit"]["I"]["adequacy"]["whiteness"]["white"].get<bool>());
+  EXPECT_GT(d["fit"]["I"]["adequacy"]["floor_ratio"].get<double>(), 1.5);
+  EXPECT_NE(r.output.find("model: NOT ADEQUATE"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("channel I: the residual RMS"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("try: check the current column against V"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("* not honest"), std::string::npos) << r.output;
+  EXPECT_NE(read(dir / "id_delayed/nominal.toml").find("NOT ADEQUATE"), std::string::npos);
 
   // nominal.toml is a config: simulate reads it, and its nominal set is the identified one.
   r = fjtune("simulate --config id/nominal.toml --out sim", dir);

@@ -13,6 +13,7 @@
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/identify.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -338,6 +339,7 @@ TEST(Identify, CleanLogGivesEveryFreeParameterWithinOnePercent) {
     expect_within(r, sc.plant[0], 0.01);
     EXPECT_NEAR(r.identified.Kt, sc.plant[0].Kt, 0.01 * sc.plant[0].Kt);  // Kt = KE
     for (const ChannelFit& c : r.fit) EXPECT_LT(c.nrmse, 1e-6) << c.name;
+    EXPECT_TRUE(r.adequate) << ::testing::PrintToString(r.inadequacy);  // residuals far below any floor
   }
 }
 
@@ -383,6 +385,7 @@ TEST(Identify, NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds) {
     // motor encoder's offset trades against the link's through gravity only: a nuisance, not
     // checked.)
     EXPECT_NEAR(r.q_offset, -M_PI / sc.sensors.link_counts, 0.2 * M_PI / sc.sensors.link_counts);
+    EXPECT_TRUE(r.adequate) << "seed " << seed << ::testing::PrintToString(r.inadequacy);
   }
   const double rms = std::sqrt(sum2 / count);
   EXPECT_GT(rms, 0.3);
@@ -443,6 +446,86 @@ TEST(Identify, HuberLossResistsOutliers) {
   }
   EXPECT_LT(err_huber, 0.5 * err_plain) << "plain " << err_plain << ", huber " << err_huber;
   EXPECT_LT(err_huber, 0.01);
+}
+
+// ---- The verdict on the model (issue 10): no false alarm, and each fault flagged ----
+
+// Whether the model is judged adequate, and the channels judged not explained.
+std::vector<std::string> unexplained(const IdentifyResult& r) {
+  std::vector<std::string> out;
+  for (const ChannelFit& c : r.fit)
+    if (!c.adequacy.adequate) out.push_back(c.name);
+  return out;
+}
+
+TEST(Identify, EachFaultLogIsFlaggedNamingTheChannel) {
+  // One experiment (configs/experiment.toml: noise, quantised encoders), read as written, then
+  // with one fault each, fitted with the default free set. Each fault is something the fit
+  // model cannot represent: a current sensor with an offset and a gain error, a current column
+  // two samples late, a 10 kHz loop logged at 1 kHz (every 10th row: V is not held between rows).
+  const Scenario sc = experiment();
+  const SimResult run = simulate(sc, {1, true});
+  const std::string csv = report::experiment_csv(run);
+  const auto read_csv = [](const std::string& text) {
+    std::istringstream in(text);
+    return read_log(in, "experiment.csv");
+  };
+  const ExperimentLog clean = read_csv(csv);
+  const IdentifyResult ok = identify(clean, sc.nominal[0], IdentifyOptions{});
+  EXPECT_TRUE(ok.adequate) << ::testing::PrintToString(ok.inadequacy);
+  EXPECT_TRUE(ok.standard_errors_honest);
+  EXPECT_NE(report::identification_summary(ok).find("model: adequate"), std::string::npos);
+  EXPECT_EQ(report::identification_table(ok, std::nullopt, false).find("not honest"), std::string::npos);
+
+  ExperimentLog offset = clean, delayed = clean;
+  for (double& I : offset.I) I = 1.02 * I + 0.05;
+  for (std::size_t k = 0; k < delayed.size(); ++k) delayed.I[k] = clean.I[k >= 2 ? k - 2 : 0];
+  std::string every_10th;
+  std::istringstream lines(csv);
+  std::string line;
+  for (long k = -1; std::getline(lines, line); ++k)
+    if (k < 0 || k % 10 == 0) every_10th += line + "\n";
+  const ExperimentLog decimated = read_csv(every_10th);
+  ASSERT_NEAR(decimated.Ts, 10 * sc.simulation.Ts, 1e-12);
+
+  const std::vector<std::pair<const ExperimentLog*, std::vector<std::string>>> faults{
+      {&offset, {"I"}}, {&delayed, {"I"}}, {&decimated, {"Omega", "theta", "q"}}};
+  for (const auto& [log, channels] : faults) {
+    const IdentifyResult r = identify(*log, sc.nominal[0], IdentifyOptions{});
+    EXPECT_FALSE(r.adequate) << channels[0];
+    EXPECT_FALSE(r.standard_errors_honest);
+    EXPECT_EQ(unexplained(r), channels);
+    for (const ChannelFit& c : r.fit) {
+      if (c.adequacy.adequate) continue;
+      EXPECT_GT(c.adequacy.floor_ratio, r.adequacy_rule.max_floor_ratio) << c.name;
+      EXPECT_GT(c.adequacy.unexplained_fraction, 0.5) << c.name;
+      EXPECT_FALSE(c.adequacy.whiteness.white) << c.name;
+    }
+    const std::string summary = report::identification_summary(r);
+    EXPECT_NE(summary.find("model: NOT ADEQUATE"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("channel " + channels[0] + ": the residual RMS"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("try: log at the control rate"), std::string::npos) << summary;
+    EXPECT_NE(report::identification_table(r, std::nullopt, false).find("* not honest"), std::string::npos);
+  }
+}
+
+TEST(Identify, CleanLogsStayAdequateOverSeedsAndIntegrators) {
+  // No false alarm: the logs the model explains (noise, quantised encoders, a speed from encoder
+  // differences, a plant integrated more finely than the fit's RK4 at the log's step, or by
+  // CVODE, with or without q) are adequate, seed by seed.
+  const std::vector<std::vector<std::string>> cases{
+      {"sensors.seed=1", "experiment.seed=1"},
+      {"sensors.seed=2", "experiment.seed=2"},
+      {"sensors.seed=3", "experiment.seed=3", "experiment.log_q=false"},
+      {"sensors.seed=4", "experiment.seed=4", "sensors.speed=encoder_difference"},
+      {"sensors.seed=5", "experiment.seed=5", "simulation.n_sub=8"},
+      {"sensors.seed=6", "experiment.seed=6", "simulation.integrator=cvode"}};
+  for (const auto& sets : cases) {
+    const Scenario sc = experiment(sets);
+    const IdentifyResult r = identify(log_of(sc, sc.experiment.log_q), sc.nominal[0], IdentifyOptions{});
+    EXPECT_TRUE(r.adequate) << ::testing::PrintToString(sets) << ::testing::PrintToString(r.inadequacy);
+    for (const ChannelFit& c : r.fit) EXPECT_LT(c.adequacy.floor_ratio, 1.2) << c.name << " " << ::testing::PrintToString(sets);
+  }
 }
 
 // The round trip of the issue: tuning on the identified model lands closer to the true-plant
