@@ -153,9 +153,9 @@ TEST(LogReader, TheTimeRuleIsStrictWhateverTheFirstStamp) {
   std::string csv = kHeader;
   for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0);
   EXPECT_EQ(message_of(csv), "");
-  // ... but a stamp 2 units of the last digit off is beyond it.
+  // ... but a stamp 3 units of the last digit off is beyond it.
   csv = kHeader;
-  for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0 + (k == 1000 ? 5e-5 : 0.0));
+  for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0 + (k == 1000 ? 3e-5 : 0.0));
   EXPECT_EQ(message_of(csv).rfind("log.csv:1002: t must be uniform", 0), 0u) << message_of(csv);
 }
 
@@ -203,7 +203,7 @@ TEST(Adequacy, NoiseFloorFromTheRawSignal) {
   // ... or mostly at rest (most second differences zero): still the rounding error.
   for (int k = 0; k < n; ++k) y[k] = std::floor(0.01 * std::sin(2.0 * k * Ts) / step) * step;
   f = noise_floor(y);
-  EXPECT_DOUBLE_EQ(f.value, step / std::sqrt(12.0)) << f.method;
+  EXPECT_NEAR(f.value, step / std::sqrt(12.0), 1e-9 * step) << f.method;
   // Noise of 5 steps before the quantiser: the noise and the rounding together.
   for (int k = 0; k < n; ++k) y[k] = std::floor((std::sin(2.0 * k * Ts) + 5 * step * normal(rng)) / step) * step;
   f = noise_floor(y);

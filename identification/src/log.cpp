@@ -178,8 +178,8 @@ class Reader {
   // a time's rounding is at most what the column's finest format (most decimals, most
   // significant digits) would give at its magnitude, so that no stamp, the first or any
   // other, widens the tolerance to a whole step (a missing row, a rate change or jitter pass).
-  // Every step is compared with the first (or, when the first step alone disagrees with the two
-  // after it, the first step is the one refused), and every time with the grid t0 + k Ts
+  // Every step is compared with the first (or, when the first steps disagree with each other,
+  // the first is refused against the first step that the next one confirms), and every time with the grid t0 + k Ts
   // through the first and last rows (a slow drift of the rate). Two steps agree when they
   // differ by at most the rounding of the four times that make them, plus 1e-9 of a step.
   void finish_time() const {
@@ -212,7 +212,10 @@ class Reader {
                                    "difference beyond the rounding of the printed times ({:.2g} s); {}",
                                    s, t_[k], t_[k - 1], expected, whence, tolerance(k, ref), why));
     };
-    if (n >= 4 && !agree(1, 2) && agree(2, 3)) refuse(1, 2, "the steps after it");
+    // The first step that its successor confirms; the ones before it (the first, at least) disagree.
+    std::size_t settled = 1;
+    while (settled + 1 < n && !agree(settled, settled + 1)) ++settled;
+    if (settled > 1 && settled + 1 < n) refuse(1, settled, "the steps after it");
     for (std::size_t k = 2; k < n; ++k)
       if (!agree(k, 1)) refuse(k, 1, "the rows before it");
     const double Ts = (t_[n - 1] - t_[0]) / static_cast<double>(n - 1);
