@@ -5,11 +5,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
+#include <iterator>
+#include <random>
 #include <sstream>
 
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/identify.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -100,6 +104,7 @@ TEST(LogReader, ReadsWhatSimulateExperimentWrites) {
   std::istringstream in(report::experiment_csv(r));
   const ExperimentLog log = read_log(in, "experiment.csv");
   ASSERT_EQ(log.size(), r.log.size());
+  EXPECT_GE(log.size(), 30000u);  // 3 s at 10 kHz
   EXPECT_NEAR(log.Ts, sc.simulation.Ts, 1e-15);
   for (std::size_t k : {0ul, 1234ul, log.size() - 1}) {
     EXPECT_EQ(log.V[k], r.log[k].V);
@@ -107,6 +112,152 @@ TEST(LogReader, ReadsWhatSimulateExperimentWrites) {
     EXPECT_EQ(log.theta[k], r.log[k].theta_m);
     EXPECT_EQ(log.q[k], r.log[k].q_m);
   }
+}
+
+// The time rule (issue 10), on times as fjtune prints them (the shortest form that reads back:
+// the first stamp is "0"): refused at the first offending row, with the numbers and a diagnosis.
+std::string stamps(int n, const std::function<double(int)>& t, const std::function<bool(int)>& keep = {}) {
+  std::string csv = kHeader;
+  for (int k = 0; k < n; ++k)
+    if (!keep || keep(k)) csv += fmt::format("{},1,0.5,0,0,0\n", t(k));
+  return csv;
+}
+const auto kGrid = [](int k) { return k * 1e-4; };
+
+TEST(LogReader, TheTimeRuleIsStrictWhateverTheFirstStamp) {
+  ASSERT_EQ(stamps(1000, kGrid).substr(kHeader.size(), 2), "0,");
+  EXPECT_EQ(message_of(stamps(1000, kGrid)), "");
+  // 20 missing rows (300 .. 319): the row after the gap, line 302 (row 320 is the 301st kept).
+  std::string m = message_of(stamps(1000, kGrid, [](int k) { return k < 300 || k >= 320; }));
+  EXPECT_EQ(m.rfind("log.csv:302: t must be uniform: time step 0.0021 s (t = 0.032 after 0.029900000000000003), "
+                    "expected 0.0001 s (the rows before it)", 0), 0u) << m;
+  EXPECT_NE(m.find("20 missing rows?"), std::string::npos) << m;
+  // Jitter: row 150 stamped 20 us late (a fifth of a step; the stamps print 17 digits' worth).
+  m = message_of(stamps(1000, [](int k) { return k * 1e-4 + (k == 150 ? 2e-5 : 0.0); }));
+  EXPECT_EQ(m.rfind("log.csv:152: t must be uniform: time step 0.00012 s", 0), 0u) << m;
+  EXPECT_NE(m.find("jitter?"), std::string::npos) << m;
+  // A rate change: 10 kHz, then 5 kHz from row 400 on.
+  m = message_of(stamps(1000, [](int k) { return k < 400 ? k * 1e-4 : 0.0399 + (k - 399) * 2e-4; }));
+  EXPECT_EQ(m.rfind("log.csv:402: t must be uniform: time step 0.0002 s", 0), 0u) << m;
+  EXPECT_NE(m.find("a change of rate?"), std::string::npos) << m;
+  // The first stamp "0" and the first step the odd one (row 1 missing): refused at line 3,
+  // against the steps after it.
+  m = message_of(stamps(1000, kGrid, [](int k) { return k != 1; }));
+  EXPECT_EQ(m.rfind("log.csv:3: t must be uniform: time step 0.0002 s (t = 0.0002 after 0), expected 0.0001 s "
+                    "(the steps after it)", 0), 0u) << m;
+  EXPECT_NE(m.find("a missing row?"), std::string::npos) << m;
+  // Jitter on the first stamp itself: "0" then a late second stamp.
+  m = message_of(stamps(1000, [](int k) { return k * 1e-4 + (k == 1 ? 3e-5 : 0.0); }));
+  EXPECT_EQ(m.rfind("log.csv:3: t must be uniform", 0), 0u) << m;
+  // Within the printed rounding: 30 kHz stamps printed with 5 decimals step 0.00003 or 0.00004.
+  std::string csv = kHeader;
+  for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0);
+  EXPECT_EQ(message_of(csv), "");
+  // ... but a stamp 3 units of the last digit off is beyond it.
+  csv = kHeader;
+  for (int k = 0; k < 3000; ++k) csv += fmt::format("{:.5f},1,0.5,0,0,0\n", k / 30000.0 + (k == 1000 ? 3e-5 : 0.0));
+  EXPECT_EQ(message_of(csv).rfind("log.csv:1002: t must be uniform", 0), 0u) << message_of(csv);
+}
+
+TEST(LogReader, LongLogsAsFjtunePrintsThemAreUniform) {
+  // k Ts printed in the shortest form: the stamps' own rounding never trips the rule, at any
+  // length (300,000 rows: 30 s at 10 kHz) or step.
+  for (const double Ts : {1e-4, 2.5e-4, 1e-3 / 3, 5e-5}) {
+    std::string csv = kHeader;
+    csv.reserve(300000 * 30);
+    for (int k = 0; k < 300000; ++k) fmt::format_to(std::back_inserter(csv), "{},1,0.5,0,0,0\n", k * Ts);
+    std::istringstream in(csv);
+    const ExperimentLog log = read_log(in, "long.csv");
+    EXPECT_EQ(log.size(), 300000u);
+    EXPECT_NEAR(log.Ts, Ts, 1e-12 * Ts);
+  }
+}
+
+// ---- The verdict on the model: its parts against known answers ----
+
+TEST(Adequacy, ChiSquareQuantilesMatchTheTables) {
+  EXPECT_NEAR(chi_square_quantile(0.95, 1), 3.8415, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.99, 1), 6.6349, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.5, 10), 9.3418, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.99, 20), 37.5662, 1e-4);
+  EXPECT_NEAR(chi_square_quantile(0.999, 50), 86.6608, 1e-4);
+}
+
+TEST(Adequacy, NoiseFloorFromTheRawSignal) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> normal;
+  const int n = 30000;
+  const double Ts = 1e-4;
+  // White noise on a smooth signal (a few hertz, 20 000 times the noise's scale in amplitude).
+  std::vector<double> y(n);
+  for (int k = 0; k < n; ++k) y[k] = 400 * std::sin(2 * M_PI * 3 * k * Ts) + 0.02 * normal(rng);
+  NoiseFloor f = noise_floor(y);
+  EXPECT_NEAR(f.value, 0.02, 0.03 * 0.02) << f.method;
+  EXPECT_NE(f.method.find("MAD of the second differences"), std::string::npos);
+  // An encoder's angle moving several counts a sample: its rounding error, step / sqrt(12).
+  const double step = 2 * M_PI / 16384;
+  for (int k = 0; k < n; ++k) y[k] = std::floor((30.0 * k * Ts + 5 * std::sin(7.0 * k * Ts)) / step) * step;
+  f = noise_floor(y);
+  EXPECT_NEAR(f.value, step / std::sqrt(12.0), 0.05 * step / std::sqrt(12.0)) << f.method;
+  EXPECT_NE(f.method.find("quantised"), std::string::npos);
+  // ... or mostly at rest (most second differences zero): still the rounding error.
+  for (int k = 0; k < n; ++k) y[k] = std::floor(0.01 * std::sin(2.0 * k * Ts) / step) * step;
+  f = noise_floor(y);
+  EXPECT_NEAR(f.value, step / std::sqrt(12.0), 1e-9 * step) << f.method;
+  // Noise of 5 steps before the quantiser: the noise and the rounding together.
+  for (int k = 0; k < n; ++k) y[k] = std::floor((std::sin(2.0 * k * Ts) + 5 * step * normal(rng)) / step) * step;
+  f = noise_floor(y);
+  const double both = std::sqrt(25 * step * step + step * step / 12);
+  EXPECT_NEAR(f.value, both, 0.05 * both) << f.method;
+}
+
+TEST(Adequacy, LjungBoxAcceptsWhiteAndRefusesCorrelatedResiduals) {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> normal;
+  const int n = 30000;
+  int refused = 0;
+  std::vector<double> e(n), ar(n), diff(n);
+  for (int seed = 0; seed < 20; ++seed) {
+    for (double& v : e) v = normal(rng);
+    const Whiteness w = whiteness(e, 20, 0.01);
+    ASSERT_EQ(w.autocorrelation.size(), 20u);
+    EXPECT_NEAR(w.threshold, 37.5662, 1e-3);
+    refused += !w.white;
+    for (double rho : w.autocorrelation) EXPECT_LT(std::abs(rho), 5 / std::sqrt(n));
+  }
+  EXPECT_LE(refused, 2);  // 1 % significance: 0.2 of 20 expected; 3 or more has probability 1e-3
+  ar[0] = e[0];
+  for (int k = 1; k < n; ++k) ar[k] = 0.2 * ar[k - 1] + e[k];
+  Whiteness w = whiteness(ar, 20, 0.01);
+  EXPECT_FALSE(w.white);
+  EXPECT_NEAR(w.autocorrelation[0], 0.2, 0.02);
+  EXPECT_NEAR(w.autocorrelation[1], 0.04, 0.02);
+  for (int k = 1; k < n; ++k) diff[k] = e[k] - e[k - 1];  // an encoder difference's error: -1/2 at lag 1
+  w = whiteness(diff, 20, 0.01);
+  EXPECT_FALSE(w.white);
+  EXPECT_NEAR(w.autocorrelation[0], -0.5, 0.02);
+}
+
+TEST(Adequacy, AChannelIsInadequateOnlyWellAboveItsFloorAndNotWhite) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  const AdequacyRule rule;
+  std::vector<double> white(20000), slow(20000);
+  for (double& v : white) v = 3.0 * normal(rng);  // 3 x a floor of 1, white
+  for (std::size_t k = 0; k < slow.size(); ++k) slow[k] = 3.0 * std::sin(0.01 * k);  // 3 x, a slow misfit
+  const NoiseFloor floor{1.0, "given"};
+  ChannelAdequacy a = assess_channel(floor, white, rule);
+  EXPECT_NEAR(a.floor_ratio, 3.0, 0.1);
+  EXPECT_NEAR(a.unexplained_fraction, 1 - 1 / 9.0, 0.02);
+  EXPECT_TRUE(a.whiteness.white);
+  EXPECT_TRUE(a.adequate);  // more noise than the floor says, but nothing left for a model to explain
+  a = assess_channel(floor, slow, rule);
+  EXPECT_FALSE(a.whiteness.white);
+  EXPECT_FALSE(a.adequate);
+  for (double& v : slow) v /= 2.5;  // 1.2 x: near the noise, correlated (an encoder's rounding)
+  a = assess_channel(floor, slow, rule);
+  EXPECT_FALSE(a.whiteness.white);
+  EXPECT_TRUE(a.adequate);
 }
 
 TEST(IdentifyOptions, RefusesWhatCannotBeIdentified) {
@@ -188,6 +339,7 @@ TEST(Identify, CleanLogGivesEveryFreeParameterWithinOnePercent) {
     expect_within(r, sc.plant[0], 0.01);
     EXPECT_NEAR(r.identified.Kt, sc.plant[0].Kt, 0.01 * sc.plant[0].Kt);  // Kt = KE
     for (const ChannelFit& c : r.fit) EXPECT_LT(c.nrmse, 1e-6) << c.name;
+    EXPECT_TRUE(r.adequate) << ::testing::PrintToString(r.inadequacy);  // residuals far below any floor
   }
 }
 
@@ -233,6 +385,7 @@ TEST(Identify, NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds) {
     // motor encoder's offset trades against the link's through gravity only: a nuisance, not
     // checked.)
     EXPECT_NEAR(r.q_offset, -M_PI / sc.sensors.link_counts, 0.2 * M_PI / sc.sensors.link_counts);
+    EXPECT_TRUE(r.adequate) << "seed " << seed << ::testing::PrintToString(r.inadequacy);
   }
   const double rms = std::sqrt(sum2 / count);
   EXPECT_GT(rms, 0.3);
@@ -293,6 +446,86 @@ TEST(Identify, HuberLossResistsOutliers) {
   }
   EXPECT_LT(err_huber, 0.5 * err_plain) << "plain " << err_plain << ", huber " << err_huber;
   EXPECT_LT(err_huber, 0.01);
+}
+
+// ---- The verdict on the model (issue 10): no false alarm, and each fault flagged ----
+
+// Whether the model is judged adequate, and the channels judged not explained.
+std::vector<std::string> unexplained(const IdentifyResult& r) {
+  std::vector<std::string> out;
+  for (const ChannelFit& c : r.fit)
+    if (!c.adequacy.adequate) out.push_back(c.name);
+  return out;
+}
+
+TEST(Identify, EachFaultLogIsFlaggedNamingTheChannel) {
+  // One experiment (configs/experiment.toml: noise, quantised encoders), read as written, then
+  // with one fault each, fitted with the default free set. Each fault is something the fit
+  // model cannot represent: a current sensor with an offset and a gain error, a current column
+  // two samples late, a 10 kHz loop logged at 1 kHz (every 10th row: V is not held between rows).
+  const Scenario sc = experiment();
+  const SimResult run = simulate(sc, {1, true});
+  const std::string csv = report::experiment_csv(run);
+  const auto read_csv = [](const std::string& text) {
+    std::istringstream in(text);
+    return read_log(in, "experiment.csv");
+  };
+  const ExperimentLog clean = read_csv(csv);
+  const IdentifyResult ok = identify(clean, sc.nominal[0], IdentifyOptions{});
+  EXPECT_TRUE(ok.adequate) << ::testing::PrintToString(ok.inadequacy);
+  EXPECT_TRUE(ok.standard_errors_honest);
+  EXPECT_NE(report::identification_summary(ok).find("model: adequate"), std::string::npos);
+  EXPECT_EQ(report::identification_table(ok, std::nullopt, false).find("not honest"), std::string::npos);
+
+  ExperimentLog offset = clean, delayed = clean;
+  for (double& I : offset.I) I = 1.02 * I + 0.05;
+  for (std::size_t k = 0; k < delayed.size(); ++k) delayed.I[k] = clean.I[k >= 2 ? k - 2 : 0];
+  std::string every_10th;
+  std::istringstream lines(csv);
+  std::string line;
+  for (long k = -1; std::getline(lines, line); ++k)
+    if (k < 0 || k % 10 == 0) every_10th += line + "\n";
+  const ExperimentLog decimated = read_csv(every_10th);
+  ASSERT_NEAR(decimated.Ts, 10 * sc.simulation.Ts, 1e-12);
+
+  const std::vector<std::pair<const ExperimentLog*, std::vector<std::string>>> faults{
+      {&offset, {"I"}}, {&delayed, {"I"}}, {&decimated, {"Omega", "theta", "q"}}};
+  for (const auto& [log, channels] : faults) {
+    const IdentifyResult r = identify(*log, sc.nominal[0], IdentifyOptions{});
+    EXPECT_FALSE(r.adequate) << channels[0];
+    EXPECT_FALSE(r.standard_errors_honest);
+    EXPECT_EQ(unexplained(r), channels);
+    for (const ChannelFit& c : r.fit) {
+      if (c.adequacy.adequate) continue;
+      EXPECT_GT(c.adequacy.floor_ratio, r.adequacy_rule.max_floor_ratio) << c.name;
+      EXPECT_GT(c.adequacy.unexplained_fraction, 0.5) << c.name;
+      EXPECT_FALSE(c.adequacy.whiteness.white) << c.name;
+    }
+    const std::string summary = report::identification_summary(r);
+    EXPECT_NE(summary.find("model: NOT ADEQUATE"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("channel " + channels[0] + ": the residual RMS"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("try: log at the control rate"), std::string::npos) << summary;
+    EXPECT_NE(report::identification_table(r, std::nullopt, false).find("* not honest"), std::string::npos);
+  }
+}
+
+TEST(Identify, CleanLogsStayAdequateOverSeedsAndIntegrators) {
+  // No false alarm: the logs the model explains (noise, quantised encoders, a speed from encoder
+  // differences, a plant integrated more finely than the fit's RK4 at the log's step, or by
+  // CVODE, with or without q) are adequate, seed by seed.
+  const std::vector<std::vector<std::string>> cases{
+      {"sensors.seed=1", "experiment.seed=1"},
+      {"sensors.seed=2", "experiment.seed=2"},
+      {"sensors.seed=3", "experiment.seed=3", "experiment.log_q=false"},
+      {"sensors.seed=4", "experiment.seed=4", "sensors.speed=encoder_difference"},
+      {"sensors.seed=5", "experiment.seed=5", "simulation.n_sub=8"},
+      {"sensors.seed=6", "experiment.seed=6", "simulation.integrator=cvode"}};
+  for (const auto& sets : cases) {
+    const Scenario sc = experiment(sets);
+    const IdentifyResult r = identify(log_of(sc, sc.experiment.log_q), sc.nominal[0], IdentifyOptions{});
+    EXPECT_TRUE(r.adequate) << ::testing::PrintToString(sets) << ::testing::PrintToString(r.inadequacy);
+    for (const ChannelFit& c : r.fit) EXPECT_LT(c.adequacy.floor_ratio, 1.2) << c.name << " " << ::testing::PrintToString(sets);
+  }
 }
 
 // The round trip of the issue: tuning on the identified model lands closer to the true-plant
