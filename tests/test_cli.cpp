@@ -191,6 +191,23 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   EXPECT_TRUE(j["claim"]["holds_at_defaults"].get<bool>());
   EXPECT_TRUE(j["identification"]["converged"].get<bool>());
   EXPECT_GT(j["conclusion"].size(), 20u);
+  // Part 5, the contest: four controllers under five designs, scored on draws no design was
+  // tuned on; the bound design exists for the SMC and the ISMC and holds the Ks it reports.
+  const auto& contest = j["contest"];
+  EXPECT_EQ(contest["entries"].size(), 20u);
+  EXPECT_NE(contest["evaluation_seed"], contest["tuning_seed"]);
+  EXPECT_EQ(contest["draws"].get<long>(), 40);
+  for (const auto& e : contest["entries"]) {
+    const std::string label = e["label"];
+    if (label == "SMC bound" || label == "ISMC bound") {
+      ASSERT_TRUE(e["available"].get<bool>()) << label;
+      EXPECT_NE(e["note"].get<std::string>().find("Ks = 1.2 ×"), std::string::npos) << e["note"];
+    }
+    if (label == "STA Ms<=2" || label == "PI bound") {
+      EXPECT_FALSE(e["available"].get<bool>()) << label;
+    }
+  }
+  EXPECT_GE(contest["duels"].size(), 3u);
   for (const auto& row : j["conclusion"]) EXPECT_TRUE(row["better"] == "pi" || row["better"] == "smc" || row["better"] == "tie");
   // The top report links the sub-reports, and every figure it shows exists.
   const std::string html = read(dir / "s/report.html");

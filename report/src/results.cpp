@@ -150,7 +150,7 @@ std::string metrics_table(const std::vector<std::string>& names, const std::vect
   auto it = std::back_inserter(out);
   const char* sep = markdown ? " | " : "  ";
   if (markdown) out += "| ";
-  fmt::format_to(it, "{:<14}{}{:<8}", "metric", sep, "unit");
+  fmt::format_to(it, "{:<18}{}{:<8}", "metric", sep, "unit");
   for (const std::string& n : names) fmt::format_to(it, "{}{:>12}", sep, n);
   out += markdown ? " |\n" : "\n";
   if (markdown) {
@@ -160,7 +160,7 @@ std::string metrics_table(const std::vector<std::string>& names, const std::vect
   }
   for (const MetricInfo& m : kMetricInfo) {
     if (markdown) out += "| ";
-    fmt::format_to(it, "{:<14}{}{:<8}", m.name, sep, m.unit);
+    fmt::format_to(it, "{:<18}{}{:<8}", m.name, sep, m.unit);
     for (const Metrics& run : runs) fmt::format_to(it, "{}{:>12.4g}", sep, run.*m.member);
     out += markdown ? " |\n" : "\n";
   }

@@ -236,7 +236,8 @@ Contest run_contest(const Config& config, const ContestOptions& options,
           break;
       }
       if (e.tuned && e.tuned->status == tuning::TuneStatus::Interrupted) out.interrupted = true;
-      if (e.available) e.loop = robustness::loop_margins({e.label, e.scenario}, Deltas{});
+      // The fine grid (analyze's): a coarse one misses the sharp peak of a nearly undamped crossover.
+      if (e.available) e.loop = robustness::loop_margins({e.label, e.scenario}, Deltas{}, true);
       out.entries.push_back(std::move(e));
     }
   });

@@ -261,9 +261,9 @@ BoundDesigner bound_designer() {
     tuning::TuneResult r = tuning::tune(problem, stop);
     e.scenario = problem.scenario_with(r.gains);
     e.tuned = std::move(r);
-    e.note = fmt::format("Ks = {:g} × {:.4g} N·m = {:.4g} N·m, the bound at t = {:.3f} s on corner {} of {} (friction {:+.3g}, "
+    e.note = fmt::format("Ks = {:g} × {:.4g} N·m = {:.4g} N·m, the bound at t = {:.3f} s on scenario {} of {} of the box's corners (friction {:+.3g}, "
                          "load {:+.3g}, inertia {:+.3g} N·m){}",
-                         b.margin, b.bound, b.Ks, b.at_time, b.scenario + 1, b.scenarios, b.terms.friction, b.terms.load,
+                         b.margin, b.bound, b.Ks, b.at_time, b.scenario, b.scenarios, b.terms.friction, b.terms.load,
                          b.terms.inertia,
                          b.peak_torque + b.Ks > b.torque_limit
                              ? fmt::format("; the ideal motion with Ks needs up to {:.3g} N·m on some corner, above the "
@@ -331,12 +331,23 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   // The spec's ceiling: trackable draws on which no design met the spec (e.g. a static link
   // deflection beyond max_abs_e_q, which no controller here compensates).
   long nobody = 0;
+  std::array<long, kMetricInfo.size()> failed_bound{};  // on those draws, the best PI's failed bounds
+  const std::size_t best_pi_entry = k.best[kind_of<CascadePi>().index];
   for (std::size_t i = 0; i < k.trackable.size(); ++i) {
     if (!k.trackable[i]) continue;
     bool any = false;
     for (std::size_t e = 0; e < k.entries.size() && !any; ++e) any = k.entries[e].available && k.outcomes[e][i].meets_spec();
-    nobody += any ? 0 : 1;
+    if (any) continue;
+    ++nobody;
+    for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+      if (config.robustness.spec[m] && k.outcomes[best_pi_entry][i].metrics.*kMetricInfo[m].member > *config.robustness.spec[m])
+        ++failed_bound[m];
   }
+  std::string failed_text;
+  for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+    if (failed_bound[m] > 0)
+      failed_text += fmt::format("{}`{} <= {:g}` on {}", failed_text.empty() ? "" : ", ", kMetricInfo[m].name,
+                                 *config.robustness.spec[m], failed_bound[m]);
   md += fmt::format("On {} of the {} trackable draws no design meets the spec: {:.1f} % is the ceiling of P(spec) below.\n\n", nobody,
                     k.trackable_count, k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0);
   md += "| design | gains | loop at the hold | nominal cost | P(spec met), 95 % CI | median cost | 95 % cost | median `itae_q` | "
@@ -418,15 +429,77 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                                            d.cost_ratio.estimate, d.cost_ratio.lo, d.cost_ratio.hi);
     md += fmt::format("The best {} design, {}, {}, and {}. ", display_name(k.entries[d.a].controller), a, p_part, c_part);
   }
-  md += "Designs tuned on the nominal model alone are the most fragile of each controller: the nominal optimum trades "
-        "robustness for the last digits of the cost; the robust and the sensitivity-bounded designs are the fair "
-        "comparison.\n\n";
+  // What the design does to each controller: P(spec) tuned on the nominal model against its best.
+  std::string nominal_text;
+  for (std::size_t e = 0; e < k.entries.size(); ++e) {
+    const Entry& x = k.entries[e];
+    if (x.design != DesignKind::Nominal || !x.available) continue;
+    const std::size_t b = k.best[x.controller.index];
+    nominal_text += fmt::format("{}{} {:.1f} % (its best design, {}: {:.1f} %)", nominal_text.empty() ? "" : ", ",
+                                display_name(x.controller), 100 * k.standings[e].p_spec.estimate, k.entries[b].label,
+                                100 * k.standings[b].p_spec.estimate);
+  }
+  md += fmt::format("Tuned on the nominal model alone, P(spec) is {}: the design decides more than the controller does, "
+                    "and a sliding mode tuned for the nominal cost alone shrinks `Ks` (inside the layer only `Ks/phi` "
+                    "matters) until any model error pushes it out of its layer. ",
+                    nominal_text);
+  // The verdict with a margin at the hold: each controller's best design whose linearised loop is
+  // stable with Ms <= the sensitivity design's bound (+1 %), against the PI's.
+  const auto with_margin = [&](std::size_t e) {
+    const analysis::Margins& m = k.entries[e].loop;
+    return k.entries[e].available && m.available && m.stable && m.has_frequency_response && m.Ms <= 1.01 * o.Ms_bound;
+  };
+  std::vector<std::size_t> margin_best(kControllerCount, k.entries.size());
+  for (std::size_t e = 0; e < k.entries.size(); ++e) {
+    if (!with_margin(e)) continue;
+    std::size_t& b = margin_best[k.entries[e].controller.index];
+    const Standing &se = k.standings[e];
+    if (b == k.entries.size() || se.p_spec.estimate > k.standings[b].p_spec.estimate ||
+        (se.p_spec.estimate == k.standings[b].p_spec.estimate && se.median_cost < k.standings[b].median_cost))
+      b = e;
+  }
+  const std::size_t margin_pi = margin_best[kind_of<CascadePi>().index];
+  const auto trackable_costs = [&](std::size_t e) {
+    std::vector<double> c;
+    for (std::size_t i = 0; i < k.trackable.size(); ++i)
+      if (k.trackable[i]) c.push_back(k.outcomes[e][i].cost);
+    return c;
+  };
+  nlohmann::ordered_json margin_json = nlohmann::ordered_json::array();
+  if (margin_pi < k.entries.size()) {
+    std::string t;
+    for (std::size_t c = 0; c < kControllerCount; ++c) {
+      const std::size_t e = margin_best[c];
+      if (c == kind_of<CascadePi>().index || e == k.entries.size()) continue;
+      const Interval r = bootstrap_median_ratio(trackable_costs(e), trackable_costs(margin_pi), o.bootstrap_resamples,
+                                                o.bootstrap_seed + 104729 + c, o.level);
+      t += fmt::format("{}{} (Ms {:.3g}, P(spec) {:.1f} %) ×{:.2f} [{:.2f}, {:.2f}]", t.empty() ? "" : ", ", k.entries[e].label,
+                       k.entries[e].loop.Ms, 100 * k.standings[e].p_spec.estimate, r.estimate, r.lo, r.hi);
+      margin_json.push_back({{"label", k.entries[e].label}, {"against", k.entries[margin_pi].label},
+                             {"cost_ratio", {{"estimate", r.estimate}, {"lo", r.lo}, {"hi", r.hi}}}});
+    }
+    md += fmt::format("Several of these best designs have no margin left at the hold (the table's Ms: the nominal PI's "
+                      "{:.3g}); a 2 s run does not see it, a real arm resting at `qf` would. **With a margin** (the loop at "
+                      "the hold stable with Ms <= {:g}), the best PI is {} (Ms {:.3g}, P(spec) {:.1f} %, median cost {:.4g}), "
+                      "and the best design of each other controller costs, against it: {}. ",
+                      k.entries[best_pi].loop.Ms, o.Ms_bound, k.entries[margin_pi].label, k.entries[margin_pi].loop.Ms,
+                      100 * k.standings[margin_pi].p_spec.estimate, k.standings[margin_pi].median_cost,
+                      t.empty() ? std::string("(none has such a design)") : t);
+  }
+  if (nobody > 0)
+    md += fmt::format("The best designs all sit at or near the ceiling of {:.1f} %: on the other {} trackable draws the "
+                      "spec fails for every design (there the best PI fails {}), so between good designs the median cost "
+                      "decides.",
+                      k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0,
+                      nobody, failed_text);
+  md += "\n\n";
   json = {{"evaluation_seed", k.evaluation_seed},
           {"tuning_seed", config.uncertainty.seed},
           {"draws", n},
           {"disturbance", disturbance_text(k.disturbance)},
           {"untrackable", untrackable},
           {"met_by_no_design", nobody},
+          {"with_margin", margin_json},
           {"entries", entries},
           {"duels", duels}};
   return md;

@@ -14,8 +14,8 @@
 //      sized by the matched-uncertainty bound, scored on held-out draws with the untrackable
 //      plants apart, bootstrap intervals on P(spec) and on the median-cost ratio;
 //   6. the two-link arm (MODEL.md section 8): both controllers tuned on it, and their robustness.
-// report.html ties it together and links the robustness sub-reports. The analysis of parts 3-5
-// is fjtune/study/comparison.hpp's.
+// report.html ties it together and links the robustness sub-reports. The analysis of parts 3-4
+// is fjtune/study/comparison.hpp's, part 5's fjtune/study/contest.hpp's.
 #include <atomic>
 #include <filesystem>
 #include <functional>
