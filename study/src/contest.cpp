@@ -162,6 +162,47 @@ Entry tuned_entry(Entry e, const tuning::Problem& problem, const std::atomic<boo
 
 }  // namespace
 
+namespace {
+
+// Entry e's spec verdicts and costs on the trackable draws, in draw order.
+std::vector<char> trackable_met(const Contest& k, std::size_t e) {
+  std::vector<char> v;
+  for (std::size_t i = 0; i < k.trackable.size(); ++i)
+    if (k.trackable[i]) v.push_back(k.outcomes[e][i].meets_spec() ? 1 : 0);
+  return v;
+}
+std::vector<double> trackable_cost(const Contest& k, std::size_t e) {
+  std::vector<double> v;
+  for (std::size_t i = 0; i < k.trackable.size(); ++i)
+    if (k.trackable[i]) v.push_back(k.outcomes[e][i].cost);
+  return v;
+}
+
+}  // namespace
+
+std::size_t best_of(const Contest& k, ControllerKind controller, const std::function<bool(std::size_t)>& keep) {
+  const std::size_t E = k.entries.size();
+  std::size_t b = E;
+  for (std::size_t e = 0; e < E; ++e) {
+    if (!k.entries[e].available || k.entries[e].controller != controller || (keep && !keep(e))) continue;
+    const Standing &se = k.standings[e];
+    if (b == E || se.p_spec.estimate > k.standings[b].p_spec.estimate ||
+        (se.p_spec.estimate == k.standings[b].p_spec.estimate && se.median_cost < k.standings[b].median_cost))
+      b = e;
+  }
+  return b;
+}
+
+Duel duel(const Contest& k, std::size_t a, std::size_t b, std::uint64_t seed) {
+  Duel d;
+  d.a = a;
+  d.b = b;
+  const int B = k.options.bootstrap_resamples;
+  d.p_difference = bootstrap_probability_difference(trackable_met(k, a), trackable_met(k, b), B, seed, k.options.level);
+  d.cost_ratio = bootstrap_median_ratio(trackable_cost(k, a), trackable_cost(k, b), B, seed, k.options.level);
+  return d;
+}
+
 Contest run_contest(const Config& config, const ContestOptions& options,
                     const std::vector<std::pair<ControllerKind, tuning::TuneResult>>& tuned_nominal,
                     const BoundDesigner& bound_designer, const std::atomic<bool>* stop) {
@@ -288,10 +329,10 @@ Contest run_contest(const Config& config, const ContestOptions& options,
 
   // 4. Standings over the trackable draws.
   out.standings.resize(E);
-  std::vector<std::vector<char>> met(E);
-  std::vector<std::vector<double>> cost(E);
   for (std::size_t e = 0; e < E; ++e) {
     if (!out.entries[e].available) continue;
+    std::vector<char> met;
+    std::vector<double> cost;
     Standing& s = out.standings[e];
     s.nominal = robustness::evaluate(scored[e], Deltas{}, config);
     std::vector<double> itae_q, max_e, tv, vibration;
@@ -302,18 +343,18 @@ Contest run_contest(const Config& config, const ContestOptions& options,
         s.met_on_untrackable += o.meets_spec() ? 1 : 0;
         continue;
       }
-      met[e].push_back(o.meets_spec() ? 1 : 0);
-      cost[e].push_back(o.cost);
+      met.push_back(o.meets_spec() ? 1 : 0);
+      cost.push_back(o.cost);
       itae_q.push_back(o.metrics.itae_q);
       max_e.push_back(o.metrics.max_abs_e_q);
       tv.push_back(o.metrics.tv_voltage);
       vibration.push_back(o.metrics.residual_vibration);
       diverged += o.status == RunStatus::Ok ? 0 : 1;
     }
-    s.p_spec = bootstrap_probability(met[e], options.bootstrap_resamples, options.bootstrap_seed + e, options.level);
-    std::vector<double> sorted = cost[e];
+    s.p_spec = bootstrap_probability(met, options.bootstrap_resamples, options.bootstrap_seed + e, options.level);
+    std::vector<double> sorted = cost;
     s.median_cost = median_of(sorted);
-    if (!cost[e].empty()) {
+    if (!cost.empty()) {
       std::sort(sorted.begin(), sorted.end());
       s.p95_cost = sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(sorted.size()))) - 1)];
     }
@@ -321,45 +362,30 @@ Contest run_contest(const Config& config, const ContestOptions& options,
     s.median_max_abs_e_q = median_of(max_e);
     s.median_tv_voltage = median_of(tv);
     s.median_residual_vibration = median_of(vibration);
-    s.diverged = met[e].empty() ? 0.0 : static_cast<double>(diverged) / static_cast<double>(met[e].size());
+    s.diverged = met.empty() ? 0.0 : static_cast<double>(diverged) / static_cast<double>(met.size());
   }
 
   // 5. The best design of each controller, and the duels.
   out.best.assign(kControllerCount, E);
-  for (std::size_t e = 0; e < E; ++e) {
-    if (!out.entries[e].available) continue;
-    std::size_t& b = out.best[out.entries[e].controller.index];
-    const auto better = [&](std::size_t x, std::size_t y) {
-      const Standing &sx = out.standings[x], &sy = out.standings[y];
-      if (sx.p_spec.estimate != sy.p_spec.estimate) return sx.p_spec.estimate > sy.p_spec.estimate;
-      return sx.median_cost < sy.median_cost;
-    };
-    if (b == E || better(e, b)) b = e;
-  }
+  for (std::size_t c = 0; c < kControllerCount; ++c) out.best[c] = best_of(out, ControllerKind{c});
   const auto find = [&](ControllerKind c, DesignKind k) {
     for (std::size_t e = 0; e < E; ++e)
       if (out.entries[e].controller == c && out.entries[e].design == k && out.entries[e].available) return e;
     return E;
   };
   std::uint64_t duel_seed = options.bootstrap_seed + 7919;
-  const auto duel = [&](std::size_t a, std::size_t b) {
+  const auto add_duel = [&](std::size_t a, std::size_t b) {
     if (a == E || b == E) return;
-    Duel d;
-    d.a = a;
-    d.b = b;
-    d.p_difference = bootstrap_probability_difference(met[a], met[b], options.bootstrap_resamples, duel_seed, options.level);
-    d.cost_ratio = bootstrap_median_ratio(cost[a], cost[b], options.bootstrap_resamples, duel_seed, options.level);
-    ++duel_seed;
-    out.duels.push_back(d);
+    out.duels.push_back(duel(out, a, b, duel_seed++));
   };
   const ControllerKind pi = kind_of<CascadePi>();
   for (std::size_t e = 0; e < E; ++e) {
     const Entry& x = out.entries[e];
     if (x.controller == pi || !x.available) continue;
-    duel(e, find(pi, x.design == DesignKind::Bound ? DesignKind::Robust : x.design));
+    add_duel(e, find(pi, x.design == DesignKind::Bound ? DesignKind::Robust : x.design));
   }
   for (std::size_t c = 0; c < kControllerCount; ++c)
-    if (c != pi.index) duel(out.best[c], out.best[pi.index]);
+    if (c != pi.index) add_duel(out.best[c], out.best[pi.index]);
   return out;
 }
 

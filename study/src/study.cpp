@@ -449,30 +449,16 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
     const analysis::Margins& m = k.entries[e].loop;
     return k.entries[e].available && m.available && m.stable && m.has_frequency_response && m.Ms <= 1.01 * o.Ms_bound;
   };
-  std::vector<std::size_t> margin_best(kControllerCount, k.entries.size());
-  for (std::size_t e = 0; e < k.entries.size(); ++e) {
-    if (!with_margin(e)) continue;
-    std::size_t& b = margin_best[k.entries[e].controller.index];
-    const Standing &se = k.standings[e];
-    if (b == k.entries.size() || se.p_spec.estimate > k.standings[b].p_spec.estimate ||
-        (se.p_spec.estimate == k.standings[b].p_spec.estimate && se.median_cost < k.standings[b].median_cost))
-      b = e;
-  }
+  std::vector<std::size_t> margin_best(kControllerCount);
+  for (std::size_t c = 0; c < kControllerCount; ++c) margin_best[c] = best_of(k, ControllerKind{c}, with_margin);
   const std::size_t margin_pi = margin_best[kind_of<CascadePi>().index];
-  const auto trackable_costs = [&](std::size_t e) {
-    std::vector<double> c;
-    for (std::size_t i = 0; i < k.trackable.size(); ++i)
-      if (k.trackable[i]) c.push_back(k.outcomes[e][i].cost);
-    return c;
-  };
   nlohmann::ordered_json margin_json = nlohmann::ordered_json::array();
   if (margin_pi < k.entries.size()) {
     std::string t;
     for (std::size_t c = 0; c < kControllerCount; ++c) {
       const std::size_t e = margin_best[c];
       if (c == kind_of<CascadePi>().index || e == k.entries.size()) continue;
-      const Interval r = bootstrap_median_ratio(trackable_costs(e), trackable_costs(margin_pi), o.bootstrap_resamples,
-                                                o.bootstrap_seed + 104729 + c, o.level);
+      const Interval r = duel(k, e, margin_pi, o.bootstrap_seed + 104729 + c).cost_ratio;
       t += fmt::format("{}{} (Ms {:.3g}, P(spec) {:.1f} %) ×{:.2f} [{:.2f}, {:.2f}]", t.empty() ? "" : ", ", k.entries[e].label,
                        k.entries[e].loop.Ms, 100 * k.standings[e].p_spec.estimate, r.estimate, r.lo, r.hi);
       margin_json.push_back({{"label", k.entries[e].label}, {"against", k.entries[margin_pi].label},

@@ -142,6 +142,12 @@ struct Contest {
   bool interrupted = false;
 };
 
+// The available entry of `controller` with the highest P(spec), ties by the lower median cost,
+// among those `keep` accepts (null: all); k.entries.size() when there is none.
+std::size_t best_of(const Contest& k, ControllerKind controller, const std::function<bool(std::size_t)>& keep = nullptr);
+// Entry a against entry b on the trackable draws: the paired bootstrap intervals, seeded.
+Duel duel(const Contest& k, std::size_t a, std::size_t b, std::uint64_t seed);
+
 // How a sliding-mode controller's Ks is sized by the matched-uncertainty bound: the entry's
 // scenario, gains and note (or available = false with the reason). Supplied by the caller (it
 // lives in tuning/); absent: the bound designs are listed as not available.
