@@ -12,6 +12,7 @@ add_executable(fjtune_tests
   test_sliding_family.cpp
   test_disturbance_vibration.cpp
   test_sensors_metrics.cpp
+  test_friction_sensor.cpp
   test_config.cpp
   test_cli.cpp
   test_tuning.cpp

@@ -11,14 +11,16 @@
 # identify-then-tune round trip (the clean-log recovery, the fault logs' verdicts and
 # Cli.ExperimentThenIdentify... stay); the arm's identifications (ArmIdentify.,
 # CliArm.: each fits the coupled 2-joint arm over 20,000 samples, about 20 s of CPU apiece; the
-# arm's log reader and free-set rules, ArmLog. and ArmIdentifyOptions., stay).
+# arm's log reader and free-set rules, ArmLog. and ArmIdentifyOptions., stay); the recoveries of the
+# friction and current-sensor extensions (IdentifyExtensions.: a fit per fault, a delay search of six
+# fits; IdentifyOptions. and the fault verdicts stay).
 set(fjtune_slow_pattern "^(Cli\\.StudyWritesEveryPartAndTiesThemTogether|\
 Cli\\.SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads|\
 Cli\\.CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused|\
 Identify\\.NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds|\
 Identify\\.TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet|\
 Identify\\.CleanLogsStayAdequateOverSeedsAndIntegrators|\
-ArmIdentify\\..*|CliArm\\..*)$")
+ArmIdentify\\..*|CliArm\\..*|IdentifyExtensions\\..*)$")
 set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 
 get_cmake_property(fjtune_variables VARIABLES)

@@ -551,3 +551,96 @@ TEST(Identify, TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet) {
 
 }  // namespace
 }  // namespace fjtune::identification
+
+namespace fjtune::identification {
+namespace {
+
+// MODEL.md section 9's extensions, freed: each fault log (made by simulate with n_sub = 8, so
+// not by the fit's own RK4 at the log's step) is flagged with the default free set and, once its
+// term is free, adequate again, with every parameter within 2 % (5 % for K and m1) and within
+// three standard errors of the truth.
+void expect_recovered(const IdentifyResult& r, const PlantParams<double>& truth, const std::string& what) {
+  EXPECT_TRUE(r.solver.converged) << what << ": " << r.solver.message;
+  EXPECT_TRUE(r.adequate) << what << ": " << ::testing::PrintToString(r.inadequacy);
+  for (int i : r.free_index) {
+    const std::string name(kParamInfo[static_cast<std::size_t>(i)].name);
+    const double t = truth.*kParamInfo[static_cast<std::size_t>(i)].member, v = r.parameters[static_cast<std::size_t>(i)].value;
+    const double se = r.parameters[static_cast<std::size_t>(i)].std_error;
+    ASSERT_TRUE(std::isfinite(se)) << what << ": " << name;
+    const double tolerance = name == "K" || name == "m1" ? 0.05 : name == "Tc" || name == "Tst" ? 0.10 : 0.02;
+    EXPECT_NEAR(v, t, tolerance * std::abs(t)) << what << ": " << name;
+    EXPECT_LT(std::abs(v - t), 3 * se) << what << ": " << name << " " << v << " +- " << se << " (true " << t << ")";
+  }
+}
+
+const std::vector<std::string> kFine{"simulation.n_sub=8"};
+std::vector<std::string> plus(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+IdentifyOptions freeing(const std::string& names) {
+  IdentifyOptions o;
+  const std::string plant = take_current_sensor_terms(names, o.current);
+  o.free = parse_free_list(plant, "--free", {}, true);
+  return o;
+}
+const std::string kDefaultFree = "R,L,KE,Jm,f,K,m1";
+
+TEST(IdentifyExtensions, CoulombAndStribeckFrictionIsFlaggedThenRecoveredFromZero) {
+  const Scenario sc = experiment(plus(kFine, {"plant.Tc=0.01", "plant.Tst=0.005"}));
+  ASSERT_EQ(sc.nominal[0].Tc, 0.0);
+  const ExperimentLog log = log_of(sc);
+  const IdentifyResult plain = identify(log, sc.nominal[0], IdentifyOptions{});
+  EXPECT_FALSE(plain.adequate) << "Coulomb friction the model lacks must not pass";
+  const IdentifyResult r = identify(log, sc.nominal[0], freeing(kDefaultFree + ",Tc,Tst"));
+  expect_recovered(r, sc.plant[0], "friction");
+}
+
+TEST(IdentifyExtensions, CurrentSensorOffsetAndGainAreFlaggedThenRecovered) {
+  const Scenario sc = experiment(plus(kFine, {"sensors.current_offset=0.05", "sensors.current_gain=1.02"}));
+  const ExperimentLog log = log_of(sc);
+  EXPECT_FALSE(identify(log, sc.nominal[0], IdentifyOptions{}).adequate);
+  const IdentifyResult r = identify(log, sc.nominal[0], freeing(kDefaultFree + ",current_offset,current_gain"));
+  expect_recovered(r, sc.plant[0], "current sensor");
+  const CurrentSensorEstimate& c = r.current_sensor;
+  ASSERT_TRUE(c.fitted && c.offset_free && c.gain_free);
+  EXPECT_NEAR(c.offset, 0.05, 0.02 * 0.05);
+  EXPECT_NEAR(c.gain, 1.02, 0.02 * 1.02);
+  EXPECT_LT(std::abs(c.offset - 0.05), 3 * c.offset_std_error) << c.offset << " +- " << c.offset_std_error;
+  EXPECT_LT(std::abs(c.gain - 1.02), 3 * c.gain_std_error) << c.gain << " +- " << c.gain_std_error;
+}
+
+TEST(IdentifyExtensions, TheCurrentSensorsDelayIsFoundExactly) {
+  const Scenario sc = experiment(plus(kFine, {"sensors.current_delay=2"}));
+  const ExperimentLog log = log_of(sc);
+  EXPECT_FALSE(identify(log, sc.nominal[0], IdentifyOptions{}).adequate);
+  const IdentifyResult r = identify(log, sc.nominal[0], freeing(kDefaultFree + ",current_delay"));
+  EXPECT_EQ(r.current_sensor.delay, 2) << ::testing::PrintToString(r.current_sensor.delay_costs);
+  ASSERT_EQ(r.current_sensor.delay_costs.size(), 6u);
+  expect_recovered(r, sc.plant[0], "delay");
+}
+
+TEST(IdentifyOptions, CurrentSensorTermsAreNamedInTheFreeListAndRefusedOnAnArm) {
+  CurrentSensorFit fit;
+  EXPECT_EQ(take_current_sensor_terms("R, current_offset,L,current_delay", fit), "R,L");
+  EXPECT_TRUE(fit.offset && fit.search_delay && !fit.gain);
+  IdentifyOptions o = freeing("current_gain");  // the sensor alone is something to identify
+  EXPECT_NO_THROW(o.validate(PlantParams<double>{}));
+  o.current.delay = SensorOptions::kMaxCurrentDelay + 1;
+  EXPECT_THROW(o.validate(PlantParams<double>{}), InputError);
+  IdentifyOptions arm = freeing("R,current_offset");
+  try {
+    arm.validate(std::vector<PlantParams<double>>(2));
+    ADD_FAILURE() << "an arm's current sensor terms were accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("single joint"), std::string::npos) << e.what();
+  }
+  // A parameter that may be 0 is freed from 0; one that must be > 0 is not.
+  EXPECT_NO_THROW(freeing("Tc,Ds").validate(PlantParams<double>{}));
+  PlantParams<double> zero_R;
+  zero_R.R = 0;
+  EXPECT_THROW(freeing("R").validate(zero_R), InputError);
+}
+
+}  // namespace
+}  // namespace fjtune::identification

@@ -58,10 +58,21 @@ std::vector<std::string> list_names(const std::string& list) {
 std::string known_names() {
   std::string known;
   for (const ParamInfo& p : kParamInfo) known += (known.empty() ? "" : ", ") + std::string(p.name);
-  return known;
+  return known + ", current_offset, current_gain, current_delay";
 }
 
 }  // namespace
+
+std::string take_current_sensor_terms(const std::string& list, CurrentSensorFit& fit) {
+  std::string rest;
+  for (const std::string& name : list_names(list)) {
+    if (name == "current_offset") fit.offset = true;
+    else if (name == "current_gain") fit.gain = true;
+    else if (name == "current_delay") fit.search_delay = true;
+    else rest += (rest.empty() ? "" : ",") + name;
+  }
+  return rest;
+}
 
 std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
                                                     std::array<bool, kParamInfo.size()> base, bool value) {
@@ -102,11 +113,22 @@ void IdentifyOptions::validate(const std::vector<PlantParams<double>>& nominal) 
         throw InputError(fmt::format("--free {}: the last link's length reaches no further joint and has no effect "
                                      "(MODEL.md section 8)", name));
       const double v = nominal[static_cast<std::size_t>(j)].*kParamInfo[i].member;
-      if (!(v > 0))
+      // A parameter that may be 0 is searched from 0 on a linear scale; one that must be > 0 from
+      // its nominal value on a log scale (output_error.cpp).
+      if (!(v > 0) && !(v == 0 && kParamInfo[i].rule == ParamRule::NonNegative))
         throw InputError(fmt::format("--free {}: its nominal value is {}, and a free parameter must start > 0 "
                                      "(set nominal.{} to a positive guess)", name, v, kParamInfo[i].name));
     }
   }
+  if (current.offset || current.gain || current.search_delay) any = true;
+  if (current.any() && joints > 1)
+    throw InputError("--free current_offset/current_gain/current_delay: the current sensor's terms are identified for a "
+                     "single joint only");
+  if (current.delay < 0 || current.delay > SensorOptions::kMaxCurrentDelay)
+    throw InputError(fmt::format("--current-delay {}: must be in [0, {}] samples", current.delay, SensorOptions::kMaxCurrentDelay));
+  if (current.search_delay && (current.max_delay < 1 || current.max_delay > SensorOptions::kMaxCurrentDelay))
+    throw InputError(fmt::format("--max-current-delay {}: must be in [1, {}] samples", current.max_delay,
+                                 SensorOptions::kMaxCurrentDelay));
   if (!any) throw InputError("--free/--fix: no parameter is left free; there is nothing to identify");
   if (segment_samples < 20) throw InputError(fmt::format("--segment {}: a segment needs at least 20 samples", segment_samples));
   if (!(loss_scale > 0)) throw InputError(fmt::format("--loss-scale {}: must be > 0", loss_scale));

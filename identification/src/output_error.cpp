@@ -1,8 +1,11 @@
 // The output-error fit (Ceres) and its statistics: see include/fjtune/identification/identify.hpp.
 // All of the Ceres code of the project is in this one translation unit (it is slow to compile).
 //
-// Unknowns: z (15 a joint, z_i = log(p_i / p_nominal,i), the fixed ones held by a SubsetManifold)
-// and the start state of each shooting segment (5 a joint). Everything is templated on the
+// Unknowns: z (kParamCount a joint, then the current sensor's offset and gain a joint; the fixed
+// ones held by a SubsetManifold) and the start state of each shooting segment (5 a joint). A
+// parameter whose nominal value is > 0 is searched as z = log(p / p_nominal) (z's standard error
+// is p's relative one); one whose nominal value is 0 (Coulomb friction, a sensor offset) as
+// z = p / scale, with a scale of its unit (kZeroScale), since no multiple of 0 reaches it. Everything is templated on the
 // chain length NJ (ArmPlant<NJ>, MODEL.md section 8); the single joint is NJ = 1, number for number. A segment's residual block simulates the
 // plant from its start state with the logged V (RK4 at the log's step, zero-order hold) and
 // returns, per sample, (model - measured) / noise for I, Omega, theta (and q), then the gap
@@ -52,6 +55,21 @@ template <typename J>
 double scalar(const J& j) { return j.a; }
 
 enum Channel : int { kChI = 0, kChOmega = 1, kChTheta = 2, kChQ = 3 };
+
+// The current sensor's unknowns of joint j, after every joint's plant parameters:
+// z[kP NJ + 2 j] = current_offset / kCurrentOffsetScale, z[kP NJ + 2 j + 1] = log(current_gain).
+constexpr int kSensorZ = 2;
+constexpr double kCurrentOffsetScale = 0.01;  // A
+
+// The scale of a parameter searched from a nominal value of 0 (z = p / scale), by its unit.
+double zero_scale(std::size_t i) {
+  const std::string_view unit = kParamInfo[i].unit;
+  if (unit == "N m") return 1e-3;              // Tc, Tst
+  if (unit == "N m s/rad") return 1e-3;        // f, Ds, b1
+  if (unit == "m" || unit == "kg") return 0.1;  // l1, a, m1
+  if (unit == "V s/rad") return 1e-2;          // KE
+  return 1.0;
+}
 constexpr std::array<const char*, 4> kChannelNames{"I", "Omega", "theta", "q"};
 
 template <int NJ, typename T>
@@ -78,11 +96,15 @@ template <int NJ>
 struct Model {
   using Plant = ArmPlant<NJ>;
   static constexpr int kStates = Plant::kStates;
-  static constexpr int kZ = kP * NJ;
+  static constexpr int kPlantZ = kP * NJ;
+  static constexpr int kZ = kPlantZ + kSensorZ * NJ;
   static constexpr int kOffsets = 2 * NJ;
   const ExperimentLog* log = nullptr;
   ParamsOf<NJ, double> nominal;
+  std::array<double, kPlantZ> zero_scale{};  // > 0: z = p / scale (nominal 0); 0: z = log(p / nominal)
   std::array<bool, NJ> kt_tied{};  // Kt = KE, per joint
+  int current_delay = 0;  // samples: the current residual compares I(t_k - delay Ts) with I_m(t_k)
+  int current_skip = 0;   // the first samples of a segment without a current residual (>= delay)
   bool use_q = false;
   int channels = 3;  // per joint
   std::array<double, 4 * NJ> inv_sigma{};        // per joint and channel
@@ -102,11 +124,23 @@ struct Model {
       const auto m = members<T>();
       for (int i = 0; i < kP; ++i) {
         using std::exp;
-        p.*m[i] = T(nom.*members<double>()[i]) * exp(z[j * kP + i]);
+        const double scale = zero_scale[static_cast<std::size_t>(j * kP + i)];
+        p.*m[i] = scale > 0 ? T(scale) * z[j * kP + i] : T(nom.*members<double>()[i]) * exp(z[j * kP + i]);
       }
       if (kt_tied[static_cast<std::size_t>(j)]) p.Kt = p.KE;
     }
     return all;
+  }
+  // The value in z coordinates of parameter i of joint j (the inverse of params()).
+  double coordinate(int j, int i, double value) const {
+    const double scale = zero_scale[static_cast<std::size_t>(j * kP + i)];
+    return scale > 0 ? value / scale : std::log(value / (nominal[static_cast<std::size_t>(j)].*members<double>()[i]));
+  }
+  // The current sensor of joint j: the measured current for a true one.
+  template <typename T>
+  T measured_current(const T* z, int j, const T& I) const {
+    using std::exp;
+    return exp(z[kPlantZ + kSensorZ * j + 1]) * I + T(kCurrentOffsetScale) * z[kPlantZ + kSensorZ * j];
   }
 
   // sqrt(rho(r²)) sign(r): least squares on this is the robust loss rho on r.
@@ -135,16 +169,28 @@ struct Model {
     const double h = log->Ts;
     T* out = r;
     typename Plant::template Input<T> u;
+    // The model's currents of the last current_delay + 1 samples (ring), for a delayed sensor.
+    constexpr int kRing = SensorOptions::kMaxCurrentDelay + 1;
+    std::array<std::array<T, NJ>, kRing> I_past;
     for (long k = begin; k < begin + count; ++k) {
       if (trace) {
         StateOf<NJ, double> xd;
         for (int i = 0; i < kStates; ++i) xd[i] = scalar(x[i]);
         trace->push_back(xd);
       }
+      const long local = k - begin;
+      if (current_delay > 0)
+        for (int j = 0; j < NJ; ++j) I_past[static_cast<std::size_t>(local % kRing)][static_cast<std::size_t>(j)] = x[Plant::index(kI, j)];
       for (int j = 0; j < NJ; ++j) {
         const std::size_t at = static_cast<std::size_t>(k * NJ + j);
         const double* w = &inv_sigma[static_cast<std::size_t>(4 * j)];
-        *out++ = robust(T((x[Plant::index(kI, j)] - log->I[at]) * w[kChI]));
+        if (local < current_skip) {
+          *out++ = T(0.0);
+        } else {
+          const T& I = current_delay > 0 ? I_past[static_cast<std::size_t>((local - current_delay) % kRing)][static_cast<std::size_t>(j)]
+                                         : x[Plant::index(kI, j)];
+          *out++ = robust(T((measured_current(z, j, I) - log->I[at]) * w[kChI]));
+        }
         *out++ = robust(T((x[Plant::index(kOmega, j)] - log->Omega[at]) * w[kChOmega]));
         *out++ = robust(T((x[Plant::index(kTheta, j)] + offsets[2 * j] - log->theta[at]) * w[kChTheta]));
         if (use_q) *out++ = robust(T((x[Plant::index(kQ, j)] + offsets[2 * j + 1] - log->q[at]) * w[kChQ]));
@@ -309,8 +355,16 @@ class Fit {
     for (int j = 0; j < NJ; ++j) {
       const FreeSet& f = options.free_of(j);
       model_.kt_tied[static_cast<std::size_t>(j)] = !f[kKt];
-      for (int i = 0; i < kP; ++i) free_[static_cast<std::size_t>(j * kP + i)] = f[static_cast<std::size_t>(i)];
+      for (int i = 0; i < kP; ++i) {
+        const auto at = static_cast<std::size_t>(j * kP + i);
+        free_[at] = f[static_cast<std::size_t>(i)];
+        if (free_[at] && nominal[static_cast<std::size_t>(j)].*members<double>()[i] == 0.0) model_.zero_scale[at] = zero_scale(static_cast<std::size_t>(i));
+      }
+      free_[static_cast<std::size_t>(M::kPlantZ + kSensorZ * j)] = options.current.offset;
+      free_[static_cast<std::size_t>(M::kPlantZ + kSensorZ * j + 1)] = options.current.gain;
     }
+    model_.current_delay = options.current.delay;
+    model_.current_skip = options.current.search_delay ? options.current.max_delay : options.current.delay;
     model_.use_q = log.has_q();
     model_.channels = model_.use_q ? 4 : 3;
     model_.continuity_weight = options.continuity_weight;
@@ -340,8 +394,7 @@ class Fit {
     for (int j = 0; j < NJ; ++j)
       for (int i = 0; i < kP; ++i)
         if (free_[static_cast<std::size_t>(j * kP + i)])
-          z_[static_cast<std::size_t>(j * kP + i)] = std::log((start[static_cast<std::size_t>(j)].*m[i]) /
-                                                              (model_.nominal[static_cast<std::size_t>(j)].*m[i]));
+          z_[static_cast<std::size_t>(j * kP + i)] = model_.coordinate(j, i, start[static_cast<std::size_t>(j)].*m[i]);
     for (std::size_t s = 0; s < states_.size(); ++s) states_[s] = measured_state<NJ>(log_, start, segments_.begin[s]);
   }
 
@@ -467,9 +520,20 @@ template <int NJ>
 struct ChannelResiduals {
   std::array<std::vector<double>, 4 * NJ> r;
 };
+// The current the model's sensor reads at sample k of the trace (joint j): gain I(k - delay) +
+// offset, the first sample's current before the log.
+template <int NJ>
+double modelled_current(const Model<NJ>& model, const std::array<double, Model<NJ>::kZ>& z,
+                        const std::vector<StateOf<NJ, double>>& trace, std::size_t k, int j) {
+  const std::size_t d = static_cast<std::size_t>(model.current_delay);
+  const double I = trace[k >= d ? k - d : 0][ArmPlant<NJ>::index(kI, j)];
+  return model.measured_current(z.data(), j, I);
+}
+
 template <int NJ>
 ChannelResiduals<NJ> residuals_of(const ExperimentLog& log, const std::vector<StateOf<NJ, double>>& trace,
-                                  const std::array<double, 2 * NJ>& offsets) {
+                                  const std::array<double, 2 * NJ>& offsets, const Model<NJ>& model,
+                                  const std::array<double, Model<NJ>::kZ>& z) {
   using Plant = ArmPlant<NJ>;
   ChannelResiduals<NJ> out;
   for (auto& v : out.r) v.reserve(trace.size());
@@ -477,7 +541,7 @@ ChannelResiduals<NJ> residuals_of(const ExperimentLog& log, const std::vector<St
     for (int j = 0; j < NJ; ++j) {
       const std::size_t at = k * NJ + static_cast<std::size_t>(j);
       auto* r = &out.r[static_cast<std::size_t>(4 * j)];
-      r[kChI].push_back(trace[k][Plant::index(kI, j)] - log.I[at]);
+      r[kChI].push_back(modelled_current<NJ>(model, z, trace, k, j) - log.I[at]);
       r[kChOmega].push_back(trace[k][Plant::index(kOmega, j)] - log.Omega[at]);
       r[kChTheta].push_back(trace[k][Plant::index(kTheta, j)] + offsets[2 * j] - log.theta[at]);
       if (log.has_q()) r[kChQ].push_back(trace[k][Plant::index(kQ, j)] + offsets[2 * j + 1] - log.q[at]);
@@ -643,15 +707,18 @@ SegmentJacobian segment_jacobian(const ExperimentLog& log, const PlantParams<dou
   Fit<1> fit(log, {nominal}, options);
   const SegmentCost<1> cost{&fit.model(), begin, count};
   const int m = static_cast<int>(fit.model().residual_count(count, false));
-  ceres::AutoDiffCostFunction<SegmentCost<1>, ceres::DYNAMIC, kP, 2, 5> f(new SegmentCost<1>(cost), m);
+  constexpr int kZ = Model<1>::kZ;
+  ceres::AutoDiffCostFunction<SegmentCost<1>, ceres::DYNAMIC, kZ, 2, 5> f(new SegmentCost<1>(cost), m);
   SegmentJacobian out;
   out.residuals.resize(m);
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jz(m, kP), jo(m, 2), jx(m, 5);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jz(m, kZ), jo(m, 2), jx(m, 5);
   const std::array<double, 2> offsets{0.0, 0.0};
-  const double* parameters[] = {z.data(), offsets.data(), x0.data()};
+  std::array<double, kZ> z_all{};  // the current sensor ideal: offset 0, log gain 0
+  std::copy(z.begin(), z.end(), z_all.begin());
+  const double* parameters[] = {z_all.data(), offsets.data(), x0.data()};
   double* jacobians[] = {jz.data(), jo.data(), jx.data()};
   f.Evaluate(parameters, out.residuals.data(), jacobians);
-  out.d_z = jz;
+  out.d_z = jz.leftCols(kP);
   out.d_x0 = jx;
   return out;
 }
@@ -702,12 +769,36 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
     if (!options.free_of(j)[kKt]) start[static_cast<std::size_t>(j)].Kt = start[static_cast<std::size_t>(j)].KE;
 
   // 2. Output error, twice: with noise levels from the data's second differences, then with
-  // the residuals' own levels (so each channel weighs by what it really carries).
-  Fit<NJ> fit(log, nominal, options);
+  // the residuals' own levels (so each channel weighs by what it really carries). A searched
+  // current-sensor delay first: one fit (first pass) per delay on the same residuals (the first
+  // max_delay samples of each segment without a current residual whatever the delay); the
+  // lowest cost wins.
+  IdentifyOptions chosen = options;
+  CurrentSensorEstimate& sensor = result.current_sensor;
+  sensor.fitted = options.current.any();
+  sensor.offset_free = options.current.offset;
+  sensor.gain_free = options.current.gain;
+  sensor.delay_searched = options.current.search_delay;
+  sensor.delay = options.current.delay;
+  if (options.current.search_delay) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int d = 0; d <= options.current.max_delay; ++d) {
+      if (options.should_stop && options.should_stop()) break;
+      IdentifyOptions trial = options;
+      trial.current.delay = d;
+      Fit<NJ> f(log, nominal, trial);
+      f.set_start(start);
+      const double cost = f.solve().final_cost;
+      sensor.delay_costs.push_back(cost);
+      if (cost < best) best = cost, sensor.delay = d;
+    }
+    chosen.current.delay = sensor.delay;
+  }
+  Fit<NJ> fit(log, nominal, chosen);
   fit.set_start(start);
   const ceres::Solver::Summary first = fit.solve();
   std::vector<StateOf<NJ, double>> trace = fit.trace();
-  ChannelResiduals<NJ> res = residuals_of<NJ>(log, trace, fit.offsets());
+  ChannelResiduals<NJ> res = residuals_of<NJ>(log, trace, fit.offsets(), fit.model(), fit.z());
   ceres::Solver::Summary second = first;
   int iterations = static_cast<int>(first.iterations.size());
   for (int pass = 0; pass < 4; ++pass) {
@@ -725,7 +816,7 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
     second = fit.solve();
     iterations += static_cast<int>(second.iterations.size());
     trace = fit.trace();
-    res = residuals_of<NJ>(log, trace, fit.offsets());
+    res = residuals_of<NJ>(log, trace, fit.offsets(), fit.model(), fit.z());
   }
 
   SolverReport& sr = result.solver;
@@ -748,6 +839,10 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
     result.theta_offsets.push_back(fit.offsets()[2 * j]);
     result.q_offsets.push_back(fit.offsets()[2 * j + 1]);
   }
+  if constexpr (NJ == 1) {
+    sensor.offset = kCurrentOffsetScale * fit.z()[Model<NJ>::kPlantZ];
+    sensor.gain = std::exp(fit.z()[Model<NJ>::kPlantZ + 1]);
+  }
   result.theta_offset = fit.offsets()[0];
   result.q_offset = fit.offsets()[1];
   for (int j = 0; j < NJ; ++j)
@@ -756,7 +851,7 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
   result.I_sim.reserve(trace.size() * NJ);
   for (const auto& x : trace)
     for (int j = 0; j < NJ; ++j) {
-      result.I_sim.push_back(x[Plant::index(kI, j)]);
+      result.I_sim.push_back(modelled_current<NJ>(fit.model(), fit.z(), trace, static_cast<std::size_t>(&x - trace.data()), j));
       result.Omega_sim.push_back(x[Plant::index(kOmega, j)]);
       result.theta_sim.push_back(x[Plant::index(kTheta, j)] + fit.offsets()[2 * j]);
       if (log.has_q()) result.q_sim.push_back(x[Plant::index(kQ, j)] + fit.offsets()[2 * j + 1]);
@@ -791,10 +886,23 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
   const double s2 = chi2 / static_cast<double>(dof);
 
   // 4. Covariance, identifiability (skipped when stopped: the estimates stand, undetermined).
-  const int nf = static_cast<int>(result.free_index.size());
+  // The free unknowns in z's order: the plant parameters (result.free_index), then the current
+  // sensor's offset and gain when free.
+  const int nf_plant = static_cast<int>(result.free_index.size());
+  const int nf = static_cast<int>(fit.free_count());
+  std::vector<std::string> z_names;
+  for (int a = 0; a < nf_plant; ++a) {
+    const int index = result.free_index[a];
+    const bool linear = fit.model().zero_scale[static_cast<std::size_t>(index)] > 0;
+    z_names.push_back(linear ? fmt::format("{}/{:g}", name_of(index), fit.model().zero_scale[static_cast<std::size_t>(index)])
+                             : "log " + name_of(index));
+  }
+  if (sensor.offset_free) z_names.push_back(fmt::format("current_offset/{:g}", kCurrentOffsetScale));
+  if (sensor.gain_free) z_names.push_back("log current_gain");
   if (options.should_stop && options.should_stop()) {
     result.covariance_method = "none (interrupted)";
-    result.correlation = Eigen::MatrixXd::Constant(nf, nf, std::numeric_limits<double>::quiet_NaN());
+    result.correlation = Eigen::MatrixXd::Constant(nf_plant, nf_plant, std::numeric_limits<double>::quiet_NaN());
+    sensor.offset_std_error = sensor.gain_std_error = std::numeric_limits<double>::quiet_NaN();
     for (int i : result.free_index) {
       result.parameters[i].determined = false;
       result.parameters[i].std_error = std::numeric_limits<double>::quiet_NaN();
@@ -858,7 +966,7 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
       for (int j = 0; j < nf; ++j) {
         if (std::abs(v[j]) < 0.2) continue;
         undetermined[j] = true;
-        names.push_back(fmt::format("{:+.2f} log {}", v[j], name_of(result.free_index[j])));
+        names.push_back(fmt::format("{:+.2f} {}", v[j], z_names[static_cast<std::size_t>(j)]));
       }
       const std::string how = null
                                   ? std::string("the Jacobian is rank deficient in this direction")
@@ -868,20 +976,33 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
           "fix one of these parameters or add an experiment that separates them", fmt::join(names, " "), how));
     }
   }
-  result.correlation = Eigen::MatrixXd::Constant(nf, nf, std::numeric_limits<double>::quiet_NaN());
-  for (int a = 0; a < nf; ++a) {
+  result.correlation = Eigen::MatrixXd::Constant(nf_plant, nf_plant, std::numeric_limits<double>::quiet_NaN());
+  for (int a = 0; a < nf_plant; ++a) {
     ParameterEstimate& e = result.parameters[result.free_index[a]];
-    const double rel = std::sqrt(var_z[a]);
-    e.determined = !undetermined[a] && std::isfinite(rel);
-    e.std_error = e.determined ? e.value * rel : std::numeric_limits<double>::quiet_NaN();
+    const double sd_z = std::sqrt(var_z[a]);
+    const double scale = fit.model().zero_scale[static_cast<std::size_t>(result.free_index[a])];
+    e.determined = !undetermined[a] && std::isfinite(sd_z);
+    // z's standard error is p's relative one on the log scale, p's / scale on the linear one.
+    e.std_error = !e.determined ? std::numeric_limits<double>::quiet_NaN() : scale > 0 ? scale * sd_z : e.value * sd_z;
+    const double rel = scale > 0 ? e.std_error / std::abs(e.value) : sd_z;
     if (e.determined && rel > 0.5)
       result.warnings.push_back(fmt::format("{}: standard error {:.0f} % of its value; the data hardly determine it",
                                             name_of(result.free_index[a]), 100 * rel));
-    for (int b = 0; b < nf; ++b)
+    for (int b = 0; b < nf_plant; ++b)
       if (cov_z(a, a) > 0 && cov_z(b, b) > 0) result.correlation(a, b) = cov_z(a, b) / std::sqrt(cov_z(a, a) * cov_z(b, b));
   }
-  for (int a = 0; a < nf; ++a)
-    for (int b = a + 1; b < nf; ++b)
+  {
+    int a = nf_plant;
+    const auto sensor_se = [&](double sd_z, double scale) {
+      const bool determined = !undetermined[a] && std::isfinite(sd_z);
+      ++a;
+      return determined ? scale * sd_z : std::numeric_limits<double>::quiet_NaN();
+    };
+    if (sensor.offset_free) sensor.offset_std_error = sensor_se(std::sqrt(var_z[a]), kCurrentOffsetScale);
+    if (sensor.gain_free) sensor.gain_std_error = sensor_se(std::sqrt(var_z[a]), sensor.gain);
+  }
+  for (int a = 0; a < nf_plant; ++a)
+    for (int b = a + 1; b < nf_plant; ++b)
       if (!undetermined[a] && !undetermined[b] && std::abs(result.correlation(a, b)) > 0.99)
         result.warnings.push_back(fmt::format("{} and {} are correlated {:+.4f}: the data determine a combination of them better than either",
                                               name_of(result.free_index[a]), name_of(result.free_index[b]),

@@ -175,15 +175,15 @@ class CascadePi {
 };
 
 // The SMC family's equivalent control and switching term (MODEL.md sections 4 and 9).
-// The friction feedforward is f_nom Omega_m (MODEL.md) or, with `friction_at_reference`,
-// f_nom Omega_ref: the measured-speed form is a positive speed feedback of gain f_nom, which a
+// The friction feedforward is the nominal friction law at Omega_m (MODEL.md; f_nom Omega_m without
+// Coulomb and Stribeck terms) or, with `friction_at_reference`, at Omega_ref: the measured-speed form is a positive speed feedback of gain f_nom, which a
 // true friction below f_nom cannot absorb (the motor runs away); the reference form is open loop.
 struct SlidingTerms {
   static double equivalent(const ControlInput& in, const PlantParams<double>& nom, double K1, double e_Om, bool load_comp,
                            bool friction_at_reference = false) {
     const double tauL = load_comp ? in.gravity / (nom.eta * nom.N) : 0.0;
     const double friction_speed = friction_at_reference ? in.r.Omega : in.m.Omega;
-    return nom.Jm * (in.r.dOmega + K1 * e_Om) + nom.f * friction_speed + tauL;
+    return nom.Jm * (in.r.dOmega + K1 * e_Om) + motor_friction(nom, friction_speed) + tauL;
   }
   static double sign(double S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
   static double switching(double S, double Ks, double phi) {

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstddef>
 #include <string_view>
+#include <type_traits>
 
 namespace fjtune {
 
@@ -48,7 +49,11 @@ enum ParamFlag : unsigned {
   X(K, 50.0, "N m/rad", "joint stiffness", Positive, kNoFlag)                                        \
   X(Ds, 0.0, "N m s/rad", "joint damping", NonNegative, kNoFlag)                                     \
   X(b1, 0.0, "N m s/rad", "link viscous friction", NonNegative, kNoFlag)                             \
-  X(a, 0.0, "m", "link length to the next joint (arms)", NonNegative, kArmOnly)
+  X(a, 0.0, "m", "link length to the next joint (arms)", NonNegative, kArmOnly)                      \
+  X(Tc, 0.0, "N m", "motor Coulomb friction", NonNegative, kNoFlag)                                  \
+  X(Tst, 0.0, "N m", "motor Stribeck breakaway excess over Coulomb", NonNegative, kNoFlag)           \
+  X(omega_s, 10.0, "rad/s", "Stribeck speed", Positive, kNoFlag)                                     \
+  X(omega_c, 0.05, "rad/s", "friction smoothing speed (tanh)", Positive, kNoFlag)
 
 template <typename T>
 struct PlantParams {
@@ -144,6 +149,47 @@ inline bool satisfies(ParamRule r, double v) {
   }
   return false;
 }
+
+// The parameters of MODEL.md sections 1 and 8; those after them (section 9's friction) were
+// added later. Random draws keep this order: the first kOriginalParamCount of every joint first,
+// so that adding parameters left every earlier draw alone (uncertainty.cpp).
+inline constexpr std::size_t kOriginalParamCount = 15;
+static_assert(kParamInfo[kOriginalParamCount - 1].name == "a");
+
+// Motor friction torque at speed Omega (MODEL.md section 9): viscous f Omega plus Coulomb and
+// Stribeck, (Tc + Tst exp(-(Omega/omega_s)²)) tanh(Omega/omega_c). In double, with Tc = Tst = 0
+// it is f Omega exactly (sections 1-8 number for number), and likewise in a Jet or AutoDiff
+// scalar unless Tc or Tst carries a derivative (a free Tc at 0 is differentiated through the law).
+// Whether x is zero with zero derivatives (double, ceres::Jet, Eigen::AutoDiffScalar).
+template <typename T>
+inline bool exactly_zero(const T& x) {
+  if constexpr (std::is_same_v<T, double>) {
+    return x == 0.0;
+  } else if constexpr (requires { x.a; x.v; }) {  // ceres::Jet
+    return x.a == 0.0 && x.v.isZero(0.0);
+  } else if constexpr (requires { x.value(); x.derivatives(); }) {  // Eigen::AutoDiffScalar
+    return x.value() == 0.0 && (x.derivatives().size() == 0 || x.derivatives().isZero(0.0));
+  } else {
+    return false;
+  }
+}
+
+// The Coulomb and Stribeck part alone, (Tc + Tst exp(-(Omega/omega_s)²)) tanh(Omega/omega_c).
+template <typename T>
+inline T coulomb_stribeck(const PlantParams<T>& p, const T& Omega) {
+  using std::exp;
+  using std::tanh;
+  const T x = Omega / p.omega_s;
+  return (p.Tc + p.Tst * exp(-(x * x))) * tanh(Omega / p.omega_c);
+}
+template <typename T>
+inline T motor_friction(const PlantParams<T>& p, const T& Omega) {
+  // Without Coulomb and Stribeck terms (nor derivatives of them) the law is f Omega exactly.
+  if (exactly_zero(p.Tc) && exactly_zero(p.Tst)) return p.f * Omega;
+  return p.f * Omega + coulomb_stribeck(p, Omega);
+}
+// Its slope at rest, d/dOmega at Omega = 0: f + (Tc + Tst) / omega_c (the linear analysis).
+inline double motor_friction_slope_at_rest(const PlantParams<double>& p) { return p.f + (p.Tc + p.Tst) / p.omega_c; }
 
 // Gravity torque on the link at angle q, N·m (q = 0 hangs straight down).
 template <typename T>

@@ -163,7 +163,7 @@ struct ArmPlant {
       if constexpr (kLinkTorque) rhs[j] = rhs[j] + (*link_torque)[j];
       dx[index(kQ, j)] = wj;
       dx[index(kTheta, j)] = Om;
-      dx[index(kOmega, j)] = (pj.Kt * I - pj.f * Om - tau_s / (pj.eta * pj.N)) / pj.Jm;
+      dx[index(kOmega, j)] = (pj.Kt * I - motor_friction(pj, Om) - tau_s / (pj.eta * pj.N)) / pj.Jm;
       dx[index(kI, j)] = (u[j] - pj.R * I - pj.KE * Om) / pj.L;
     }
     if constexpr (NJ == 1) {

@@ -6,7 +6,11 @@
 //   speed from encoder differences: raw_k = (theta_m,k - theta_m,k-1) / Ts, filtered by a
 //     first-order low-pass y_k = y_k-1 + a (raw_k - y_k-1), a = 1 - exp(-2 pi fc Ts);
 //   Gaussian noise on the current and speed measurements, standard deviations in A and rad/s,
-//     from a seeded generator (same seed, same noise).
+//     from a seeded generator (same seed, same noise);
+//   a current sensor with gain, offset and delay (MODEL.md section 9):
+//     I_m = current_gain I(t_k - current_delay Ts) + current_offset (+ noise), the current before
+//     t = 0 being the initial one.
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -27,10 +31,16 @@ struct SensorOptions {
   double current_noise_std = 0.0;   // A
   double speed_noise_std = 0.0;     // rad/s
   std::uint64_t seed = 1;           // noise seed
+  double current_gain = 1.0;        // current sensor gain, 1
+  double current_offset = 0.0;      // current sensor offset, A
+  int current_delay = 0;            // current sensor delay, whole samples (0 .. kMaxCurrentDelay)
 
+  static constexpr int kMaxCurrentDelay = 64;
+
+  bool ideal_current() const { return current_gain == 1.0 && current_offset == 0.0 && current_delay == 0; }
   bool ideal() const {
     return motor_counts == 0.0 && link_counts == 0.0 && speed == SpeedSensing::Ideal &&
-           current_noise_std == 0.0 && speed_noise_std == 0.0;
+           current_noise_std == 0.0 && speed_noise_std == 0.0 && ideal_current();
   }
 };
 
@@ -41,7 +51,8 @@ class Sensors {
       : o_(o), stream_(stream), ideal_(o.ideal()), Ts_(Ts),
         motor_step_(o.motor_counts > 0 ? 2.0 * M_PI / o.motor_counts : 0.0),
         link_step_(o.link_counts > 0 ? 2.0 * M_PI / o.link_counts : 0.0),
-        alpha_(1.0 - std::exp(-2.0 * M_PI * o.speed_filter_hz * Ts)), rng_(o.seed, stream) {}
+        alpha_(1.0 - std::exp(-2.0 * M_PI * o.speed_filter_hz * Ts)), rng_(o.seed, stream),
+        ideal_current_(o.ideal_current()) {}
 
   void reset() {
     rng_ = Rng(o_.seed, stream_);
@@ -55,6 +66,7 @@ class Sensors {
   Measurement measure(double q, double theta, double Omega, double I) {
     if (ideal_) return {q, theta, Omega, I};
     Measurement m{quantise(q, link_step_), quantise(theta, motor_step_), Omega, I};
+    if (!ideal_current_) m.I = o_.current_gain * delayed_current(I) + o_.current_offset;
     if (o_.speed == SpeedSensing::EncoderDifference) {
       // Starts at rest: the first difference is zero.
       const double raw = started_ ? (m.theta - theta_previous_) / Ts_ : 0.0;
@@ -69,6 +81,17 @@ class Sensors {
   }
 
  private:
+  // I at the sample current_delay samples ago (the first sample's before the start).
+  double delayed_current(double I) {
+    const int d = o_.current_delay;
+    if (d == 0) return I;
+    const int size = SensorOptions::kMaxCurrentDelay + 1;
+    if (!started_)
+      for (double& h : current_history_) h = I;
+    head_ = (head_ + 1) % size;
+    current_history_[static_cast<std::size_t>(head_)] = I;
+    return current_history_[static_cast<std::size_t>((head_ - d + size) % size)];
+  }
   static double quantise(double angle, double step) {
     return step > 0 ? std::floor(angle / step) * step : angle;
   }
@@ -77,7 +100,10 @@ class Sensors {
   bool ideal_;
   double Ts_, motor_step_, link_step_, alpha_;
   Rng rng_;
+  bool ideal_current_;
   bool started_ = false;
+  int head_ = 0;
+  std::array<double, SensorOptions::kMaxCurrentDelay + 1> current_history_{};
   double theta_previous_ = 0.0;
   double speed_filtered_ = 0.0;
 };

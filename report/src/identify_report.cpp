@@ -113,6 +113,12 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"warnings", r.warnings},
       {"provenance", provenance}};
   if (r.joints > 1) out["options"]["start"] = r.equation_error_start ? "equation error" : "nominal (the equation-error start is single-joint)";
+  if (r.current_sensor.fitted) {  // MODEL.md section 9: I_m = gain I(t - delay Ts) + offset
+    const id::CurrentSensorEstimate& c = r.current_sensor;
+    out["current_sensor"] = {{"offset", c.offset}, {"offset_std_error", json_number(c.offset_std_error)}, {"offset_free", c.offset_free},
+                             {"gain", c.gain}, {"gain_std_error", json_number(c.gain_std_error)}, {"gain_free", c.gain_free},
+                             {"delay", c.delay}, {"delay_searched", c.delay_searched}, {"delay_costs", c.delay_costs}};
+  }
   return out;
 }
 
@@ -154,6 +160,16 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
         out += fmt::format("{} = [{}]  # {}, {}\n", kParamInfo[i].name, fmt::join(values, ", "), kParamInfo[i].unit,
                            fmt::join(hows, " / "));
     }
+  }
+  if (r.current_sensor.fitted) {  // the rig's current sensor as identified (MODEL.md section 9)
+    const id::CurrentSensorEstimate& c = r.current_sensor;
+    const auto how = [](bool free, double se) {
+      return !free ? std::string("fixed") : std::isfinite(se) ? fmt::format("+- {:.3g}", se) : std::string("NOT DETERMINED by the data");
+    };
+    out += "\n[sensors]\n";
+    out += fmt::format("current_gain = {}  # 1, {}\n", c.gain, how(c.gain_free, c.gain_std_error));
+    out += fmt::format("current_offset = {}  # A, {}\n", c.offset, how(c.offset_free, c.offset_std_error));
+    out += fmt::format("current_delay = {}  # samples, {}\n", c.delay, c.delay_searched ? "found by search" : "given");
   }
   return out;
 }
@@ -304,6 +320,20 @@ std::string identification_summary(const id::IdentifyResult& r) {
     out += fmt::format("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}  floor {:.3g} (rms x{:.2f})  Ljung-Box {:.3g} {} {:.3g}{}\n",
                        c.name, c.rms, c.nrmse, c.noise_std, a.noise_floor.value, a.floor_ratio, a.whiteness.ljung_box,
                        a.whiteness.white ? "<=" : ">", a.whiteness.threshold, a.adequate ? "" : "  NOT EXPLAINED");
+  }
+  if (r.current_sensor.fitted) {
+    const id::CurrentSensorEstimate& c = r.current_sensor;
+    const auto term = [](double v, bool free, double se, const char* unit) {
+      return free ? fmt::format("{:.5g} +- {:.2g}{}", v, se, unit) : fmt::format("{:.5g}{} (fixed)", v, unit);
+    };
+    std::string delay = fmt::format("{} samples", c.delay);
+    if (c.delay_searched) {
+      std::vector<std::string> costs;
+      for (double v : c.delay_costs) costs.push_back(fmt::format("{:.4g}", v));
+      delay += fmt::format(" (searched 0..{}: costs {})", c.delay_costs.size() - 1, fmt::join(costs, ", "));
+    }
+    out += fmt::format("current sensor: offset {}, gain {}, delay {}\n", term(c.offset, c.offset_free, c.offset_std_error, " A"),
+                       term(c.gain, c.gain_free, c.gain_std_error, ""), delay);
   }
   if (r.adequate) {
     out += fmt::format("model: adequate (no channel has residuals both above {:g} x its noise floor and not white)\n",

@@ -24,7 +24,7 @@ StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double
   // S = K1 e_th + e_Om: dS = [-K1, -1]; u_eq = Jm (dOmega_ref + K1 e_Om) + f Omega_m + tauL;
   // u_s = Ks S / phi inside the boundary layer. With friction_at_reference the friction term is
   // f Omega_ref, constant at the hold: it leaves the loop.
-  const double df = g.friction_at_reference ? 0.0 : nom.f;
+  const double df = g.friction_at_reference ? 0.0 : motor_friction_slope_at_rest(nom);
   const double dtauL = g.load_comp ? nom.m1 * kGravity * nom.l1 * std::cos(q_hold) / (nom.eta * nom.N * nom.N) : 0.0;
   const double ks = g.Ks / g.phi;
   StateSpace c;

@@ -61,6 +61,8 @@ struct IdentifyArgs {
   std::string loss = "none";              // none | huber | cauchy
   double loss_scale = 3.0;                // in noise standard deviations
   int max_iterations = 200;
+  int current_delay = 0;                  // --current-delay N: the current sensor's known delay, samples
+  int max_current_delay = 5;              // --max-current-delay N: the search's range (--free current_delay)
   bool force = false;
 };
 

@@ -53,12 +53,17 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   }
 
   id::IdentifyOptions options;
+  // The current sensor's terms (MODEL.md section 9) are named in --free beside the parameters.
+  options.current.delay = args.current_delay;
+  options.current.max_delay = args.max_current_delay;
+  const std::optional<std::string> free_plant =
+      args.free ? std::optional<std::string>(id::take_current_sensor_terms(*args.free, options.current)) : std::nullopt;
   if (joints == 1) {
-    if (args.free) options.free = id::parse_free_list(*args.free, "--free", {}, true);
+    if (free_plant) options.free = id::parse_free_list(*free_plant, "--free", {}, true);
     if (args.fix) options.free = id::parse_free_list(*args.fix, "--fix", options.free, false);
   } else {
     options.joint_free.assign(static_cast<std::size_t>(joints), args.free ? id::FreeSet{} : options.free);
-    if (args.free) options.joint_free = id::parse_joint_free_list(*args.free, "--free", options.joint_free, true);
+    if (free_plant) options.joint_free = id::parse_joint_free_list(*free_plant, "--free", options.joint_free, true);
     if (args.fix) options.joint_free = id::parse_joint_free_list(*args.fix, "--fix", options.joint_free, false);
   }
   options.segment_samples = args.segment;

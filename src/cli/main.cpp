@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
   add_scenario_options(id, ident.scenario);
   id->add_option("--log", ident.log, "The experiment's log, CSV with columns t, V, I, theta, Omega[, q] (docs/model.md section 7)")
       ->required();
-  id->add_option("--free", ident.free, "Comma-separated free parameters (default R,L,KE,Jm,f,K,m1; Kt = KE unless Kt is free)");
+  id->add_option("--free", ident.free, "Comma-separated free parameters (default R,L,KE,Jm,f,K,m1; Kt = KE unless Kt is free); also friction Tc, Tst and the current sensor's current_offset, current_gain, current_delay (searched)");
   id->add_option("--fix", ident.fix, "Comma-separated parameters to hold at their nominal value (removed from the free set)");
   id->add_option("--truth", ident.truth, "A config whose plant.* are the true values (e.g. the experiment's config.toml), to compare")
       ->check(CLI::ExistingFile);
@@ -90,6 +90,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"none", "huber", "cauchy"}));
   id->add_option("--loss-scale", ident.loss_scale, "Where the robust loss bends, in noise standard deviations (default 3)");
   id->add_option("--max-iterations", ident.max_iterations, "Levenberg-Marquardt iterations per pass (default 200)");
+  id->add_option("--current-delay", ident.current_delay,
+                 "The current sensor's known delay, whole samples (default 0; --free current_delay searches it)");
+  id->add_option("--max-current-delay", ident.max_current_delay,
+                 "Largest delay --free current_delay tries, samples (default 5)");
   id->add_flag("--force", ident.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
 

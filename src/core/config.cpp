@@ -289,6 +289,11 @@ const std::vector<Field>& schema() {
     v.push_back(integer("sensors.seed", "seed of the measurement noise", {0, kMaxSeed},
                         [](Config& c, long long n) { c.scenario.sensors.seed = static_cast<std::uint64_t>(n); },
                         [](const Config& c) { return static_cast<long long>(c.scenario.sensors.seed); }));
+    v.push_back(real("sensors.current_gain", "1", "current sensor gain: I_m = gain I(t - delay Ts) + offset", [](Config& c) -> double& { return c.scenario.sensors.current_gain; }));
+    v.push_back(real("sensors.current_offset", "A", "current sensor offset", [](Config& c) -> double& { return c.scenario.sensors.current_offset; }));
+    v.push_back(integer("sensors.current_delay", "current sensor delay, whole samples", {0, SensorOptions::kMaxCurrentDelay},
+                        [](Config& c, long long n) { c.scenario.sensors.current_delay = static_cast<int>(n); },
+                        [](const Config& c) { return static_cast<long long>(c.scenario.sensors.current_delay); }));
     v.push_back(real("experiment.prbs_amplitude", "A", "PRBS dither on I* in simulate --experiment", [](Config& c) -> double& { return c.scenario.experiment.prbs_amplitude; }));
     v.push_back(real("experiment.prbs_period", "s", "duration of one PRBS bit", [](Config& c) -> double& { return c.scenario.experiment.prbs_period; }));
     v.push_back(integer("experiment.seed", "seed of the PRBS bits", {0, kMaxSeed},

@@ -144,6 +144,10 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
   c.positive("sensors.speed_filter_hz", se.speed_filter_hz);
   c.non_negative("sensors.current_noise_std", se.current_noise_std);
   c.non_negative("sensors.speed_noise_std", se.speed_noise_std);
+  c.positive("sensors.current_gain", se.current_gain);
+  c.finite("sensors.current_offset", se.current_offset);
+  if (se.current_delay < 0 || se.current_delay > SensorOptions::kMaxCurrentDelay)
+    c.fail("sensors.current_delay", fmt::format("in [0, {}] samples", SensorOptions::kMaxCurrentDelay), se.current_delay);
   c.non_negative("experiment.prbs_amplitude", s.experiment.prbs_amplitude);
   c.positive("experiment.prbs_period", s.experiment.prbs_period);
 

@@ -45,22 +45,26 @@ Deltas sample_deltas(const UncertaintySpec& spec, long index, int joints) {
   Deltas d{};
   // Joint by joint from one stream: joint 1 draws what the single joint draws, each further
   // joint the next values (independent of the others').
-  for (int j = 0; j < joints; ++j) {
-    for (std::size_t i = 0; i < spec.params.size(); ++i) {
-      // Every parameter consumes its draws, varied or not, so that varying one more parameter
-      // leaves the others' draws alone.
-      const double u = rng.uniform();
-      const double z = rng.gaussian();
-      const ParamUncertainty& p = spec.params[i];
-      if (p.range <= 0) continue;
-      double& x = d.joint[static_cast<std::size_t>(j)][i];
-      switch (p.distribution) {
-        case Distribution::Uniform: x = p.range * (2.0 * u - 1.0); break;
-        case Distribution::Normal: x = std::clamp(z * p.range / 3.0, -p.range, p.range); break;
-        case Distribution::LogNormal: x = std::exp(z * std::log1p(p.range) / 3.0) - 1.0; break;
-      }
+  // The parameters added after the original ones (friction, MODEL.md section 9) draw after every
+  // joint's original ones, so that adding them left every earlier draw alone.
+  const auto draw = [&](int j, std::size_t i) {
+    // Every parameter consumes its draws, varied or not, so that varying one more parameter
+    // leaves the others' draws alone.
+    const double u = rng.uniform();
+    const double z = rng.gaussian();
+    const ParamUncertainty& p = spec.params[i];
+    if (p.range <= 0) return;
+    double& x = d.joint[static_cast<std::size_t>(j)][i];
+    switch (p.distribution) {
+      case Distribution::Uniform: x = p.range * (2.0 * u - 1.0); break;
+      case Distribution::Normal: x = std::clamp(z * p.range / 3.0, -p.range, p.range); break;
+      case Distribution::LogNormal: x = std::exp(z * std::log1p(p.range) / 3.0) - 1.0; break;
     }
-  }
+  };
+  for (int j = 0; j < joints; ++j)
+    for (std::size_t i = 0; i < kOriginalParamCount; ++i) draw(j, i);
+  for (int j = 0; j < joints; ++j)
+    for (std::size_t i = kOriginalParamCount; i < spec.params.size(); ++i) draw(j, i);
   d = tied(d, spec);
   return d;
 }

@@ -118,7 +118,7 @@ Demand reference_demand(const Scenario& scenario, const PlantParams<double>& p) 
     const ReferenceSample r = trajectory.at(t);
     const double Omega = p.N * r.w, dOmega = p.N * r.a;
     const double link = p.J1 * r.a + p.b1 * r.w + gravity_torque(p, r.q);
-    const double current = (p.Jm * dOmega + p.f * Omega + link / (p.eta * p.N)) / p.Kt;
+    const double current = (p.Jm * dOmega + motor_friction(p, Omega) + link / (p.eta * p.N)) / p.Kt;
     const double voltage = p.R * current + p.KE * Omega;
     if (std::abs(current) > d.peak_current) d.peak_current = std::abs(current), d.current_at = t;
     if (std::abs(voltage) > d.peak_voltage) d.peak_voltage = std::abs(voltage), d.voltage_at = t;

@@ -14,6 +14,12 @@ namespace fjtune::tuning {
 
 namespace {
 
+// The Coulomb and Stribeck part of the friction error, truth/kappa - nominal (0 without them).
+double coulomb_stribeck_excess(const PlantParams<double>& truth, const PlantParams<double>& nom, double kappa, double Omega) {
+  if (truth.Tc == 0.0 && truth.Tst == 0.0 && nom.Tc == 0.0 && nom.Tst == 0.0) return 0.0;
+  return coulomb_stribeck(truth, Omega) / kappa - coulomb_stribeck(nom, Omega);
+}
+
 // The load estimate and deflection flags of the sliding controllers the bound is for.
 struct SlidingFlags {
   bool load_comp = true;
@@ -87,7 +93,7 @@ std::vector<MatchedTerms> matched_uncertainty_along_reference(const Scenario& s,
     const MotorReference r = reference(t);
     const double tau_s = truth.K * (r.theta / N - x.q) + truth.Ds * (r.Omega / N - x.w);
     const double tauL = flags.load_comp ? nom.m1 * kGravity * nom.l1 * std::sin(r.theta / N) / (nom.eta * N) : 0.0;
-    out.push_back({t, (truth.Jm / kappa - nom.Jm) * r.dOmega, (truth.f / kappa - nom.f) * r.Omega,
+    out.push_back({t, (truth.Jm / kappa - nom.Jm) * r.dOmega, (truth.f / kappa - nom.f) * r.Omega + coulomb_stribeck_excess(truth, nom, kappa, r.Omega),
                    tau_s / (truth.eta * N * kappa) - tauL});
     if (k == n) break;
     // RK4 over [t, t + Ts), the reference evaluated where each stage is.
@@ -128,7 +134,7 @@ UncertaintyBound matched_uncertainty_bound(const Config& config, ControllerKind 
     const ReferenceSample r = trajectory.at(nominal_terms[k].t);
     const MotorReference m = motor_reference(r.q, r.w, r.a, nom, flags.deflection_comp);
     const double tauL = flags.load_comp ? nom.m1 * kGravity * nom.l1 * std::sin(m.theta / nom.N) / (nom.eta * nom.N) : 0.0;
-    u_eq[k] = nom.Jm * m.dOmega + nom.f * m.Omega + tauL;
+    u_eq[k] = nom.Jm * m.dOmega + motor_friction(nom, m.Omega) + tauL;
   }
   for (std::size_t i = 0; i < set.size(); ++i) {
     PerJoint<PlantParams<double>> plant = s.plant;

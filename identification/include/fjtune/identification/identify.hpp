@@ -30,6 +30,7 @@
 
 #include "fjtune/identification/log.hpp"
 #include "fjtune/params.hpp"
+#include "fjtune/sensors.hpp"
 
 namespace fjtune::identification {
 
@@ -85,6 +86,19 @@ struct ChannelAdequacy {
 // One channel's verdict from its noise floor and its residuals (model - measured).
 ChannelAdequacy assess_channel(const NoiseFloor& floor, const std::vector<double>& residuals, const AdequacyRule& rule);
 
+// The current sensor's terms of MODEL.md section 9 (I_m = gain I(t - delay Ts) + offset) in
+// the fit: the offset and the gain are unknowns when free (from 0 A and 1), the delay a whole
+// number of samples, either given or found by search over 0 .. max_delay (one fit each; the
+// lowest cost wins). A single joint only.
+struct CurrentSensorFit {
+  bool offset = false;
+  bool gain = false;
+  bool search_delay = false;
+  int delay = 0;       // the delay when it is not searched, samples
+  int max_delay = 5;   // the search's range, samples
+  bool any() const { return offset || gain || search_delay || delay != 0; }
+};
+
 struct IdentifyOptions {
   // Free parameters, in kParamInfo's order. Default: R, L, KE, Jm, f, K, m1. An arm: every
   // joint's free set, unless joint_free gives them joint by joint.
@@ -99,11 +113,14 @@ struct IdentifyOptions {
   bool equation_error_start = true;  // start the output-error fit from the equation-error values
   double continuity_weight = 100.0;  // weight of a segment-joint gap, per noise standard deviation
   AdequacyRule adequacy;             // the thresholds of the verdict on the model
+  CurrentSensorFit current;          // the current sensor's gain, offset and delay (default: ideal)
   std::function<bool()> should_stop;  // polled every iteration (Ctrl-C): the fit ends as USER_FAILURE
 
   static std::array<bool, kParamInfo.size()> default_free();
   // Refuses (InputError) what cannot be identified: N free, a free parameter whose nominal
-  // value is not > 0, no free parameter, a segment shorter than 20 samples, a bad loss scale.
+  // value is 0 unless its rule allows 0 (then it is searched from 0 on a linear scale), no free
+  // parameter, a segment shorter than 20 samples, a bad loss scale, current-sensor terms on an
+  // arm or a delay outside [0, SensorOptions::kMaxCurrentDelay].
   void validate(const PlantParams<double>& nominal) const;
   // The same for a chain of nominal.size() joints; also refuses the last link's length a_n
   // (it reaches no further joint) and more joints than kMaxIdentifyJoints.
@@ -111,6 +128,11 @@ struct IdentifyOptions {
   // Joint j's free set.
   const FreeSet& free_of(int j) const { return joint_free.empty() ? free : joint_free[static_cast<std::size_t>(j)]; }
 };
+
+// Removes the current sensor's names (current_offset, current_gain, current_delay) from a
+// `--free` list and sets them in `fit` (current_delay: search over 0 .. fit.max_delay); what is
+// left is the plant parameters' list.
+std::string take_current_sensor_terms(const std::string& list, CurrentSensorFit& fit);
 
 // `--free R,L,KE` / `--fix K`: parameter names from kParamInfo; InputError naming the bad one.
 std::array<bool, kParamInfo.size()> parse_free_list(const std::string& list, const std::string& option,
@@ -152,6 +174,16 @@ struct SolverReport {
   long residuals = 0, unknowns = 0, segments = 0;
 };
 
+// The current sensor as identified (MODEL.md section 9); the ideal sensor when not fitted.
+struct CurrentSensorEstimate {
+  bool fitted = false;               // any term was free or given
+  bool offset_free = false, gain_free = false, delay_searched = false;
+  double offset = 0.0, offset_std_error = 0.0;  // A
+  double gain = 1.0, gain_std_error = 0.0;
+  int delay = 0;                     // samples
+  std::vector<double> delay_costs;   // the search's final cost per delay 0 .. max_delay
+};
+
 struct IdentifyResult {
   int joints = 1;
   PlantParams<double> identified;               // the single joint's (an arm: joint 1's)
@@ -164,6 +196,7 @@ struct IdentifyResult {
   double se_inflation = 1.0;       // factor on the standard errors for correlated residuals
   double theta_offset = 0.0, q_offset = 0.0;  // rad, measured minus model (encoder zero offsets)
   std::vector<double> theta_offsets, q_offsets;  // every joint's (the first: theta_offset, q_offset)
+  CurrentSensorEstimate current_sensor;
   bool equation_error_start = false;  // the fit started from the equation-error values (else nominal)
   std::vector<ChannelFit> fit;
   SolverReport solver;
@@ -203,10 +236,11 @@ IdentifyResult identify(const ExperimentLog& log, const std::vector<PlantParams<
                         const IdentifyOptions& options);
 
 // For tests: the weighted output-error residuals of one segment [begin, begin + count) and
-// their Jacobian with respect to z (14 columns) by ceres::Jet, at parameters z and start state x0.
+// their Jacobian with respect to z (kParamCount columns; the current sensor ideal) by ceres::Jet,
+// at parameters z and start state x0.
 struct SegmentJacobian {
   Eigen::VectorXd residuals;
-  Eigen::MatrixXd d_z;   // residuals x 14
+  Eigen::MatrixXd d_z;   // residuals x kParamCount
   Eigen::MatrixXd d_x0;  // residuals x 5
 };
 SegmentJacobian segment_jacobian(const ExperimentLog& log, const PlantParams<double>& nominal,

@@ -11,7 +11,7 @@
 // so that S dS/dt < 0 outside the boundary layer (u_s = Ks sign S) whenever Ks > |Delta|/kappa.
 // delta = Delta/kappa, in the units of T* (N·m), is the sum of three terms:
 //   inertia  (Jm/kappa - Jm_nom) a
-//   friction (f/kappa - f_nom) Omega
+//   friction (f/kappa - f_nom) Omega (+ the Coulomb and Stribeck terms' error, MODEL.md section 9)
 //   load     tau_s/(eta N kappa) - tauL   (what the rigid-joint estimate misses: link inertia,
 //            spring deflection and oscillation, gravity, eta and m1 errors; all of tau_s without
 //            the load estimate)
