@@ -167,11 +167,11 @@ void judge_model(IdentifyResult& result, double Ts) {
   if (result.adequate) return;
   if (current)
     result.inadequacy.push_back(
-        "try: check the current column against V (a sensor offset, gain error or delay: its zero at rest, its scale, "
-        "its timing; the model has no sensor terms); free Kt (--free ...,Kt) if the torque constant may differ from KE");
+        "try: the current sensor's terms (--free ...,current_offset,current_gain,current_delay: an offset, a gain "
+        "error, a delay in samples); free Kt (--free ...,Kt) if the torque constant may differ from KE");
   if (mechanical)
     result.inadequacy.push_back(
-        "try: friction the model lacks (Coulomb, Stribeck: a constant torque opposing the motion shows as residuals "
+        "try: Coulomb and Stribeck friction (--free ...,Tc,Tst: a constant torque opposing the motion shows as residuals "
         "that change sign with Omega); check that Omega is the motor speed itself (a filtered or differenced speed lags it)");
   if (link)
     result.inadequacy.push_back("try: free the link's terms (--free ...,J1,Ds,eta) and check the link encoder's zero and counts");

@@ -130,6 +130,7 @@ void IdentifyOptions::validate(const std::vector<PlantParams<double>>& nominal) 
     throw InputError(fmt::format("--max-current-delay {}: must be in [1, {}] samples", current.max_delay,
                                  SensorOptions::kMaxCurrentDelay));
   if (!any) throw InputError("--free/--fix: no parameter is left free; there is nothing to identify");
+  if (substeps < 0 || substeps > 64) throw InputError(fmt::format("--substeps {}: must be in [0, 64] (0: automatic)", substeps));
   if (segment_samples < 20) throw InputError(fmt::format("--segment {}: a segment needs at least 20 samples", segment_samples));
   if (!(loss_scale > 0)) throw InputError(fmt::format("--loss-scale {}: must be > 0", loss_scale));
   if (!(adequacy.max_floor_ratio > 0) || adequacy.lags < 1 || !(adequacy.significance > 0 && adequacy.significance < 1))

@@ -103,6 +103,7 @@ struct Model {
   ParamsOf<NJ, double> nominal;
   std::array<double, kPlantZ> zero_scale{};  // > 0: z = p / scale (nominal 0); 0: z = log(p / nominal)
   std::array<bool, NJ> kt_tied{};  // Kt = KE, per joint
+  int substeps = 1;       // RK4 steps per sample (more for a stiff smoothed Coulomb term)
   int current_delay = 0;  // samples: the current residual compares I(t_k - delay Ts) with I_m(t_k)
   int current_skip = 0;   // the first samples of a segment without a current residual (>= delay)
   bool use_q = false;
@@ -197,7 +198,7 @@ struct Model {
       }
       if (k + 1 < begin + count || x_next) {
         for (int j = 0; j < NJ; ++j) u[j] = T(log->V[static_cast<std::size_t>(k * NJ + j)]);
-        rk4<NJ, T>(x, u, h, p);
+        for (int i = 0; i < substeps; ++i) rk4<NJ, T>(x, u, h / substeps, p);
       }
     }
     if (x_next)
@@ -364,6 +365,10 @@ class Fit {
       free_[static_cast<std::size_t>(M::kPlantZ + kSensorZ * j + 1)] = options.current.gain;
     }
     model_.current_delay = options.current.delay;
+    bool coulomb_free = false;
+    for (int j = 0; j < NJ; ++j)
+      coulomb_free = coulomb_free || options.free_of(j)[param_index("Tc")] || options.free_of(j)[param_index("Tst")];
+    model_.substeps = options.substeps > 0 ? options.substeps : coulomb_free ? 4 : 1;
     model_.current_skip = options.current.search_delay ? options.current.max_delay : options.current.delay;
     model_.use_q = log.has_q();
     model_.channels = model_.use_q ? 4 : 3;
@@ -839,6 +844,7 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
     result.theta_offsets.push_back(fit.offsets()[2 * j]);
     result.q_offsets.push_back(fit.offsets()[2 * j + 1]);
   }
+  result.substeps = fit.model().substeps;
   if constexpr (NJ == 1) {
     sensor.offset = kCurrentOffsetScale * fit.z()[Model<NJ>::kPlantZ];
     sensor.gain = std::exp(fit.z()[Model<NJ>::kPlantZ + 1]);

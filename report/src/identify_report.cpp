@@ -96,7 +96,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"options", {{"free", free}, {"Kt_equals_KE", all_tied}, {"segment_samples", options.segment_samples},
                    {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
                    {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
-                   {"encoder_offsets", options.encoder_offsets}}},
+                   {"encoder_offsets", options.encoder_offsets}, {"substeps", r.substeps}}},
       {"parameters", params},
       {"correlation", {{"names", names}, {"matrix", matrix}}},
       {"adequate", r.adequate},

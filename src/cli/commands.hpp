@@ -63,6 +63,7 @@ struct IdentifyArgs {
   int max_iterations = 200;
   int current_delay = 0;                  // --current-delay N: the current sensor's known delay, samples
   int max_current_delay = 5;              // --max-current-delay N: the search's range (--free current_delay)
+  int substeps = 0;                       // --substeps N: RK4 steps per sample in the fit (0: automatic)
   bool force = false;
 };
 

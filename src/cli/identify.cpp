@@ -56,6 +56,7 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   // The current sensor's terms (MODEL.md section 9) are named in --free beside the parameters.
   options.current.delay = args.current_delay;
   options.current.max_delay = args.max_current_delay;
+  options.substeps = args.substeps;
   const std::optional<std::string> free_plant =
       args.free ? std::optional<std::string>(id::take_current_sensor_terms(*args.free, options.current)) : std::nullopt;
   if (joints == 1) {

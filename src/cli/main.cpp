@@ -94,6 +94,8 @@ int main(int argc, char** argv) {
                  "The current sensor's known delay, whole samples (default 0; --free current_delay searches it)");
   id->add_option("--max-current-delay", ident.max_current_delay,
                  "Largest delay --free current_delay tries, samples (default 5)");
+  id->add_option("--substeps", ident.substeps,
+                 "RK4 steps per log sample in the fit's model (default 0: 4 when Tc or Tst is free, else 1)");
   id->add_flag("--force", ident.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
 

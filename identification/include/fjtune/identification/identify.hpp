@@ -114,6 +114,10 @@ struct IdentifyOptions {
   double continuity_weight = 100.0;  // weight of a segment-joint gap, per noise standard deviation
   AdequacyRule adequacy;             // the thresholds of the verdict on the model
   CurrentSensorFit current;          // the current sensor's gain, offset and delay (default: ideal)
+  // RK4 steps per log sample in the fit's model (1: the log's step). A free Coulomb or Stribeck
+  // term is stiff inside its smoothing band (slope (Tc + Tst) / omega_c against Jm): 0 chooses
+  // 4 when one is free, else 1.
+  int substeps = 0;
   std::function<bool()> should_stop;  // polled every iteration (Ctrl-C): the fit ends as USER_FAILURE
 
   static std::array<bool, kParamInfo.size()> default_free();
@@ -197,6 +201,7 @@ struct IdentifyResult {
   double theta_offset = 0.0, q_offset = 0.0;  // rad, measured minus model (encoder zero offsets)
   std::vector<double> theta_offsets, q_offsets;  // every joint's (the first: theta_offset, q_offset)
   CurrentSensorEstimate current_sensor;
+  int substeps = 1;  // RK4 steps per sample the fit's model used
   bool equation_error_start = false;  // the fit started from the equation-error values (else nominal)
   std::vector<ChannelFit> fit;
   SolverReport solver;
