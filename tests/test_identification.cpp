@@ -265,12 +265,16 @@ TEST(IdentifyOptions, RefusesWhatCannotBeIdentified) {
   IdentifyOptions o;
   o.free = parse_free_list("R,N", "--free", {}, true);
   EXPECT_THROW(o.validate(nominal), InputError);
-  o.free = parse_free_list("R,Ds", "--free", {}, true);  // Ds nominal is 0
+  o.free = parse_free_list("R,Ds", "--free", {}, true);  // Ds nominal is 0: searched from 0 on a linear scale
+  EXPECT_NO_THROW(o.validate(nominal));
+  PlantParams<double> zero_L = nominal;  // L must be > 0: no scale starts it from 0
+  zero_L.L = 0;
+  o.free = parse_free_list("R,L", "--free", {}, true);
   try {
-    o.validate(nominal);
+    o.validate(zero_L);
     ADD_FAILURE();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("--free Ds: its nominal value is 0"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("--free L: its nominal value is 0"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parse_free_list("R,Jx", "--free", {}, true), InputError);
   o.free = parse_free_list("R,L,KE,Jm,f,K,m1", "--fix", IdentifyOptions::default_free(), false);
@@ -281,8 +285,11 @@ TEST(IdentifyOptions, RefusesWhatCannotBeIdentified) {
 }
 
 TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
-  const ExperimentLog log = log_of(experiment());
-  const Scenario sc = experiment();
+  // The experiment's plant and model with Coulomb and Stribeck friction, so that every friction
+  // parameter acts (derivatives through the tanh and the exp, and RK4).
+  const std::vector<std::string> friction{"plant.Tc=0.01", "plant.Tst=0.005", "nominal.Tc=0.01", "nominal.Tst=0.005"};
+  const ExperimentLog log = log_of(experiment(friction));
+  const Scenario sc = experiment(friction);
   IdentifyOptions o;
   std::array<double, kParamInfo.size()> z{};
   for (std::size_t i = 0; i < z.size(); ++i) z[i] = 0.03 * std::sin(1.0 + i);  // off nominal, every parameter

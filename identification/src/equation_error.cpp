@@ -214,7 +214,9 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
     const std::size_t i = param_index(name);
     if (!options.free[i]) return;
     const double nom = nominal.*kParamInfo[i].member;
-    if (!(value > 0) || !std::isfinite(value) || value > 5 * nom || value < nom / 5) {
+    // A parameter searched from 0 (Coulomb friction) has no scale to compare with: >= 0 will do.
+    const bool plausible = nom == 0.0 ? std::isfinite(value) && value >= 0 : value > 0 && value <= 5 * nom && value >= nom / 5;
+    if (!plausible) {
       out.notes.push_back(fmt::format("equation error ({}): {} = {:.4g} is implausible against nominal {:.4g}; "
                                       "the fit starts from nominal", equation, name, value, nom));
       return;
@@ -254,8 +256,15 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
   const std::size_t Wm = 50;
   const std::size_t mrows = n > Wm + 2 ? (n - 2) / Wm : 0;
   const double gl = kGravity * nominal.l1;
+  // With Tc free, the motor equation gets its Coulomb column Tc ∫tanh(Omega/omega_c) (Stribeck's
+  // excess, nearly collinear with it over a log, starts from its nominal value).
+  const bool coulomb = options.free[param_index("Tc")];
+  const int mc = coulomb ? 4 : 3;
+  const auto coulomb_integral = [&](std::size_t k) {
+    return integral([&](std::size_t j) { return std::tanh(log.Omega[j] / nominal.omega_c); }, k, Wm, Ts);
+  };
   if (log.has_q()) {
-    Eigen::MatrixXd A(mrows, 3), B(mrows, 2);
+    Eigen::MatrixXd A(mrows, mc), B(mrows, 2);
     Eigen::VectorXd b(mrows), c(mrows);
     auto stretch = [&](std::size_t j) { return log.theta[j] / N - log.q[j]; };
     auto w = [&](std::size_t j) { return (log.q[j + 1] - log.q[j - 1]) / (2 * Ts); };
@@ -265,6 +274,7 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
       A(r, 0) = log.Omega[k + Wm] - log.Omega[k];
       A(r, 1) = log.theta[k + Wm] - log.theta[k];
       A(r, 2) = s;
+      if (coulomb) A(r, 3) = coulomb_integral(k);
       b[r] = Kt * integral([&](std::size_t j) { return log.I[j]; }, k, Wm, Ts);
       B(r, 0) = s;
       B(r, 1) = -gl * integral([&](std::size_t j) { return std::sin(log.q[j]); }, k, Wm, Ts);
@@ -275,6 +285,7 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
     if (motor) {
       accept("Jm", (*motor)[0], "motor");
       accept("f", (*motor)[1], "motor");
+      if (coulomb) accept("Tc", (*motor)[3], "motor");
     }
     if (link) {
       accept("K", (*link)[0], "link");
@@ -283,13 +294,14 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
     }
     if (!motor || !link) out.notes.push_back("equation error (motor, link): the log does not excite them separately");
   } else {
-    Eigen::MatrixXd A(mrows, 3);
+    Eigen::MatrixXd A(mrows, mc);
     Eigen::VectorXd b(mrows);
     for (std::size_t r = 0; r < mrows; ++r) {
       const std::size_t k = r * Wm;
       A(r, 0) = log.Omega[k + Wm] - log.Omega[k];
       A(r, 1) = log.theta[k + Wm] - log.theta[k];
       A(r, 2) = integral([&](std::size_t j) { return std::sin(log.theta[j] / N); }, k, Wm, Ts);
+      if (coulomb) A(r, 3) = coulomb_integral(k);
       b[r] = Kt * integral([&](std::size_t j) { return log.I[j]; }, k, Wm, Ts);
     }
     if (const auto x = solve(A, b)) {
@@ -297,6 +309,7 @@ EquationErrorEstimate equation_error(const ExperimentLog& log, const PlantParams
       accept("Jm", (*x)[0] - nominal.J1 / (eta * N * N), "motor, rigid joint");
       accept("f", (*x)[1], "motor, rigid joint");
       accept("m1", (*x)[2] * eta * N / gl, "motor, rigid joint");
+      if (coulomb) accept("Tc", (*x)[3], "motor, rigid joint");
     } else {
       out.notes.push_back("equation error (motor): the log does not excite Jm, f and the load separately");
     }
