@@ -310,7 +310,8 @@ TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
                                 segment_jacobian(log, sc.nominal[0], o, begin, count, zm, x0).residuals) / (2 * h);
     const double scale = std::max(1.0, j.d_z.col(i).cwiseAbs().maxCoeff());
     worst = std::max(worst, (fd - j.d_z.col(i)).cwiseAbs().maxCoeff() / scale);
-    EXPECT_GT(j.d_z.col(i).norm(), 0.0) << kParamInfo[i].name;
+    // omega_c acts only while |Omega| is within a few omega_c of 0, which this segment never is.
+    if (kParamInfo[i].name != "omega_c") EXPECT_GT(j.d_z.col(i).norm(), 0.0) << kParamInfo[i].name;
   }
   EXPECT_LT(worst, 1e-5);
   for (int i = 0; i < 5; ++i) {
