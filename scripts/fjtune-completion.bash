@@ -16,7 +16,7 @@ _fjtune() {
   local scenario="--config --set --help"
   local -A flags=(
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
-    [identify]="$scenario --log --free --fix --truth --out --segment --loss --loss-scale --max-iterations --force"
+    [identify]="$scenario --log --columns --counts-per-rev --validate --max-samples --windows --free --fix --truth --out --segment --loss --loss-scale --max-iterations --force"
     [robustness]="$scenario --controllers --gains --candidate --samples --seed --out --force"
     [tune]="$scenario --controller --out --robust --seed --joint --design --force"
     [study]="$scenario --out --force"
@@ -44,7 +44,7 @@ _fjtune() {
     --gains)
       COMPREPLY=($(compgen -f -X '!*.json' -- "$cur") $(compgen -d -- "$cur"))
       return ;;
-    --log)
+    --log | --validate)
       COMPREPLY=($(compgen -f -X '!*.csv' -- "$cur") $(compgen -d -- "$cur"))
       return ;;
     --out)
@@ -65,7 +65,7 @@ _fjtune() {
     --format)
       COMPREPLY=($(compgen -W "table markdown" -- "$cur"))
       return ;;
-    --set | --candidate | --at | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed)
+    --set | --candidate | --at | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed | --columns | --counts-per-rev | --max-samples | --windows)
       return ;;  # a value the user types
   esac
 

@@ -156,7 +156,7 @@ void judge_model(IdentifyResult& result, double Ts) {
         "channel {}: the residual RMS {:.4g} is {:.3g} times its noise floor {:.4g} ({}, from the raw log before the "
         "fit), more than {:g}: {:.0f} % of the residual variance is not noise; and the residuals are not white "
         "(Ljung-Box Q = {:.4g} over {} lags, above {:.4g} at {:g} % significance; lag-1 autocorrelation {:.3f})",
-        c.name, c.rms, a.floor_ratio, a.noise_floor.value, a.noise_floor.method, rule.max_floor_ratio,
+        c.log_label.empty() ? c.name : c.name + " of " + c.log_label, c.rms, a.floor_ratio, a.noise_floor.value, a.noise_floor.method, rule.max_floor_ratio,
         100 * a.unexplained_fraction, a.whiteness.ljung_box, a.whiteness.autocorrelation.size(), a.whiteness.threshold,
         100 * rule.significance, rho1));
     const std::string base = c.name.substr(0, c.name.find('_'));

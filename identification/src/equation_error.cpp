@@ -110,6 +110,10 @@ void IdentifyOptions::validate(const std::vector<PlantParams<double>>& nominal) 
   if (!any) throw InputError("--free/--fix: no parameter is left free; there is nothing to identify");
   if (segment_samples < 20) throw InputError(fmt::format("--segment {}: a segment needs at least 20 samples", segment_samples));
   if (!(loss_scale > 0)) throw InputError(fmt::format("--loss-scale {}: must be > 0", loss_scale));
+  if (windows < 1) throw InputError(fmt::format("--windows {}: must be at least 1", windows));
+  if (max_samples < 0 || (max_samples > 0 && max_samples < windows * segment_samples))
+    throw InputError(fmt::format("--max-samples {}: must be 0 (the whole log always) or at least --windows x --segment = {} "
+                                 "(each window holds at least one segment)", max_samples, windows * segment_samples));
   if (!(adequacy.max_floor_ratio > 0) || adequacy.lags < 1 || !(adequacy.significance > 0 && adequacy.significance < 1))
     throw InputError(fmt::format("the adequacy rule (floor ratio {}, {} lags, significance {}) needs a ratio > 0, at "
                                  "least 1 lag and a significance in (0, 1)",

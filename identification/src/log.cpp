@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <optional>
 #include <string_view>
 #include <utility>
@@ -22,6 +23,7 @@ namespace {
 
 constexpr std::array<std::string_view, 6> kColumns{"t", "V", "I", "theta", "Omega", "q"};
 constexpr std::size_t kRequired = 5;  // all but q
+constexpr double kPi = std::numbers::pi;
 
 std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -75,9 +77,30 @@ std::string shown(std::string_view s) {
   return fmt::format("{}... ({} characters)", s.substr(0, 40), s.size());
 }
 
+// What each fjtune column measures (the kind its --columns unit must be of), by kColumns index.
+constexpr std::array<std::string_view, 6> kKinds{"time", "voltage", "current", "angle", "speed", "angle"};
+
+// The fjtune column a name is: (c, j) with j the arm's joint (0 unsuffixed), or nullopt.
+std::optional<std::pair<std::size_t, int>> fjtune_column(std::string_view name) {
+  for (std::size_t c = 0; c < kColumns.size(); ++c) {
+    if (name == kColumns[c]) return std::pair<std::size_t, int>{c, 0};
+    if (c == 0 || name.size() <= kColumns[c].size() + 1 || name.substr(0, kColumns[c].size()) != kColumns[c] ||
+        name[kColumns[c].size()] != '_')
+      continue;
+    const std::string_view suffix = name.substr(kColumns[c].size() + 1);
+    int n = 0;
+    const auto [end, ec] = std::from_chars(suffix.data(), suffix.data() + suffix.size(), n);
+    if (suffix.front() < '1' || suffix.front() > '9' || ec != std::errc() || end != suffix.data() + suffix.size() ||
+        n > kMaxJoints)
+      continue;
+    return std::pair<std::size_t, int>{c, n - 1};
+  }
+  return std::nullopt;
+}
+
 class Reader {
  public:
-  explicit Reader(std::string name) : name_(std::move(name)) {}
+  Reader(std::string name, const ColumnMap& map) : name_(std::move(name)), map_(map) {}
 
   [[noreturn]] void fail(long line, const std::string& rule) const {
     throw InputError(fmt::format("{}:{}: {}", name_, line, rule));
@@ -88,30 +111,47 @@ class Reader {
       fail(1, "the file starts with a UTF-8 byte-order mark; save it without one (plain UTF-8 or ASCII)");
     split(line, fields_);
     for (auto& joint : index_) joint.fill(std::nullopt);
+    for (auto& joint : factor_) joint.fill(1.0);
     bool unsuffixed = false, suffixed = false;
+    // --columns: the file's column of each mapped fjtune name (a file column of fjtune's name that
+    // the map sends elsewhere is then an extra column).
+    for (const ColumnSource& m : map_.columns)
+      if (std::find(fields_.begin(), fields_.end(), std::string_view(m.column)) == fields_.end())
+        fail(1, fmt::format("--columns {}={}: the header has no column '{}' (found: {})", m.name, m.column,
+                            shown(m.column), found_columns()));
     for (std::size_t i = 0; i < fields_.size(); ++i) {
       if (!fields_[i].empty() && fields_[i].front() == '"')
         fail(1, fmt::format("column {}: quoted fields ({}) are not supported; write the names without quotes",
                             i + 1, shown(fields_[i])));
-      const auto [c, j] = column_of(fields_[i]);
+      std::string_view field = fields_[i];
+      const ColumnSource* mapped = nullptr;
+      for (const ColumnSource& m : map_.columns)
+        if (m.column == field) mapped = &m;
+      if (mapped) {
+        field = mapped->name;
+      } else if (std::any_of(map_.columns.begin(), map_.columns.end(), [&](const ColumnSource& m) { return m.name == field; })) {
+        continue;  // fjtune's name, but --columns reads that column from another
+      }
+      const auto [c, j] = column_of(field);
       if (c == kColumns.size()) continue;  // an extra column
       auto& slot = index_[static_cast<std::size_t>(j)][c];
-      if (slot) fail(1, fmt::format("column '{}' appears twice", shown(fields_[i])));
+      if (slot) fail(1, fmt::format("column '{}' appears twice", shown(field)));
       slot = i;
+      if (mapped) {
+        factor_[static_cast<std::size_t>(j)][c] = mapped->factor;
+        file_name_[static_cast<std::size_t>(j)][c] = mapped->column;
+      }
       if (c == 0) continue;
-      (fields_[i] == kColumns[c] ? unsuffixed : suffixed) = true;
-      if (fields_[i] != kColumns[c]) joints_ = std::max(joints_, j + 1);
+      (field == kColumns[c] ? unsuffixed : suffixed) = true;
+      if (field != kColumns[c]) joints_ = std::max(joints_, j + 1);
     }
     if (unsuffixed && suffixed)
       fail(1, "both unsuffixed (a single joint's) and suffixed (an arm's, V_1 .. V_n) signal columns: a log is one "
               "or the other (MODEL.md section 8)");
     const auto missing = [&](std::size_t c, int j) {
-      std::string found;
-      for (std::size_t i = 0; i < fields_.size() && i < 20; ++i) found += (i ? ", " : "") + shown(fields_[i]);
-      if (fields_.size() > 20) found += fmt::format(", ... ({} columns)", fields_.size());
       const std::string arm = suffixed ? fmt::format(" for each of its {} joints, suffixed _1 .. _{}", joints_, joints_) : "";
-      fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q{}; found: {})",
-                          name_of(c, j), arm, found));
+      fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q{}{}; found: {})",
+                          name_of(c, j), arm, map_.empty() ? "" : ", by name or by --columns", found_columns()));
     };
     if (!index_[0][0]) missing(0, 0);
     for (int j = 0; j < joints_; ++j)
@@ -129,20 +169,25 @@ class Reader {
 
   double number(long line, std::size_t column, int joint = 0) const {
     const std::string_view s = fields_[*index_[static_cast<std::size_t>(joint)][column]];
-    const std::string name = name_of(column, joint);
+    const std::string& file_name = file_name_[static_cast<std::size_t>(joint)][column];
+    // 'I', or 'iq' (I) when --columns reads I from the file's column iq (formatted on failure only)
+    const auto label = [&] {
+      return file_name.empty() ? fmt::format("'{}'", name_of(column, joint))
+                               : fmt::format("'{}' ({})", shown(file_name), name_of(column, joint));
+    };
     double value = 0.0;
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
     if (ec == std::errc::result_out_of_range && end == s.data() + s.size())
-      fail(line, fmt::format("column '{}': {} is out of the range of a double", name, shown(s)));
+      fail(line, fmt::format("column {}: {} is out of the range of a double", label(), shown(s)));
     if (s.empty() || ec != std::errc() || end != s.data() + s.size()) {
       const char* why = s.empty()                ? " (the field is empty)"
                         : s.front() == '+'       ? " (write it without the leading '+')"
                         : s.front() == '"'       ? " (quoted fields are not supported)"
                                                  : "";
-      fail(line, fmt::format("column '{}': '{}' is not a number{}", name, shown(s), why));
+      fail(line, fmt::format("column {}: '{}' is not a number{}", label(), shown(s), why));
     }
-    if (!std::isfinite(value)) fail(line, fmt::format("column '{}': {} is not finite", name, shown(s)));
-    return value;
+    if (!std::isfinite(value)) fail(line, fmt::format("column {}: {} is not finite", label(), shown(s)));
+    return value * factor_[static_cast<std::size_t>(joint)][column];
   }
 
   void row(long line, std::string_view text, ExperimentLog& log) {
@@ -166,7 +211,7 @@ class Reader {
       fail(line, fmt::format("t must increase strictly: {} follows {}", shown(printed), t_.back()));
     const Printed p = printed_precision(printed);
     t_.push_back(t);
-    rounding_.push_back(p.rounding);
+    rounding_.push_back(p.rounding * factor_[0][0]);
     if (t != 0.0) {
       max_decimals_ = std::max(max_decimals_, p.decimals);
       max_significant_ = std::max(max_significant_, p.significant);
@@ -187,7 +232,7 @@ class Reader {
     if (n < 2) return;
     const double eps = std::numeric_limits<double>::epsilon();
     const auto rounding = [&](std::size_t k) {
-      const double by_decimals = 0.5 * std::pow(10.0, -max_decimals_);
+      const double by_decimals = 0.5 * std::pow(10.0, -max_decimals_) * factor_[0][0];
       const double by_digits = 0.5 * std::abs(t_[k]) * std::pow(10.0, 1 - max_significant_);
       return std::min(rounding_[k], std::max(by_decimals, by_digits)) + 8.0 * eps * std::abs(t_[k]);
     };
@@ -264,8 +309,19 @@ class Reader {
     return {kColumns.size(), 0};
   }
 
+  // The header's columns, at most 20, for messages.
+  std::string found_columns() const {
+    std::string found;
+    for (std::size_t i = 0; i < fields_.size() && i < 20; ++i) found += (i ? ", " : "") + shown(fields_[i]);
+    if (fields_.size() > 20) found += fmt::format(", ... ({} columns)", fields_.size());
+    return found;
+  }
+
+  const ColumnMap& map_;
   std::vector<std::string_view> fields_;
   std::array<std::array<std::optional<std::size_t>, kColumns.size()>, kMaxJoints> index_{};
+  std::array<std::array<double, kColumns.size()>, kMaxJoints> factor_{};       // --columns' unit factors
+  std::array<std::array<std::string, kColumns.size()>, kMaxJoints> file_name_{};  // --columns' file column
   int joints_ = 1;
   bool arm_ = false, has_q_ = false;
   std::size_t width_ = 0;
@@ -275,10 +331,11 @@ class Reader {
 
 }  // namespace
 
-ExperimentLog read_log(std::istream& in, const std::string& name) {
+ExperimentLog read_log(std::istream& in, const std::string& name, const ColumnMap& map) {
   ExperimentLog log;
   log.source = name;
-  Reader reader(name);
+  log.columns = map.columns;
+  Reader reader(name, map);
   std::string text;
   long line = 0;
   long blank_line = 0;  // the first blank line seen; only trailing blank lines are allowed
@@ -328,12 +385,87 @@ ExperimentLog ExperimentLog::joint(int j) const {
   return out;
 }
 
-ExperimentLog read_log(const std::string& path) {
+const std::vector<UnitInfo>& known_units() {
+  static const std::vector<UnitInfo> units{
+      {"s", "time", 1.0},          {"ms", "time", 1e-3},          {"us", "time", 1e-6},
+      {"V", "voltage", 1.0},       {"mV", "voltage", 1e-3},
+      {"A", "current", 1.0},       {"mA", "current", 1e-3},
+      {"rad", "angle", 1.0},       {"mrad", "angle", 1e-3},       {"deg", "angle", kPi / 180.0},
+      {"rev", "angle", 2.0 * kPi}, {"counts", "angle", 0.0},  // 2 pi / counts per revolution
+      {"rad/s", "speed", 1.0},     {"rpm", "speed", 2.0 * kPi / 60.0}, {"deg/s", "speed", kPi / 180.0},
+      {"rev/s", "speed", 2.0 * kPi}};
+  return units;
+}
+
+ColumnMap parse_columns(const std::string& text, double counts_per_rev, const std::string& option) {
+  ColumnMap map;
+  std::vector<std::string_view> entries;
+  split(text, entries);
+  for (const std::string_view entry : entries) {
+    const auto refuse = [&](const std::string& rule) {
+      throw InputError(fmt::format("{} {}: '{}': {}", option, shown(text), shown(entry), rule));
+    };
+    const std::size_t eq = entry.find('=');
+    if (eq == std::string_view::npos) refuse("expected NAME=COLUMN[:UNIT], e.g. I=iq:mA");
+    ColumnSource m;
+    m.name = std::string(trim(entry.substr(0, eq)));
+    std::string_view column = trim(entry.substr(eq + 1));
+    const std::size_t colon = column.rfind(':');
+    if (colon != std::string_view::npos) {
+      m.unit = std::string(trim(column.substr(colon + 1)));
+      column = trim(column.substr(0, colon));
+    }
+    m.column = std::string(column);
+    const auto which = fjtune_column(m.name);
+    if (!which)
+      refuse(fmt::format("'{}' is not one of fjtune's columns (t, V, I, theta, Omega, q; an arm's suffixed _1 .. _{}, "
+                         "e.g. V_1)", shown(m.name), kMaxJoints));
+    if (m.column.empty()) refuse("the file's column name is empty");
+    for (const ColumnSource& other : map.columns) {
+      if (other.name == m.name) refuse(fmt::format("'{}' is mapped twice", m.name));
+      if (other.column == m.column)
+        refuse(fmt::format("the file's column '{}' is already read as {}", shown(m.column), other.name));
+    }
+    const std::string_view kind = kKinds[which->first];
+    if (!m.unit.empty()) {
+      std::string units;
+      const UnitInfo* unit = nullptr;
+      for (const UnitInfo& u : known_units()) {
+        if (u.kind != kind) continue;
+        units += fmt::format("{}{}", units.empty() ? "" : ", ", u.name);
+        if (m.unit == u.name) unit = &u;
+      }
+      if (kind == "angle") units += ", counts/N";
+      double cpr = 0.0;
+      if (kind == "angle" && m.unit.rfind("counts/", 0) == 0) {
+        const std::string_view n = std::string_view(m.unit).substr(7);
+        const auto [end, ec] = std::from_chars(n.data(), n.data() + n.size(), cpr);
+        if (ec != std::errc() || end != n.data() + n.size() || !(cpr > 0) || !std::isfinite(cpr))
+          refuse(fmt::format("'{}': the counts per revolution after 'counts/' must be a number > 0", shown(m.unit)));
+      } else if (!unit) {
+        bool other_kind = false;
+        for (const UnitInfo& u : known_units()) other_kind = other_kind || m.unit == u.name;
+        if (m.unit.rfind("counts/", 0) == 0) other_kind = true;
+        refuse(fmt::format("unit '{}' {}; {} is a{} {}: use one of {}", shown(m.unit),
+                           other_kind ? "is of another kind" : "is unknown", m.name, kind == "angle" ? "n" : "", kind, units));
+      } else if (m.unit == "counts") {
+        if (!(counts_per_rev > 0))
+          refuse("'counts' needs the counts per revolution: write counts/N (e.g. counts/4096) or give --counts-per-rev");
+        cpr = counts_per_rev;
+      }
+      m.factor = cpr > 0 ? 2.0 * kPi / cpr : unit->factor;
+    }
+    map.columns.push_back(m);
+  }
+  return map;
+}
+
+ExperimentLog read_log(const std::string& path, const ColumnMap& map) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw InputError(fmt::format("{}: is a folder, not a log file", path));
   std::ifstream in(path);
   if (!in) throw InputError(fmt::format("{}: cannot open the log for reading", path));
-  return read_log(in, path);
+  return read_log(in, path, map);
 }
 
 }  // namespace fjtune::identification

@@ -26,6 +26,8 @@
 #include <memory>
 #include <numeric>
 #include <thread>
+#include <tuple>
+#include <utility>
 
 #include <ceres/ceres.h>
 #include <ceres/covariance.h>
@@ -217,17 +219,37 @@ double floor_sigma(double sigma, double signal_rms) {
   return std::isfinite(sigma) && sigma > floor ? sigma : floor;
 }
 
+// The shooting segments of a log's fitted windows: [begin, begin + count) each, segment s's end
+// tied to segment s + 1's start by continuity residuals when both are of the same window.
 struct Segments {
   std::vector<long> begin, count;
+  std::vector<bool> tied;
 };
-Segments make_segments(long n, long M) {
+Segments make_segments(const std::vector<long>& window_begin, const std::vector<long>& window_count, long M) {
   Segments s;
-  const long S = std::max(1L, n / M);
-  for (long i = 0; i < S; ++i) {
-    s.begin.push_back(i * M);
-    s.count.push_back(i + 1 < S ? M : n - i * M);
+  for (std::size_t w = 0; w < window_begin.size(); ++w) {
+    const long n = window_count[w], S = std::max(1L, n / M);
+    for (long i = 0; i < S; ++i) {
+      s.begin.push_back(window_begin[w] + i * M);
+      s.count.push_back(i + 1 < S ? M : n - i * M);
+      s.tied.push_back(i + 1 < S);
+    }
   }
   return s;
+}
+
+// The windows of a log that are fit (docs/commands.md, "Long logs"): the whole log, or, when it
+// is longer than max_samples, `windows` windows of max_samples / windows samples spread evenly
+// from its first row to its last.
+std::pair<std::vector<long>, std::vector<long>> fitted_windows(long n, const IdentifyOptions& options) {
+  if (options.max_samples <= 0 || n <= options.max_samples) return {{0L}, {n}};
+  const long W = options.windows, length = options.max_samples / W;
+  std::vector<long> begin, count;
+  for (long w = 0; w < W; ++w) {
+    begin.push_back(W == 1 ? 0 : static_cast<long>(std::llround(static_cast<double>(w) * static_cast<double>(n - length) / static_cast<double>(W - 1))));
+    count.push_back(length);
+  }
+  return {begin, count};
 }
 
 // A segment's start state from the measurements (q, w estimated when not logged: each spring
@@ -286,6 +308,16 @@ ceres::SparseLinearAlgebraLibraryType sparse_library() {
 }
 
 
+struct ProgressCallback : ceres::IterationCallback {
+  ProgressCallback(std::function<void(int, int, double)> f, int pass) : on_iteration(std::move(f)), pass(pass) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (on_iteration) on_iteration(pass, s.iteration, s.cost);
+    return ceres::SOLVER_CONTINUE;
+  }
+  std::function<void(int, int, double)> on_iteration;
+  int pass;
+};
+
 struct StopCallback : ceres::IterationCallback {
   explicit StopCallback(std::function<bool()> f) : should_stop(std::move(f)) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
@@ -294,7 +326,9 @@ struct StopCallback : ceres::IterationCallback {
   std::function<bool()> should_stop;
 };
 
-// The whole problem: the model, the unknowns and Ceres's view of them.
+// The whole problem: the model, the unknowns and Ceres's view of them. One part per log (--log A
+// --log B), each with its own model of the log (its channels' weights), shooting segments, start
+// states and encoder offsets; the parameters z are shared.
 template <int NJ>
 class Fit {
  public:
@@ -302,54 +336,81 @@ class Fit {
   using Plant = ArmPlant<NJ>;
   static constexpr int kStates = M::kStates, kZ = M::kZ, kOffsets = M::kOffsets;
 
+  struct Part {
+    const ExperimentLog* log = nullptr;
+    M model;
+    Segments segments;
+    std::vector<long> window_begin, window_count;
+    std::vector<StateOf<NJ, double>> states;
+    std::array<double, kOffsets> offsets{};  // encoder zero offsets of theta and q per joint, rad (nuisance)
+    std::array<double, 4 * NJ> signal_rms{}, sigma{};
+  };
+
   Fit(const ExperimentLog& log, const ParamsOf<NJ, double>& nominal, const IdentifyOptions& options)
-      : log_(log), options_(options), segments_(make_segments(static_cast<long>(log.size()), options.segment_samples)) {
-    model_.log = &log;
-    model_.nominal = nominal;
+      : Fit(std::vector<const ExperimentLog*>{&log}, nominal, options) {}
+
+  Fit(const std::vector<const ExperimentLog*>& logs, const ParamsOf<NJ, double>& nominal, const IdentifyOptions& options)
+      : options_(options) {
     for (int j = 0; j < NJ; ++j) {
       const FreeSet& f = options.free_of(j);
-      model_.kt_tied[static_cast<std::size_t>(j)] = !f[kKt];
       for (int i = 0; i < kP; ++i) free_[static_cast<std::size_t>(j * kP + i)] = f[static_cast<std::size_t>(i)];
     }
-    model_.use_q = log.has_q();
-    model_.channels = model_.use_q ? 4 : 3;
-    model_.continuity_weight = options.continuity_weight;
-    model_.loss = options.loss;
-    model_.loss_c = options.loss_scale;
-    model_.should_stop = &options_.should_stop;
     z_.fill(0.0);
-    for (std::size_t s = 0; s < segments_.begin.size(); ++s)
-      states_.push_back(measured_state<NJ>(log, nominal, segments_.begin[s]));
-    std::array<double, 4 * NJ> noise{};
-    for (int j = 0; j < NJ; ++j) {
-      const std::size_t c0 = static_cast<std::size_t>(4 * j);
-      const std::array<const std::vector<double>*, 4> all{&log.I, &log.Omega, &log.theta, &log.q};
-      for (int c = 0; c < 4; ++c) {
-        const bool used = c < model_.channels;
-        const std::vector<double> y = used ? joint_signal(log, *all[static_cast<std::size_t>(c)], j) : std::vector<double>{};
-        signal_rms_[c0 + static_cast<std::size_t>(c)] = used ? rms_of(y) : 0.0;
-        noise[c0 + static_cast<std::size_t>(c)] = used ? noise_from_differences(y) : 1.0;
+    for (const ExperimentLog* log : logs) {
+      auto part = std::make_unique<Part>();
+      part->log = log;
+      std::tie(part->window_begin, part->window_count) = fitted_windows(static_cast<long>(log->size()), options);
+      part->segments = make_segments(part->window_begin, part->window_count, options.segment_samples);
+      M& model = part->model;
+      model.log = log;
+      model.nominal = nominal;
+      for (int j = 0; j < NJ; ++j) model.kt_tied[static_cast<std::size_t>(j)] = !options.free_of(j)[kKt];
+      model.use_q = log->has_q();
+      model.channels = model.use_q ? 4 : 3;
+      model.continuity_weight = options.continuity_weight;
+      model.loss = options.loss;
+      model.loss_c = options.loss_scale;
+      model.should_stop = &options_.should_stop;
+      for (std::size_t s = 0; s < part->segments.begin.size(); ++s)
+        part->states.push_back(measured_state<NJ>(*log, nominal, part->segments.begin[s]));
+      std::array<double, 4 * NJ> noise{};
+      for (int j = 0; j < NJ; ++j) {
+        const std::size_t c0 = static_cast<std::size_t>(4 * j);
+        const std::array<const std::vector<double>*, 4> all{&log->I, &log->Omega, &log->theta, &log->q};
+        for (int c = 0; c < 4; ++c) {
+          const bool used = c < model.channels;
+          const std::vector<double> y = used ? joint_signal(*log, *all[static_cast<std::size_t>(c)], j) : std::vector<double>{};
+          part->signal_rms[c0 + static_cast<std::size_t>(c)] = used ? rms_of(y) : 0.0;
+          noise[c0 + static_cast<std::size_t>(c)] = used ? noise_from_differences(y) : 1.0;
+        }
       }
+      parts_.push_back(std::move(part));
+      set_noise(parts_.size() - 1, noise);
     }
-    set_noise(noise);
     build();
   }
 
   void set_start(const ParamsOf<NJ, double>& start) {
     const auto m = members<double>();
+    const M& model_ = parts_.front()->model;
     for (int j = 0; j < NJ; ++j)
       for (int i = 0; i < kP; ++i)
         if (free_[static_cast<std::size_t>(j * kP + i)])
           z_[static_cast<std::size_t>(j * kP + i)] = std::log((start[static_cast<std::size_t>(j)].*m[i]) /
                                                               (model_.nominal[static_cast<std::size_t>(j)].*m[i]));
-    for (std::size_t s = 0; s < states_.size(); ++s) states_[s] = measured_state<NJ>(log_, start, segments_.begin[s]);
+    for (auto& part : parts_)
+      for (std::size_t s = 0; s < part->states.size(); ++s)
+        part->states[s] = measured_state<NJ>(*part->log, start, part->segments.begin[s]);
   }
 
-  void set_noise(std::array<double, 4 * NJ> sigma) {
-    for (int c = 0; c < 4 * NJ; ++c) sigma_[c] = floor_sigma(sigma[c], signal_rms_[c]);
-    for (int c = 0; c < 4 * NJ; ++c) model_.inv_sigma[c] = 1.0 / sigma_[c];
+  // Part p's channel weights (each channel's noise level) and the continuity gaps' state scales.
+  void set_noise(std::size_t p, std::array<double, 4 * NJ> sigma) {
+    Part& part = *parts_[p];
+    M& model_ = part.model;
+    for (int c = 0; c < 4 * NJ; ++c) part.sigma[c] = floor_sigma(sigma[c], part.signal_rms[c]);
+    for (int c = 0; c < 4 * NJ; ++c) model_.inv_sigma[c] = 1.0 / part.sigma[c];
     for (int j = 0; j < NJ; ++j) {
-      const double* sg = &sigma_[static_cast<std::size_t>(4 * j)];
+      const double* sg = &part.sigma[static_cast<std::size_t>(4 * j)];
       const double N = model_.nominal[static_cast<std::size_t>(j)].N;
       const double q_scale = model_.use_q ? sg[kChQ] : sg[kChTheta] / N;
       model_.inv_state_scale[Plant::index(kQ, j)] = 1.0 / q_scale;
@@ -359,7 +420,7 @@ class Fit {
       model_.inv_state_scale[Plant::index(kI, j)] = 1.0 / sg[kChI];
     }
   }
-  const std::array<double, 4 * NJ>& sigma() const { return sigma_; }
+  const std::array<double, 4 * NJ>& sigma(std::size_t p = 0) const { return parts_[p]->sigma; }
 
   ceres::Solver::Summary solve() {
     ceres::Solver::Options o;
@@ -375,90 +436,117 @@ class Fit {
     o.logging_type = ceres::SILENT;
     StopCallback stop{options_.should_stop};
     if (options_.should_stop) o.callbacks.push_back(&stop);
+    ProgressCallback progress{options_.on_iteration, passes_};
+    if (options_.on_iteration) o.callbacks.push_back(&progress);
     ceres::Solver::Summary summary;
     ceres::Solve(o, &problem_, &summary);
+    ++passes_;
     return summary;
   }
 
-  // Model signals over the whole log, segment by segment, at the current unknowns.
-  std::vector<StateOf<NJ, double>> trace() const {
+  // Part p's model signals over its fitted windows, segment by segment, at the current unknowns.
+  std::vector<StateOf<NJ, double>> trace(std::size_t p = 0) const {
+    const Part& part = *parts_[p];
     std::vector<StateOf<NJ, double>> out;
-    out.reserve(log_.size());
+    out.reserve(static_cast<std::size_t>(std::accumulate(part.segments.count.begin(), part.segments.count.end(), 0L)));
     std::vector<double> r;
-    for (std::size_t s = 0; s < segments_.begin.size(); ++s) {
-      r.resize(model_.residual_count(segments_.count[s], false));
-      model_.template evaluate<double>(z_.data(), offsets_.data(), states_[s].data(), nullptr, segments_.begin[s],
-                                       segments_.count[s], r.data(), &out);
+    for (std::size_t s = 0; s < part.segments.begin.size(); ++s) {
+      r.resize(part.model.residual_count(part.segments.count[s], false));
+      part.model.template evaluate<double>(z_.data(), part.offsets.data(), part.states[s].data(), nullptr,
+                                           part.segments.begin[s], part.segments.count[s], r.data(), &out);
     }
     return out;
   }
+  // The log samples that trace(p) covers, in its order.
+  std::vector<long> samples(std::size_t p = 0) const {
+    const Part& part = *parts_[p];
+    std::vector<long> out;
+    for (std::size_t w = 0; w < part.window_begin.size(); ++w)
+      for (long k = part.window_begin[w]; k < part.window_begin[w] + part.window_count[w]; ++k) out.push_back(k);
+    return out;
+  }
 
-  ParamsOf<NJ, double> params() const { return model_.params(z_.data()); }
+  ParamsOf<NJ, double> params() const { return parts_.front()->model.params(z_.data()); }
   const std::array<double, kZ>& z() const { return z_; }
-  const std::array<double, kOffsets>& offsets() const { return offsets_; }
-  const M& model() const { return model_; }
+  const std::array<double, kOffsets>& offsets(std::size_t p = 0) const { return parts_[p]->offsets; }
+  const M& model(std::size_t p = 0) const { return parts_[p]->model; }
+  const Part& part(std::size_t p) const { return *parts_[p]; }
+  std::size_t parts() const { return parts_.size(); }
   ceres::Problem& problem() { return problem_; }
   double* z_block() { return z_.data(); }
-  long segment_count() const { return static_cast<long>(segments_.begin.size()); }
+  long segment_count() const {
+    long S = 0;
+    for (const auto& part : parts_) S += static_cast<long>(part->segments.begin.size());
+    return S;
+  }
   long residual_count() const {
     long m = 0;
-    for (std::size_t s = 0; s < segments_.begin.size(); ++s)
-      m += model_.residual_count(segments_.count[s], s + 1 < segments_.begin.size());
+    for (const auto& part : parts_)
+      for (std::size_t s = 0; s < part->segments.begin.size(); ++s)
+        m += part->model.residual_count(part->segments.count[s], part->segments.tied[s]);
     return m;
   }
   long free_count() const { return std::count(free_.begin(), free_.end(), true); }
   long unknown_count() const { return free_count() + kStates * segment_count(); }
-  // Row layout of the Jacobian: channel of each row (4 j + c), -1 for a continuity row.
+  // Row layout of the Jacobian: channel of each row (part p's joint j's channel c at
+  // 4 NJ p + 4 j + c), -1 for a continuity row.
   std::vector<int> row_channels() const {
     std::vector<int> rows;
-    for (std::size_t s = 0; s < segments_.begin.size(); ++s) {
-      for (long k = 0; k < segments_.count[s]; ++k)
-        for (int j = 0; j < NJ; ++j)
-          for (int c = 0; c < model_.channels; ++c) rows.push_back(4 * j + c);
-      if (s + 1 < segments_.begin.size()) rows.insert(rows.end(), kStates, -1);
+    for (std::size_t p = 0; p < parts_.size(); ++p) {
+      const Part& part = *parts_[p];
+      for (std::size_t s = 0; s < part.segments.begin.size(); ++s) {
+        for (long k = 0; k < part.segments.count[s]; ++k)
+          for (int j = 0; j < NJ; ++j)
+            for (int c = 0; c < part.model.channels; ++c) rows.push_back(static_cast<int>(4 * NJ * p) + 4 * j + c);
+        if (part.segments.tied[s]) rows.insert(rows.end(), kStates, -1);
+      }
     }
     return rows;
   }
 
  private:
+  // Parameter blocks in the order of the Jacobian's columns (eigen_statistics reads them so):
+  // z, every part's offsets, then every part's segment states.
   void build() {
     std::vector<int> fixed;
     for (int i = 0; i < kZ; ++i)
       if (!free_[static_cast<std::size_t>(i)]) fixed.push_back(i);
     problem_.AddParameterBlock(z_.data(), kZ, fixed.empty() ? nullptr : new ceres::SubsetManifold(kZ, fixed));
-    problem_.AddParameterBlock(offsets_.data(), kOffsets);
-    if (!options_.encoder_offsets) {
-      problem_.SetParameterBlockConstant(offsets_.data());
-    } else if (!model_.use_q) {
-      std::vector<int> q_offsets;
-      for (int j = 0; j < NJ; ++j) q_offsets.push_back(2 * j + 1);
-      problem_.SetManifold(offsets_.data(), new ceres::SubsetManifold(kOffsets, q_offsets));
+    for (auto& part : parts_) {
+      problem_.AddParameterBlock(part->offsets.data(), kOffsets);
+      if (!options_.encoder_offsets) {
+        problem_.SetParameterBlockConstant(part->offsets.data());
+      } else if (!part->model.use_q) {
+        std::vector<int> q_offsets;
+        for (int j = 0; j < NJ; ++j) q_offsets.push_back(2 * j + 1);
+        problem_.SetManifold(part->offsets.data(), new ceres::SubsetManifold(kOffsets, q_offsets));
+      }
     }
-    for (auto& x : states_) problem_.AddParameterBlock(x.data(), kStates);
-    const std::size_t S = segments_.begin.size();
-    for (std::size_t s = 0; s < S; ++s) {
-      auto* cost = new SegmentCost<NJ>{&model_, segments_.begin[s], segments_.count[s]};
-      if (s + 1 < S) {
-        auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kZ, kOffsets, kStates, kStates>(
-            cost, static_cast<int>(model_.residual_count(segments_.count[s], true)));
-        problem_.AddResidualBlock(f, nullptr, z_.data(), offsets_.data(), states_[s].data(), states_[s + 1].data());
-      } else {
-        auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kZ, kOffsets, kStates>(
-            cost, static_cast<int>(model_.residual_count(segments_.count[s], false)));
-        problem_.AddResidualBlock(f, nullptr, z_.data(), offsets_.data(), states_[s].data());
+    for (auto& part : parts_)
+      for (auto& x : part->states) problem_.AddParameterBlock(x.data(), kStates);
+    for (auto& part : parts_) {
+      const Segments& seg = part->segments;
+      for (std::size_t s = 0; s < seg.begin.size(); ++s) {
+        auto* cost = new SegmentCost<NJ>{&part->model, seg.begin[s], seg.count[s]};
+        if (seg.tied[s]) {
+          auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kZ, kOffsets, kStates, kStates>(
+              cost, static_cast<int>(part->model.residual_count(seg.count[s], true)));
+          problem_.AddResidualBlock(f, nullptr, z_.data(), part->offsets.data(), part->states[s].data(),
+                                    part->states[s + 1].data());
+        } else {
+          auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kZ, kOffsets, kStates>(
+              cost, static_cast<int>(part->model.residual_count(seg.count[s], false)));
+          problem_.AddResidualBlock(f, nullptr, z_.data(), part->offsets.data(), part->states[s].data());
+        }
       }
     }
   }
 
-  const ExperimentLog& log_;
   IdentifyOptions options_;
-  Segments segments_;
-  M model_;
+  std::vector<std::unique_ptr<Part>> parts_;
   std::array<bool, kZ> free_{};
   std::array<double, kZ> z_{};
-  std::array<double, kOffsets> offsets_{};  // encoder zero offsets of theta and q per joint, rad (nuisance)
-  std::vector<StateOf<NJ, double>> states_;
-  std::array<double, 4 * NJ> signal_rms_{}, sigma_{};
+  int passes_ = 0;
   ceres::Problem problem_;
 };
 
@@ -469,13 +557,13 @@ struct ChannelResiduals {
 };
 template <int NJ>
 ChannelResiduals<NJ> residuals_of(const ExperimentLog& log, const std::vector<StateOf<NJ, double>>& trace,
-                                  const std::array<double, 2 * NJ>& offsets) {
+                                  const std::array<double, 2 * NJ>& offsets, const std::vector<long>& samples) {
   using Plant = ArmPlant<NJ>;
   ChannelResiduals<NJ> out;
   for (auto& v : out.r) v.reserve(trace.size());
   for (std::size_t k = 0; k < trace.size(); ++k)
     for (int j = 0; j < NJ; ++j) {
-      const std::size_t at = k * NJ + static_cast<std::size_t>(j);
+      const std::size_t at = static_cast<std::size_t>(samples[k]) * NJ + static_cast<std::size_t>(j);
       auto* r = &out.r[static_cast<std::size_t>(4 * j)];
       r[kChI].push_back(trace[k][Plant::index(kI, j)] - log.I[at]);
       r[kChOmega].push_back(trace[k][Plant::index(kOmega, j)] - log.Omega[at]);
@@ -581,7 +669,7 @@ class BlockGram {
 };
 
 template <int NJ>
-Statistics eigen_statistics(Fit<NJ>& fit, const std::array<double, 4 * NJ>& g) {
+Statistics eigen_statistics(Fit<NJ>& fit, const std::vector<double>& g) {
   constexpr int B = Fit<NJ>::kStates;
   Statistics st;
   ceres::CRSMatrix crs;
@@ -660,10 +748,12 @@ namespace {
 
 // The whole method on a chain of NJ joints (see identify() below).
 template <int NJ>
-IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantParams<double>>& nominal_joints,
+IdentifyResult identify_chain(const std::vector<const ExperimentLog*>& logs, const std::vector<PlantParams<double>>& nominal_joints,
                               const IdentifyOptions& options) {
   using Plant = ArmPlant<NJ>;
   const auto clock_start = std::chrono::steady_clock::now();
+  const ExperimentLog& log = *logs.front();
+  const std::size_t L = logs.size();
   ParamsOf<NJ, double> nominal;
   for (int j = 0; j < NJ; ++j) nominal[static_cast<std::size_t>(j)] = nominal_joints[static_cast<std::size_t>(j)];
   IdentifyResult result;
@@ -681,11 +771,14 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
 
   // 0. Each channel's noise floor, from the raw log alone (before any fit: the verdict on the
   // model must not take the noise level from the model's own residuals).
-  const std::array<const std::vector<double>*, 4> raw{&log.I, &log.Omega, &log.theta, &log.q};
-  std::array<NoiseFloor, 4 * NJ> floors{};
-  for (int j = 0; j < NJ; ++j)
-    for (int c = 0; c < (log.has_q() ? 4 : 3); ++c)
-      floors[static_cast<std::size_t>(4 * j + c)] = noise_floor(joint_signal(log, *raw[static_cast<std::size_t>(c)], j));
+  std::vector<std::array<NoiseFloor, 4 * NJ>> floors(L);
+  for (std::size_t p = 0; p < L; ++p) {
+    const ExperimentLog& lp = *logs[p];
+    const std::array<const std::vector<double>*, 4> raw{&lp.I, &lp.Omega, &lp.theta, &lp.q};
+    for (int j = 0; j < NJ; ++j)
+      for (int c = 0; c < (lp.has_q() ? 4 : 3); ++c)
+        floors[p][static_cast<std::size_t>(4 * j + c)] = noise_floor(joint_signal(lp, *raw[static_cast<std::size_t>(c)], j));
+  }
 
   // 1. Equation error: starting values (single joint; an arm starts from the nominal values).
   ParamsOf<NJ, double> start = nominal;
@@ -702,30 +795,41 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
     if (!options.free_of(j)[kKt]) start[static_cast<std::size_t>(j)].Kt = start[static_cast<std::size_t>(j)].KE;
 
   // 2. Output error, twice: with noise levels from the data's second differences, then with
-  // the residuals' own levels (so each channel weighs by what it really carries).
-  Fit<NJ> fit(log, nominal, options);
+  // the residuals' own levels (so each channel weighs by what it really carries), log by log.
+  Fit<NJ> fit(logs, nominal, options);
   fit.set_start(start);
   const ceres::Solver::Summary first = fit.solve();
-  std::vector<StateOf<NJ, double>> trace = fit.trace();
-  ChannelResiduals<NJ> res = residuals_of<NJ>(log, trace, fit.offsets());
+  std::vector<std::vector<StateOf<NJ, double>>> trace(L);
+  std::vector<std::vector<long>> samples(L);
+  std::vector<ChannelResiduals<NJ>> res(L);
+  const auto residuals = [&] {
+    for (std::size_t p = 0; p < L; ++p) {
+      trace[p] = fit.trace(p);
+      samples[p] = fit.samples(p);
+      res[p] = residuals_of<NJ>(*logs[p], trace[p], fit.offsets(p), samples[p]);
+    }
+  };
+  residuals();
   ceres::Solver::Summary second = first;
   int iterations = static_cast<int>(first.iterations.size());
   for (int pass = 0; pass < 4; ++pass) {
-    std::array<double, 4 * NJ> sigma = fit.sigma();
     double change = 0;
-    for (int j = 0; j < NJ; ++j)
-      for (int c = 4 * j; c < 4 * j + fit.model().channels; ++c) {
-        const double s = options.loss == Loss::None ? rms_of(res.r[c]) : mad_scale(res.r[c]);
-        change = std::max(change, std::abs(std::log(std::max(s, 1e-300) / sigma[c])));
-        sigma[c] = s;
-      }
+    std::vector<std::array<double, 4 * NJ>> sigma(L);
+    for (std::size_t p = 0; p < L; ++p) {
+      sigma[p] = fit.sigma(p);
+      for (int j = 0; j < NJ; ++j)
+        for (int c = 4 * j; c < 4 * j + fit.model(p).channels; ++c) {
+          const double s = options.loss == Loss::None ? rms_of(res[p].r[c]) : mad_scale(res[p].r[c]);
+          change = std::max(change, std::abs(std::log(std::max(s, 1e-300) / sigma[p][c])));
+          sigma[p][c] = s;
+        }
+    }
     if (pass > 0 && change < 0.05) break;  // the weights are the residuals' levels to 5 %
-    fit.set_noise(sigma);
+    for (std::size_t p = 0; p < L; ++p) fit.set_noise(p, sigma[p]);
     if (options.should_stop && options.should_stop()) break;
     second = fit.solve();
     iterations += static_cast<int>(second.iterations.size());
-    trace = fit.trace();
-    res = residuals_of<NJ>(log, trace, fit.offsets());
+    residuals();
   }
 
   SolverReport& sr = result.solver;
@@ -744,47 +848,72 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
   const ParamsOf<NJ, double> identified = fit.params();
   result.identified_joints.assign(identified.begin(), identified.end());
   result.identified = identified[0];
-  for (int j = 0; j < NJ; ++j) {
-    result.theta_offsets.push_back(fit.offsets()[2 * j]);
-    result.q_offsets.push_back(fit.offsets()[2 * j + 1]);
-  }
-  result.theta_offset = fit.offsets()[0];
-  result.q_offset = fit.offsets()[1];
   for (int j = 0; j < NJ; ++j)
     for (int i = 0; i < kP; ++i)
       result.parameters[static_cast<std::size_t>(j * kP + i)].value = identified[static_cast<std::size_t>(j)].*m[i];
-  result.I_sim.reserve(trace.size() * NJ);
-  for (const auto& x : trace)
+  for (std::size_t p = 0; p < L; ++p) {
+    const ExperimentLog& lp = *logs[p];
+    IdentifyResult::FittedLog f;
+    f.source = lp.source;
+    f.samples = lp.size();
+    f.Ts = lp.Ts;
+    f.t0 = lp.t0;
+    f.window_begin = fit.part(p).window_begin;
+    f.window_count = fit.part(p).window_count;
     for (int j = 0; j < NJ; ++j) {
-      result.I_sim.push_back(x[Plant::index(kI, j)]);
-      result.Omega_sim.push_back(x[Plant::index(kOmega, j)]);
-      result.theta_sim.push_back(x[Plant::index(kTheta, j)] + fit.offsets()[2 * j]);
-      if (log.has_q()) result.q_sim.push_back(x[Plant::index(kQ, j)] + fit.offsets()[2 * j + 1]);
+      f.theta_offsets.push_back(fit.offsets(p)[2 * j]);
+      f.q_offsets.push_back(fit.offsets(p)[2 * j + 1]);
     }
+    f.I_sim.reserve(trace[p].size() * NJ);
+    for (const auto& x : trace[p])
+      for (int j = 0; j < NJ; ++j) {
+        f.I_sim.push_back(x[Plant::index(kI, j)]);
+        f.Omega_sim.push_back(x[Plant::index(kOmega, j)]);
+        f.theta_sim.push_back(x[Plant::index(kTheta, j)] + fit.offsets(p)[2 * j]);
+        if (lp.has_q()) f.q_sim.push_back(x[Plant::index(kQ, j)] + fit.offsets(p)[2 * j + 1]);
+      }
+    trace[p] = {};
+    result.logs.push_back(std::move(f));
+  }
+  result.theta_offsets = result.logs.front().theta_offsets;
+  result.q_offsets = result.logs.front().q_offsets;
+  result.theta_offset = result.theta_offsets[0];
+  result.q_offset = result.q_offsets[0];
+  result.I_sim = result.logs.front().I_sim;
+  result.Omega_sim = result.logs.front().Omega_sim;
+  result.theta_sim = result.logs.front().theta_sim;
+  result.q_sim = result.logs.front().q_sim;
 
-  // 3. Fit quality per joint and channel.
-  std::array<double, 4 * NJ> g;
-  g.fill(1.0);
+  // 3. Fit quality per log, joint and channel (over the fitted samples).
+  std::vector<double> g(4 * NJ * L, 1.0);
   double chi2 = 0;
   long data_residuals = 0;
-  const std::array<const std::vector<double>*, 4> measured{&log.I, &log.Omega, &log.theta, &log.q};
-  for (int j = 0; j < NJ; ++j)
-    for (int c = 0; c < fit.model().channels; ++c) {
-      const int at = 4 * j + c;
-      ChannelFit cf;
-      cf.name = NJ == 1 ? std::string(kChannelNames[c]) : fmt::format("{}_{}", kChannelNames[c], j + 1);
-      cf.noise_std = fit.sigma()[at];
-      cf.rms = rms_of(res.r[at]);
-      const double spread = std_of(NJ == 1 ? *measured[c] : joint_signal(log, *measured[c], j));
-      cf.nrmse = spread > 0 ? cf.rms / spread : std::numeric_limits<double>::quiet_NaN();
-      cf.autocorrelation = lag1_autocorrelation(res.r[at]);
-      const double rho = std::clamp(cf.autocorrelation, 0.0, 0.99);
-      g[at] = (1 + rho) / (1 - rho);
-      for (double r : res.r[at]) chi2 += (r / cf.noise_std) * (r / cf.noise_std);
-      data_residuals += static_cast<long>(res.r[at].size());
-      cf.adequacy = assess_channel(floors[static_cast<std::size_t>(at)], res.r[at], options.adequacy);
-      result.fit.push_back(cf);
-    }
+  for (std::size_t p = 0; p < L; ++p) {
+    const ExperimentLog& lp = *logs[p];
+    const std::array<const std::vector<double>*, 4> measured{&lp.I, &lp.Omega, &lp.theta, &lp.q};
+    for (int j = 0; j < NJ; ++j)
+      for (int c = 0; c < fit.model(p).channels; ++c) {
+        const int at = 4 * j + c;
+        ChannelFit cf;
+        cf.name = NJ == 1 ? std::string(kChannelNames[c]) : fmt::format("{}_{}", kChannelNames[c], j + 1);
+        cf.log = static_cast<int>(p);
+        if (L > 1) cf.log_label = lp.source;
+        cf.noise_std = fit.sigma(p)[at];
+        cf.rms = rms_of(res[p].r[at]);
+        std::vector<double> y;
+        y.reserve(samples[p].size());
+        for (long k : samples[p]) y.push_back((*measured[c])[static_cast<std::size_t>(k) * NJ + static_cast<std::size_t>(j)]);
+        const double spread = std_of(y);
+        cf.nrmse = spread > 0 ? cf.rms / spread : std::numeric_limits<double>::quiet_NaN();
+        cf.autocorrelation = lag1_autocorrelation(res[p].r[at]);
+        const double rho = std::clamp(cf.autocorrelation, 0.0, 0.99);
+        g[4 * NJ * p + at] = (1 + rho) / (1 - rho);
+        for (double r : res[p].r[at]) chi2 += (r / cf.noise_std) * (r / cf.noise_std);
+        data_residuals += static_cast<long>(res[p].r[at].size());
+        cf.adequacy = assess_channel(floors[p][static_cast<std::size_t>(at)], res[p].r[at], options.adequacy);
+        result.fit.push_back(cf);
+      }
+  }
   result.adequacy_rule = options.adequacy;
   judge_model(result, log.Ts);
   const long dof = std::max(1L, data_residuals - fit.unknown_count());
@@ -896,7 +1025,109 @@ IdentifyResult identify_chain(const ExperimentLog& log, const std::vector<PlantP
   return result;
 }
 
+// Validation on held-out data: the start state and encoder offsets fit on the first segment
+// with the parameters held, then the model open loop over the whole log.
+template <int NJ>
+Validation validate_chain(const ExperimentLog& log, const std::vector<PlantParams<double>>& model_joints,
+                          const IdentifyOptions& options) {
+  using Plant = ArmPlant<NJ>;
+  constexpr int kStates = Plant::kStates;
+  Model<NJ> model;
+  model.log = &log;
+  for (int j = 0; j < NJ; ++j) model.nominal[static_cast<std::size_t>(j)] = model_joints[static_cast<std::size_t>(j)];
+  model.kt_tied.fill(false);  // the model's own Kt
+  model.use_q = log.has_q();
+  model.channels = model.use_q ? 4 : 3;
+  const std::array<const std::vector<double>*, 4> measured{&log.I, &log.Omega, &log.theta, &log.q};
+  for (int j = 0; j < NJ; ++j)
+    for (int c = 0; c < model.channels; ++c) {
+      const std::vector<double> y = joint_signal(log, *measured[static_cast<std::size_t>(c)], j);
+      model.inv_sigma[static_cast<std::size_t>(4 * j + c)] = 1.0 / floor_sigma(noise_from_differences(y), rms_of(y));
+    }
+  model.should_stop = &options.should_stop;
+  const long n = static_cast<long>(log.size());
+  const long first = std::min(n, options.segment_samples);
+  std::array<double, kP * NJ> z{};
+  std::array<double, 2 * NJ> offsets{};
+  StateOf<NJ, double> x0 = measured_state<NJ>(log, model.nominal, 0);
+  {
+    ceres::Problem problem;
+    problem.AddParameterBlock(z.data(), kP * NJ);
+    problem.SetParameterBlockConstant(z.data());
+    problem.AddParameterBlock(offsets.data(), 2 * NJ);
+    if (!options.encoder_offsets) {
+      problem.SetParameterBlockConstant(offsets.data());
+    } else if (!model.use_q) {
+      std::vector<int> q_offsets;
+      for (int j = 0; j < NJ; ++j) q_offsets.push_back(2 * j + 1);
+      problem.SetManifold(offsets.data(), new ceres::SubsetManifold(2 * NJ, q_offsets));
+    }
+    auto* f = new ceres::AutoDiffCostFunction<SegmentCost<NJ>, ceres::DYNAMIC, kP * NJ, 2 * NJ, kStates>(
+        new SegmentCost<NJ>{&model, 0, first}, static_cast<int>(model.residual_count(first, false)));
+    problem.AddResidualBlock(f, nullptr, z.data(), offsets.data(), x0.data());
+    ceres::Solver::Options o;
+    o.linear_solver_type = ceres::DENSE_QR;
+    o.max_num_iterations = options.max_iterations;
+    o.num_threads = 1;
+    o.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(o, &problem, &summary);
+  }
+  Validation v;
+  v.source = log.source;
+  v.samples = log.size();
+  v.Ts = log.Ts;
+  v.t0 = log.t0;
+  v.joints = NJ;
+  v.V = log.V;
+  v.I = log.I;
+  v.Omega = log.Omega;
+  v.theta = log.theta;
+  v.q = log.q;
+  std::vector<StateOf<NJ, double>> trace;
+  trace.reserve(static_cast<std::size_t>(n));
+  {
+    std::vector<double> r(static_cast<std::size_t>(model.residual_count(n, false)));
+    model.template evaluate<double>(z.data(), offsets.data(), x0.data(), nullptr, 0, n, r.data(), &trace);
+  }
+  for (const auto& x : trace)
+    for (int j = 0; j < NJ; ++j) {
+      v.I_sim.push_back(x[Plant::index(kI, j)]);
+      v.Omega_sim.push_back(x[Plant::index(kOmega, j)]);
+      v.theta_sim.push_back(x[Plant::index(kTheta, j)] + offsets[2 * j]);
+      if (model.use_q) v.q_sim.push_back(x[Plant::index(kQ, j)] + offsets[2 * j + 1]);
+    }
+  const std::array<const std::vector<double>*, 4> simulated{&v.I_sim, &v.Omega_sim, &v.theta_sim, &v.q_sim};
+  for (int j = 0; j < NJ; ++j)
+    for (int c = 0; c < model.channels; ++c) {
+      ValidationChannel ch;
+      ch.name = NJ == 1 ? std::string(kChannelNames[c]) : fmt::format("{}_{}", kChannelNames[c], j + 1);
+      const std::vector<double> y = joint_signal(log, *measured[static_cast<std::size_t>(c)], j);
+      const std::vector<double> yhat = joint_signal(log, *simulated[static_cast<std::size_t>(c)], j);
+      double sum = 0;
+      for (std::size_t k = 0; k < y.size(); ++k) sum += (yhat[k] - y[k]) * (yhat[k] - y[k]);
+      ch.rms = std::sqrt(sum / static_cast<double>(std::max<std::size_t>(1, y.size())));
+      const double spread = std_of(y);
+      ch.nrmse = spread > 0 ? ch.rms / spread : std::numeric_limits<double>::quiet_NaN();
+      ch.fit_percent = fit_percent(y, yhat);
+      v.finite = v.finite && std::isfinite(ch.rms);
+      v.channels.push_back(ch);
+    }
+  return v;
+}
+
 }  // namespace
+
+double fit_percent(const std::vector<double>& y, const std::vector<double>& yhat) {
+  const double mean = std::accumulate(y.begin(), y.end(), 0.0) / static_cast<double>(std::max<std::size_t>(1, y.size()));
+  double err = 0, spread = 0;
+  for (std::size_t k = 0; k < y.size(); ++k) {
+    err += (y[k] - yhat[k]) * (y[k] - yhat[k]);
+    spread += (y[k] - mean) * (y[k] - mean);
+  }
+  if (spread == 0) return err == 0 ? 100.0 : -std::numeric_limits<double>::infinity();
+  return 100.0 * (1.0 - std::sqrt(err) / std::sqrt(spread));
+}
 
 IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nominal, const IdentifyOptions& options) {
   options.validate(nominal);
@@ -905,20 +1136,42 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
 
 IdentifyResult identify(const ExperimentLog& log, const std::vector<PlantParams<double>>& nominal,
                         const IdentifyOptions& options) {
+  return identify(std::vector<const ExperimentLog*>{&log}, nominal, options);
+}
+
+IdentifyResult identify(const std::vector<const ExperimentLog*>& logs, const std::vector<PlantParams<double>>& nominal,
+                        const IdentifyOptions& options) {
   options.validate(nominal);
-  if (log.joints != static_cast<int>(nominal.size()))
-    throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the model has {} (plant.joints = {})", log.source,
-                                 log.joints, log.joints == 1 ? "" : "s",
-                                 log.joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log.joints),
-                                 nominal.size(), nominal.size()));
+  if (logs.empty()) throw InputError("identify: no log given");
+  for (const ExperimentLog* log : logs) {
+    if (log->joints != static_cast<int>(nominal.size()))
+      throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the model has {} (plant.joints = {})", log->source,
+                                   log->joints, log->joints == 1 ? "" : "s",
+                                   log->joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log->joints),
+                                   nominal.size(), nominal.size()));
+  }
   static_assert(kMaxIdentifyJoints == 3, "add the chain lengths to the dispatch below");
   switch (nominal.size()) {
-    case 1: return identify_chain<1>(log, nominal, options);
-    case 2: return identify_chain<2>(log, nominal, options);
-    case 3: return identify_chain<3>(log, nominal, options);
+    case 1: return identify_chain<1>(logs, nominal, options);
+    case 2: return identify_chain<2>(logs, nominal, options);
+    case 3: return identify_chain<3>(logs, nominal, options);
     default: break;
   }
   throw InputError(fmt::format("identify: {} joints; identification is built for 1 to {}", nominal.size(), kMaxIdentifyJoints));
+}
+
+Validation validate_model(const ExperimentLog& log, const std::vector<PlantParams<double>>& model,
+                          const IdentifyOptions& options) {
+  if (log.joints != static_cast<int>(model.size()))
+    throw InputError(fmt::format("--validate {}: the log holds {} joint{}, but the model has {}", log.source, log.joints,
+                                 log.joints == 1 ? "" : "s", model.size()));
+  switch (model.size()) {
+    case 1: return validate_chain<1>(log, model, options);
+    case 2: return validate_chain<2>(log, model, options);
+    case 3: return validate_chain<3>(log, model, options);
+    default: break;
+  }
+  throw InputError(fmt::format("validate: {} joints; identification is built for 1 to {}", model.size(), kMaxIdentifyJoints));
 }
 
 }  // namespace fjtune::identification

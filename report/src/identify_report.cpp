@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iterator>
+#include <numeric>
 
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
@@ -30,6 +31,28 @@ bool shown(const id::IdentifyResult& r, std::size_t index) {
 }
 double true_value(const Truth& truth, std::size_t index) {
   return truth[index / kParamInfo.size()].*kParamInfo[index % kParamInfo.size()].member;
+}
+
+ordered_json columns_json(const std::vector<id::ColumnSource>& columns) {
+  ordered_json out = ordered_json::object();
+  for (const id::ColumnSource& c : columns)
+    out[c.name] = {{"column", c.column}, {"unit", c.unit.empty() ? ordered_json(nullptr) : ordered_json(c.unit)},
+                   {"factor", c.factor}};
+  return out;
+}
+
+ordered_json validation_json(const std::vector<id::Validation>& validations) {
+  ordered_json out = ordered_json::array();
+  for (const id::Validation& v : validations) {
+    ordered_json channels = ordered_json::object();
+    for (const id::ValidationChannel& c : v.channels)
+      channels[c.name] = {{"rms", json_number(c.rms)}, {"nrmse", json_number(c.nrmse)}, {"fit_percent", json_number(c.fit_percent)}};
+    out.push_back({{"file", v.source}, {"samples", v.samples}, {"Ts", v.Ts}, {"t0", v.t0},
+                   {"method", "open loop from the first sample, driven by the log's V; the start state and encoder "
+                              "offsets estimated on the first segment with the parameters held"},
+                   {"finite", v.finite}, {"channels", channels}});
+  }
+  return out;
 }
 
 ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
@@ -58,6 +81,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   }
   ordered_json fit = ordered_json::object();
   for (const id::ChannelFit& c : r.fit) {
+    if (c.log != 0) continue;  // the other logs' are under "logs"
     const id::ChannelAdequacy& a = c.adequacy;
     ordered_json acf = ordered_json::array();
     for (double v : a.whiteness.autocorrelation) acf.push_back(json_number(v));
@@ -82,6 +106,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   bool all_tied = true;  // every joint's Kt follows its KE
   for (int j = 0; j < r.joints; ++j) all_tied = all_tied && tied_kt(r, static_cast<std::size_t>(j));
   ordered_json log_json = {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}};
+  if (!log.columns.empty()) log_json["columns"] = columns_json(log.columns);
   ordered_json offsets = {{"theta", r.theta_offset}, {"q", r.q_offset}};
   if (r.joints > 1) {  // an arm (MODEL.md section 8): its joints, offsets per joint, the fit's start
     log_json["joints"] = r.joints;
@@ -112,6 +137,37 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
                   {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
       {"warnings", r.warnings},
       {"provenance", provenance}};
+  // Several logs (--log A --log B) or a long log fit on windows: every log, what of it was fit,
+  // its encoder offsets and its channels' fit (the keys above are the first log's).
+  if (r.logs.size() > 1 || (!r.logs.empty() && r.logs.front().windowed())) {
+    out["options"]["max_samples"] = options.max_samples;
+    out["options"]["windows"] = options.windows;
+    ordered_json logs = ordered_json::array();
+    for (std::size_t p = 0; p < r.logs.size(); ++p) {
+      const id::IdentifyResult::FittedLog& f = r.logs[p];
+      ordered_json windows = ordered_json::array();
+      for (std::size_t w = 0; w < f.window_begin.size(); ++w)
+        windows.push_back({{"first_sample", f.window_begin[w]}, {"samples", f.window_count[w]},
+                           {"t_begin", f.t0 + static_cast<double>(f.window_begin[w]) * f.Ts}});
+      ordered_json offs = ordered_json::object();
+      for (std::size_t j = 0; j < f.theta_offsets.size(); ++j) {
+        const std::string sfx = r.joints > 1 ? fmt::format("_{}", j + 1) : "";
+        offs["theta" + sfx] = f.theta_offsets[j];
+        offs["q" + sfx] = f.q_offsets[j];
+      }
+      ordered_json channels = ordered_json::object();
+      for (const id::ChannelFit& c : r.fit)
+        if (c.log == static_cast<int>(p))
+          channels[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
+                              {"adequate", c.adequacy.adequate}, {"floor_ratio", json_number(c.adequacy.floor_ratio)},
+                              {"ljung_box", json_number(c.adequacy.whiteness.ljung_box)}};
+      logs.push_back({{"file", f.source}, {"samples", f.samples}, {"Ts", f.Ts}, {"t0", f.t0},
+                      {"fitted_samples", std::accumulate(f.window_count.begin(), f.window_count.end(), 0L)},
+                      {"windows", windows}, {"encoder_offsets", offs}, {"fit", channels}});
+    }
+    out["logs"] = logs;
+  }
+  if (!r.validation.empty()) out["validation"] = validation_json(r.validation);
   if (r.joints > 1) out["options"]["start"] = r.equation_error_start ? "equation error" : "nominal (the equation-error start is single-joint)";
   return out;
 }
@@ -158,7 +214,21 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
   return out;
 }
 
+// The log sample of each of the model's samples (the fitted windows, in order).
+std::vector<std::size_t> fitted_samples(const id::ExperimentLog& log, const id::IdentifyResult& r) {
+  std::vector<std::size_t> out;
+  if (r.logs.empty()) {
+    for (std::size_t k = 0; k < log.size(); ++k) out.push_back(k);
+    return out;
+  }
+  const id::IdentifyResult::FittedLog& f = r.logs.front();
+  for (std::size_t w = 0; w < f.window_begin.size(); ++w)
+    for (long k = f.window_begin[w]; k < f.window_begin[w] + f.window_count[w]; ++k) out.push_back(static_cast<std::size_t>(k));
+  return out;
+}
+
 std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
+  const std::vector<std::size_t> sample = fitted_samples(log, r);
   if (log.joints > 1) {  // an arm: each joint's columns suffixed _1 .. _n, joint by joint
     const std::size_t n = static_cast<std::size_t>(log.joints);
     std::string out = "t";
@@ -169,11 +239,11 @@ std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
     out += '\n';
     auto it = std::back_inserter(out);
     for (std::size_t k = 0; k * n < r.I_sim.size(); ++k) {
-      fmt::format_to(it, "{}", log.t0 + k * log.Ts);
-      for (std::size_t at = k * n; at < k * n + n; ++at) {
-        fmt::format_to(it, ",{},{},{},{},{},{},{}", log.V[at], log.I[at], r.I_sim[at], log.Omega[at], r.Omega_sim[at],
-                       log.theta[at], r.theta_sim[at]);
-        if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[at], r.q_sim[at]);
+      fmt::format_to(it, "{}", log.t0 + sample[k] * log.Ts);
+      for (std::size_t at = k * n, in = sample[k] * n; at < k * n + n; ++at, ++in) {
+        fmt::format_to(it, ",{},{},{},{},{},{},{}", log.V[in], log.I[in], r.I_sim[at], log.Omega[in], r.Omega_sim[at],
+                       log.theta[in], r.theta_sim[at]);
+        if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[in], r.q_sim[at]);
       }
       out += '\n';
     }
@@ -183,9 +253,10 @@ std::string fit_csv(const id::ExperimentLog& log, const id::IdentifyResult& r) {
                                 : "t,V,I,I_model,Omega,Omega_model,theta,theta_model\n";
   auto it = std::back_inserter(out);
   for (std::size_t k = 0; k < r.I_sim.size(); ++k) {
-    fmt::format_to(it, "{},{},{},{},{},{},{},{}", log.t0 + k * log.Ts, log.V[k], log.I[k], r.I_sim[k], log.Omega[k],
-                   r.Omega_sim[k], log.theta[k], r.theta_sim[k]);
-    if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[k], r.q_sim[k]);
+    const std::size_t in = sample[k];
+    fmt::format_to(it, "{},{},{},{},{},{},{},{}", log.t0 + in * log.Ts, log.V[in], log.I[in], r.I_sim[k], log.Omega[in],
+                   r.Omega_sim[k], log.theta[in], r.theta_sim[k]);
+    if (log.has_q()) fmt::format_to(it, ",{},{}", log.q[in], r.q_sim[k]);
     out += '\n';
   }
   return out;
@@ -230,7 +301,64 @@ std::string figures_script(bool has_q, std::size_t samples, int joints = 1) {
 }
 
 
+// validation_K.csv: t, then each channel measured and model (an arm's suffixed _j), every sample.
+std::string validation_csv(const id::Validation& v) {
+  const std::size_t n = static_cast<std::size_t>(v.joints);
+  std::string out = "t";
+  for (const id::ValidationChannel& c : v.channels) out += fmt::format(",{0},{0}_model", c.name);
+  out += '\n';
+  auto it = std::back_inserter(out);
+  const bool q = !v.q.empty();
+  for (std::size_t k = 0; k < v.samples; ++k) {
+    fmt::format_to(it, "{}", v.t0 + k * v.Ts);
+    for (std::size_t at = k * n; at < k * n + n; ++at) {
+      fmt::format_to(it, ",{},{},{},{},{},{}", v.I[at], v.I_sim[at], v.Omega[at], v.Omega_sim[at], v.theta[at], v.theta_sim[at]);
+      if (q) fmt::format_to(it, ",{},{}", v.q[at], v.q_sim[at]);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+// validation.svg: each held-out log's channels, measured and model, the fit % in each title.
+std::string validation_script(const std::vector<id::Validation>& validations) {
+  std::size_t panels = 0;
+  for (const id::Validation& v : validations) panels += v.channels.size();
+  std::string s = "# Regenerate the figure with: gnuplot validation.gp (in this folder)\n" +
+                  gnuplot_terminal(1000, static_cast<int>(230 * panels)) +
+                  "set key tmargin right horizontal\nset xlabel 't [s]'\n";
+  s += fmt::format("set output 'validation.svg'\nset multiplot layout {},1 title 'Validation on held-out logs: "
+                   "measured and identified model, open loop'\n", panels);
+  for (std::size_t k = 0; k < validations.size(); ++k) {
+    const id::Validation& v = validations[k];
+    const std::size_t every = std::max<std::size_t>(1, v.samples / 4000);
+    const std::string file = fmt::format("validation_{}.csv", k + 1);
+    for (std::size_t c = 0; c < v.channels.size(); ++c) {
+      const id::ValidationChannel& ch = v.channels[c];
+      std::string source = v.source;
+      std::replace(source.begin(), source.end(), '\'', ' ');
+      std::replace(source.begin(), source.end(), '_', '-');  // not a gnuplot subscript
+      s += fmt::format("set title '{}: {}, fit {:.1f} %' noenhanced\nset ylabel '{}'\n"
+                       "plot '{}' skip 1 every {} using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
+                       "'' skip 1 every {} using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
+                       source, ch.name, ch.fit_percent, ch.name, file, every, 2 + 2 * c, every, 3 + 2 * c);
+    }
+  }
+  s += "unset multiplot\n";
+  return s;
+}
+
 }  // namespace
+
+std::string validation_summary(const std::vector<id::Validation>& validations) {
+  std::string out;
+  for (const id::Validation& v : validations) {
+    out += fmt::format("validation on {} ({} samples, open loop):", v.source, v.samples);
+    for (const id::ValidationChannel& c : v.channels) out += fmt::format("  {} fit {:.1f} % (nrmse {:.3g})", c.name, c.fit_percent, c.nrmse);
+    out += v.finite ? "\n" : "  (the model's signals left the finite numbers)\n";
+  }
+  return out;
+}
 
 std::string identification_table(const id::IdentifyResult& r, const Truth& truth, bool markdown) {
   const char* sep = markdown ? " | " : " ";
@@ -285,8 +413,13 @@ bool write_identify_outputs(const OutputFolder& folder, const std::string& subdi
     folder.write(prefix + "fit.gp", figures_script(log.has_q(), log.size(), log.joints));
     return false;
   }
-  return run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "fit.gp",
-                             figures_script(log.has_q(), log.size(), log.joints));
+  for (std::size_t k = 0; k < r.validation.size(); ++k)
+    folder.write(fmt::format("{}validation_{}.csv", prefix, k + 1), validation_csv(r.validation[k]));
+  bool drawn = run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "fit.gp",
+                           figures_script(log.has_q(), log.size(), log.joints));
+  if (!r.validation.empty())
+    drawn = run_gnuplot(folder.staged(prefix + "fit.gp").parent_path(), "validation.gp", validation_script(r.validation)) && drawn;
+  return drawn;
 }
 
 bool write_identify_outputs(const OutputFolder& folder, const std::string& subdir, const id::ExperimentLog& log,
@@ -302,7 +435,7 @@ std::string identification_summary(const id::IdentifyResult& r) {
   for (const id::ChannelFit& c : r.fit) {
     const id::ChannelAdequacy& a = c.adequacy;
     out += fmt::format("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}  floor {:.3g} (rms x{:.2f})  Ljung-Box {:.3g} {} {:.3g}{}\n",
-                       c.name, c.rms, c.nrmse, c.noise_std, a.noise_floor.value, a.floor_ratio, a.whiteness.ljung_box,
+                       c.log_label.empty() ? c.name : fmt::format("{} of {}", c.name, c.log_label), c.rms, c.nrmse, c.noise_std, a.noise_floor.value, a.floor_ratio, a.whiteness.ljung_box,
                        a.whiteness.white ? "<=" : ">", a.whiteness.threshold, a.adequate ? "" : "  NOT EXPLAINED");
   }
   if (r.adequate) {

@@ -52,7 +52,12 @@ struct TuneArgs {
 
 struct IdentifyArgs {
   ScenarioArgs scenario;                  // the nominal set the search starts from
-  std::string log;                        // --log FILE.csv (MODEL.md section 7)
+  std::vector<std::string> logs;          // --log FILE.csv (MODEL.md section 7), repeatable: one fit
+  std::optional<std::string> columns;     // --columns t=time_s,I=iq:mA,...: the logs' column names and units
+  std::optional<double> counts_per_rev;   // --counts-per-rev N: what a bare ":counts" means
+  std::vector<std::string> validate;      // --validate FILE.csv, repeatable: held-out logs
+  long max_samples = 200000;              // a longer log is fit on windows spread over it
+  int windows = 20;                       // how many
   std::optional<std::string> free;        // --free R,L,KE (replaces the default free set)
   std::optional<std::string> fix;         // --fix K (removed from the free set)
   std::optional<std::string> truth;       // --truth FILE.toml: its plant.* as true values, to compare

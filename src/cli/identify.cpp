@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <optional>
 
@@ -39,6 +40,29 @@ void route_solver_diagnostics(const std::filesystem::path& file) {
     google::SetLogSymlink(s, "");  // no fjtune.INFO link beside it
 }
 
+namespace {
+
+// The identify options that the config does not hold, for the replay line of config.toml.
+std::string replay_arguments(const IdentifyArgs& args) {
+  std::string out;
+  const auto add = [&](const std::string& flag, const std::string& value) { out += " " + flag + " " + report::shell_quote(value); };
+  for (const std::string& l : args.logs) add("--log", l);
+  if (args.columns) add("--columns", *args.columns);
+  if (args.counts_per_rev) add("--counts-per-rev", fmt::format("{}", *args.counts_per_rev));
+  for (const std::string& v : args.validate) add("--validate", v);
+  if (args.free) add("--free", *args.free);
+  if (args.fix) add("--fix", *args.fix);
+  if (args.segment != 500) add("--segment", std::to_string(args.segment));
+  if (args.loss != "none") add("--loss", args.loss);
+  if (args.loss_scale != 3.0) add("--loss-scale", fmt::format("{}", args.loss_scale));
+  if (args.max_iterations != 200) add("--max-iterations", std::to_string(args.max_iterations));
+  if (args.max_samples != 200000) add("--max-samples", std::to_string(args.max_samples));
+  if (args.windows != 20) add("--windows", std::to_string(args.windows));
+  return out;
+}
+
+}  // namespace
+
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
   const Config config = with_environment_threads(load_config(args.scenario.config, args.scenario.sets));
   // An arm (plant.joints > 1, MODEL.md section 8): one nominal set, one free set per joint.
@@ -65,44 +89,93 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   options.loss = args.loss == "huber" ? id::Loss::Huber : args.loss == "cauchy" ? id::Loss::Cauchy : id::Loss::None;
   options.loss_scale = args.loss_scale;
   options.max_iterations = args.max_iterations;
+  options.max_samples = args.max_samples;
+  options.windows = args.windows;
   options.validate(nominal);
 
-  const id::ExperimentLog log = id::read_log(args.log);
-  if (log.joints != joints)
-    throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the config has plant.joints = {}", log.source,
-                                 log.joints, log.joints == 1 ? "" : "s",
-                                 log.joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log.joints),
-                                 joints));
-  // The residuals and Jacobians of every sample are held: about 4.5 kB a sample (measured:
-  // 8.4 GB for 2 million rows); an arm's grow with the square of its joints.
-  check_memory(static_cast<double>(log.size()) * 4608.0 * joints * joints, fmt::format("{}: {} samples", log.source, log.size()),
-               "a shorter log (fewer rows)");
+  // --columns applies to every log read (the fitted ones and the held-out ones).
+  const id::ColumnMap columns = args.columns ? id::parse_columns(*args.columns, args.counts_per_rev.value_or(0.0)) : id::ColumnMap{};
+  if (args.counts_per_rev && !args.columns)
+    throw InputError("--counts-per-rev: only with --columns (it says what a column's :counts unit means)");
+  const auto read = [&](const std::string& path) {
+    id::ExperimentLog log = id::read_log(path, columns);
+    if (log.joints != joints)
+      throw InputError(fmt::format("{}: the log holds {} joint{} ({}), but the config has plant.joints = {}", log.source,
+                                   log.joints, log.joints == 1 ? "" : "s",
+                                   log.joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log.joints),
+                                   joints));
+    return log;
+  };
+  std::vector<id::ExperimentLog> logs;
+  for (const std::string& path : args.logs) logs.push_back(read(path));
+  std::vector<id::ExperimentLog> held_out;
+  for (const std::string& path : args.validate) held_out.push_back(read(path));
+  std::vector<const id::ExperimentLog*> fitted;
+  for (const id::ExperimentLog& l : logs) fitted.push_back(&l);
+  const id::ExperimentLog& log = logs.front();
+  // The residuals and Jacobians of every fitted sample are held: about 4.5 kB a sample (measured:
+  // 8.4 GB for 2 million rows); an arm's grow with the square of its joints. A log longer than
+  // --max-samples is fit on windows of it (docs/commands.md, "Long logs").
+  double fitted_samples = 0.0;
+  std::size_t rows = 0;
+  for (const id::ExperimentLog& l : logs) {
+    fitted_samples += static_cast<double>(options.max_samples > 0 ? std::min<long>(static_cast<long>(l.size()), options.max_samples)
+                                                                  : static_cast<long>(l.size()));
+    rows += l.size();
+  }
+  check_memory(fitted_samples * 4608.0 * joints * joints,
+               fmt::format("{}: {} samples to fit", log.source, static_cast<long>(fitted_samples)),
+               "a shorter log (fewer rows) or a smaller --max-samples");
   report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };
+  std::atomic<int> pass{0}, iteration{0};
+  std::atomic<double> cost{0.0};
+  options.on_iteration = [&](int p, int i, double c) {
+    pass = p;
+    iteration = i;
+    cost = c;
+  };
 
   route_solver_diagnostics(folder.staged("solver.log"));
   long free_count = 0;
   for (int j = 0; j < joints; ++j) free_count += std::count(options.free_of(j).begin(), options.free_of(j).end(), true);
-  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}{}; {} free parameters{}\n", log.size(), log.Ts, log.source,
+  const std::string source = logs.size() == 1 ? log.source : fmt::format("{} logs ({}, ...)", logs.size(), log.source);
+  fmt::print("identify: {} samples at Ts = {:.6g} s from {}{}{}; {} free parameters{}\n", rows, log.Ts, source,
              log.has_q() ? " (with q)" : "", joints > 1 ? fmt::format(", {} joints", joints) : "", free_count,
              joints > 1 ? " (an arm starts from the nominal values)" : "");
-  const id::IdentifyResult r = id::identify(log, nominal, options);
+  for (const id::ExperimentLog& l : logs)
+    if (options.max_samples > 0 && static_cast<long>(l.size()) > options.max_samples)
+      fmt::print("identify: {} has {} rows, more than --max-samples {}: fit on {} windows of {} samples spread over it\n",
+                 l.source, l.size(), options.max_samples, options.windows, options.max_samples / options.windows);
+  id::IdentifyResult r;
+  {
+    const TerminalProgress shown([&](double t) {
+      return fmt::format("identify: pass {}, iteration {}, cost {:.6g}, {:.1f} s", pass.load() + 1, iteration.load(),
+                         cost.load(), t);
+    });
+    r = id::identify(fitted, nominal, options);
+    for (const id::ExperimentLog& h : held_out) r.validation.push_back(id::validate_model(h, r.identified_joints, options));
+  }
   const bool interrupted = stop_requested().load();
   google::FlushLogFiles(google::GLOG_INFO);
   std::error_code ec;
   const bool diagnostics = std::filesystem::file_size(folder.staged("solver.log"), ec) > 0 && !ec;
 
-  const std::vector<std::string> header = config_header(command_line);
+  std::vector<std::string> header = config_header(command_line);
+  header.back() = "Replay: fjtune identify --config config.toml" + replay_arguments(args);
   const bool plotted = report::write_identify_outputs(folder, "", log, options, r, truth, config,
                                                       report::provenance(command_line), header, interrupted);
   // Kept out of identified.json, so that it is the same file for any thread count.
   folder.write("run.json", ordered_json{{"elapsed_s", r.solver.time_s}}.dump(2) + "\n");
   folder.commit();
 
-  fmt::print("{}{}", report::identification_table(r, truth, false), report::identification_summary(r));
-  fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}{}\n", folder.dir().string(),
-             plotted ? ", fit.svg, residuals.svg" : "", diagnostics ? ", solver.log (Ceres's diagnostics)" : "");
+  fmt::print("{}{}{}", report::identification_table(r, truth, false), report::identification_summary(r),
+             report::validation_summary(r.validation));
+  fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}{}{}\n", folder.dir().string(),
+             plotted ? ", fit.svg, residuals.svg" : "",
+             r.validation.empty() ? "" : plotted ? ", validation_K.csv, validation.svg" : ", validation_K.csv",
+             diagnostics ? ", solver.log (Ceres's diagnostics)" : "");
   if (!interrupted && stop_requested().load())
     fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot fit.gp)\n");
   if (interrupted || stop_requested().load()) return 130;

@@ -78,8 +78,22 @@ int main(int argc, char** argv) {
   IdentifyArgs ident;
   CLI::App* id = app.add_subcommand("identify", "Identify plant parameters from a logged experiment (Ceres); writes identified.json, nominal.toml, figures");
   add_scenario_options(id, ident.scenario);
-  id->add_option("--log", ident.log, "The experiment's log, CSV with columns t, V, I, theta, Omega[, q] (docs/model.md section 7)")
-      ->required();
+  id->add_option("--log", ident.logs, "The experiment's log, CSV with columns t, V, I, theta, Omega[, q] (docs/model.md section 7); "
+                                      "repeatable: several logs of the same plant in one fit")
+      ->required()
+      ->take_all();
+  id->add_option("--columns", ident.columns, "The logs' column names and units: NAME=COLUMN[:UNIT],... e.g. "
+                                             "t=time_ms:ms,I=iq:mA,Omega=speed:rpm,theta=pos:deg,q=enc:counts/4096 "
+                                             "(units: docs/commands.md)");
+  id->add_option("--counts-per-rev", ident.counts_per_rev, "Encoder counts per revolution for a bare :counts unit")
+      ->check(CLI::PositiveNumber);
+  id->add_option("--validate", ident.validate, "A held-out log to validate the identified model on (open loop; "
+                                               "fit % and NRMSE per channel, validation.svg); repeatable")
+      ->take_all();
+  id->add_option("--max-samples", ident.max_samples, "A log longer than this is fit on --windows windows spread over it, "
+                                                     "together this many rows (default 200000; 0: always the whole log)")
+      ->check(integer_at_least(0));
+  id->add_option("--windows", ident.windows, "How many windows a long log is fit on (default 20)")->check(integer_at_least(1));
   id->add_option("--free", ident.free, "Comma-separated free parameters (default R,L,KE,Jm,f,K,m1; Kt = KE unless Kt is free)");
   id->add_option("--fix", ident.fix, "Comma-separated parameters to hold at their nominal value (removed from the free set)");
   id->add_option("--truth", ident.truth, "A config whose plant.* are the true values (e.g. the experiment's config.toml), to compare")

@@ -99,11 +99,20 @@ struct IdentifyOptions {
   bool equation_error_start = true;  // start the output-error fit from the equation-error values
   double continuity_weight = 100.0;  // weight of a segment-joint gap, per noise standard deviation
   AdequacyRule adequacy;             // the thresholds of the verdict on the model
+  // Long logs (docs/commands.md, "Long logs"): a log of more than max_samples rows is fit on
+  // `windows` windows of equal length spread evenly over it (max_samples rows together), each
+  // window its own chain of shooting segments from its own start state; 0: always the whole log.
+  long max_samples = 200000;
+  int windows = 20;
   std::function<bool()> should_stop;  // polled every iteration (Ctrl-C): the fit ends as USER_FAILURE
+  // Called after every Levenberg-Marquardt iteration with the pass (0, 1, ...), the iteration
+  // within it and the cost, for a progress line.
+  std::function<void(int, int, double)> on_iteration;
 
   static std::array<bool, kParamInfo.size()> default_free();
   // Refuses (InputError) what cannot be identified: N free, a free parameter whose nominal
-  // value is not > 0, no free parameter, a segment shorter than 20 samples, a bad loss scale.
+  // value is not > 0, no free parameter, a segment shorter than 20 samples, a bad loss scale,
+  // max_samples below 0 or under windows × segment_samples, windows below 1.
   void validate(const PlantParams<double>& nominal) const;
   // The same for a chain of nominal.size() joints; also refuses the last link's length a_n
   // (it reaches no further joint) and more joints than kMaxIdentifyJoints.
@@ -135,6 +144,8 @@ struct ParameterEstimate {
 
 struct ChannelFit {
   std::string name;       // I, Omega, theta, q
+  int log = 0;            // which log it is of (--log A --log B: 0, 1, ...)
+  std::string log_label;  // "" for a single log, else the log's file (for messages)
   double noise_std = 0;   // the noise level the residuals were divided by
   double rms = 0;         // RMS of (simulated - measured)
   double nrmse = 0;       // rms / standard deviation of the measured signal
@@ -152,6 +163,25 @@ struct SolverReport {
   long residuals = 0, unknowns = 0, segments = 0;
 };
 
+// Validation on held-out data (--validate, validate_model below): the identified model driven by
+// another log's V, open loop from its first sample, the start state and encoder offsets estimated
+// (parameters fixed) on the first segment (options.segment_samples samples) as the fit estimates
+// a segment's. Per channel: NRMSE (rms / std of the measured) and fit % = 100 (1 - ||y - yhat|| /
+// ||y - mean y||).
+struct ValidationChannel {
+  std::string name;
+  double rms = 0.0, nrmse = 0.0, fit_percent = 0.0;
+};
+struct Validation {
+  std::string source;
+  std::size_t samples = 0;
+  double Ts = 0.0, t0 = 0.0;
+  int joints = 1;
+  bool finite = true;  // false: the model's signals left the finite numbers (reported, not thrown)
+  std::vector<ValidationChannel> channels;
+  std::vector<double> I_sim, Omega_sim, theta_sim, q_sim;  // laid out as the log's
+  std::vector<double> V, I, Omega, theta, q;               // the held-out log's, for validation.csv
+};
 struct IdentifyResult {
   int joints = 1;
   PlantParams<double> identified;               // the single joint's (an arm: joint 1's)
@@ -176,8 +206,22 @@ struct IdentifyResult {
   bool standard_errors_honest = true;
   std::vector<std::string> inadequacy;
   // The model's signals over the log (segment by segment), for the fit plot; an arm's laid out
-  // as the log's (sample k of joint j at k * joints + j).
+  // as the log's (sample k of joint j at k * joints + j). Over the fitted windows of the log
+  // (the whole log unless it is longer than max_samples), concatenated: the first log's.
   std::vector<double> I_sim, Omega_sim, theta_sim, q_sim;
+  // Every log of the fit (one, or --log A --log B): what of it was fit, its nuisance parameters
+  // and its model signals (as above).
+  struct FittedLog {
+    std::string source;
+    std::size_t samples = 0;
+    double Ts = 0.0, t0 = 0.0;
+    std::vector<long> window_begin, window_count;  // the samples fit, [begin, begin + count)
+    std::vector<double> theta_offsets, q_offsets;  // per joint
+    std::vector<double> I_sim, Omega_sim, theta_sim, q_sim;
+    bool windowed() const { return window_begin.size() != 1 || window_begin[0] != 0 || window_count[0] != static_cast<long>(samples); }
+  };
+  std::vector<FittedLog> logs;
+  std::vector<Validation> validation;  // --validate LOG: filled by the caller (validate_model)
 };
 
 // Fills result.adequate, standard_errors_honest and inadequacy from the channels' adequacy
@@ -201,6 +245,17 @@ IdentifyResult identify(const ExperimentLog& log, const PlantParams<double>& nom
 // An arm's log (log.joints joints, nominal one set per joint; a single joint: the same as above).
 IdentifyResult identify(const ExperimentLog& log, const std::vector<PlantParams<double>>& nominal,
                         const IdentifyOptions& options);
+
+// Several logs of the same plant (and joint count) in one fit: shared parameters; each log its
+// own shooting segments and start states, encoder offsets and noise levels; one covariance. The
+// equation-error start is the first log's.
+IdentifyResult identify(const std::vector<const ExperimentLog*>& logs, const std::vector<PlantParams<double>>& nominal,
+                        const IdentifyOptions& options);
+
+// The validation of `model` (every joint's parameters) on a held-out log.
+Validation validate_model(const ExperimentLog& log, const std::vector<PlantParams<double>>& model, const IdentifyOptions& options);
+// fit % of a measured signal y and its model yhat (100 when both are constant and equal).
+double fit_percent(const std::vector<double>& y, const std::vector<double>& yhat);
 
 // For tests: the weighted output-error residuals of one segment [begin, begin + count) and
 // their Jacobian with respect to z (14 columns) by ceres::Jet, at parameters z and start state x0.

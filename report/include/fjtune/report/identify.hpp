@@ -1,6 +1,7 @@
 #pragma once
 // What `fjtune identify` writes (identified.json, nominal.toml, config.toml, fit.csv, fit.svg,
-// residuals.svg) and prints (the table of the estimates).
+// residuals.svg; with result.validation, validation_K.csv and validation.svg) and prints (the
+// table of the estimates).
 #include <optional>
 #include <string>
 #include <vector>
@@ -36,6 +37,9 @@ bool write_identify_outputs(const OutputFolder& folder, const std::string& subdi
 std::string identification_table(const identification::IdentifyResult& result,
                                   const std::optional<PlantParams<double>>& truth, bool markdown);
 std::string identification_table(const identification::IdentifyResult& result, const Truth& truth, bool markdown);
+
+// The terminal's lines of --validate: each held-out log's fit % and NRMSE per channel.
+std::string validation_summary(const std::vector<identification::Validation>& validations);
 
 // The terminal's lines after the table: each channel's fit, the solver, the warnings.
 std::string identification_summary(const identification::IdentifyResult& result);
