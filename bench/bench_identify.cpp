@@ -42,7 +42,25 @@ void BM_Identify30kSevenFree(benchmark::State& state) {
   }
 }
 
+// Issue 10's goal: 30,000 rows with 8-10 free parameters in under 10 s. Nine: the default seven,
+// Kt apart from KE, and the link inertia J1 (eta fixed: with it free, eta, K, J1 and m1 scale
+// together unseen).
+void BM_Identify30kNineFree(benchmark::State& state) {
+  std::istringstream in(experiment_csv());
+  const identification::ExperimentLog log = identification::read_log(in, "experiment.csv");
+  const PlantParams<double> nominal;
+  identification::IdentifyOptions options;
+  options.free = identification::parse_free_list("R,L,KE,Kt,Jm,f,K,m1,J1", "--free", {}, true);
+  for (auto _ : state) {
+    const identification::IdentifyResult r = identification::identify(log, nominal, options);
+    state.counters["iterations"] = r.solver.iterations;
+    state.counters["converged"] = r.solver.converged;
+    state.counters["free"] = static_cast<double>(r.free_index.size());
+  }
+}
+
 }  // namespace
 
 BENCHMARK(BM_ReadLog30k)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Identify30kSevenFree)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_Identify30kNineFree)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -17,6 +17,7 @@ add_executable(fjtune_tests
   test_tuning.cpp
   test_design.cpp
   test_identification.cpp
+  test_identify_io.cpp
   test_arm_identify.cpp
   test_robustness.cpp
   test_analysis.cpp

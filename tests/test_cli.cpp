@@ -393,6 +393,79 @@ TEST_F(Cli, ExperimentThenIdentifyWritesANominalSetTheOtherCommandsRead) {
   EXPECT_NE(r.output.find("--free N"), std::string::npos) << r.output;
 }
 
+// Issue 10: a log as another tool writes it (other names, ms, mA, deg, rpm, encoder counts),
+// fit together with a second log, and validated on a held-out one; bad mappings refused.
+TEST_F(Cli, IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates) {
+  const std::string cfg = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
+  for (const std::string& run : {std::string("a --set experiment.seed=1"), std::string("b --set experiment.seed=2 --set sensors.seed=2"),
+                                 std::string("held --set experiment.seed=3 --set sensors.seed=3")}) {
+    const std::string name = run.substr(0, run.find(' '));
+    const CommandResult r = fjtune("simulate --experiment --config '" + cfg + "' --out " + name +
+                                   run.substr(run.find(' ')), dir);
+    ASSERT_EQ(r.code, 0) << r.output;
+  }
+  // A log as another tool writes it.
+  const auto convert = [&](const fs::path& from, const fs::path& to) {
+    std::istringstream in(read(from));
+    std::ofstream out(to);
+    std::string line;
+    std::getline(in, line);
+    out << "time_ms,u,iq_mA,pos_deg,speed_rpm,link\n";
+    out.precision(17);
+    const double pi = 3.14159265358979323846;
+    while (std::getline(in, line)) {
+      double t, V, I, th, w, q;
+      ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &t, &V, &I, &th, &w, &q), 6);
+      out << t * 1e3 << "," << V << "," << I * 1e3 << "," << th * 180 / pi << "," << w * 60 / (2 * pi) << ","
+          << q * 131072 / (2 * pi) << "\n";
+    }
+  };
+  convert(dir / "b/experiment.csv", dir / "other.csv");
+  convert(dir / "held/experiment.csv", dir / "held_other.csv");
+  const std::string columns = "--columns t=time_ms:ms,V=u,I=iq_mA:mA,theta=pos_deg:deg,Omega=speed_rpm:rpm,q=link:counts "
+                              "--counts-per-rev 131072";
+  // Bad mappings: exit 2, the rule, nothing written.
+  CommandResult r = fjtune("identify --config '" + cfg + "' --log other.csv --columns I=iq_mA:deg --out bad", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("I is a current: use one of A, mA"), std::string::npos) << r.output;
+  r = fjtune("identify --config '" + cfg + "' --log other.csv --columns I=current --out bad", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("other.csv:1: --columns I=current: the header has no column 'current'"), std::string::npos) << r.output;
+  r = fjtune("identify --config '" + cfg + "' --log other.csv --columns Iq=iq_mA --out bad", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("'Iq' is not one of fjtune's columns"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+
+  // The other tool's log (b's), validated on a held-out log of the same tool (one map reads every file).
+  r = fjtune("identify --config '" + cfg + "' --log other.csv " + columns + " --truth b/config.toml --validate held_other.csv --out id", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("validation on held_other.csv"), std::string::npos) << r.output;
+  auto j = nlohmann::json::parse(read(dir / "id/identified.json"));
+  EXPECT_EQ(j["log"]["columns"]["Omega"]["column"], "speed_rpm");
+  EXPECT_EQ(j["log"]["columns"]["Omega"]["unit"], "rpm");
+  EXPECT_NEAR(j["log"]["columns"]["q"]["factor"].get<double>(), 2 * 3.14159265358979323846 / 131072, 1e-18);
+  for (const char* p : {"R", "L", "KE", "Jm", "f", "K", "m1"})
+    EXPECT_NEAR(j["parameters"][p]["value"].get<double>(), j["parameters"][p]["true"].get<double>(),
+                0.01 * j["parameters"][p]["true"].get<double>()) << p;
+  ASSERT_EQ(j["validation"].size(), 1u);
+  for (const char* c : {"I", "Omega", "theta", "q"})
+    EXPECT_GT(j["validation"][0]["channels"][c]["fit_percent"].get<double>(), 95.0) << c;
+  EXPECT_TRUE(fs::exists(dir / "id/validation_1.csv"));
+  EXPECT_TRUE(fs::exists(dir / "id/validation.svg"));
+  EXPECT_NE(read(dir / "id/config.toml").find("# Replay: fjtune identify --config config.toml --log other.csv --columns "),
+            std::string::npos);
+
+  // Two logs in one fit: both listed, standard errors below the single log's.
+  r = fjtune("identify --config '" + cfg + "' --log a/experiment.csv --log b/experiment.csv --truth a/config.toml --out two", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto two = nlohmann::json::parse(read(dir / "two/identified.json"));
+  ASSERT_EQ(two["logs"].size(), 2u);
+  EXPECT_EQ(two["logs"][1]["file"], "b/experiment.csv");
+  EXPECT_EQ(two["logs"][1]["fit"].size(), 4u);
+  for (const char* p : {"R", "L", "KE", "Jm", "f", "K", "m1"})
+    EXPECT_LT(two["parameters"][p]["std_error"].get<double>(), j["parameters"][p]["std_error"].get<double>()) << p;
+}
+
 TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) {
   CommandResult r = fjtune("robustness --samples 16 --set robustness.worst_evaluations=30 --set robustness.sweep_points=3 --out rob", dir);
   ASSERT_EQ(r.code, 0) << r.output;
