@@ -42,15 +42,15 @@ void BM_Identify30kSevenFree(benchmark::State& state) {
   }
 }
 
-// Issue 10's goal: 30,000 rows with 8-10 free parameters in under 10 s. Nine: the default seven,
-// Kt apart from KE, and the link inertia J1 (eta fixed: with it free, eta, K, J1 and m1 scale
-// together unseen).
-void BM_Identify30kNineFree(benchmark::State& state) {
+// Issue 10's goal: 30,000 rows with 8-10 free parameters in under 10 s. Eight: the default seven
+// and the link inertia J1 (eta fixed: with it free, eta, K, J1 and m1 scale together unseen; Kt
+// apart from KE would add the scaling of Kt, Jm, f, K, J1 and m1).
+void BM_Identify30kEightFree(benchmark::State& state) {
   std::istringstream in(experiment_csv());
   const identification::ExperimentLog log = identification::read_log(in, "experiment.csv");
   const PlantParams<double> nominal;
   identification::IdentifyOptions options;
-  options.free = identification::parse_free_list("R,L,KE,Kt,Jm,f,K,m1,J1", "--free", {}, true);
+  options.free = identification::parse_free_list("R,L,KE,Jm,f,K,m1,J1", "--free", {}, true);
   for (auto _ : state) {
     const identification::IdentifyResult r = identification::identify(log, nominal, options);
     state.counters["iterations"] = r.solver.iterations;
@@ -63,4 +63,4 @@ void BM_Identify30kNineFree(benchmark::State& state) {
 
 BENCHMARK(BM_ReadLog30k)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Identify30kSevenFree)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK(BM_Identify30kNineFree)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_Identify30kEightFree)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -338,10 +338,12 @@ std::string validation_script(const std::vector<id::Validation>& validations) {
       std::string source = v.source;
       std::replace(source.begin(), source.end(), '\'', ' ');
       std::replace(source.begin(), source.end(), '_', '-');  // not a gnuplot subscript
-      s += fmt::format("set title '{}: {}, fit {:.1f} %' noenhanced\nset ylabel '{}'\n"
+      const std::string base = ch.name.substr(0, ch.name.find('_'));
+      const char* unit = base == "I" ? "A" : base == "Omega" ? "rad/s" : "rad";
+      s += fmt::format("set title '{}: {}, fit {:.1f} %' noenhanced\nset ylabel '{} [{}]' noenhanced\n"
                        "plot '{}' skip 1 every {} using 1:{} with lines lw 1 lc rgb '#999999' title 'measured', "
                        "'' skip 1 every {} using 1:{} with lines lw 1.5 lc rgb '#d62728' title 'model'\n",
-                       source, ch.name, ch.fit_percent, ch.name, file, every, 2 + 2 * c, every, 3 + 2 * c);
+                       source, ch.name, ch.fit_percent, ch.name, unit, file, every, 2 + 2 * c, every, 3 + 2 * c);
     }
   }
   s += "unset multiplot\n";

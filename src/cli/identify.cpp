@@ -151,11 +151,13 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   id::IdentifyResult r;
   {
     const TerminalProgress shown([&](double t) {
+      if (cost.load() == 0.0) return fmt::format("identify: noise floors, equation error, the first evaluation, {:.1f} s", t);
       return fmt::format("identify: pass {}, iteration {}, cost {:.6g}, {:.1f} s", pass.load() + 1, iteration.load(),
                          cost.load(), t);
     });
     r = id::identify(fitted, nominal, options);
-    for (const id::ExperimentLog& h : held_out) r.validation.push_back(id::validate_model(h, r.identified_joints, options));
+    for (const id::ExperimentLog& h : held_out)
+      if (!stop_requested().load()) r.validation.push_back(id::validate_model(h, r.identified_joints, options));
   }
   const bool interrupted = stop_requested().load();
   google::FlushLogFiles(google::GLOG_INFO);
