@@ -464,6 +464,19 @@ TEST_F(Cli, IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates) {
   EXPECT_EQ(two["logs"][1]["fit"].size(), 4u);
   for (const char* p : {"R", "L", "KE", "Jm", "f", "K", "m1"})
     EXPECT_LT(two["parameters"][p]["std_error"].get<double>(), j["parameters"][p]["std_error"].get<double>()) << p;
+
+  // A log longer than --max-samples is fit on windows spread over it, listed in identified.json.
+  r = fjtune("identify --config '" + cfg + "' --log a/experiment.csv --max-samples 10000 --windows 4 --out windows", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("more than --max-samples 10000: fit on 4 windows of 2500 samples"), std::string::npos) << r.output;
+  const auto w = nlohmann::json::parse(read(dir / "windows/identified.json"));
+  ASSERT_EQ(w["logs"][0]["windows"].size(), 4u);
+  EXPECT_EQ(w["logs"][0]["fitted_samples"], 10000);
+  EXPECT_EQ(w["logs"][0]["windows"][3]["first_sample"].get<long>() + 2500, w["log"]["samples"].get<long>());
+  EXPECT_NE(read(dir / "windows/config.toml").find("--max-samples 10000 --windows 4"), std::string::npos);
+  r = fjtune("identify --config '" + cfg + "' --log a/experiment.csv --max-samples 1000 --windows 4 --out windows2", dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("--max-samples 1000: must be 0"), std::string::npos) << r.output;
 }
 
 TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) {
