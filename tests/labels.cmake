@@ -13,14 +13,17 @@
 # CliArm.: each fits the coupled 2-joint arm over 20,000 samples, about 20 s of CPU apiece; the
 # arm's log reader and free-set rules, ArmLog. and ArmIdentifyOptions., stay); the recoveries of the
 # friction and current-sensor extensions (IdentifyExtensions.: a fit per fault, a delay search of six
-# fits; IdentifyOptions. and the fault verdicts stay).
+# fits; IdentifyOptions. and the fault verdicts stay); two logs in one fit and a long log on windows
+# (IdentifyLogs.: three fits of 30,000 rows, a 200,000-row log; the columns, units and validation stay).
 set(fjtune_slow_pattern "^(Cli\\.StudyWritesEveryPartAndTiesThemTogether|\
 Cli\\.SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads|\
 Cli\\.CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused|\
 Identify\\.NoisyQuantisedLogsGiveHonestStandardErrorsOverSeeds|\
 Identify\\.TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet|\
 Identify\\.CleanLogsStayAdequateOverSeedsAndIntegrators|\
-ArmIdentify\\..*|CliArm\\..*|IdentifyExtensions\\..*)$")
+ArmIdentify\\..*|CliArm\\..*|IdentifyExtensions\\..*|\
+IdentifyLogs\\.TwoLogsOfOnePlantGiveSmallerStandardErrorsThanEither|\
+IdentifyLogs\\.ALongLogIsFitOnWindowsSpreadOverIt)$")
 set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 
 get_cmake_property(fjtune_variables VARIABLES)

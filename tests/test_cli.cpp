@@ -114,6 +114,19 @@ TEST_F(Cli, LogEveryThinsTheTrajectory) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 202);
 }
 
+TEST_F(Cli, AStiffCoulombBandForRk4IsWarnedAboutWithTheSubstepsItNeeds) {
+  // (Tc + Tst) / (omega_c Jm) = 0.015 / (0.05 1e-5) = 30000 1/s: times h = 1e-4 s, 3.0; 0.5 needs n_sub = 6.
+  const std::string friction = "--set plant.Tc=0.01 --set plant.Tst=0.005 --set plant.omega_s=20";
+  const CommandResult r = fjtune("simulate " + friction + " --out stiff", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("warning: plant: the Coulomb term's smoothing band is stiff for RK4"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("raise simulation.n_sub to 6"), std::string::npos) << r.output;
+  const CommandResult fine = fjtune("simulate " + friction + " --set simulation.n_sub=6 --out fine", dir);
+  ASSERT_EQ(fine.code, 0) << fine.output;
+  EXPECT_EQ(fine.output.find("warning"), std::string::npos) << fine.output;
+  EXPECT_EQ(fjtune("simulate --out plain", dir).output.find("warning"), std::string::npos);
+}
+
 TEST_F(Cli, AnEarlierResultIsNeverOverwrittenByAccident) {
   ASSERT_EQ(fjtune("simulate --out run", dir).code, 0);
   const std::string before = read(dir / "run/metrics.json");

@@ -182,7 +182,10 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
              report::validation_summary(r.validation));
   fmt::print("wrote {}/: identified.json, nominal.toml, config.toml, fit.csv{}{}{}\n", folder.dir().string(),
              plotted ? ", fit.svg, residuals.svg" : "",
-             r.validation.empty() ? "" : plotted ? ", validation_K.csv, validation.svg" : ", validation_K.csv",
+             r.validation.empty()        ? std::string()
+             : r.validation.size() == 1  ? std::string(plotted ? ", validation_1.csv, validation.svg" : ", validation_1.csv")
+                                         : fmt::format(", validation_1.csv .. validation_{}.csv{}", r.validation.size(),
+                                                       plotted ? ", validation.svg" : ""),
              diagnostics ? ", solver.log (Ceres's diagnostics)" : "");
   if (!interrupted && stop_requested().load())
     fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot fit.gp)\n");

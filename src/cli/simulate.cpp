@@ -184,6 +184,20 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
       warnings.push_back(fmt::format("{} was tuned on another nominal model: {}", *args.gains, list));
     }
   }
+  // The smoothed Coulomb term is a stiff viscous friction inside its band |Omega| < omega_c
+  // (slope (Tc + Tst) / omega_c against Jm): RK4 at a step of that order is stable but inaccurate.
+  if (sc.simulation.integrator == IntegratorKind::Rk4)
+    for (int j = 0; j < sc.joints; ++j) {
+      const PlantParams<double>& p = sc.plant[static_cast<std::size_t>(j)];
+      const double rate = (p.Tc + p.Tst) / (p.omega_c * p.Jm), h = sc.simulation.Ts / sc.simulation.n_sub;
+      if (rate * h > 0.5)
+        warnings.push_back(fmt::format(
+            "plant{}: the Coulomb term's smoothing band is stiff for RK4: (Tc + Tst) / (omega_c Jm) = {:.3g} 1/s times "
+            "h = Ts / n_sub is {:.3g}, above 0.5, so the run is inaccurate near zero speed; raise simulation.n_sub to "
+            "{} or use simulation.integrator = \"cvode\"",
+            sc.joints > 1 ? fmt::format(" joint {}", j + 1) : "", rate, rate * h,
+            static_cast<long>(std::ceil(rate * sc.simulation.Ts / 0.5))));
+    }
   for (const std::string& w : warnings) fmt::print(stderr, "warning: {}\n", w);
 
   // The run goes on a worker so that a signal ends the command at once: nothing is written.
