@@ -17,7 +17,7 @@ _fjtune() {
   local -A flags=(
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
     [identify]="$scenario --log --free --fix --truth --out --segment --loss --loss-scale --max-iterations --force"
-    [robustness]="$scenario --controllers --gains --candidate --samples --seed --out --force"
+    [robustness]="$scenario --controllers --gains --candidate --samples --seed --analyses --out --force"
     [tune]="$scenario --controller --out --robust --seed --joint --design --force"
     [study]="$scenario --out --force"
     [config]="$scenario --keys --format"
@@ -64,6 +64,9 @@ _fjtune() {
       return ;;
     --format)
       COMPREPLY=($(compgen -W "table markdown" -- "$cur"))
+      return ;;
+    --analyses)
+      COMPREPLY=($(compgen -W "sweeps,montecarlo,worst,margins montecarlo sweeps worst margins" -- "$cur"))
       return ;;
     --set | --candidate | --at | --free | --fix | --log-every | --segment | --loss-scale | --max-iterations | --samples | --seed)
       return ;;  # a value the user types

@@ -428,6 +428,60 @@ TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) 
   EXPECT_FALSE(fs::exists(dir / "rob2"));
 }
 
+// --analyses runs only the analyses named: their files, summary.json keys and report sections,
+// none of the others'; the Monte Carlo alone gives the same draws, byte for byte, as a full run.
+TEST_F(Cli, RobustnessAnalysesRunsOnlyThoseNamed) {
+  const std::string small = " --samples 8 --set robustness.worst_evaluations=20 --set robustness.sweep_points=3";
+  CommandResult r = fjtune("robustness" + small + " --out full", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = fjtune("robustness --analyses montecarlo" + small + " --out mc", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_EQ(r.output.find("cost, worst case"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("cost, median"), std::string::npos) << r.output;
+  EXPECT_EQ(read(dir / "mc/samples.csv"), read(dir / "full/samples.csv"));
+  EXPECT_EQ(read(dir / "mc/envelope.csv"), read(dir / "full/envelope.csv"));
+  for (const char* f : {"sweeps.csv", "tornado_cost.csv", "worst"}) EXPECT_FALSE(fs::exists(dir / "mc" / f)) << f;
+  auto s = nlohmann::json::parse(read(dir / "mc/summary.json"));
+  EXPECT_EQ(s["analyses"], nlohmann::json::array({"montecarlo"}));
+  EXPECT_FALSE(nlohmann::json::parse(read(dir / "full/summary.json")).contains("analyses"));
+  for (const char* c : {"pi", "smc"}) {
+    const auto& cand = s["controllers"][c];
+    EXPECT_TRUE(cand.contains("nominal") && cand.contains("monte_carlo")) << c;
+    for (const char* k : {"worst_case", "margins", "sweeps"}) EXPECT_FALSE(cand.contains(k)) << c << " " << k;
+  }
+  std::string md = read(dir / "mc/report.md");
+  EXPECT_NE(md.find("## Monte Carlo: metric distributions"), std::string::npos);
+  for (const char* h : {"## Worst case", "## Margins", "## One parameter at a time", "smallest spec margin"})
+    EXPECT_EQ(md.find(h), std::string::npos) << h;
+  EXPECT_NE(md.find("Analyses run (`--analyses`): montecarlo; the others were not run."), std::string::npos) << md.substr(0, 2000);
+
+  // The worst case and the margins without the draws: no samples.csv; the margins are the full run's.
+  r = fjtune("robustness --analyses worst,margins" + small + " --out wm", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"samples.csv", "envelope.csv", "sweeps.csv", "dist_itae_theta.csv"}) EXPECT_FALSE(fs::exists(dir / "wm" / f)) << f;
+  EXPECT_TRUE(fs::exists(dir / "wm/worst/pi.csv"));
+  s = nlohmann::json::parse(read(dir / "wm/summary.json"));
+  EXPECT_EQ(s["analyses"], nlohmann::json::array({"worst", "margins"}));
+  const auto full = nlohmann::json::parse(read(dir / "full/summary.json"));
+  EXPECT_EQ(s["controllers"]["smc"]["margins"], full["controllers"]["smc"]["margins"]);
+  EXPECT_FALSE(s["controllers"]["smc"].contains("monte_carlo"));
+  md = read(dir / "wm/report.md");
+  EXPECT_NE(md.find("## Worst case"), std::string::npos);
+  EXPECT_NE(md.find("## Margins"), std::string::npos);
+  EXPECT_EQ(md.find("## Monte Carlo"), std::string::npos);
+  EXPECT_EQ(md.find("Replay Monte Carlo draw"), std::string::npos);
+
+  // Unknown, repeated or empty names: exit 2, the valid names listed, no folder.
+  for (const char* bad : {"sweeps,lqr", "worst,worst", "montecarlo,", ""}) {
+    r = fjtune(std::string("robustness --analyses '") + bad + "'" + small + " --out bad", dir);
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.output;
+    EXPECT_FALSE(fs::exists(dir / "bad")) << bad;
+  }
+  r = fjtune("robustness --analyses sweeps,lqr --out bad", dir);
+  EXPECT_NE(r.output.find("unknown analysis 'lqr' (a comma-separated list of sweeps, montecarlo, worst, margins)"), std::string::npos)
+      << r.output;
+}
+
 // SIGINT while a command computes: it stops promptly (the tests allow a few seconds for CI and
 // the sanitizer build), writes what is complete marked interrupted, leaves no staging or
 // temporary file, exits 130, and the folder can be run into again.

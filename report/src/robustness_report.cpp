@@ -200,6 +200,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   for (std::size_t j = 0; j < K; ++j) ytics += fmt::format("{}'{}' {}", j ? ", " : "", pname(a.sweeps[j].param), j);
   ytics += ")\n";
   for (const bool margin : {false, true}) {
+    if (!a.ran.sweeps) break;
     const std::string name = margin ? "tornado_margin.svg" : "tornado_cost.svg";
     f.files.push_back(name);
     s += fmt::format("\nset output '{}'\nset multiplot layout 1,{} title '{}'\n{}set yrange [-0.7:{}]\n", name, C,
@@ -233,6 +234,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
          "unset arrow 1\nunset xlabel\n";
   }
   // Distributions of four metrics, overlaid per candidate.
+  if (a.ran.monte_carlo) {
   s += "\n" + gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key tmargin right horizontal\nset format x '%g'\nset ylabel 'fraction of draws [1]'\n"
        "set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (dotted: the spec bound)'\n";
   f.files.push_back("distributions.svg");
@@ -261,9 +263,11 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
     s += "\n";
   }
   s += "unset multiplot\nunset logscale x\nunset arrow 1\nunset label 1\nset xrange [*:*]\nunset ylabel\nset xlabel 't [s]'\n";
+  }
   // Envelopes, one column per candidate, on shared y ranges.
   // An arm: two rows per joint.
   const std::size_t J = static_cast<std::size_t>(a.envelope.joints);
+  if (a.ran.monte_carlo) {
   s += "\n" + gnuplot_terminal(1200, 380 * 2 * static_cast<int>(J)) + plain + "set output 'envelope.svg'\nset key below\n" +
        fmt::format("set multiplot layout {},{} title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'\n", 2 * J, C);
   f.files.push_back("envelope.svg");
@@ -288,7 +292,9 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
     }
   }
   s += "unset multiplot\nset yrange [*:*]\nunset title\n";
+  }
   // Worst-case responses against the nominal ones.
+  if (a.ran.worst) {
   s += "\n" + gnuplot_terminal(1200, 380 * 2 * static_cast<int>(J)) + plain + "set output 'worst_case.svg'\nset key below\n" +
        fmt::format("set multiplot layout {},{} title 'Worst-case plant (largest cost) against the nominal plant'\n", 2 * J, C);
   f.files.push_back("worst_case.svg");
@@ -311,8 +317,10 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
       s += "\n";
     }
   s += "unset multiplot\n";
+  }
   // Sweeps: cost against each parameter's error.
   const int cols = 4, rows_n = static_cast<int>((K + cols - 1) / cols);
+  if (a.ran.sweeps) {
   s += "\n" + gnuplot_terminal(1200, 300 * std::max(1, rows_n)) + plain + "set output 'sweeps.svg'\nset key below\n" +
        fmt::format("set multiplot layout {},{} title 'Cost against one parameter error at a time (log scale)'\n"
                    "set logscale y\nset format y '%.0e'\nset xlabel 'relative error [1]'\nset ylabel 'cost [1]'\n", std::max(1, rows_n), cols);
@@ -328,6 +336,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
     s += "\n";
   }
   s += "unset multiplot\nunset logscale y\nset format y '%g'\nset xtics autofreq\n";
+  }
   return f;
 }
 
@@ -433,11 +442,16 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
     rows.push_back(std::move(r));
   };
   add("cost, nominal plant", "cost, nominal", [&](std::size_t c) { return fmt::format("{:.4g}", a.nominal[c].cost); });
-  add("cost, Monte Carlo median", "cost, median", [&](std::size_t c) { return stat(a.cost_summary[c].p50); });
-  add("cost, Monte Carlo 95 %", "cost, 95 %", [&](std::size_t c) { return stat(a.cost_summary[c].p95); });
-  add("cost, worst case found", "cost, worst case", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
-  add("P(spec met)", "P(spec met)", [&](std::size_t c) { return percent(a.spec_probability[c]); });
-  add("diverged", "diverged", [&](std::size_t c) { return percent(a.divergence_rate[c]); });
+  if (a.ran.monte_carlo) {
+    add("cost, Monte Carlo median", "cost, median", [&](std::size_t c) { return stat(a.cost_summary[c].p50); });
+    add("cost, Monte Carlo 95 %", "cost, 95 %", [&](std::size_t c) { return stat(a.cost_summary[c].p95); });
+  }
+  if (a.ran.worst)
+    add("cost, worst case found", "cost, worst case", [&](std::size_t c) { return fmt::format("{:.4g}", a.worst_cost[c].outcome.cost); });
+  if (a.ran.monte_carlo) {
+    add("P(spec met)", "P(spec met)", [&](std::size_t c) { return percent(a.spec_probability[c]); });
+    add("diverged", "diverged", [&](std::size_t c) { return percent(a.divergence_rate[c]); });
+  }
   // The linearised loop at the hold (MODEL.md section 10): nominal plant, then over the draws.
   const auto linearised = [&](std::size_t c) { return a.nominal[c].loop.available; };
   add("loop at the hold, nominal", "loop, nominal", [&](std::size_t c) {
@@ -449,6 +463,7 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
   add("Ms, nominal plant", "Ms, nominal", [&](std::size_t c) {
     return linearised(c) ? fmt::format("{:.3g}", a.nominal[c].loop.Ms) : std::string("-");
   });
+  if (!a.ran.monte_carlo) return rows;
   add("Ms, Monte Carlo median (stable draws)", "Ms, median", [&](std::size_t c) {
     return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].p50) : std::string("-");
   });
@@ -499,16 +514,19 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
     cc.scenario = c.scenario;
     folder.write(prefix + "candidates/" + c.label + ".toml", to_toml(cc, header));
   }
-  folder.write(prefix + "samples.csv", samples_csv(a, config));
-  folder.write(prefix + "tornado_cost.csv", tornado_csv(a, false));
-  folder.write(prefix + "tornado_margin.csv", tornado_csv(a, true));
+  // Only the files of the analyses that ran (--analyses).
+  if (a.ran.monte_carlo) folder.write(prefix + "samples.csv", samples_csv(a, config));
+  if (a.ran.sweeps) {
+    folder.write(prefix + "tornado_cost.csv", tornado_csv(a, false));
+    folder.write(prefix + "tornado_margin.csv", tornado_csv(a, true));
+  }
   std::map<std::string, bool> log_bins;
   for (const char* m : {"itae_theta", "max_abs_e_q", "peak_current", "tv_voltage"}) {
-    folder.write(prefix + "dist_" + m + ".csv", distribution_csv(a, metric_index(m), log_bins[m]));
+    if (a.ran.monte_carlo) folder.write(prefix + "dist_" + m + ".csv", distribution_csv(a, metric_index(m), log_bins[m]));
   }
-  folder.write(prefix + "envelope.csv", envelope_csv(a));
-  folder.write(prefix + "sweeps.csv", sweeps_csv(a));
-  for (std::size_t c = 0; c < C; ++c) {
+  if (a.ran.monte_carlo) folder.write(prefix + "envelope.csv", envelope_csv(a));
+  if (a.ran.sweeps) folder.write(prefix + "sweeps.csv", sweeps_csv(a));
+  for (std::size_t c = 0; a.ran.worst && c < C; ++c) {
     const long every = std::max(1L, candidates[c].scenario.sample_count() / 1000);
     SimResult worst, nominal;
     rb::evaluate(candidates[c], a.worst_cost[c].deltas, config, every, &worst);
@@ -531,7 +549,7 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
     for (std::size_t d = 0; d < C; ++d)
       if (d != c) wins[a.labels[d]] = json_number(a.win_rate[c][d]);
     ordered_json margins = ordered_json::object();
-    for (std::size_t j = 0; j < a.varied.size(); ++j) {
+    for (std::size_t j = 0; a.ran.margins && j < a.varied.size(); ++j) {
       const rb::Margin& m = a.margins[c][j];
       margins[pname(a.varied[j])] = m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
                                                               {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
@@ -551,16 +569,19 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
                           {"from_monte_carlo", w.from_monte_carlo},
                           {"replay", replay_command(shown_dir, candidates[c], w.deltas)}};
     };
-    per[a.labels[c]] = {{"nominal", outcome_json(a.nominal[c])},
-                        {"monte_carlo", {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
-                                         {"metrics", metrics}, {"spec_probability", json_number(a.spec_probability[c])},
-                                         {"divergence_rate", json_number(a.divergence_rate[c])}, {"win_rate_against", wins},
-                                         {"linearised_draws", a.linearised_draws[c]},
-                                         {"unstable_rate", json_number(a.unstable_rate[c])},
-                                         {"Ms", summary_json(a.Ms_summary[c])}}},
-                        {"worst_case", {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}}},
-                        {"margins", margins},
-                        {"sweeps", sweeps}};
+    // The keys of the analyses that ran, in the same order as ever.
+    ordered_json& cand = per[a.labels[c]];
+    cand = {{"nominal", outcome_json(a.nominal[c])}};
+    if (a.ran.monte_carlo)
+      cand["monte_carlo"] = {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
+                             {"metrics", metrics}, {"spec_probability", json_number(a.spec_probability[c])},
+                             {"divergence_rate", json_number(a.divergence_rate[c])}, {"win_rate_against", wins},
+                             {"linearised_draws", a.linearised_draws[c]},
+                             {"unstable_rate", json_number(a.unstable_rate[c])},
+                             {"Ms", summary_json(a.Ms_summary[c])}};
+    if (a.ran.worst) cand["worst_case"] = {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}};
+    if (a.ran.margins) cand["margins"] = margins;
+    if (a.ran.sweeps) cand["sweeps"] = sweeps;
   }
   ordered_json box = ordered_json::object();
   for (std::size_t j = 0; j < a.varied.size(); ++j) box[pname(a.varied[j])] = {a.box[j].first, a.box[j].second};
@@ -575,6 +596,8 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
                           {"spec", spec},
                           {"controllers", per},
                           {"provenance", provenance}};
+  // A partial selection says which ran (a default run's summary.json is as it always was).
+  if (!a.ran.all()) summary["analyses"] = rb::analysis_names(a.ran);
   folder.write(prefix + "summary.json", summary.dump(2) + "\n");
   out.summary = summary;
 
@@ -586,20 +609,28 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
   md += fmt::format(
       "Candidates: {}. Each runs on the same plants, `true = nominal × (1 + delta)`, with its own nominal model "
       "and gains (`candidates/<name>.toml`). Uncertainty: {}. Spec (acceptable): {}. Cost: the tuning cost "
-      "(`[tuning.cost]`). Monte Carlo: {} draws, seed {} (draw i depends only on the seed and i; `samples.csv` holds "
-      "every draw and every metric).\n\n",
-      fmt::join(a.labels, ", "), uncertainty_text(a, config), spec_text(config.robustness), a.samples.size(),
-      config.uncertainty.seed);
+      "(`[tuning.cost]`). ",
+      fmt::join(a.labels, ", "), uncertainty_text(a, config), spec_text(config.robustness));
+  if (a.ran.monte_carlo)
+    md += fmt::format("Monte Carlo: {} draws, seed {} (draw i depends only on the seed and i; `samples.csv` holds "
+                      "every draw and every metric).",
+                      a.samples.size(), config.uncertainty.seed);
+  if (!a.ran.all())
+    md += fmt::format("{}Analyses run (`--analyses`): {}; the others were not run.", a.ran.monte_carlo ? " " : "",
+                      fmt::join(rb::analysis_names(a.ran), ", "));
+  md += "\n\n";
   // Headline table.
   md += fmt::format("## At a glance\n\n| | {} |\n|---|", fmt::join(a.labels, " | "));
   for (std::size_t c = 0; c < C; ++c) md += "---:|";
   md += "\n";
   std::vector<GlanceRow> rows = glance(a);
-  rows.push_back({"smallest spec margin found", "", {}});
-  for (std::size_t c = 0; c < C; ++c) rows.back().values.push_back(fmt::format("{:+.3f}", a.worst_margin[c].outcome.margin));
+  if (a.ran.worst) {
+    rows.push_back({"smallest spec margin found", "", {}});
+    for (std::size_t c = 0; c < C; ++c) rows.back().values.push_back(fmt::format("{:+.3f}", a.worst_margin[c].outcome.margin));
+  }
   for (const GlanceRow& r : rows) md += fmt::format("| {} | {} |\n", r.label, fmt::join(r.values, " | "));
   md += "\n";
-  if (C > 1) {
+  if (C > 1 && a.ran.monte_carlo) {
     md += "Pairwise win rate (fraction of draws where the row's cost is lower than the column's):\n\n| |";
     for (const std::string& l : a.labels) md += " " + l + " |";
     md += "\n|---|";
@@ -612,7 +643,11 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
     }
     md += "\n";
   }
+  auto figure = [&](const char* alt, const char* file) {
+    return plotted ? fmt::format("![{}]({}{})\n\n", alt, prefix, file) : std::string();
+  };
   // Monte Carlo statistics.
+  if (a.ran.monte_carlo) {
   md += "## Monte Carlo: metric distributions\n\nMedian [5 %, 95 %] over the draws that did not diverge.\n\n| metric | unit |";
   for (const std::string& l : a.labels) md += " " + l + " |";
   md += "\n|---|---|";
@@ -626,14 +661,14 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
     }
     md += "\n";
   }
-  auto figure = [&](const char* alt, const char* file) {
-    return plotted ? fmt::format("![{}]({}{})\n\n", alt, prefix, file) : std::string();
-  };
   md += "\n" + figure("distributions", "distributions.svg") + figure("envelope", "envelope.svg");
+  }
   // Sweeps and tornado.
+  if (a.ran.sweeps)
   md += "## One parameter at a time\n\nEach parameter across its box, the others nominal: the cost relative to the "
         "nominal plant's, and the spec margin, at the two ends.\n\n" + figure("tornado cost", "tornado_cost.svg") +
         figure("tornado margin", "tornado_margin.svg") + figure("sweeps", "sweeps.svg");
+  if (a.ran.margins) {
   md += "## Margins\n\nFor each parameter, the largest error either way for which the spec holds, the others nominal "
         "(a grid, then bisection to 0.1 % of the limit ±" + fmt::format("{:g}", 100 * config.robustness.margin_limit) +
         " %; \"beyond\": it still holds there).\n\n| parameter |";
@@ -646,8 +681,11 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
     for (std::size_t c = 0; c < C; ++c) md += fmt::format(" {} | {} |", fmt_margin(a.margins[c][j], false), fmt_margin(a.margins[c][j], true));
     md += "\n";
   }
+  md += "\n";
+  }
   // Worst case.
-  md += "\n## Worst case\n\nNLopt DIRECT-L over the box, then BOBYQA from the worse of its best point and the worst "
+  if (a.ran.worst) {
+  md += "## Worst case\n\nNLopt DIRECT-L over the box, then BOBYQA from the worse of its best point and the worst "
         "Monte Carlo draw (so the worst case is never better than a draw).\n\n| parameter |";
   for (const std::string& l : a.labels) md += " " + l + " (max cost) | " + l + " (min margin) |";
   md += "\n|---|";
@@ -665,6 +703,8 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
   for (std::size_t c = 0; c < C; ++c) md += fmt::format(" {:+.3f} | {:+.3f} |", a.worst_cost[c].outcome.margin, a.worst_margin[c].outcome.margin);
   md += "\n\n" + figure("worst case", "worst_case.svg") + "Replay a worst case:\n\n";
   for (std::size_t c = 0; c < C; ++c) md += "- `" + replay_command(shown_dir, candidates[c], a.worst_cost[c].deltas) + "`\n";
+  }
+  if (a.ran.monte_carlo)
   md += "\nReplay Monte Carlo draw i: the same command with `plant.<p> = nominal.<p> × (1 + d_<p>)` from row i of "
         "`samples.csv`" +
         std::string(a.joints > 1 ? " (an arm's link k >= 2: `J1 = m1 l1² + (J1 - m1 l1²)(1 + d_J1_k)` with the perturbed "

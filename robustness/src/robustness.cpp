@@ -8,6 +8,7 @@
 #include <limits>
 #include <mutex>
 
+#include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/uncertainty.hpp"
 
@@ -148,6 +149,37 @@ WorstCase search_worst(const Candidate& c, const Config& config, const std::vect
 
 }  // namespace
 
+Analyses parse_analyses(const std::string& list) {
+  Analyses a{false, false, false, false};
+  bool* flags[] = {&a.sweeps, &a.monte_carlo, &a.worst, &a.margins};
+  std::string valid;
+  for (std::string_view n : kAnalysisNames) valid += (valid.empty() ? "" : ", ") + std::string(n);
+  std::size_t start = 0, count = 0;
+  while (start <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', start), list.size());
+    const std::string name = list.substr(start, comma - start);
+    start = comma + 1;
+    const auto it = std::find(kAnalysisNames.begin(), kAnalysisNames.end(), name);
+    if (it == kAnalysisNames.end())
+      throw InputError("--analyses " + list + ": " + (name.empty() ? std::string("an empty entry") : "unknown analysis '" + name + "'") +
+                       " (a comma-separated list of " + valid + ")");
+    bool& flag = *flags[it - kAnalysisNames.begin()];
+    if (flag) throw InputError("--analyses " + list + ": '" + name + "' appears twice");
+    flag = true;
+    ++count;
+  }
+  if (count == 0) throw InputError("--analyses: no analysis given (a comma-separated list of " + valid + ")");
+  return a;
+}
+
+std::vector<std::string> analysis_names(const Analyses& a) {
+  const bool flags[] = {a.sweeps, a.monte_carlo, a.worst, a.margins};
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < kAnalysisNames.size(); ++i)
+    if (flags[i]) out.emplace_back(kAnalysisNames[i]);
+  return out;
+}
+
 std::pair<double, double> box_of(const ParamUncertainty& u) {
   if (u.distribution == Distribution::LogNormal) return {1.0 / (1.0 + u.range) - 1.0, u.range};
   return {-u.range, u.range};
@@ -239,12 +271,13 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
 }
 
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config, const std::atomic<bool>* stop,
-                 std::atomic<long>* progress) {
+                 std::atomic<long>* progress, const Analyses& which) {
   const RobustnessSpec& rs = config.robustness;
   const UncertaintySpec& us = config.uncertainty;
   const long threads = rs.threads;
   const std::size_t C = candidates.size();
   Analysis a;
+  a.ran = which;
   for (const Candidate& c : candidates) a.labels.push_back(c.label);
   a.joints = candidates.front().scenario.joints;
   a.varied = us.coordinates(a.joints);
@@ -263,14 +296,14 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
 
   // 1. One-at-a-time sweeps.
   const long P = rs.sweep_points;
-  for (std::size_t j = 0; j < a.varied.size(); ++j) {
+  for (std::size_t j = 0; which.sweeps && j < a.varied.size(); ++j) {
     Sweep s;
     s.param = a.varied[j];
     for (long k = 0; k < P; ++k) s.deltas.push_back(a.box[j].first + (a.box[j].second - a.box[j].first) * k / (P - 1));
     s.outcomes.assign(C, std::vector<Outcome>(P));
     a.sweeps.push_back(std::move(s));
   }
-  const long sweep_jobs = static_cast<long>(a.varied.size() * C) * P;
+  const long sweep_jobs = static_cast<long>(a.sweeps.size() * C) * P;
   parallel_for(sweep_jobs, threads, [&](long job) {
     if (stopped(stop)) return;
     const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
@@ -282,7 +315,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   });
 
   // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
-  const long N = rs.samples;
+  const long N = which.monte_carlo ? rs.samples : 0;
   for (long i = 0; i < N; ++i) a.samples.push_back(sample_deltas(us, i, a.joints));
   a.monte_carlo.assign(C, std::vector<Outcome>(N));
   const Scenario& base = candidates.front().scenario;
@@ -320,11 +353,13 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     for (auto& v : a.monte_carlo) v.resize(done);
   }
   const long M = static_cast<long>(a.samples.size());
-  for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
   a.envelope.joints = a.joints;
-  a.envelope.q.resize(C * J);
-  a.envelope.motor_error.resize(C * J);
-  for (std::size_t c = 0; c < C * J; ++c) {
+  if (which.monte_carlo) {
+    for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
+    a.envelope.q.resize(C * J);
+    a.envelope.motor_error.resize(C * J);
+  }
+  for (std::size_t c = 0; which.monte_carlo && c < C * J; ++c) {
     for (auto* env : {&a.envelope.q[c], &a.envelope.motor_error[c]})
       for (auto& band : *env) band.resize(rows);
     std::vector<double> column(M);
@@ -383,9 +418,9 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     }
 
   // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel).
-  a.worst_cost.resize(C);
-  a.worst_margin.resize(C);
-  parallel_for(static_cast<long>(2 * C), threads, [&](long job) {
+  a.worst_cost.resize(which.worst ? C : 0);
+  a.worst_margin.resize(which.worst ? C : 0);
+  parallel_for(which.worst ? static_cast<long>(2 * C) : 0L, threads, [&](long job) {
     const std::size_t c = static_cast<std::size_t>(job / 2);
     const bool margin = job % 2 == 1;
     std::size_t worst = 0;
@@ -398,8 +433,8 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   });
 
   // 4. Margins.
-  a.margins.assign(C, std::vector<Margin>(a.varied.size()));
-  parallel_for(static_cast<long>(C * a.varied.size()), threads, [&](long job) {
+  a.margins.assign(which.margins ? C : 0, std::vector<Margin>(a.varied.size()));
+  parallel_for(which.margins ? static_cast<long>(C * a.varied.size()) : 0L, threads, [&](long job) {
     if (stopped(stop)) return;
     const std::size_t c = job / a.varied.size(), j = job % a.varied.size();
     a.margins[c][j] = find_margin(candidates[c], a.varied[j], config);

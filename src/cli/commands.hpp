@@ -71,6 +71,7 @@ struct RobustnessArgs {
   std::vector<std::string> candidates;      // --candidate "LABEL=PATH", repeatable
   std::optional<long> samples;              // overrides robustness.samples
   std::optional<unsigned long long> seed;   // overrides uncertainty.seed
+  std::string analyses = "sweeps,montecarlo,worst,margins";  // --analyses: which run
   std::optional<std::string> out;           // default results/robustness
   bool force = false;
 };

@@ -105,6 +105,8 @@ int main(int argc, char** argv) {
       ->take_all();
   rb->add_option("--samples", rob.samples, "Monte Carlo draws (overrides robustness.samples, default 1000)")->check(integer_at_least(1));
   rb->add_option("--seed", rob.seed, "Seed of the draws (overrides uncertainty.seed)")->check(integer_at_least(0));
+  rb->add_option("--analyses", rob.analyses, "Comma-separated analyses to run: sweeps, montecarlo, worst, margins "
+                                             "(default all); the report and summary.json hold those only");
   rb->add_option("--out", rob.out, "Output folder (default results/robustness)");
   rb->add_flag("--force", rob.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   rb->callback([&] { run = [&] { return run_robustness(rob, command_line); }; });

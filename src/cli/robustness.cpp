@@ -19,6 +19,7 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   std::vector<std::string> sets = args.scenario.sets;
   if (args.samples) sets.push_back(fmt::format("robustness.samples={}", *args.samples));
   if (args.seed) sets.push_back(fmt::format("uncertainty.seed={}", *args.seed));
+  const rb::Analyses which = rb::parse_analyses(args.analyses);
   const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const std::vector<rb::Candidate> candidates = report::robustness_candidates(config, args.controllers, args.gains, args.candidates);
   // Every draw's outcome is kept for the quantiles and samples.csv: about 2 kB a draw and a
@@ -34,7 +35,7 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   double elapsed = 0.0;
   {
     const TerminalProgress shown([&](double t) { return fmt::format("robustness: {} simulations, {:.1f} s", progress.load(), t); });
-    a = rb::analyse(candidates, config, &stop_requested(), &progress);
+    a = rb::analyse(candidates, config, &stop_requested(), &progress, which);
     elapsed = shown.elapsed();
   }
 

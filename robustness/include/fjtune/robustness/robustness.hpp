@@ -18,9 +18,11 @@
 // Every candidate is run on the same plants, so the comparison is pairwise. The cost is the
 // tuning cost ([tuning.cost]); the spec margin is min over the bounded metrics of
 // 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged.
+#include <array>
 #include <atomic>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -84,7 +86,23 @@ struct Envelope {
   std::vector<std::array<std::vector<double>, 3>> q, motor_error;
 };
 
+// Which of the four analyses run (fjtune robustness --analyses; default all). Without the Monte
+// Carlo the worst-case search starts from the nominal plant alone.
+struct Analyses {
+  bool sweeps = true, monte_carlo = true, worst = true, margins = true;
+  bool all() const { return sweeps && monte_carlo && worst && margins; }
+  friend bool operator==(const Analyses&, const Analyses&) = default;
+};
+// Their names, in this order, as --analyses spells them.
+inline constexpr std::array<std::string_view, 4> kAnalysisNames{"sweeps", "montecarlo", "worst", "margins"};
+// A comma-separated list of those names (each at most once, at least one); InputError naming the
+// unknown entry and listing the valid ones otherwise.
+Analyses parse_analyses(const std::string& list);
+// The names of those that run, in kAnalysisNames order.
+std::vector<std::string> analysis_names(const Analyses& a);
+
 struct Analysis {
+  Analyses ran;                                // the analyses run; the others' fields stay empty
   std::vector<std::string> labels;
   int joints = 1;                              // of the candidates' arm
   std::vector<UncertainParam> varied;          // the coordinates (UncertaintySpec::coordinates)
@@ -129,7 +147,9 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config);
 
 // All of it. `progress` (may be null) counts simulations; `stop` ends it early (interrupted).
+// `which` selects the analyses (the nominal runs always run).
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
-                 const std::atomic<bool>* stop = nullptr, std::atomic<long>* progress = nullptr);
+                 const std::atomic<bool>* stop = nullptr, std::atomic<long>* progress = nullptr,
+                 const Analyses& which = {});
 
 }  // namespace fjtune::robustness
