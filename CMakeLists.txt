@@ -20,6 +20,17 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
+# Highway (libhwy-dev): the batched simulation's portable SIMD with run-time dispatch and its
+# vector sin (include/fjtune/batch.hpp). Optional: without it simulate_many() runs every
+# scenario through the scalar simulate(); FJTUNE_REQUIRE_HWY (CI) makes it an error.
+option(FJTUNE_REQUIRE_HWY "Fail the configuration when Highway (libhwy-dev) is missing" OFF)
+if(FJTUNE_REQUIRE_HWY)
+  find_package(hwy 1.0 CONFIG REQUIRED)
+else()
+  find_package(hwy 1.0 CONFIG QUIET)
+endif()
+set(FJTUNE_HAVE_HWY ${hwy_FOUND})
+message(STATUS "fjtune: batched simulation with Highway: ${FJTUNE_HAVE_HWY}")
 
 option(FJTUNE_WERROR "Treat compiler warnings as errors (on in CI: .ci/run)" OFF)
 # make check also builds everything under AddressSanitizer and UndefinedBehaviorSanitizer

@@ -37,6 +37,13 @@ endif()
 add_dependencies(fjtune_tests fjtune)
 gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 
+# The batched lockstep simulation against the scalar loop (its own executable: it needs only the
+# core, and builds without the long test_arm.cpp).
+add_executable(fjtune_batch_tests test_batch.cpp)
+fjtune_target_options(fjtune_batch_tests)
+target_link_libraries(fjtune_batch_tests PRIVATE fjtune_core GTest::gtest_main)
+gtest_discover_tests(fjtune_batch_tests DISCOVERY_TIMEOUT 60)
+
 # Counting allocations replaces operator new, which the address sanitizer owns: not under it.
 if(NOT FJTUNE_SANITIZE)
   add_executable(fjtune_allocation_tests test_allocation.cpp)

@@ -13,7 +13,16 @@ add_library(fjtune_core
   cvode.cpp
   config.cpp
   uncertainty.cpp
+  batch.cpp
 )
+# The batched loop: one TU compiled once per Highway target (hwy/foreach_target.h). No fused
+# multiply-add where the scalar loop rounds twice: -ffp-contract=off (GCC's default is "fast").
+if(FJTUNE_HAVE_HWY)
+  target_sources(fjtune_core PRIVATE batch_kernel.cpp)
+  set_source_files_properties(batch_kernel.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+  target_compile_definitions(fjtune_core PRIVATE FJTUNE_HAVE_HWY=1)
+  target_link_libraries(fjtune_core PRIVATE hwy::hwy)
+endif()
 target_include_directories(fjtune_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 add_library(fjtune::core ALIAS fjtune_core)
 set_target_properties(fjtune_core PROPERTIES EXPORT_NAME core)

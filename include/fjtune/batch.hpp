@@ -1,0 +1,55 @@
+#pragma once
+// Batched lockstep simulation (issue 13): many independent runs of the single joint advanced
+// together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
+// the widest SIMD vectors the machine has (Highway, dispatched at run time: AVX-512, AVX2, SSE4,
+// …). Each lane has its own true plant, nominal model, drive, current loop, gains and controller
+// flags, and its own controller, current-loop, sensor and metrics state; a lane that diverges
+// stops there (its SimResult says Diverged, with the scalar run's message) while the others go on.
+//
+//   scenarios ─► batchable? ─ no ─► simulate() (the scalar reference, unchanged)
+//                    │ yes
+//                    ▼
+//   groups sharing the controller, Ts, the sample count, n_sub, the trajectory and the sensor
+//   options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
+//
+// simulate() stays the reference: every lane computes its scenario's loop operation for
+// operation in the scalar loop's order (loop.hpp, plant.hpp, simulator.hpp's rk4_step,
+// controllers.hpp, sensors.hpp, metrics.hpp). With `exact_sin` (std::sin per lane) each lane is
+// bit-identical to simulate() (tested, logs included; robustness and tune --robust use it by
+// default). Without it the plant's and the load estimate's sines are Highway's vector sin, a few
+// ulp from std::sin: the states part in their last digits, and the metrics that subtract
+// near-equal numbers or sum a discontinuous law's output magnify that to about 1e-10 relative
+// (tested within 1e-8). Results never depend on B or the thread count; between instruction sets
+// only the vector sin's last bits may differ (FMA inside it on AVX2 and AVX-512).
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fjtune/simulator.hpp"
+
+namespace fjtune {
+
+inline constexpr int kMaxBatchLanes = 64;
+
+struct BatchOptions {
+  int lanes = 16;          // B, scenarios advanced together, 1 … kMaxBatchLanes (16: two AVX-512 vectors, interleaved)
+  long threads = 1;        // batches (and scalar runs) in parallel; 0: one per core (parallel_for)
+  long log_every = 0;      // as RunOptions::log_every (every logged row is filled as simulate() fills it)
+  bool exact_sin = false;  // std::sin per lane: every lane bit-identical to simulate()
+};
+
+// Whether simulate_many() runs this scenario in a batch; otherwise it runs simulate(). Batched:
+// one joint, RK4, no active [disturbance] (and fjtune built with Highway). Anything the
+// batched loop does not model must be refused here.
+bool batchable(const Scenario& s);
+
+// Runs every scenario (validate() first: InputError as simulate() throws); result i is scenario
+// i's. The batched ones go in groups of options.lanes, the rest through simulate().
+std::vector<SimResult> simulate_many(std::span<const Scenario> scenarios, const BatchOptions& options = {});
+
+// Whether the batched loop was compiled in (Highway found at build time), and the instruction
+// set it dispatches to on this machine ("AVX3", "AVX2", "SSE4", …; "none" without Highway).
+bool batch_available();
+std::string batch_target();
+
+}  // namespace fjtune

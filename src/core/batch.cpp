@@ -1,0 +1,240 @@
+// Batched lockstep simulation: see include/fjtune/batch.hpp. This file groups the scenarios,
+// fills each lane's inputs exactly as the scalar loop's objects compute their members (loop.hpp's
+// run_loop, controllers.hpp's constructors, MetricsAccumulator's), runs the batches and turns the
+// lanes' outputs into SimResults; the loop itself is batch_kernel.cpp.
+#include "fjtune/batch.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <string>
+
+#include "fjtune/loop.hpp"
+#include "fjtune/parallel.hpp"
+
+#ifdef FJTUNE_HAVE_HWY
+#include "batch_kernel.hpp"
+#endif
+
+namespace fjtune {
+
+bool batch_available() {
+#ifdef FJTUNE_HAVE_HWY
+  return true;
+#else
+  return false;
+#endif
+}
+
+std::string batch_target() {
+#ifdef FJTUNE_HAVE_HWY
+  return batch_detail::dispatched_target();
+#else
+  return "none";
+#endif
+}
+
+bool batchable(const Scenario& s) {
+  return batch_available() && s.joints == 1 && s.simulation.integrator == IntegratorKind::Rk4 && !s.disturbance.active();
+}
+
+namespace {
+
+bool same_trajectory(const TrajectorySpec& a, const TrajectorySpec& b) {
+  if (a.type != b.type || a.qi[0] != b.qi[0] || a.qf[0] != b.qf[0] || a.tf != b.tf || a.waypoint_shape != b.waypoint_shape ||
+      a.waypoints.size() != b.waypoints.size())
+    return false;
+  for (std::size_t i = 0; i < a.waypoints.size(); ++i)
+    if (a.waypoints[i].q != b.waypoints[i].q || a.waypoints[i].move != b.waypoints[i].move ||
+        a.waypoints[i].hold != b.waypoints[i].hold)
+      return false;
+  return true;
+}
+
+bool same_sensors(const SensorOptions& a, const SensorOptions& b) {
+  return a.motor_counts == b.motor_counts && a.link_counts == b.link_counts && a.speed == b.speed &&
+         a.speed_filter_hz == b.speed_filter_hz && a.current_noise_std == b.current_noise_std &&
+         a.speed_noise_std == b.speed_noise_std && a.seed == b.seed;
+}
+
+// Scenarios that can share a batch: the same sampling grid, controller, trajectory and sensors.
+bool same_group(const Scenario& a, const Scenario& b) {
+  return a.controller == b.controller && a.simulation.Ts == b.simulation.Ts && a.sample_count() == b.sample_count() &&
+         a.simulation.n_sub == b.simulation.n_sub && same_trajectory(a.trajectory, b.trajectory) &&
+         same_sensors(a.sensors, b.sensors);
+}
+
+#ifdef FJTUNE_HAVE_HWY
+using batch_detail::Job;
+
+// Lane `lane`'s inputs from its scenario, as the scalar loop's objects compute them.
+void fill_lane(Job& job, int lane, const Scenario& sc) {
+  using namespace batch_detail;
+  auto set = [&](int f, double v) { job.in_col(f)[lane] = v; };
+  const PlantParams<double>& p = sc.plant[0];
+  const PlantParams<double>& nom = sc.nominal[0];
+  const double Ts = sc.simulation.Ts;
+  set(kPK, p.K), set(kPN, p.N), set(kPDs, p.Ds), set(kPm1gl1, p.m1 * kGravity * p.l1), set(kPb1, p.b1), set(kPJ1, p.J1);
+  set(kPKt, p.Kt), set(kPf, p.f), set(kPetaN, p.eta * p.N), set(kPJm, p.Jm), set(kPR, p.R), set(kPKE, p.KE), set(kPL, p.L);
+  set(kNN, nom.N), set(kNJm, nom.Jm), set(kNf, nom.f), set(kNm1gl1, nom.m1 * kGravity * nom.l1), set(kNetaN, nom.eta * nom.N);
+  set(kNKt, nom.Kt), set(kNDefl, nom.N * nom.m1 * kGravity * nom.l1 / nom.K);
+  set(kTorqueLimit, nom.Kt * sc.drive.Imax), set(kVdc, sc.drive.Vdc);
+  set(kCLkp, nom.L * 2.0 * M_PI * sc.current_loop.bandwidth_hz);
+  set(kCLkiTs, nom.R * 2.0 * M_PI * sc.current_loop.bandwidth_hz * Ts);
+  set(kNKE, nom.KE);
+  double g[5] = {0, 0, 0, 0, 0};
+  bool load_comp = false, friction_ref = false, defl = false;
+  visit_controller(sc.controller, [&](auto tag) {
+    using C = typename decltype(tag)::type;
+    const typename C::Gains& G = sc.gains_of<C>(0);
+    defl = G.deflection_comp;
+    if constexpr (std::is_same_v<C, CascadePi>) {
+      g[0] = G.kp_theta, g[1] = G.kp_omega, g[2] = G.ki_omega * Ts;
+    } else if constexpr (std::is_same_v<C, SlidingMode>) {
+      g[0] = G.K1, g[1] = G.Ks, g[2] = G.phi;
+    } else if constexpr (std::is_same_v<C, IntegralSlidingMode>) {
+      g[0] = G.K1, g[1] = G.K0, g[2] = G.Ks, g[3] = G.phi, g[4] = nom.Jm * G.K0;
+    } else {
+      static_assert(std::is_same_v<C, SuperTwisting>, "a new controller needs its lane form in batch_kernel.cpp");
+      g[0] = G.K1, g[1] = G.alpha, g[2] = G.beta * Ts;
+    }
+    if constexpr (requires { G.load_comp; }) load_comp = G.load_comp, friction_ref = G.friction_at_reference;
+  });
+  for (int i = 0; i < 5; ++i) set(kG0 + i, g[i]);
+  set(kLoadComp, load_comp ? 1.0 : 0.0), set(kFrictionRef, friction_ref ? 1.0 : 0.0), set(kDeflComp, defl ? 1.0 : 0.0);
+  const std::array<PlantParams<double>, 1> truth{p};
+  const State x0 = JointPlant::equilibrium<double>(truth, JointPlant::Vec<double>::Constant(sc.trajectory.qi[0]));
+  for (int i = 0; i < 5; ++i) set(kX0q + i, x0[i]);
+}
+
+// MetricsAccumulator::result() from a lane's sums.
+Metrics lane_metrics(const Job& job, int lane, double span) {
+  using namespace batch_detail;
+  auto out = [&](int f) { return job.out[static_cast<std::size_t>(f) * static_cast<std::size_t>(job.lanes) + static_cast<std::size_t>(lane)]; };
+  Metrics m;
+  m.iae_q = out(kIae), m.ise_q = out(kIse), m.itae_q = out(kItae), m.itae_theta = out(kItaeTheta);
+  m.copper_energy = out(kCopper), m.max_abs_e_q = out(kMaxAbsE), m.final_e_q = out(kFinalE);
+  m.settling_time = out(kSettling), m.peak_current = out(kPeakI), m.peak_voltage = out(kPeakV), m.tv_voltage = out(kTv);
+  m.overshoot = span > 0 ? std::max(0.0, out(kOvershoot)) / span : 0.0;
+  const double count = out(kCount);
+  m.rms_current = count > 0 ? std::sqrt(out(kSumI2) / count) : 0.0;
+  const double hold_count = out(kHoldCount);
+  if (hold_count > 1) {
+    const double mean = out(kHoldSum) / hold_count;
+    m.residual_vibration = std::sqrt(std::max(0.0, out(kHoldSum2) / hold_count - mean * mean));
+  }
+  return m;
+}
+
+// One batch: scenarios[idx[0..count)] into results.
+void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_t>& idx, std::size_t begin, std::size_t count,
+               const BatchOptions& options, std::vector<SimResult>& results) {
+  using namespace batch_detail;
+  const Scenario& first = scenarios[idx[begin]];
+  Job job;
+  job.lanes = static_cast<int>((count + kLaneAlign - 1) / kLaneAlign * kLaneAlign);
+  job.real_lanes = static_cast<int>(count);
+  job.controller = static_cast<int>(first.controller.index);
+  job.n = first.sample_count();
+  job.Ts = first.simulation.Ts;
+  job.n_sub = first.simulation.n_sub;
+  const Trajectory trajectory(first.trajectory.joint(0));
+  job.trajectory = &trajectory;
+  const TrajectorySpec t = first.trajectory.joint(0);
+  const double qi = t.qi[0], qf = t.final_angle();
+  const double span = std::abs(qf - qi);
+  job.qf = qf;
+  job.direction = qf > qi ? 1.0 : (qf < qi ? -1.0 : 0.0);
+  job.band = span > 0 ? 0.02 * span : 0.02;
+  job.hold_from = t.motion_end() - 0.5 * job.Ts;
+  job.sensors = first.sensors;
+  job.log_every = options.log_every;
+  job.exact_sin = options.exact_sin;
+  job.in.assign(static_cast<std::size_t>(kInCount) * static_cast<std::size_t>(job.lanes), 0.0);
+  job.out.assign(static_cast<std::size_t>(kOutCount) * static_cast<std::size_t>(job.lanes), 0.0);
+  for (int lane = 0; lane < job.lanes; ++lane)
+    fill_lane(job, lane, scenarios[idx[begin + static_cast<std::size_t>(lane < job.real_lanes ? lane : 0)]]);
+  std::vector<std::vector<LogRow>> logs(static_cast<std::size_t>(job.lanes));
+  if (options.log_every > 0) {
+    for (std::size_t l = 0; l < count; ++l) logs[l].reserve(static_cast<std::size_t>(job.n / options.log_every + 1));
+    job.logs = &logs;
+  }
+  run_job(job);
+
+  for (std::size_t l = 0; l < count; ++l) {
+    const Scenario& sc = scenarios[idx[begin + l]];
+    SimResult& r = results[idx[begin + l]];
+    r.joints = 1;
+    visit_controller(sc.controller, [&](auto tag) {
+      using C = typename decltype(tag)::type;
+      for (const ChannelSpec& c : C::kChannels) r.channels.push_back(c);
+    });
+    const int lane = static_cast<int>(l);
+    auto out = [&](int f) { return job.out[static_cast<std::size_t>(f) * static_cast<std::size_t>(job.lanes) + l]; };
+    r.samples = static_cast<long>(out(kSamples));
+    r.t_stop = static_cast<double>(r.samples - 1) * job.Ts;
+    if (out(kDiverged) != 0.0) {
+      // As run_loop says it, with the integrator's cause when RK4's step was the reason.
+      const double td = static_cast<double>(r.samples - 1) * job.Ts;
+      r.status = RunStatus::Diverged;
+      r.message = "diverged between t = " + std::to_string(td) + " s and " + std::to_string(td + job.Ts) +
+                  " s (a state is not finite or |q| > 100 rad)";
+      const std::array<PlantParams<double>, 1> truth{sc.plant[0]};
+      loop::Rk4<1> stepper{truth, sc.simulation.n_sub, nullptr};
+      const std::string cause =
+          stepper.divergence_cause(JointPlant::equilibrium<double>(truth, JointPlant::Vec<double>::Constant(sc.trajectory.qi[0])), job.Ts);
+      if (!cause.empty()) r.message += ": " + cause;
+    }
+    r.joint_metrics = {lane_metrics(job, lane, span)};
+    r.metrics = r.joint_metrics.front();
+    if (options.log_every > 0) r.log = std::move(logs[l]);
+  }
+}
+
+#endif
+}  // namespace
+
+std::vector<SimResult> simulate_many(std::span<const Scenario> scenarios, const BatchOptions& options) {
+  for (const Scenario& s : scenarios) validate(s);
+  std::vector<SimResult> results(scenarios.size());
+  const std::size_t B = static_cast<std::size_t>(std::clamp(options.lanes, 1, kMaxBatchLanes));
+  // Jobs: a batch (a group's lanes [begin, begin + count) of `order`) or one scalar run.
+  struct Work {
+    std::size_t begin, count;
+    bool batch;
+  };
+  std::vector<std::size_t> order;  // scenario indices, each group's contiguous
+  std::vector<Work> work;
+  std::vector<std::size_t> scalar;
+  std::vector<std::vector<std::size_t>> groups;
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    if (!batchable(scenarios[i])) {
+      scalar.push_back(i);
+      continue;
+    }
+    auto g = std::find_if(groups.begin(), groups.end(), [&](const auto& grp) { return same_group(scenarios[grp.front()], scenarios[i]); });
+    if (g == groups.end()) groups.push_back({i});
+    else g->push_back(i);
+  }
+  for (const auto& grp : groups)
+    for (std::size_t b = 0; b < grp.size(); b += B) {
+      work.push_back({order.size(), std::min(B, grp.size() - b), true});
+      order.insert(order.end(), grp.begin() + static_cast<std::ptrdiff_t>(b),
+                   grp.begin() + static_cast<std::ptrdiff_t>(std::min(grp.size(), b + B)));
+    }
+  for (std::size_t i : scalar) work.push_back({i, 1, false});
+  const RunOptions scalar_options{options.log_every};
+  parallel_for(static_cast<long>(work.size()), options.threads, [&](long w) {
+    const Work& job = work[static_cast<std::size_t>(w)];
+    if (!job.batch) {
+      results[job.begin] = simulate(scenarios[job.begin], scalar_options);
+      return;
+    }
+#ifdef FJTUNE_HAVE_HWY
+    run_batch(scenarios, order, job.begin, job.count, options, results);
+#endif
+  });
+  return results;
+}
+
+}  // namespace fjtune

@@ -1,0 +1,68 @@
+#pragma once
+// Between batch.cpp (grouping, per-lane set-up, results) and batch_kernel.cpp (the lockstep loop,
+// compiled once per Highway target and dispatched at run time). Internal to fjtune_core.
+//
+// A job is one batch: `lanes` scenarios (a multiple of kLaneAlign; the padding lanes repeat lane
+// 0 and are dropped) that share the controller, Ts, the sample count, n_sub, the trajectory and
+// the sensor options. Every per-lane input is a column of `in` ([field * lanes + lane]), every
+// per-lane output a column of `out`.
+#include <string>
+#include <vector>
+
+#include "fjtune/sensors.hpp"
+#include "fjtune/simulator.hpp"
+#include "fjtune/trajectory.hpp"
+
+namespace fjtune::batch_detail {
+
+inline constexpr int kLaneAlign = 8;  // the widest vector: 8 doubles (AVX-512)
+
+// Per-lane inputs, each computed as the scalar loop computes it (see batch.cpp).
+enum In : int {
+  // the true plant (rk4_step's derivative): K, N, Ds, m1 g l1, b1, J1, Kt, f, eta N, Jm, R, KE, L
+  kPK, kPN, kPDs, kPm1gl1, kPb1, kPJ1, kPKt, kPf, kPetaN, kPJm, kPR, kPKE, kPL,
+  // the nominal model the controllers use
+  kNN, kNJm, kNf, kNm1gl1, kNetaN, kNKt, kNDefl,  // kNDefl: N m1 g l1 / K (deflection compensation)
+  kTorqueLimit, kVdc, kCLkp, kCLkiTs, kNKE,       // drive and current loop (CurrentLoop's members)
+  // the position controller's gains (as its members hold them) and flags (0 or 1)
+  kG0, kG1, kG2, kG3, kG4, kLoadComp, kFrictionRef, kDeflComp,
+  // the initial state (equilibrium at qi)
+  kX0q, kX0w, kX0th, kX0Om, kX0I,
+  kInCount
+};
+
+// Per-lane outputs: MetricsAccumulator's sums, then the run's end.
+enum Out : int {
+  kIae, kIse, kItae, kItaeTheta, kCopper, kMaxAbsE, kFinalE, kOvershoot, kSettling, kPeakI, kSumI2, kPeakV,
+  kHoldSum, kHoldSum2, kHoldCount, kTv, kCount,
+  kSamples,   // samples taken
+  kDiverged,  // 1: stopped on divergence after its last sample
+  kOutCount
+};
+
+struct Job {
+  int lanes = 0;
+  int controller = 0;  // ControllerKind::index (CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting)
+  long n = 0;          // samples after t = 0
+  double Ts = 0.0;
+  int n_sub = 1;
+  const Trajectory* trajectory = nullptr;
+  double qf = 0.0, direction = 0.0, band = 0.0, hold_from = 0.0;  // the metrics' (shared)
+  SensorOptions sensors;
+  long log_every = 0;
+  bool exact_sin = false;  // std::sin per lane instead of the vector sin
+  int real_lanes = 0;      // lanes < real_lanes are logged
+  std::vector<double> in, out;
+  std::vector<std::vector<LogRow>>* logs = nullptr;  // [lane], when log_every > 0
+
+  double* in_col(int f) { return in.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(lanes); }
+  const double* in_col(int f) const { return in.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(lanes); }
+  double* out_col(int f) { return out.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(lanes); }
+};
+
+// Runs the job on the best target this machine supports.
+void run_job(Job& job);
+// That target's name (Highway's: "AVX3", "AVX2", "SSE4", "EMU128", …).
+std::string dispatched_target();
+
+}  // namespace fjtune::batch_detail
