@@ -37,11 +37,11 @@ endif()
 add_dependencies(fjtune_tests fjtune)
 gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 
-# The batched lockstep simulation against the scalar loop (its own executable: it needs only the
-# core, and builds without the long test_arm.cpp).
-add_executable(fjtune_batch_tests test_batch.cpp)
+# The batched lockstep simulation against the scalar loop, and where robustness and tuning use it
+# (its own executable: it builds without the long test_arm.cpp).
+add_executable(fjtune_batch_tests test_batch.cpp test_batch_use.cpp)
 fjtune_target_options(fjtune_batch_tests)
-target_link_libraries(fjtune_batch_tests PRIVATE fjtune_core GTest::gtest_main)
+target_link_libraries(fjtune_batch_tests PRIVATE fjtune_core fjtune_tuning fjtune_robustness GTest::gtest_main)
 gtest_discover_tests(fjtune_batch_tests DISCOVERY_TIMEOUT 60)
 
 # Counting allocations replaces operator new, which the address sanitizer owns: not under it.

@@ -8,6 +8,7 @@
 #include <limits>
 #include <mutex>
 
+#include "fjtune/batch.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/uncertainty.hpp"
@@ -201,10 +202,14 @@ double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spe
   return any ? margin : 1.0;
 }
 
-Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
+namespace {
+Scenario perturbed_scenario(const Candidate& candidate, const Deltas& d) {
   Scenario s = candidate.scenario;
   perturb_plant(s.plant, s.nominal, s.joints, d);
-  SimResult r = simulate(s, {log_every});
+  return s;
+}
+// The outcome of a run of scenario s (evaluate's, and the batched Monte Carlo's).
+Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimResult* run) {
   Outcome o;
   o.status = r.status;
   o.metrics = r.metrics;
@@ -213,6 +218,13 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
   o.ran = true;
   if (run) *run = std::move(r);
   return o;
+}
+}  // namespace
+
+Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
+  const Scenario s = perturbed_scenario(candidate, d);
+  SimResult r = simulate(s, {log_every});
+  return outcome_of(r, s, config, run);
 }
 
 analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
@@ -327,11 +339,8 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   // [candidate * J + joint][draw * rows + row]
   std::vector<std::vector<float>> q_rows(C * J, std::vector<float>(static_cast<std::size_t>(N * rows)));
   std::vector<std::vector<float>> e_rows = q_rows;
-  parallel_for(N * static_cast<long>(C), threads, [&](long job) {
-    if (stopped(stop)) return;
-    const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
-    SimResult run;
-    a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
+  // Draw i of candidate c from its run: the outcome, the linearised loop, the envelope's rows.
+  auto record = [&](long i, long c, SimResult& run) {
     a.monte_carlo[c][i].loop = loop_margins(candidates[c], a.samples[i]);
     const long logged = static_cast<long>(run.log.size()) / J;  // rows of each joint
     for (long j = 0; j < J; ++j) {
@@ -344,7 +353,38 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
       }
     }
     tick();
-  });
+  };
+  if (rs.batch == "off") {
+    parallel_for(N * static_cast<long>(C), threads, [&](long job) {
+      if (stopped(stop)) return;
+      const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
+      SimResult run;
+      a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
+      record(i, c, run);
+    });
+  } else {
+    // In lockstep batches (include/fjtune/batch.hpp), a round of draws at a time so that a stop
+    // ends the analysis between rounds; "exact" gives evaluate()'s results bit for bit.
+    BatchOptions bo;
+    bo.threads = threads;
+    bo.log_every = log_every;
+    bo.exact_sin = rs.batch != "fast";
+    const long round = 256;
+    for (long i0 = 0; i0 < N && !stopped(stop); i0 += round) {
+      const long n = std::min(round, N - i0);
+      std::vector<Scenario> scenarios;
+      for (long i = i0; i < i0 + n; ++i)
+        for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
+      std::vector<SimResult> runs = simulate_many(scenarios, bo);
+      parallel_for(n * static_cast<long>(C), threads, [&](long job) {
+        if (stopped(stop)) return;
+        const long i = i0 + job / static_cast<long>(C), c = job % static_cast<long>(C);
+        SimResult& run = runs[static_cast<std::size_t>(job)];
+        a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
+        record(i, c, run);
+      });
+    }
+  }
   a.interrupted = stopped(stop);
   if (a.interrupted) {  // keep the longest prefix of draws that every candidate completed
     long done = 0;

@@ -123,6 +123,10 @@ void add_tuning_fields(std::vector<Field>& v) {
   v.push_back(integer("tuning.threads", "worker threads (0: every core); results do not depend on it", {0, 1024},
                       [](Config& c, long long n) { c.tuning.threads = static_cast<long>(n); },
                       [](const Config& c) { return static_cast<long long>(c.tuning.threads); }));
+  v.push_back(string_choice("tuning.batch",
+                            "tune --robust: a candidate's plants advanced in one lockstep batch: exact (std::sin per lane, "
+                            "bit-identical to one by one), fast (vector sin, metrics within 1e-8 relative), off (one by one)",
+                            {"exact", "fast", "off"}, [](Config& c) -> std::string& { return c.tuning.batch; }));
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
     const MetricInfo& m = kMetricInfo[i];
     v.push_back(real("tuning.cost." + std::string(m.name), weight_unit(m), "weight of this metric in the cost",
@@ -186,6 +190,10 @@ void add_robustness_fields(std::vector<Field>& v) {
   v.push_back(integer("robustness.threads", "worker threads (0: every core); results do not depend on it", {0, 1024},
                       [](Config& c, long long n) { c.robustness.threads = static_cast<long>(n); },
                       [](const Config& c) { return static_cast<long long>(c.robustness.threads); }));
+  v.push_back(string_choice("robustness.batch",
+                            "Monte Carlo runs advanced in lockstep batches: exact (std::sin per lane, bit-identical to "
+                            "one by one), fast (vector sin, metrics within 1e-8 relative), off (one by one)",
+                            {"exact", "fast", "off"}, [](Config& c) -> std::string& { return c.robustness.batch; }));
 }
 
 void add_uncertainty_fields(std::vector<Field>& v) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <nlopt.hpp>
 
+#include "fjtune/batch.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/random.hpp"
@@ -130,10 +131,24 @@ Assessment Problem::assess(const std::vector<double>& g) const {
   } else {
     std::vector<double> costs;
     a.constraint_values.assign(constrained_.size(), -1e300);
+    // Every plant of the set, in one lockstep batch (tuning.batch; the chains run in parallel
+    // already, so one thread here). "exact" gives the scalar loop's results bit for bit.
+    std::vector<Scenario> plants;
     for (const Deltas& d : scenarios_) {
       Scenario si = s;
       perturb_plant(si.plant, s.nominal, s.joints, d);
-      const SimResult r = simulate(si);
+      plants.push_back(std::move(si));
+    }
+    std::vector<SimResult> runs;
+    if (spec_.batch == "off") {
+      for (const Scenario& si : plants) runs.push_back(simulate(si));
+    } else {
+      BatchOptions bo;
+      bo.threads = 1;
+      bo.exact_sin = spec_.batch != "fast";
+      runs = simulate_many(plants, bo);
+    }
+    for (const SimResult& r : runs) {
       if (r.status != RunStatus::Ok) a.status = r.status;
       costs.push_back(scenario_cost(r));
       const std::vector<double> c = scenario_constraints(r);

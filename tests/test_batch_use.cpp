@@ -1,0 +1,103 @@
+// Where the batched simulation is used: robustness's Monte Carlo (robustness.batch) and the
+// plants of tune --robust (tuning.batch). "exact" must give the one-by-one results bit for bit
+// (so every committed result stays as it was), "fast" within the vector sin's tolerance; neither
+// may depend on the thread count.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "fjtune/batch.hpp"
+#include "fjtune/config.hpp"
+#include "fjtune/robustness/robustness.hpp"
+#include "fjtune/tuning/tuner.hpp"
+
+namespace {
+
+using namespace fjtune;
+namespace rb = robustness;
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool close(double a, double b, double rel) { return a == b || std::abs(a - b) <= rel * std::max(std::abs(a), std::abs(b)); }
+
+rb::Analysis monte_carlo(const std::string& batch, long threads) {
+  Config c;
+  c.robustness.samples = 40;
+  c.robustness.batch = batch;
+  c.robustness.threads = threads;
+  c.robustness.envelope_points = 51;
+  rb::Candidate pi{"pi", c.scenario}, smc{"smc", c.scenario};
+  pi.scenario.controller = kind_of<CascadePi>();
+  smc.scenario.controller = kind_of<SlidingMode>();
+  return rb::analyse({pi, smc}, c, nullptr, nullptr, rb::Analyses{false, true, false, false});
+}
+
+TEST(BatchUse, MonteCarloBatchedIsTheOneByOneMonteCarlo) {
+  const rb::Analysis off = monte_carlo("off", 1);
+  for (const auto& [batch, threads] : {std::pair<std::string, long>{"exact", 1}, {"exact", 2}, {"fast", 2}}) {
+    const rb::Analysis a = monte_carlo(batch, threads);
+    const bool exact = batch == "exact";
+    ASSERT_EQ(a.monte_carlo.size(), off.monte_carlo.size());
+    for (std::size_t c = 0; c < a.monte_carlo.size(); ++c) {
+      ASSERT_EQ(a.monte_carlo[c].size(), 40u);
+      for (std::size_t i = 0; i < a.monte_carlo[c].size(); ++i) {
+        const rb::Outcome& x = a.monte_carlo[c][i];
+        const rb::Outcome& y = off.monte_carlo[c][i];
+        EXPECT_EQ(x.status, y.status);
+        EXPECT_EQ(x.loop.Ms, y.loop.Ms);  // the linearised loop does not depend on the batch
+        for (const MetricInfo& m : kMetricInfo) {
+          const double u = x.metrics.*m.member, v = y.metrics.*m.member;
+          if (exact) {
+            EXPECT_TRUE(same_bits(u, v)) << batch << " " << threads << " draw " << i << " " << m.name;
+          } else if (m.name != "final_e_q") {
+            EXPECT_TRUE(close(u, v, 1e-8)) << batch << " draw " << i << " " << m.name << ": " << u << " vs " << v;
+          }
+        }
+        if (exact) {
+          EXPECT_TRUE(same_bits(x.cost, y.cost));
+        } else {
+          EXPECT_TRUE(close(x.cost, y.cost, 1e-8));
+        }
+      }
+    }
+    for (std::size_t c = 0; c < a.envelope.q.size(); ++c)
+      for (int band = 0; band < 3; ++band)
+        for (std::size_t r = 0; r < a.envelope.q[c][band].size(); ++r) {
+          if (exact) {
+            EXPECT_TRUE(same_bits(a.envelope.q[c][band][r], off.envelope.q[c][band][r])) << c << " " << band << " " << r;
+          } else {
+            EXPECT_NEAR(a.envelope.q[c][band][r], off.envelope.q[c][band][r], 1e-6);  // stored as float
+          }
+        }
+  }
+}
+
+// tune --robust's assessment of one candidate over the 17 plants (2^4 corners + centre).
+TEST(BatchUse, RobustAssessmentBatchedIsTheOneByOneAssessment) {
+  Config c;
+  c.uncertainty.set = ScenarioSet::Corners;
+  c.uncertainty.params = {};
+  for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+    for (const char* name : {"Jm", "m1", "K", "R"})
+      if (kParamInfo[i].name == name) c.uncertainty.params[i].range = 0.3;
+  for (const ControllerKind kind : {kind_of<CascadePi>(), kind_of<SlidingMode>(), kind_of<SuperTwisting>()}) {
+    c.tuning.batch = "off";
+    const tuning::Problem off(c, kind, true);
+    ASSERT_EQ(off.scenarios().size(), 17u);
+    std::vector<double> g = off.initial_gains();
+    for (double& x : g) x *= 1.3;  // not the defaults alone
+    const tuning::Assessment reference = off.assess(g);
+    c.tuning.batch = "exact";
+    const tuning::Assessment exact = tuning::Problem(c, kind, true).assess(g);
+    EXPECT_TRUE(same_bits(exact.cost, reference.cost)) << to_string(kind);
+    EXPECT_EQ(exact.worst_scenario, reference.worst_scenario);
+    ASSERT_EQ(exact.constraint_values.size(), reference.constraint_values.size());
+    for (std::size_t j = 0; j < exact.constraint_values.size(); ++j)
+      EXPECT_TRUE(same_bits(exact.constraint_values[j], reference.constraint_values[j]));
+    c.tuning.batch = "fast";
+    const tuning::Assessment fast = tuning::Problem(c, kind, true).assess(g);
+    EXPECT_TRUE(close(fast.cost, reference.cost, 1e-8)) << to_string(kind) << ": " << fast.cost << " vs " << reference.cost;
+  }
+}
+
+}  // namespace
