@@ -1,4 +1,4 @@
-add_executable(fjtune_bench bench_simulate.cpp bench_tune.cpp bench_identify.cpp bench_robustness.cpp bench_analyze.cpp)
+add_executable(fjtune_bench bench_simulate.cpp bench_batch.cpp bench_tune.cpp bench_identify.cpp bench_robustness.cpp bench_analyze.cpp)
 fjtune_target_options(fjtune_bench)
 target_link_libraries(fjtune_bench PRIVATE fjtune_core fjtune_tuning fjtune_identification fjtune_robustness fjtune_analysis fjtune_report benchmark::benchmark_main)
 target_compile_definitions(fjtune_bench PRIVATE FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -34,6 +34,22 @@ void BM_MonteCarlo1000BothControllers(benchmark::State& state) {
   state.counters["runs_per_s"] = benchmark::Counter(2.0 * N, benchmark::Counter::kIsIterationInvariantRate);
 }
 
+// The Monte Carlo alone as `fjtune robustness --analyses montecarlo` runs it (1,000 draws of both
+// controllers, the linearised loop of every draw included), with robustness.batch = off, exact
+// and fast (include/fjtune/batch.hpp).
+void BM_MonteCarloAnalysis(benchmark::State& state, const char* batch) {
+  Config config;
+  config.robustness.batch = batch;
+  const std::vector<robustness::Candidate> cands = both(config);
+  robustness::Analyses which{false, true, false, false};
+  for (auto _ : state) {
+    std::atomic<long> sims{0};
+    const robustness::Analysis a = robustness::analyse(cands, config, nullptr, &sims, which);
+    benchmark::DoNotOptimize(a.cost_summary);
+    state.counters["runs_per_s"] = benchmark::Counter(static_cast<double>(sims.load()), benchmark::Counter::kIsRate);
+  }
+}
+
 void BM_DefaultAnalysis(benchmark::State& state) {
   const Config config;
   const std::vector<robustness::Candidate> cands = both(config);
@@ -48,4 +64,7 @@ void BM_DefaultAnalysis(benchmark::State& state) {
 }  // namespace
 
 BENCHMARK(BM_MonteCarlo1000BothControllers)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_off, "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_exact, "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_fast, "fast")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_DefaultAnalysis)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -1,5 +1,7 @@
 // Speed of tuning: the default tuning of each controller (goal: under 10 s on 2 cores), and robust
-// tuning over the 2^4 corners (plus centre) of four parameters (goal: under 60 s).
+// tuning over the 2^4 corners (plus centre) of four parameters (goal: under 60 s; issue 13: under
+// 10 s with the plants in one lockstep batch), with tuning.batch = off (one by one, the reference),
+// exact (batched, std::sin per lane: the same gains bit for bit) and fast (batched, vector sin).
 #include <benchmark/benchmark.h>
 
 #include "fjtune/config.hpp"
@@ -20,8 +22,9 @@ void BM_TuneDefault(benchmark::State& state, ControllerKind kind, bool stability
   }
 }
 
-void BM_TuneRobustFourCorners(benchmark::State& state, ControllerKind kind) {
+void BM_TuneRobustFourCorners(benchmark::State& state, ControllerKind kind, const char* batch) {
   Config c;
+  c.tuning.batch = batch;
   c.uncertainty.set = ScenarioSet::Corners;
   c.uncertainty.params = {};
   for (std::size_t i = 0; i < kParamInfo.size(); ++i)
@@ -41,5 +44,9 @@ void BM_TuneRobustFourCorners(benchmark::State& state, ControllerKind kind) {
 BENCHMARK_CAPTURE(BM_TuneDefault, pi, kind_of<CascadePi>(), true)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneDefault, pi_no_stability_check, kind_of<CascadePi>(), false)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneDefault, smc, kind_of<SlidingMode>(), true)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi, kind_of<CascadePi>())->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc, kind_of<SlidingMode>())->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi_batch_off, kind_of<CascadePi>(), "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi_batch_exact, kind_of<CascadePi>(), "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi_batch_fast, kind_of<CascadePi>(), "fast")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc_batch_off, kind_of<SlidingMode>(), "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc_batch_exact, kind_of<SlidingMode>(), "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc_batch_fast, kind_of<SlidingMode>(), "fast")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

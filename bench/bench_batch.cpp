@@ -1,0 +1,56 @@
+// Batched lockstep simulation (issue 13): Monte Carlo runs per second on one core, the scalar
+// simulate() against simulate_many() in the same run, with the vector sin and with std::sin per
+// lane (bit-identical to simulate()). The draws are the default [uncertainty] set's, the runs the
+// default 2 s at 10 kHz, half PI and half SMC, each with the envelope's thinned log (every 100th
+// sample) as the robustness Monte Carlo keeps it. Goal: >= 3,000 runs/s per core.
+// The label names the instruction set the batched loop dispatched to.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "fjtune/batch.hpp"
+#include "fjtune/config.hpp"
+#include "fjtune/uncertainty.hpp"
+
+namespace {
+
+using namespace fjtune;
+
+std::vector<Scenario> draws(long n) {
+  const Config config;
+  std::vector<Scenario> out;
+  for (long i = 0; i < n; ++i) {
+    Scenario s = config.scenario;
+    s.controller = i % 2 == 0 ? kind_of<CascadePi>() : kind_of<SlidingMode>();
+    perturb_plant(s.plant, s.nominal, 1, sample_deltas(config.uncertainty, i / 2));
+    out.push_back(s);
+  }
+  return out;
+}
+
+constexpr long kRuns = 256;
+
+void BM_MonteCarloScalarOneCore(benchmark::State& state) {
+  const std::vector<Scenario> sc = draws(kRuns);
+  for (auto _ : state)
+    for (const Scenario& s : sc) benchmark::DoNotOptimize(simulate(s, {100}).metrics);
+  state.counters["runs_per_s"] = benchmark::Counter(static_cast<double>(kRuns), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_MonteCarloBatchedOneCore(benchmark::State& state) {
+  const std::vector<Scenario> sc = draws(kRuns);
+  BatchOptions o;
+  o.lanes = static_cast<int>(state.range(0));
+  o.exact_sin = state.range(1) != 0;
+  o.log_every = 100;
+  o.threads = 1;
+  for (auto _ : state) benchmark::DoNotOptimize(simulate_many(sc, o));
+  state.counters["runs_per_s"] = benchmark::Counter(static_cast<double>(kRuns), benchmark::Counter::kIsIterationInvariantRate);
+  state.SetLabel(batch_target() + (o.exact_sin ? ", std::sin per lane" : ", vector sin"));
+}
+
+}  // namespace
+
+BENCHMARK(BM_MonteCarloScalarOneCore)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: lanes B, exact sin (0: vector sin).
+BENCHMARK(BM_MonteCarloBatchedOneCore)->Args({16, 0})->Args({16, 1})->Args({8, 0})->Args({8, 1})->Args({4, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
