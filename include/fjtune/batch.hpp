@@ -39,8 +39,10 @@ struct BatchOptions {
 };
 
 // Whether simulate_many() runs this scenario in a batch; otherwise it runs simulate(). Batched:
-// one joint, RK4, no active [disturbance] (and fjtune built with Highway). Anything the
-// batched loop does not model must be refused here.
+// one joint, RK4, no active [disturbance], every plant parameter the lane loop does not model at
+// its default (a parameter added to params.hpp is refused until the loop models it), and fjtune
+// built with Highway. Anything else the batched loop does not model (a new sensor option, say)
+// must be refused here.
 bool batchable(const Scenario& s);
 
 // Runs every scenario (validate() first: InputError as simulate() throws); result i is scenario

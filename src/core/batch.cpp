@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstddef>
 #include <string>
+#include <string_view>
 
 #include "fjtune/loop.hpp"
 #include "fjtune/parallel.hpp"
@@ -34,8 +35,24 @@ std::string batch_target() {
 #endif
 }
 
+namespace {
+// The plant parameters the lane loop models (batch_kernel.cpp's derivative and controllers); a
+// parameter added to FJTUNE_JOINT_PARAMETERS later is batched only at its default value, in the
+// plant and in the nominal model, until the lane loop models it.
+bool modelled_parameter(std::string_view name) {
+  for (std::string_view p : {"R", "L", "Jm", "m1", "l1", "J1", "N", "eta", "f", "Kt", "KE", "K", "Ds", "b1", "a"})
+    if (p == name) return true;
+  return false;
+}
+}  // namespace
+
 bool batchable(const Scenario& s) {
-  return batch_available() && s.joints == 1 && s.simulation.integrator == IntegratorKind::Rk4 && !s.disturbance.active();
+  if (!batch_available() || s.joints != 1 || s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active())
+    return false;
+  for (const ParamInfo& p : kParamInfo)
+    if (!modelled_parameter(p.name) && (s.plant[0].*p.member != p.default_value || s.nominal[0].*p.member != p.default_value))
+      return false;
+  return true;
 }
 
 namespace {
