@@ -30,6 +30,12 @@ else()
   find_package(hwy 1.0 CONFIG QUIET)
 endif()
 set(FJTUNE_HAVE_HWY ${hwy_FOUND})
+# The instrumented builds (make check's sanitizers, the fuzzers) leave the batched kernel out: its
+# five instrumented copies take many minutes to compile (clang 14 under ASan + UBSan did not finish
+# one in 5 min). The release build, which CI tests too, runs it; these run simulate_many's scalar path.
+if(FJTUNE_SANITIZE OR FJTUNE_FUZZ)
+  set(FJTUNE_HAVE_HWY OFF)
+endif()
 message(STATUS "fjtune: batched simulation with Highway: ${FJTUNE_HAVE_HWY}")
 
 option(FJTUNE_WERROR "Treat compiler warnings as errors (on in CI: .ci/run)" OFF)
