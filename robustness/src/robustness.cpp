@@ -8,6 +8,8 @@
 #include <limits>
 #include <mutex>
 
+#include "fjtune/batch.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/uncertainty.hpp"
 
@@ -148,6 +150,37 @@ WorstCase search_worst(const Candidate& c, const Config& config, const std::vect
 
 }  // namespace
 
+Analyses parse_analyses(const std::string& list) {
+  Analyses a{false, false, false, false};
+  bool* flags[] = {&a.sweeps, &a.monte_carlo, &a.worst, &a.margins};
+  std::string valid;
+  for (std::string_view n : kAnalysisNames) valid += (valid.empty() ? "" : ", ") + std::string(n);
+  std::size_t start = 0, count = 0;
+  while (start <= list.size()) {
+    const std::size_t comma = std::min(list.find(',', start), list.size());
+    const std::string name = list.substr(start, comma - start);
+    start = comma + 1;
+    const auto it = std::find(kAnalysisNames.begin(), kAnalysisNames.end(), name);
+    if (it == kAnalysisNames.end())
+      throw InputError("--analyses " + list + ": " + (name.empty() ? std::string("an empty entry") : "unknown analysis '" + name + "'") +
+                       " (a comma-separated list of " + valid + ")");
+    bool& flag = *flags[it - kAnalysisNames.begin()];
+    if (flag) throw InputError("--analyses " + list + ": '" + name + "' appears twice");
+    flag = true;
+    ++count;
+  }
+  if (count == 0) throw InputError("--analyses: no analysis given (a comma-separated list of " + valid + ")");
+  return a;
+}
+
+std::vector<std::string> analysis_names(const Analyses& a) {
+  const bool flags[] = {a.sweeps, a.monte_carlo, a.worst, a.margins};
+  std::vector<std::string> out;
+  for (std::size_t i = 0; i < kAnalysisNames.size(); ++i)
+    if (flags[i]) out.emplace_back(kAnalysisNames[i]);
+  return out;
+}
+
 std::pair<double, double> box_of(const ParamUncertainty& u) {
   if (u.distribution == Distribution::LogNormal) return {1.0 / (1.0 + u.range) - 1.0, u.range};
   return {-u.range, u.range};
@@ -169,10 +202,14 @@ double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spe
   return any ? margin : 1.0;
 }
 
-Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
+namespace {
+Scenario perturbed_scenario(const Candidate& candidate, const Deltas& d) {
   Scenario s = candidate.scenario;
   perturb_plant(s.plant, s.nominal, s.joints, d);
-  SimResult r = simulate(s, {log_every});
+  return s;
+}
+// The outcome of a run of scenario s (evaluate's, and the batched Monte Carlo's).
+Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimResult* run) {
   Outcome o;
   o.status = r.status;
   o.metrics = r.metrics;
@@ -181,6 +218,13 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
   o.ran = true;
   if (run) *run = std::move(r);
   return o;
+}
+}  // namespace
+
+Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
+  const Scenario s = perturbed_scenario(candidate, d);
+  SimResult r = simulate(s, {log_every});
+  return outcome_of(r, s, config, run);
 }
 
 analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
@@ -239,12 +283,13 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
 }
 
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config, const std::atomic<bool>* stop,
-                 std::atomic<long>* progress) {
+                 std::atomic<long>* progress, const Analyses& which) {
   const RobustnessSpec& rs = config.robustness;
   const UncertaintySpec& us = config.uncertainty;
   const long threads = rs.threads;
   const std::size_t C = candidates.size();
   Analysis a;
+  a.ran = which;
   for (const Candidate& c : candidates) a.labels.push_back(c.label);
   a.joints = candidates.front().scenario.joints;
   a.varied = us.coordinates(a.joints);
@@ -263,14 +308,14 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
 
   // 1. One-at-a-time sweeps.
   const long P = rs.sweep_points;
-  for (std::size_t j = 0; j < a.varied.size(); ++j) {
+  for (std::size_t j = 0; which.sweeps && j < a.varied.size(); ++j) {
     Sweep s;
     s.param = a.varied[j];
     for (long k = 0; k < P; ++k) s.deltas.push_back(a.box[j].first + (a.box[j].second - a.box[j].first) * k / (P - 1));
     s.outcomes.assign(C, std::vector<Outcome>(P));
     a.sweeps.push_back(std::move(s));
   }
-  const long sweep_jobs = static_cast<long>(a.varied.size() * C) * P;
+  const long sweep_jobs = static_cast<long>(a.sweeps.size() * C) * P;
   parallel_for(sweep_jobs, threads, [&](long job) {
     if (stopped(stop)) return;
     const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
@@ -282,7 +327,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   });
 
   // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
-  const long N = rs.samples;
+  const long N = which.monte_carlo ? rs.samples : 0;
   for (long i = 0; i < N; ++i) a.samples.push_back(sample_deltas(us, i, a.joints));
   a.monte_carlo.assign(C, std::vector<Outcome>(N));
   const Scenario& base = candidates.front().scenario;
@@ -294,11 +339,8 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   // [candidate * J + joint][draw * rows + row]
   std::vector<std::vector<float>> q_rows(C * J, std::vector<float>(static_cast<std::size_t>(N * rows)));
   std::vector<std::vector<float>> e_rows = q_rows;
-  parallel_for(N * static_cast<long>(C), threads, [&](long job) {
-    if (stopped(stop)) return;
-    const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
-    SimResult run;
-    a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
+  // Draw i of candidate c from its run: the outcome, the linearised loop, the envelope's rows.
+  auto record = [&](long i, long c, SimResult& run) {
     a.monte_carlo[c][i].loop = loop_margins(candidates[c], a.samples[i]);
     const long logged = static_cast<long>(run.log.size()) / J;  // rows of each joint
     for (long j = 0; j < J; ++j) {
@@ -311,7 +353,38 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
       }
     }
     tick();
-  });
+  };
+  if (rs.batch == "off") {
+    parallel_for(N * static_cast<long>(C), threads, [&](long job) {
+      if (stopped(stop)) return;
+      const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
+      SimResult run;
+      a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
+      record(i, c, run);
+    });
+  } else {
+    // In lockstep batches (include/fjtune/batch.hpp), a round of draws at a time so that a stop
+    // ends the analysis between rounds; "exact" gives evaluate()'s results bit for bit.
+    BatchOptions bo;
+    bo.threads = threads;
+    bo.log_every = log_every;
+    bo.exact_sin = rs.batch != "fast";
+    const long round = 256;
+    for (long i0 = 0; i0 < N && !stopped(stop); i0 += round) {
+      const long n = std::min(round, N - i0);
+      std::vector<Scenario> scenarios;
+      for (long i = i0; i < i0 + n; ++i)
+        for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
+      std::vector<SimResult> runs = simulate_many(scenarios, bo);
+      parallel_for(n * static_cast<long>(C), threads, [&](long job) {
+        if (stopped(stop)) return;
+        const long i = i0 + job / static_cast<long>(C), c = job % static_cast<long>(C);
+        SimResult& run = runs[static_cast<std::size_t>(job)];
+        a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
+        record(i, c, run);
+      });
+    }
+  }
   a.interrupted = stopped(stop);
   if (a.interrupted) {  // keep the longest prefix of draws that every candidate completed
     long done = 0;
@@ -320,11 +393,13 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     for (auto& v : a.monte_carlo) v.resize(done);
   }
   const long M = static_cast<long>(a.samples.size());
-  for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
   a.envelope.joints = a.joints;
-  a.envelope.q.resize(C * J);
-  a.envelope.motor_error.resize(C * J);
-  for (std::size_t c = 0; c < C * J; ++c) {
+  if (which.monte_carlo) {
+    for (long r = 0; r < rows; ++r) a.envelope.t.push_back(static_cast<double>(r * log_every) * base.simulation.Ts);
+    a.envelope.q.resize(C * J);
+    a.envelope.motor_error.resize(C * J);
+  }
+  for (std::size_t c = 0; which.monte_carlo && c < C * J; ++c) {
     for (auto* env : {&a.envelope.q[c], &a.envelope.motor_error[c]})
       for (auto& band : *env) band.resize(rows);
     std::vector<double> column(M);
@@ -383,9 +458,9 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     }
 
   // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel).
-  a.worst_cost.resize(C);
-  a.worst_margin.resize(C);
-  parallel_for(static_cast<long>(2 * C), threads, [&](long job) {
+  a.worst_cost.resize(which.worst ? C : 0);
+  a.worst_margin.resize(which.worst ? C : 0);
+  parallel_for(which.worst ? static_cast<long>(2 * C) : 0L, threads, [&](long job) {
     const std::size_t c = static_cast<std::size_t>(job / 2);
     const bool margin = job % 2 == 1;
     std::size_t worst = 0;
@@ -398,8 +473,8 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   });
 
   // 4. Margins.
-  a.margins.assign(C, std::vector<Margin>(a.varied.size()));
-  parallel_for(static_cast<long>(C * a.varied.size()), threads, [&](long job) {
+  a.margins.assign(which.margins ? C : 0, std::vector<Margin>(a.varied.size()));
+  parallel_for(which.margins ? static_cast<long>(C * a.varied.size()) : 0L, threads, [&](long job) {
     if (stopped(stop)) return;
     const std::size_t c = job / a.varied.size(), j = job % a.varied.size();
     a.margins[c][j] = find_margin(candidates[c], a.varied[j], config);
