@@ -311,7 +311,9 @@ TEST(Identify, JetJacobianOfTheResidualsMatchesFiniteDifferences) {
     const double scale = std::max(1.0, j.d_z.col(i).cwiseAbs().maxCoeff());
     worst = std::max(worst, (fd - j.d_z.col(i)).cwiseAbs().maxCoeff() / scale);
     // omega_c acts only while |Omega| is within a few omega_c of 0, which this segment never is.
-    if (kParamInfo[i].name != "omega_c") EXPECT_GT(j.d_z.col(i).norm(), 0.0) << kParamInfo[i].name;
+    if (kParamInfo[i].name != "omega_c") {
+      EXPECT_GT(j.d_z.col(i).norm(), 0.0) << kParamInfo[i].name;
+    }
   }
   EXPECT_LT(worst, 1e-5);
   for (int i = 0; i < 5; ++i) {
