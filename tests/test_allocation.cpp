@@ -40,7 +40,7 @@ TEST(Allocation, TheLoopAllocatesNothingPerSample) {
       const long short_run = allocations_of(s, 1.0, log_every);
       const long long_run = allocations_of(s, 4.0, log_every);
       EXPECT_EQ(short_run, long_run) << to_string(c) << ", log every " << log_every;
-      EXPECT_LE(long_run, 40);  // set-up only: validate() builds key names (MODEL.md section 9 added some), the log is reserved once
+      EXPECT_LE(long_run, 32);  // set-up only: validate() builds key names, the log is reserved once
     }
   }
 }

@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <string>
+#include <string_view>
 
 #include <fmt/ranges.h>
 
@@ -24,16 +26,17 @@ class Checker {
   [[noreturn]] void fail(const std::string& key, const std::string& message) const {
     throw InputError(fmt::format("{}{} {}", prefix(key), key, message));
   }
-  void finite(const std::string& key, double v) const {
-    if (!std::isfinite(v)) fail(key, "finite", v);
+  // The key is a view, made a string only to fail: passing checks allocate nothing.
+  void finite(std::string_view key, double v) const {
+    if (!std::isfinite(v)) fail(std::string(key), "finite", v);
   }
-  void positive(const std::string& key, double v) const {
+  void positive(std::string_view key, double v) const {
     finite(key, v);
-    if (!(v > 0)) fail(key, "> 0", v);
+    if (!(v > 0)) fail(std::string(key), "> 0", v);
   }
-  void non_negative(const std::string& key, double v) const {
+  void non_negative(std::string_view key, double v) const {
     finite(key, v);
-    if (!(v >= 0)) fail(key, ">= 0", v);
+    if (!(v >= 0)) fail(std::string(key), ">= 0", v);
   }
 
  private:
