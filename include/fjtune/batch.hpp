@@ -21,6 +21,7 @@
 // near-equal numbers or sum a discontinuous law's output magnify that to about 1e-10 relative
 // (tested within 1e-8). Results never depend on B or the thread count; between instruction sets
 // only the vector sin's last bits may differ (FMA inside it on AVX2 and AVX-512).
+#include <atomic>
 #include <span>
 #include <string>
 #include <vector>
@@ -36,6 +37,10 @@ struct BatchOptions {
   long threads = 1;        // batches (and scalar runs) in parallel; 0: one per core (parallel_for)
   long log_every = 0;      // as RunOptions::log_every (every logged row is filled as simulate() fills it)
   bool exact_sin = false;  // std::sin per lane: every lane bit-identical to simulate()
+  // When set and true, the batches (and scalar runs) not yet begun are skipped: their results
+  // stay default SimResults, which the caller must not read as runs (a caller that set it checks
+  // it after the call). A batch already running finishes.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 // Whether simulate_many() runs this scenario in a batch; otherwise it runs simulate(). Batched:

@@ -327,9 +327,11 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   });
 
   // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
+  // The draws go in rounds, and the draws, outcomes and envelope rows grow a round at a time:
+  // a stop ends the analysis between rounds (and between the batches of a round), and a large
+  // --samples costs no memory before it is run.
   const long N = which.monte_carlo ? rs.samples : 0;
-  for (long i = 0; i < N; ++i) a.samples.push_back(sample_deltas(us, i, a.joints));
-  a.monte_carlo.assign(C, std::vector<Outcome>(N));
+  a.monte_carlo.assign(C, {});
   const Scenario& base = candidates.front().scenario;
   const long n_samples = base.sample_count();
   const long E = std::max(2L, std::min(rs.envelope_points, n_samples + 1));
@@ -337,8 +339,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   const long rows = n_samples / log_every + 1;
   const long J = a.joints;
   // [candidate * J + joint][draw * rows + row]
-  std::vector<std::vector<float>> q_rows(C * J, std::vector<float>(static_cast<std::size_t>(N * rows)));
-  std::vector<std::vector<float>> e_rows = q_rows;
+  std::vector<std::vector<float>> q_rows(C * J), e_rows(C * J);
   // Draw i of candidate c from its run: the outcome, the linearised loop, the envelope's rows.
   auto record = [&](long i, long c, SimResult& run) {
     a.monte_carlo[c][i].loop = loop_margins(candidates[c], a.samples[i]);
@@ -354,41 +355,47 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     }
     tick();
   };
-  if (rs.batch == "off") {
-    parallel_for(N * static_cast<long>(C), threads, [&](long job) {
-      if (stopped(stop)) return;
-      const long i = job / static_cast<long>(C), c = job % static_cast<long>(C);
-      SimResult run;
-      a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
-      record(i, c, run);
-    });
-  } else {
-    // In lockstep batches (include/fjtune/batch.hpp), a round of draws at a time so that a stop
-    // ends the analysis between rounds; "exact" gives evaluate()'s results bit for bit.
-    BatchOptions bo;
-    bo.threads = threads;
-    bo.log_every = log_every;
-    bo.exact_sin = rs.batch != "fast";
-    const long round = 256;
-    for (long i0 = 0; i0 < N && !stopped(stop); i0 += round) {
-      const long n = std::min(round, N - i0);
-      std::vector<Scenario> scenarios;
-      for (long i = i0; i < i0 + n; ++i)
-        for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
-      std::vector<SimResult> runs = simulate_many(scenarios, bo);
+  // "exact" and "fast" run a round in lockstep batches (include/fjtune/batch.hpp); "exact" gives
+  // evaluate()'s results bit for bit, and so the same numbers as "off".
+  BatchOptions bo;
+  bo.threads = threads;
+  bo.log_every = log_every;
+  bo.exact_sin = rs.batch != "fast";
+  bo.stop = stop;
+  const long round = 256;
+  for (long i0 = 0; i0 < N && !stopped(stop); i0 += round) {
+    const long n = std::min(round, N - i0);
+    for (long i = i0; i < i0 + n; ++i) a.samples.push_back(sample_deltas(us, i, a.joints));
+    for (auto& v : a.monte_carlo) v.resize(static_cast<std::size_t>(i0 + n));
+    for (auto* rows_of : {&q_rows, &e_rows})
+      for (auto& v : *rows_of) v.resize(static_cast<std::size_t>((i0 + n) * rows));
+    if (rs.batch == "off") {
       parallel_for(n * static_cast<long>(C), threads, [&](long job) {
         if (stopped(stop)) return;
         const long i = i0 + job / static_cast<long>(C), c = job % static_cast<long>(C);
-        SimResult& run = runs[static_cast<std::size_t>(job)];
-        a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
+        SimResult run;
+        a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
         record(i, c, run);
       });
+      continue;
     }
+    std::vector<Scenario> scenarios;
+    for (long i = i0; i < i0 + n; ++i)
+      for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
+    std::vector<SimResult> runs = simulate_many(scenarios, bo);
+    parallel_for(n * static_cast<long>(C), threads, [&](long job) {
+      if (stopped(stop)) return;  // (then some runs were skipped, and none is recorded)
+      const long i = i0 + job / static_cast<long>(C), c = job % static_cast<long>(C);
+      SimResult& run = runs[static_cast<std::size_t>(job)];
+      a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
+      record(i, c, run);
+    });
   }
   a.interrupted = stopped(stop);
   if (a.interrupted) {  // keep the longest prefix of draws that every candidate completed
+    const long drawn = static_cast<long>(a.samples.size());
     long done = 0;
-    while (done < N && std::all_of(a.monte_carlo.begin(), a.monte_carlo.end(), [&](const auto& v) { return v[done].ran; })) ++done;
+    while (done < drawn && std::all_of(a.monte_carlo.begin(), a.monte_carlo.end(), [&](const auto& v) { return v[done].ran; })) ++done;
     a.samples.resize(done);
     for (auto& v : a.monte_carlo) v.resize(done);
   }

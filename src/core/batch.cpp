@@ -246,6 +246,7 @@ std::vector<SimResult> simulate_many(std::span<const Scenario> scenarios, const 
   const RunOptions scalar_options{options.log_every};
   parallel_for(static_cast<long>(work.size()), options.threads, [&](long w) {
     const Work& job = work[static_cast<std::size_t>(w)];
+    if (options.stop && options.stop->load()) return;
     if (!job.batch) {
       results[job.begin] = simulate(scenarios[job.begin], scalar_options);
       return;
