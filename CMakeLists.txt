@@ -37,6 +37,16 @@ if(FJTUNE_SANITIZE OR FJTUNE_FUZZ)
   set(FJTUNE_HAVE_HWY OFF)
 endif()
 message(STATUS "fjtune: batched simulation with Highway: ${FJTUNE_HAVE_HWY}")
+# MPI (libopenmpi-dev): `mpirun -np K fjtune robustness|tune --robust` across processes and machines
+# (src/cli/mpi.hpp). Optional, and only the fjtune executable links it: the libraries see
+# fjtune/ranks.hpp alone. The instrumented builds leave it out (MPI's own allocations are not ours).
+option(FJTUNE_MPI "Build the fjtune executable with MPI when an MPI library is found" ON)
+set(FJTUNE_HAVE_MPI OFF)
+if(FJTUNE_MPI AND NOT FJTUNE_SANITIZE AND NOT FJTUNE_FUZZ)
+  find_package(MPI COMPONENTS C QUIET)
+  set(FJTUNE_HAVE_MPI ${MPI_C_FOUND})
+endif()
+message(STATUS "fjtune: MPI (mpirun -np K fjtune robustness | tune --robust): ${FJTUNE_HAVE_MPI}")
 
 option(FJTUNE_WERROR "Treat compiler warnings as errors (on in CI: .ci/run)" OFF)
 # make check also builds everything under AddressSanitizer and UndefinedBehaviorSanitizer

@@ -39,9 +39,9 @@ endif()
 add_dependencies(fjtune_tests fjtune)
 gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 
-# The batched lockstep simulation against the scalar loop, and where robustness and tuning use it
-# (its own executable: it builds without the long test_arm.cpp).
-add_executable(fjtune_batch_tests test_batch.cpp test_batch_use.cpp)
+# The batched lockstep simulation against the scalar loop, where robustness and tuning use it, and
+# their split across ranks (its own executable: it builds without the long test_arm.cpp).
+add_executable(fjtune_batch_tests test_batch.cpp test_batch_use.cpp test_ranks.cpp)
 fjtune_target_options(fjtune_batch_tests)
 target_link_libraries(fjtune_batch_tests PRIVATE fjtune_core fjtune_tuning fjtune_robustness GTest::gtest_main)
 gtest_discover_tests(fjtune_batch_tests DISCOVERY_TIMEOUT 60)
@@ -72,6 +72,16 @@ if(NOT FJTUNE_SANITIZE)
                    -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/subdirectory/run.cmake)
   set_tests_properties(Install.AddSubdirectoryBuildsTheReportLibrary PROPERTIES LABELS slow)
+endif()
+
+# The executable under mpirun (issue 13; an MPI build only): 3 ranks write the single process's files.
+if(FJTUNE_HAVE_MPI)
+  find_program(FJTUNE_MPIRUN NAMES mpirun mpiexec)
+  if(FJTUNE_MPIRUN)
+    add_test(NAME Mpi.ThreeRanksWriteTheSingleProcessFilesByteForByte
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.sh $<TARGET_FILE:fjtune> ${CMAKE_CURRENT_BINARY_DIR}/mpi-test)
+    set_tests_properties(Mpi.ThreeRanksWriteTheSingleProcessFilesByteForByte PROPERTIES LABELS cli)
+  endif()
 endif()
 
 # The bash completion against every subcommand's --help.

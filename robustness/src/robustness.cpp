@@ -11,6 +11,7 @@
 #include "fjtune/batch.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
+#include "fjtune/ranks.hpp"
 #include "fjtune/uncertainty.hpp"
 
 namespace fjtune::robustness {
@@ -219,6 +220,46 @@ Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimRes
   if (run) *run = std::move(r);
   return o;
 }
+
+// An outcome's bytes for another rank (ranks.hpp): every field, the loop's reason included.
+void put(ByteWriter& w, const Outcome& o) {
+  w.put(o.status), w.put(o.metrics), w.put(o.cost), w.put(o.margin), w.put(o.ran);
+  const analysis::Margins& m = o.loop;
+  w.put(m.available), w.put(m.why_not), w.put(m.stable), w.put(m.spectral_radius), w.put(m.slowest_time_constant);
+  w.put(m.has_frequency_response), w.put(m.phase_margin_deg), w.put(m.crossover_hz), w.put(m.gain_margin);
+  w.put(m.phase_crossover_hz), w.put(m.gain_margin_low), w.put(m.Ms);
+}
+void get(ByteReader& r, Outcome& o) {
+  r.get(o.status), r.get(o.metrics), r.get(o.cost), r.get(o.margin), r.get(o.ran);
+  analysis::Margins& m = o.loop;
+  r.get(m.available), r.get(m.why_not), r.get(m.stable), r.get(m.spectral_radius), r.get(m.slowest_time_constant);
+  r.get(m.has_frequency_response), r.get(m.phase_margin_deg), r.get(m.crossover_hz), r.get(m.gain_margin);
+  r.get(m.phase_crossover_hz), r.get(m.gain_margin_low), r.get(m.Ms);
+}
+void put(ByteWriter& w, const WorstCase& c) {
+  w.put(c.objective), w.put(c.deltas), put(w, c.outcome), w.put(c.evaluations), w.put(c.from_monte_carlo);
+}
+void get(ByteReader& r, WorstCase& c) {
+  r.get(c.objective), r.get(c.deltas), get(r, c.outcome), r.get(c.evaluations), r.get(c.from_monte_carlo);
+}
+
+// Runs of scenarios (in order) as one lockstep batch ("exact", "fast") or one by one ("off").
+std::vector<SimResult> run_all(const std::vector<Scenario>& scenarios, const RobustnessSpec& rs, long log_every,
+                               const std::atomic<bool>* stop) {
+  if (rs.batch == "off") {
+    std::vector<SimResult> runs(scenarios.size());
+    parallel_for(static_cast<long>(scenarios.size()), rs.threads, [&](long i) {
+      if (!stopped(stop)) runs[static_cast<std::size_t>(i)] = simulate(scenarios[static_cast<std::size_t>(i)], {log_every});
+    });
+    return runs;
+  }
+  BatchOptions bo;
+  bo.threads = rs.threads;
+  bo.log_every = log_every;
+  bo.exact_sin = rs.batch != "fast";
+  bo.stop = stop;
+  return simulate_many(scenarios, bo);
+}
 }  // namespace
 
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
@@ -283,7 +324,7 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
 }
 
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config, const std::atomic<bool>* stop,
-                 std::atomic<long>* progress, const Analyses& which) {
+                 std::atomic<long>* progress, const Analyses& which, const Ranks* ranks) {
   const RobustnessSpec& rs = config.robustness;
   const UncertaintySpec& us = config.uncertainty;
   const long threads = rs.threads;
@@ -297,13 +338,15 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   auto tick = [&] {
     if (progress) ++*progress;
   };
+  // A stop every rank takes alike (at the collective points only: between rounds and analyses).
+  auto halted = [&] { return any_rank(ranks, stopped(stop)); };
 
   // Nominal runs.
   a.nominal.resize(C);
   parallel_for(static_cast<long>(C), threads, [&](long c) {
     a.nominal[c] = evaluate(candidates[c], Deltas{}, config);
     a.nominal[c].loop = loop_margins(candidates[c], Deltas{}, true);
-    tick();
+    if (!ranks || ranks->rank() == 0) tick();  // every rank runs them: counted once
   });
 
   // 1. One-at-a-time sweeps.
@@ -316,15 +359,30 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     a.sweeps.push_back(std::move(s));
   }
   const long sweep_jobs = static_cast<long>(a.sweeps.size() * C) * P;
-  parallel_for(sweep_jobs, threads, [&](long job) {
-    if (stopped(stop)) return;
+  auto sweep_outcome = [&](long job) -> Outcome& {
     const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
-    Sweep& s = a.sweeps[j];
+    return a.sweeps[j].outcomes[c][k];
+  };
+  auto sweep_scenario = [&](long job) {
+    const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
     Deltas d{};
-    d[s.param] = s.deltas[k];
-    s.outcomes[c][k] = evaluate(candidates[c], tied(d, us), config);
-    tick();
-  });
+    d[a.sweeps[j].param] = a.sweeps[j].deltas[k];
+    return perturbed_scenario(candidates[c], tied(d, us));
+  };
+  run_shared(
+      sweep_jobs, ranks,
+      [&](long begin, long end) {  // every point of this rank's share in one batch
+        std::vector<Scenario> scenarios;
+        for (long job = begin; job < end; ++job) scenarios.push_back(sweep_scenario(job));
+        std::vector<SimResult> runs = run_all(scenarios, rs, 0, stop);
+        if (stopped(stop)) return;  // (some were skipped: none is kept)
+        for (long job = begin; job < end; ++job) {
+          sweep_outcome(job) = outcome_of(runs[job - begin], scenarios[job - begin], config, nullptr);
+          tick();
+        }
+      },
+      [&](ByteWriter& w, long job) { put(w, sweep_outcome(job)); },
+      [&](ByteReader& r, long job) { get(r, sweep_outcome(job)); });
 
   // 2. Monte Carlo, with the envelopes: each draw's log thinned to the envelope's time points.
   // The draws go in rounds, and the draws, outcomes and envelope rows grow a round at a time:
@@ -355,43 +413,49 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     }
     tick();
   };
-  // "exact" and "fast" run a round in lockstep batches (include/fjtune/batch.hpp); "exact" gives
-  // evaluate()'s results bit for bit, and so the same numbers as "off".
-  BatchOptions bo;
-  bo.threads = threads;
-  bo.log_every = log_every;
-  bo.exact_sin = rs.batch != "fast";
-  bo.stop = stop;
+  // Each rank runs its share of a round's draws ("exact" and "fast" in lockstep batches,
+  // include/fjtune/batch.hpp; "exact" gives evaluate()'s results bit for bit, and so the same
+  // numbers as "off"), then every rank receives every draw's outcomes and envelope rows.
   const long round = 256;
-  for (long i0 = 0; i0 < N && !stopped(stop); i0 += round) {
+  bool halt = false;
+  for (long i0 = 0; i0 < N && !halt; i0 += round) {
     const long n = std::min(round, N - i0);
     for (long i = i0; i < i0 + n; ++i) a.samples.push_back(sample_deltas(us, i, a.joints));
     for (auto& v : a.monte_carlo) v.resize(static_cast<std::size_t>(i0 + n));
     for (auto* rows_of : {&q_rows, &e_rows})
       for (auto& v : *rows_of) v.resize(static_cast<std::size_t>((i0 + n) * rows));
-    if (rs.batch == "off") {
-      parallel_for(n * static_cast<long>(C), threads, [&](long job) {
-        if (stopped(stop)) return;
-        const long i = i0 + job / static_cast<long>(C), c = job % static_cast<long>(C);
-        SimResult run;
-        a.monte_carlo[c][i] = evaluate(candidates[c], a.samples[i], config, log_every, &run);
-        record(i, c, run);
-      });
-      continue;
-    }
-    std::vector<Scenario> scenarios;
-    for (long i = i0; i < i0 + n; ++i)
-      for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
-    std::vector<SimResult> runs = simulate_many(scenarios, bo);
-    parallel_for(n * static_cast<long>(C), threads, [&](long job) {
-      if (stopped(stop)) return;  // (then some runs were skipped, and none is recorded)
-      const long i = i0 + job / static_cast<long>(C), c = job % static_cast<long>(C);
-      SimResult& run = runs[static_cast<std::size_t>(job)];
-      a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
-      record(i, c, run);
-    });
+    run_shared(
+        n, ranks,
+        [&](long begin, long end) {
+          std::vector<Scenario> scenarios;
+          for (long i = i0 + begin; i < i0 + end; ++i)
+            for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
+          std::vector<SimResult> runs = run_all(scenarios, rs, log_every, stop);
+          parallel_for((end - begin) * static_cast<long>(C), threads, [&](long job) {
+            if (stopped(stop)) return;  // (then some runs were skipped, and none is recorded)
+            const long i = i0 + begin + job / static_cast<long>(C), c = job % static_cast<long>(C);
+            SimResult& run = runs[static_cast<std::size_t>(job)];
+            a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
+            record(i, c, run);
+          });
+        },
+        [&](ByteWriter& w, long k) {
+          const long i = i0 + k;
+          for (std::size_t c = 0; c < C; ++c) put(w, a.monte_carlo[c][i]);
+          for (auto* rows_of : {&q_rows, &e_rows})
+            for (const auto& v : *rows_of)
+              for (long r = 0; r < rows; ++r) w.put(v[i * rows + r]);
+        },
+        [&](ByteReader& rd, long k) {
+          const long i = i0 + k;
+          for (std::size_t c = 0; c < C; ++c) get(rd, a.monte_carlo[c][i]);
+          for (auto* rows_of : {&q_rows, &e_rows})
+            for (auto& v : *rows_of)
+              for (long r = 0; r < rows; ++r) rd.get(v[i * rows + r]);
+        });
+    halt = halted();
   }
-  a.interrupted = stopped(stop);
+  a.interrupted = halt || halted();
   if (a.interrupted) {  // keep the longest prefix of draws that every candidate completed
     const long drawn = static_cast<long>(a.samples.size());
     long done = 0;
@@ -464,30 +528,46 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
       a.win_rate[x][y] = M > 0 ? static_cast<double>(wins) / static_cast<double>(M) : Summary::kNone;
     }
 
-  // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel).
+  // 3. Worst cases (each search is sequential and deterministic; the searches run in parallel,
+  // and across the ranks).
   a.worst_cost.resize(which.worst ? C : 0);
   a.worst_margin.resize(which.worst ? C : 0);
-  parallel_for(which.worst ? static_cast<long>(2 * C) : 0L, threads, [&](long job) {
-    const std::size_t c = static_cast<std::size_t>(job / 2);
-    const bool margin = job % 2 == 1;
-    std::size_t worst = 0;
-    for (std::size_t i = 1; i < a.monte_carlo[c].size(); ++i)
-      if (badness(a.monte_carlo[c][i], margin) > badness(a.monte_carlo[c][worst], margin)) worst = i;
-    const Deltas draw = a.samples.empty() ? Deltas{} : a.samples[worst];
-    const Outcome draw_outcome = a.samples.empty() ? a.nominal[c] : a.monte_carlo[c][worst];
-    (margin ? a.worst_margin : a.worst_cost)[c] =
-        search_worst(candidates[c], config, a.varied, a.box, margin, draw, draw_outcome, stop, progress);
-  });
+  auto worst_of = [&](long job) -> WorstCase& { return (job % 2 == 1 ? a.worst_margin : a.worst_cost)[static_cast<std::size_t>(job / 2)]; };
+  run_shared(
+      which.worst ? static_cast<long>(2 * C) : 0L, ranks,
+      [&](long begin, long end) {
+        parallel_for(end - begin, threads, [&](long k) {
+          const long job = begin + k;
+          const std::size_t c = static_cast<std::size_t>(job / 2);
+          const bool margin = job % 2 == 1;
+          std::size_t worst = 0;
+          for (std::size_t i = 1; i < a.monte_carlo[c].size(); ++i)
+            if (badness(a.monte_carlo[c][i], margin) > badness(a.monte_carlo[c][worst], margin)) worst = i;
+          const Deltas draw = a.samples.empty() ? Deltas{} : a.samples[worst];
+          const Outcome draw_outcome = a.samples.empty() ? a.nominal[c] : a.monte_carlo[c][worst];
+          worst_of(job) = search_worst(candidates[c], config, a.varied, a.box, margin, draw, draw_outcome, stop, progress);
+        });
+      },
+      [&](ByteWriter& w, long job) { put(w, worst_of(job)); },
+      [&](ByteReader& r, long job) { get(r, worst_of(job)); });
 
   // 4. Margins.
-  a.margins.assign(which.margins ? C : 0, std::vector<Margin>(a.varied.size()));
-  parallel_for(which.margins ? static_cast<long>(C * a.varied.size()) : 0L, threads, [&](long job) {
-    if (stopped(stop)) return;
-    const std::size_t c = job / a.varied.size(), j = job % a.varied.size();
-    a.margins[c][j] = find_margin(candidates[c], a.varied[j], config);
-    tick();
-  });
-  a.interrupted = stopped(stop);
+  const std::size_t V = a.varied.size();
+  a.margins.assign(which.margins ? C : 0, std::vector<Margin>(V));
+  auto margin_of = [&](long job) -> Margin& { return a.margins[static_cast<std::size_t>(job) / V][static_cast<std::size_t>(job) % V]; };
+  run_shared(
+      which.margins ? static_cast<long>(C * V) : 0L, ranks,
+      [&](long begin, long end) {
+        parallel_for(end - begin, threads, [&](long k) {
+          if (stopped(stop)) return;
+          const std::size_t job = static_cast<std::size_t>(begin + k);
+          margin_of(begin + k) = find_margin(candidates[job / V], a.varied[job % V], config);
+          tick();
+        });
+      },
+      [&](ByteWriter& w, long job) { w.put(margin_of(job)); },
+      [&](ByteReader& r, long job) { r.get(margin_of(job)); });
+  a.interrupted = a.interrupted || halted();
   return a;
 }
 

@@ -17,6 +17,10 @@
 #include "fjtune/identification/identify.hpp"
 #include "fjtune/robustness/robustness.hpp"
 
+namespace fjtune {
+class Ranks;
+}
+
 namespace fjtune::report {
 class OutputFolder;
 }
@@ -136,6 +140,13 @@ class TerminalProgress {
   std::atomic<bool> done_{false};
   std::thread thread_;
 };
+
+// The ranks of an `mpirun -np K fjtune robustness|tune --robust` launch (fjtune/ranks.hpp; main
+// sets them from src/cli/mpi.cpp; null: one process). Every rank computes its share; rank 0 alone
+// makes the output folder, writes the files and prints (writes_results()).
+const Ranks* process_ranks();
+void set_process_ranks(const Ranks* ranks);
+bool writes_results();
 
 // SIGINT, SIGTERM and SIGHUP set this flag (installed by install_stop_handlers) for long commands.
 void install_stop_handlers();

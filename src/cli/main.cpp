@@ -6,9 +6,11 @@
 #include <cstdio>
 #include <functional>
 #include <new>
+#include <optional>
 #include <system_error>
 
 #include "commands.hpp"
+#include "mpi.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/version.hpp"
@@ -184,20 +186,42 @@ int main(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;
   }
+  // Under mpirun: MPI, and the ranks the commands split their runs across (mpi.hpp).
+  std::optional<MpiSession> mpi;
+  try {
+    mpi.emplace(&argc, &argv);
+  } catch (const fjtune::InputError& e) {
+    return report_error("error", e.what(), 2);
+  }
+  set_process_ranks(mpi->ranks());
+  // After an error: every rank reports it (a deterministic one, bad input, from rank 0 alone) and
+  // a launch of several ranks ends them all (another may be waiting for this one).
+  auto fail = [&](const char* kind, const char* message, int code, bool same_on_every_rank) {
+    if (writes_results() || !same_on_every_rank) report_error(kind, message, code);
+    if (mpi->ranks()) {
+      std::fflush(stdout);
+      mpi->abort(code);
+    }
+    return code;
+  };
   int code = 1;
   try {
     fjtune::resolve_threads(0);  // a bad FJTUNE_THREADS is bad usage, before any work
+    if (mpi->ranks() && !app.got_subcommand("robustness") && !app.got_subcommand("tune"))
+      throw fjtune::InputError(fmt::format("launched as {} MPI ranks: only fjtune robustness and fjtune tune --robust split "
+                                           "their runs across ranks; run {} without mpirun",
+                                           mpi->ranks()->size(), app.get_subcommands().front()->get_name()));
     code = run();
   } catch (const fjtune::InputError& e) {
-    return report_error("error", e.what(), 2);
+    return fail("error", e.what(), 2, true);
   } catch (const fjtune::IoError& e) {
-    return report_error("I/O error", e.what(), 3);
+    return fail("I/O error", e.what(), 3, false);
   } catch (const std::system_error& e) {  // a stream or a file system call failed (filesystem_error too)
-    return report_error("I/O error", e.what(), 3);
+    return fail("I/O error", e.what(), 3, false);
   } catch (const std::bad_alloc&) {
-    return report_error("error", "out of memory", 3);
+    return fail("error", "out of memory", 3, false);
   } catch (const std::exception& e) {
-    return report_error("internal error", e.what(), 1);
+    return fail("internal error", e.what(), 1, false);
   }
   // Output the user asked for that did not reach its file (a full disk, a closed pipe) is an
   // I/O failure, not a success.

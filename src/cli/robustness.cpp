@@ -4,8 +4,11 @@
 // fjtune/report/robustness.hpp's.
 #include <fmt/format.h>
 
+#include <optional>
+
 #include "commands.hpp"
 #include "fjtune/config.hpp"
+#include "fjtune/ranks.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/robustness.hpp"
@@ -27,7 +30,10 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   check_memory(static_cast<double>(config.robustness.samples) * (256.0 + 2048.0 * static_cast<double>(candidates.size())),
                fmt::format("robustness.samples = {} draws of {} candidates", config.robustness.samples, candidates.size()),
                "fewer --samples");
-  report::OutputFolder folder(args.out.value_or("results/robustness"), args.force);
+  // Under mpirun every rank runs its share of the analysis; rank 0 alone writes and prints.
+  const Ranks* ranks = process_ranks();
+  std::optional<report::OutputFolder> folder;
+  if (writes_results()) folder.emplace(args.out.value_or("results/robustness"), args.force);
   install_stop_handlers();
 
   std::atomic<long> progress{0};
@@ -35,22 +41,26 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   double elapsed = 0.0;
   {
     const TerminalProgress shown([&](double t) { return fmt::format("robustness: {} simulations, {:.1f} s", progress.load(), t); });
-    a = rb::analyse(candidates, config, &stop_requested(), &progress, which);
+    a = rb::analyse(candidates, config, &stop_requested(), &progress, which, ranks);
     elapsed = shown.elapsed();
   }
+  const long simulations = sum_over_ranks(ranks, progress.load());
+  if (!folder) return a.interrupted ? 130 : 0;
 
   const report::RobustnessReport rep =
-      report::write_robustness_report(folder, "", candidates, a, config, report::provenance(command_line),
+      report::write_robustness_report(*folder, "", candidates, a, config, report::provenance(command_line),
                                       config_header(command_line), "fjtune robustness report");
-  folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"simulations", progress.load()}}.dump(2) + "\n");
-  folder.commit();
+  ordered_json run{{"elapsed_s", elapsed}, {"simulations", simulations}};
+  if (ranks) run["ranks"] = ranks->size();
+  folder->write("run.json", run.dump(2) + "\n");
+  folder->commit();
   // A signal while the report was written or drawn: the analysis is complete, the figures may not be.
   const bool stopped_late = !a.interrupted && stop_requested().load();
 
-  fmt::print("robustness of {} over {} draws ({} simulations, {:.1f} s){}\n", fmt::join(a.labels, ", "), a.samples.size(),
-             progress.load(), elapsed, a.interrupted ? ": INTERRUPTED" : "");
+  fmt::print("robustness of {} over {} draws ({} simulations{}, {:.1f} s){}\n", fmt::join(a.labels, ", "), a.samples.size(),
+             simulations, ranks ? fmt::format(" on {} ranks", ranks->size()) : "", elapsed, a.interrupted ? ": INTERRUPTED" : "");
   fmt::print("{}", report::robustness_glance_table(a));
-  fmt::print("wrote {}/: report.html, report.md, summary.json, samples.csv, config.toml{}\n", folder.dir().string(),
+  fmt::print("wrote {}/: report.html, report.md, summary.json, samples.csv, config.toml{}\n", folder->dir().string(),
              rep.figures.empty() ? "" : fmt::format(", {} figures", rep.figures.size()));
   if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot figures.gp)\n");
   return a.interrupted || stopped_late ? 130 : 0;

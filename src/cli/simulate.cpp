@@ -100,7 +100,7 @@ void check_memory(double bytes, const std::string& what, const std::string& inst
 
 TerminalProgress::TerminalProgress(std::function<std::string(double)> line)
     : line_(std::move(line)), start_(std::chrono::steady_clock::now()) {
-  if (!::isatty(STDERR_FILENO)) return;
+  if (!::isatty(STDERR_FILENO) || !writes_results()) return;
   thread_ = std::thread([this] {
     while (!done_.load()) {
       fmt::print(stderr, "\r{}", line_(elapsed()));

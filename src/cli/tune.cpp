@@ -2,10 +2,13 @@
 // and the terminal table are fjtune/report/tune.hpp's.
 #include <fmt/format.h>
 
+#include <optional>
+
 #include "commands.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
+#include "fjtune/ranks.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/tune.hpp"
@@ -32,7 +35,15 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   if (args.joint && (*args.joint < 1 || *args.joint > n))
     throw InputError(n == 1 ? fmt::format("--joint {}: the config has one joint (plant.joints = 1); --joint is for an arm", *args.joint)
                             : fmt::format("--joint {}: the arm has plant.joints = {} (joints 1 … {})", *args.joint, n, n));
-  report::OutputFolder folder(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
+  // Under mpirun each rank runs its share of every robust assessment's plants; rank 0 alone
+  // writes and prints.
+  const Ranks* ranks = process_ranks();
+  if (ranks && !args.robust)
+    throw InputError("tune under mpirun splits the plants of a robust assessment across the ranks: add --robust, "
+                     "or run tune without mpirun (a nominal tuning has one plant to run)");
+  std::optional<report::OutputFolder> folder;
+  if (writes_results())
+    folder.emplace(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
   const tuning::Problem problem(config, kind, args.robust, nullptr,
                                 args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 
@@ -45,24 +56,30 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
       return fmt::format("  {:>7} evaluations   best merit {:<12.6g}   {:6.1f} s", progress.evaluations.load(),
                          progress.best_merit.load(), t);
     });
-    r = tuning::tune(problem, &stop_requested(), &progress);
+    r = tuning::tune(problem, &stop_requested(), &progress, ranks);
     elapsed = shown.elapsed();
   }
+  if (!folder)  // another rank: rank 0's exit status
+    return r.status == tuning::TuneStatus::Interrupted ? 130
+           : r.status == tuning::TuneStatus::Ok || r.status == tuning::TuneStatus::TimeLimit ? 0 : 1;
 
-  const bool plotted = report::write_tune_outputs(folder, "", problem, r, config, report::provenance(command_line),
+  const bool plotted = report::write_tune_outputs(*folder, "", problem, r, config, report::provenance(command_line),
                                                   config_header(command_line), design ? &*design : nullptr);
-  folder.write("run.json", ordered_json{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}}.dump(2) + "\n");
-  folder.commit();
+  ordered_json run{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}};
+  if (ranks) run["ranks"] = ranks->size();
+  folder->write("run.json", run.dump(2) + "\n");
+  folder->commit();
   // A signal while the results were written or drawn: the search is complete, the figures may not be.
   const bool stopped_late = r.status != tuning::TuneStatus::Interrupted && stop_requested().load();
 
   const std::string which = n == 1 ? "" : args.joint ? fmt::format(", joint {} of {}", *args.joint, n) : fmt::format(", {} joints", n);
-  fmt::print("{} tuning{}{}: {} ({} evaluations, {}, {} starts, {:.1f} s)\n", display_name(config.scenario.controller),
-             args.robust ? " (robust)" : "", which, to_string(r.status), r.evaluations(), r.algorithm, r.starts, elapsed);
+  fmt::print("{} tuning{}{}: {} ({} evaluations, {}, {} starts{}, {:.1f} s)\n", display_name(config.scenario.controller),
+             args.robust ? " (robust)" : "", which, to_string(r.status), r.evaluations(), r.algorithm, r.starts,
+             ranks ? fmt::format(", {} ranks", ranks->size()) : "", elapsed);
   if (!r.message.empty()) fmt::print("  note: {}\n", r.message);
   if (design) fmt::print("{}", tuning::bound_line(*design));
   fmt::print("{}", report::tune_summary(problem, r, config));
-  fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder.dir().string(),
+  fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder->dir().string(),
              plotted ? ", convergence.svg, response.svg" : "");
   if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot tune.gp)\n");
   if (r.status == tuning::TuneStatus::Interrupted || stopped_late) return 130;

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <memory>
+#include <span>
 #include <cmath>
 #include <nlopt.hpp>
 
@@ -12,6 +14,7 @@
 #include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/random.hpp"
+#include "fjtune/ranks.hpp"
 
 namespace fjtune::tuning {
 
@@ -114,7 +117,7 @@ std::vector<double> Problem::scenario_constraints(const SimResult& r) const {
   return c;
 }
 
-Assessment Problem::assess(const std::vector<double>& g) const {
+Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) const {
   if (evaluator_) return finish(evaluator_(g));
   const Scenario s = scenario_with(g);
   const SimResult nominal = simulate(s);
@@ -139,15 +142,31 @@ Assessment Problem::assess(const std::vector<double>& g) const {
       perturb_plant(si.plant, s.nominal, s.joints, d);
       plants.push_back(std::move(si));
     }
-    std::vector<SimResult> runs;
-    if (spec_.batch == "off") {
-      for (const Scenario& si : plants) runs.push_back(simulate(si));
-    } else {
-      BatchOptions bo;
-      bo.threads = 1;
-      bo.exact_sin = spec_.batch != "fast";
-      runs = simulate_many(plants, bo);
-    }
+    // Each rank runs its share of the plants; every rank then holds each plant's status, metrics
+    // and stop time (all the cost and the constraints read).
+    std::vector<SimResult> runs(plants.size());
+    run_shared(
+        static_cast<long>(plants.size()), ranks,
+        [&](long begin, long end) {
+          const std::span<const Scenario> mine(plants.data() + begin, static_cast<std::size_t>(end - begin));
+          if (spec_.batch == "off") {
+            for (long i = begin; i < end; ++i) runs[static_cast<std::size_t>(i)] = simulate(plants[static_cast<std::size_t>(i)]);
+            return;
+          }
+          BatchOptions bo;
+          bo.threads = 1;
+          bo.exact_sin = spec_.batch != "fast";
+          std::vector<SimResult> done = simulate_many(mine, bo);
+          std::move(done.begin(), done.end(), runs.begin() + begin);
+        },
+        [&](ByteWriter& w, long i) {
+          const SimResult& r = runs[static_cast<std::size_t>(i)];
+          w.put(r.status), w.put(r.metrics), w.put(r.t_stop);
+        },
+        [&](ByteReader& rd, long i) {
+          SimResult& r = runs[static_cast<std::size_t>(i)];
+          rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
+        });
     for (const SimResult& r : runs) {
       if (r.status != RunStatus::Ok) a.status = r.status;
       costs.push_back(scenario_cost(r));
@@ -223,13 +242,14 @@ nlopt::algorithm algorithm_of(const std::string& name) {
 
 // One chain: its own history, best point and the cached assessment of the last point.
 struct Chain {
-  Chain(const Problem& p, long k, Clock::time_point d, const std::atomic<bool>* s, Progress* pr)
-      : problem(p), start(k), deadline(d), stop(s), progress(pr) {}
+  Chain(const Problem& p, long k, Clock::time_point d, const std::atomic<bool>* s, Progress* pr, const Ranks* r)
+      : problem(p), start(k), deadline(d), stop(s), progress(pr), ranks(r) {}
   const Problem& problem;
   long start;
   Clock::time_point deadline;
   const std::atomic<bool>* stop;
   Progress* progress;
+  const Ranks* ranks;  // this chain's own (null: one process)
   std::vector<Evaluation> history;
   std::string stage;
   bool native_constraints = false;
@@ -244,17 +264,18 @@ struct Chain {
 
   const Assessment& at(const std::vector<double>& u, bool record) {
     if (u == cached_u && !record) return cached;
-    if (stop && stop->load()) {
+    // Across ranks, any rank's stop or deadline stops every rank at the same evaluation.
+    if (any_rank(ranks, stop && stop->load())) {
       stopped = true;
       throw nlopt::forced_stop();
     }
-    if (Clock::now() > deadline) {
+    if (any_rank(ranks, Clock::now() > deadline)) {
       timed_out = true;
       throw nlopt::forced_stop();
     }
     cached_u = u;
     const std::vector<double> gains = problem.gains_from_unit(u);
-    cached = problem.assess(gains);
+    cached = problem.assess(gains, ranks);
     history.push_back({start, stage, gains, cached});
     if (cached.merit < best_merit) best_merit = cached.merit, best_u = u;
     if (progress) {
@@ -294,8 +315,9 @@ struct Chain {
     opt.set_upper_bounds(std::vector<double>(n, 1.0));
     opt.set_min_objective(&Chain::objective, this);
     opt.set_maxeval(static_cast<int>(evaluations));
+    // NLopt's own clock differs from rank to rank: across ranks the deadline is at()'s alone.
     const double remaining = std::chrono::duration<double>(deadline - Clock::now()).count();
-    opt.set_maxtime(std::max(1e-3, remaining));
+    if (!ranks) opt.set_maxtime(std::max(1e-3, remaining));
     nlopt::opt local(nlopt::LN_BOBYQA, n);  // MLSL's own local searches
     if (name == "GN_MLSL_LDS") {
       local.set_xtol_rel(1e-3);
@@ -332,7 +354,7 @@ struct Chain {
 
 }  // namespace
 
-TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress* progress) {
+TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress* progress, const Ranks* ranks) {
   const TuningSpec& spec = problem.spec();
   TuneResult result;
   const bool deterministic_global = spec.global_algorithm == "GN_DIRECT_L";
@@ -341,13 +363,18 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
                      : spec.local_algorithm == "none" ? spec.global_algorithm
                                                       : spec.global_algorithm + " + " + spec.local_algorithm;
   const std::vector<double> initial = problem.initial_gains();
-  result.initial = problem.assess(initial);
+  result.initial = problem.assess(initial, ranks);
   const Clock::time_point deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(spec.time_limit));
 
   std::vector<Chain> chains;
   chains.reserve(static_cast<std::size_t>(result.starts));
-  for (long k = 0; k < result.starts; ++k) chains.emplace_back(problem, k, deadline, stop, progress);
+  // Each chain runs its own collectives (the chains run in threads): its own split of the ranks,
+  // made in the same order on every rank.
+  std::vector<std::unique_ptr<Ranks>> chain_ranks;
+  for (long k = 0; ranks && k < result.starts; ++k) chain_ranks.push_back(ranks->split());
+  for (long k = 0; k < result.starts; ++k)
+    chains.emplace_back(problem, k, deadline, stop, progress, ranks ? chain_ranks[static_cast<std::size_t>(k)].get() : nullptr);
   parallel_for(result.starts, spec.threads, [&](long k) {
     Chain& chain = chains[static_cast<std::size_t>(k)];
     nlopt::srand(spec.seed * 1000003ULL + static_cast<unsigned long>(k));

@@ -30,6 +30,10 @@
 #include "fjtune/config.hpp"
 #include "fjtune/simulator.hpp"
 
+namespace fjtune {
+class Ranks;
+}
+
 namespace fjtune::robustness {
 
 struct Candidate {
@@ -146,10 +150,13 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
 // The same for parameter `param` of the single joint (of joint 1).
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config);
 
-// All of it. `progress` (may be null) counts simulations; `stop` ends it early (interrupted).
-// `which` selects the analyses (the nominal runs always run).
+// All of it. `progress` (may be null) counts this process's simulations; `stop` ends it early
+// (interrupted). `which` selects the analyses (the nominal runs always run). With `ranks`
+// (fjtune/ranks.hpp; every rank calls this alike) each rank runs its share of the sweep points,
+// of each Monte Carlo round's draws, of the worst-case searches and of the margins, and every rank
+// returns the whole analysis: the single process's, bit for bit.
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
                  const std::atomic<bool>* stop = nullptr, std::atomic<long>* progress = nullptr,
-                 const Analyses& which = {});
+                 const Analyses& which = {}, const Ranks* ranks = nullptr);
 
 }  // namespace fjtune::robustness

@@ -40,6 +40,10 @@
 #include "fjtune/config.hpp"
 #include "fjtune/simulator.hpp"
 
+namespace fjtune {
+class Ranks;
+}
+
 namespace fjtune::tuning {
 
 
@@ -95,8 +99,10 @@ class Problem {
   std::vector<double> unit_from_gains(const std::vector<double>& g) const;  // free gains, clipped
   Scenario scenario_with(const std::vector<double>& gains) const;    // the config's plant
 
-  // Thread-safe: the problem holds no mutable state.
-  Assessment assess(const std::vector<double>& gains) const;
+  // Thread-safe: the problem holds no mutable state. With `ranks` (fjtune/ranks.hpp; every rank
+  // calls this alike) a robust problem's plants are split across the ranks, and every rank
+  // returns the single process's assessment bit for bit.
+  Assessment assess(const std::vector<double>& gains, const Ranks* ranks = nullptr) const;
   const std::vector<std::size_t>& constrained_metrics() const { return constrained_; }  // into kMetricInfo
   // How many loop constraints (stable, phase_margin_deg, gain_margin, Ms) are active.
   std::size_t loop_constraint_count() const {
@@ -159,7 +165,11 @@ struct TuneResult {
 };
 
 // Runs the search. `stop` (may be null) ends it early, as soon as every chain notices (within one
-// evaluation), with the best point so far and status Interrupted.
-TuneResult tune(const Problem& problem, const std::atomic<bool>* stop = nullptr, Progress* progress = nullptr);
+// evaluation), with the best point so far and status Interrupted. With `ranks` every rank runs
+// every chain (each chain's collectives on its own Ranks::split()) and each robust assessment's
+// plants are split across the ranks; the stop and the time limit are decided for all ranks alike
+// (a rank stops when any rank's flag is set), so every rank returns the same result.
+TuneResult tune(const Problem& problem, const std::atomic<bool>* stop = nullptr, Progress* progress = nullptr,
+                const Ranks* ranks = nullptr);
 
 }  // namespace fjtune::tuning
