@@ -14,6 +14,9 @@ JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
 WERROR ?= OFF
+# The sanitizer build's optimisation: -O1 with line tables (what the sanitizers' stack traces need)
+# compiles the arm's loop instantiations about three times faster than RelWithDebInfo's -O2 -g.
+SANITIZE_OPT ?= -O1 -g1 -DNDEBUG
 CCACHE := $(shell command -v ccache 2>/dev/null)
 CMAKE_FLAGS = -DFJTUNE_WERROR=$(WERROR) $(if $(CCACHE),-DCMAKE_CXX_COMPILER_LAUNCHER=$(CCACHE))
 SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
@@ -45,7 +48,8 @@ test-release: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
 test-sanitize: deps
-	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFJTUNE_SANITIZE=ON -DFJTUNE_BUILD_BENCH=OFF \
+	cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(SANITIZE_OPT)" \
+	  -DFJTUNE_SANITIZE=ON -DFJTUNE_BUILD_BENCH=OFF \
 	  -DFJTUNE_PYTHON=OFF $(CMAKE_FLAGS)
 	cmake --build build-asan -j $(JOBS)
 	cd build-asan && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800 -L 'fast|cli'
