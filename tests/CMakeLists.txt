@@ -71,7 +71,8 @@ if(NOT FJTUNE_SANITIZE)
            COMMAND ${CMAKE_COMMAND} -DFJTUNE_SOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/subdirectory-test
                    -DGENERATOR=${CMAKE_GENERATOR} -DCXX=${CMAKE_CXX_COMPILER}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/subdirectory/run.cmake)
-  set_tests_properties(Install.AddSubdirectoryBuildsTheReportLibrary PROPERTIES LABELS slow)
+  # The longest test of make check (a second build of core): started first (COST; tests/labels.cmake).
+  set_tests_properties(Install.AddSubdirectoryBuildsTheReportLibrary PROPERTIES LABELS slow COST 400)
 endif()
 
 # The executable under mpirun (issue 13; an MPI build only): 3 ranks write the single process's files.

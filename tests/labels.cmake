@@ -33,7 +33,9 @@ foreach(list IN LISTS fjtune_variables)
   endif()
   foreach(test IN LISTS ${list})
     if(test MATCHES "${fjtune_slow_pattern}")
-      set_tests_properties("${test}" PROPERTIES LABELS slow)
+      # COST: a clean tree has no timings yet, and ctest -j starts the costliest first: the long
+      # tests then overlap with the many short ones instead of running alone at the end.
+      set_tests_properties("${test}" PROPERTIES LABELS slow COST 100)
     elseif(test MATCHES "${fjtune_cli_pattern}")
       set_tests_properties("${test}" PROPERTIES LABELS cli)
     else()
