@@ -22,9 +22,12 @@ tune=(tune --robust --controller smc --seed 5 --set tuning.global_evaluations=40
    mpirun --oversubscribe -np 3 "$fjtune" "${tune[@]}" > tune.txt)
 grep -q "simulations on 3 ranks" "$work/three/rob.txt" || fail "robustness did not run on 3 ranks: $(cat "$work/three/rob.txt")"
 grep -q ", 3 ranks," "$work/three/tune.txt" || fail "tune did not run on 3 ranks: $(cat "$work/three/tune.txt")"
-for f in rob/summary.json rob/samples.csv rob/report.md tune/gains.json tune/history.csv; do
+for f in rob/summary.json rob/samples.csv tune/gains.json tune/history.csv; do
   cmp "$work/one/$f" "$work/three/$f" || fail "$f differs between one process and 3 ranks"
 done
+# The report too, but for the minute it was written at ("fjtune 0.1.0 (abc1234), 2026-12-16 22:27 UTC.").
+diff <(grep -v '^fjtune .* UTC\.$' "$work/one/rob/report.md") <(grep -v '^fjtune .* UTC\.$' "$work/three/rob/report.md") ||
+  fail "rob/report.md differs between one process and 3 ranks"
 # Only rank 0 printed: one table, not three.
 [[ $(grep -c "^robustness of pi, smc" "$work/three/rob.txt") == 1 ]] || fail "more than one rank printed"
 
