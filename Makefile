@@ -17,6 +17,8 @@ WERROR ?= OFF
 # The sanitizer build's optimisation: -O1 with line tables (what the sanitizers' stack traces need)
 # compiles the arm's loop instantiations about three times faster than RelWithDebInfo's -O2 -g.
 SANITIZE_OPT ?= -O1 -g1 -DNDEBUG
+# The fuzzers' build likewise (clang: line tables only).
+FUZZ_OPT ?= -O1 -gline-tables-only -DNDEBUG
 CCACHE := $(shell command -v ccache 2>/dev/null)
 CMAKE_FLAGS = -DFJTUNE_WERROR=$(WERROR) $(if $(CCACHE),-DCMAKE_CXX_COMPILER_LAUNCHER=$(CCACHE))
 SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
@@ -52,11 +54,11 @@ test-sanitize: deps
 	  -DFJTUNE_SANITIZE=ON -DFJTUNE_BUILD_BENCH=OFF \
 	  -DFJTUNE_PYTHON=OFF $(CMAKE_FLAGS)
 	cmake --build build-asan -j $(JOBS)
-	cd build-asan && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800 -L 'fast|cli'
+	cd build-asan && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS) --timeout 1800 -L 'fast|cli' -LE unsanitized
 
 fuzz: deps
 	CC=clang CXX=clang++ cmake -S . -B build-fuzz -DFJTUNE_FUZZ=ON -DBUILD_TESTING=OFF -DFJTUNE_BUILD_BENCH=OFF \
-	  -DFJTUNE_PYTHON=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo $(CMAKE_FLAGS)
+	  -DFJTUNE_PYTHON=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=$(FUZZ_OPT)" $(CMAKE_FLAGS)
 	cmake --build build-fuzz -j $(JOBS) --target fjtune_fuzz_config fjtune_fuzz_log fjtune_fuzz_gains
 	scripts/run-fuzzers build-fuzz $(FUZZ_SECONDS)
 

@@ -25,6 +25,16 @@ ArmIdentify\\..*|CliArm\\..*|IdentifyExtensions\\..*|\
 IdentifyLogs\\.TwoLogsOfOnePlantGiveSmallerStandardErrorsThanEither|\
 IdentifyLogs\\.ALongLogIsFitOnWindowsSpreadOverIt)$")
 set(fjtune_cli_pattern "^Cli(Arm)?\\.")
+# Also `unsanitized` (with fast or cli): make test and make check's release pass run them, but
+# its sanitizer pass leaves them out (CI's 90 minutes). Each costs minutes there, and the code it
+# reaches also runs sanitized in shorter tests: Ceres fits (Cli.ExperimentThenIdentify..., the
+# other Identify.*), another tool's columns read and fit (LogColumns.*) and a held-out log
+# validated (IdentifyLogs.AHeldOutLog...). Measured under ASan + UBSan at -O1: the columns, two
+# logs and validation through the CLI 288 s (36 s in Release); the unidentifiable eta-K-J1-m1
+# scaling 90 s; the fit from the nominal values without the equation-error start 80 s.
+set(fjtune_unsanitized_pattern "^(Cli\\.IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates|\
+Identify\\.TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable|\
+Identify\\.ConvergesFromTheNominalValuesWithoutTheEquationErrorStart)$")
 
 get_cmake_property(fjtune_variables VARIABLES)
 foreach(list IN LISTS fjtune_variables)
@@ -40,6 +50,9 @@ foreach(list IN LISTS fjtune_variables)
       set_tests_properties("${test}" PROPERTIES LABELS cli)
     else()
       set_tests_properties("${test}" PROPERTIES LABELS fast)
+    endif()
+    if(test MATCHES "${fjtune_unsanitized_pattern}")
+      set_property(TEST "${test}" APPEND PROPERTY LABELS unsanitized)
     endif()
   endforeach()
 endforeach()

@@ -15,7 +15,10 @@ find_program(ccache ccache)
 if(ccache)
   set(launcher -DCMAKE_CXX_COMPILER_LAUNCHER=${ccache})
 endif()
-run(${CMAKE_COMMAND} -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK_DIR} -G ${GENERATOR} -DCMAKE_BUILD_TYPE=Release
+# No build type (no optimisation, no debug information): what is tested is that the tree configures,
+# compiles and links inside another project; at -O2 this second build of core took 6 to 10 minutes
+# of make check.
+run(${CMAKE_COMMAND} -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK_DIR} -G ${GENERATOR} -DCMAKE_BUILD_TYPE=
     -DCMAKE_CXX_COMPILER=${CXX} -DFJTUNE_SOURCE_DIR=${FJTUNE_SOURCE_DIR} ${launcher})
 run(${CMAKE_COMMAND} --build ${WORK_DIR} --target app_report -j 2)
 run(${WORK_DIR}/app_report)
