@@ -4,8 +4,9 @@
 #   make study      build only the fjtune executable and run the study into results/study
 #   make test       the fast and cli tests (ctest -L 'fast|cli'), a few minutes
 #   make check      every release test (slow too), then the fast and cli tests under AddressSanitizer
-#                   and UndefinedBehaviorSanitizer (build-asan/; the slow tier repeats their code
-#                   paths at ten times the cost), then each fuzzer for FUZZ_SECONDS
+#                   and UndefinedBehaviorSanitizer (build-asan/; the slow tier, and the three tests
+#                   labelled unsanitized in tests/labels.cmake, repeat their code paths at ten times
+#                   the cost), then each fuzzer for FUZZ_SECONDS
 #                   (build-fuzz/, clang); any failure or sanitizer report fails it. CI runs this.
 #   make install    cmake --install into PREFIX (default /usr/local): bin/fjtune, headers,
 #                   libraries, lib/cmake/fjtune, the Python module, the bash completion

@@ -1,8 +1,13 @@
 # The closed loop's instantiations, one TU per chain length (see simulate_joints.hpp); the range
 # is MODEL.md section 8's 1 <= n <= 6 (kMaxJoints in plant.hpp).
 set(fjtune_simulate_joints)
+# The fuzzers' build (they never simulate an arm) has a stub for the arms' lengths instead.
 foreach(FJTUNE_NJ RANGE 1 6)
-  configure_file(simulate_joints.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/simulate_joints_${FJTUNE_NJ}.cpp @ONLY)
+  set(template simulate_joints.cpp.in)
+  if(FJTUNE_FUZZ AND FJTUNE_NJ GREATER 1)
+    set(template simulate_joints_fuzz.cpp.in)
+  endif()
+  configure_file(${template} ${CMAKE_CURRENT_BINARY_DIR}/simulate_joints_${FJTUNE_NJ}.cpp @ONLY)
   list(APPEND fjtune_simulate_joints ${CMAKE_CURRENT_BINARY_DIR}/simulate_joints_${FJTUNE_NJ}.cpp)
 endforeach()
 add_library(fjtune_core
