@@ -359,15 +359,20 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     a.sweeps.push_back(std::move(s));
   }
   const long sweep_jobs = static_cast<long>(a.sweeps.size() * C) * P;
+  // Job = (sweep j, candidate c, point k), k fastest.
+  struct SweepJob {
+    long j, c, k;
+  };
+  auto sweep_job = [&](long job) { return SweepJob{job / (P * static_cast<long>(C)), (job / P) % static_cast<long>(C), job % P}; };
   auto sweep_outcome = [&](long job) -> Outcome& {
-    const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
-    return a.sweeps[j].outcomes[c][k];
+    const SweepJob x = sweep_job(job);
+    return a.sweeps[x.j].outcomes[x.c][x.k];
   };
   auto sweep_scenario = [&](long job) {
-    const long k = job % P, c = (job / P) % static_cast<long>(C), j = job / (P * static_cast<long>(C));
+    const SweepJob x = sweep_job(job);
     Deltas d{};
-    d[a.sweeps[j].param] = a.sweeps[j].deltas[k];
-    return perturbed_scenario(candidates[c], tied(d, us));
+    d[a.sweeps[x.j].param] = a.sweeps[x.j].deltas[x.k];
+    return perturbed_scenario(candidates[x.c], tied(d, us));
   };
   run_shared(
       sweep_jobs, ranks,

@@ -59,9 +59,10 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
     r = tuning::tune(problem, &stop_requested(), &progress, ranks);
     elapsed = shown.elapsed();
   }
-  if (!folder)  // another rank: rank 0's exit status
-    return r.status == tuning::TuneStatus::Interrupted ? 130
-           : r.status == tuning::TuneStatus::Ok || r.status == tuning::TuneStatus::TimeLimit ? 0 : 1;
+  const int code = r.status == tuning::TuneStatus::Interrupted                                      ? 130
+                   : r.status == tuning::TuneStatus::Ok || r.status == tuning::TuneStatus::TimeLimit ? 0
+                                                                                                      : 1;
+  if (!folder) return code;  // another rank: the exit status rank 0 gives
 
   const bool plotted = report::write_tune_outputs(*folder, "", problem, r, config, report::provenance(command_line),
                                                   config_header(command_line), design ? &*design : nullptr);
@@ -82,8 +83,7 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder->dir().string(),
              plotted ? ", convergence.svg, response.svg" : "");
   if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot tune.gp)\n");
-  if (r.status == tuning::TuneStatus::Interrupted || stopped_late) return 130;
-  return r.status == tuning::TuneStatus::Ok || r.status == tuning::TuneStatus::TimeLimit ? 0 : 1;
+  return stopped_late ? 130 : code;
 }
 
 }  // namespace fjtune::cli
