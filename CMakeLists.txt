@@ -20,6 +20,10 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
+# SLEEF (libsleef-dev): the model's sine (include/fjtune/sine.hpp), deterministic across
+# instruction sets, so that the scalar loop and every lane of the batched one agree bit for bit.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)
 # Highway (libhwy-dev): the batched simulation's portable SIMD with run-time dispatch and its
 # vector sin (include/fjtune/batch.hpp). Optional: without it simulate_many() runs every
 # scenario through the scalar simulate(); FJTUNE_REQUIRE_HWY (CI) makes it an error.

@@ -1,6 +1,6 @@
 // Batched lockstep simulation (issue 13): Monte Carlo runs per second on one core, the scalar
-// simulate() against simulate_many() in the same run, with the vector sin and with std::sin per
-// lane (bit-identical to simulate()). The draws are the default [uncertainty] set's, the runs the
+// simulate() against simulate_many() in the same run (every lane bit-identical to simulate()),
+// with B = 16, 8, 4 and 1 lanes. The draws are the default [uncertainty] set's, the runs the
 // default 2 s at 10 kHz, half PI and half SMC, each with the envelope's thinned log (every 100th
 // sample) as the robustness Monte Carlo keeps it. Goal: >= 3,000 runs/s per core.
 // The label names the instruction set the batched loop dispatched to.
@@ -41,16 +41,15 @@ void BM_MonteCarloBatchedOneCore(benchmark::State& state) {
   const std::vector<Scenario> sc = draws(kRuns);
   BatchOptions o;
   o.lanes = static_cast<int>(state.range(0));
-  o.exact_sin = state.range(1) != 0;
   o.log_every = 100;
   o.threads = 1;
   for (auto _ : state) benchmark::DoNotOptimize(simulate_many(sc, o));
   state.counters["runs_per_s"] = benchmark::Counter(static_cast<double>(kRuns), benchmark::Counter::kIsIterationInvariantRate);
-  state.SetLabel(batch_target() + (o.exact_sin ? ", std::sin per lane" : ", vector sin"));
+  state.SetLabel(batch_target());
 }
 
 }  // namespace
 
 BENCHMARK(BM_MonteCarloScalarOneCore)->Unit(benchmark::kMillisecond)->UseRealTime();
-// Args: lanes B, exact sin (0: vector sin).
-BENCHMARK(BM_MonteCarloBatchedOneCore)->Args({16, 0})->Args({16, 1})->Args({8, 0})->Args({8, 1})->Args({4, 0})->Unit(benchmark::kMillisecond)->UseRealTime();
+// Arg: lanes B.
+BENCHMARK(BM_MonteCarloBatchedOneCore)->Arg(16)->Arg(8)->Arg(4)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();

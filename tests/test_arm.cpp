@@ -189,7 +189,9 @@ TEST(Arm, OneJointIsTheSingleJointBitForBit) {
     const double tau_s = p.K * (x[kTheta] / p.N - x[kQ]) + p.Ds * (x[kOmega] / p.N - x[kW]);
     const State dx = Arm<1>::derivative<double>(x, Input{V}, std::array{p});
     EXPECT_EQ(dx[kQ], x[kW]);
-    EXPECT_EQ(dx[kW], (tau_s - p.m1 * kGravity * p.l1 * std::sin(x[kQ]) - p.b1 * x[kW]) / p.J1);
+    // The model's sine is fjtune::sine (sine.hpp), within a few ulp of std::sin.
+    EXPECT_EQ(dx[kW], (tau_s - p.m1 * kGravity * p.l1 * sine(x[kQ]) - p.b1 * x[kW]) / p.J1);
+    EXPECT_NEAR(dx[kW], (tau_s - p.m1 * kGravity * p.l1 * std::sin(x[kQ]) - p.b1 * x[kW]) / p.J1, 1e-13 * std::abs(dx[kW]) + 1e-13);
     EXPECT_EQ(dx[kTheta], x[kOmega]);
     EXPECT_EQ(dx[kOmega], (p.Kt * x[kI] - p.f * x[kOmega] - tau_s / (p.eta * p.N)) / p.Jm);
     EXPECT_EQ(dx[kI], (V - p.R * x[kI] - p.KE * x[kOmega]) / p.L);

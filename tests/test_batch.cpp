@@ -1,8 +1,8 @@
 // The batched lockstep simulation (include/fjtune/batch.hpp) against the scalar reference
 // simulate(), lane by lane: every controller, plant/nominal mismatch from the uncertainty sampler,
 // random gains and flags, sensors with quantisation, encoder speed and noise, one lane that
-// diverges while the others finish; with std::sin per lane bit for bit, with the vector sin within
-// 1e-12; and the same results whatever B and the thread count.
+// diverges while the others finish: bit for bit, on every instruction set the machine runs, and
+// whatever B and the thread count. And the model's sine (sine.hpp) itself.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,6 +14,7 @@
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/random.hpp"
+#include "fjtune/sine.hpp"
 #include "fjtune/uncertainty.hpp"
 
 namespace {
@@ -61,17 +62,10 @@ void expect_bit_identical(const SimResult& batch, const SimResult& scalar, const
     ASSERT_EQ(std::memcmp(&batch.log[k], &scalar.log[k], sizeof(LogRow)), 0) << what << " log row " << k;
 }
 
-// Within `rel` of the larger magnitude (0 == 0).
-bool close(double a, double b, double rel) { return a == b || std::abs(a - b) <= rel * std::max(std::abs(a), std::abs(b)); }
-
-double worst_metric_difference(const SimResult& batch, const SimResult& scalar) {
-  double worst = 0.0;
-  for (const MetricInfo& m : kMetricInfo) {
-    const double a = batch.metrics.*m.member, b = scalar.metrics.*m.member;
-    if (a != b) worst = std::max(worst, std::abs(a - b) / std::max(std::abs(a), std::abs(b)));
-  }
-  return worst;
-}
+// Dispatches the batched loop to the machine's best instruction set again at the end of a scope.
+struct BestTargetAtExit {
+  ~BestTargetAtExit() { dispatch_batch_to(""); }
+};
 
 template <class C>
 void check_controller(const SensorOptions& sensors, std::uint64_t seed) {
@@ -85,37 +79,27 @@ void check_controller(const SensorOptions& sensors, std::uint64_t seed) {
   for (const SimResult& r : scalar) finished += r.status == RunStatus::Ok;
   EXPECT_GE(finished, 8) << "most lanes finish";
 
-  BatchOptions exact;
-  exact.exact_sin = true;
-  exact.log_every = 100;
-  const std::vector<SimResult> bits = simulate_many(sc, exact);
-  for (std::size_t i = 0; i < sc.size(); ++i)
-    expect_bit_identical(bits[i], scalar[i], std::string(C::kName) + " lane " + std::to_string(i));
-
-  // The vector sin: a few ulp from std::sin, so the states part in their last digits, and the
-  // metrics that subtract nearly equal numbers (final_e_q = q_ref - q, itae_theta's
-  // theta_ref - theta, residual_vibration's mean d² - mean(d)²) or sum a discontinuous law's
-  // output (tv_voltage under sign(S), a quantised encoder) magnify that: measured up to 3e-10
-  // relative over these scenarios. Asserted: every metric within 1e-8 relative (final_e_q within
-  // 1e-8 of the move), the status and the sample count exact.
-  BatchOptions vector_sin;
-  const std::vector<SimResult> fast = simulate_many(sc, vector_sin);
-  double worst = 0.0;
-  for (std::size_t i = 0; i < sc.size(); ++i) {
-    EXPECT_EQ(fast[i].status, scalar[i].status) << i;
-    EXPECT_EQ(fast[i].samples, scalar[i].samples) << i;
-    EXPECT_EQ(fast[i].message, scalar[i].message) << i;
-    const double span = std::abs(sc[i].trajectory.qf[0] - sc[i].trajectory.qi[0]);
-    for (const MetricInfo& m : kMetricInfo) {
-      const double a = fast[i].metrics.*m.member, b = scalar[i].metrics.*m.member;
-      const bool ok = m.name == "final_e_q" ? std::abs(a - b) <= 1e-8 * span : close(a, b, 1e-8);
-      EXPECT_TRUE(ok) << C::kName << " lane " << i << " " << m.name << ": " << a << " vs " << b;
+  // On every instruction set this machine runs (AVX-512, AVX2, SSE4, …), each with its own vector
+  // form of the sine, and with B = 16 and 8.
+  const BestTargetAtExit restore;
+  const std::vector<std::string> targets = batch_targets();
+  ASSERT_FALSE(targets.empty());
+  for (const std::string& target : targets) {
+    ASSERT_TRUE(dispatch_batch_to(target)) << target;
+    ASSERT_EQ(batch_target(), target);
+    for (int lanes : {16, 8}) {
+      BatchOptions o;
+      o.lanes = lanes;
+      o.log_every = 100;
+      const std::vector<SimResult> bits = simulate_many(sc, o);
+      for (std::size_t i = 0; i < sc.size(); ++i)
+        expect_bit_identical(bits[i], scalar[i],
+                             std::string(C::kName) + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i));
     }
-    worst = std::max(worst, worst_metric_difference(fast[i], scalar[i]));
   }
-  std::printf("[ batch    ] %s, %s: largest relative metric difference, vector sin vs std::sin: %.2e (target %s)\n",
-              std::string(C::kName).c_str(), sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors", worst,
-              batch_target().c_str());
+  std::printf("[ batch    ] %s, %s: every lane bit-identical to simulate() on %zu instruction sets (%s first)\n",
+              std::string(C::kName).c_str(), sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors", targets.size(),
+              targets.front().c_str());
 }
 
 SensorOptions real_sensors() {
@@ -156,9 +140,7 @@ TEST(Batch, WaypointsAndSubstepsEqualTheScalarRuns) {
     s.simulation.n_sub = 2;
     s.gains_of<SlidingMode>(0).deflection_comp = true;
   }
-  BatchOptions exact;
-  exact.exact_sin = true;
-  const std::vector<SimResult> bits = simulate_many(sc, exact);
+  const std::vector<SimResult> bits = simulate_many(sc);
   for (std::size_t i = 0; i < sc.size(); ++i) expect_bit_identical(bits[i], simulate(sc[i]), "waypoints lane " + std::to_string(i));
 }
 
@@ -211,8 +193,7 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   ASSERT_EQ(reference.size(), sc.size());
   for (std::size_t i = 0; i < sc.size(); ++i) {
     EXPECT_EQ(reference[i].channels.size(), simulate(sc[i]).channels.size()) << i;
-    if (!batchable(sc[i])) expect_bit_identical(reference[i], simulate(sc[i]), "scalar " + std::to_string(i));
-    else EXPECT_TRUE(close(reference[i].metrics.itae_theta, simulate(sc[i]).metrics.itae_theta, 1e-8)) << i;
+    expect_bit_identical(reference[i], simulate(sc[i]), (batchable(sc[i]) ? "lane " : "scalar ") + std::to_string(i));
   }
   for (int lanes : {1, 4, 8, 13}) {
     for (long threads : {1L, 2L}) {
@@ -223,6 +204,41 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
         expect_bit_identical(r[i], reference[i], "B = " + std::to_string(lanes) + ", " + std::to_string(threads) + " threads, scenario " + std::to_string(i));
     }
   }
+}
+
+// fjtune::sine against the x87's long double sine (64-bit significand): SLEEF's bound of 3.5 ulp
+// over the angles a model meets and beyond, its special values, and a Jet-like type's derivative.
+TEST(Sine, IsWithinItsUlpBoundAndCarriesItsDerivative) {
+  Rng rng(5, 0);
+  long differs_from_libm = 0, n = 0;
+  double worst = 0.0;
+  for (int i = 0; i < 200000; ++i) {
+    const double scale = i % 4 == 0 ? 1e-6 : i % 4 == 1 ? 1.0 : i % 4 == 2 ? 4.0 : 60.0;
+    const double x = scale * (2.0 * rng.uniform() - 1.0);
+    const long double reference = sinl(static_cast<long double>(x));
+    const double r = static_cast<double>(reference);
+    const double ulp = std::nextafter(std::abs(r), INFINITY) - std::abs(r);
+    const double got = sine(x);
+    const double error = static_cast<double>(std::abs(static_cast<long double>(got) - reference)) / ulp;
+    ASSERT_LE(error, 3.5) << x;
+    worst = std::max(worst, error);
+    differs_from_libm += got != std::sin(x);
+    ++n;
+  }
+  std::printf("[ sine     ] within %.2f ulp of sinl over %ld angles; differs from glibc's sin on %.1f %% of them\n", worst, n,
+              100.0 * static_cast<double>(differs_from_libm) / static_cast<double>(n));
+  EXPECT_EQ(sine(0.0), 0.0);
+  EXPECT_TRUE(std::signbit(sine(-0.0)));
+  EXPECT_TRUE(std::isnan(sine(NAN)));
+  EXPECT_TRUE(std::isnan(sine(INFINITY)));
+  EXPECT_EQ(sine(M_PI / 2), 1.0);
+  struct Dual {
+    double a = 0.0;
+    double v = 0.0;
+  };
+  const Dual y = sine(Dual{0.7, 3.0});
+  EXPECT_EQ(y.a, sine(0.7));
+  EXPECT_DOUBLE_EQ(y.v, std::cos(0.7) * 3.0);
 }
 
 TEST(Batch, RefusesAnInvalidScenarioAsSimulateDoes) {

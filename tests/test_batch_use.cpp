@@ -1,7 +1,6 @@
 // Where the batched simulation is used: robustness's Monte Carlo (robustness.batch) and the
-// plants of tune --robust (tuning.batch). "exact" must give the one-by-one results bit for bit
-// (so every committed result stays as it was), "fast" within the vector sin's tolerance; neither
-// may depend on the thread count.
+// plants of tune --robust (tuning.batch). "exact" (and "fast", the same since the lanes' sine is
+// the scalar loop's) must give the one-by-one results bit for bit, whatever the thread count.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -18,7 +17,6 @@ using namespace fjtune;
 namespace rb = robustness;
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-bool close(double a, double b, double rel) { return a == b || std::abs(a - b) <= rel * std::max(std::abs(a), std::abs(b)); }
 
 rb::Analysis monte_carlo(const std::string& batch, long threads) {
   Config c;
@@ -36,7 +34,6 @@ TEST(BatchUse, MonteCarloBatchedIsTheOneByOneMonteCarlo) {
   const rb::Analysis off = monte_carlo("off", 1);
   for (const auto& [batch, threads] : {std::pair<std::string, long>{"exact", 1}, {"exact", 2}, {"fast", 2}}) {
     const rb::Analysis a = monte_carlo(batch, threads);
-    const bool exact = batch == "exact";
     ASSERT_EQ(a.monte_carlo.size(), off.monte_carlo.size());
     for (std::size_t c = 0; c < a.monte_carlo.size(); ++c) {
       ASSERT_EQ(a.monte_carlo[c].size(), 40u);
@@ -47,27 +44,15 @@ TEST(BatchUse, MonteCarloBatchedIsTheOneByOneMonteCarlo) {
         EXPECT_EQ(x.loop.Ms, y.loop.Ms);  // the linearised loop does not depend on the batch
         for (const MetricInfo& m : kMetricInfo) {
           const double u = x.metrics.*m.member, v = y.metrics.*m.member;
-          if (exact) {
-            EXPECT_TRUE(same_bits(u, v)) << batch << " " << threads << " draw " << i << " " << m.name;
-          } else if (m.name != "final_e_q") {
-            EXPECT_TRUE(close(u, v, 1e-8)) << batch << " draw " << i << " " << m.name << ": " << u << " vs " << v;
-          }
+          EXPECT_TRUE(same_bits(u, v)) << batch << " " << threads << " draw " << i << " " << m.name;
         }
-        if (exact) {
-          EXPECT_TRUE(same_bits(x.cost, y.cost));
-        } else {
-          EXPECT_TRUE(close(x.cost, y.cost, 1e-8));
-        }
+        EXPECT_TRUE(same_bits(x.cost, y.cost));
       }
     }
     for (std::size_t c = 0; c < a.envelope.q.size(); ++c)
       for (int band = 0; band < 3; ++band)
         for (std::size_t r = 0; r < a.envelope.q[c][band].size(); ++r) {
-          if (exact) {
-            EXPECT_TRUE(same_bits(a.envelope.q[c][band][r], off.envelope.q[c][band][r])) << c << " " << band << " " << r;
-          } else {
-            EXPECT_NEAR(a.envelope.q[c][band][r], off.envelope.q[c][band][r], 1e-6);  // stored as float
-          }
+          EXPECT_TRUE(same_bits(a.envelope.q[c][band][r], off.envelope.q[c][band][r])) << c << " " << band << " " << r;
         }
   }
 }
@@ -95,8 +80,7 @@ TEST(BatchUse, RobustAssessmentBatchedIsTheOneByOneAssessment) {
     for (std::size_t j = 0; j < exact.constraint_values.size(); ++j)
       EXPECT_TRUE(same_bits(exact.constraint_values[j], reference.constraint_values[j]));
     c.tuning.batch = "fast";
-    const tuning::Assessment fast = tuning::Problem(c, kind, true).assess(g);
-    EXPECT_TRUE(close(fast.cost, reference.cost, 1e-8)) << to_string(kind) << ": " << fast.cost << " vs " << reference.cost;
+    EXPECT_TRUE(same_bits(tuning::Problem(c, kind, true).assess(g).cost, reference.cost)) << to_string(kind);
   }
 }
 

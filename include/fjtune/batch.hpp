@@ -14,13 +14,10 @@
 //
 // simulate() stays the reference: every lane computes its scenario's loop operation for
 // operation in the scalar loop's order (loop.hpp, plant.hpp, simulator.hpp's rk4_step,
-// controllers.hpp, sensors.hpp, metrics.hpp). With `exact_sin` (std::sin per lane) each lane is
-// bit-identical to simulate() (tested, logs included; robustness and tune --robust use it by
-// default). Without it the plant's and the load estimate's sines are Highway's vector sin, a few
-// ulp from std::sin: the states part in their last digits, and the metrics that subtract
-// near-equal numbers or sum a discontinuous law's output magnify that to about 1e-10 relative
-// (tested within 1e-8). Results never depend on B or the thread count; between instruction sets
-// only the vector sin's last bits may differ (FMA inside it on AVX2 and AVX-512).
+// controllers.hpp, sensors.hpp, metrics.hpp), and the plant's and the load estimate's sines are
+// fjtune::sine's (sine.hpp: SLEEF's deterministic sin, whose vector forms give the scalar form's
+// bits). So every lane is bit-identical to simulate() of its scenario, logs included (tested),
+// whatever B, the thread count or the instruction set dispatched to (AVX-512, AVX2, SSE4, …).
 #include <atomic>
 #include <span>
 #include <string>
@@ -36,7 +33,6 @@ struct BatchOptions {
   int lanes = 16;          // B, scenarios advanced together, 1 … kMaxBatchLanes (16: two AVX-512 vectors, interleaved)
   long threads = 1;        // batches (and scalar runs) in parallel; 0: one per core (parallel_for)
   long log_every = 0;      // as RunOptions::log_every (every logged row is filled as simulate() fills it)
-  bool exact_sin = false;  // std::sin per lane: every lane bit-identical to simulate()
   // When set and true, the batches (and scalar runs) not yet begun are skipped: their results
   // stay default SimResults, which the caller must not read as runs (a caller that set it checks
   // it after the call). A batch already running finishes.
@@ -59,5 +55,11 @@ std::vector<SimResult> simulate_many(std::span<const Scenario> scenarios, const 
 // set it dispatches to on this machine ("AVX3", "AVX2", "SSE4", …; "none" without Highway).
 bool batch_available();
 std::string batch_target();
+
+// The instruction sets the batched loop was compiled for that this machine runs, best first; and,
+// for tests and benchmarks, dispatching to one of them only ("": the best again). False, and no
+// change, for a name not in the list.
+std::vector<std::string> batch_targets();
+bool dispatch_batch_to(const std::string& target);
 
 }  // namespace fjtune

@@ -54,8 +54,8 @@ struct TuningSpec {
   double bound_margin = 1.2;       // tune --design bound: Ks = bound_margin × the matched-uncertainty bound
   std::uint64_t seed = 1;          // seeds the stochastic algorithms, start by start
   long threads = 0;                // 0: every core
-  // tune --robust's plants of a candidate (include/fjtune/batch.hpp): "exact" in one batch with
-  // std::sin per lane (bit-identical to the scalar loop), "fast" with the vector sin, "off" one by one.
+  // tune --robust's plants of a candidate (include/fjtune/batch.hpp): "exact" in one batch
+  // (bit-identical to the scalar loop), "fast" the same (older configs' name), "off" one by one.
   std::string batch = "exact";
 
   static std::array<double, kMetricInfo.size()> default_weights();
@@ -74,8 +74,8 @@ struct RobustnessSpec {
   long worst_evaluations = 300;   // per worst-case search (global, then a third as many local)
   long envelope_points = 201;     // time points of the Monte Carlo envelopes
   long threads = 0;               // 0: every core; results do not depend on it
-  // The Monte Carlo's runs (include/fjtune/batch.hpp): "exact" batched with std::sin per lane
-  // (bit-identical to the scalar loop), "fast" with the vector sin, "off" one by one.
+  // The Monte Carlo's and the sweeps' runs (include/fjtune/batch.hpp): "exact" batched
+  // (bit-identical to the scalar loop), "fast" the same (older configs' name), "off" one by one.
   std::string batch = "exact";
 
   static std::array<std::optional<double>, kMetricInfo.size()> default_spec();

@@ -14,6 +14,8 @@
 #include <string_view>
 #include <type_traits>
 
+#include "fjtune/sine.hpp"
+
 namespace fjtune {
 
 inline constexpr double kGravity = 9.81;  // m/s², MODEL.md section 1
@@ -194,8 +196,7 @@ inline double motor_friction_slope_at_rest(const PlantParams<double>& p) { retur
 // Gravity torque on the link at angle q, N·m (q = 0 hangs straight down).
 template <typename T>
 T gravity_torque(const PlantParams<T>& p, const T& q) {
-  using std::sin;
-  return p.m1 * T(kGravity) * p.l1 * sin(q);
+  return p.m1 * T(kGravity) * p.l1 * sine(q);
 }
 
 }  // namespace fjtune

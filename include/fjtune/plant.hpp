@@ -73,7 +73,6 @@ struct ArmPlant {
   // First mass moment s_i g carried by each link (N m), and the absolute angles' sines.
   template <typename T, class P>
   static Vec<T> gravity(const P& p, const Vec<T>& q) {
-    using std::sin;
     Vec<T> G;
     T phi = q[0], beyond(0);
     std::array<T, NJ> phis;
@@ -84,7 +83,7 @@ struct ArmPlant {
     // Backwards: G_j = Σ_{i>=j} g s_i sin(phi_i), the outer links' masses carried at a_i.
     for (int i = NJ - 1; i >= 0; --i) {
       const PlantParams<T>& pi = p[i];
-      const T s = sin(phis[static_cast<std::size_t>(i)]);
+      const T s = sine(phis[static_cast<std::size_t>(i)]);
       T Gi = pi.m1 * T(kGravity) * pi.l1 * s;
       if (i < NJ - 1) Gi = Gi + beyond * T(kGravity) * pi.a * s;
       if (i < NJ - 1) G[i] = Gi + G[i + 1];
@@ -105,10 +104,9 @@ struct ArmPlant {
   // Coriolis and centrifugal torques c(q, w) (N m).
   template <typename T, class P>
   static Vec<T> coriolis(const P& p, const Vec<T>& q, const Vec<T>& w) {
-    using std::sin;
     Vec<T> c = Vec<T>::Zero();
     if constexpr (NJ > 1) {
-      const Mat<T> H = absolute_mass_matrix(p, q, [](const T& d) { return sin(d); });  // h_il sin(phi_i - phi_l)
+      const Mat<T> H = absolute_mass_matrix(p, q, [](const T& d) { return sine(d); });  // h_il sin(phi_i - phi_l)
       Vec<T> rate;  // phi'
       rate[0] = w[0];
       for (int i = 1; i < NJ; ++i) rate[i] = rate[i - 1] + w[i];
@@ -187,7 +185,6 @@ struct ArmPlant {
   template <typename T, class P>
   static void links(const P& p, const Vec<T>& q, const Vec<T>& w, Mat<T>& A, Vec<T>& c, Vec<T>& G) {
     using std::cos;
-    using std::sin;
     Vec<T> s, rate, sin_phi, cos_phi;
     T mass(0);
     Mat<T> M;
@@ -196,10 +193,10 @@ struct ArmPlant {
       s[i] = p[i].m1 * p[i].l1 + p[i].a * mass;
       mass = mass + p[i].m1;
     }
-    sin_phi[0] = sin(q[0]), cos_phi[0] = cos(q[0]);
+    sin_phi[0] = sine(q[0]), cos_phi[0] = cos(q[0]);
     rate[0] = w[0];
     for (int i = 1; i < NJ; ++i) {
-      const T sq = sin(q[i]), cq = cos(q[i]);
+      const T sq = sine(q[i]), cq = cos(q[i]);
       sin_phi[i] = sin_phi[i - 1] * cq + cos_phi[i - 1] * sq;
       cos_phi[i] = cos_phi[i - 1] * cq - sin_phi[i - 1] * sq;
       rate[i] = rate[i - 1] + w[i];

@@ -243,7 +243,7 @@ void get(ByteReader& r, WorstCase& c) {
   r.get(c.objective), r.get(c.deltas), get(r, c.outcome), r.get(c.evaluations), r.get(c.from_monte_carlo);
 }
 
-// Runs of scenarios (in order) as one lockstep batch ("exact", "fast") or one by one ("off").
+// Runs of scenarios (in order) as one lockstep batch ("exact"; "fast" is the same) or one by one ("off").
 std::vector<SimResult> run_all(const std::vector<Scenario>& scenarios, const RobustnessSpec& rs, long log_every,
                                const std::atomic<bool>* stop) {
   if (rs.batch == "off") {
@@ -256,7 +256,6 @@ std::vector<SimResult> run_all(const std::vector<Scenario>& scenarios, const Rob
   BatchOptions bo;
   bo.threads = rs.threads;
   bo.log_every = log_every;
-  bo.exact_sin = rs.batch != "fast";
   bo.stop = stop;
   return simulate_many(scenarios, bo);
 }

@@ -19,7 +19,9 @@ add_library(fjtune_core
   config.cpp
   uncertainty.cpp
   batch.cpp
+  sine.cpp
 )
+target_link_libraries(fjtune_core PRIVATE PkgConfig::SLEEF)
 # The batched loop: one TU compiled once per Highway target (hwy/foreach_target.h). No fused
 # multiply-add where the scalar loop rounds twice: -ffp-contract=off (GCC's default is "fast").
 if(FJTUNE_HAVE_HWY)

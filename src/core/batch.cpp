@@ -35,6 +35,22 @@ std::string batch_target() {
 #endif
 }
 
+std::vector<std::string> batch_targets() {
+#ifdef FJTUNE_HAVE_HWY
+  return batch_detail::available_targets();
+#else
+  return {};
+#endif
+}
+
+bool dispatch_batch_to(const std::string& target) {
+#ifdef FJTUNE_HAVE_HWY
+  return batch_detail::restrict_targets(target);
+#else
+  return target.empty();
+#endif
+}
+
 namespace {
 // The plant parameters the lane loop models (batch_kernel.cpp's derivative and controllers); a
 // parameter added to FJTUNE_JOINT_PARAMETERS later is batched only at its default value, in the
@@ -169,7 +185,6 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
   job.hold_from = t.motion_end() - 0.5 * job.Ts;
   job.sensors = first.sensors;
   job.log_every = options.log_every;
-  job.exact_sin = options.exact_sin;
   job.in.assign(static_cast<std::size_t>(kInCount) * static_cast<std::size_t>(job.lanes), 0.0);
   job.out.assign(static_cast<std::size_t>(kOutCount) * static_cast<std::size_t>(job.lanes), 0.0);
   for (int lane = 0; lane < job.lanes; ++lane)

@@ -8,20 +8,23 @@
 // ones, comparisons and selections replace the branches (std::clamp and std::max keep their
 // NaN behaviour: IfThenElse on the same comparison). This file is compiled with
 // -ffp-contract=off so that no multiply-add is fused where the scalar code has two roundings.
-// The one difference is the sine of the plant's link angle and of the SMC family's load
-// estimate: Highway's vector sin (a few ulp from std::sin) unless the job asks for std::sin per
-// lane (exact_sin), which makes every lane bit-identical to simulate().
+// The sine of the plant's link angle and of the SMC family's load estimate is fjtune::sine's in
+// its vector form (SLEEF's deterministic sin: the same bits on every target), so every lane is
+// bit-identical to simulate() of its scenario.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "batch_kernel.cpp"
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
 
 #include "hwy/highway.h"
-#include "hwy/contrib/math/math-inl.h"
 
 #include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "batch_kernel.hpp"
 #include "fjtune/random.hpp"
+#include "fjtune/sine.hpp"
 
 HWY_BEFORE_NAMESPACE();
 namespace fjtune::batch_detail {
@@ -113,11 +116,6 @@ struct Ops {
     for (int i = 0; i < K; ++i) all = all && hn::AllFalse(d, m.m[i]);
     return all;
   }
-  static HWY_INLINE P Sin(D d, P a) {
-    P r;
-    for (int i = 0; i < K; ++i) r.v[i] = hn::Sin(d, a.v[i]);
-    return r;
-  }
 };
 
 // std::clamp(u, -limit, limit): (u < -limit) ? -limit : (limit < u) ? limit : u.
@@ -145,13 +143,44 @@ HWY_INLINE P PiStep(D d, P& xi, P e, P u_wo, P ki_Ts, P limit) {
   return y;
 }
 
+// fjtune::sine (sine.hpp) on a vector: SLEEF's deterministic sin in the form for this target's
+// vectors, the same bits as the scalar form the scalar loop calls. Its AVX and AVX-512 forms are
+// declared here, inside the target's region: sleef.h declares them only when the whole file is
+// compiled for that instruction set.
+#if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
+extern "C" __m512d Sleef_cinz_sind8_u35avx512fnofma(__m512d);
+HWY_INLINE V SineV(D, V x) {
+  V r;
+  r.raw = Sleef_cinz_sind8_u35avx512fnofma(x.raw);
+  return r;
+}
+#elif HWY_ARCH_X86 && HWY_TARGET == HWY_AVX2
+extern "C" __m256d Sleef_cinz_sind4_u35avx(__m256d);
+HWY_INLINE V SineV(D, V x) {
+  V r;
+  r.raw = Sleef_cinz_sind4_u35avx(x.raw);
+  return r;
+}
+#elif HWY_ARCH_X86 && (HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3)
+extern "C" __m128d Sleef_cinz_sind2_u35sse2(__m128d);
+HWY_INLINE V SineV(D, V x) {
+  V r;
+  r.raw = Sleef_cinz_sind2_u35sse2(x.raw);
+  return r;
+}
+#else
+HWY_INLINE V SineV(D d, V x) {  // lane by lane, with the scalar form
+  double buf[hn::MaxLanes(D())];
+  hn::StoreU(x, d, buf);
+  for (size_t i = 0; i < hn::Lanes(d); ++i) buf[i] = ::fjtune::sine(buf[i]);
+  return hn::LoadU(d, buf);
+}
+#endif
 template <int K, class O = Ops<K>, class P = Pk<K>>
-HWY_INLINE P SinOf(D d, P x, bool exact) {
-  if (!exact) return O::Sin(d, x);
-  double buf[K * hn::MaxLanes(D())];
-  O::StoreU(x, d, buf);
-  for (size_t i = 0; i < O::Lanes(d); ++i) buf[i] = std::sin(buf[i]);
-  return O::LoadU(d, buf);
+HWY_INLINE P SinOf(D d, P x) {
+  P r;
+  for (int i = 0; i < K; ++i) r.v[i] = SineV(d, x.v[i]);
+  return r;
 }
 
 template <int K>
@@ -162,9 +191,9 @@ struct PlantV {
 
 // ArmPlant<1>::derivative, in its order.
 template <int K, class O = Ops<K>, class P = Pk<K>>
-HWY_INLINE void Derivative(D d, const PlantV<K>& p, const P (&x)[5], P u, P (&dx)[5], bool exact) {
+HWY_INLINE void Derivative(D d, const PlantV<K>& p, const P (&x)[5], P u, P (&dx)[5]) {
   const P q = x[0], w = x[1], th = x[2], Om = x[3], I = x[4];
-  const P G = O::Mul(p.m1gl1, SinOf<K>(d, q, exact));  // m1 g l1 sin(q), (m1 g) l1 first as the scalar
+  const P G = O::Mul(p.m1gl1, SinOf<K>(d, q));  // m1 g l1 sin(q), (m1 g) l1 first as the scalar
   const P tau_s = O::Add(O::Mul(p.K_, O::Sub(O::Div(th, p.N), q)), O::Mul(p.Ds, O::Sub(O::Div(Om, p.N), w)));
   const P rhs = O::Sub(O::Sub(tau_s, G), O::Mul(p.b1, w));
   dx[0] = w;
@@ -176,18 +205,18 @@ HWY_INLINE void Derivative(D d, const PlantV<K>& p, const P (&x)[5], P u, P (&dx
 
 // rk4_step<1>, in its order.
 template <int K, class O = Ops<K>, class P = Pk<K>>
-HWY_INLINE void Rk4Step(D d, const PlantV<K>& p, P (&x)[5], P u, double Ts, int n_sub, bool exact) {
+HWY_INLINE void Rk4Step(D d, const PlantV<K>& p, P (&x)[5], P u, double Ts, int n_sub) {
   const double h = Ts / n_sub;
   const P half_h = O::Set(d, 0.5 * h), hv = O::Set(d, h), h6 = O::Set(d, h / 6.0), two = O::Set(d, 2.0);
   P k1[5], k2[5], k3[5], k4[5], stage[5];
   for (int s = 0; s < n_sub; ++s) {
-    Derivative<K>(d, p, x, u, k1, exact);
+    Derivative<K>(d, p, x, u, k1);
     for (int i = 0; i < 5; ++i) stage[i] = O::Add(x[i], O::Mul(half_h, k1[i]));
-    Derivative<K>(d, p, stage, u, k2, exact);
+    Derivative<K>(d, p, stage, u, k2);
     for (int i = 0; i < 5; ++i) stage[i] = O::Add(x[i], O::Mul(half_h, k2[i]));
-    Derivative<K>(d, p, stage, u, k3, exact);
+    Derivative<K>(d, p, stage, u, k3);
     for (int i = 0; i < 5; ++i) stage[i] = O::Add(x[i], O::Mul(hv, k3[i]));
-    Derivative<K>(d, p, stage, u, k4, exact);
+    Derivative<K>(d, p, stage, u, k4);
     for (int i = 0; i < 5; ++i)
       x[i] = O::Add(x[i], O::Mul(h6, O::Add(O::Add(O::Add(k1[i], O::Mul(two, k2[i])), O::Mul(two, k3[i])), k4[i])));
   }
@@ -205,7 +234,6 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
   const PlantV<K> p{in(kPK), in(kPN), in(kPDs), in(kPm1gl1), in(kPb1), in(kPJ1), in(kPKt), in(kPf),
                  in(kPetaN), in(kPJm), in(kPR), in(kPKE), in(kPL)};
   const P zero = O::Zero(d);
-  const bool exact = job.exact_sin;
   const double Ts = job.Ts;
   const long n = job.n;
   const P Tsv = O::Set(d, Ts);
@@ -275,7 +303,7 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
       const P e = O::Sub(Omega_star, mOm);
       T = PiStep<K>(d, xi_speed, e, O::Mul(g1, e), g2, torque_limit);
     } else {
-      const P gravity = O::Mul(nomm1gl1, SinOf<K>(d, O::Div(mth, nomN), exact));  // the nominal G(theta_m / N)
+      const P gravity = O::Mul(nomm1gl1, SinOf<K>(d, O::Div(mth, nomN)));  // the nominal G(theta_m / N)
       const P e_th = O::Sub(rth, mth);
       const P e_Om = O::Sub(rOm, mOm);
       const P K1 = g0;
@@ -355,7 +383,7 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
     if (k == n) break;
     // 7. Integrate the lanes still running; a lane that leaves the finite box stops here.
     P xn[5] = {x[0], x[1], x[2], x[3], x[4]};
-    Rk4Step<K>(d, p, xn, Vout, Ts, job.n_sub, exact);
+    Rk4Step<K>(d, p, xn, Vout, Ts, job.n_sub);
     Q finite = O::IsFinite(xn[0]);
     for (int i = 1; i < 5; ++i) finite = O::And(finite, O::IsFinite(xn[i]));
     const Q blown = O::And(active, O::Not(O::And(finite, O::Le(O::Abs(xn[0]), hundred))));
@@ -403,5 +431,22 @@ HWY_EXPORT(TargetName);
 
 void run_job(Job& job) { HWY_DYNAMIC_DISPATCH(RunJob)(job); }
 std::string dispatched_target() { return HWY_DYNAMIC_DISPATCH(TargetName)(); }
+
+std::vector<std::string> available_targets() {
+  std::vector<std::string> names;
+  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets()) names.push_back(hwy::TargetName(t));
+  return names;
+}
+
+bool restrict_targets(const std::string& target) {
+  hwy::SetSupportedTargetsForTest(0);  // the machine's own list again
+  if (target.empty()) return true;
+  for (const std::int64_t t : hwy::SupportedAndGeneratedTargets())
+    if (target == hwy::TargetName(t)) {
+      hwy::SetSupportedTargetsForTest(t);
+      return true;
+    }
+  return false;
+}
 }  // namespace fjtune::batch_detail
 #endif

@@ -50,7 +50,6 @@ struct Job {
   double qf = 0.0, direction = 0.0, band = 0.0, hold_from = 0.0;  // the metrics' (shared)
   SensorOptions sensors;
   long log_every = 0;
-  bool exact_sin = false;  // std::sin per lane instead of the vector sin
   int real_lanes = 0;      // lanes < real_lanes are logged
   std::vector<double> in, out;
   std::vector<std::vector<LogRow>>* logs = nullptr;  // [lane], when log_every > 0
@@ -64,5 +63,9 @@ struct Job {
 void run_job(Job& job);
 // That target's name (Highway's: "AVX3", "AVX2", "SSE4", "EMU128", …).
 std::string dispatched_target();
+// The targets compiled in and supported here, best first; dispatching to one of them only ("":
+// all again). See batch.hpp's batch_targets().
+std::vector<std::string> available_targets();
+bool restrict_targets(const std::string& target);
 
 }  // namespace fjtune::batch_detail

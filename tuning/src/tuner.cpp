@@ -120,7 +120,46 @@ std::vector<double> Problem::scenario_constraints(const SimResult& r) const {
 Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) const {
   if (evaluator_) return finish(evaluator_(g));
   const Scenario s = scenario_with(g);
-  const SimResult nominal = simulate(s);
+  std::vector<SimResult> runs;
+  if (!robust_) {
+    runs.push_back(simulate(s));
+  } else {
+    // Every plant of the set, and the nominal plant last, in one lockstep batch (tuning.batch;
+    // the chains run in parallel already, so one thread here): the same bits as one by one. The
+    // nominal rides in a lane the plants' batch pads anyway (17 plants fill 24 lanes).
+    std::vector<Scenario> plants;
+    for (const Deltas& d : scenarios_) {
+      Scenario si = s;
+      perturb_plant(si.plant, s.nominal, s.joints, d);
+      plants.push_back(std::move(si));
+    }
+    plants.push_back(s);
+    // Each rank runs its share of the runs; every rank then holds each run's status, metrics and
+    // stop time (all the cost and the constraints read).
+    runs.resize(plants.size());
+    run_shared(
+        static_cast<long>(plants.size()), ranks,
+        [&](long begin, long end) {
+          const std::span<const Scenario> mine(plants.data() + begin, static_cast<std::size_t>(end - begin));
+          if (spec_.batch == "off") {
+            for (long i = begin; i < end; ++i) runs[static_cast<std::size_t>(i)] = simulate(plants[static_cast<std::size_t>(i)]);
+            return;
+          }
+          BatchOptions bo;
+          bo.threads = 1;
+          std::vector<SimResult> done = simulate_many(mine, bo);
+          std::move(done.begin(), done.end(), runs.begin() + begin);
+        },
+        [&](ByteWriter& w, long i) {
+          const SimResult& r = runs[static_cast<std::size_t>(i)];
+          w.put(r.status), w.put(r.metrics), w.put(r.t_stop);
+        },
+        [&](ByteReader& rd, long i) {
+          SimResult& r = runs[static_cast<std::size_t>(i)];
+          rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
+        });
+  }
+  const SimResult& nominal = runs.back();
   Assessment a;
   a.metrics = nominal.metrics;
   a.status = nominal.status;
@@ -134,40 +173,8 @@ Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) con
   } else {
     std::vector<double> costs;
     a.constraint_values.assign(constrained_.size(), -1e300);
-    // Every plant of the set, in one lockstep batch (tuning.batch; the chains run in parallel
-    // already, so one thread here). "exact" gives the scalar loop's results bit for bit.
-    std::vector<Scenario> plants;
-    for (const Deltas& d : scenarios_) {
-      Scenario si = s;
-      perturb_plant(si.plant, s.nominal, s.joints, d);
-      plants.push_back(std::move(si));
-    }
-    // Each rank runs its share of the plants; every rank then holds each plant's status, metrics
-    // and stop time (all the cost and the constraints read).
-    std::vector<SimResult> runs(plants.size());
-    run_shared(
-        static_cast<long>(plants.size()), ranks,
-        [&](long begin, long end) {
-          const std::span<const Scenario> mine(plants.data() + begin, static_cast<std::size_t>(end - begin));
-          if (spec_.batch == "off") {
-            for (long i = begin; i < end; ++i) runs[static_cast<std::size_t>(i)] = simulate(plants[static_cast<std::size_t>(i)]);
-            return;
-          }
-          BatchOptions bo;
-          bo.threads = 1;
-          bo.exact_sin = spec_.batch != "fast";
-          std::vector<SimResult> done = simulate_many(mine, bo);
-          std::move(done.begin(), done.end(), runs.begin() + begin);
-        },
-        [&](ByteWriter& w, long i) {
-          const SimResult& r = runs[static_cast<std::size_t>(i)];
-          w.put(r.status), w.put(r.metrics), w.put(r.t_stop);
-        },
-        [&](ByteReader& rd, long i) {
-          SimResult& r = runs[static_cast<std::size_t>(i)];
-          rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
-        });
-    for (const SimResult& r : runs) {
+    for (std::size_t k = 0; k + 1 < runs.size(); ++k) {  // the plants of the set
+      const SimResult& r = runs[k];
       if (r.status != RunStatus::Ok) a.status = r.status;
       costs.push_back(scenario_cost(r));
       const std::vector<double> c = scenario_constraints(r);
