@@ -35,8 +35,8 @@ void BM_MonteCarlo1000BothControllers(benchmark::State& state) {
 }
 
 // The Monte Carlo alone as `fjtune robustness --analyses montecarlo` runs it (1,000 draws of both
-// controllers, the linearised loop of every draw included), with robustness.batch = off, exact
-// and fast (include/fjtune/batch.hpp).
+// controllers, the linearised loop of every draw included), with robustness.batch = off and exact
+// (include/fjtune/batch.hpp; the same bits).
 void BM_MonteCarloAnalysis(benchmark::State& state, const char* batch) {
   Config config;
   config.robustness.batch = batch;
@@ -66,5 +66,4 @@ void BM_DefaultAnalysis(benchmark::State& state) {
 BENCHMARK(BM_MonteCarlo1000BothControllers)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_off, "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_exact, "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_fast, "fast")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_DefaultAnalysis)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

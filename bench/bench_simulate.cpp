@@ -35,7 +35,7 @@ Metrics hand_written_pi_run(const HandParams& hp) {
   auto deriv = [&](double q_, double w_, double th_, double Om_, double I_, double V, double* d) {
     const double tau = K * (th_ / N - q_) + Ds * (Om_ / N - w_);
     d[0] = w_;
-    d[1] = (tau - m1 * g * l1 * std::sin(q_) - b1 * w_) / J1;
+    d[1] = (tau - m1 * g * l1 * fjtune::sine(q_) - b1 * w_) / J1;  // the model's sine, as simulate()
     d[2] = Om_;
     d[3] = (Kt * I_ - f * Om_ - tau / (eta * N)) / Jm;
     d[4] = (V - R * I_ - KE * Om_) / L;

@@ -1,7 +1,7 @@
 // Speed of tuning: the default tuning of each controller (goal: under 10 s on 2 cores), and robust
 // tuning over the 2^4 corners (plus centre) of four parameters (goal: under 60 s; issue 13: under
 // 10 s with the plants in one lockstep batch), with tuning.batch = off (one by one, the reference),
-// exact (batched, std::sin per lane: the same gains bit for bit) and fast (batched, vector sin).
+// exact (batched: the same gains bit for bit; "fast" is the same).
 #include <benchmark/benchmark.h>
 
 #include "fjtune/config.hpp"
@@ -46,7 +46,5 @@ BENCHMARK_CAPTURE(BM_TuneDefault, pi_no_stability_check, kind_of<CascadePi>(), f
 BENCHMARK_CAPTURE(BM_TuneDefault, smc, kind_of<SlidingMode>(), true)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi_batch_off, kind_of<CascadePi>(), "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi_batch_exact, kind_of<CascadePi>(), "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, pi_batch_fast, kind_of<CascadePi>(), "fast")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc_batch_off, kind_of<SlidingMode>(), "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc_batch_exact, kind_of<SlidingMode>(), "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
-BENCHMARK_CAPTURE(BM_TuneRobustFourCorners, smc_batch_fast, kind_of<SlidingMode>(), "fast")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -120,6 +122,30 @@ TEST(Robustness, MarginsAreConfirmedJustInsideAndJustOutside) {
     }
   }
   EXPECT_GE(confirmed, 2);  // at least two finite margins were checked
+}
+
+// The batched margin search (both grids in one batch, then three bisection steps per batch) finds
+// the one-by-one search's margins bit for bit, over every varied parameter of both controllers.
+TEST(Robustness, BatchedMarginSearchIsTheOneByOneSearch) {
+  Config c = small_config();
+  const std::vector<Candidate> cands = both(c);
+  int finite = 0;
+  for (const Candidate& cand : cands)
+    for (const UncertainParam& u : c.uncertainty.coordinates(1)) {
+      c.robustness.batch = "off";
+      const Margin one = find_margin(cand, u, c);
+      c.robustness.batch = "exact";
+      const Margin batched = find_margin(cand, u, c);
+      const std::string what = cand.label + " " + u.name;
+      EXPECT_EQ(std::memcmp(&one.lower, &batched.lower, sizeof(double)), 0) << what << ": " << one.lower << " vs " << batched.lower;
+      EXPECT_EQ(std::memcmp(&one.upper, &batched.upper, sizeof(double)), 0) << what << ": " << one.upper << " vs " << batched.upper;
+      EXPECT_EQ(one.lower_open, batched.lower_open) << what;
+      EXPECT_EQ(one.upper_open, batched.upper_open) << what;
+      EXPECT_EQ(one.fails_at_nominal, batched.fails_at_nominal) << what;
+      EXPECT_TRUE(batched.computed) << what;
+      finite += !one.lower_open + !one.upper_open;
+    }
+  EXPECT_GE(finite, 2) << "some margins end inside the limit, so the bisection ran";
 }
 
 TEST(Robustness, SpecMarginIsTheSmallestRelativeSlack) {

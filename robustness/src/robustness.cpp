@@ -4,6 +4,7 @@
 #include <nlopt.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -18,6 +19,8 @@ namespace fjtune::robustness {
 namespace {
 
 constexpr double kDivergedMargin = -1e3;
+constexpr int kMarginGrid = 10;   // grid points a side before the bisection
+constexpr int kMarginDepth = 3;   // bisection steps per batch of the batched margin search
 
 bool stopped(const std::atomic<bool>* stop) { return stop && stop->load(); }
 
@@ -282,7 +285,10 @@ Margin find_margin(const Candidate& candidate, std::size_t param, const Config& 
   return find_margin(candidate, UncertainParam{param, 0, std::string(kParamInfo[param].name)}, config);
 }
 
-Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
+namespace {
+// The margin search one run at a time (robustness.batch = "off"): the spec at 0, then along
+// each side the first grid point where it fails, then bisection between it and the last that held.
+Margin find_margin_one_by_one(const Candidate& candidate, const UncertainParam& param, const Config& config) {
   Margin m;
   m.computed = true;
   auto holds = [&](double delta) {
@@ -295,9 +301,8 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
     return m;
   }
   const double limit = config.robustness.margin_limit;
-  const int grid = 10;
+  const int grid = kMarginGrid;
   for (int side : {-1, 1}) {
-    // The first grid point where the spec fails, then bisection between it and the last that held.
     double ok = 0.0, bad = std::numeric_limits<double>::quiet_NaN();
     for (int k = 1; k <= grid; ++k) {
       const double delta = side * limit * k / grid;
@@ -320,6 +325,102 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
     (side < 0 ? m.lower : m.upper) = ok;
   }
   return m;
+}
+
+// The same search in lockstep batches, with the same answer bit for bit: the point at 0 and both
+// sides' whole grids in one batch (the first failing point of each side read off it), then rounds
+// of kMarginDepth bisection steps, both sides together: a round evaluates every midpoint the next
+// kMarginDepth steps could visit (the tree of brackets, each midpoint computed as the sequential
+// step computes it, 0.5 (ok + bad)) and walks the tree by the outcomes, stopping where the
+// sequential loop stops. Three steps cost one batch of 7 lanes a side instead of three runs.
+Margin find_margin_batched(const Candidate& candidate, const UncertainParam& param, const Config& config) {
+  const double limit = config.robustness.margin_limit;
+  auto holds_at = [&](const std::vector<double>& deltas) {
+    std::vector<Scenario> sc;
+    for (const double delta : deltas) {
+      Deltas d{};
+      d[param] = delta;
+      sc.push_back(perturbed_scenario(candidate, tied(d, config.uncertainty)));
+    }
+    BatchOptions bo;
+    bo.threads = 1;  // the margins' jobs run in parallel already
+    std::vector<SimResult> runs = simulate_many(sc, bo);
+    std::vector<bool> out;
+    for (std::size_t i = 0; i < sc.size(); ++i) out.push_back(outcome_of(runs[i], sc[i], config, nullptr).meets_spec());
+    return out;
+  };
+  Margin m;
+  m.computed = true;
+  std::vector<double> first{0.0};
+  for (int side : {-1, 1})
+    for (int k = 1; k <= kMarginGrid; ++k) first.push_back(side * limit * k / kMarginGrid);
+  const std::vector<bool> at_grid = holds_at(first);
+  if (!at_grid[0]) {
+    m.fails_at_nominal = true;
+    return m;
+  }
+  struct Side {
+    double ok = 0.0, bad = std::numeric_limits<double>::quiet_NaN();
+    bool searching() const { return !std::isnan(bad); }
+  };
+  Side sides[2];
+  for (int s = 0; s < 2; ++s) {
+    for (int k = 1; k <= kMarginGrid; ++k) {
+      const std::size_t i = static_cast<std::size_t>(1 + s * kMarginGrid + (k - 1));
+      if (at_grid[i]) {
+        sides[s].ok = first[i];
+      } else {
+        sides[s].bad = first[i];
+        break;
+      }
+    }
+    if (!sides[s].searching()) (s == 0 ? m.lower_open : m.upper_open) = true;
+  }
+  const double tolerance = 1e-3 * limit;
+  auto open = [&](double ok, double bad) { return std::abs(bad - ok) > tolerance; };
+  constexpr int kNodes = (1 << kMarginDepth) - 1;  // the bracket tree, heap order: node i's children 2i+1 (fails), 2i+2 (holds)
+  for (;;) {
+    std::vector<double> mids;
+    std::array<std::array<long, kNodes>, 2> slot{};  // index into mids, or -1
+    for (int s = 0; s < 2; ++s) {
+      std::array<double, kNodes> ok{}, bad{};
+      slot[s].fill(-1);
+      if (!sides[s].searching() || !open(sides[s].ok, sides[s].bad)) continue;
+      ok[0] = sides[s].ok, bad[0] = sides[s].bad;
+      for (int i = 0; i < kNodes; ++i) {
+        if (i > 0) {
+          const int parent = (i - 1) / 2;
+          if (slot[s][parent] < 0) continue;
+          const double mid = mids[static_cast<std::size_t>(slot[s][parent])];
+          const bool held = i == 2 * parent + 2;
+          ok[i] = held ? mid : ok[parent];
+          bad[i] = held ? bad[parent] : mid;
+          if (!open(ok[i], bad[i])) continue;
+        }
+        slot[s][i] = static_cast<long>(mids.size());
+        mids.push_back(0.5 * (ok[i] + bad[i]));
+      }
+    }
+    if (mids.empty()) break;
+    const std::vector<bool> held = holds_at(mids);
+    for (int s = 0; s < 2; ++s) {
+      for (int i = 0; i < kNodes && slot[s][i] >= 0;) {
+        const double mid = mids[static_cast<std::size_t>(slot[s][i])];
+        const bool h = held[static_cast<std::size_t>(slot[s][i])];
+        (h ? sides[s].ok : sides[s].bad) = mid;
+        i = h ? 2 * i + 2 : 2 * i + 1;
+      }
+    }
+  }
+  m.lower = sides[0].ok;
+  m.upper = sides[1].ok;
+  return m;
+}
+}  // namespace
+
+Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
+  return config.robustness.batch == "off" ? find_margin_one_by_one(candidate, param, config)
+                                          : find_margin_batched(candidate, param, config);
 }
 
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config, const std::atomic<bool>* stop,
