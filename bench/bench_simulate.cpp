@@ -91,8 +91,9 @@ Metrics hand_written_pi_run(const HandParams& hp) {
 
 void check_same_result(benchmark::State& state, const Metrics& a, const Metrics& b) {
   for (const MetricInfo& info : kMetricInfo)
-    if (std::abs(a.*info.member - b.*info.member) > 1e-9 * std::abs(b.*info.member))
-      state.SkipWithError("the hand-written loop and the library disagree");
+    if (info.name != "residual_vibration" &&  // the hand-written loop does not compute it
+        std::abs(a.*info.member - b.*info.member) > 1e-9 * std::abs(b.*info.member))
+      state.SkipWithError(("the hand-written loop and the library disagree on " + std::string(info.name) + ": " + std::to_string(a.*info.member) + " vs " + std::to_string(b.*info.member)).c_str());
 }
 
 void BM_HandWrittenLoop(benchmark::State& state) {
