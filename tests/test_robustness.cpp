@@ -4,7 +4,9 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 #include <filesystem>
 #include <fstream>
@@ -124,25 +126,66 @@ TEST(Robustness, MarginsAreConfirmedJustInsideAndJustOutside) {
   EXPECT_GE(confirmed, 2);  // at least two finite margins were checked
 }
 
-// The batched margin search (both grids in one batch, then three bisection steps per batch) finds
-// the one-by-one search's margins bit for bit, over every varied parameter of both controllers.
-TEST(Robustness, BatchedMarginSearchIsTheOneByOneSearch) {
+// The margin search written plainly, one run at a time: the spec at 0, then along each side the
+// first of 10 grid points where it fails, then bisection between it and the last that held.
+Margin sequential_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
+  Margin m;
+  m.computed = true;
+  auto holds = [&](double delta) {
+    Deltas d{};
+    d[param] = delta;
+    return evaluate(candidate, tied(d, config.uncertainty), config).meets_spec();
+  };
+  if (!holds(0.0)) {
+    m.fails_at_nominal = true;
+    return m;
+  }
+  const double limit = config.robustness.margin_limit;
+  for (int side : {-1, 1}) {
+    double ok = 0.0, bad = std::numeric_limits<double>::quiet_NaN();
+    for (int k = 1; k <= 10; ++k) {
+      const double delta = side * limit * k / 10;
+      if (holds(delta)) {
+        ok = delta;
+      } else {
+        bad = delta;
+        break;
+      }
+    }
+    if (std::isnan(bad)) {
+      (side < 0 ? m.lower_open : m.upper_open) = true;
+    } else {
+      while (std::abs(bad - ok) > 1e-3 * limit) {
+        const double mid = 0.5 * (ok + bad);
+        (holds(mid) ? ok : bad) = mid;
+      }
+    }
+    (side < 0 ? m.lower : m.upper) = ok;
+  }
+  return m;
+}
+
+// find_margin (both grids in one batch, then three bisection steps per batch; or the same runs one
+// by one) finds the plain sequential search's margins bit for bit, over every varied parameter of
+// both controllers.
+TEST(Robustness, MarginSearchIsTheSequentialSearchBatchedOrNot) {
   Config c = small_config();
   const std::vector<Candidate> cands = both(c);
   int finite = 0;
   for (const Candidate& cand : cands)
     for (const UncertainParam& u : c.uncertainty.coordinates(1)) {
-      c.robustness.batch = "off";
-      const Margin one = find_margin(cand, u, c);
-      c.robustness.batch = "exact";
-      const Margin batched = find_margin(cand, u, c);
-      const std::string what = cand.label + " " + u.name;
-      EXPECT_EQ(std::memcmp(&one.lower, &batched.lower, sizeof(double)), 0) << what << ": " << one.lower << " vs " << batched.lower;
-      EXPECT_EQ(std::memcmp(&one.upper, &batched.upper, sizeof(double)), 0) << what << ": " << one.upper << " vs " << batched.upper;
-      EXPECT_EQ(one.lower_open, batched.lower_open) << what;
-      EXPECT_EQ(one.upper_open, batched.upper_open) << what;
-      EXPECT_EQ(one.fails_at_nominal, batched.fails_at_nominal) << what;
-      EXPECT_TRUE(batched.computed) << what;
+      const Margin one = sequential_margin(cand, u, c);
+      for (const char* batch : {"exact", "off"}) {
+        c.robustness.batch = batch;
+        const Margin found = find_margin(cand, u, c);
+        const std::string what = cand.label + " " + u.name + " (" + batch + ")";
+        EXPECT_EQ(std::memcmp(&one.lower, &found.lower, sizeof(double)), 0) << what << ": " << one.lower << " vs " << found.lower;
+        EXPECT_EQ(std::memcmp(&one.upper, &found.upper, sizeof(double)), 0) << what << ": " << one.upper << " vs " << found.upper;
+        EXPECT_EQ(one.lower_open, found.lower_open) << what;
+        EXPECT_EQ(one.upper_open, found.upper_open) << what;
+        EXPECT_EQ(one.fails_at_nominal, found.fails_at_nominal) << what;
+        EXPECT_TRUE(found.computed) << what;
+      }
       finite += !one.lower_open + !one.upper_open;
     }
   EXPECT_GE(finite, 2) << "some margins end inside the limit, so the bisection ran";

@@ -20,7 +20,7 @@ namespace {
 
 constexpr double kDivergedMargin = -1e3;
 constexpr int kMarginGrid = 10;   // grid points a side before the bisection
-constexpr int kMarginDepth = 3;   // bisection steps per batch of the batched margin search
+constexpr int kMarginDepth = 3;   // bisection steps per batch of the margin search
 
 bool stopped(const std::atomic<bool>* stop) { return stop && stop->load(); }
 
@@ -246,18 +246,19 @@ void get(ByteReader& r, WorstCase& c) {
   r.get(c.objective), r.get(c.deltas), get(r, c.outcome), r.get(c.evaluations), r.get(c.from_monte_carlo);
 }
 
-// Runs of scenarios (in order) as one lockstep batch ("exact"; "fast" is the same) or one by one ("off").
-std::vector<SimResult> run_all(const std::vector<Scenario>& scenarios, const RobustnessSpec& rs, long log_every,
-                               const std::atomic<bool>* stop) {
+// Runs of scenarios (in order) on `threads` threads, as one lockstep batch ("exact"; "fast" is the
+// same) or one by one ("off").
+std::vector<SimResult> run_all(const std::vector<Scenario>& scenarios, const RobustnessSpec& rs, long threads,
+                               long log_every, const std::atomic<bool>* stop) {
   if (rs.batch == "off") {
     std::vector<SimResult> runs(scenarios.size());
-    parallel_for(static_cast<long>(scenarios.size()), rs.threads, [&](long i) {
+    parallel_for(static_cast<long>(scenarios.size()), threads, [&](long i) {
       if (!stopped(stop)) runs[static_cast<std::size_t>(i)] = simulate(scenarios[static_cast<std::size_t>(i)], {log_every});
     });
     return runs;
   }
   BatchOptions bo;
-  bo.threads = rs.threads;
+  bo.threads = threads;
   bo.log_every = log_every;
   bo.stop = stop;
   return simulate_many(scenarios, bo);
@@ -285,55 +286,16 @@ Margin find_margin(const Candidate& candidate, std::size_t param, const Config& 
   return find_margin(candidate, UncertainParam{param, 0, std::string(kParamInfo[param].name)}, config);
 }
 
-namespace {
-// The margin search one run at a time (robustness.batch = "off"): the spec at 0, then along
-// each side the first grid point where it fails, then bisection between it and the last that held.
-Margin find_margin_one_by_one(const Candidate& candidate, const UncertainParam& param, const Config& config) {
-  Margin m;
-  m.computed = true;
-  auto holds = [&](double delta) {
-    Deltas d{};
-    d[param] = delta;
-    return evaluate(candidate, tied(d, config.uncertainty), config).meets_spec();
-  };
-  if (!holds(0.0)) {
-    m.fails_at_nominal = true;
-    return m;
-  }
-  const double limit = config.robustness.margin_limit;
-  const int grid = kMarginGrid;
-  for (int side : {-1, 1}) {
-    double ok = 0.0, bad = std::numeric_limits<double>::quiet_NaN();
-    for (int k = 1; k <= grid; ++k) {
-      const double delta = side * limit * k / grid;
-      if (holds(delta)) {
-        ok = delta;
-      } else {
-        bad = delta;
-        break;
-      }
-    }
-    if (std::isnan(bad)) {
-      (side < 0 ? m.lower_open : m.upper_open) = true;
-      (side < 0 ? m.lower : m.upper) = ok;
-      continue;
-    }
-    while (std::abs(bad - ok) > 1e-3 * limit) {
-      const double mid = 0.5 * (ok + bad);
-      (holds(mid) ? ok : bad) = mid;
-    }
-    (side < 0 ? m.lower : m.upper) = ok;
-  }
-  return m;
-}
-
-// The same search in lockstep batches, with the same answer bit for bit: the point at 0 and both
-// sides' whole grids in one batch (the first failing point of each side read off it), then rounds
-// of kMarginDepth bisection steps, both sides together: a round evaluates every midpoint the next
-// kMarginDepth steps could visit (the tree of brackets, each midpoint computed as the sequential
-// step computes it, 0.5 (ok + bad)) and walks the tree by the outcomes, stopping where the
-// sequential loop stops. Three steps cost one batch of 7 lanes a side instead of three runs.
-Margin find_margin_batched(const Candidate& candidate, const UncertainParam& param, const Config& config) {
+// The spec at 0, then along each side the first of kMarginGrid grid points where it fails, then
+// bisection between it and the last point that held, to 1e-3 of the limit. The runs go in
+// batches (robustness.batch; "off": one by one), with the sequential search's answer bit for bit:
+// the point at 0 and both sides' whole grids in one batch (the first failing point of each side
+// read off it), then rounds of kMarginDepth bisection steps, both sides together: a round
+// evaluates every midpoint the next kMarginDepth steps could visit (the tree of brackets, each
+// midpoint computed as the sequential step computes it, 0.5 (ok + bad)) and walks the tree by the
+// outcomes, stopping where the sequential loop stops. Three steps cost one batch of 7 lanes a side
+// instead of three runs one after another.
+Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
   const double limit = config.robustness.margin_limit;
   auto holds_at = [&](const std::vector<double>& deltas) {
     std::vector<Scenario> sc;
@@ -342,9 +304,8 @@ Margin find_margin_batched(const Candidate& candidate, const UncertainParam& par
       d[param] = delta;
       sc.push_back(perturbed_scenario(candidate, tied(d, config.uncertainty)));
     }
-    BatchOptions bo;
-    bo.threads = 1;  // the margins' jobs run in parallel already
-    std::vector<SimResult> runs = simulate_many(sc, bo);
+    // One thread: the margins' jobs run in parallel already.
+    std::vector<SimResult> runs = run_all(sc, config.robustness, 1, 0, nullptr);
     std::vector<bool> out;
     for (std::size_t i = 0; i < sc.size(); ++i) out.push_back(outcome_of(runs[i], sc[i], config, nullptr).meets_spec());
     return out;
@@ -416,12 +377,6 @@ Margin find_margin_batched(const Candidate& candidate, const UncertainParam& par
   m.upper = sides[1].ok;
   return m;
 }
-}  // namespace
-
-Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
-  return config.robustness.batch == "off" ? find_margin_one_by_one(candidate, param, config)
-                                          : find_margin_batched(candidate, param, config);
-}
 
 Analysis analyse(const std::vector<Candidate>& candidates, const Config& config, const std::atomic<bool>* stop,
                  std::atomic<long>* progress, const Analyses& which, const Ranks* ranks) {
@@ -479,7 +434,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
       [&](long begin, long end) {  // every point of this rank's share in one batch
         std::vector<Scenario> scenarios;
         for (long job = begin; job < end; ++job) scenarios.push_back(sweep_scenario(job));
-        std::vector<SimResult> runs = run_all(scenarios, rs, 0, stop);
+        std::vector<SimResult> runs = run_all(scenarios, rs, rs.threads, 0, stop);
         if (stopped(stop)) return;  // (some were skipped: none is kept)
         for (long job = begin; job < end; ++job) {
           sweep_outcome(job) = outcome_of(runs[job - begin], scenarios[job - begin], config, nullptr);
@@ -535,7 +490,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
           std::vector<Scenario> scenarios;
           for (long i = i0 + begin; i < i0 + end; ++i)
             for (std::size_t c = 0; c < C; ++c) scenarios.push_back(perturbed_scenario(candidates[c], a.samples[i]));
-          std::vector<SimResult> runs = run_all(scenarios, rs, log_every, stop);
+          std::vector<SimResult> runs = run_all(scenarios, rs, rs.threads, log_every, stop);
           parallel_for((end - begin) * static_cast<long>(C), threads, [&](long job) {
             if (stopped(stop)) return;  // (then some runs were skipped, and none is recorded)
             const long i = i0 + begin + job / static_cast<long>(C), c = job % static_cast<long>(C);
