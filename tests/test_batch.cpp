@@ -192,8 +192,9 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   const std::vector<SimResult> reference = simulate_many(sc, o);
   ASSERT_EQ(reference.size(), sc.size());
   for (std::size_t i = 0; i < sc.size(); ++i) {
-    EXPECT_EQ(reference[i].channels.size(), simulate(sc[i]).channels.size()) << i;
-    expect_bit_identical(reference[i], simulate(sc[i]), (batchable(sc[i]) ? "lane " : "scalar ") + std::to_string(i));
+    const SimResult one = simulate(sc[i]);
+    EXPECT_EQ(reference[i].channels.size(), one.channels.size()) << i;
+    expect_bit_identical(reference[i], one, (batchable(sc[i]) ? "lane " : "scalar ") + std::to_string(i));
   }
   for (int lanes : {1, 4, 8, 13}) {
     for (long threads : {1L, 2L}) {
