@@ -1,5 +1,5 @@
-// Where the batched simulation is used: robustness's Monte Carlo (robustness.batch) and the
-// plants of tune --robust (tuning.batch). "exact" (and "fast", the same since the lanes' sine is
+// Where the batched simulation is used: robustness's Monte Carlo (robustness.batch), the plants
+// of tune --robust and the tuning chains' points in lockstep (tuning.batch). "exact" (and "fast", the same since the lanes' sine is
 // the scalar loop's) must give the one-by-one results bit for bit, whatever the thread count.
 #include <gtest/gtest.h>
 
@@ -81,6 +81,49 @@ TEST(BatchUse, RobustAssessmentBatchedIsTheOneByOneAssessment) {
       EXPECT_TRUE(same_bits(exact.constraint_values[j], reference.constraint_values[j]));
     c.tuning.batch = "fast";
     EXPECT_TRUE(same_bits(tuning::Problem(c, kind, true).assess(g).cost, reference.cost)) << to_string(kind);
+  }
+}
+
+// The tuning chains in lockstep (tuning.batch on: each round assesses every chain's next point in
+// one batch) take, chain by chain, the path each takes alone (off: every chain its own thread,
+// each point one run at a time): the same points in the same order, the same assessments, bit for
+// bit, whatever the thread count; nominal and robust, PI and SMC.
+TEST(BatchUse, LockstepChainsAreTheOneByOneChains) {
+  for (const bool robust : {false, true}) {
+    Config c;
+    c.tuning.starts = 3;
+    c.tuning.global_evaluations = 60;
+    c.tuning.local_evaluations = 40;
+    c.uncertainty.set = ScenarioSet::Corners;
+    c.uncertainty.params = {};
+    for (std::size_t i = 0; i < kParamInfo.size(); ++i)
+      for (const char* name : {"Jm", "K"})
+        if (kParamInfo[i].name == name) c.uncertainty.params[i].range = 0.3;
+    for (const ControllerKind kind : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
+      c.tuning.batch = "off";
+      c.tuning.threads = 2;
+      const tuning::TuneResult off = tuning::tune(tuning::Problem(c, kind, robust));
+      ASSERT_GT(off.history.size(), 3u * 60u);  // every chain ran its global stage and more
+      for (const long threads : {1L, 2L}) {
+        c.tuning.batch = "exact";
+        c.tuning.threads = threads;
+        const tuning::TuneResult on = tuning::tune(tuning::Problem(c, kind, robust));
+        const std::string what = to_string(kind) + (robust ? " robust" : " nominal") + " threads " + std::to_string(threads);
+        EXPECT_EQ(on.status, off.status) << what;
+        EXPECT_EQ(on.best_start, off.best_start) << what;
+        EXPECT_EQ(on.gains, off.gains) << what;
+        ASSERT_EQ(on.history.size(), off.history.size()) << what;
+        for (std::size_t i = 0; i < on.history.size(); ++i) {
+          const tuning::Evaluation& x = on.history[i];
+          const tuning::Evaluation& y = off.history[i];
+          ASSERT_EQ(x.start, y.start) << what << " evaluation " << i;
+          ASSERT_EQ(x.stage, y.stage) << what << " evaluation " << i;
+          ASSERT_EQ(x.gains, y.gains) << what << " evaluation " << i;
+          ASSERT_TRUE(same_bits(x.assessment.merit, y.assessment.merit)) << what << " evaluation " << i;
+          ASSERT_EQ(x.assessment.worst_scenario, y.assessment.worst_scenario) << what << " evaluation " << i;
+        }
+      }
+    }
   }
 }
 

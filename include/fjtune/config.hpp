@@ -54,8 +54,9 @@ struct TuningSpec {
   double bound_margin = 1.2;       // tune --design bound: Ks = bound_margin × the matched-uncertainty bound
   std::uint64_t seed = 1;          // seeds the stochastic algorithms, start by start
   long threads = 0;                // 0: every core
-  // tune --robust's plants of a candidate (include/fjtune/batch.hpp): "exact" in one batch
-  // (bit-identical to the scalar loop), "fast" the same (older configs' name), "off" one by one.
+  // The chains in lockstep, each round's candidates (tune --robust: and their plants) in one batch
+  // (include/fjtune/batch.hpp): "exact" (bit-identical to the scalar loop), "fast" the same (older
+  // configs' name), "off" one by one, each chain on its own.
   std::string batch = "exact";
 
   static std::array<double, kMetricInfo.size()> default_weights();
@@ -74,7 +75,7 @@ struct RobustnessSpec {
   long worst_evaluations = 300;   // per worst-case search (global, then a third as many local)
   long envelope_points = 201;     // time points of the Monte Carlo envelopes
   long threads = 0;               // 0: every core; results do not depend on it
-  // The Monte Carlo's and the sweeps' runs (include/fjtune/batch.hpp): "exact" batched
+  // The Monte Carlo's, the sweeps' and the margin searches' runs (include/fjtune/batch.hpp): "exact" batched
   // (bit-identical to the scalar loop), "fast" the same (older configs' name), "off" one by one.
   std::string batch = "exact";
 

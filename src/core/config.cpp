@@ -124,8 +124,9 @@ void add_tuning_fields(std::vector<Field>& v) {
                       [](Config& c, long long n) { c.tuning.threads = static_cast<long>(n); },
                       [](const Config& c) { return static_cast<long long>(c.tuning.threads); }));
   v.push_back(string_choice("tuning.batch",
-                            "tune --robust: a candidate's plants advanced in one lockstep batch, bit-identical to one by one: "
-                            "exact; fast (the same, kept for older configs); off (one by one)",
+                            "the starts' chains in lockstep, each round's runs (every start's candidate; tune --robust: and its "
+                            "plants) in one batch, bit-identical to one by one: exact; fast (the same, kept for older "
+                            "configs); off (one by one, each chain on its own)",
                             {"exact", "fast", "off"}, [](Config& c) -> std::string& { return c.tuning.batch; }));
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
     const MetricInfo& m = kMetricInfo[i];
@@ -191,7 +192,7 @@ void add_robustness_fields(std::vector<Field>& v) {
                       [](Config& c, long long n) { c.robustness.threads = static_cast<long>(n); },
                       [](const Config& c) { return static_cast<long long>(c.robustness.threads); }));
   v.push_back(string_choice("robustness.batch",
-                            "Monte Carlo and sweep runs advanced in lockstep batches, bit-identical to one by one: exact; "
+                            "Monte Carlo, sweep and margin-search runs advanced in lockstep batches, bit-identical to one by one: exact; "
                             "fast (the same, kept for older configs); off (one by one)",
                             {"exact", "fast", "off"}, [](Config& c) -> std::string& { return c.robustness.batch; }));
 }

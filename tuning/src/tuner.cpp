@@ -5,9 +5,14 @@
 
 #include <algorithm>
 #include <chrono>
-#include <memory>
-#include <span>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <iterator>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <thread>
 #include <nlopt.hpp>
 
 #include "fjtune/batch.hpp"
@@ -117,6 +122,19 @@ std::vector<double> Problem::scenario_constraints(const SimResult& r) const {
   return c;
 }
 
+std::vector<Scenario> Problem::runs_of(const Scenario& s) const {
+  std::vector<Scenario> runs;
+  if (robust_) {
+    for (const Deltas& d : scenarios_) {
+      Scenario si = s;
+      perturb_plant(si.plant, s.nominal, s.joints, d);
+      runs.push_back(std::move(si));
+    }
+  }
+  runs.push_back(s);
+  return runs;
+}
+
 Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) const {
   if (evaluator_) return finish(evaluator_(g));
   const Scenario s = scenario_with(g);
@@ -124,16 +142,10 @@ Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) con
   if (!robust_) {
     runs.push_back(simulate(s));
   } else {
-    // Every plant of the set, and the nominal plant last, in one lockstep batch (tuning.batch;
-    // the chains run in parallel already, so one thread here): the same bits as one by one. The
-    // nominal rides in a lane the plants' batch pads anyway (17 plants fill 24 lanes).
-    std::vector<Scenario> plants;
-    for (const Deltas& d : scenarios_) {
-      Scenario si = s;
-      perturb_plant(si.plant, s.nominal, s.joints, d);
-      plants.push_back(std::move(si));
-    }
-    plants.push_back(s);
+    // Every plant of the set, and the nominal plant last, in one lockstep batch (tuning.batch):
+    // the same bits as one by one. The nominal rides in a lane the plants' batch pads anyway (17
+    // plants fill 24 lanes).
+    const std::vector<Scenario> plants = runs_of(s);
     // Each rank runs its share of the runs; every rank then holds each run's status, metrics and
     // stop time (all the cost and the constraints read).
     runs.resize(plants.size());
@@ -159,6 +171,61 @@ Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) con
           rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
         });
   }
+  return assessment_of(s, runs);
+}
+
+std::vector<Assessment> Problem::assess_all(const std::vector<std::vector<double>>& gains, long threads,
+                                            const Ranks* ranks) const {
+  const long n = static_cast<long>(gains.size());
+  std::vector<Assessment> out(gains.size());
+  if (evaluator_) {
+    parallel_for(n, threads, [&](long i) { out[static_cast<std::size_t>(i)] = finish(evaluator_(gains[static_cast<std::size_t>(i)])); });
+    return out;
+  }
+  // Every candidate's runs (its plants, then its nominal plant) side by side: candidate i's are
+  // [first[i], first[i + 1]).
+  std::vector<Scenario> nominal, runs;
+  std::vector<std::size_t> first{0};
+  for (const std::vector<double>& g : gains) {
+    nominal.push_back(scenario_with(g));
+    std::vector<Scenario> mine = runs_of(nominal.back());
+    std::move(mine.begin(), mine.end(), std::back_inserter(runs));
+    first.push_back(runs.size());
+  }
+  // Across ranks, each runs its share and then holds every run's status, metrics and stop time.
+  std::vector<SimResult> done(runs.size());
+  run_shared(
+      static_cast<long>(runs.size()), ranks,
+      [&](long begin, long end) {
+        if (spec_.batch == "off") {
+          parallel_for(end - begin, threads,
+                       [&](long i) { done[static_cast<std::size_t>(begin + i)] = simulate(runs[static_cast<std::size_t>(begin + i)]); });
+          return;
+        }
+        BatchOptions bo;
+        bo.threads = threads;
+        std::vector<SimResult> mine =
+            simulate_many(std::span<const Scenario>(runs.data() + begin, static_cast<std::size_t>(end - begin)), bo);
+        std::move(mine.begin(), mine.end(), done.begin() + begin);
+      },
+      [&](ByteWriter& w, long i) {
+        const SimResult& r = done[static_cast<std::size_t>(i)];
+        w.put(r.status), w.put(r.metrics), w.put(r.t_stop);
+      },
+      [&](ByteReader& rd, long i) {
+        SimResult& r = done[static_cast<std::size_t>(i)];
+        rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
+      });
+  // The loop constraints' analysis is per candidate: in parallel too.
+  parallel_for(n, threads, [&](long i) {
+    const auto k = static_cast<std::size_t>(i);
+    out[k] = assessment_of(nominal[k], std::span<const SimResult>(done.data() + first[k], first[k + 1] - first[k]));
+  });
+  return out;
+}
+
+// The assessment from a candidate's runs (runs_of's order: the plants, then the nominal plant).
+Assessment Problem::assessment_of(const Scenario& s, std::span<const SimResult> runs) const {
   const SimResult& nominal = runs.back();
   Assessment a;
   a.metrics = nominal.metrics;
@@ -247,6 +314,77 @@ nlopt::algorithm algorithm_of(const std::string& name) {
   return nlopt::LN_COBYLA;
 }
 
+// The chains' evaluations in lockstep (tuning.batch on, several chains): each chain
+// runs its NLopt search in its own thread and hands each point here; once every chain still
+// searching has handed one, the last to arrive assesses them all with Problem::assess_all (one
+// batch of every chain's runs on tuning.threads threads) and wakes the others. A chain's points
+// depend only on its own assessments, and each is assess()'s bit for bit, so every chain takes the
+// path it takes alone: the result is the one-chain-at-a-time result, whatever the thread count.
+class Lockstep {
+ public:
+  // `ranks`: the rounds' own split (every rank runs every chain alike, so every rank forms the
+  // same rounds, and each round's runs are shared across the ranks).
+  Lockstep(const Problem& p, long chains, long threads, const Ranks* ranks)
+      : problem_(p), running_(chains), threads_(threads), ranks_(ranks) {}
+
+  Assessment assess(long chain, const std::vector<double>& gains) {
+    Request r{chain, &gains};
+    std::unique_lock<std::mutex> lock(mutex_);
+    pending_.push_back(&r);
+    if (static_cast<long>(pending_.size()) == running_) run_round();
+    else done_.wait(lock, [&] { return r.done; });
+    if (r.error) std::rethrow_exception(r.error);
+    return std::move(r.result);
+  }
+
+  // A chain whose search has ended: the rounds no longer wait for it.
+  void leave() {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    --running_;
+    if (running_ > 0 && static_cast<long>(pending_.size()) == running_) run_round();
+  }
+
+ private:
+  struct Request {
+    long chain;
+    const std::vector<double>* gains;
+    Assessment result{};
+    std::exception_ptr error{};
+    bool done = false;
+  };
+
+  // Under the lock, with every running chain waiting in assess().
+  void run_round() {
+    std::sort(pending_.begin(), pending_.end(), [](const Request* a, const Request* b) { return a->chain < b->chain; });
+    std::vector<std::vector<double>> gains;
+    for (const Request* r : pending_) gains.push_back(*r->gains);
+    try {
+      std::vector<Assessment> a = problem_.assess_all(gains, threads_, ranks_);
+      for (std::size_t i = 0; i < a.size(); ++i) pending_[i]->result = std::move(a[i]);
+    } catch (...) {
+      // As one by one: only the chain whose point fails sees the error.
+      for (Request* r : pending_) {
+        try {
+          r->result = problem_.assess(*r->gains);
+        } catch (...) {
+          r->error = std::current_exception();
+        }
+      }
+    }
+    for (Request* r : pending_) r->done = true;
+    pending_.clear();
+    done_.notify_all();
+  }
+
+  const Problem& problem_;
+  long running_;
+  long threads_;
+  const Ranks* ranks_;
+  std::mutex mutex_;
+  std::condition_variable done_;
+  std::vector<Request*> pending_;
+};
+
 // One chain: its own history, best point and the cached assessment of the last point.
 struct Chain {
   Chain(const Problem& p, long k, Clock::time_point d, const std::atomic<bool>* s, Progress* pr, const Ranks* r)
@@ -257,6 +395,7 @@ struct Chain {
   const std::atomic<bool>* stop;
   Progress* progress;
   const Ranks* ranks;  // this chain's own (null: one process)
+  Lockstep* lockstep = nullptr;  // set: its points are assessed in the chains' rounds
   std::vector<Evaluation> history;
   std::string stage;
   bool native_constraints = false;
@@ -282,7 +421,7 @@ struct Chain {
     }
     cached_u = u;
     const std::vector<double> gains = problem.gains_from_unit(u);
-    cached = problem.assess(gains, ranks);
+    cached = lockstep ? lockstep->assess(start, gains) : problem.assess(gains, ranks);
     history.push_back({start, stage, gains, cached});
     if (cached.merit < best_merit) best_merit = cached.merit, best_u = u;
     if (progress) {
@@ -376,13 +515,17 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
 
   std::vector<Chain> chains;
   chains.reserve(static_cast<std::size_t>(result.starts));
-  // Each chain runs its own collectives (the chains run in threads): its own split of the ranks,
-  // made in the same order on every rank.
+  // Batched (tuning.batch), the chains run in lockstep: each round assesses every chain's next
+  // point in one batch (Lockstep). One by one, they run as independent threads.
+  const bool lockstep = spec.batch != "off" && result.starts > 1;
+  // Each chain runs its own collectives (the chains run in threads), and so do the rounds: their
+  // own splits of the ranks, made in the same order on every rank.
+  std::unique_ptr<Ranks> round_ranks = ranks && lockstep ? ranks->split() : nullptr;
   std::vector<std::unique_ptr<Ranks>> chain_ranks;
   for (long k = 0; ranks && k < result.starts; ++k) chain_ranks.push_back(ranks->split());
   for (long k = 0; k < result.starts; ++k)
     chains.emplace_back(problem, k, deadline, stop, progress, ranks ? chain_ranks[static_cast<std::size_t>(k)].get() : nullptr);
-  parallel_for(result.starts, spec.threads, [&](long k) {
+  const auto run_chain = [&](long k) {
     Chain& chain = chains[static_cast<std::size_t>(k)];
     nlopt::srand(spec.seed * 1000003ULL + static_cast<unsigned long>(k));
     std::vector<double> x0 = problem.unit_from_gains(initial);
@@ -395,7 +538,28 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
     if (!chain.stopped && !chain.timed_out)
       chain.run_stage(spec.local_algorithm, spec.local_evaluations, chain.best_u,
                       spec.global_algorithm == "none" ? 0.1 : 0.02);
-  });
+  };
+  if (lockstep) {
+    Lockstep rounds(problem, result.starts, spec.threads, round_ranks.get());
+    std::vector<std::exception_ptr> errors(static_cast<std::size_t>(result.starts));
+    std::vector<std::thread> pool;
+    for (long k = 0; k < result.starts; ++k) {
+      chains[static_cast<std::size_t>(k)].lockstep = &rounds;
+      pool.emplace_back([&, k] {
+        try {
+          run_chain(k);
+        } catch (...) {
+          errors[static_cast<std::size_t>(k)] = std::current_exception();
+        }
+        rounds.leave();
+      });
+    }
+    for (std::thread& t : pool) t.join();
+    for (const std::exception_ptr& e : errors)
+      if (e) std::rethrow_exception(e);
+  } else {
+    parallel_for(result.starts, spec.threads, run_chain);
+  }
 
   // With tuning.constraints.stable a candidate whose linearised loop is unstable never wins,
   // whatever its merit: stable first, then merit.

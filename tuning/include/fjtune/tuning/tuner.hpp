@@ -18,7 +18,9 @@
 // The search runs in the unit cube: each free gain is lo (hi/lo)^u (log scale, lo > 0) or
 // lo + (hi - lo) u (linear, lo = 0). Each of `starts` chains runs a global stage and a local
 // polish from its best point, seeded from (seed, start); the chains run in parallel, and the
-// result (the best merit, ties to the lower start) does not depend on the thread count.
+// result (the best merit, ties to the lower start) does not depend on the thread count. With
+// tuning.batch on (one process) they run in lockstep: each round assesses every chain's next
+// point with assess_all(), one batch of all their runs; every chain takes the same path as alone.
 // Algorithms that take inequality constraints (LN_COBYLA, GN_ISRES) get them as such; the others
 // see the merit.
 //
@@ -33,6 +35,7 @@
 #include <atomic>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -103,6 +106,12 @@ class Problem {
   // calls this alike) a robust problem's plants are split across the ranks, and every rank
   // returns the single process's assessment bit for bit.
   Assessment assess(const std::vector<double>& gains, const Ranks* ranks = nullptr) const;
+  // Many candidates at once: every run of every candidate (robust: each one's plants and its
+  // nominal plant) in one simulate_many() call (tuning.batch; "off": one by one), on `threads`
+  // threads (0: every core), the runs split across `ranks` as assess() splits them. Result i is
+  // assess(gains[i]) bit for bit, whatever the thread or rank count.
+  std::vector<Assessment> assess_all(const std::vector<std::vector<double>>& gains, long threads,
+                                     const Ranks* ranks = nullptr) const;
   const std::vector<std::size_t>& constrained_metrics() const { return constrained_; }  // into kMetricInfo
   // How many loop constraints (stable, phase_margin_deg, gain_margin, Ms) are active.
   std::size_t loop_constraint_count() const {
@@ -112,6 +121,8 @@ class Problem {
 
  private:
   Assessment finish(Assessment a) const;  // violation, feasibility and merit from the rest
+  std::vector<Scenario> runs_of(const Scenario& s) const;  // robust: the plants; then s itself
+  Assessment assessment_of(const Scenario& s, std::span<const SimResult> runs) const;  // runs_of(s)'s results
   void check_loop(Assessment& a, const Scenario& s) const;  // the loop constraints
   double scenario_cost(const SimResult& r) const;
   std::vector<double> scenario_constraints(const SimResult& r) const;
