@@ -4,6 +4,8 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -128,10 +130,13 @@ TEST(Robustness, MarginsAreConfirmedJustInsideAndJustOutside) {
 
 // The margin search written plainly, one run at a time: the spec at 0, then along each side the
 // first of 10 grid points where it fails, then bisection between it and the last that held.
-Margin sequential_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
+// m.runs counts its runs; `steps` the bisection steps of the longer side.
+Margin sequential_margin(const Candidate& candidate, const UncertainParam& param, const Config& config, long* steps = nullptr) {
   Margin m;
   m.computed = true;
+  if (steps) *steps = 0;
   auto holds = [&](double delta) {
+    ++m.runs;
     Deltas d{};
     d[param] = delta;
     return evaluate(candidate, tied(d, config.uncertainty), config).meets_spec();
@@ -155,10 +160,13 @@ Margin sequential_margin(const Candidate& candidate, const UncertainParam& param
     if (std::isnan(bad)) {
       (side < 0 ? m.lower_open : m.upper_open) = true;
     } else {
+      long n = 0;
       while (std::abs(bad - ok) > 1e-3 * limit) {
         const double mid = 0.5 * (ok + bad);
         (holds(mid) ? ok : bad) = mid;
+        ++n;
       }
+      if (steps) *steps = std::max(*steps, n);
     }
     (side < 0 ? m.lower : m.upper) = ok;
   }
@@ -167,18 +175,25 @@ Margin sequential_margin(const Candidate& candidate, const UncertainParam& param
 
 // find_margin (both grids in one batch, then three bisection steps per batch; or the same runs one
 // by one) finds the plain sequential search's margins bit for bit, over every varied parameter of
-// both controllers.
+// both controllers. It runs every point the sequential search runs and more (the whole grid,
+// every midpoint of a round's bracket tree), at most 21 + 14 a round, and says how many; the
+// analysis's progress counts them all.
 TEST(Robustness, MarginSearchIsTheSequentialSearchBatchedOrNot) {
   Config c = small_config();
   const std::vector<Candidate> cands = both(c);
   int finite = 0;
   for (const Candidate& cand : cands)
     for (const UncertainParam& u : c.uncertainty.coordinates(1)) {
-      const Margin one = sequential_margin(cand, u, c);
+      long steps = 0;
+      const Margin one = sequential_margin(cand, u, c, &steps);
       for (const char* batch : {"exact", "off"}) {
         c.robustness.batch = batch;
         const Margin found = find_margin(cand, u, c);
         const std::string what = cand.label + " " + u.name + " (" + batch + ")";
+        const long rounds = (steps + 2) / 3;
+        EXPECT_GE(found.runs, one.runs) << what;
+        EXPECT_LE(found.runs, 21 + 14 * rounds) << what;
+        EXPECT_GE(found.runs, 21) << what;  // the point at 0 and both grids, in one batch
         EXPECT_EQ(std::memcmp(&one.lower, &found.lower, sizeof(double)), 0) << what << ": " << one.lower << " vs " << found.lower;
         EXPECT_EQ(std::memcmp(&one.upper, &found.upper, sizeof(double)), 0) << what << ": " << one.upper << " vs " << found.upper;
         EXPECT_EQ(one.lower_open, found.lower_open) << what;
@@ -189,6 +204,14 @@ TEST(Robustness, MarginSearchIsTheSequentialSearchBatchedOrNot) {
       finite += !one.lower_open + !one.upper_open;
     }
   EXPECT_GE(finite, 2) << "some margins end inside the limit, so the bisection ran";
+  std::atomic<long> progress{0};
+  c.robustness.batch = "exact";
+  const Analysis a = analyse(cands, c, nullptr, &progress, Analyses{false, false, false, true});
+  long runs = static_cast<long>(cands.size());  // the nominal runs
+  for (const auto& per_candidate : a.margins)
+    for (const Margin& m : per_candidate) runs += m.runs;
+  EXPECT_EQ(progress.load(), runs);
+  EXPECT_GT(runs, static_cast<long>(cands.size() * c.uncertainty.coordinates(1).size()) * 21);
 }
 
 TEST(Robustness, SpecMarginIsTheSmallestRelativeSlack) {

@@ -297,7 +297,10 @@ Margin find_margin(const Candidate& candidate, std::size_t param, const Config& 
 // instead of three runs one after another.
 Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config) {
   const double limit = config.robustness.margin_limit;
+  Margin m;
+  m.computed = true;
   auto holds_at = [&](const std::vector<double>& deltas) {
+    m.runs += static_cast<long>(deltas.size());
     std::vector<Scenario> sc;
     for (const double delta : deltas) {
       Deltas d{};
@@ -310,8 +313,6 @@ Margin find_margin(const Candidate& candidate, const UncertainParam& param, cons
     for (std::size_t i = 0; i < sc.size(); ++i) out.push_back(outcome_of(runs[i], sc[i], config, nullptr).meets_spec());
     return out;
   };
-  Margin m;
-  m.computed = true;
   std::vector<double> first{0.0};
   for (int side : {-1, 1})
     for (int k = 1; k <= kMarginGrid; ++k) first.push_back(side * limit * k / kMarginGrid);
@@ -622,7 +623,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
           if (stopped(stop)) return;
           const std::size_t job = static_cast<std::size_t>(begin + k);
           margin_of(begin + k) = find_margin(candidates[job / V], a.varied[job % V], config);
-          tick();
+          if (progress) *progress += margin_of(begin + k).runs;  // every run of the search
         });
       },
       [&](ByteWriter& w, long job) { w.put(margin_of(job)); },

@@ -66,6 +66,7 @@ struct Margin {
   bool lower_open = false, upper_open = false;  // the spec still holds at the search limit
   bool fails_at_nominal = false;
   bool computed = false;  // false: the analysis was interrupted first
+  long runs = 0;          // simulations the search took (the grid and the bisection rounds)
 };
 
 struct WorstCase {
