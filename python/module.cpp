@@ -19,6 +19,7 @@
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/identify.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/robustness.hpp"
 #include "fjtune/robustness/robustness.hpp"
@@ -187,7 +188,8 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   return to_python(j);
 }
 
-// identified.json's numbers: parameters, fit, encoder offsets, solver, warnings.
+// identified.json's numbers (all of them but its provenance): parameters, correlation, fit, encoder
+// offsets, covariance, solver, adequacy, warnings.
 py::object identify(const std::string& log_path, const std::optional<std::string>& config,
                     const std::optional<py::dict>& set, const std::optional<std::string>& free,
                     const std::optional<std::string>& fix, long segment, const std::string& loss, double loss_scale,
@@ -210,28 +212,9 @@ py::object identify(const std::string& log_path, const std::optional<std::string
     const py::gil_scoped_release unlocked;
     r = id::identify(log, c.scenario.nominal[0], options);
   }
-  ordered_json params = ordered_json::object();
-  for (std::size_t i = 0; i < kParamInfo.size(); ++i) {
-    if (kParamInfo[i].has(kArmOnly)) continue;  // as identified.json: no effect on one joint
-    const id::ParameterEstimate& e = r.parameters[i];
-    params[std::string(kParamInfo[i].name)] = {
-        {"value", report::json_number(e.value)},
-        {"std_error", e.free && !e.determined ? ordered_json(nullptr) : report::json_number(e.std_error)},
-        {"initial", e.initial}, {"equation_error", report::json_number(e.equation_error)},
-        {"free", e.free}, {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
-  }
-  ordered_json fit = ordered_json::object();
-  for (const id::ChannelFit& ch : r.fit)
-    fit[ch.name] = {{"rms", ch.rms}, {"nrmse", report::json_number(ch.nrmse)}, {"noise_std", ch.noise_std},
-                    {"residual_autocorrelation", ch.autocorrelation}};
-  const ordered_json j = {
-      {"parameters", params},
-      {"fit", fit},
-      {"encoder_offsets", {{"theta", r.theta_offset}, {"q", r.q_offset}}},
-      {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
-                  {"message", r.solver.message}, {"converged", r.solver.converged},
-                  {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost}}},
-      {"warnings", r.warnings}};
+  // identified.json's object, as the CLI writes it, but for its provenance.
+  ordered_json j = report::identified_json(log, options, r, {}, ordered_json::object());
+  j.erase("provenance");
   return to_python(j);
 }
 

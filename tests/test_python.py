@@ -106,7 +106,11 @@ experiment = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "expe
 cli("simulate", "--experiment", "--config", experiment, "--out", "exp")
 cli("identify", "--log", "exp/experiment.csv", "--free", "R,L,KE,Jm,f", "--out", "id")
 i = fjtune.identify(str(work / "exp/experiment.csv"), free="R,L,KE,Jm,f")
-same(i["parameters"], read("id/identified.json")["parameters"], "identify.parameters")
+written = read("id/identified.json")
+check(set(i) == set(written) - {"provenance"}, f"identify's keys {sorted(i)}")
+for key in written:
+    if key not in ("provenance", "log"):  # the log's file name is as each was given it
+        same(i[key], written[key], f"identify.{key}")
 check(i["solver"]["converged"], "identification converged")
 
 # robustness: summary.json's Monte Carlo, worst cases and margins.

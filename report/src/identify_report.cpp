@@ -55,128 +55,6 @@ ordered_json validation_json(const std::vector<id::Validation>& validations) {
   return out;
 }
 
-ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
-                             const id::IdentifyResult& r, const Truth& truth,
-                             const ordered_json& provenance) {
-  ordered_json params = ordered_json::object();
-  for (std::size_t index = 0; index < r.parameters.size(); ++index) {
-    const std::size_t i = index % kParamInfo.size();
-    if (!shown(r, index)) continue;  // no effect
-    const id::ParameterEstimate& e = r.parameters[index];
-    const std::string name = id::parameter_name(index, r.joints);
-    ordered_json p = {{"value", json_number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : json_number(e.std_error)},
-                      {"initial", e.initial}, {"equation_error", json_number(e.equation_error)}, {"free", e.free},
-                      {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
-    if (kParamInfo[i].has(kTiedToKE) && tied_kt(r, index / kParamInfo.size()))
-      p["tied_to"] = id::parameter_name(index - i + param_index("KE"), r.joints);
-    if (!truth.empty()) p["true"] = true_value(truth, index);
-    params[name] = p;
-  }
-  ordered_json names = ordered_json::array(), matrix = ordered_json::array();
-  for (int i : r.free_index) names.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
-  for (Eigen::Index a = 0; a < r.correlation.rows(); ++a) {
-    ordered_json row = ordered_json::array();
-    for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(json_number(r.correlation(a, b)));
-    matrix.push_back(row);
-  }
-  ordered_json fit = ordered_json::object();
-  for (const id::ChannelFit& c : r.fit) {
-    if (c.log != 0) continue;  // the other logs' are under "logs"
-    const id::ChannelAdequacy& a = c.adequacy;
-    ordered_json acf = ordered_json::array();
-    for (double v : a.whiteness.autocorrelation) acf.push_back(json_number(v));
-    fit[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
-                   {"residual_autocorrelation", c.autocorrelation},
-                   {"adequacy",
-                    {{"adequate", a.adequate},
-                     {"noise_floor", json_number(a.noise_floor.value)},
-                     {"noise_floor_method", a.noise_floor.method},
-                     {"floor_ratio", json_number(a.floor_ratio)},
-                     {"max_floor_ratio", r.adequacy_rule.max_floor_ratio},
-                     {"unexplained_fraction", json_number(a.unexplained_fraction)},
-                     {"whiteness", {{"test", "Ljung-Box"}, {"lags", a.whiteness.autocorrelation.size()},
-                                    {"statistic", json_number(a.whiteness.ljung_box)},
-                                    {"threshold", json_number(a.whiteness.threshold)},
-                                    {"significance", r.adequacy_rule.significance}, {"white", a.whiteness.white},
-                                    {"lag1_autocorrelation", json_number(acf.empty() ? 0.0 : a.whiteness.autocorrelation.front())},
-                                    {"autocorrelation", acf}}}}}};
-  }
-  ordered_json free = ordered_json::array();
-  for (int i : r.free_index) free.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
-  bool all_tied = true;  // every joint's Kt follows its KE
-  for (int j = 0; j < r.joints; ++j) all_tied = all_tied && tied_kt(r, static_cast<std::size_t>(j));
-  ordered_json log_json = {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}};
-  if (!log.columns.empty()) log_json["columns"] = columns_json(log.columns);
-  ordered_json offsets = {{"theta", r.theta_offset}, {"q", r.q_offset}};
-  if (r.joints > 1) {  // an arm (MODEL.md section 8): its joints, offsets per joint, the fit's start
-    log_json["joints"] = r.joints;
-    offsets = ordered_json::object();
-    for (int j = 0; j < r.joints; ++j) {
-      offsets[fmt::format("theta_{}", j + 1)] = r.theta_offsets[static_cast<std::size_t>(j)];
-      offsets[fmt::format("q_{}", j + 1)] = r.q_offsets[static_cast<std::size_t>(j)];
-    }
-  }
-  ordered_json out = {
-      {"log", log_json},
-      {"options", {{"free", free}, {"Kt_equals_KE", all_tied}, {"segment_samples", options.segment_samples},
-                   {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
-                   {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
-                   {"encoder_offsets", options.encoder_offsets}, {"substeps", r.substeps}}},
-      {"parameters", params},
-      {"correlation", {{"names", names}, {"matrix", matrix}}},
-      {"adequate", r.adequate},
-      {"standard_errors_honest", r.standard_errors_honest},
-      {"inadequacy", r.inadequacy},
-      {"fit", fit},
-      {"encoder_offsets", offsets},
-      {"covariance", {{"method", r.covariance_method}, {"condition_number", json_number(r.condition_number)},
-                      {"se_inflation_for_correlated_residuals", r.se_inflation}}},
-      {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
-                  {"message", r.solver.message}, {"converged", r.solver.converged},
-                  {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost},
-                  {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
-      {"warnings", r.warnings},
-      {"provenance", provenance}};
-  // Several logs (--log A --log B) or a long log fit on windows: every log, what of it was fit,
-  // its encoder offsets and its channels' fit (the keys above are the first log's).
-  if (r.logs.size() > 1 || (!r.logs.empty() && r.logs.front().windowed())) {
-    out["options"]["max_samples"] = options.max_samples;
-    out["options"]["windows"] = options.windows;
-    ordered_json logs = ordered_json::array();
-    for (std::size_t p = 0; p < r.logs.size(); ++p) {
-      const id::IdentifyResult::FittedLog& f = r.logs[p];
-      ordered_json windows = ordered_json::array();
-      for (std::size_t w = 0; w < f.window_begin.size(); ++w)
-        windows.push_back({{"first_sample", f.window_begin[w]}, {"samples", f.window_count[w]},
-                           {"t_begin", f.t0 + static_cast<double>(f.window_begin[w]) * f.Ts}});
-      ordered_json offs = ordered_json::object();
-      for (std::size_t j = 0; j < f.theta_offsets.size(); ++j) {
-        const std::string sfx = r.joints > 1 ? fmt::format("_{}", j + 1) : "";
-        offs["theta" + sfx] = f.theta_offsets[j];
-        offs["q" + sfx] = f.q_offsets[j];
-      }
-      ordered_json channels = ordered_json::object();
-      for (const id::ChannelFit& c : r.fit)
-        if (c.log == static_cast<int>(p))
-          channels[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
-                              {"adequate", c.adequacy.adequate}, {"floor_ratio", json_number(c.adequacy.floor_ratio)},
-                              {"ljung_box", json_number(c.adequacy.whiteness.ljung_box)}};
-      logs.push_back({{"file", f.source}, {"samples", f.samples}, {"Ts", f.Ts}, {"t0", f.t0},
-                      {"fitted_samples", std::accumulate(f.window_count.begin(), f.window_count.end(), 0L)},
-                      {"windows", windows}, {"encoder_offsets", offs}, {"fit", channels}});
-    }
-    out["logs"] = logs;
-  }
-  if (!r.validation.empty()) out["validation"] = validation_json(r.validation);
-  if (r.joints > 1) out["options"]["start"] = r.equation_error_start ? "equation error" : "nominal (the equation-error start is single-joint)";
-  if (r.current_sensor.fitted) {  // MODEL.md section 9: I_m = gain I(t - delay Ts) + offset
-    const id::CurrentSensorEstimate& c = r.current_sensor;
-    out["current_sensor"] = {{"offset", c.offset}, {"offset_std_error", json_number(c.offset_std_error)}, {"offset_free", c.offset_free},
-                             {"gain", c.gain}, {"gain_std_error", json_number(c.gain_std_error)}, {"gain_free", c.gain_free},
-                             {"delay", c.delay}, {"delay_searched", c.delay_searched}, {"delay_costs", c.delay_costs}};
-  }
-  return out;
-}
 
 // The identified set as a [nominal] section that every command reads with --config, and the
 // same values as [plant], so that tune and simulate design on the identified model.
@@ -367,6 +245,129 @@ std::string validation_script(const std::vector<id::Validation>& validations) {
 }
 
 }  // namespace
+
+ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOptions& options,
+                             const id::IdentifyResult& r, const Truth& truth,
+                             const ordered_json& provenance) {
+  ordered_json params = ordered_json::object();
+  for (std::size_t index = 0; index < r.parameters.size(); ++index) {
+    const std::size_t i = index % kParamInfo.size();
+    if (!shown(r, index)) continue;  // no effect
+    const id::ParameterEstimate& e = r.parameters[index];
+    const std::string name = id::parameter_name(index, r.joints);
+    ordered_json p = {{"value", json_number(e.value)}, {"std_error", e.free && !e.determined ? ordered_json(nullptr) : json_number(e.std_error)},
+                      {"initial", e.initial}, {"equation_error", json_number(e.equation_error)}, {"free", e.free},
+                      {"determined", e.determined}, {"unit", std::string(kParamInfo[i].unit)}};
+    if (kParamInfo[i].has(kTiedToKE) && tied_kt(r, index / kParamInfo.size()))
+      p["tied_to"] = id::parameter_name(index - i + param_index("KE"), r.joints);
+    if (!truth.empty()) p["true"] = true_value(truth, index);
+    params[name] = p;
+  }
+  ordered_json names = ordered_json::array(), matrix = ordered_json::array();
+  for (int i : r.free_index) names.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
+  for (Eigen::Index a = 0; a < r.correlation.rows(); ++a) {
+    ordered_json row = ordered_json::array();
+    for (Eigen::Index b = 0; b < r.correlation.cols(); ++b) row.push_back(json_number(r.correlation(a, b)));
+    matrix.push_back(row);
+  }
+  ordered_json fit = ordered_json::object();
+  for (const id::ChannelFit& c : r.fit) {
+    if (c.log != 0) continue;  // the other logs' are under "logs"
+    const id::ChannelAdequacy& a = c.adequacy;
+    ordered_json acf = ordered_json::array();
+    for (double v : a.whiteness.autocorrelation) acf.push_back(json_number(v));
+    fit[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
+                   {"residual_autocorrelation", c.autocorrelation},
+                   {"adequacy",
+                    {{"adequate", a.adequate},
+                     {"noise_floor", json_number(a.noise_floor.value)},
+                     {"noise_floor_method", a.noise_floor.method},
+                     {"floor_ratio", json_number(a.floor_ratio)},
+                     {"max_floor_ratio", r.adequacy_rule.max_floor_ratio},
+                     {"unexplained_fraction", json_number(a.unexplained_fraction)},
+                     {"whiteness", {{"test", "Ljung-Box"}, {"lags", a.whiteness.autocorrelation.size()},
+                                    {"statistic", json_number(a.whiteness.ljung_box)},
+                                    {"threshold", json_number(a.whiteness.threshold)},
+                                    {"significance", r.adequacy_rule.significance}, {"white", a.whiteness.white},
+                                    {"lag1_autocorrelation", json_number(acf.empty() ? 0.0 : a.whiteness.autocorrelation.front())},
+                                    {"autocorrelation", acf}}}}}};
+  }
+  ordered_json free = ordered_json::array();
+  for (int i : r.free_index) free.push_back(id::parameter_name(static_cast<std::size_t>(i), r.joints));
+  bool all_tied = true;  // every joint's Kt follows its KE
+  for (int j = 0; j < r.joints; ++j) all_tied = all_tied && tied_kt(r, static_cast<std::size_t>(j));
+  ordered_json log_json = {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}};
+  if (!log.columns.empty()) log_json["columns"] = columns_json(log.columns);
+  ordered_json offsets = {{"theta", r.theta_offset}, {"q", r.q_offset}};
+  if (r.joints > 1) {  // an arm (MODEL.md section 8): its joints, offsets per joint, the fit's start
+    log_json["joints"] = r.joints;
+    offsets = ordered_json::object();
+    for (int j = 0; j < r.joints; ++j) {
+      offsets[fmt::format("theta_{}", j + 1)] = r.theta_offsets[static_cast<std::size_t>(j)];
+      offsets[fmt::format("q_{}", j + 1)] = r.q_offsets[static_cast<std::size_t>(j)];
+    }
+  }
+  ordered_json out = {
+      {"log", log_json},
+      {"options", {{"free", free}, {"Kt_equals_KE", all_tied}, {"segment_samples", options.segment_samples},
+                   {"loss", id::to_string(options.loss)}, {"loss_scale", options.loss_scale},
+                   {"max_iterations", options.max_iterations}, {"continuity_weight", options.continuity_weight},
+                   {"encoder_offsets", options.encoder_offsets}, {"substeps", r.substeps}}},
+      {"parameters", params},
+      {"correlation", {{"names", names}, {"matrix", matrix}}},
+      {"adequate", r.adequate},
+      {"standard_errors_honest", r.standard_errors_honest},
+      {"inadequacy", r.inadequacy},
+      {"fit", fit},
+      {"encoder_offsets", offsets},
+      {"covariance", {{"method", r.covariance_method}, {"condition_number", json_number(r.condition_number)},
+                      {"se_inflation_for_correlated_residuals", r.se_inflation}}},
+      {"solver", {{"iterations", r.solver.iterations}, {"termination", r.solver.termination},
+                  {"message", r.solver.message}, {"converged", r.solver.converged},
+                  {"initial_cost", r.solver.initial_cost}, {"final_cost", r.solver.final_cost},
+                  {"residuals", r.solver.residuals}, {"unknowns", r.solver.unknowns}, {"segments", r.solver.segments}}},
+      {"warnings", r.warnings},
+      {"provenance", provenance}};
+  // Several logs (--log A --log B) or a long log fit on windows: every log, what of it was fit,
+  // its encoder offsets and its channels' fit (the keys above are the first log's).
+  if (r.logs.size() > 1 || (!r.logs.empty() && r.logs.front().windowed())) {
+    out["options"]["max_samples"] = options.max_samples;
+    out["options"]["windows"] = options.windows;
+    ordered_json logs = ordered_json::array();
+    for (std::size_t p = 0; p < r.logs.size(); ++p) {
+      const id::IdentifyResult::FittedLog& f = r.logs[p];
+      ordered_json windows = ordered_json::array();
+      for (std::size_t w = 0; w < f.window_begin.size(); ++w)
+        windows.push_back({{"first_sample", f.window_begin[w]}, {"samples", f.window_count[w]},
+                           {"t_begin", f.t0 + static_cast<double>(f.window_begin[w]) * f.Ts}});
+      ordered_json offs = ordered_json::object();
+      for (std::size_t j = 0; j < f.theta_offsets.size(); ++j) {
+        const std::string sfx = r.joints > 1 ? fmt::format("_{}", j + 1) : "";
+        offs["theta" + sfx] = f.theta_offsets[j];
+        offs["q" + sfx] = f.q_offsets[j];
+      }
+      ordered_json channels = ordered_json::object();
+      for (const id::ChannelFit& c : r.fit)
+        if (c.log == static_cast<int>(p))
+          channels[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
+                              {"adequate", c.adequacy.adequate}, {"floor_ratio", json_number(c.adequacy.floor_ratio)},
+                              {"ljung_box", json_number(c.adequacy.whiteness.ljung_box)}};
+      logs.push_back({{"file", f.source}, {"samples", f.samples}, {"Ts", f.Ts}, {"t0", f.t0},
+                      {"fitted_samples", std::accumulate(f.window_count.begin(), f.window_count.end(), 0L)},
+                      {"windows", windows}, {"encoder_offsets", offs}, {"fit", channels}});
+    }
+    out["logs"] = logs;
+  }
+  if (!r.validation.empty()) out["validation"] = validation_json(r.validation);
+  if (r.joints > 1) out["options"]["start"] = r.equation_error_start ? "equation error" : "nominal (the equation-error start is single-joint)";
+  if (r.current_sensor.fitted) {  // MODEL.md section 9: I_m = gain I(t - delay Ts) + offset
+    const id::CurrentSensorEstimate& c = r.current_sensor;
+    out["current_sensor"] = {{"offset", c.offset}, {"offset_std_error", json_number(c.offset_std_error)}, {"offset_free", c.offset_free},
+                             {"gain", c.gain}, {"gain_std_error", json_number(c.gain_std_error)}, {"gain_free", c.gain_free},
+                             {"delay", c.delay}, {"delay_searched", c.delay_searched}, {"delay_costs", c.delay_costs}};
+  }
+  return out;
+}
 
 std::string validation_summary(const std::vector<id::Validation>& validations) {
   std::string out;

@@ -18,6 +18,12 @@ class OutputFolder;
 // The true values joint by joint (--truth; an arm's n sets), or none: empty.
 using Truth = std::vector<PlantParams<double>>;
 
+// identified.json's object (write_identify_outputs writes it, with "interrupted" when so); `truth`
+// may be empty, `provenance` goes in as it is.
+nlohmann::ordered_json identified_json(const identification::ExperimentLog& log, const identification::IdentifyOptions& options,
+                                       const identification::IdentifyResult& result, const Truth& truth,
+                                       const nlohmann::ordered_json& provenance);
+
 // Writes an identification into `subdir` of the folder ("" for the top): identified.json,
 // nominal.toml (the identified set as [nominal] and [plant]), config.toml, fit.csv and the
 // figures; true if drawn. `interrupted`: marked in identified.json, and the figures not drawn.
