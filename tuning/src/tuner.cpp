@@ -323,11 +323,19 @@ nlopt::algorithm algorithm_of(const std::string& name) {
 class Lockstep {
  public:
   // `ranks`: the rounds' own split (every rank runs every chain alike, so every rank forms the
-  // same rounds, and each round's runs are shared across the ranks).
-  Lockstep(const Problem& p, long chains, long threads, const Ranks* ranks)
-      : problem_(p), running_(chains), threads_(threads), ranks_(ranks) {}
+  // same rounds, and each round's runs are shared across the ranks). Before each round, `stop`
+  // (may be null) and the deadline end every chain of it, on every rank alike: two collectives a
+  // round instead of two for each chain's point.
+  Lockstep(const Problem& p, long chains, long threads, const Ranks* ranks, const std::atomic<bool>* stop,
+           Clock::time_point deadline)
+      : problem_(p), running_(chains), threads_(threads), ranks_(ranks), stop_(stop), deadline_(deadline) {}
 
-  Assessment assess(long chain, const std::vector<double>& gains) {
+  struct Result {
+    Assessment assessment;
+    bool stopped = false;    // by the stop flag: no assessment
+    bool timed_out = false;  // by the time limit: no assessment
+  };
+  Result assess(long chain, const std::vector<double>& gains) {
     Request r{chain, &gains};
     std::unique_lock<std::mutex> lock(mutex_);
     pending_.push_back(&r);
@@ -348,7 +356,7 @@ class Lockstep {
   struct Request {
     long chain;
     const std::vector<double>* gains;
-    Assessment result{};
+    Result result{};
     std::exception_ptr error{};
     bool done = false;
   };
@@ -356,21 +364,32 @@ class Lockstep {
   // Under the lock, with every running chain waiting in assess().
   void run_round() {
     std::sort(pending_.begin(), pending_.end(), [](const Request* a, const Request* b) { return a->chain < b->chain; });
+    const bool stopped = any_rank(ranks_, stop_ && stop_->load());
+    const bool timed_out = !stopped && any_rank(ranks_, Clock::now() > deadline_);
+    if (stopped || timed_out) {
+      for (Request* r : pending_) r->result.stopped = stopped, r->result.timed_out = timed_out;
+      finish_round();
+      return;
+    }
     std::vector<std::vector<double>> gains;
     for (const Request* r : pending_) gains.push_back(*r->gains);
     try {
       std::vector<Assessment> a = problem_.assess_all(gains, threads_, ranks_);
-      for (std::size_t i = 0; i < a.size(); ++i) pending_[i]->result = std::move(a[i]);
+      for (std::size_t i = 0; i < a.size(); ++i) pending_[i]->result.assessment = std::move(a[i]);
     } catch (...) {
       // As one by one: only the chain whose point fails sees the error.
       for (Request* r : pending_) {
         try {
-          r->result = problem_.assess(*r->gains);
+          r->result.assessment = problem_.assess(*r->gains);
         } catch (...) {
           r->error = std::current_exception();
         }
       }
     }
+    finish_round();
+  }
+
+  void finish_round() {
     for (Request* r : pending_) r->done = true;
     pending_.clear();
     done_.notify_all();
@@ -380,6 +399,8 @@ class Lockstep {
   long running_;
   long threads_;
   const Ranks* ranks_;
+  const std::atomic<bool>* stop_;
+  Clock::time_point deadline_;
   std::mutex mutex_;
   std::condition_variable done_;
   std::vector<Request*> pending_;
@@ -410,18 +431,27 @@ struct Chain {
 
   const Assessment& at(const std::vector<double>& u, bool record) {
     if (u == cached_u && !record) return cached;
-    // Across ranks, any rank's stop or deadline stops every rank at the same evaluation.
-    if (any_rank(ranks, stop && stop->load())) {
-      stopped = true;
-      throw nlopt::forced_stop();
-    }
-    if (any_rank(ranks, Clock::now() > deadline)) {
-      timed_out = true;
-      throw nlopt::forced_stop();
-    }
-    cached_u = u;
     const std::vector<double> gains = problem.gains_from_unit(u);
-    cached = lockstep ? lockstep->assess(start, gains) : problem.assess(gains, ranks);
+    if (lockstep) {
+      // The round looks at the stop flag and the deadline, once for all its chains.
+      Lockstep::Result r = lockstep->assess(start, gains);
+      stopped = r.stopped, timed_out = r.timed_out;
+      if (stopped || timed_out) throw nlopt::forced_stop();
+      cached_u = u;
+      cached = std::move(r.assessment);
+    } else {
+      // Across ranks, any rank's stop or deadline stops every rank at the same evaluation.
+      if (any_rank(ranks, stop && stop->load())) {
+        stopped = true;
+        throw nlopt::forced_stop();
+      }
+      if (any_rank(ranks, Clock::now() > deadline)) {
+        timed_out = true;
+        throw nlopt::forced_stop();
+      }
+      cached_u = u;
+      cached = problem.assess(gains, ranks);
+    }
     history.push_back({start, stage, gains, cached});
     if (cached.merit < best_merit) best_merit = cached.merit, best_u = u;
     if (progress) {
@@ -540,7 +570,7 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
                       spec.global_algorithm == "none" ? 0.1 : 0.02);
   };
   if (lockstep) {
-    Lockstep rounds(problem, result.starts, spec.threads, round_ranks.get());
+    Lockstep rounds(problem, result.starts, spec.threads, round_ranks.get(), stop, deadline);
     std::vector<std::exception_ptr> errors(static_cast<std::size_t>(result.starts));
     std::vector<std::thread> pool;
     for (long k = 0; k < result.starts; ++k) {
