@@ -137,41 +137,13 @@ std::vector<Scenario> Problem::runs_of(const Scenario& s) const {
 
 Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) const {
   if (evaluator_) return finish(evaluator_(g));
+  // Robust: every plant of the set and the nominal plant in one lockstep batch (tuning.batch), the
+  // same bits as one by one, on one thread (the chains that call this run in parallel already).
+  if (robust_) return std::move(assess_all({g}, 1, ranks).front());
+  // One plant: the scalar run (a batch of one lane is slower).
   const Scenario s = scenario_with(g);
-  std::vector<SimResult> runs;
-  if (!robust_) {
-    runs.push_back(simulate(s));
-  } else {
-    // Every plant of the set, and the nominal plant last, in one lockstep batch (tuning.batch):
-    // the same bits as one by one. The nominal rides in a lane the plants' batch pads anyway (17
-    // plants fill 24 lanes).
-    const std::vector<Scenario> plants = runs_of(s);
-    // Each rank runs its share of the runs; every rank then holds each run's status, metrics and
-    // stop time (all the cost and the constraints read).
-    runs.resize(plants.size());
-    run_shared(
-        static_cast<long>(plants.size()), ranks,
-        [&](long begin, long end) {
-          const std::span<const Scenario> mine(plants.data() + begin, static_cast<std::size_t>(end - begin));
-          if (spec_.batch == "off") {
-            for (long i = begin; i < end; ++i) runs[static_cast<std::size_t>(i)] = simulate(plants[static_cast<std::size_t>(i)]);
-            return;
-          }
-          BatchOptions bo;
-          bo.threads = 1;
-          std::vector<SimResult> done = simulate_many(mine, bo);
-          std::move(done.begin(), done.end(), runs.begin() + begin);
-        },
-        [&](ByteWriter& w, long i) {
-          const SimResult& r = runs[static_cast<std::size_t>(i)];
-          w.put(r.status), w.put(r.metrics), w.put(r.t_stop);
-        },
-        [&](ByteReader& rd, long i) {
-          SimResult& r = runs[static_cast<std::size_t>(i)];
-          rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
-        });
-  }
-  return assessment_of(s, runs);
+  const SimResult run = simulate(s);
+  return assessment_of(s, std::span<const SimResult>(&run, 1));
 }
 
 std::vector<Assessment> Problem::assess_all(const std::vector<std::vector<double>>& gains, long threads,
