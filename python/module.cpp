@@ -188,8 +188,7 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   return to_python(j);
 }
 
-// identified.json's numbers (all of them but its provenance): parameters, correlation, fit, encoder
-// offsets, covariance, solver, adequacy, warnings.
+// identified.json's object, as the CLI writes it, but for its provenance.
 py::object identify(const std::string& log_path, const std::optional<std::string>& config,
                     const std::optional<py::dict>& set, const std::optional<std::string>& free,
                     const std::optional<std::string>& fix, long segment, const std::string& loss, double loss_scale,
@@ -212,7 +211,6 @@ py::object identify(const std::string& log_path, const std::optional<std::string
     const py::gil_scoped_release unlocked;
     r = id::identify(log, c.scenario.nominal[0], options);
   }
-  // identified.json's object, as the CLI writes it, but for its provenance.
   ordered_json j = report::identified_json(log, options, r, {}, ordered_json::object());
   j.erase("provenance");
   return to_python(j);

@@ -202,7 +202,7 @@ TEST(Ranks, ARobustnessAnalysisOnThreeRanksIsTheSingleProcessAnalysis) {
 TEST(Ranks, ARobustTuningOnThreeRanksIsTheSingleProcessTuning) {
   Config c;
   c.tuning.starts = 2;
-  c.tuning.threads = 2;  // two chains at once on each rank: each with its own split
+  c.tuning.threads = 2;  // each round's share of the runs on two threads on each rank
   c.tuning.global_evaluations = 16;
   c.tuning.local_evaluations = 10;
   c.scenario.controller = kind_of<SlidingMode>();

@@ -333,30 +333,36 @@ class Lockstep {
     bool done = false;
   };
 
-  // Under the lock, with every running chain waiting in assess().
+  // Under the lock, with every running chain waiting in assess(). Never throws: whatever fails
+  // reaches the chains as their requests' errors, and every request is answered.
   void run_round() {
     std::sort(pending_.begin(), pending_.end(), [](const Request* a, const Request* b) { return a->chain < b->chain; });
-    const bool stopped = any_rank(ranks_, stop_ && stop_->load());
-    const bool timed_out = !stopped && any_rank(ranks_, Clock::now() > deadline_);
-    if (stopped || timed_out) {
-      for (Request* r : pending_) r->result.stopped = stopped, r->result.timed_out = timed_out;
-      finish_round();
-      return;
-    }
-    std::vector<std::vector<double>> gains;
-    for (const Request* r : pending_) gains.push_back(*r->gains);
     try {
-      std::vector<Assessment> a = problem_.assess_all(gains, threads_, ranks_);
-      for (std::size_t i = 0; i < a.size(); ++i) pending_[i]->result.assessment = std::move(a[i]);
-    } catch (...) {
-      // As one by one: only the chain whose point fails sees the error.
-      for (Request* r : pending_) {
+      const bool stopped = any_rank(ranks_, stop_ && stop_->load());
+      const bool timed_out = !stopped && any_rank(ranks_, Clock::now() > deadline_);
+      if (stopped || timed_out) {
+        for (Request* r : pending_) r->result.stopped = stopped, r->result.timed_out = timed_out;
+      } else {
+        std::vector<std::vector<double>> gains;
+        for (const Request* r : pending_) gains.push_back(*r->gains);
         try {
-          r->result.assessment = problem_.assess(*r->gains);
+          std::vector<Assessment> a = problem_.assess_all(gains, threads_, ranks_);
+          for (std::size_t i = 0; i < a.size(); ++i) pending_[i]->result.assessment = std::move(a[i]);
         } catch (...) {
-          r->error = std::current_exception();
+          // As one by one: only the chain whose point fails sees the error (a test evaluator is
+          // called again for each point of the round).
+          for (Request* r : pending_) {
+            try {
+              r->result.assessment = problem_.assess(*r->gains);
+            } catch (...) {
+              r->error = std::current_exception();
+            }
+          }
         }
       }
+    } catch (...) {
+      for (Request* r : pending_)
+        if (!r->error) r->error = std::current_exception();
     }
     finish_round();
   }
@@ -463,7 +469,8 @@ struct Chain {
     opt.set_upper_bounds(std::vector<double>(n, 1.0));
     opt.set_min_objective(&Chain::objective, this);
     opt.set_maxeval(static_cast<int>(evaluations));
-    // NLopt's own clock differs from rank to rank: across ranks the deadline is at()'s alone.
+    // NLopt's own clock differs from rank to rank: across ranks the deadline is at()'s alone (in
+    // lockstep, the round's), so that every rank's chain ends at the same point.
     const double remaining = std::chrono::duration<double>(deadline - Clock::now()).count();
     if (!ranks) opt.set_maxtime(std::max(1e-3, remaining));
     nlopt::opt local(nlopt::LN_BOBYQA, n);  // MLSL's own local searches
@@ -521,7 +528,8 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
   // point in one batch (Lockstep). One by one, they run as independent threads.
   const bool lockstep = spec.batch != "off" && result.starts > 1;
   // Each chain runs its own collectives (the chains run in threads), and so do the rounds: their
-  // own splits of the ranks, made in the same order on every rank.
+  // own splits of the ranks, made in the same order on every rank. (In lockstep a chain makes no
+  // collective, but its non-null ranks still keep NLopt's own clock off in run_stage.)
   std::unique_ptr<Ranks> round_ranks = ranks && lockstep ? ranks->split() : nullptr;
   std::vector<std::unique_ptr<Ranks>> chain_ranks;
   for (long k = 0; ranks && k < result.starts; ++k) chain_ranks.push_back(ranks->split());
@@ -545,16 +553,22 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
     Lockstep rounds(problem, result.starts, spec.threads, round_ranks.get(), stop, deadline);
     std::vector<std::exception_ptr> errors(static_cast<std::size_t>(result.starts));
     std::vector<std::thread> pool;
-    for (long k = 0; k < result.starts; ++k) {
-      chains[static_cast<std::size_t>(k)].lockstep = &rounds;
-      pool.emplace_back([&, k] {
-        try {
-          run_chain(k);
-        } catch (...) {
-          errors[static_cast<std::size_t>(k)] = std::current_exception();
-        }
-        rounds.leave();
-      });
+    try {
+      for (long k = 0; k < result.starts; ++k) {
+        chains[static_cast<std::size_t>(k)].lockstep = &rounds;
+        pool.emplace_back([&, k] {
+          try {
+            run_chain(k);
+          } catch (...) {
+            errors[static_cast<std::size_t>(k)] = std::current_exception();
+          }
+          rounds.leave();
+        });
+      }
+    } catch (...) {  // a thread that could not start: the rounds stop waiting for its chain and the later ones
+      for (long k = static_cast<long>(pool.size()); k < result.starts; ++k) rounds.leave();
+      for (std::thread& t : pool) t.join();
+      throw;
     }
     for (std::thread& t : pool) t.join();
     for (const std::exception_ptr& e : errors)

@@ -19,8 +19,9 @@
 // lo + (hi - lo) u (linear, lo = 0). Each of `starts` chains runs a global stage and a local
 // polish from its best point, seeded from (seed, start); the chains run in parallel, and the
 // result (the best merit, ties to the lower start) does not depend on the thread count. With
-// tuning.batch on (one process) they run in lockstep: each round assesses every chain's next
-// point with assess_all(), one batch of all their runs; every chain takes the same path as alone.
+// tuning.batch on they run in lockstep: each round assesses every chain's next point with
+// assess_all(), one batch of all their runs; unless a stop or the time limit ends the search,
+// every chain takes the same path as alone (tuning.batch = off).
 // Algorithms that take inequality constraints (LN_COBYLA, GN_ISRES) get them as such; the others
 // see the merit.
 //
@@ -108,8 +109,9 @@ class Problem {
   Assessment assess(const std::vector<double>& gains, const Ranks* ranks = nullptr) const;
   // Many candidates at once: every run of every candidate (robust: each one's plants and its
   // nominal plant) in one simulate_many() call (tuning.batch; "off": one by one), on `threads`
-  // threads (0: every core), the runs split across `ranks` as assess() splits them. Result i is
-  // assess(gains[i]) bit for bit, whatever the thread or rank count.
+  // threads (0: every core); with `ranks` each rank runs its share of all the runs and every rank
+  // returns every assessment. Result i is assess(gains[i]) bit for bit, whatever the thread or
+  // rank count.
   std::vector<Assessment> assess_all(const std::vector<std::vector<double>>& gains, long threads,
                                      const Ranks* ranks = nullptr) const;
   const std::vector<std::size_t>& constrained_metrics() const { return constrained_; }  // into kMetricInfo
@@ -176,9 +178,10 @@ struct TuneResult {
 };
 
 // Runs the search. `stop` (may be null) ends it early, as soon as every chain notices (within one
-// evaluation), with the best point so far and status Interrupted. With `ranks` every rank runs
-// every chain (each chain's collectives on its own Ranks::split()) and each robust assessment's
-// plants are split across the ranks; the stop and the time limit are decided for all ranks alike
+// evaluation; in lockstep, at the next round), with the best point so far and status Interrupted.
+// With `ranks` every rank runs every chain, and each round's runs (tuning.batch = off: each
+// robust assessment's plants, each chain's collectives on its own Ranks::split()) are split
+// across the ranks; the stop and the time limit are decided for all ranks alike
 // (a rank stops when any rank's flag is set), so every rank returns the same result.
 TuneResult tune(const Problem& problem, const std::atomic<bool>* stop = nullptr, Progress* progress = nullptr,
                 const Ranks* ranks = nullptr);
