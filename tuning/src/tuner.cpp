@@ -156,11 +156,10 @@ std::vector<Assessment> Problem::assess_all(const std::vector<std::vector<double
   }
   // Every candidate's runs (its plants, then its nominal plant) side by side: candidate i's are
   // [first[i], first[i + 1]).
-  std::vector<Scenario> nominal, runs;
+  std::vector<Scenario> runs;
   std::vector<std::size_t> first{0};
   for (const std::vector<double>& g : gains) {
-    nominal.push_back(scenario_with(g));
-    std::vector<Scenario> mine = runs_of(nominal.back());
+    std::vector<Scenario> mine = runs_of(scenario_with(g));
     std::move(mine.begin(), mine.end(), std::back_inserter(runs));
     first.push_back(runs.size());
   }
@@ -188,10 +187,11 @@ std::vector<Assessment> Problem::assess_all(const std::vector<std::vector<double
         SimResult& r = done[static_cast<std::size_t>(i)];
         rd.get(r.status), rd.get(r.metrics), rd.get(r.t_stop);
       });
-  // The loop constraints' analysis is per candidate: in parallel too.
+  // The loop constraints' analysis is per candidate: in parallel too. A candidate's own scenario
+  // is its last run.
   parallel_for(n, threads, [&](long i) {
     const auto k = static_cast<std::size_t>(i);
-    out[k] = assessment_of(nominal[k], std::span<const SimResult>(done.data() + first[k], first[k + 1] - first[k]));
+    out[k] = assessment_of(runs[first[k + 1] - 1], std::span<const SimResult>(done.data() + first[k], first[k + 1] - first[k]));
   });
   return out;
 }
@@ -386,14 +386,16 @@ class Lockstep {
 
 // One chain: its own history, best point and the cached assessment of the last point.
 struct Chain {
-  Chain(const Problem& p, long k, Clock::time_point d, const std::atomic<bool>* s, Progress* pr, const Ranks* r)
-      : problem(p), start(k), deadline(d), stop(s), progress(pr), ranks(r) {}
+  Chain(const Problem& p, long k, Clock::time_point d, const std::atomic<bool>* s, Progress* pr, const Ranks* r,
+        bool across)
+      : problem(p), start(k), deadline(d), stop(s), progress(pr), ranks(r), across_ranks(across) {}
   const Problem& problem;
   long start;
   Clock::time_point deadline;
   const std::atomic<bool>* stop;
   Progress* progress;
-  const Ranks* ranks;  // this chain's own (null: one process)
+  const Ranks* ranks;  // this chain's own (null: one process, or in lockstep, where the rounds make the collectives)
+  bool across_ranks;   // run by every rank alike (under mpirun)
   Lockstep* lockstep = nullptr;  // set: its points are assessed in the chains' rounds
   std::vector<Evaluation> history;
   std::string stage;
@@ -472,7 +474,7 @@ struct Chain {
     // NLopt's own clock differs from rank to rank: across ranks the deadline is at()'s alone (in
     // lockstep, the round's), so that every rank's chain ends at the same point.
     const double remaining = std::chrono::duration<double>(deadline - Clock::now()).count();
-    if (!ranks) opt.set_maxtime(std::max(1e-3, remaining));
+    if (!across_ranks) opt.set_maxtime(std::max(1e-3, remaining));
     nlopt::opt local(nlopt::LN_BOBYQA, n);  // MLSL's own local searches
     if (name == "GN_MLSL_LDS") {
       local.set_xtol_rel(1e-3);
@@ -527,14 +529,14 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
   // Batched (tuning.batch), the chains run in lockstep: each round assesses every chain's next
   // point in one batch (Lockstep). One by one, they run as independent threads.
   const bool lockstep = spec.batch != "off" && result.starts > 1;
-  // Each chain runs its own collectives (the chains run in threads), and so do the rounds: their
-  // own splits of the ranks, made in the same order on every rank. (In lockstep a chain makes no
-  // collective, but its non-null ranks still keep NLopt's own clock off in run_stage.)
+  // The collectives run in threads: in lockstep the rounds', otherwise each chain's, each on its
+  // own split of the ranks, made in the same order on every rank.
   std::unique_ptr<Ranks> round_ranks = ranks && lockstep ? ranks->split() : nullptr;
   std::vector<std::unique_ptr<Ranks>> chain_ranks;
-  for (long k = 0; ranks && k < result.starts; ++k) chain_ranks.push_back(ranks->split());
+  for (long k = 0; ranks && !lockstep && k < result.starts; ++k) chain_ranks.push_back(ranks->split());
   for (long k = 0; k < result.starts; ++k)
-    chains.emplace_back(problem, k, deadline, stop, progress, ranks ? chain_ranks[static_cast<std::size_t>(k)].get() : nullptr);
+    chains.emplace_back(problem, k, deadline, stop, progress,
+                        chain_ranks.empty() ? nullptr : chain_ranks[static_cast<std::size_t>(k)].get(), ranks != nullptr);
   const auto run_chain = [&](long k) {
     Chain& chain = chains[static_cast<std::size_t>(k)];
     nlopt::srand(spec.seed * 1000003ULL + static_cast<unsigned long>(k));
