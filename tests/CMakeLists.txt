@@ -44,6 +44,7 @@ gtest_discover_tests(fjtune_tests DISCOVERY_TIMEOUT 60)
 add_executable(fjtune_batch_tests test_batch.cpp test_batch_use.cpp test_ranks.cpp)
 fjtune_target_options(fjtune_batch_tests)
 target_link_libraries(fjtune_batch_tests PRIVATE fjtune_core fjtune_tuning fjtune_robustness GTest::gtest_main)
+target_compile_definitions(fjtune_batch_tests PRIVATE FJTUNE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(fjtune_batch_tests DISCOVERY_TIMEOUT 60)
 
 # Counting allocations replaces operator new, which the address sanitizer owns: not under it.

@@ -132,6 +132,76 @@ TEST(Batch, IsmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_contro
 TEST(Batch, StaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_controller<SuperTwisting>(real_sensors(), 8); }
 
 // A waypoint trajectory and deflection compensation on every lane, with two substeps.
+// The 2-link arm of MODEL.md section 8 (configs/arm2.toml): `count` scenarios of controller C,
+// draw i of the arm's default uncertainty set as the true plant (every joint's parameters), every
+// joint's gains scaled by U(0.6, 1.6) and its flags drawn (but deflection compensation, the single
+// joint's only), a move of both joints, lane
+// `diverging` with an RK4-unstable winding on the outer joint.
+template <class C>
+std::vector<Scenario> random_arms(int count, std::uint64_t seed, int diverging = -1) {
+  const Config config = load_config(std::string(FJTUNE_SOURCE_DIR) + "/configs/arm2.toml");
+  Rng rng(seed, 12);
+  std::vector<Scenario> out;
+  for (int i = 0; i < count; ++i) {
+    Scenario s = config.scenario;
+    s.controller = kind_of<C>();
+    perturb_plant(s.plant, s.nominal, 2, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100, 2));
+    for (int j = 0; j < 2; ++j) {
+      typename C::Gains& g = s.gains_of<C>(j);
+      for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
+      for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
+      g.deflection_comp = false;  // the single joint's only
+    }
+    s.drive.Imax = 6.0 + 4.0 * rng.uniform();
+    if (i == diverging) s.plant[1].L = 1e-7;
+    out.push_back(s);
+  }
+  // The moves are shared by a batch: one draw for all.
+  for (Scenario& s : out) s.trajectory.qf = {1.2, -0.6, 0, 0, 0, 0}, s.trajectory.qi = {0.1, 0.3, 0, 0, 0, 0};
+  return out;
+}
+
+template <class C>
+void check_arm(const SensorOptions& sensors, std::uint64_t seed) {
+  if (!batch_available()) GTEST_SKIP() << "built without the batched loop (no Highway, or an instrumented build): simulate_many runs simulate()";
+  std::vector<Scenario> sc = random_arms<C>(11, seed, 4);
+  for (Scenario& s : sc) s.sensors = sensors;
+  for (const Scenario& s : sc) ASSERT_TRUE(batchable(s));
+  std::vector<SimResult> scalar;
+  for (const Scenario& s : sc) scalar.push_back(simulate(s, {100}));
+  ASSERT_EQ(scalar[4].status, RunStatus::Diverged) << "the diverging lane must diverge in the scalar run";
+  long finished = 0;
+  for (const SimResult& r : scalar) finished += r.status == RunStatus::Ok;
+  EXPECT_GE(finished, 8) << "most lanes finish";
+  const BestTargetAtExit restore;
+  const std::vector<std::string> targets = batch_targets();
+  for (const std::string& target : targets) {
+    ASSERT_TRUE(dispatch_batch_to(target)) << target;
+    for (int lanes : {16, 8}) {
+      BatchOptions o;
+      o.lanes = lanes;
+      o.log_every = 100;
+      const std::vector<SimResult> bits = simulate_many(sc, o);
+      for (std::size_t i = 0; i < sc.size(); ++i) {
+        const std::string what = "arm " + std::string(C::kName) + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i);
+        expect_bit_identical(bits[i], scalar[i], what);
+        ASSERT_EQ(bits[i].joint_metrics.size(), 2u) << what;
+        for (std::size_t j = 0; j < 2; ++j)
+          for (const MetricInfo& m : kMetricInfo)
+            EXPECT_TRUE(same_bits(bits[i].joint_metrics[j].*m.member, scalar[i].joint_metrics[j].*m.member)) << what << " joint " << j << " " << m.name;
+      }
+    }
+  }
+  std::printf("[ batch    ] arm, %s, %s: every lane bit-identical to simulate() on %zu instruction sets\n", std::string(C::kName).c_str(),
+              sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors", targets.size());
+}
+
+TEST(Batch, ArmPiLanesEqualTheScalarRuns) { check_arm<CascadePi>({}, 41); }
+TEST(Batch, ArmSmcLanesEqualTheScalarRuns) { check_arm<SlidingMode>({}, 42); }
+TEST(Batch, ArmIsmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_arm<IntegralSlidingMode>(real_sensors(), 43); }
+TEST(Batch, ArmStaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_arm<SuperTwisting>(real_sensors(), 44); }
+TEST(Batch, ArmSmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_arm<SlidingMode>(real_sensors(), 45); }
+
 TEST(Batch, WaypointsAndSubstepsEqualTheScalarRuns) {
   std::vector<Scenario> sc = random_scenarios<SlidingMode>(6, 9);
   for (Scenario& s : sc) {
@@ -144,8 +214,8 @@ TEST(Batch, WaypointsAndSubstepsEqualTheScalarRuns) {
   for (std::size_t i = 0; i < sc.size(); ++i) expect_bit_identical(bits[i], simulate(sc[i]), "waypoints lane " + std::to_string(i));
 }
 
-// A mixed list: every controller interleaved, with scenarios the batch refuses (CVODE, an arm, a
-// load disturbance) that run through simulate(); results in input order, whatever B and threads.
+// A mixed list: every controller interleaved, 2-link arms among them, with scenarios the batch
+// refuses (CVODE, a 3-link arm, a load disturbance) that run through simulate(); results in input order, whatever B and threads.
 TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   std::vector<Scenario> sc;
   const auto pi = random_scenarios<CascadePi>(7, 21, 2), smc = random_scenarios<SlidingMode>(7, 22);
@@ -169,9 +239,14 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   arm.nominal = arm.plant;
   arm.simulation.t_end = 0.3;
   arm.trajectory.tf = 0.2;
+  Scenario arm3 = arm;  // a 3-link arm: no lane form of its LLT solve, one by one
+  arm3.joints = 3;
+  arm3.plant[2] = arm3.plant[1];
+  arm3.nominal = arm3.plant;
   EXPECT_FALSE(batchable(cvode));
   EXPECT_FALSE(batchable(loaded));
-  EXPECT_FALSE(batchable(arm));
+  EXPECT_EQ(batchable(arm), batch_available());
+  EXPECT_FALSE(batchable(arm3));
   // MODEL.md section 9's friction (truth or model) and current sensor: run one by one.
   Scenario coulomb = pi[2], known = smc[2], sensor = pi[3];
   coulomb.plant[0].Tc = 0.01;
@@ -185,6 +260,8 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   sc.insert(sc.begin() + 12, known);
   sc.insert(sc.begin() + 14, sensor);
   sc.push_back(arm);
+  sc.insert(sc.begin() + 7, arm3);
+  sc.insert(sc.begin() + 2, arm);
 
   BatchOptions o;
   o.lanes = 8;

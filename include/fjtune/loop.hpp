@@ -111,9 +111,9 @@ class Prbs {
   double value_ = 0.0;
 };
 
-// Random streams of joint j: joint 1 keeps the single joint's (7 for the dither, 0 for noise).
+// The dither's random stream of joint j: joint 1 keeps the single joint's, 7 (the sensors' noise
+// streams: sensors.hpp's noise_stream).
 constexpr std::uint64_t dither_stream(int j) { return j == 0 ? 7 : 7 + 100 * static_cast<std::uint64_t>(j); }
-constexpr std::uint64_t noise_stream(int j) { return j == 0 ? 0 : 100 * static_cast<std::uint64_t>(j); }
 
 // Scalar tests, not x.allFinite(): a packet read of the just-written state stalls store
 // forwarding (see rk4_step).

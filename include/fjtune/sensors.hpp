@@ -44,6 +44,9 @@ struct SensorOptions {
   }
 };
 
+// The noise stream of joint j's sensors: joint 1 keeps the single joint's, 0.
+constexpr std::uint64_t noise_stream(int j) { return j == 0 ? 0 : 100 * static_cast<std::uint64_t>(j); }
+
 class Sensors {
  public:
   // `stream` separates the noise of an arm's joints (0 for the first joint or a single one).

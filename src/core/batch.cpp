@@ -52,6 +52,16 @@ bool dispatch_batch_to(const std::string& target) {
 }
 
 namespace {
+// The chain lengths the lane loop has (batch_kernel.hpp): the joint and the 2-link arm; a longer
+// arm runs one by one.
+int batch_detail_max_joints() {
+#ifdef FJTUNE_HAVE_HWY
+  return batch_detail::kMaxBatchJoints;
+#else
+  return 0;
+#endif
+}
+
 // The plant parameters the lane loop models (batch_kernel.cpp's derivative and controllers); a
 // parameter added to FJTUNE_JOINT_PARAMETERS later is batched only at its default value, in the
 // plant and in the nominal model, until the lane loop models it.
@@ -63,23 +73,28 @@ bool modelled_parameter(std::string_view name) {
 }  // namespace
 
 bool batchable(const Scenario& s) {
-  if (!batch_available() || s.joints != 1 || s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active())
+  if (!batch_available() || s.joints < 1 || s.joints > batch_detail_max_joints() ||
+      s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active())
     return false;
   // The lane loop's current sensor is ideal but for its noise (MODEL.md section 9's gain, offset
   // and delay run one by one).
   if (!s.sensors.ideal_current()) return false;
-  for (const ParamInfo& p : kParamInfo)
-    if (!modelled_parameter(p.name) && (s.plant[0].*p.member != p.default_value || s.nominal[0].*p.member != p.default_value))
-      return false;
+  for (int j = 0; j < s.joints; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    for (const ParamInfo& p : kParamInfo)
+      if (!modelled_parameter(p.name) && (s.plant[jj].*p.member != p.default_value || s.nominal[jj].*p.member != p.default_value))
+        return false;
+  }
   return true;
 }
 
 namespace {
 
-bool same_trajectory(const TrajectorySpec& a, const TrajectorySpec& b) {
-  if (a.type != b.type || a.qi[0] != b.qi[0] || a.qf[0] != b.qf[0] || a.tf != b.tf || a.waypoint_shape != b.waypoint_shape ||
-      a.waypoints.size() != b.waypoints.size())
+bool same_trajectory(const TrajectorySpec& a, const TrajectorySpec& b, int joints) {
+  if (a.type != b.type || a.tf != b.tf || a.waypoint_shape != b.waypoint_shape || a.waypoints.size() != b.waypoints.size())
     return false;
+  for (std::size_t j = 0; j < static_cast<std::size_t>(joints); ++j)
+    if (a.qi[j] != b.qi[j] || a.qf[j] != b.qf[j]) return false;
   for (std::size_t i = 0; i < a.waypoints.size(); ++i)
     if (a.waypoints[i].q != b.waypoints[i].q || a.waypoints[i].move != b.waypoints[i].move ||
         a.waypoints[i].hold != b.waypoints[i].hold)
@@ -93,10 +108,11 @@ bool same_sensors(const SensorOptions& a, const SensorOptions& b) {
          a.speed_noise_std == b.speed_noise_std && a.seed == b.seed;
 }
 
-// Scenarios that can share a batch: the same sampling grid, controller, trajectory and sensors.
+// Scenarios that can share a batch: the same chain length, sampling grid, controller, trajectories
+// and sensors.
 bool same_group(const Scenario& a, const Scenario& b) {
-  return a.controller == b.controller && a.simulation.Ts == b.simulation.Ts && a.sample_count() == b.sample_count() &&
-         a.simulation.n_sub == b.simulation.n_sub && same_trajectory(a.trajectory, b.trajectory) &&
+  return a.joints == b.joints && a.controller == b.controller && a.simulation.Ts == b.simulation.Ts && a.sample_count() == b.sample_count() &&
+         a.simulation.n_sub == b.simulation.n_sub && same_trajectory(a.trajectory, b.trajectory, a.joints) &&
          same_sensors(a.sensors, b.sensors);
 }
 
@@ -106,47 +122,77 @@ using batch_detail::Job;
 // Lane `lane`'s inputs from its scenario, as the scalar loop's objects compute them.
 void fill_lane(Job& job, int lane, const Scenario& sc) {
   using namespace batch_detail;
-  auto set = [&](int f, double v) { job.in_col(f)[lane] = v; };
-  const PlantParams<double>& p = sc.plant[0];
-  const PlantParams<double>& nom = sc.nominal[0];
-  const double Ts = sc.simulation.Ts;
-  set(kPK, p.K), set(kPN, p.N), set(kPDs, p.Ds), set(kPm1gl1, p.m1 * kGravity * p.l1), set(kPb1, p.b1), set(kPJ1, p.J1);
-  set(kPKt, p.Kt), set(kPf, p.f), set(kPetaN, p.eta * p.N), set(kPJm, p.Jm), set(kPR, p.R), set(kPKE, p.KE), set(kPL, p.L);
-  set(kNN, nom.N), set(kNJm, nom.Jm), set(kNf, nom.f), set(kNm1gl1, nom.m1 * kGravity * nom.l1), set(kNetaN, nom.eta * nom.N);
-  set(kNKt, nom.Kt), set(kNDefl, nom.N * nom.m1 * kGravity * nom.l1 / nom.K);
-  set(kTorqueLimit, nom.Kt * sc.drive.Imax), set(kVdc, sc.drive.Vdc);
-  set(kCLkp, nom.L * 2.0 * M_PI * sc.current_loop.bandwidth_hz);
-  set(kCLkiTs, nom.R * 2.0 * M_PI * sc.current_loop.bandwidth_hz * Ts);
-  set(kNKE, nom.KE);
-  double g[5] = {0, 0, 0, 0, 0};
-  bool load_comp = false, friction_ref = false, defl = false;
-  visit_controller(sc.controller, [&](auto tag) {
-    using C = typename decltype(tag)::type;
-    const typename C::Gains& G = sc.gains_of<C>(0);
-    defl = G.deflection_comp;
-    if constexpr (std::is_same_v<C, CascadePi>) {
-      g[0] = G.kp_theta, g[1] = G.kp_omega, g[2] = G.ki_omega * Ts;
-    } else if constexpr (std::is_same_v<C, SlidingMode>) {
-      g[0] = G.K1, g[1] = G.Ks, g[2] = G.phi;
-    } else if constexpr (std::is_same_v<C, IntegralSlidingMode>) {
-      g[0] = G.K1, g[1] = G.K0, g[2] = G.Ks, g[3] = G.phi, g[4] = nom.Jm * G.K0;
-    } else {
-      static_assert(std::is_same_v<C, SuperTwisting>, "a new controller needs its lane form in batch_kernel.cpp");
-      g[0] = G.K1, g[1] = G.alpha, g[2] = G.beta * Ts;
+  const int NJ = job.joints;
+  for (int j = 0; j < NJ; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    auto set = [&](int f, double v) { job.in_col(f, j)[lane] = v; };
+    const PlantParams<double>& p = sc.plant[jj];
+    const PlantParams<double>& nom = sc.nominal[jj];
+    const double Ts = sc.simulation.Ts;
+    set(kPK, p.K), set(kPN, p.N), set(kPDs, p.Ds), set(kPm1gl1, p.m1 * kGravity * p.l1), set(kPb1, p.b1), set(kPJ1, p.J1);
+    set(kPKt, p.Kt), set(kPf, p.f), set(kPetaN, p.eta * p.N), set(kPJm, p.Jm), set(kPR, p.R), set(kPKE, p.KE), set(kPL, p.L);
+    set(kNN, nom.N), set(kNJm, nom.Jm), set(kNf, nom.f), set(kNm1gl1, nom.m1 * kGravity * nom.l1), set(kNetaN, nom.eta * nom.N);
+    set(kNKt, nom.Kt), set(kNDefl, nom.N * nom.m1 * kGravity * nom.l1 / nom.K);
+    set(kTorqueLimit, nom.Kt * sc.drive.Imax), set(kVdc, sc.drive.Vdc);
+    set(kCLkp, nom.L * 2.0 * M_PI * sc.current_loop.bandwidth_hz);
+    set(kCLkiTs, nom.R * 2.0 * M_PI * sc.current_loop.bandwidth_hz * Ts);
+    set(kNKE, nom.KE);
+    double g[5] = {0, 0, 0, 0, 0};
+    bool load_comp = false, friction_ref = false, defl = false;
+    visit_controller(sc.controller, [&](auto tag) {
+      using C = typename decltype(tag)::type;
+      const typename C::Gains& G = sc.gains_of<C>(j);
+      defl = G.deflection_comp;
+      if constexpr (std::is_same_v<C, CascadePi>) {
+        g[0] = G.kp_theta, g[1] = G.kp_omega, g[2] = G.ki_omega * Ts;
+      } else if constexpr (std::is_same_v<C, SlidingMode>) {
+        g[0] = G.K1, g[1] = G.Ks, g[2] = G.phi;
+      } else if constexpr (std::is_same_v<C, IntegralSlidingMode>) {
+        g[0] = G.K1, g[1] = G.K0, g[2] = G.Ks, g[3] = G.phi, g[4] = nom.Jm * G.K0;
+      } else {
+        static_assert(std::is_same_v<C, SuperTwisting>, "a new controller needs its lane form in batch_kernel.cpp");
+        g[0] = G.K1, g[1] = G.alpha, g[2] = G.beta * Ts;
+      }
+      if constexpr (requires { G.load_comp; }) load_comp = G.load_comp, friction_ref = G.friction_at_reference;
+    });
+    for (int i = 0; i < 5; ++i) set(kG0 + i, g[i]);
+    set(kLoadComp, load_comp ? 1.0 : 0.0), set(kFrictionRef, friction_ref ? 1.0 : 0.0), set(kDeflComp, defl ? 1.0 : 0.0);
+  }
+  // The arm's parameter-only link terms, as ArmPlant<NJ>::links and ::gravity round them.
+  if (NJ > 1) {
+    double mass = 0.0, s[kMaxBatchJoints] = {};
+    for (int i = NJ - 1; i >= 0; --i) {
+      const PlantParams<double>& pi = sc.plant[static_cast<std::size_t>(i)];
+      job.in_col(kAM, i)[lane] = pi.J1 + pi.a * pi.a * mass;
+      s[i] = pi.m1 * pi.l1 + pi.a * mass;
+      mass = mass + pi.m1;
     }
-    if constexpr (requires { G.load_comp; }) load_comp = G.load_comp, friction_ref = G.friction_at_reference;
-  });
-  for (int i = 0; i < 5; ++i) set(kG0 + i, g[i]);
-  set(kLoadComp, load_comp ? 1.0 : 0.0), set(kFrictionRef, friction_ref ? 1.0 : 0.0), set(kDeflComp, defl ? 1.0 : 0.0);
-  const std::array<PlantParams<double>, 1> truth{p};
-  const State x0 = JointPlant::equilibrium<double>(truth, JointPlant::Vec<double>::Constant(sc.trajectory.qi[0]));
-  for (int i = 0; i < 5; ++i) set(kX0q + i, x0[i]);
+    for (int i = 0; i < NJ; ++i) job.in_col(kAgs, i)[lane] = kGravity * s[i];
+    job.in_col(kAh, 0)[lane] = sc.plant[0].a * s[1];
+    double beyond = 0.0;
+    for (int i = NJ - 1; i >= 0; --i) {
+      const PlantParams<double>& ni = sc.nominal[static_cast<std::size_t>(i)];
+      job.in_col(kNbga, i)[lane] = beyond * kGravity * ni.a;
+      beyond = beyond + ni.m1;
+    }
+  }
+  // The initial state: the equilibrium at qi.
+  auto initial = [&]<int N>() {
+    typename ArmPlant<N>::template Params<double> truth;
+    typename ArmPlant<N>::template Vec<double> qi;
+    for (int j = 0; j < N; ++j) truth[static_cast<std::size_t>(j)] = sc.plant[static_cast<std::size_t>(j)], qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
+    const auto x0 = ArmPlant<N>::template equilibrium<double>(truth, qi);
+    for (int j = 0; j < N; ++j)
+      for (int s = 0; s < kSignalsPerJoint; ++s) job.in_col(kX0q + s, j)[lane] = x0[ArmPlant<N>::index(s, j)];
+  };
+  if (NJ == 1) initial.template operator()<1>();
+  else initial.template operator()<2>();
 }
 
 // MetricsAccumulator::result() from a lane's sums.
-Metrics lane_metrics(const Job& job, int lane, double span) {
+Metrics lane_metrics(const Job& job, int lane, int j, double span) {
   using namespace batch_detail;
-  auto out = [&](int f) { return job.out[static_cast<std::size_t>(f) * static_cast<std::size_t>(job.lanes) + static_cast<std::size_t>(lane)]; };
+  auto out = [&](int f) { return job.out_col(f, j)[lane]; };
   Metrics m;
   m.iae_q = out(kIae), m.ise_q = out(kIse), m.itae_q = out(kItae), m.itae_theta = out(kItaeTheta);
   m.copper_energy = out(kCopper), m.max_abs_e_q = out(kMaxAbsE), m.final_e_q = out(kFinalE);
@@ -174,24 +220,32 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
   job.n = first.sample_count();
   job.Ts = first.simulation.Ts;
   job.n_sub = first.simulation.n_sub;
-  const Trajectory trajectory(first.trajectory.joint(0));
-  job.trajectory = &trajectory;
-  const TrajectorySpec t = first.trajectory.joint(0);
-  const double qi = t.qi[0], qf = t.final_angle();
-  const double span = std::abs(qf - qi);
-  job.qf = qf;
-  job.direction = qf > qi ? 1.0 : (qf < qi ? -1.0 : 0.0);
-  job.band = span > 0 ? 0.02 * span : 0.02;
-  job.hold_from = t.motion_end() - 0.5 * job.Ts;
+  job.joints = first.joints;
+  std::vector<Trajectory> trajectories;
+  std::array<double, kMaxBatchJoints> span{};
+  for (int j = 0; j < job.joints; ++j) {
+    const auto jj = static_cast<std::size_t>(j);
+    const TrajectorySpec t = first.trajectory.joint(j);
+    trajectories.emplace_back(t);
+    const double qi = t.qi[0], qf = t.final_angle();
+    span[jj] = std::abs(qf - qi);
+    job.qf[jj] = qf;
+    job.direction[jj] = qf > qi ? 1.0 : (qf < qi ? -1.0 : 0.0);
+    job.band[jj] = span[jj] > 0 ? 0.02 * span[jj] : 0.02;
+    job.hold_from[jj] = t.motion_end() - 0.5 * job.Ts;
+  }
+  for (int j = 0; j < job.joints; ++j) job.trajectory[static_cast<std::size_t>(j)] = &trajectories[static_cast<std::size_t>(j)];
   job.sensors = first.sensors;
   job.log_every = options.log_every;
-  job.in.assign(static_cast<std::size_t>(kInCount) * static_cast<std::size_t>(job.lanes), 0.0);
-  job.out.assign(static_cast<std::size_t>(kOutCount) * static_cast<std::size_t>(job.lanes), 0.0);
+  const std::size_t columns = static_cast<std::size_t>(job.joints) * static_cast<std::size_t>(job.lanes);
+  job.in.assign(static_cast<std::size_t>(kInCount) * columns, 0.0);
+  job.out.assign(static_cast<std::size_t>(kOutCount) * columns, 0.0);
   for (int lane = 0; lane < job.lanes; ++lane)
     fill_lane(job, lane, scenarios[idx[begin + static_cast<std::size_t>(lane < job.real_lanes ? lane : 0)]]);
   std::vector<std::vector<LogRow>> logs(static_cast<std::size_t>(job.lanes));
   if (options.log_every > 0) {
-    for (std::size_t l = 0; l < count; ++l) logs[l].reserve(static_cast<std::size_t>(job.n / options.log_every + 1));
+    for (std::size_t l = 0; l < count; ++l)
+      logs[l].reserve(static_cast<std::size_t>(job.joints) * static_cast<std::size_t>(job.n / options.log_every + 1));
     job.logs = &logs;
   }
   run_job(job);
@@ -199,29 +253,32 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
   for (std::size_t l = 0; l < count; ++l) {
     const Scenario& sc = scenarios[idx[begin + l]];
     SimResult& r = results[idx[begin + l]];
-    r.joints = 1;
+    r.joints = job.joints;
     visit_controller(sc.controller, [&](auto tag) {
       using C = typename decltype(tag)::type;
       for (const ChannelSpec& c : C::kChannels) r.channels.push_back(c);
     });
     const int lane = static_cast<int>(l);
-    auto out = [&](int f) { return job.out[static_cast<std::size_t>(f) * static_cast<std::size_t>(job.lanes) + l]; };
-    r.samples = static_cast<long>(out(kSamples));
+    r.samples = static_cast<long>(job.out_col(kSamples)[l]);
     r.t_stop = static_cast<double>(r.samples - 1) * job.Ts;
-    if (out(kDiverged) != 0.0) {
+    if (job.out_col(kDiverged)[l] != 0.0) {
       // As run_loop says it, with the integrator's cause when RK4's step was the reason.
       const double td = static_cast<double>(r.samples - 1) * job.Ts;
       r.status = RunStatus::Diverged;
       r.message = "diverged between t = " + std::to_string(td) + " s and " + std::to_string(td + job.Ts) +
                   " s (a state is not finite or |q| > 100 rad)";
-      const std::array<PlantParams<double>, 1> truth{sc.plant[0]};
-      loop::Rk4<1> stepper{truth, sc.simulation.n_sub, nullptr};
-      const std::string cause =
-          stepper.divergence_cause(JointPlant::equilibrium<double>(truth, JointPlant::Vec<double>::Constant(sc.trajectory.qi[0])), job.Ts);
-      if (!cause.empty()) r.message += ": " + cause;
+      auto cause = [&]<int N>() {
+        const auto truth = loop::per_joint<N>(sc.plant);
+        typename ArmPlant<N>::template Vec<double> qi;
+        for (int j = 0; j < N; ++j) qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
+        loop::Rk4<N> stepper{truth, sc.simulation.n_sub, nullptr};
+        return stepper.divergence_cause(ArmPlant<N>::template equilibrium<double>(truth, qi), job.Ts);
+      };
+      const std::string why = job.joints == 1 ? cause.template operator()<1>() : cause.template operator()<2>();
+      if (!why.empty()) r.message += ": " + why;
     }
-    r.joint_metrics = {lane_metrics(job, lane, span)};
-    r.metrics = r.joint_metrics.front();
+    for (int j = 0; j < job.joints; ++j) r.joint_metrics.push_back(lane_metrics(job, lane, j, span[static_cast<std::size_t>(j)]));
+    r.metrics = aggregate_joints(r.joint_metrics);
     if (options.log_every > 0) r.log = std::move(logs[l]);
   }
 }

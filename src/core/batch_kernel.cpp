@@ -17,9 +17,11 @@
 
 #include "hwy/highway.h"
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "batch_kernel.hpp"
@@ -183,56 +185,128 @@ HWY_INLINE P SinOf(D d, P x) {
   return r;
 }
 
-template <int K>
-struct PlantV {
-  using P = Pk<K>;
-  P K_, N, Ds, m1gl1, b1, J1, Kt, f, etaN, Jm, R, KE, L;
-};
-
-// ArmPlant<1>::derivative, in its order.
+// The cosine of the arm's joint angles (plant.hpp's ArmPlant::links takes std::cos): lane by lane
+// with std::cos itself, so that the lanes keep simulate()'s bits (a vector cosine, SLEEF's or
+// Highway's, is not bit-identical to glibc's).
 template <int K, class O = Ops<K>, class P = Pk<K>>
-HWY_INLINE void Derivative(D d, const PlantV<K>& p, const P (&x)[5], P u, P (&dx)[5]) {
-  const P q = x[0], w = x[1], th = x[2], Om = x[3], I = x[4];
-  const P G = O::Mul(p.m1gl1, SinOf<K>(d, q));  // m1 g l1 sin(q), (m1 g) l1 first as the scalar
-  const P tau_s = O::Add(O::Mul(p.K_, O::Sub(O::Div(th, p.N), q)), O::Mul(p.Ds, O::Sub(O::Div(Om, p.N), w)));
-  const P rhs = O::Sub(O::Sub(tau_s, G), O::Mul(p.b1, w));
-  dx[0] = w;
-  dx[2] = Om;
-  dx[3] = O::Div(O::Sub(O::Sub(O::Mul(p.Kt, I), O::Mul(p.f, Om)), O::Div(tau_s, p.etaN)), p.Jm);
-  dx[4] = O::Div(O::Sub(O::Sub(u, O::Mul(p.R, I)), O::Mul(p.KE, Om)), p.L);
-  dx[1] = O::Div(rhs, p.J1);
+HWY_INLINE P CosOf(D d, P x) {
+  constexpr size_t kMax = K * hn::MaxLanes(D());
+  double buf[kMax];
+  O::StoreU(x, d, buf);
+  const size_t n = O::Lanes(d);
+  for (size_t i = 0; i < n; ++i) buf[i] = std::cos(buf[i]);
+  return O::LoadU(d, buf);
 }
 
-// rk4_step<1>, in its order.
-template <int K, class O = Ops<K>, class P = Pk<K>>
-HWY_INLINE void Rk4Step(D d, const PlantV<K>& p, P (&x)[5], P u, double Ts, int n_sub) {
+// One joint's true plant: the single joint's terms and the arm's parameter-only link terms.
+template <int K>
+struct JointV {
+  using P = Pk<K>;
+  P K_, N, Ds, m1gl1, b1, J1, Kt, f, etaN, Jm, R, KE, L;
+  P M, gs, h;  // kAM, kAgs, kAh
+};
+template <int K, int NJ>
+struct PlantV {
+  JointV<K> j[NJ];
+};
+
+// Joint j's signal s in the state: ArmPlant<NJ>::index.
+template <int NJ>
+constexpr int Ix(int signal, int j) { return signal * NJ + j; }
+
+// ArmPlant<NJ>::derivative, in its order: for NJ = 1 MODEL.md section 1's joint, for NJ = 2 the
+// arm's links (ArmPlant::links) and Cramer's rule.
+template <int K, int NJ, class O = Ops<K>, class P = Pk<K>>
+HWY_INLINE void Derivative(D d, const PlantV<K, NJ>& p, const P (&x)[5 * NJ], const P (&u)[NJ], P (&dx)[5 * NJ]) {
+  static_assert(NJ == 1 || NJ == 2, "a longer chain needs its lane form of the LLT solve");
+  P G[NJ], c[NJ], rhs[NJ];
+  P A00, A01, A11;
+  if constexpr (NJ == 1) {
+    G[0] = O::Mul(p.j[0].m1gl1, SinOf<K>(d, x[0]));  // m1 g l1 sin(q), (m1 g) l1 first as the scalar
+  } else {
+    const P zero = O::Zero(d);
+    const P sp0 = SinOf<K>(d, x[Ix<NJ>(kQ, 0)]), cp0 = CosOf<K>(d, x[Ix<NJ>(kQ, 0)]);
+    const P sq = SinOf<K>(d, x[Ix<NJ>(kQ, 1)]), cq = CosOf<K>(d, x[Ix<NJ>(kQ, 1)]);
+    const P sp1 = O::Add(O::Mul(sp0, cq), O::Mul(cp0, sq));
+    const P cp1 = O::Sub(O::Mul(cp0, cq), O::Mul(sp0, sq));
+    const P rate0 = x[Ix<NJ>(kW, 0)], rate1 = O::Add(rate0, x[Ix<NJ>(kW, 1)]);
+    const P h = p.j[0].h;
+    const P M01 = O::Mul(h, O::Add(O::Mul(cp0, cp1), O::Mul(sp0, sp1)));  // h cos(phi_0 - phi_1)
+    const P hs = O::Mul(h, O::Sub(O::Mul(sp0, cp1), O::Mul(cp0, sp1)));   // h sin(phi_0 - phi_1)
+    const P c_abs0 = O::Add(zero, O::Mul(O::Mul(hs, rate1), rate1));
+    const P c_abs1 = O::Sub(zero, O::Mul(O::Mul(hs, rate0), rate0));
+    const P M00 = p.j[0].M, M11 = p.j[1].M;
+    A00 = O::Add(O::Add(O::Add(O::Add(zero, M00), M01), M01), M11);  // chain_transform's sums
+    A01 = O::Add(O::Add(zero, M01), M11);
+    A11 = O::Add(zero, M11);
+    G[1] = O::Mul(p.j[1].gs, sp1);
+    c[1] = c_abs1;
+    G[0] = O::Add(O::Mul(p.j[0].gs, sp0), G[1]);
+    c[0] = O::Add(c_abs0, c[1]);
+  }
+  for (int j = 0; j < NJ; ++j) {
+    const JointV<K>& pj = p.j[j];
+    const P q = x[Ix<NJ>(kQ, j)], w = x[Ix<NJ>(kW, j)], th = x[Ix<NJ>(kTheta, j)], Om = x[Ix<NJ>(kOmega, j)],
+            I = x[Ix<NJ>(kI, j)];
+    const P tau_s = O::Add(O::Mul(pj.K_, O::Sub(O::Div(th, pj.N), q)), O::Mul(pj.Ds, O::Sub(O::Div(Om, pj.N), w)));
+    rhs[j] = O::Sub(O::Sub(tau_s, G[j]), O::Mul(pj.b1, w));
+    dx[Ix<NJ>(kQ, j)] = w;
+    dx[Ix<NJ>(kTheta, j)] = Om;
+    dx[Ix<NJ>(kOmega, j)] = O::Div(O::Sub(O::Sub(O::Mul(pj.Kt, I), O::Mul(pj.f, Om)), O::Div(tau_s, pj.etaN)), pj.Jm);
+    dx[Ix<NJ>(kI, j)] = O::Div(O::Sub(O::Sub(u[j], O::Mul(pj.R, I)), O::Mul(pj.KE, Om)), pj.L);
+  }
+  if constexpr (NJ == 1) {
+    dx[1] = O::Div(rhs[0], p.j[0].J1);
+  } else {
+    const P r0 = O::Sub(rhs[0], c[0]), r1 = O::Sub(rhs[1], c[1]);
+    const P det = O::Sub(O::Mul(A00, A11), O::Mul(A01, A01));
+    dx[Ix<NJ>(kW, 0)] = O::Div(O::Sub(O::Mul(A11, r0), O::Mul(A01, r1)), det);
+    dx[Ix<NJ>(kW, 1)] = O::Div(O::Sub(O::Mul(A00, r1), O::Mul(A01, r0)), det);
+  }
+}
+
+// rk4_step<NJ>, in its order.
+template <int K, int NJ, class O = Ops<K>, class P = Pk<K>>
+HWY_INLINE void Rk4Step(D d, const PlantV<K, NJ>& p, P (&x)[5 * NJ], const P (&u)[NJ], double Ts, int n_sub) {
+  constexpr int kS = 5 * NJ;
   const double h = Ts / n_sub;
   const P half_h = O::Set(d, 0.5 * h), hv = O::Set(d, h), h6 = O::Set(d, h / 6.0), two = O::Set(d, 2.0);
-  P k1[5], k2[5], k3[5], k4[5], stage[5];
+  P k1[kS], k2[kS], k3[kS], k4[kS], stage[kS];
   for (int s = 0; s < n_sub; ++s) {
-    Derivative<K>(d, p, x, u, k1);
-    for (int i = 0; i < 5; ++i) stage[i] = O::Add(x[i], O::Mul(half_h, k1[i]));
-    Derivative<K>(d, p, stage, u, k2);
-    for (int i = 0; i < 5; ++i) stage[i] = O::Add(x[i], O::Mul(half_h, k2[i]));
-    Derivative<K>(d, p, stage, u, k3);
-    for (int i = 0; i < 5; ++i) stage[i] = O::Add(x[i], O::Mul(hv, k3[i]));
-    Derivative<K>(d, p, stage, u, k4);
-    for (int i = 0; i < 5; ++i)
+    Derivative<K, NJ>(d, p, x, u, k1);
+    for (int i = 0; i < kS; ++i) stage[i] = O::Add(x[i], O::Mul(half_h, k1[i]));
+    Derivative<K, NJ>(d, p, stage, u, k2);
+    for (int i = 0; i < kS; ++i) stage[i] = O::Add(x[i], O::Mul(half_h, k2[i]));
+    Derivative<K, NJ>(d, p, stage, u, k3);
+    for (int i = 0; i < kS; ++i) stage[i] = O::Add(x[i], O::Mul(hv, k3[i]));
+    Derivative<K, NJ>(d, p, stage, u, k4);
+    for (int i = 0; i < kS; ++i)
       x[i] = O::Add(x[i], O::Mul(h6, O::Add(O::Add(O::Add(k1[i], O::Mul(two, k2[i])), O::Mul(two, k3[i])), k4[i])));
   }
 }
 
-// One vector of lanes [lane0, lane0 + Lanes) through the whole run, controller kCtl.
-template <int kCtl, int K>
+// MetricsAccumulator's sums of one joint.
+template <int K>
+struct MetricsV {
+  using P = Pk<K>;
+  P iae, ise, itae, itae_th, copper, max_abs, final_e, over, settling, peak_I, sum_I2, peak_V, hold_sum, hold_sum2,
+      hold_count, tv, V_previous;
+};
+
+// One vector of lanes [lane0, lane0 + Lanes) through the whole run, controller kCtl, NJ joints.
+template <int kCtl, int K, int NJ>
 HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
   using O = Ops<K>;
   using P = Pk<K>;
   using Q = Pm<K>;
+  constexpr int kS = 5 * NJ;
   const D d;
   const size_t W = O::Lanes(d);
-  auto in = [&](int f) { return O::LoadU(d, job.in_col(f) + lane0); };
-  const PlantV<K> p{in(kPK), in(kPN), in(kPDs), in(kPm1gl1), in(kPb1), in(kPJ1), in(kPKt), in(kPf),
-                 in(kPetaN), in(kPJm), in(kPR), in(kPKE), in(kPL)};
+  auto in = [&](int f, int j) { return O::LoadU(d, job.in_col(f, j) + lane0); };
+  PlantV<K, NJ> p;
+  for (int j = 0; j < NJ; ++j)
+    p.j[j] = {in(kPK, j), in(kPN, j), in(kPDs, j), in(kPm1gl1, j), in(kPb1, j), in(kPJ1, j), in(kPKt, j), in(kPf, j),
+              in(kPetaN, j), in(kPJm, j), in(kPR, j), in(kPKE, j), in(kPL, j), in(kAM, j), in(kAgs, j), in(kAh, j)};
   const P zero = O::Zero(d);
   const double Ts = job.Ts;
   const long n = job.n;
@@ -243,179 +317,234 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
   const double link_step = so.link_counts > 0 ? 2.0 * M_PI / so.link_counts : 0.0;
   const double alpha = 1.0 - std::exp(-2.0 * M_PI * so.speed_filter_hz * Ts);
   const bool encoder_speed = so.speed == SpeedSensing::EncoderDifference;
-  Rng rng(so.seed, 0);  // every lane's noise stream: the same seed and stream as the scalar Sensors
+  // Every lane's noise streams: the same seed and streams as the scalar loop's Sensors of joint j.
+  auto rng = [&]<size_t... J>(std::index_sequence<J...>) {
+    return std::array<Rng, NJ>{Rng(so.seed, noise_stream(static_cast<int>(J)))...};
+  }(std::make_index_sequence<NJ>{});
   bool started = false;
-  P theta_previous = zero, speed_filtered = zero;
+  P theta_previous[NJ], speed_filtered[NJ];
 
-  P x[5] = {in(kX0q), in(kX0w), in(kX0th), in(kX0Om), in(kX0I)};
-  P xi_speed = zero, xi_current = zero, S = zero, z = zero, v = zero;  // controller and current-loop state
-  // Metrics (MetricsAccumulator).
-  P iae = zero, ise = zero, itae = zero, itae_th = zero, copper = zero, max_abs = zero, final_e = zero, over = zero,
-    settling = zero, peak_I = zero, sum_I2 = zero, peak_V = zero, hold_sum = zero, hold_sum2 = zero, hold_count = zero,
-    tv = zero, V_previous = zero;
+  P x[kS];
+  for (int j = 0; j < NJ; ++j)
+    for (int s = 0; s < 5; ++s) x[Ix<NJ>(s, j)] = in(kX0q + s, j);
+  // Controller and current-loop state.
+  P xi_speed[NJ], xi_current[NJ], S[NJ], z[NJ], v[NJ];
+  MetricsV<K> mt[NJ];
+  for (int j = 0; j < NJ; ++j) {
+    theta_previous[j] = speed_filtered[j] = zero;
+    xi_speed[j] = xi_current[j] = S[j] = z[j] = v[j] = zero;
+    mt[j] = {zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero};
+  }
   const P one = O::Set(d, 1.0);
   P samples = zero, diverged = zero;
   Q active = O::Ne(one, zero);  // all true
-  const P qf = O::Set(d, job.qf), direction = O::Set(d, job.direction), band = O::Set(d, job.band);
   const P hundred = O::Set(d, 100.0);
-  const P trueN = p.N, trueR = p.R;
-  const P nomN = in(kNN), nomJm = in(kNJm), nomf = in(kNf), nomm1gl1 = in(kNm1gl1), nometaN = in(kNetaN), nomKt = in(kNKt),
-          defl = in(kNDefl), torque_limit = in(kTorqueLimit), Vdc = in(kVdc), cl_kp = in(kCLkp), cl_kiTs = in(kCLkiTs),
-          nomKE = in(kNKE);
-  const P g0 = in(kG0), g1 = in(kG1), g2 = in(kG2), g3 = in(kG3), g4 = in(kG4);
-  const Q load_comp = O::Ne(in(kLoadComp), zero), friction_ref = O::Ne(in(kFrictionRef), zero),
-          defl_comp = O::Ne(in(kDeflComp), zero);
+  struct Nominal {
+    P N, Jm, f, m1gl1, etaN, Kt, defl, torque_limit, Vdc, cl_kp, cl_kiTs, KE, bga;
+    P g0, g1, g2, g3, g4;
+    Q load_comp, friction_ref, defl_comp;
+  };
+  Nominal nm[NJ];
+  for (int j = 0; j < NJ; ++j)
+    nm[j] = {in(kNN, j), in(kNJm, j), in(kNf, j), in(kNm1gl1, j), in(kNetaN, j), in(kNKt, j), in(kNDefl, j),
+             in(kTorqueLimit, j), in(kVdc, j), in(kCLkp, j), in(kCLkiTs, j), in(kNKE, j), in(kNbga, j),
+             in(kG0, j), in(kG1, j), in(kG2, j), in(kG3, j), in(kG4, j),
+             O::Ne(in(kLoadComp, j), zero), O::Ne(in(kFrictionRef, j), zero), O::Ne(in(kDeflComp, j), zero)};
 
+  P mq[NJ], mth[NJ], mOm[NJ], mI[NJ], rth[NJ], rOm[NJ], T[NJ], I_ref[NJ], Vout[NJ];
+  ReferenceSample ref[NJ];
   for (long k = 0;; ++k) {
     const double t = static_cast<double>(k) * Ts;
     const P tv_t = O::Set(d, t);
     // 1. Sensors.
-    P mq = x[0], mth = x[2], mOm = x[3], mI = x[4];
-    if (!ideal) {
-      if (link_step > 0) mq = O::Mul(O::Floor(O::Div(x[0], O::Set(d, link_step))), O::Set(d, link_step));
-      if (motor_step > 0) mth = O::Mul(O::Floor(O::Div(x[2], O::Set(d, motor_step))), O::Set(d, motor_step));
+    for (int j = 0; j < NJ; ++j) {
+      mq[j] = x[Ix<NJ>(kQ, j)], mth[j] = x[Ix<NJ>(kTheta, j)], mOm[j] = x[Ix<NJ>(kOmega, j)], mI[j] = x[Ix<NJ>(kI, j)];
+      if (ideal) continue;
+      if (link_step > 0) mq[j] = O::Mul(O::Floor(O::Div(mq[j], O::Set(d, link_step))), O::Set(d, link_step));
+      if (motor_step > 0) mth[j] = O::Mul(O::Floor(O::Div(mth[j], O::Set(d, motor_step))), O::Set(d, motor_step));
       if (encoder_speed) {
-        const P raw = started ? O::Div(O::Sub(mth, theta_previous), Tsv) : zero;
-        speed_filtered = O::Add(speed_filtered, O::Mul(O::Set(d, alpha), O::Sub(raw, speed_filtered)));
-        theta_previous = mth;
-        mOm = speed_filtered;
+        const P raw = started ? O::Div(O::Sub(mth[j], theta_previous[j]), Tsv) : zero;
+        speed_filtered[j] = O::Add(speed_filtered[j], O::Mul(O::Set(d, alpha), O::Sub(raw, speed_filtered[j])));
+        theta_previous[j] = mth[j];
+        mOm[j] = speed_filtered[j];
       }
-      started = true;
-      if (so.speed_noise_std > 0) mOm = O::Add(mOm, O::Set(d, so.speed_noise_std * rng.gaussian()));
-      if (so.current_noise_std > 0) mI = O::Add(mI, O::Set(d, so.current_noise_std * rng.gaussian()));
+      if (so.speed_noise_std > 0) mOm[j] = O::Add(mOm[j], O::Set(d, so.speed_noise_std * rng[static_cast<size_t>(j)].gaussian()));
+      if (so.current_noise_std > 0) mI[j] = O::Add(mI[j], O::Set(d, so.current_noise_std * rng[static_cast<size_t>(j)].gaussian()));
     }
-    // 2. References (shared), motor side per lane (motor_reference).
-    const ReferenceSample ref = job.trajectory->at(t);
-    P rth = O::Mul(nomN, O::Set(d, ref.q)), rOm = O::Mul(nomN, O::Set(d, ref.w)), rdOm = O::Mul(nomN, O::Set(d, ref.a));
-    {
-      const double s = std::sin(ref.q), co = std::cos(ref.q);
-      const P th_c = O::Add(rth, O::Mul(defl, O::Set(d, s)));
-      const P Om_c = O::Add(rOm, O::Mul(O::Mul(defl, O::Set(d, co)), O::Set(d, ref.w)));
-      const P dOm_c = O::Add(rdOm, O::Mul(defl, O::Set(d, co * ref.a - s * ref.w * ref.w)));
-      rth = O::IfThenElse(defl_comp, th_c, rth);
-      rOm = O::IfThenElse(defl_comp, Om_c, rOm);
-      rdOm = O::IfThenElse(defl_comp, dOm_c, rdOm);
-    }
-    // 3. Position controller.
-    P T;
-    if constexpr (kCtl == 0) {  // CascadePi
-      const P Omega_star = O::Add(rOm, O::Mul(g0, O::Sub(rth, mth)));
-      const P e = O::Sub(Omega_star, mOm);
-      T = PiStep<K>(d, xi_speed, e, O::Mul(g1, e), g2, torque_limit);
-    } else {
-      const P gravity = O::Mul(nomm1gl1, SinOf<K>(d, O::Div(mth, nomN)));  // the nominal G(theta_m / N)
-      const P e_th = O::Sub(rth, mth);
-      const P e_Om = O::Sub(rOm, mOm);
-      const P K1 = g0;
-      // SlidingTerms::equivalent
-      const P tauL = O::IfThenElse(load_comp, O::Div(gravity, nometaN), zero);
-      const P friction_speed = O::IfThenElse(friction_ref, rOm, mOm);
-      const P u_eq0 = O::Add(O::Add(O::Mul(nomJm, O::Add(rdOm, O::Mul(K1, e_Om))), O::Mul(nomf, friction_speed)), tauL);
-      auto switching = [&](P Sv, P Ks, P phi) {
-        const P layer = O::Mul(Ks, LaneClamp<K>(O::Div(Sv, phi), one));
-        return O::IfThenElse(O::Gt(phi, zero), layer, O::Mul(Ks, LaneSign<K>(d, Sv)));
-      };
-      if constexpr (kCtl == 1) {  // SlidingMode: K1, Ks, phi
-        S = O::Add(O::Mul(K1, e_th), e_Om);
-        T = LaneClamp<K>(O::Add(u_eq0, switching(S, g1, g2)), torque_limit);
-      } else if constexpr (kCtl == 2) {  // IntegralSlidingMode: K1, K0, Ks, phi, Jm K0
-        S = O::Add(O::Add(O::Mul(K1, e_th), e_Om), O::Mul(g1, z));
-        const P u_eq = O::Add(u_eq0, O::Mul(g4, e_th));
-        T = LaneClamp<K>(O::Add(u_eq, switching(S, g2, g3)), torque_limit);
-        z = O::IfThenElse(active, O::Add(z, O::Mul(e_th, Tsv)), z);
-      } else {  // SuperTwisting: K1, alpha, beta Ts
-        S = O::Add(O::Mul(K1, e_th), e_Om);
-        const P sgn = LaneSign<K>(d, S);
-        T = LaneClamp<K>(O::Add(O::Add(u_eq0, O::Mul(O::Mul(g1, O::Sqrt(O::Abs(S))), sgn)), v), torque_limit);
-        v = O::IfThenElse(active, LaneClamp<K>(O::Add(v, O::Mul(g2, sgn)), torque_limit), v);
+    started = true;
+    // The SMC family's load estimate: the nominal G at the rigid-joint angles theta_m / N
+    // (ArmPlant::gravity, in its order).
+    P gravity[NJ];
+    if constexpr (kCtl != 0) {
+      if constexpr (NJ == 1) {
+        gravity[0] = O::Mul(nm[0].m1gl1, SinOf<K>(d, O::Div(mth[0], nm[0].N)));
+      } else {
+        const P phi0 = O::Div(mth[0], nm[0].N), phi1 = O::Add(phi0, O::Div(mth[1], nm[1].N));
+        const P s1 = SinOf<K>(d, phi1), s0 = SinOf<K>(d, phi0);
+        gravity[1] = O::Mul(nm[1].m1gl1, s1);
+        gravity[0] = O::Add(O::Add(O::Mul(nm[0].m1gl1, s0), O::Mul(nm[0].bga, s0)), gravity[1]);
       }
     }
-    // 4. Current loop (no dither: + 0.0 as the scalar loop adds its zero dither).
-    const P I_ref = O::Add(O::Div(T, nomKt), zero);
-    const P e_i = O::Sub(I_ref, mI);
-    const P Vout = PiStep<K>(d, xi_current, e_i, O::Add(O::Mul(cl_kp, e_i), O::Mul(nomKE, mOm)), cl_kiTs, Vdc);
-    // 5. Metrics (MetricsAccumulator::add), masked to the lanes still running.
-    {
-      const P e_q = O::Sub(O::Set(d, ref.q), x[0]);
+    for (int j = 0; j < NJ; ++j) {
+      const Nominal& nj = nm[j];
+      // 2. References (shared), motor side per lane (motor_reference).
+      ref[j] = job.trajectory[static_cast<size_t>(j)]->at(t);
+      const ReferenceSample& r = ref[j];
+      rth[j] = O::Mul(nj.N, O::Set(d, r.q));
+      rOm[j] = O::Mul(nj.N, O::Set(d, r.w));
+      P rdOm = O::Mul(nj.N, O::Set(d, r.a));
+      {
+        const double s = std::sin(r.q), co = std::cos(r.q);
+        const P th_c = O::Add(rth[j], O::Mul(nj.defl, O::Set(d, s)));
+        const P Om_c = O::Add(rOm[j], O::Mul(O::Mul(nj.defl, O::Set(d, co)), O::Set(d, r.w)));
+        const P dOm_c = O::Add(rdOm, O::Mul(nj.defl, O::Set(d, co * r.a - s * r.w * r.w)));
+        rth[j] = O::IfThenElse(nj.defl_comp, th_c, rth[j]);
+        rOm[j] = O::IfThenElse(nj.defl_comp, Om_c, rOm[j]);
+        rdOm = O::IfThenElse(nj.defl_comp, dOm_c, rdOm);
+      }
+      // 3. Position controller.
+      if constexpr (kCtl == 0) {  // CascadePi
+        const P Omega_star = O::Add(rOm[j], O::Mul(nj.g0, O::Sub(rth[j], mth[j])));
+        const P e = O::Sub(Omega_star, mOm[j]);
+        T[j] = PiStep<K>(d, xi_speed[j], e, O::Mul(nj.g1, e), nj.g2, nj.torque_limit);
+      } else {
+        const P e_th = O::Sub(rth[j], mth[j]);
+        const P e_Om = O::Sub(rOm[j], mOm[j]);
+        const P K1 = nj.g0;
+        // SlidingTerms::equivalent
+        const P tauL = O::IfThenElse(nj.load_comp, O::Div(gravity[j], nj.etaN), zero);
+        const P friction_speed = O::IfThenElse(nj.friction_ref, rOm[j], mOm[j]);
+        const P u_eq0 = O::Add(O::Add(O::Mul(nj.Jm, O::Add(rdOm, O::Mul(K1, e_Om))), O::Mul(nj.f, friction_speed)), tauL);
+        auto switching = [&](P Sv, P Ks, P phi) {
+          const P layer = O::Mul(Ks, LaneClamp<K>(O::Div(Sv, phi), one));
+          return O::IfThenElse(O::Gt(phi, zero), layer, O::Mul(Ks, LaneSign<K>(d, Sv)));
+        };
+        if constexpr (kCtl == 1) {  // SlidingMode: K1, Ks, phi
+          S[j] = O::Add(O::Mul(K1, e_th), e_Om);
+          T[j] = LaneClamp<K>(O::Add(u_eq0, switching(S[j], nj.g1, nj.g2)), nj.torque_limit);
+        } else if constexpr (kCtl == 2) {  // IntegralSlidingMode: K1, K0, Ks, phi, Jm K0
+          S[j] = O::Add(O::Add(O::Mul(K1, e_th), e_Om), O::Mul(nj.g1, z[j]));
+          const P u_eq = O::Add(u_eq0, O::Mul(nj.g4, e_th));
+          T[j] = LaneClamp<K>(O::Add(u_eq, switching(S[j], nj.g2, nj.g3)), nj.torque_limit);
+          z[j] = O::IfThenElse(active, O::Add(z[j], O::Mul(e_th, Tsv)), z[j]);
+        } else {  // SuperTwisting: K1, alpha, beta Ts
+          S[j] = O::Add(O::Mul(K1, e_th), e_Om);
+          const P sgn = LaneSign<K>(d, S[j]);
+          T[j] = LaneClamp<K>(O::Add(O::Add(u_eq0, O::Mul(O::Mul(nj.g1, O::Sqrt(O::Abs(S[j]))), sgn)), v[j]), nj.torque_limit);
+          v[j] = O::IfThenElse(active, LaneClamp<K>(O::Add(v[j], O::Mul(nj.g2, sgn)), nj.torque_limit), v[j]);
+        }
+      }
+      // 4. Current loop (no dither: + 0.0 as the scalar loop adds its zero dither).
+      I_ref[j] = O::Add(O::Div(T[j], nj.Kt), zero);
+      const P e_i = O::Sub(I_ref[j], mI[j]);
+      Vout[j] = PiStep<K>(d, xi_current[j], e_i, O::Add(O::Mul(nj.cl_kp, e_i), O::Mul(nj.KE, mOm[j])), nj.cl_kiTs, nj.Vdc);
+      // 5. Metrics (MetricsAccumulator::add), masked to the lanes still running.
+      MetricsV<K>& a = mt[j];
+      const size_t jj = static_cast<size_t>(j);
+      const P q = x[Ix<NJ>(kQ, j)], I = x[Ix<NJ>(kI, j)];
+      const P qf = O::Set(d, job.qf[jj]);
+      const P e_q = O::Sub(O::Set(d, r.q), q);
       const P abs_e = O::Abs(e_q);
       if (k != n) {
-        iae = O::IfThenElse(active, O::Add(iae, O::Mul(abs_e, Tsv)), iae);
-        ise = O::IfThenElse(active, O::Add(ise, O::Mul(O::Mul(e_q, e_q), Tsv)), ise);
-        itae = O::IfThenElse(active, O::Add(itae, O::Mul(O::Mul(tv_t, abs_e), Tsv)), itae);
-        itae_th = O::IfThenElse(
-            active, O::Add(itae_th, O::Mul(O::Div(O::Mul(tv_t, O::Abs(O::Sub(rth, x[2]))), trueN), Tsv)), itae_th);
-        copper = O::IfThenElse(active, O::Add(copper, O::Mul(O::Mul(O::Mul(trueR, x[4]), x[4]), Tsv)), copper);
+        a.iae = O::IfThenElse(active, O::Add(a.iae, O::Mul(abs_e, Tsv)), a.iae);
+        a.ise = O::IfThenElse(active, O::Add(a.ise, O::Mul(O::Mul(e_q, e_q), Tsv)), a.ise);
+        a.itae = O::IfThenElse(active, O::Add(a.itae, O::Mul(O::Mul(tv_t, abs_e), Tsv)), a.itae);
+        a.itae_th = O::IfThenElse(
+            active, O::Add(a.itae_th, O::Mul(O::Div(O::Mul(tv_t, O::Abs(O::Sub(rth[j], x[Ix<NJ>(kTheta, j)]))), p.j[j].N), Tsv)),
+            a.itae_th);
+        a.copper = O::IfThenElse(active, O::Add(a.copper, O::Mul(O::Mul(O::Mul(p.j[j].R, I), I), Tsv)), a.copper);
       }
-      max_abs = O::IfThenElse(active, LaneMax<K>(max_abs, abs_e), max_abs);
-      final_e = O::IfThenElse(active, e_q, final_e);
-      over = O::IfThenElse(active, LaneMax<K>(over, O::Mul(O::Sub(x[0], qf), direction)), over);
-      const Q outside = O::And(active, O::Gt(O::Abs(O::Sub(x[0], qf)), band));
-      settling = O::IfThenElse(outside, O::Set(d, t + Ts), settling);
-      peak_I = O::IfThenElse(active, LaneMax<K>(peak_I, O::Abs(x[4])), peak_I);
-      sum_I2 = O::IfThenElse(active, O::Add(sum_I2, O::Mul(x[4], x[4])), sum_I2);
-      peak_V = O::IfThenElse(active, LaneMax<K>(peak_V, O::Abs(Vout)), peak_V);
-      if (t >= job.hold_from) {
-        const P dq = O::Sub(x[0], qf);
-        hold_sum = O::IfThenElse(active, O::Add(hold_sum, dq), hold_sum);
-        hold_sum2 = O::IfThenElse(active, O::Add(hold_sum2, O::Mul(dq, dq)), hold_sum2);
-        hold_count = O::IfThenElse(active, O::Add(hold_count, one), hold_count);
+      a.max_abs = O::IfThenElse(active, LaneMax<K>(a.max_abs, abs_e), a.max_abs);
+      a.final_e = O::IfThenElse(active, e_q, a.final_e);
+      a.over = O::IfThenElse(active, LaneMax<K>(a.over, O::Mul(O::Sub(q, qf), O::Set(d, job.direction[jj]))), a.over);
+      const Q outside = O::And(active, O::Gt(O::Abs(O::Sub(q, qf)), O::Set(d, job.band[jj])));
+      a.settling = O::IfThenElse(outside, O::Set(d, t + Ts), a.settling);
+      a.peak_I = O::IfThenElse(active, LaneMax<K>(a.peak_I, O::Abs(I)), a.peak_I);
+      a.sum_I2 = O::IfThenElse(active, O::Add(a.sum_I2, O::Mul(I, I)), a.sum_I2);
+      a.peak_V = O::IfThenElse(active, LaneMax<K>(a.peak_V, O::Abs(Vout[j])), a.peak_V);
+      if (t >= job.hold_from[jj]) {
+        const P dq = O::Sub(q, qf);
+        a.hold_sum = O::IfThenElse(active, O::Add(a.hold_sum, dq), a.hold_sum);
+        a.hold_sum2 = O::IfThenElse(active, O::Add(a.hold_sum2, O::Mul(dq, dq)), a.hold_sum2);
+        a.hold_count = O::IfThenElse(active, O::Add(a.hold_count, one), a.hold_count);
       }
-      if (k > 0) tv = O::IfThenElse(active, O::Add(tv, O::Abs(O::Sub(Vout, V_previous))), tv);
-      V_previous = O::IfThenElse(active, Vout, V_previous);
+      if (k > 0) a.tv = O::IfThenElse(active, O::Add(a.tv, O::Abs(O::Sub(Vout[j], a.V_previous))), a.tv);
+      a.V_previous = O::IfThenElse(active, Vout[j], a.V_previous);
     }
-    // 6. The log of the lanes still running.
+    // 6. The log of the lanes still running: per sample, a row per joint in the joints' order.
     if (job.log_every > 0 && k % job.log_every == 0) {
-      double c[21][K * hn::MaxLanes(D())];
-      const P rows[21] = {tv_t, O::Set(d, ref.q), x[0], x[1], rth, x[2], rOm, x[3], I_ref, x[4], Vout, T, mq, mth, mOm, mI, S,
-                          kCtl == 2 ? z : v, O::IfThenElse(active, one, zero), zero, zero};
-      for (int r = 0; r < 19; ++r) O::StoreU(rows[r], d, c[r]);
+      double c[NJ][19][K * hn::MaxLanes(D())];
+      double running[K * hn::MaxLanes(D())];
+      O::StoreU(O::IfThenElse(active, one, zero), d, running);
+      for (int j = 0; j < NJ; ++j) {
+        const P rows[18] = {tv_t, O::Set(d, ref[j].q), x[Ix<NJ>(kQ, j)], x[Ix<NJ>(kW, j)], rth[j], x[Ix<NJ>(kTheta, j)], rOm[j],
+                            x[Ix<NJ>(kOmega, j)], I_ref[j], x[Ix<NJ>(kI, j)], Vout[j], T[j], mq[j], mth[j], mOm[j], mI[j], S[j],
+                            kCtl == 2 ? z[j] : v[j]};
+        for (int r = 0; r < 18; ++r) O::StoreU(rows[r], d, c[j][r]);
+      }
       for (size_t i = 0; i < W; ++i) {
         const size_t lane = lane0 + i;
-        if (c[18][i] == 0.0 || static_cast<int>(lane) >= job.real_lanes) continue;
-        LogRow row{c[0][i], c[1][i], c[2][i], c[3][i], c[4][i], c[5][i], c[6][i], c[7][i], c[8][i], c[9][i], c[10][i],
-                   c[11][i], c[12][i], c[13][i], c[14][i], c[15][i], {}};
-        if constexpr (kCtl >= 1) row.channels[0] = c[16][i];
-        if constexpr (kCtl >= 2) row.channels[1] = c[17][i];
-        (*job.logs)[lane].push_back(row);
+        if (running[i] == 0.0 || static_cast<int>(lane) >= job.real_lanes) continue;
+        for (int j = 0; j < NJ; ++j) {
+          const auto& cj = c[j];
+          LogRow row{cj[0][i], cj[1][i], cj[2][i], cj[3][i], cj[4][i], cj[5][i], cj[6][i], cj[7][i], cj[8][i], cj[9][i],
+                     cj[10][i], cj[11][i], cj[12][i], cj[13][i], cj[14][i], cj[15][i], {}};
+          if constexpr (kCtl >= 1) row.channels[0] = cj[16][i];
+          if constexpr (kCtl >= 2) row.channels[1] = cj[17][i];
+          (*job.logs)[lane].push_back(row);
+        }
       }
     }
     samples = O::IfThenElse(active, O::Set(d, static_cast<double>(k + 1)), samples);
     if (k == n) break;
     // 7. Integrate the lanes still running; a lane that leaves the finite box stops here.
-    P xn[5] = {x[0], x[1], x[2], x[3], x[4]};
-    Rk4Step<K>(d, p, xn, Vout, Ts, job.n_sub);
+    P xn[kS];
+    for (int i = 0; i < kS; ++i) xn[i] = x[i];
+    Rk4Step<K, NJ>(d, p, xn, Vout, Ts, job.n_sub);
     Q finite = O::IsFinite(xn[0]);
-    for (int i = 1; i < 5; ++i) finite = O::And(finite, O::IsFinite(xn[i]));
-    const Q blown = O::And(active, O::Not(O::And(finite, O::Le(O::Abs(xn[0]), hundred))));
+    for (int i = 1; i < kS; ++i) finite = O::And(finite, O::IsFinite(xn[i]));
+    for (int j = 0; j < NJ; ++j) finite = O::And(finite, O::Le(O::Abs(xn[Ix<NJ>(kQ, j)]), hundred));
+    const Q blown = O::And(active, O::Not(finite));
     diverged = O::IfThenElse(blown, one, diverged);
     active = O::AndNot(blown, active);
-    for (int i = 0; i < 5; ++i) x[i] = O::IfThenElse(active, xn[i], x[i]);
+    for (int i = 0; i < kS; ++i) x[i] = O::IfThenElse(active, xn[i], x[i]);
     if (O::AllFalse(d, active)) break;
   }
   double* out = job.out.data();
-  const size_t L = static_cast<size_t>(job.lanes);
-  const P results[kOutCount] = {iae, ise, itae, itae_th, copper, max_abs, final_e, over, settling, peak_I, sum_I2, peak_V,
-                                hold_sum, hold_sum2, hold_count, tv, samples, samples, diverged};
-  for (int f = 0; f < kOutCount; ++f) O::StoreU(results[f], d, out + static_cast<size_t>(f) * L + lane0);
+  for (int j = 0; j < NJ; ++j) {
+    const MetricsV<K>& a = mt[j];
+    const P results[kSamples] = {a.iae,    a.ise,    a.itae,   a.itae_th, a.copper,   a.max_abs,    a.final_e,
+                                 a.over,   a.settling, a.peak_I, a.sum_I2, a.peak_V, a.hold_sum, a.hold_sum2,
+                                 a.hold_count, a.tv, samples};
+    for (int f = 0; f < kSamples; ++f) O::StoreU(results[f], d, out + job.column(f, j) + lane0);
+  }
+  O::StoreU(samples, d, out + job.column(kSamples, 0) + lane0);
+  O::StoreU(diverged, d, out + job.column(kDiverged, 0) + lane0);
 }
 
 // K vectors at a time while the job has them, then one.
-template <int kCtl>
+template <int kCtl, int NJ>
 void RunController(Job& job) {
   const D d;
   const size_t W = hn::Lanes(d), L = static_cast<size_t>(job.lanes);
   size_t lane0 = 0;
-  for (; lane0 + 2 * W <= L; lane0 += 2 * W) RunVector<kCtl, 2>(job, lane0);
-  for (; lane0 < L; lane0 += W) RunVector<kCtl, 1>(job, lane0);
+  for (; lane0 + 2 * W <= L; lane0 += 2 * W) RunVector<kCtl, 2, NJ>(job, lane0);
+  for (; lane0 < L; lane0 += W) RunVector<kCtl, 1, NJ>(job, lane0);
+}
+
+template <int NJ>
+void RunJoints(Job& job) {
+  switch (job.controller) {
+    case 0: RunController<0, NJ>(job); break;
+    case 1: RunController<1, NJ>(job); break;
+    case 2: RunController<2, NJ>(job); break;
+    default: RunController<3, NJ>(job); break;
+  }
 }
 
 void RunJob(Job& job) {
-  switch (job.controller) {
-    case 0: RunController<0>(job); break;
-    case 1: RunController<1>(job); break;
-    case 2: RunController<2>(job); break;
-    default: RunController<3>(job); break;
-  }
+  if (job.joints == 2) RunJoints<2>(job);
+  else RunJoints<1>(job);
 }
 
 const char* TargetName() { return hwy::TargetName(HWY_TARGET); }

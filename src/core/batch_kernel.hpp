@@ -3,9 +3,11 @@
 // compiled once per Highway target and dispatched at run time). Internal to fjtune_core.
 //
 // A job is one batch: `lanes` scenarios (a multiple of kLaneAlign; the padding lanes repeat lane
-// 0 and are dropped) that share the controller, Ts, the sample count, n_sub, the trajectory and
-// the sensor options. Every per-lane input is a column of `in` ([field * lanes + lane]), every
-// per-lane output a column of `out`.
+// 0 and are dropped) that share the chain length, the controller, Ts, the sample count, n_sub,
+// the trajectories and the sensor options. Every per-lane input of joint j is a column of `in`
+// ([(field * joints + j) * lanes + lane]), every per-lane output a column of `out` likewise (the
+// run's end, kSamples and kDiverged, at joint 0).
+#include <array>
 #include <string>
 #include <vector>
 
@@ -16,6 +18,7 @@
 namespace fjtune::batch_detail {
 
 inline constexpr int kLaneAlign = 8;  // the widest vector: 8 doubles (AVX-512)
+inline constexpr int kMaxBatchJoints = 2;  // chain lengths the lane loop has: the joint and the 2-link arm
 
 // Per-lane inputs, each computed as the scalar loop computes it (see batch.cpp).
 enum In : int {
@@ -28,6 +31,10 @@ enum In : int {
   kG0, kG1, kG2, kG3, kG4, kLoadComp, kFrictionRef, kDeflComp,
   // the initial state (equilibrium at qi)
   kX0q, kX0w, kX0th, kX0Om, kX0I,
+  // the arm's links (plant.hpp's ArmPlant::links, its parameter-only terms as it rounds them):
+  // M_jj = J_j + a_j² Σ_{k>j} m_k, g s_j, and at joint 0 h = a_0 s_1; the nominal model's
+  // (Σ_{k>j} m_k g) a_j of ArmPlant::gravity (the load estimate)
+  kAM, kAgs, kAh, kNbga,
   kInCount
 };
 
@@ -42,21 +49,28 @@ enum Out : int {
 
 struct Job {
   int lanes = 0;
+  int joints = 1;      // 1 … kMaxBatchJoints
   int controller = 0;  // ControllerKind::index (CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting)
   long n = 0;          // samples after t = 0
   double Ts = 0.0;
   int n_sub = 1;
-  const Trajectory* trajectory = nullptr;
-  double qf = 0.0, direction = 0.0, band = 0.0, hold_from = 0.0;  // the metrics' (shared)
+  std::array<const Trajectory*, kMaxBatchJoints> trajectory{};  // per joint
+  // The metrics' (shared), per joint.
+  std::array<double, kMaxBatchJoints> qf{}, direction{}, band{}, hold_from{};
   SensorOptions sensors;
   long log_every = 0;
   int real_lanes = 0;      // lanes < real_lanes are logged
   std::vector<double> in, out;
   std::vector<std::vector<LogRow>>* logs = nullptr;  // [lane], when log_every > 0
 
-  double* in_col(int f) { return in.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(lanes); }
-  const double* in_col(int f) const { return in.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(lanes); }
-  double* out_col(int f) { return out.data() + static_cast<std::size_t>(f) * static_cast<std::size_t>(lanes); }
+  std::size_t column(int f, int j) const {
+    return (static_cast<std::size_t>(f) * static_cast<std::size_t>(joints) + static_cast<std::size_t>(j)) *
+           static_cast<std::size_t>(lanes);
+  }
+  double* in_col(int f, int j = 0) { return in.data() + column(f, j); }
+  const double* in_col(int f, int j = 0) const { return in.data() + column(f, j); }
+  double* out_col(int f, int j = 0) { return out.data() + column(f, j); }
+  const double* out_col(int f, int j = 0) const { return out.data() + column(f, j); }
 };
 
 // Runs the job on the best target this machine supports.
