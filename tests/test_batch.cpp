@@ -1,8 +1,9 @@
 // The batched lockstep simulation (include/fjtune/batch.hpp) against the scalar reference
 // simulate(), lane by lane: every controller, plant/nominal mismatch from the uncertainty sampler,
 // random gains and flags, sensors with quantisation, encoder speed and noise, one lane that
-// diverges while the others finish: bit for bit, on every instruction set the machine runs, and
-// whatever B and the thread count. And the model's sine (sine.hpp) itself.
+// diverges while the others finish, for the single joint and the 2-link arm: bit for bit, on every
+// instruction set the machine runs, and whatever B and the thread count. And the model's sine and
+// cosine (sine.hpp) themselves.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -317,6 +318,43 @@ TEST(Sine, IsWithinItsUlpBoundAndCarriesItsDerivative) {
   const Dual y = sine(Dual{0.7, 3.0});
   EXPECT_EQ(y.a, sine(0.7));
   EXPECT_DOUBLE_EQ(y.v, std::cos(0.7) * 3.0);
+}
+
+// fjtune::cosine likewise: within 3.5 ulp of the x87's cosl (in ulps of the result, away from
+// its zeros, where the bound is SLEEF's absolute one), cos(0) = 1, NaN stays NaN, a Jet-like type
+// gets -sin as its derivative.
+TEST(Sine, CosineIsWithinItsUlpBoundAndCarriesItsDerivative) {
+  Rng rng(6, 0);
+  long differs_from_libm = 0, n = 0;
+  double worst = 0.0;
+  for (int i = 0; i < 200000; ++i) {
+    const double scale = i % 4 == 0 ? 1e-6 : i % 4 == 1 ? 1.0 : i % 4 == 2 ? 4.0 : 60.0;
+    const double x = scale * (2.0 * rng.uniform() - 1.0);
+    const long double reference = cosl(static_cast<long double>(x));
+    const double r = static_cast<double>(reference);
+    if (std::abs(r) < 1e-3) continue;
+    const double ulp = std::nextafter(std::abs(r), INFINITY) - std::abs(r);
+    const double got = cosine(x);
+    const double error = static_cast<double>(std::abs(static_cast<long double>(got) - reference)) / ulp;
+    ASSERT_LE(error, 3.5) << x;
+    worst = std::max(worst, error);
+    differs_from_libm += got != std::cos(x);
+    ++n;
+  }
+  std::printf("[ cosine   ] within %.2f ulp of cosl over %ld angles; differs from glibc's cos on %.1f %% of them\n", worst, n,
+              100.0 * static_cast<double>(differs_from_libm) / static_cast<double>(n));
+  EXPECT_EQ(cosine(0.0), 1.0);
+  EXPECT_EQ(cosine(-0.0), 1.0);
+  EXPECT_TRUE(std::isnan(cosine(NAN)));
+  EXPECT_TRUE(std::isnan(cosine(INFINITY)));
+  EXPECT_EQ(cosine(M_PI), -1.0);
+  struct Dual {
+    double a = 0.0;
+    double v = 0.0;
+  };
+  const Dual y = cosine(Dual{0.7, 3.0});
+  EXPECT_EQ(y.a, cosine(0.7));
+  EXPECT_DOUBLE_EQ(y.v, -std::sin(0.7) * 3.0);
 }
 
 TEST(Batch, RefusesAnInvalidScenarioAsSimulateDoes) {

@@ -1,6 +1,6 @@
 #pragma once
-// Batched lockstep simulation (issue 13): many independent runs of the single joint advanced
-// together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
+// Batched lockstep simulation (issue 13): many independent runs of the single joint, or of the
+// 2-link arm (MODEL.md section 8), advanced together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
 // the widest SIMD vectors the machine has (Highway, dispatched at run time: AVX-512, AVX2, SSE4,
 // …). Each lane has its own true plant, nominal model, drive, current loop, gains and controller
 // flags, and its own controller, current-loop, sensor and metrics state; a lane that diverges
@@ -9,14 +9,14 @@
 //   scenarios ─► batchable? ─ no ─► simulate() (the scalar reference, unchanged)
 //                    │ yes
 //                    ▼
-//   groups sharing the controller, Ts, the sample count, n_sub, the trajectory and the sensor
-//   options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
+//   groups sharing the chain length, the controller, Ts, the sample count, n_sub, the
+//   trajectories and the sensor options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
 //
 // simulate() stays the reference: every lane computes its scenario's loop operation for
 // operation in the scalar loop's order (loop.hpp, plant.hpp, simulator.hpp's rk4_step,
-// controllers.hpp, sensors.hpp, metrics.hpp), and the plant's and the load estimate's sines are
-// fjtune::sine's (sine.hpp: SLEEF's deterministic sin, whose vector forms give the scalar form's
-// bits). So every lane is bit-identical to simulate() of its scenario, logs included (tested),
+// controllers.hpp, sensors.hpp, metrics.hpp), and the plant's and the load estimate's sines and
+// cosines are fjtune::sine's and fjtune::cosine's (sine.hpp: SLEEF's deterministic sin and cos,
+// whose vector forms give the scalar forms' bits). So every lane is bit-identical to simulate() of its scenario, logs included (tested),
 // whatever B, the thread count or the instruction set dispatched to (AVX-512, AVX2, SSE4, …).
 #include <atomic>
 #include <span>
@@ -40,7 +40,7 @@ struct BatchOptions {
 };
 
 // Whether simulate_many() runs this scenario in a batch; otherwise it runs simulate(). Batched:
-// one joint, RK4, no active [disturbance], every plant parameter the lane loop does not model at
+// one or two joints (a longer arm needs a lane form of its LLT solve), RK4, no active [disturbance], every plant parameter the lane loop does not model at
 // its default (a parameter added to params.hpp is refused until the loop models it: MODEL.md
 // section 9's Tc, Tst), an ideal current sensor but for its noise (no gain, offset or delay), and
 // fjtune built with Highway. Anything else the batched loop does not model (a new sensor option, say)

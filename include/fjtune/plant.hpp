@@ -96,8 +96,7 @@ struct ArmPlant {
   // The mass matrix A(q) of the links (kg m²).
   template <typename T, class P>
   static Mat<T> mass_matrix(const P& p, const Vec<T>& q) {
-    using std::cos;
-    const Mat<T> M = absolute_mass_matrix(p, q, [](const T& d) { return cos(d); });
+    const Mat<T> M = absolute_mass_matrix(p, q, [](const T& d) { return cosine(d); });
     return chain_transform(M);
   }
 
@@ -181,10 +180,9 @@ struct ArmPlant {
   // A(q), c(q, w) and G(q) together, as `mass_matrix`, `coriolis` and `gravity` give them, from
   // one sine and cosine per joint angle (the inner loop of the arm's simulation): the absolute
   // angles' by angle addition, the pairs' differences by the difference formulas. For n = 2,
-  // two sincos calls instead of six transcendental calls.
+  // two sines and two cosines instead of six transcendental calls.
   template <typename T, class P>
   static void links(const P& p, const Vec<T>& q, const Vec<T>& w, Mat<T>& A, Vec<T>& c, Vec<T>& G) {
-    using std::cos;
     Vec<T> s, rate, sin_phi, cos_phi;
     T mass(0);
     Mat<T> M;
@@ -193,10 +191,10 @@ struct ArmPlant {
       s[i] = p[i].m1 * p[i].l1 + p[i].a * mass;
       mass = mass + p[i].m1;
     }
-    sin_phi[0] = sine(q[0]), cos_phi[0] = cos(q[0]);
+    sin_phi[0] = sine(q[0]), cos_phi[0] = cosine(q[0]);
     rate[0] = w[0];
     for (int i = 1; i < NJ; ++i) {
-      const T sq = sine(q[i]), cq = cos(q[i]);
+      const T sq = sine(q[i]), cq = cosine(q[i]);
       sin_phi[i] = sin_phi[i - 1] * cq + cos_phi[i - 1] * sq;
       cos_phi[i] = cos_phi[i - 1] * cq - sin_phi[i - 1] * sq;
       rate[i] = rate[i - 1] + w[i];
@@ -255,7 +253,6 @@ struct ArmPlant {
   // at rest). Conserved by `derivative` when R = f = b1 = Ds = 0, eta = 1, V = 0 and Kt = KE.
   template <typename T, class P>
   static T energy(const State<T>& x, const P& p) {
-    using std::cos;
     Vec<T> q, w;
     for (int j = 0; j < NJ; ++j) q[j] = x[index(kQ, j)], w[j] = x[index(kW, j)];
     T E = T(0.5) * w.dot(mass_matrix<T>(p, q) * w);
@@ -265,7 +262,7 @@ struct ArmPlant {
       const PlantParams<T>& pi = p[i];
       T s = pi.m1 * pi.l1;
       if (i < NJ - 1) s = s + pi.a * beyond;
-      E = E + s * T(kGravity) * (T(1) - cos(phi));
+      E = E + s * T(kGravity) * (T(1) - cosine(phi));
       phi = phi - q[i];
       beyond = beyond + pi.m1;
     }

@@ -8,9 +8,10 @@
 // ones, comparisons and selections replace the branches (std::clamp and std::max keep their
 // NaN behaviour: IfThenElse on the same comparison). This file is compiled with
 // -ffp-contract=off so that no multiply-add is fused where the scalar code has two roundings.
-// The sine of the plant's link angle and of the SMC family's load estimate is fjtune::sine's in
-// its vector form (SLEEF's deterministic sin: the same bits on every target), so every lane is
-// bit-identical to simulate() of its scenario.
+// The sines of the plant's link angles and of the SMC family's load estimate, and the cosines of
+// the arm's joint angles, are fjtune::sine's and fjtune::cosine's in their vector forms (SLEEF's
+// deterministic sin and cos: the same bits on every target), so every lane is bit-identical to
+// simulate() of its scenario.
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "batch_kernel.cpp"
 #include "hwy/foreach_target.h"  // IWYU pragma: keep
@@ -145,38 +146,45 @@ HWY_INLINE P PiStep(D d, P& xi, P e, P u_wo, P ki_Ts, P limit) {
   return y;
 }
 
-// fjtune::sine (sine.hpp) on a vector: SLEEF's deterministic sin in the form for this target's
-// vectors, the same bits as the scalar form the scalar loop calls. Its AVX and AVX-512 forms are
-// declared here, inside the target's region: sleef.h declares them only when the whole file is
-// compiled for that instruction set.
+// fjtune::sine and fjtune::cosine (sine.hpp) on a vector: SLEEF's deterministic sin and cos in
+// the form for this target's vectors, the same bits as the scalar forms the scalar loop calls.
+// Their AVX and AVX-512 forms are declared here, inside the target's region: sleef.h declares them
+// only when the whole file is compiled for that instruction set.
 #if HWY_ARCH_X86 && HWY_TARGET <= HWY_AVX3
 extern "C" __m512d Sleef_cinz_sind8_u35avx512fnofma(__m512d);
-HWY_INLINE V SineV(D, V x) {
-  V r;
-  r.raw = Sleef_cinz_sind8_u35avx512fnofma(x.raw);
-  return r;
-}
+extern "C" __m512d Sleef_cinz_cosd8_u35avx512fnofma(__m512d);
+#define FJTUNE_SLEEF(f) Sleef_cinz_##f##d8_u35avx512fnofma
 #elif HWY_ARCH_X86 && HWY_TARGET == HWY_AVX2
 extern "C" __m256d Sleef_cinz_sind4_u35avx(__m256d);
-HWY_INLINE V SineV(D, V x) {
-  V r;
-  r.raw = Sleef_cinz_sind4_u35avx(x.raw);
-  return r;
-}
+extern "C" __m256d Sleef_cinz_cosd4_u35avx(__m256d);
+#define FJTUNE_SLEEF(f) Sleef_cinz_##f##d4_u35avx
 #elif HWY_ARCH_X86 && (HWY_TARGET == HWY_SSE4 || HWY_TARGET == HWY_SSSE3)
 extern "C" __m128d Sleef_cinz_sind2_u35sse2(__m128d);
+extern "C" __m128d Sleef_cinz_cosd2_u35sse2(__m128d);
+#define FJTUNE_SLEEF(f) Sleef_cinz_##f##d2_u35sse2
+#endif
+#ifdef FJTUNE_SLEEF
 HWY_INLINE V SineV(D, V x) {
   V r;
-  r.raw = Sleef_cinz_sind2_u35sse2(x.raw);
+  r.raw = FJTUNE_SLEEF(sin)(x.raw);
   return r;
 }
+HWY_INLINE V CosineV(D, V x) {
+  V r;
+  r.raw = FJTUNE_SLEEF(cos)(x.raw);
+  return r;
+}
+#undef FJTUNE_SLEEF
 #else
-HWY_INLINE V SineV(D d, V x) {  // lane by lane, with the scalar form
+template <double (*F)(double) noexcept>
+HWY_INLINE V LaneByLane(D d, V x) {  // with the scalar form
   double buf[hn::MaxLanes(D())];
   hn::StoreU(x, d, buf);
-  for (size_t i = 0; i < hn::Lanes(d); ++i) buf[i] = ::fjtune::sine(buf[i]);
+  for (size_t i = 0; i < hn::Lanes(d); ++i) buf[i] = F(buf[i]);
   return hn::LoadU(d, buf);
 }
+HWY_INLINE V SineV(D d, V x) { return LaneByLane<::fjtune::sine>(d, x); }
+HWY_INLINE V CosineV(D d, V x) { return LaneByLane<::fjtune::cosine>(d, x); }
 #endif
 template <int K, class O = Ops<K>, class P = Pk<K>>
 HWY_INLINE P SinOf(D d, P x) {
@@ -185,17 +193,11 @@ HWY_INLINE P SinOf(D d, P x) {
   return r;
 }
 
-// The cosine of the arm's joint angles (plant.hpp's ArmPlant::links takes std::cos): lane by lane
-// with std::cos itself, so that the lanes keep simulate()'s bits (a vector cosine, SLEEF's or
-// Highway's, is not bit-identical to glibc's).
 template <int K, class O = Ops<K>, class P = Pk<K>>
 HWY_INLINE P CosOf(D d, P x) {
-  constexpr size_t kMax = K * hn::MaxLanes(D());
-  double buf[kMax];
-  O::StoreU(x, d, buf);
-  const size_t n = O::Lanes(d);
-  for (size_t i = 0; i < n; ++i) buf[i] = std::cos(buf[i]);
-  return O::LoadU(d, buf);
+  P r;
+  for (int i = 0; i < K; ++i) r.v[i] = CosineV(d, x.v[i]);
+  return r;
 }
 
 // One joint's true plant: the single joint's terms and the arm's parameter-only link terms.
