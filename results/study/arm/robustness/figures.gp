@@ -11,7 +11,7 @@ set multiplot layout 1,2 title 'Cost on the perturbed plant / cost on the nomina
 set ytics ('R_1' 0, 'R_2' 1, 'L_1' 2, 'L_2' 3, 'Jm_1' 4, 'Jm_2' 5, 'm1_1' 6, 'm1_2' 7, 'J1_1' 8, 'J1_2' 9, 'f_1' 10, 'f_2' 11, 'KE_1' 12, 'KE_2' 13, 'K_1' 14, 'K_2' 15)
 set yrange [-0.7:15.7]
 set logscale x
-set xrange [0.5870174613598462:725.4617459397077]
+set xrange [0.5870114065273062:725.4636915510197]
 set xlabel 'cost / nominal cost [1]'
 set title 'pi_tuned'
 plot 'tornado_cost.csv' skip 1 using (($3+$5)/2):($1+0.18):(($3<$5)?$3:$5):(($3<$5)?$5:$3):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($4+$5)/2):($1-0.18):(($4<$5)?$4:$5):(($4<$5)?$5:$4):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
@@ -30,7 +30,7 @@ set multiplot layout 1,2 title 'Spec margin (>= 0: acceptable) at each end of th
 set ytics ('R_1' 0, 'R_2' 1, 'L_1' 2, 'L_2' 3, 'Jm_1' 4, 'Jm_2' 5, 'm1_1' 6, 'm1_2' 7, 'J1_1' 8, 'J1_2' 9, 'f_1' 10, 'f_2' 11, 'KE_1' 12, 'KE_2' 13, 'K_1' 14, 'K_2' 15)
 set yrange [-0.7:15.7]
 unset logscale x
-set xrange [-2.05:0.3231490052636112]
+set xrange [-2.05:0.32314820864048815]
 set xlabel 'spec margin [1]'
 set arrow 1 from first 0, graph 0 to first 0, graph 1 nohead dt 3 lw 2 lc rgb '#000000'
 set title 'pi_tuned'
@@ -104,15 +104,15 @@ if (near_) {
   set label 1 sprintf('spec bound %g A, off the scale', b_) at graph 0.98, graph 0.92 right
 }
 plot 'dist_peak_current.csv' skip 1 using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'pi_tuned', 'dist_peak_current.csv' skip 1 using 1:3 with steps lw 2 lc rgb '#d62728' title 'smc_tuned'
-unset logscale x
+set logscale x
 set xlabel 'tv_voltage [V]'
 set xrange [*:*]
 stats 'dist_tv_voltage.csv' skip 1 using 1 nooutput
 b_ = 1000; lo_ = STATS_min; hi_ = STATS_max
-near_ = 0 ? (b_ > lo_ / 3 && b_ < hi_ * 3) : (b_ > lo_ - 0.5 * (hi_ - lo_) && b_ < hi_ + 0.5 * (hi_ - lo_))
+near_ = 1 ? (b_ > lo_ / 3 && b_ < hi_ * 3) : (b_ > lo_ - 0.5 * (hi_ - lo_) && b_ < hi_ + 0.5 * (hi_ - lo_))
 if (near_) {
   lo_ = b_ < lo_ ? b_ : lo_; hi_ = b_ > hi_ ? b_ : hi_
-  set xrange [0 ? lo_ / 1.1 : lo_ - 0.05 * (hi_ - lo_) : 0 ? hi_ * 1.1 : hi_ + 0.05 * (hi_ - lo_)]
+  set xrange [1 ? lo_ / 1.1 : lo_ - 0.05 * (hi_ - lo_) : 1 ? hi_ * 1.1 : hi_ + 0.05 * (hi_ - lo_)]
   set arrow 1 from first b_, graph 0 to first b_, graph 1 nohead dt 3 lw 2 lc rgb '#000000'
   unset label 1
 } else {
@@ -138,35 +138,35 @@ set key below
 set multiplot layout 4,2 title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'
 set title 'pi_tuned, joint 1'
 set ylabel 'link angle q [rad]'
-set yrange [-0.07969402313998218:1.6728500912306665]
+set yrange [-0.0796940196470132:1.6728502159502567]
 plot 'envelope.csv' skip 1 using 1:2:4 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:3 with lines lw 2 lc rgb '#1f77b4' title 'median'
 set title 'smc_tuned, joint 1'
 set ylabel 'link angle q [rad]'
-set yrange [-0.07969402313998218:1.6728500912306665]
+set yrange [-0.0796940196470132:1.6728502159502567]
 plot 'envelope.csv' skip 1 using 1:14:16 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:15 with lines lw 2 lc rgb '#d62728' title 'median'
 set title 'pi_tuned, joint 1'
 set ylabel 'motor error (theta_ref - theta)/N [rad]'
-set yrange [-0.004984070433511079:0.10413443999977971]
+set yrange [-0.004984069406245908:0.10413443956059382]
 plot 'envelope.csv' skip 1 using 1:5:7 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:6 with lines lw 2 lc rgb '#1f77b4' title 'median'
 set title 'smc_tuned, joint 1'
 set ylabel 'motor error (theta_ref - theta)/N [rad]'
-set yrange [-0.004984070433511079:0.10413443999977971]
+set yrange [-0.004984069406245908:0.10413443956059382]
 plot 'envelope.csv' skip 1 using 1:17:19 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:18 with lines lw 2 lc rgb '#d62728' title 'median'
 set title 'pi_tuned, joint 2'
 set ylabel 'link angle q [rad]'
-set yrange [-0.04085059186705621:0.8510676253508427]
+set yrange [-0.040850596314921855:0.851067691127755]
 plot 'envelope.csv' skip 1 using 1:8:10 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:9 with lines lw 2 lc rgb '#1f77b4' title 'median'
 set title 'smc_tuned, joint 2'
 set ylabel 'link angle q [rad]'
-set yrange [-0.04085059186705621:0.8510676253508427]
+set yrange [-0.040850596314921855:0.851067691127755]
 plot 'envelope.csv' skip 1 using 1:20:22 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:21 with lines lw 2 lc rgb '#d62728' title 'median'
 set title 'pi_tuned, joint 2'
 set ylabel 'motor error (theta_ref - theta)/N [rad]'
-set yrange [-1.1529799055551848e-05:1.3004951304083077e-05]
+set yrange [-1.1543294076545863e-05:1.3205318882683058e-05]
 plot 'envelope.csv' skip 1 using 1:11:13 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:12 with lines lw 2 lc rgb '#1f77b4' title 'median'
 set title 'smc_tuned, joint 2'
 set ylabel 'motor error (theta_ref - theta)/N [rad]'
-set yrange [-1.1529799055551848e-05:1.3004951304083077e-05]
+set yrange [-1.1543294076545863e-05:1.3205318882683058e-05]
 plot 'envelope.csv' skip 1 using 1:23:25 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:24 with lines lw 2 lc rgb '#d62728' title 'median'
 unset multiplot
 set yrange [*:*]
