@@ -3,6 +3,7 @@
 // and a controller defined here only, run through the same loop (the open registry).
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <random>
 
@@ -147,6 +148,11 @@ void expect_matches_lagrangian(unsigned seed) {
   }
   const Eigen::VectorXd expected = L.mass(q).ldlt().solve(tau - L.coriolis(q, w) - L.gravity(q));
   EXPECT_LT((acc - expected).cwiseAbs().maxCoeff(), 1e-4 * (1 + expected.cwiseAbs().maxCoeff())) << "n = " << NJ;
+  // The model's own Cholesky solve (fixed summation order) is Eigen's LLT solve to rounding.
+  const typename Arm<NJ>::template Vec<double> rhs = tau - c;
+  const typename Arm<NJ>::template Vec<double> mine = Arm<NJ>::template cholesky_solve<double>(A2, rhs);
+  const typename Arm<NJ>::template Vec<double> eigen = A2.llt().solve(rhs);
+  EXPECT_LT((mine - eigen).cwiseAbs().maxCoeff(), 1e-11 * (1 + eigen.cwiseAbs().maxCoeff())) << "n = " << NJ;
 }
 
 TEST(Arm, MassMatrixCoriolisAndGravityAreTheLagrangians) {

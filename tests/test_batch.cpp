@@ -1,7 +1,7 @@
 // The batched lockstep simulation (include/fjtune/batch.hpp) against the scalar reference
 // simulate(), lane by lane: every controller, plant/nominal mismatch from the uncertainty sampler,
 // random gains and flags, sensors with quantisation, encoder speed and noise, one lane that
-// diverges while the others finish, for the single joint and the 2-link arm: bit for bit, on every
+// diverges while the others finish, for the single joint and arms of 2, 3 and 6 links: bit for bit, on every
 // instruction set the machine runs, and whatever B and the thread count. And the model's sine and
 // cosine (sine.hpp) themselves.
 #include <gtest/gtest.h>
@@ -133,21 +133,28 @@ TEST(Batch, IsmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_contro
 TEST(Batch, StaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_controller<SuperTwisting>(real_sensors(), 8); }
 
 // A waypoint trajectory and deflection compensation on every lane, with two substeps.
-// The 2-link arm of MODEL.md section 8 (configs/arm2.toml): `count` scenarios of controller C,
-// draw i of the arm's default uncertainty set as the true plant (every joint's parameters), every
+// An arm of NJ joints (MODEL.md section 8): configs/arm2.toml's, its outer link repeated for the
+// joints beyond two. `count` scenarios of controller C, draw i of the arm's default uncertainty
+// set as the true plant (every joint's parameters), every
 // joint's gains scaled by U(0.6, 1.6) and its flags drawn (but deflection compensation, the single
 // joint's only), a move of both joints, lane
 // `diverging` with an RK4-unstable winding on the outer joint.
 template <class C>
-std::vector<Scenario> random_arms(int count, std::uint64_t seed, int diverging = -1) {
+std::vector<Scenario> random_arms(int NJ, int count, std::uint64_t seed, int diverging = -1) {
   const Config config = load_config(std::string(FJTUNE_SOURCE_DIR) + "/configs/arm2.toml");
+  Scenario arm = config.scenario;
+  arm.joints = NJ;
+  for (std::size_t j = 2; j < static_cast<std::size_t>(NJ); ++j) {
+    arm.plant[j] = arm.nominal[j] = arm.plant[1];
+    std::get<kind_of<C>().index>(arm.gains)[j] = arm.gains_of<C>(1);
+  }
   Rng rng(seed, 12);
   std::vector<Scenario> out;
   for (int i = 0; i < count; ++i) {
-    Scenario s = config.scenario;
+    Scenario s = arm;
     s.controller = kind_of<C>();
-    perturb_plant(s.plant, s.nominal, 2, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100, 2));
-    for (int j = 0; j < 2; ++j) {
+    perturb_plant(s.plant, s.nominal, NJ, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100, NJ));
+    for (int j = 0; j < NJ; ++j) {
       typename C::Gains& g = s.gains_of<C>(j);
       for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
       for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
@@ -158,14 +165,14 @@ std::vector<Scenario> random_arms(int count, std::uint64_t seed, int diverging =
     out.push_back(s);
   }
   // The moves are shared by a batch: one draw for all.
-  for (Scenario& s : out) s.trajectory.qf = {1.2, -0.6, 0, 0, 0, 0}, s.trajectory.qi = {0.1, 0.3, 0, 0, 0, 0};
+  for (Scenario& s : out) s.trajectory.qf = {1.2, -0.6, 0.4, -0.2, 0.3, 0.1}, s.trajectory.qi = {0.1, 0.3, 0, 0.2, 0, 0};
   return out;
 }
 
 template <class C>
-void check_arm(const SensorOptions& sensors, std::uint64_t seed) {
+void check_arm(const SensorOptions& sensors, std::uint64_t seed, int NJ = 2) {
   if (!batch_available()) GTEST_SKIP() << "built without the batched loop (no Highway, or an instrumented build): simulate_many runs simulate()";
-  std::vector<Scenario> sc = random_arms<C>(11, seed, 4);
+  std::vector<Scenario> sc = random_arms<C>(NJ, 11, seed, 4);
   for (Scenario& s : sc) s.sensors = sensors;
   for (const Scenario& s : sc) ASSERT_TRUE(batchable(s));
   std::vector<SimResult> scalar;
@@ -184,16 +191,16 @@ void check_arm(const SensorOptions& sensors, std::uint64_t seed) {
       o.log_every = 100;
       const std::vector<SimResult> bits = simulate_many(sc, o);
       for (std::size_t i = 0; i < sc.size(); ++i) {
-        const std::string what = "arm " + std::string(C::kName) + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i);
+        const std::string what = std::to_string(NJ) + "-link arm " + std::string(C::kName) + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i);
         expect_bit_identical(bits[i], scalar[i], what);
-        ASSERT_EQ(bits[i].joint_metrics.size(), 2u) << what;
-        for (std::size_t j = 0; j < 2; ++j)
+        ASSERT_EQ(bits[i].joint_metrics.size(), static_cast<std::size_t>(NJ)) << what;
+        for (std::size_t j = 0; j < static_cast<std::size_t>(NJ); ++j)
           for (const MetricInfo& m : kMetricInfo)
             EXPECT_TRUE(same_bits(bits[i].joint_metrics[j].*m.member, scalar[i].joint_metrics[j].*m.member)) << what << " joint " << j << " " << m.name;
       }
     }
   }
-  std::printf("[ batch    ] arm, %s, %s: every lane bit-identical to simulate() on %zu instruction sets\n", std::string(C::kName).c_str(),
+  std::printf("[ batch    ] %d-link arm, %s, %s: every lane bit-identical to simulate() on %zu instruction sets\n", NJ, std::string(C::kName).c_str(),
               sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors", targets.size());
 }
 
@@ -202,6 +209,15 @@ TEST(Batch, ArmSmcLanesEqualTheScalarRuns) { check_arm<SlidingMode>({}, 42); }
 TEST(Batch, ArmIsmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_arm<IntegralSlidingMode>(real_sensors(), 43); }
 TEST(Batch, ArmStaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_arm<SuperTwisting>(real_sensors(), 44); }
 TEST(Batch, ArmSmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_arm<SlidingMode>(real_sensors(), 45); }
+// Longer arms: the links' pairs and the Cholesky solve.
+TEST(Batch, ThreeLinkArmPiAndSmcLanesEqualTheScalarRuns) {
+  check_arm<CascadePi>({}, 46, 3);
+  check_arm<SlidingMode>(real_sensors(), 47, 3);
+}
+TEST(Batch, SixLinkArmIsmcAndStaLanesEqualTheScalarRuns) {
+  check_arm<IntegralSlidingMode>({}, 48, 6);
+  check_arm<SuperTwisting>(real_sensors(), 49, 6);
+}
 
 TEST(Batch, WaypointsAndSubstepsEqualTheScalarRuns) {
   std::vector<Scenario> sc = random_scenarios<SlidingMode>(6, 9);
@@ -215,8 +231,8 @@ TEST(Batch, WaypointsAndSubstepsEqualTheScalarRuns) {
   for (std::size_t i = 0; i < sc.size(); ++i) expect_bit_identical(bits[i], simulate(sc[i]), "waypoints lane " + std::to_string(i));
 }
 
-// A mixed list: every controller interleaved, 2-link arms among them, with scenarios the batch
-// refuses (CVODE, a 3-link arm, a load disturbance) that run through simulate(); results in input order, whatever B and threads.
+// A mixed list: every controller interleaved, 2- and 3-link arms among them, with scenarios the
+// batch refuses (CVODE, also on an arm, a load disturbance) that run through simulate(); results in input order, whatever B and threads.
 TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   std::vector<Scenario> sc;
   const auto pi = random_scenarios<CascadePi>(7, 21, 2), smc = random_scenarios<SlidingMode>(7, 22);
@@ -240,14 +256,17 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   arm.nominal = arm.plant;
   arm.simulation.t_end = 0.3;
   arm.trajectory.tf = 0.2;
-  Scenario arm3 = arm;  // a 3-link arm: no lane form of its LLT solve, one by one
+  Scenario arm3 = arm;  // a 3-link arm: a group of its own
   arm3.joints = 3;
   arm3.plant[2] = arm3.plant[1];
   arm3.nominal = arm3.plant;
+  Scenario cvode_arm = arm;
+  cvode_arm.simulation.integrator = IntegratorKind::Cvode;
   EXPECT_FALSE(batchable(cvode));
   EXPECT_FALSE(batchable(loaded));
+  EXPECT_FALSE(batchable(cvode_arm));
   EXPECT_EQ(batchable(arm), batch_available());
-  EXPECT_FALSE(batchable(arm3));
+  EXPECT_EQ(batchable(arm3), batch_available());
   // MODEL.md section 9's friction (truth or model) and current sensor: run one by one.
   Scenario coulomb = pi[2], known = smc[2], sensor = pi[3];
   coulomb.plant[0].Tc = 0.01;
@@ -262,6 +281,7 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   sc.insert(sc.begin() + 14, sensor);
   sc.push_back(arm);
   sc.insert(sc.begin() + 7, arm3);
+  sc.insert(sc.begin() + 9, cvode_arm);
   sc.insert(sc.begin() + 2, arm);
 
   BatchOptions o;

@@ -14,7 +14,6 @@
 //   c_j = Σ_{i>=j} Σ_{l≠i} a_min s_max sin(phi_i - phi_l) phi_l'²  (from the Lagrangian of §8).
 // For n = 1 this is J1 w' = tau_s - m1 g l1 sin(q) - b1 w, evaluated in the same order as ever.
 // Const, stateless and templated on the scalar (double, ceres::Jet, Eigen::AutoDiffScalar).
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <array>
 #include <string>
@@ -171,10 +170,41 @@ struct ArmPlant {
       dx[index(kW, 0)] = (A(1, 1) * r0 - A(0, 1) * r1) / det;
       dx[index(kW, 1)] = (A(0, 0) * r1 - A(0, 1) * r0) / det;
     } else {
-      const Vec<T> acc = A.llt().solve(Vec<T>(rhs - c));
+      const Vec<T> acc = cholesky_solve(A, Vec<T>(rhs - c));
       for (int j = 0; j < NJ; ++j) dx[index(kW, j)] = acc[j];
     }
     return dx;
+  }
+
+  // A x = b for a symmetric positive-definite A (the links' mass matrix): A = L Lᵀ row by row
+  // (Cholesky-Banachiewicz, from A's lower triangle), then L y = b and Lᵀ x = y, every sum in
+  // index order, so that the batched loop's lanes can do the same sums (batch_kernel.cpp).
+  template <typename T>
+  static Vec<T> cholesky_solve(const Mat<T>& A, const Vec<T>& b) {
+    using std::sqrt;
+    Mat<T> L = Mat<T>::Zero();
+    for (int i = 0; i < NJ; ++i) {
+      for (int k = 0; k < i; ++k) {
+        T sum = A(i, k);
+        for (int m = 0; m < k; ++m) sum = sum - L(i, m) * L(k, m);
+        L(i, k) = sum / L(k, k);
+      }
+      T diagonal = A(i, i);
+      for (int m = 0; m < i; ++m) diagonal = diagonal - L(i, m) * L(i, m);
+      L(i, i) = sqrt(diagonal);
+    }
+    Vec<T> y, x;
+    for (int i = 0; i < NJ; ++i) {
+      T sum = b[i];
+      for (int m = 0; m < i; ++m) sum = sum - L(i, m) * y[m];
+      y[i] = sum / L(i, i);
+    }
+    for (int i = NJ - 1; i >= 0; --i) {
+      T sum = y[i];
+      for (int m = i + 1; m < NJ; ++m) sum = sum - L(m, i) * x[m];
+      x[i] = sum / L(i, i);
+    }
+    return x;
   }
 
   // A(q), c(q, w) and G(q) together, as `mass_matrix`, `coriolis` and `gravity` give them, from

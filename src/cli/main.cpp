@@ -3,11 +3,13 @@
 #include <fmt/format.h>
 #include <glog/logging.h>
 
+#include <chrono>
 #include <cstdio>
 #include <functional>
 #include <new>
 #include <optional>
 #include <system_error>
+#include <thread>
 
 #include "commands.hpp"
 #include "mpi.hpp"
@@ -200,6 +202,10 @@ int main(int argc, char** argv) {
     if (writes_results() || !same_on_every_rank) report_error(kind, message, code);
     if (mpi->ranks()) {
       std::fflush(stdout);
+      std::fflush(stderr);
+      // An error every rank meets is rank 0's to say: the others give it time to say it before
+      // any abort (the first MPI_Abort kills every rank, rank 0 perhaps before its message).
+      if (same_on_every_rank && !writes_results()) std::this_thread::sleep_for(std::chrono::seconds(5));
       mpi->abort(code);
     }
     return code;

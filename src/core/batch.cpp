@@ -52,8 +52,7 @@ bool dispatch_batch_to(const std::string& target) {
 }
 
 namespace {
-// The chain lengths the lane loop has (batch_kernel.hpp): the joint and the 2-link arm; a longer
-// arm runs one by one.
+// The chain lengths the lane loop has (batch_kernel.hpp).
 int batch_detail_max_joints() {
 #ifdef FJTUNE_HAVE_HWY
   return batch_detail::kMaxBatchJoints;
@@ -119,6 +118,15 @@ bool same_group(const Scenario& a, const Scenario& b) {
 #ifdef FJTUNE_HAVE_HWY
 using batch_detail::Job;
 
+// f.template operator()<NJ>() for the chain length NJ = joints (1 … kMaxJoints).
+template <int NJ = 1, class F>
+auto with_joints(int joints, F&& f) {
+  if constexpr (NJ < kMaxJoints) {
+    if (joints != NJ) return with_joints<NJ + 1>(joints, f);
+  }
+  return f.template operator()<NJ>();
+}
+
 // Lane `lane`'s inputs from its scenario, as the scalar loop's objects compute them.
 void fill_lane(Job& job, int lane, const Scenario& sc) {
   using namespace batch_detail;
@@ -168,7 +176,8 @@ void fill_lane(Job& job, int lane, const Scenario& sc) {
       mass = mass + pi.m1;
     }
     for (int i = 0; i < NJ; ++i) job.in_col(kAgs, i)[lane] = kGravity * s[i];
-    job.in_col(kAh, 0)[lane] = sc.plant[0].a * s[1];
+    for (int i = 0; i < NJ; ++i)
+      for (int l = i + 1; l < NJ; ++l) job.in_col(kAh + i, l)[lane] = sc.plant[static_cast<std::size_t>(i)].a * s[l];
     double beyond = 0.0;
     for (int i = NJ - 1; i >= 0; --i) {
       const PlantParams<double>& ni = sc.nominal[static_cast<std::size_t>(i)];
@@ -185,8 +194,7 @@ void fill_lane(Job& job, int lane, const Scenario& sc) {
     for (int j = 0; j < N; ++j)
       for (int s = 0; s < kSignalsPerJoint; ++s) job.in_col(kX0q + s, j)[lane] = x0[ArmPlant<N>::index(s, j)];
   };
-  if (NJ == 1) initial.template operator()<1>();
-  else initial.template operator()<2>();
+  with_joints(NJ, initial);
 }
 
 // MetricsAccumulator::result() from a lane's sums.
@@ -274,7 +282,7 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
         loop::Rk4<N> stepper{truth, sc.simulation.n_sub, nullptr};
         return stepper.divergence_cause(ArmPlant<N>::template equilibrium<double>(truth, qi), job.Ts);
       };
-      const std::string why = job.joints == 1 ? cause.template operator()<1>() : cause.template operator()<2>();
+      const std::string why = with_joints(job.joints, cause);
       if (!why.empty()) r.message += ": " + why;
     }
     for (int j = 0; j < job.joints; ++j) r.joint_metrics.push_back(lane_metrics(job, lane, j, span[static_cast<std::size_t>(j)]));

@@ -205,46 +205,95 @@ template <int K>
 struct JointV {
   using P = Pk<K>;
   P K_, N, Ds, m1gl1, b1, J1, Kt, f, etaN, Jm, R, KE, L;
-  P M, gs, h;  // kAM, kAgs, kAh
+  P M, gs;  // kAM, kAgs
 };
 template <int K, int NJ>
 struct PlantV {
   JointV<K> j[NJ];
+  Pk<K> h[NJ][NJ];  // h[i][l] = a_i s_l for i < l (kAh)
 };
 
 // Joint j's signal s in the state: ArmPlant<NJ>::index.
 template <int NJ>
 constexpr int Ix(int signal, int j) { return signal * NJ + j; }
 
+// ArmPlant<NJ>::links: A(q), c(q, w) and G(q) in its order (the absolute angles' sines and cosines
+// by angle addition, the pairs' terms, chain_transform's sums, the backward sums).
+template <int K, int NJ, class O = Ops<K>, class P = Pk<K>>
+HWY_INLINE void Links(D d, const PlantV<K, NJ>& p, const P (&x)[5 * NJ], P (&A)[NJ][NJ], P (&c)[NJ], P (&G)[NJ]) {
+  const P zero = O::Zero(d);
+  P sp[NJ], cp[NJ], rate[NJ], c_abs[NJ], M[NJ][NJ];
+  sp[0] = SinOf<K>(d, x[Ix<NJ>(kQ, 0)]), cp[0] = CosOf<K>(d, x[Ix<NJ>(kQ, 0)]);
+  rate[0] = x[Ix<NJ>(kW, 0)];
+  for (int i = 1; i < NJ; ++i) {
+    const P sq = SinOf<K>(d, x[Ix<NJ>(kQ, i)]), cq = CosOf<K>(d, x[Ix<NJ>(kQ, i)]);
+    sp[i] = O::Add(O::Mul(sp[i - 1], cq), O::Mul(cp[i - 1], sq));
+    cp[i] = O::Sub(O::Mul(cp[i - 1], cq), O::Mul(sp[i - 1], sq));
+    rate[i] = O::Add(rate[i - 1], x[Ix<NJ>(kW, i)]);
+  }
+  for (int i = 0; i < NJ; ++i) M[i][i] = p.j[i].M, c_abs[i] = zero;
+  for (int i = 0; i < NJ; ++i)
+    for (int l = i + 1; l < NJ; ++l) {
+      const P h = p.h[i][l];
+      M[i][l] = M[l][i] = O::Mul(h, O::Add(O::Mul(cp[i], cp[l]), O::Mul(sp[i], sp[l])));  // h cos(phi_i - phi_l)
+      const P hs = O::Mul(h, O::Sub(O::Mul(sp[i], cp[l]), O::Mul(cp[i], sp[l])));       // h sin(phi_i - phi_l)
+      c_abs[i] = O::Add(c_abs[i], O::Mul(O::Mul(hs, rate[l]), rate[l]));
+      c_abs[l] = O::Sub(c_abs[l], O::Mul(O::Mul(hs, rate[i]), rate[i]));
+    }
+  // chain_transform: A_jk = Σ_{i>=j, l>=k} M_il (the entries the solve reads: Cramer's A(0, 1),
+  // the Cholesky's lower triangle).
+  for (int jr = 0; jr < NJ; ++jr)
+    for (int k = 0; k < NJ; ++k) {
+      if (NJ > 2 && k > jr) continue;
+      if (NJ == 2 && jr == 1 && k == 0) continue;
+      P sum = zero;
+      for (int i = jr; i < NJ; ++i)
+        for (int l = k; l < NJ; ++l) sum = O::Add(sum, M[i][l]);
+      A[jr][k] = sum;
+    }
+  for (int jr = NJ - 1; jr >= 0; --jr) {
+    const P Gj = O::Mul(p.j[jr].gs, sp[jr]);
+    G[jr] = jr < NJ - 1 ? O::Add(Gj, G[jr + 1]) : Gj;
+    c[jr] = jr < NJ - 1 ? O::Add(c_abs[jr], c[jr + 1]) : c_abs[jr];
+  }
+}
+
+// ArmPlant<NJ>::cholesky_solve, in its order: A x = b from A's lower triangle.
+template <int K, int NJ, class O = Ops<K>, class P = Pk<K>>
+HWY_INLINE void CholeskySolve(const P (&A)[NJ][NJ], const P (&b)[NJ], P (&x)[NJ]) {
+  P L[NJ][NJ], y[NJ];
+  for (int i = 0; i < NJ; ++i) {
+    for (int k = 0; k < i; ++k) {
+      P sum = A[i][k];
+      for (int m = 0; m < k; ++m) sum = O::Sub(sum, O::Mul(L[i][m], L[k][m]));
+      L[i][k] = O::Div(sum, L[k][k]);
+    }
+    P diagonal = A[i][i];
+    for (int m = 0; m < i; ++m) diagonal = O::Sub(diagonal, O::Mul(L[i][m], L[i][m]));
+    L[i][i] = O::Sqrt(diagonal);
+  }
+  for (int i = 0; i < NJ; ++i) {
+    P sum = b[i];
+    for (int m = 0; m < i; ++m) sum = O::Sub(sum, O::Mul(L[i][m], y[m]));
+    y[i] = O::Div(sum, L[i][i]);
+  }
+  for (int i = NJ - 1; i >= 0; --i) {
+    P sum = y[i];
+    for (int m = i + 1; m < NJ; ++m) sum = O::Sub(sum, O::Mul(L[m][i], x[m]));
+    x[i] = O::Div(sum, L[i][i]);
+  }
+}
+
 // ArmPlant<NJ>::derivative, in its order: for NJ = 1 MODEL.md section 1's joint, for NJ = 2 the
-// arm's links (ArmPlant::links) and Cramer's rule.
+// links and Cramer's rule, for more the links and the Cholesky solve.
 template <int K, int NJ, class O = Ops<K>, class P = Pk<K>>
 HWY_INLINE void Derivative(D d, const PlantV<K, NJ>& p, const P (&x)[5 * NJ], const P (&u)[NJ], P (&dx)[5 * NJ]) {
-  static_assert(NJ == 1 || NJ == 2, "a longer chain needs its lane form of the LLT solve");
   P G[NJ], c[NJ], rhs[NJ];
-  P A00, A01, A11;
+  P A[NJ][NJ];
   if constexpr (NJ == 1) {
     G[0] = O::Mul(p.j[0].m1gl1, SinOf<K>(d, x[0]));  // m1 g l1 sin(q), (m1 g) l1 first as the scalar
   } else {
-    const P zero = O::Zero(d);
-    const P sp0 = SinOf<K>(d, x[Ix<NJ>(kQ, 0)]), cp0 = CosOf<K>(d, x[Ix<NJ>(kQ, 0)]);
-    const P sq = SinOf<K>(d, x[Ix<NJ>(kQ, 1)]), cq = CosOf<K>(d, x[Ix<NJ>(kQ, 1)]);
-    const P sp1 = O::Add(O::Mul(sp0, cq), O::Mul(cp0, sq));
-    const P cp1 = O::Sub(O::Mul(cp0, cq), O::Mul(sp0, sq));
-    const P rate0 = x[Ix<NJ>(kW, 0)], rate1 = O::Add(rate0, x[Ix<NJ>(kW, 1)]);
-    const P h = p.j[0].h;
-    const P M01 = O::Mul(h, O::Add(O::Mul(cp0, cp1), O::Mul(sp0, sp1)));  // h cos(phi_0 - phi_1)
-    const P hs = O::Mul(h, O::Sub(O::Mul(sp0, cp1), O::Mul(cp0, sp1)));   // h sin(phi_0 - phi_1)
-    const P c_abs0 = O::Add(zero, O::Mul(O::Mul(hs, rate1), rate1));
-    const P c_abs1 = O::Sub(zero, O::Mul(O::Mul(hs, rate0), rate0));
-    const P M00 = p.j[0].M, M11 = p.j[1].M;
-    A00 = O::Add(O::Add(O::Add(O::Add(zero, M00), M01), M01), M11);  // chain_transform's sums
-    A01 = O::Add(O::Add(zero, M01), M11);
-    A11 = O::Add(zero, M11);
-    G[1] = O::Mul(p.j[1].gs, sp1);
-    c[1] = c_abs1;
-    G[0] = O::Add(O::Mul(p.j[0].gs, sp0), G[1]);
-    c[0] = O::Add(c_abs0, c[1]);
+    Links<K, NJ>(d, p, x, A, c, G);
   }
   for (int j = 0; j < NJ; ++j) {
     const JointV<K>& pj = p.j[j];
@@ -259,11 +308,16 @@ HWY_INLINE void Derivative(D d, const PlantV<K, NJ>& p, const P (&x)[5 * NJ], co
   }
   if constexpr (NJ == 1) {
     dx[1] = O::Div(rhs[0], p.j[0].J1);
-  } else {
+  } else if constexpr (NJ == 2) {
     const P r0 = O::Sub(rhs[0], c[0]), r1 = O::Sub(rhs[1], c[1]);
-    const P det = O::Sub(O::Mul(A00, A11), O::Mul(A01, A01));
-    dx[Ix<NJ>(kW, 0)] = O::Div(O::Sub(O::Mul(A11, r0), O::Mul(A01, r1)), det);
-    dx[Ix<NJ>(kW, 1)] = O::Div(O::Sub(O::Mul(A00, r1), O::Mul(A01, r0)), det);
+    const P det = O::Sub(O::Mul(A[0][0], A[1][1]), O::Mul(A[0][1], A[0][1]));
+    dx[Ix<NJ>(kW, 0)] = O::Div(O::Sub(O::Mul(A[1][1], r0), O::Mul(A[0][1], r1)), det);
+    dx[Ix<NJ>(kW, 1)] = O::Div(O::Sub(O::Mul(A[0][0], r1), O::Mul(A[0][1], r0)), det);
+  } else {
+    P r[NJ], acc[NJ];
+    for (int j = 0; j < NJ; ++j) r[j] = O::Sub(rhs[j], c[j]);
+    CholeskySolve<K, NJ>(A, r, acc);
+    for (int j = 0; j < NJ; ++j) dx[Ix<NJ>(kW, j)] = acc[j];
   }
 }
 
@@ -308,7 +362,9 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
   PlantV<K, NJ> p;
   for (int j = 0; j < NJ; ++j)
     p.j[j] = {in(kPK, j), in(kPN, j), in(kPDs, j), in(kPm1gl1, j), in(kPb1, j), in(kPJ1, j), in(kPKt, j), in(kPf, j),
-              in(kPetaN, j), in(kPJm, j), in(kPR, j), in(kPKE, j), in(kPL, j), in(kAM, j), in(kAgs, j), in(kAh, j)};
+              in(kPetaN, j), in(kPJm, j), in(kPR, j), in(kPKE, j), in(kPL, j), in(kAM, j), in(kAgs, j)};
+  for (int i = 0; i < NJ; ++i)
+    for (int l = i + 1; l < NJ; ++l) p.h[i][l] = in(kAh + i, l);
   const P zero = O::Zero(d);
   const double Ts = job.Ts;
   const long n = job.n;
@@ -378,13 +434,14 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
     // (ArmPlant::gravity, in its order).
     P gravity[NJ];
     if constexpr (kCtl != 0) {
-      if constexpr (NJ == 1) {
-        gravity[0] = O::Mul(nm[0].m1gl1, SinOf<K>(d, O::Div(mth[0], nm[0].N)));
-      } else {
-        const P phi0 = O::Div(mth[0], nm[0].N), phi1 = O::Add(phi0, O::Div(mth[1], nm[1].N));
-        const P s1 = SinOf<K>(d, phi1), s0 = SinOf<K>(d, phi0);
-        gravity[1] = O::Mul(nm[1].m1gl1, s1);
-        gravity[0] = O::Add(O::Add(O::Mul(nm[0].m1gl1, s0), O::Mul(nm[0].bga, s0)), gravity[1]);
+      P phi[NJ];
+      phi[0] = O::Div(mth[0], nm[0].N);
+      for (int i = 1; i < NJ; ++i) phi[i] = O::Add(phi[i - 1], O::Div(mth[i], nm[i].N));
+      for (int i = NJ - 1; i >= 0; --i) {
+        const P sn = SinOf<K>(d, phi[i]);
+        P Gi = O::Mul(nm[i].m1gl1, sn);
+        if (i < NJ - 1) Gi = O::Add(O::Add(Gi, O::Mul(nm[i].bga, sn)), gravity[i + 1]);
+        gravity[i] = Gi;
       }
     }
     for (int j = 0; j < NJ; ++j) {
@@ -524,13 +581,15 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
   O::StoreU(diverged, d, out + job.column(kDiverged, 0) + lane0);
 }
 
-// K vectors at a time while the job has them, then one.
+// K vectors at a time while the job has them, then one. An arm of three or more joints goes one
+// vector at a time: its state alone fills the registers, and a second one would only spill.
 template <int kCtl, int NJ>
 void RunController(Job& job) {
   const D d;
   const size_t W = hn::Lanes(d), L = static_cast<size_t>(job.lanes);
   size_t lane0 = 0;
-  for (; lane0 + 2 * W <= L; lane0 += 2 * W) RunVector<kCtl, 2, NJ>(job, lane0);
+  if constexpr (NJ <= 2)
+    for (; lane0 + 2 * W <= L; lane0 += 2 * W) RunVector<kCtl, 2, NJ>(job, lane0);
   for (; lane0 < L; lane0 += W) RunVector<kCtl, 1, NJ>(job, lane0);
 }
 
@@ -545,8 +604,15 @@ void RunJoints(Job& job) {
 }
 
 void RunJob(Job& job) {
-  if (job.joints == 2) RunJoints<2>(job);
-  else RunJoints<1>(job);
+  static_assert(kMaxBatchJoints == 6);
+  switch (job.joints) {
+    case 1: RunJoints<1>(job); break;
+    case 2: RunJoints<2>(job); break;
+    case 3: RunJoints<3>(job); break;
+    case 4: RunJoints<4>(job); break;
+    case 5: RunJoints<5>(job); break;
+    default: RunJoints<6>(job); break;
+  }
 }
 
 const char* TargetName() { return hwy::TargetName(HWY_TARGET); }

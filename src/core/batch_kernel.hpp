@@ -18,7 +18,7 @@
 namespace fjtune::batch_detail {
 
 inline constexpr int kLaneAlign = 8;  // the widest vector: 8 doubles (AVX-512)
-inline constexpr int kMaxBatchJoints = 2;  // chain lengths the lane loop has: the joint and the 2-link arm
+inline constexpr int kMaxBatchJoints = kMaxJoints;  // every chain length: 1 … 6 joints
 
 // Per-lane inputs, each computed as the scalar loop computes it (see batch.cpp).
 enum In : int {
@@ -32,9 +32,9 @@ enum In : int {
   // the initial state (equilibrium at qi)
   kX0q, kX0w, kX0th, kX0Om, kX0I,
   // the arm's links (plant.hpp's ArmPlant::links, its parameter-only terms as it rounds them):
-  // M_jj = J_j + a_j² Σ_{k>j} m_k, g s_j, and at joint 0 h = a_0 s_1; the nominal model's
-  // (Σ_{k>j} m_k g) a_j of ArmPlant::gravity (the load estimate)
-  kAM, kAgs, kAh, kNbga,
+  // M_jj = J_j + a_j² Σ_{k>j} m_k, g s_j, and h_il = a_i s_l (field kAh + i at joint l, i < l);
+  // the nominal model's (Σ_{k>j} m_k g) a_j of ArmPlant::gravity (the load estimate)
+  kAM, kAgs, kAh, kNbga = kAh + kMaxBatchJoints - 1,
   kInCount
 };
 
