@@ -581,14 +581,15 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
   O::StoreU(diverged, d, out + job.column(kDiverged, 0) + lane0);
 }
 
-// K vectors at a time while the job has them, then one. An arm of three or more joints goes one
-// vector at a time: its state alone fills the registers, and a second one would only spill.
+// K vectors at a time while the job has them, then one. An arm goes one vector at a time: its
+// state alone fills the registers, and a second one only spills (the 2-link arm's runs per second
+// on AVX-512: 815 two vectors at a time, 1,171 one at a time).
 template <int kCtl, int NJ>
 void RunController(Job& job) {
   const D d;
   const size_t W = hn::Lanes(d), L = static_cast<size_t>(job.lanes);
   size_t lane0 = 0;
-  if constexpr (NJ <= 2)
+  if constexpr (NJ == 1)
     for (; lane0 + 2 * W <= L; lane0 += 2 * W) RunVector<kCtl, 2, NJ>(job, lane0);
   for (; lane0 < L; lane0 += W) RunVector<kCtl, 1, NJ>(job, lane0);
 }
