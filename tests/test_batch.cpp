@@ -58,6 +58,10 @@ void expect_bit_identical(const SimResult& batch, const SimResult& scalar, const
   for (const MetricInfo& m : kMetricInfo)
     EXPECT_TRUE(same_bits(batch.metrics.*m.member, scalar.metrics.*m.member))
         << what << " " << m.name << ": " << batch.metrics.*m.member << " vs " << scalar.metrics.*m.member;
+  ASSERT_EQ(batch.joint_metrics.size(), scalar.joint_metrics.size()) << what;
+  for (std::size_t j = 0; j < batch.joint_metrics.size(); ++j)
+    for (const MetricInfo& m : kMetricInfo)
+      EXPECT_TRUE(same_bits(batch.joint_metrics[j].*m.member, scalar.joint_metrics[j].*m.member)) << what << " joint " << j << " " << m.name;
   ASSERT_EQ(batch.log.size(), scalar.log.size()) << what;
   for (std::size_t k = 0; k < batch.log.size(); ++k)
     ASSERT_EQ(std::memcmp(&batch.log[k], &scalar.log[k], sizeof(LogRow)), 0) << what << " log row " << k;
@@ -68,20 +72,17 @@ struct BestTargetAtExit {
   ~BestTargetAtExit() { dispatch_batch_to(""); }
 };
 
-template <class C>
-void check_controller(const SensorOptions& sensors, std::uint64_t seed) {
-  if (!batch_available()) GTEST_SKIP() << "built without the batched loop (no Highway, or an instrumented build): simulate_many runs simulate()";
-  std::vector<Scenario> sc = random_scenarios<C>(11, seed, 4);
-  for (Scenario& s : sc) s.sensors = sensors;
+// Scenarios `sc` (lane 4 diverging, most of the others finishing) in batches against their
+// scalar runs, bit for bit: on every instruction set this machine runs (AVX-512, AVX2, SSE4, …),
+// each with its own vector forms of the sine and cosine, and with B = 16 and 8.
+void expect_lanes_are_the_scalar_runs(const std::vector<Scenario>& sc, const std::string& label) {
+  for (const Scenario& s : sc) ASSERT_TRUE(batchable(s)) << label;
   std::vector<SimResult> scalar;
   for (const Scenario& s : sc) scalar.push_back(simulate(s, {100}));
   ASSERT_EQ(scalar[4].status, RunStatus::Diverged) << "the diverging lane must diverge in the scalar run";
   long finished = 0;
   for (const SimResult& r : scalar) finished += r.status == RunStatus::Ok;
   EXPECT_GE(finished, 8) << "most lanes finish";
-
-  // On every instruction set this machine runs (AVX-512, AVX2, SSE4, …), each with its own vector
-  // form of the sine, and with B = 16 and 8.
   const BestTargetAtExit restore;
   const std::vector<std::string> targets = batch_targets();
   ASSERT_FALSE(targets.empty());
@@ -94,13 +95,21 @@ void check_controller(const SensorOptions& sensors, std::uint64_t seed) {
       o.log_every = 100;
       const std::vector<SimResult> bits = simulate_many(sc, o);
       for (std::size_t i = 0; i < sc.size(); ++i)
-        expect_bit_identical(bits[i], scalar[i],
-                             std::string(C::kName) + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i));
+        expect_bit_identical(bits[i], scalar[i], label + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i));
     }
   }
-  std::printf("[ batch    ] %s, %s: every lane bit-identical to simulate() on %zu instruction sets (%s first)\n",
-              std::string(C::kName).c_str(), sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors", targets.size(),
-              targets.front().c_str());
+  std::printf("[ batch    ] %s: every lane bit-identical to simulate() on %zu instruction sets (%s first)\n", label.c_str(),
+              targets.size(), targets.front().c_str());
+}
+
+std::string sensors_label(const SensorOptions& sensors) { return sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors"; }
+
+template <class C>
+void check_controller(const SensorOptions& sensors, std::uint64_t seed) {
+  if (!batch_available()) GTEST_SKIP() << "built without the batched loop (no Highway, or an instrumented build): simulate_many runs simulate()";
+  std::vector<Scenario> sc = random_scenarios<C>(11, seed, 4);
+  for (Scenario& s : sc) s.sensors = sensors;
+  expect_lanes_are_the_scalar_runs(sc, std::string(C::kName) + ", " + sensors_label(sensors));
 }
 
 SensorOptions real_sensors() {
@@ -174,34 +183,7 @@ void check_arm(const SensorOptions& sensors, std::uint64_t seed, int NJ = 2) {
   if (!batch_available()) GTEST_SKIP() << "built without the batched loop (no Highway, or an instrumented build): simulate_many runs simulate()";
   std::vector<Scenario> sc = random_arms<C>(NJ, 11, seed, 4);
   for (Scenario& s : sc) s.sensors = sensors;
-  for (const Scenario& s : sc) ASSERT_TRUE(batchable(s));
-  std::vector<SimResult> scalar;
-  for (const Scenario& s : sc) scalar.push_back(simulate(s, {100}));
-  ASSERT_EQ(scalar[4].status, RunStatus::Diverged) << "the diverging lane must diverge in the scalar run";
-  long finished = 0;
-  for (const SimResult& r : scalar) finished += r.status == RunStatus::Ok;
-  EXPECT_GE(finished, 8) << "most lanes finish";
-  const BestTargetAtExit restore;
-  const std::vector<std::string> targets = batch_targets();
-  for (const std::string& target : targets) {
-    ASSERT_TRUE(dispatch_batch_to(target)) << target;
-    for (int lanes : {16, 8}) {
-      BatchOptions o;
-      o.lanes = lanes;
-      o.log_every = 100;
-      const std::vector<SimResult> bits = simulate_many(sc, o);
-      for (std::size_t i = 0; i < sc.size(); ++i) {
-        const std::string what = std::to_string(NJ) + "-link arm " + std::string(C::kName) + " on " + target + ", B = " + std::to_string(lanes) + ", lane " + std::to_string(i);
-        expect_bit_identical(bits[i], scalar[i], what);
-        ASSERT_EQ(bits[i].joint_metrics.size(), static_cast<std::size_t>(NJ)) << what;
-        for (std::size_t j = 0; j < static_cast<std::size_t>(NJ); ++j)
-          for (const MetricInfo& m : kMetricInfo)
-            EXPECT_TRUE(same_bits(bits[i].joint_metrics[j].*m.member, scalar[i].joint_metrics[j].*m.member)) << what << " joint " << j << " " << m.name;
-      }
-    }
-  }
-  std::printf("[ batch    ] %d-link arm, %s, %s: every lane bit-identical to simulate() on %zu instruction sets\n", NJ, std::string(C::kName).c_str(),
-              sensors.ideal() ? "ideal sensors" : "quantised, noisy sensors", targets.size());
+  expect_lanes_are_the_scalar_runs(sc, std::to_string(NJ) + "-link arm, " + std::string(C::kName) + ", " + sensors_label(sensors));
 }
 
 TEST(Batch, ArmPiLanesEqualTheScalarRuns) { check_arm<CascadePi>({}, 41); }
@@ -305,73 +287,59 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   }
 }
 
-// fjtune::sine against the x87's long double sine (64-bit significand): SLEEF's bound of 3.5 ulp
-// over the angles a model meets and beyond, its special values, and a Jet-like type's derivative.
-TEST(Sine, IsWithinItsUlpBoundAndCarriesItsDerivative) {
-  Rng rng(5, 0);
+// `f` against the x87's long double `reference` (64-bit significand) over the angles a model
+// meets and beyond: within SLEEF's 3.5 ulp of the result (with `skip_zeros`, away from the
+// result's zeros, where SLEEF bounds cos's error absolutely); prints the worst error and how
+// often `f` differs from glibc's.
+void expect_within_ulps(double (*f)(double) noexcept, long double (*reference)(long double), double (*libm)(double),
+                        const char* name, std::uint64_t seed, bool skip_zeros) {
+  Rng rng(seed, 0);
   long differs_from_libm = 0, n = 0;
   double worst = 0.0;
   for (int i = 0; i < 200000; ++i) {
     const double scale = i % 4 == 0 ? 1e-6 : i % 4 == 1 ? 1.0 : i % 4 == 2 ? 4.0 : 60.0;
     const double x = scale * (2.0 * rng.uniform() - 1.0);
-    const long double reference = sinl(static_cast<long double>(x));
-    const double r = static_cast<double>(reference);
+    const long double exact = reference(static_cast<long double>(x));
+    const double r = static_cast<double>(exact);
+    if (skip_zeros && std::abs(r) < 1e-3) continue;
     const double ulp = std::nextafter(std::abs(r), INFINITY) - std::abs(r);
-    const double got = sine(x);
-    const double error = static_cast<double>(std::abs(static_cast<long double>(got) - reference)) / ulp;
-    ASSERT_LE(error, 3.5) << x;
+    const double got = f(x);
+    const double error = static_cast<double>(std::abs(static_cast<long double>(got) - exact)) / ulp;
+    ASSERT_LE(error, 3.5) << name << "(" << x << ")";
     worst = std::max(worst, error);
-    differs_from_libm += got != std::sin(x);
+    differs_from_libm += got != libm(x);
     ++n;
   }
-  std::printf("[ sine     ] within %.2f ulp of sinl over %ld angles; differs from glibc's sin on %.1f %% of them\n", worst, n,
+  std::printf("[ %-8s ] within %.2f ulp over %ld angles; differs from glibc's on %.1f %% of them\n", name, worst, n,
               100.0 * static_cast<double>(differs_from_libm) / static_cast<double>(n));
+}
+
+struct Dual {  // a ceres::Jet's shape
+  double a = 0.0;
+  double v = 0.0;
+};
+
+// fjtune::sine and fjtune::cosine: SLEEF's bound, their special values, and a Jet-like type's
+// derivative.
+TEST(Sine, IsWithinItsUlpBoundAndCarriesItsDerivative) {
+  expect_within_ulps(sine, sinl, std::sin, "sine", 5, false);
   EXPECT_EQ(sine(0.0), 0.0);
   EXPECT_TRUE(std::signbit(sine(-0.0)));
   EXPECT_TRUE(std::isnan(sine(NAN)));
   EXPECT_TRUE(std::isnan(sine(INFINITY)));
   EXPECT_EQ(sine(M_PI / 2), 1.0);
-  struct Dual {
-    double a = 0.0;
-    double v = 0.0;
-  };
   const Dual y = sine(Dual{0.7, 3.0});
   EXPECT_EQ(y.a, sine(0.7));
   EXPECT_DOUBLE_EQ(y.v, std::cos(0.7) * 3.0);
 }
 
-// fjtune::cosine likewise: within 3.5 ulp of the x87's cosl (in ulps of the result, away from
-// its zeros, where the bound is SLEEF's absolute one), cos(0) = 1, NaN stays NaN, a Jet-like type
-// gets -sin as its derivative.
 TEST(Sine, CosineIsWithinItsUlpBoundAndCarriesItsDerivative) {
-  Rng rng(6, 0);
-  long differs_from_libm = 0, n = 0;
-  double worst = 0.0;
-  for (int i = 0; i < 200000; ++i) {
-    const double scale = i % 4 == 0 ? 1e-6 : i % 4 == 1 ? 1.0 : i % 4 == 2 ? 4.0 : 60.0;
-    const double x = scale * (2.0 * rng.uniform() - 1.0);
-    const long double reference = cosl(static_cast<long double>(x));
-    const double r = static_cast<double>(reference);
-    if (std::abs(r) < 1e-3) continue;
-    const double ulp = std::nextafter(std::abs(r), INFINITY) - std::abs(r);
-    const double got = cosine(x);
-    const double error = static_cast<double>(std::abs(static_cast<long double>(got) - reference)) / ulp;
-    ASSERT_LE(error, 3.5) << x;
-    worst = std::max(worst, error);
-    differs_from_libm += got != std::cos(x);
-    ++n;
-  }
-  std::printf("[ cosine   ] within %.2f ulp of cosl over %ld angles; differs from glibc's cos on %.1f %% of them\n", worst, n,
-              100.0 * static_cast<double>(differs_from_libm) / static_cast<double>(n));
+  expect_within_ulps(cosine, cosl, std::cos, "cosine", 6, true);
   EXPECT_EQ(cosine(0.0), 1.0);
   EXPECT_EQ(cosine(-0.0), 1.0);
   EXPECT_TRUE(std::isnan(cosine(NAN)));
   EXPECT_TRUE(std::isnan(cosine(INFINITY)));
   EXPECT_EQ(cosine(M_PI), -1.0);
-  struct Dual {
-    double a = 0.0;
-    double v = 0.0;
-  };
   const Dual y = cosine(Dual{0.7, 3.0});
   EXPECT_EQ(y.a, cosine(0.7));
   EXPECT_DOUBLE_EQ(y.v, -std::sin(0.7) * 3.0);
