@@ -52,15 +52,6 @@ bool dispatch_batch_to(const std::string& target) {
 }
 
 namespace {
-// The chain lengths the lane loop has (batch_kernel.hpp).
-int batch_detail_max_joints() {
-#ifdef FJTUNE_HAVE_HWY
-  return batch_detail::kMaxBatchJoints;
-#else
-  return 0;
-#endif
-}
-
 // The plant parameters the lane loop models (batch_kernel.cpp's derivative and controllers); a
 // parameter added to FJTUNE_JOINT_PARAMETERS later is batched only at its default value, in the
 // plant and in the nominal model, until the lane loop models it.
@@ -72,7 +63,7 @@ bool modelled_parameter(std::string_view name) {
 }  // namespace
 
 bool batchable(const Scenario& s) {
-  if (!batch_available() || s.joints < 1 || s.joints > batch_detail_max_joints() ||
+  if (!batch_available() || s.joints < 1 || s.joints > kMaxJoints ||
       s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active())
     return false;
   // The lane loop's current sensor is ideal but for its noise (MODEL.md section 9's gain, offset
@@ -187,10 +178,9 @@ void fill_lane(Job& job, int lane, const Scenario& sc) {
   }
   // The initial state: the equilibrium at qi.
   auto initial = [&]<int N>() {
-    typename ArmPlant<N>::template Params<double> truth;
     typename ArmPlant<N>::template Vec<double> qi;
-    for (int j = 0; j < N; ++j) truth[static_cast<std::size_t>(j)] = sc.plant[static_cast<std::size_t>(j)], qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
-    const auto x0 = ArmPlant<N>::template equilibrium<double>(truth, qi);
+    for (int j = 0; j < N; ++j) qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
+    const auto x0 = ArmPlant<N>::template equilibrium<double>(loop::per_joint<N>(sc.plant), qi);
     for (int j = 0; j < N; ++j)
       for (int s = 0; s < kSignalsPerJoint; ++s) job.in_col(kX0q + s, j)[lane] = x0[ArmPlant<N>::index(s, j)];
   };

@@ -213,9 +213,9 @@ struct PlantV {
   Pk<K> h[NJ][NJ];  // h[i][l] = a_i s_l for i < l (kAh)
 };
 
-// Joint j's signal s in the state: ArmPlant<NJ>::index.
+// Joint j's signal s in the state.
 template <int NJ>
-constexpr int Ix(int signal, int j) { return signal * NJ + j; }
+constexpr int Ix(int signal, int j) { return ArmPlant<NJ>::index(signal, j); }
 
 // ArmPlant<NJ>::links: A(q), c(q, w) and G(q) in its order (the absolute angles' sines and cosines
 // by angle addition, the pairs' terms, chain_transform's sums, the backward sums).
@@ -532,7 +532,7 @@ HWY_NOINLINE void RunVector(Job& job, size_t lane0) {
     }
     // 6. The log of the lanes still running: per sample, a row per joint in the joints' order.
     if (job.log_every > 0 && k % job.log_every == 0) {
-      double c[NJ][19][K * hn::MaxLanes(D())];
+      double c[NJ][18][K * hn::MaxLanes(D())];
       double running[K * hn::MaxLanes(D())];
       O::StoreU(O::IfThenElse(active, one, zero), d, running);
       for (int j = 0; j < NJ; ++j) {
