@@ -1287,13 +1287,9 @@ IdentifyResult identify(const std::vector<const ExperimentLog*>& logs, const std
                                    log->joints == 1 ? "unsuffixed columns" : fmt::format("columns V_1 .. V_{}", log->joints),
                                    nominal.size(), nominal.size()));
   }
-  static_assert(kMaxIdentifyJoints == 3, "add the chain lengths to the dispatch below");
-  switch (nominal.size()) {
-    case 1: return identify_chain<1>(logs, nominal, options);
-    case 2: return identify_chain<2>(logs, nominal, options);
-    case 3: return identify_chain<3>(logs, nominal, options);
-    default: break;
-  }
+  if (nominal.size() >= 1 && nominal.size() <= static_cast<std::size_t>(kMaxIdentifyJoints))
+    return with_chain_length<kMaxIdentifyJoints>(static_cast<int>(nominal.size()),
+                                                 [&](auto nj) { return identify_chain<nj()>(logs, nominal, options); });
   throw InputError(fmt::format("identify: {} joints; identification is built for 1 to {}", nominal.size(), kMaxIdentifyJoints));
 }
 
@@ -1302,12 +1298,9 @@ Validation validate_model(const ExperimentLog& log, const std::vector<PlantParam
   if (log.joints != static_cast<int>(model.size()))
     throw InputError(fmt::format("--validate {}: the log holds {} joint{}, but the model has {}", log.source, log.joints,
                                  log.joints == 1 ? "" : "s", model.size()));
-  switch (model.size()) {
-    case 1: return validate_chain<1>(log, model, options, sensor, substeps);
-    case 2: return validate_chain<2>(log, model, options, sensor, substeps);
-    case 3: return validate_chain<3>(log, model, options, sensor, substeps);
-    default: break;
-  }
+  if (model.size() >= 1 && model.size() <= static_cast<std::size_t>(kMaxIdentifyJoints))
+    return with_chain_length<kMaxIdentifyJoints>(static_cast<int>(model.size()),
+                                                 [&](auto nj) { return validate_chain<nj()>(log, model, options, sensor, substeps); });
   throw InputError(fmt::format("validate: {} joints; identification is built for 1 to {}", model.size(), kMaxIdentifyJoints));
 }
 

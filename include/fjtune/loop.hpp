@@ -262,12 +262,9 @@ SimResult run_with_integrator(const Scenario& sc, const PerJoint<typename Contro
   return run_loop<NJ, Controller>(sc, gains, stepper, options);
 }
 
-template <class Controller, int NJ = 1>
+template <class Controller>
 SimResult run_joints(const Scenario& sc, const PerJoint<typename Controller::Gains>& gains, const RunOptions& options) {
-  if constexpr (NJ < kMaxJoints) {
-    if (sc.joints != NJ) return run_joints<Controller, NJ + 1>(sc, gains, options);
-  }
-  return run_with_integrator<NJ, Controller>(sc, gains, options);
+  return with_chain_length(sc.joints, [&](auto nj) { return run_with_integrator<nj(), Controller>(sc, gains, options); });
 }
 
 }  // namespace loop

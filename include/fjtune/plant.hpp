@@ -17,6 +17,8 @@
 #include <Eigen/Core>
 #include <array>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <unsupported/Eigen/AutoDiff>
 
 #include "fjtune/params.hpp"
@@ -24,6 +26,18 @@
 namespace fjtune {
 
 inline constexpr int kMaxJoints = 6;  // MODEL.md section 8: 1 <= n <= 6
+
+// The one chain-length dispatch: f(std::integral_constant<int, NJ>{}) for NJ = joints, a chain
+// length in [1, Max] (checked by the caller; validate(Scenario) does). Every instantiation over
+// the chain length goes through here, so that a new range is one template argument.
+template <int Max = kMaxJoints, int NJ = 1, class F>
+decltype(auto) with_chain_length(int joints, F&& f) {
+  static_assert(NJ >= 1 && NJ <= Max);
+  if constexpr (NJ < Max) {
+    if (joints != NJ) return with_chain_length<Max, NJ + 1>(joints, std::forward<F>(f));
+  }
+  return std::forward<F>(f)(std::integral_constant<int, NJ>{});
+}
 
 // The five signals of a joint, in the state's order; joint j's signal s is at s * n + j.
 enum StateIndex : int { kQ = 0, kW = 1, kTheta = 2, kOmega = 3, kI = 4 };

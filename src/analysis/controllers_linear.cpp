@@ -58,14 +58,10 @@ constexpr const char* kNoBoundaryLayer =
     "with phi = 0 it switches on sign(S), which has no derivative at S = 0: no linearisation (set phi > 0 for a "
     "boundary layer)";
 
-// Each controller's linear part, found by overload on the controller's type: a controller with
-// none (a new one, until it gets its overload here) says so instead of being taken for another.
-template <class C>
-std::optional<StateSpace> linear_part(std::type_identity<C>, const typename C::Gains&, const PlantParams<double>&, double,
-                                      double, std::string* why_not) {
-  if (why_not) *why_not = fmt::format("the {} controller has no linear part in fjtune's analysis yet", C::kName);
-  return std::nullopt;
-}
+// Each controller's linear part, found by overload on the controller's type. There is no
+// fallback: a registered controller without an overload here is a compile error in
+// controller_linear_part (a law with no linearisation says why, as the super-twisting one does),
+// so no analysis, and no default stability constraint of tune, skips a law in silence.
 std::optional<StateSpace> linear_part(std::type_identity<CascadePi>, const CascadePi::Gains& g, const PlantParams<double>& nom,
                                       double Ts, double q_hold, std::string*) {
   return pi_linear_part(g, nom, Ts, q_hold);

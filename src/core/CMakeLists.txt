@@ -24,9 +24,16 @@ add_library(fjtune_core
 target_link_libraries(fjtune_core PRIVATE PkgConfig::SLEEF)
 # The batched loop: one TU compiled once per Highway target (hwy/foreach_target.h). No fused
 # multiply-add where the scalar loop rounds twice: -ffp-contract=off (GCC's default is "fast").
+# One TU per chain length (batch_kernel_joints.cpp.in includes batch_kernel.cpp with NJ set), so
+# that the targets' copies of the loop compile in parallel.
 if(FJTUNE_HAVE_HWY)
-  target_sources(fjtune_core PRIVATE batch_kernel.cpp)
-  set_source_files_properties(batch_kernel.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+  set(fjtune_batch_kernels)
+  foreach(FJTUNE_NJ RANGE 1 6)
+    configure_file(batch_kernel_joints.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/batch_kernel_${FJTUNE_NJ}.cpp @ONLY)
+    list(APPEND fjtune_batch_kernels ${CMAKE_CURRENT_BINARY_DIR}/batch_kernel_${FJTUNE_NJ}.cpp)
+  endforeach()
+  target_sources(fjtune_core PRIVATE ${fjtune_batch_kernels})
+  set_source_files_properties(${fjtune_batch_kernels} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
   target_compile_definitions(fjtune_core PRIVATE FJTUNE_HAVE_HWY=1)
   target_link_libraries(fjtune_core PRIVATE hwy::hwy)
 endif()

@@ -10,8 +10,8 @@
 #include <string>
 #include <string_view>
 
-#include "fjtune/loop.hpp"
 #include "fjtune/parallel.hpp"
+#include "simulate_joints.hpp"
 
 #ifdef FJTUNE_HAVE_HWY
 #include "batch_kernel.hpp"
@@ -69,6 +69,11 @@ bool batchable(const Scenario& s) {
   // The lane loop's current sensor is ideal but for its noise (MODEL.md section 9's gain, offset
   // and delay run one by one).
   if (!s.sensors.ideal_current()) return false;
+#ifdef FJTUNE_HAVE_HWY
+  // A controller without a lane form runs through the scalar loop.
+  if (!visit_controller(s.controller, [](auto tag) { return batch_detail::kHasLaneForm<typename decltype(tag)::type>; }))
+    return false;
+#endif
   for (int j = 0; j < s.joints; ++j) {
     const auto jj = static_cast<std::size_t>(j);
     for (const ParamInfo& p : kParamInfo)
@@ -109,15 +114,6 @@ bool same_group(const Scenario& a, const Scenario& b) {
 #ifdef FJTUNE_HAVE_HWY
 using batch_detail::Job;
 
-// f.template operator()<NJ>() for the chain length NJ = joints (1 … kMaxJoints).
-template <int NJ = 1, class F>
-auto with_joints(int joints, F&& f) {
-  if constexpr (NJ < kMaxJoints) {
-    if (joints != NJ) return with_joints<NJ + 1>(joints, f);
-  }
-  return f.template operator()<NJ>();
-}
-
 // Lane `lane`'s inputs from its scenario, as the scalar loop's objects compute them.
 void fill_lane(Job& job, int lane, const Scenario& sc) {
   using namespace batch_detail;
@@ -148,9 +144,10 @@ void fill_lane(Job& job, int lane, const Scenario& sc) {
         g[0] = G.K1, g[1] = G.Ks, g[2] = G.phi;
       } else if constexpr (std::is_same_v<C, IntegralSlidingMode>) {
         g[0] = G.K1, g[1] = G.K0, g[2] = G.Ks, g[3] = G.phi, g[4] = nom.Jm * G.K0;
-      } else {
-        static_assert(std::is_same_v<C, SuperTwisting>, "a new controller needs its lane form in batch_kernel.cpp");
+      } else if constexpr (std::is_same_v<C, SuperTwisting>) {
         g[0] = G.K1, g[1] = G.alpha, g[2] = G.beta * Ts;
+      } else {
+        static_assert(!kHasLaneForm<C>, "a controller with a lane form needs its gains' columns here");
       }
       if constexpr (requires { G.load_comp; }) load_comp = G.load_comp, friction_ref = G.friction_at_reference;
     });
@@ -177,14 +174,12 @@ void fill_lane(Job& job, int lane, const Scenario& sc) {
     }
   }
   // The initial state: the equilibrium at qi.
-  auto initial = [&]<int N>() {
-    typename ArmPlant<N>::template Vec<double> qi;
-    for (int j = 0; j < N; ++j) qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
-    const auto x0 = ArmPlant<N>::template equilibrium<double>(loop::per_joint<N>(sc.plant), qi);
-    for (int j = 0; j < N; ++j)
-      for (int s = 0; s < kSignalsPerJoint; ++s) job.in_col(kX0q + s, j)[lane] = x0[ArmPlant<N>::index(s, j)];
-  };
-  with_joints(NJ, initial);
+  with_chain_length(NJ, [&](auto nj) {
+    const auto x0 = initial_state<nj()>(sc);
+    for (int j = 0; j < nj(); ++j)
+      for (int s = 0; s < kSignalsPerJoint; ++s)
+        job.in_col(kX0q + s, j)[lane] = x0[static_cast<std::size_t>(ArmPlant<nj()>::index(s, j))];
+  });
 }
 
 // MetricsAccumulator::result() from a lane's sums.
@@ -265,14 +260,7 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
       r.status = RunStatus::Diverged;
       r.message = "diverged between t = " + std::to_string(td) + " s and " + std::to_string(td + job.Ts) +
                   " s (a state is not finite or |q| > 100 rad)";
-      auto cause = [&]<int N>() {
-        const auto truth = loop::per_joint<N>(sc.plant);
-        typename ArmPlant<N>::template Vec<double> qi;
-        for (int j = 0; j < N; ++j) qi[j] = sc.trajectory.qi[static_cast<std::size_t>(j)];
-        loop::Rk4<N> stepper{truth, sc.simulation.n_sub, nullptr};
-        return stepper.divergence_cause(ArmPlant<N>::template equilibrium<double>(truth, qi), job.Ts);
-      };
-      const std::string why = with_joints(job.joints, cause);
+      const std::string why = with_chain_length(job.joints, [&](auto nj) { return rk4_divergence_cause<nj()>(sc); });
       if (!why.empty()) r.message += ": " + why;
     }
     for (int j = 0; j < job.joints; ++j) r.joint_metrics.push_back(lane_metrics(job, lane, j, span[static_cast<std::size_t>(j)]));

@@ -9,6 +9,7 @@
 // run's end, kSamples and kDiverged, at joint 0).
 #include <array>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "fjtune/sensors.hpp"
@@ -19,6 +20,13 @@ namespace fjtune::batch_detail {
 
 inline constexpr int kLaneAlign = 8;  // the widest vector: 8 doubles (AVX-512)
 inline constexpr int kMaxBatchJoints = kMaxJoints;  // every chain length: 1 … 6 joints
+
+// The controllers the lane loop (batch_kernel.cpp) has a lane form of, each tested bit for bit
+// against simulate(). A registered controller not named here runs through the scalar loop in
+// every batch (batchable() says no), never as another law; the kernel static_asserts each one.
+template <class C>
+inline constexpr bool kHasLaneForm = std::is_same_v<C, CascadePi> || std::is_same_v<C, SlidingMode> ||
+                                     std::is_same_v<C, IntegralSlidingMode> || std::is_same_v<C, SuperTwisting>;
 
 // Per-lane inputs, each computed as the scalar loop computes it (see batch.cpp).
 enum In : int {
@@ -73,8 +81,20 @@ struct Job {
   const double* out_col(int f, int j = 0) const { return out.data() + column(f, j); }
 };
 
-// Runs the job on the best target this machine supports.
-void run_job(Job& job);
+// Runs a job of NJ joints on the best target this machine supports: defined in batch_kernel_<NJ>.cpp
+// (one explicit specialisation each, so a chain length without its TU is a link error).
+template <int NJ>
+void run_job_joints(Job& job);
+template <> void run_job_joints<1>(Job& job);
+template <> void run_job_joints<2>(Job& job);
+template <> void run_job_joints<3>(Job& job);
+template <> void run_job_joints<4>(Job& job);
+template <> void run_job_joints<5>(Job& job);
+template <> void run_job_joints<6>(Job& job);
+static_assert(kMaxBatchJoints == 6, "declare the new chain lengths' kernels above");
+inline void run_job(Job& job) {
+  with_chain_length<kMaxBatchJoints>(job.joints, [&](auto nj) { run_job_joints<nj()>(job); });
+}
 // That target's name (Highway's: "AVX3", "AVX2", "SSE4", "EMU128", …).
 std::string dispatched_target();
 // The targets compiled in and supported here, best first; dispatching to one of them only ("":

@@ -32,19 +32,9 @@ Metrics aggregate_joints(const std::vector<Metrics>& joints) {
   return a;
 }
 
-namespace {
-template <int NJ = 1>
-SimResult simulate_chain(const Scenario& sc, const RunOptions& options) {
-  if constexpr (NJ < kMaxJoints) {
-    if (sc.joints != NJ) return simulate_chain<NJ + 1>(sc, options);
-  }
-  return simulate_joints<NJ>(sc, options);
-}
-}  // namespace
-
 SimResult simulate(const Scenario& sc, const RunOptions& options) {
   validate(sc);
-  return simulate_chain(sc, options);
+  return with_chain_length(sc.joints, [&](auto nj) { return simulate_joints<nj()>(sc, options); });
 }
 
 std::string to_string(RunStatus s) {
