@@ -350,7 +350,7 @@ static_assert(PositionControllerType<MotorPd>);
 TEST(Arm, AControllerDefinedOutsideTheRegistryRunsThroughTheSameLoop) {
   Scenario s = default_arm();
   PerJoint<MotorPd::Gains> gains{};
-  const SimResult r = simulate_with<MotorPd>(s, gains, {10});
+  const SimResult r = simulate_with<MotorPd, 2>(s, gains, {10});  // the 2-link loop only: one instantiation
   ASSERT_EQ(r.status, RunStatus::Ok) << r.message;
   ASSERT_EQ(r.channels.size(), 1u);
   EXPECT_EQ(r.channels[0].name, "e_theta");

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "fjtune/batch.hpp"
@@ -184,6 +185,41 @@ void check_arm(const SensorOptions& sensors, std::uint64_t seed, int NJ = 2) {
   std::vector<Scenario> sc = random_arms<C>(NJ, 11, seed, 4);
   for (Scenario& s : sc) s.sensors = sensors;
   expect_lanes_are_the_scalar_runs(sc, std::to_string(NJ) + "-link arm, " + std::string(C::kName) + ", " + sensors_label(sensors));
+}
+
+// Every controller of the registry, without anyone listing it: in simulate_many() (lanes where it
+// has a lane form, the scalar loop inside the batch where it has none) every run is simulate()'s,
+// bit for bit, for the single joint and a 2-link arm, ideal and real sensors, B = 8 and 3.
+template <class Tuple>
+struct TypesOf;
+template <class... C>
+struct TypesOf<std::tuple<C...>> {
+  using type = ::testing::Types<C...>;
+};
+template <class C>
+class EveryController : public ::testing::Test {};
+TYPED_TEST_SUITE(EveryController, TypesOf<ControllerTypes>::type);
+
+TYPED_TEST(EveryController, SimulateManyIsSimulateBitForBit) {
+  using C = TypeParam;
+  for (const SensorOptions& sensors : {SensorOptions{}, real_sensors()}) {
+    std::vector<Scenario> sc = random_scenarios<C>(9, 61, 4);
+    const std::vector<Scenario> arms = random_arms<C>(2, 5, 62, 2);
+    sc.insert(sc.end(), arms.begin(), arms.end());
+    for (Scenario& s : sc) s.sensors = sensors;
+    std::vector<SimResult> scalar;
+    for (const Scenario& s : sc) scalar.push_back(simulate(s, {100}));
+    EXPECT_EQ(scalar[4].status, RunStatus::Diverged);
+    for (int lanes : {8, 3}) {
+      BatchOptions o;
+      o.lanes = lanes;
+      o.log_every = 100;
+      const std::vector<SimResult> many = simulate_many(sc, o);
+      for (std::size_t i = 0; i < sc.size(); ++i)
+        expect_bit_identical(many[i], scalar[i], std::string(C::kName) + ", " + sensors_label(sensors) + ", B = " +
+                                                     std::to_string(lanes) + ", run " + std::to_string(i));
+    }
+  }
 }
 
 TEST(Batch, ArmPiLanesEqualTheScalarRuns) { check_arm<CascadePi>({}, 41); }

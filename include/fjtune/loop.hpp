@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "fjtune/cvode.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/random.hpp"
 #include "fjtune/simulator.hpp"
 
@@ -75,22 +76,32 @@ struct Rk4 {
   // Why a run diverged, when the cause is the integrator and not the loop: RK4 is stable for a
   // linear mode lambda only while |lambda h| stays inside its stability region (about 2.78 on the
   // real axis, 2.83 on the imaginary one). Checked at the start of the run, on the plant's own
-  // (differentiated) Jacobian; empty when the step was small enough there.
-  std::string divergence_cause(const typename ArmPlant<NJ>::template State<double>& x0, double Ts) const {
-    constexpr double kRk4Limit = 2.78;
-    const auto A = ArmPlant<NJ>::jacobian(x0, p);
-    const Eigen::EigenSolver<Eigen::Matrix<double, ArmPlant<NJ>::kStates, ArmPlant<NJ>::kStates>> eig(A, false);
-    double fastest = 0.0;
-    for (int i = 0; i < eig.eigenvalues().size(); ++i) fastest = std::max(fastest, std::abs(eig.eigenvalues()[i]));
-    const double h = Ts / n_sub;
-    if (!(fastest * h > kRk4Limit)) return {};
-    const long needed = static_cast<long>(std::ceil(fastest * Ts / kRk4Limit * 1.25));
-    return fmt::format("RK4 is numerically unstable at this step, not the closed loop: the plant's fastest mode has "
-                       "|lambda| = {:.3g} 1/s, and RK4 needs |lambda| h < {} (h = Ts/n_sub = {:.3g} s). Raise "
-                       "simulation.n_sub to {} or more, or use simulation.integrator = \"cvode\"",
-                       fastest, kRk4Limit, h, needed);
-  }
+  // (differentiated) Jacobian; empty when the step was small enough there. Defined below, out of
+  // the class, and compiled once per chain length (simulate_joints_<NJ>.cpp; extern below).
+  std::string divergence_cause(const typename ArmPlant<NJ>::template State<double>& x0, double Ts) const;
 };
+
+template <int NJ>
+std::string Rk4<NJ>::divergence_cause(const typename ArmPlant<NJ>::template State<double>& x0, double Ts) const {
+  constexpr double kRk4Limit = 2.78;
+  const auto A = ArmPlant<NJ>::jacobian(x0, p);
+  const Eigen::EigenSolver<Eigen::Matrix<double, ArmPlant<NJ>::kStates, ArmPlant<NJ>::kStates>> eig(A, false);
+  double fastest = 0.0;
+  for (int i = 0; i < eig.eigenvalues().size(); ++i) fastest = std::max(fastest, std::abs(eig.eigenvalues()[i]));
+  const double h = Ts / n_sub;
+  if (!(fastest * h > kRk4Limit)) return {};
+  const long needed = static_cast<long>(std::ceil(fastest * Ts / kRk4Limit * 1.25));
+  return fmt::format("RK4 is numerically unstable at this step, not the closed loop: the plant's fastest mode has "
+                     "|lambda| = {:.3g} 1/s, and RK4 needs |lambda| h < {} (h = Ts/n_sub = {:.3g} s). Raise "
+                     "simulation.n_sub to {} or more, or use simulation.integrator = \"cvode\"",
+                     fastest, kRk4Limit, h, needed);
+}
+
+// An eigen-decomposition of the plant's Jacobian is most of what Rk4 costs to compile: its
+// out-of-class members are compiled once per chain length, in simulate_joints_<NJ>.cpp.
+#define FJTUNE_EXTERN_RK4(NJ) extern template struct Rk4<NJ>;
+FJTUNE_CHAIN_LENGTHS(FJTUNE_EXTERN_RK4)
+#undef FJTUNE_EXTERN_RK4
 
 // ±amplitude, a new seeded random bit every `samples_per_bit` samples.
 class Prbs {
@@ -270,10 +281,19 @@ SimResult run_joints(const Scenario& sc, const PerJoint<typename Controller::Gai
 }  // namespace loop
 
 // Runs the scenario with controller C and these gains through the one sampled loop, whether or
-// not C is registered (a test proves a new controller this way); validate(sc) first.
-template <PositionControllerType C>
+// not C is registered (a test proves a new controller this way); validate(sc) first. With NJ > 0
+// the loop is compiled for that chain length only (sc.joints must be NJ): each length is a loop
+// of its own for the compiler, six of them for the default.
+template <PositionControllerType C, int NJ = 0>
 SimResult simulate_with(const Scenario& sc, const PerJoint<typename C::Gains>& gains, const RunOptions& options = {}) {
-  return loop::run_joints<C>(sc, gains, options);
+  if constexpr (NJ == 0) {
+    return loop::run_joints<C>(sc, gains, options);
+  } else {
+    static_assert(NJ >= 1 && NJ <= kMaxJoints);
+    if (sc.joints != NJ)
+      throw InputError(fmt::format("simulate_with<{}, {}>: the scenario has plant.joints = {}", C::kName, NJ, sc.joints));
+    return loop::run_with_integrator<NJ, C>(sc, gains, options);
+  }
 }
 
 }  // namespace fjtune

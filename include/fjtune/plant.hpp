@@ -27,6 +27,11 @@ namespace fjtune {
 
 inline constexpr int kMaxJoints = 6;  // MODEL.md section 8: 1 <= n <= 6
 
+// Every chain length, for the few places that must name each one (explicit instantiations and
+// their extern declarations): X(1) … X(kMaxJoints).
+#define FJTUNE_CHAIN_LENGTHS(X) X(1) X(2) X(3) X(4) X(5) X(6)
+static_assert(kMaxJoints == 6, "FJTUNE_CHAIN_LENGTHS lists 1 .. kMaxJoints");
+
 // The one chain-length dispatch: f(std::integral_constant<int, NJ>{}) for NJ = joints, a chain
 // length in [1, Max] (checked by the caller; validate(Scenario) does). Every instantiation over
 // the chain length goes through here, so that a new range is one template argument.

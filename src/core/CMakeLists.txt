@@ -33,7 +33,10 @@ if(FJTUNE_HAVE_HWY)
     list(APPEND fjtune_batch_kernels ${CMAKE_CURRENT_BINARY_DIR}/batch_kernel_${FJTUNE_NJ}.cpp)
   endforeach()
   target_sources(fjtune_core PRIVATE ${fjtune_batch_kernels})
-  set_source_files_properties(${fjtune_batch_kernels} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+  # Every x86 target Highway 1.0 attains but SSSE3 (a CPU with SSSE3 and no SSE4.1 is from 2008 or
+  # before; it would run the EMU128 copy, same bits, slower): a fifth of the kernels' compile time.
+  set_source_files_properties(${fjtune_batch_kernels} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off"
+                              COMPILE_DEFINITIONS "HWY_DISABLED_TARGETS=HWY_SSSE3")
   target_compile_definitions(fjtune_core PRIVATE FJTUNE_HAVE_HWY=1)
   target_link_libraries(fjtune_core PRIVATE hwy::hwy)
 endif()

@@ -85,13 +85,10 @@ struct Job {
 // (one explicit specialisation each, so a chain length without its TU is a link error).
 template <int NJ>
 void run_job_joints(Job& job);
-template <> void run_job_joints<1>(Job& job);
-template <> void run_job_joints<2>(Job& job);
-template <> void run_job_joints<3>(Job& job);
-template <> void run_job_joints<4>(Job& job);
-template <> void run_job_joints<5>(Job& job);
-template <> void run_job_joints<6>(Job& job);
-static_assert(kMaxBatchJoints == 6, "declare the new chain lengths' kernels above");
+#define FJTUNE_KERNEL_DECLARATION(NJ) template <> void run_job_joints<NJ>(Job& job);
+FJTUNE_CHAIN_LENGTHS(FJTUNE_KERNEL_DECLARATION)
+#undef FJTUNE_KERNEL_DECLARATION
+static_assert(kMaxBatchJoints == kMaxJoints);
 inline void run_job(Job& job) {
   with_chain_length<kMaxBatchJoints>(job.joints, [&](auto nj) { run_job_joints<nj()>(job); });
 }
