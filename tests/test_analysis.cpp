@@ -245,3 +245,62 @@ TEST(Analysis, GainMarginMatchesTheNonlinearLoop) {
     EXPECT_GT(growth(1.1), 10.0) << to_string(c) << ", gain margin " << *a.gain_margin;
   }
 }
+
+namespace {
+
+// |1/(1 + L)| of the loop's state space at f, solved here (not by frequency_response).
+double sensitivity_magnitude(const StateSpace& L, double Ts, double f) {
+  const std::complex<double> z = std::polar(1.0, 2.0 * M_PI * f * Ts);
+  const Eigen::Index n = L.A.rows();
+  const Eigen::MatrixXcd M = z * Eigen::MatrixXcd::Identity(n, n) - L.A.cast<std::complex<double>>();
+  const Eigen::VectorXcd x = M.fullPivLu().solve(L.B.cast<std::complex<double>>());
+  const std::complex<double> l = (L.C.cast<std::complex<double>>() * x)(0) + L.D(0, 0);
+  return 1.0 / std::abs(1.0 + l);
+}
+
+// The default PI with its speed loop (kp_omega and ki_omega, so all of C) scaled to `fraction`
+// of its gain margin: a closed-loop pole just inside the unit circle at the phase crossover.
+Scenario pi_near_its_gain_margin(double fraction) {
+  Scenario s = defaults(kind_of<CascadePi>());
+  const double gm = *analyze_loop(s).gain_margin;
+  s.gains_of<CascadePi>().kp_omega *= fraction * gm;
+  s.gains_of<CascadePi>().ki_omega *= fraction * gm;
+  return s;
+}
+
+}  // namespace
+
+// A nearly undamped loop: |S| peaks at the phase crossover in a spike far narrower than a log
+// grid's spacing. A log grid of analyze's size misses most of it; the Ms of every grid the code
+// uses (analyze's, tuning's, the Monte Carlo's coarse one) is the peak of a brute-force sweep
+// (uniform, 1 mHz, across the crossover) to 0.1 %.
+TEST(Analysis, TheSharpSensitivityPeakOfANearlyUndampedLoopIsFound) {
+  const Scenario s = pi_near_its_gain_margin(0.999);
+  const LoopAnalysis a = analyze_loop(s);
+  ASSERT_TRUE(a.available && a.stable && a.phase_crossover_hz);
+  const double nyquist = 0.5 / a.Ts;
+  // Brute force: the whole band every 0.5 Hz, and 1 mHz steps within ±20 Hz of the crossover.
+  double brute = 0.0, brute_hz = 0.0;
+  const auto visit = [&](double f) {
+    const double v = sensitivity_magnitude(a.loop, a.Ts, f);
+    if (v > brute) brute = v, brute_hz = f;
+  };
+  for (double f = 0.25; f < nyquist; f += 0.5) visit(f);
+  for (double f = *a.phase_crossover_hz - 20.0; f < *a.phase_crossover_hz + 20.0; f += 1e-3) visit(f);
+  ASSERT_GT(brute, 100.0);  // a spike: the loop is 0.1 % from its gain margin
+  // A log grid alone (4000 points from 1 mHz to Nyquist, analyze's default size) misses it.
+  double coarse = 0.0;
+  for (int i = 0; i < 4000; ++i) coarse = std::max(coarse, sensitivity_magnitude(a.loop, a.Ts, 1e-3 * std::pow(nyquist * (1 - 1e-9) / 1e-3, i / 3999.0)));
+  EXPECT_LT(coarse, 0.5 * brute);
+  // The refined search: every grid finds the spike; never below a sample the brute force saw.
+  for (int points : {4000, 1500, 600}) {
+    AnalysisOptions o;
+    o.grid_points = points;
+    o.refine_points = points == 600 ? 12 : 60;
+    const LoopAnalysis r = analyze_loop(s, o);
+    EXPECT_GE(r.Ms, brute * (1 - 1e-12)) << points;
+    EXPECT_LE(r.Ms, brute * 1.001) << points;
+    EXPECT_NEAR(r.Ms_hz, brute_hz, 2e-3) << points;
+    EXPECT_NEAR(r.Ms, sensitivity_magnitude(r.loop, r.Ts, r.Ms_hz), 1e-9 * r.Ms) << points;
+  }
+}

@@ -335,5 +335,50 @@ TEST(Robustness, MonteCarloRecordsMsAndTheFractionOfUnstableLoops) {
   EXPECT_GE(a.Ms_summary[0].min, 1.0);
 }
 
+
+// spec.stable (on by default): a plant whose linearised loop at the hold is unstable fails the
+// spec although its 2 s run meets every metric bound; the Monte Carlo gives P(stable), and no
+// unstable draw counts as meeting the spec.
+TEST(Robustness, ADrawUnstableAtTheHoldFailsTheSpec) {
+  Config c = small_config();
+  ASSERT_TRUE(c.robustness.stable);
+  Candidate tuned = both(c).front();
+  tuned.label = "pi_unstable";
+  tuned.scenario.gains_of<CascadePi>().kp_theta = 541.5;
+  tuned.scenario.gains_of<CascadePi>().kp_omega = 0.0135;
+  tuned.scenario.gains_of<CascadePi>().ki_omega = 7.151;
+  ASSERT_FALSE(loop_margins(tuned, Deltas{}).stable);
+  const Outcome with_rule = evaluate(tuned, Deltas{}, c);
+  EXPECT_EQ(with_rule.status, RunStatus::Ok);
+  EXPECT_FALSE(with_rule.meets_spec());
+  EXPECT_LE(with_rule.margin, -1.0);
+  Config off = c;
+  off.robustness.stable = false;
+  const Outcome without = evaluate(tuned, Deltas{}, off);
+  EXPECT_TRUE(without.meets_spec());  // the metrics alone accept it
+  EXPECT_EQ(without.cost, with_rule.cost);
+  EXPECT_EQ(without.margin, spec_margin(without.metrics, without.status, off.robustness));
+
+  Analyses mc_only;
+  mc_only.sweeps = mc_only.worst = mc_only.margins = false;
+  const Analysis a = analyse({tuned, both(c).back()}, c, nullptr, nullptr, mc_only);
+  ASSERT_EQ(a.stable_probability.size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    long stable = 0, met = 0;
+    for (const Outcome& o : a.monte_carlo[k]) {
+      ASSERT_TRUE(o.loop.available);
+      stable += o.loop.stable;
+      met += o.meets_spec();
+      if (!o.loop.stable) EXPECT_FALSE(o.meets_spec()) << a.labels[k];
+    }
+    const double M = static_cast<double>(a.samples.size());
+    EXPECT_DOUBLE_EQ(a.stable_probability[k], static_cast<double>(stable) / M) << a.labels[k];
+    EXPECT_DOUBLE_EQ(a.spec_probability[k], static_cast<double>(met) / M) << a.labels[k];
+    EXPECT_LE(a.spec_probability[k], a.stable_probability[k]) << a.labels[k];
+  }
+  EXPECT_LT(a.stable_probability[0], 1.0);   // the tuned PI is unstable on some draws
+  EXPECT_EQ(a.stable_probability[1], 1.0);   // the default SMC on none
+}
+
 }  // namespace
 }  // namespace fjtune::robustness

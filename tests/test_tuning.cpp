@@ -2,7 +2,11 @@
 // robustness and determinism.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
+
+#include <Eigen/Dense>
 
 #include "fjtune/config.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -176,6 +180,7 @@ TEST(Tuning, TheUnstableTunedPiIsRefusedAndWhatTuneReturnsIsStable) {
   {
     Config off = c;
     off.tuning.loop.stable = false;
+    off.tuning.loop.Ms.reset();  // the default Ms <= 2 asks for the analysis too
     const Assessment a = Problem(off, kind_of<CascadePi>(), false).assess(unstable);
     EXPECT_FALSE(a.loop_checked);
     EXPECT_TRUE(a.feasible);  // without the check the 2 s cost accepts them
@@ -210,4 +215,81 @@ TEST(Tuning, MarginConstraintsAreHonouredByTheReturnedGains) {
   EXPECT_GE(*a.phase_margin_deg, 30.0 - 0.5);  // the search's grid is coarser than the analysis's
   EXPECT_LE(a.Ms, 2.0 * 1.01);
   EXPECT_TRUE(a.stable);
+}
+
+namespace {
+
+// |1/(1 + L)| of a state-space loop at f, solved here (not by analysis::frequency_response).
+double sensitivity_magnitude(const analysis::StateSpace& L, double Ts, double f) {
+  const std::complex<double> z = std::polar(1.0, 2.0 * M_PI * f * Ts);
+  const Eigen::Index n = L.A.rows();
+  const Eigen::MatrixXcd M = z * Eigen::MatrixXcd::Identity(n, n) - L.A.cast<std::complex<double>>();
+  const Eigen::VectorXcd x = M.fullPivLu().solve(L.B.cast<std::complex<double>>());
+  return 1.0 / std::abs(1.0 + (L.C.cast<std::complex<double>>() * x)(0) + L.D(0, 0));
+}
+
+// Independently of the analysis's search: every closed-loop eigenvalue inside the unit circle,
+// and max |S| over 200,000 log-spaced frequencies (1e-5 relative apart: any peak of |S| that is
+// more than 1e-2 wide, relative, is seen to 0.1 %) from 1 mHz to Nyquist.
+struct LoopCheck {
+  bool stable = false;
+  double Ms = 0.0;
+};
+LoopCheck independent_check(const Scenario& s) {
+  const analysis::LoopAnalysis a = analysis::analyze_loop(s);
+  LoopCheck c;
+  const analysis::StateSpace& L = a.loop;
+  const Eigen::MatrixXd closed = L.A - L.B * (L.C / (1.0 + L.D(0, 0)));
+  c.stable = closed.eigenvalues().cwiseAbs().maxCoeff() < 1.0;
+  const double f_max = 0.5 / a.Ts * (1 - 1e-9);
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) c.Ms = std::max(c.Ms, sensitivity_magnitude(L, a.Ts, 1e-3 * std::pow(f_max / 1e-3, double(i) / (n - 1))));
+  return c;
+}
+
+}  // namespace
+
+// MODEL.md section 10, "Tuning at the hold": the default tune is stable with Ms <= 2 at the hold,
+// and its cost is within 2 % of an independent global search's under the same bound (PI 5.652e-5,
+// SMC 3.056e-5).
+TEST(Tuning, TheDefaultTuneIsStableWithMsAtMostTwoAtTheReferenceCost) {
+  struct Reference { ControllerKind kind; double cost; };
+  for (const Reference& ref : {Reference{kind_of<CascadePi>(), 5.652e-5}, Reference{kind_of<SlidingMode>(), 3.056e-5}}) {
+    const Config c;
+    ASSERT_TRUE(c.tuning.loop.stable && c.tuning.loop.Ms && *c.tuning.loop.Ms == 2.0);
+    const Problem p(c, ref.kind, false);
+    const TuneResult r = tune(p);
+    ASSERT_EQ(r.status, TuneStatus::Ok) << to_string(ref.kind) << ": " << r.message;
+    EXPECT_TRUE(r.best.feasible);
+    EXPECT_LE(r.best.loop.Ms, 2.0) << to_string(ref.kind);
+    const LoopCheck check = independent_check(p.scenario_with(r.gains));
+    EXPECT_TRUE(check.stable) << to_string(ref.kind);
+    EXPECT_LE(check.Ms, 2.0 * (1 + 1e-6)) << to_string(ref.kind);
+    EXPECT_NEAR(check.Ms, r.best.loop.Ms, 1e-3 * check.Ms) << to_string(ref.kind);  // the search's own Ms is the peak
+    EXPECT_NEAR(r.best.cost, ref.cost, 0.02 * ref.cost) << to_string(ref.kind);
+  }
+}
+
+// tune --robust: the stability and Ms constraints hold on every plant of its set, not only on
+// the config's plant.
+TEST(Tuning, RobustTuneIsStableWithMsAtMostTwoOnEveryPlantOfItsSet) {
+  const Config c = small_budget(2, 150, 100);
+  const Problem p(c, kind_of<SlidingMode>(), true);
+  ASSERT_GE(p.scenarios().size(), 8u);
+  const TuneResult r = tune(p);
+  ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
+  EXPECT_EQ(r.best.unstable_plants, 0);
+  ASSERT_EQ(r.best.loop_worst.size(), 2u);  // stable, Ms
+  EXPECT_LE(r.best.loop_worst[1].Ms, 2.0);
+  const Scenario tuned = p.scenario_with(r.gains);
+  double worst = independent_check(tuned).Ms;  // the config's plant counts too
+  for (const Deltas& d : p.scenarios()) {
+    Scenario s = tuned;
+    perturb_plant(s.plant, s.nominal, s.joints, d);
+    const LoopCheck check = independent_check(s);
+    EXPECT_TRUE(check.stable);
+    EXPECT_LE(check.Ms, 2.0 * (1 + 1e-6));
+    worst = std::max(worst, check.Ms);
+  }
+  EXPECT_NEAR(worst, r.best.loop_worst[1].Ms, 1e-3 * worst);  // the set's worst plant is what tune reports
 }

@@ -29,13 +29,14 @@ struct TuningSpec {
   std::array<double, kMetricInfo.size()> weights = default_weights();
   // metric <= bound, in kMetricInfo's order; empty: no constraint.
   std::array<std::optional<double>, kMetricInfo.size()> constraints{};
-  // The linearised loop at the hold (MODEL.md section 10), on the config's plant:
-  // tuning.constraints.stable, .phase_margin_deg (>=), .gain_margin (>=), .Ms (<=).
+  // The linearised loop at the hold (MODEL.md section 10), on the config's plant (robust: and on
+  // every plant of the set): tuning.constraints.stable, .phase_margin_deg (>=), .gain_margin
+  // (>=), .Ms (<=). By default stable with Ms <= 2 (section 10, "Tuning at the hold").
   struct LoopConstraints {
     bool stable = true;                      // never return gains whose linearised loop is unstable
     std::optional<double> phase_margin_deg;  // deg, >= value (unset: none)
     std::optional<double> gain_margin;       // 1, >= value (unset: none)
-    std::optional<double> Ms;                // 1, <= value (unset: none)
+    std::optional<double> Ms = 2.0;          // 1, <= value ("none": no bound)
     bool any() const { return stable || phase_margin_deg || gain_margin || Ms; }
     bool needs_margins() const { return phase_margin_deg || gain_margin || Ms; }
   } loop;
@@ -69,6 +70,9 @@ struct RobustnessSpec {
   // metric <= bound, in kMetricInfo's order; unset: no bound. Defaults: max_abs_e_q <= 0.08 rad,
   // itae_theta <= 5e-4 rad s², peak_current <= 8 A, tv_voltage <= 500 V.
   std::array<std::optional<double>, kMetricInfo.size()> spec = default_spec();
+  // spec.stable: a plant whose linearised loop at the hold (MODEL.md section 10) is unstable
+  // fails the spec, whatever its metrics (a controller without a linearisation: no rule).
+  bool stable = true;
   long samples = 1000;            // Monte Carlo draws (seed: uncertainty.seed)
   long sweep_points = 11;         // per parameter, across its range (odd: includes 0)
   double margin_limit = 0.9;      // margins searched up to this relative error either way

@@ -470,8 +470,11 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
   add("Ms, Monte Carlo 95 % (stable draws)", "Ms, 95 %", [&](std::size_t c) {
     return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].p95) : std::string("-");
   });
-  add("linearised loop unstable", "loop unstable", [&](std::size_t c) {
-    return linearised(c) ? percent(a.unstable_rate[c]) : std::string("-");
+  add("Ms, Monte Carlo max (stable draws)", "Ms, max", [&](std::size_t c) {
+    return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].max) : std::string("-");
+  });
+  add("P(stable at the hold)", "P(stable)", [&](std::size_t c) {
+    return linearised(c) ? percent(a.stable_probability[c]) : std::string("-");
   });
   return rows;
 }
@@ -480,6 +483,7 @@ std::string spec_text(const RobustnessSpec& rs) {
   std::string s;
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
     if (rs.spec[i]) s += fmt::format("{}`{} <= {:g}`", s.empty() ? "" : ", ", kMetricInfo[i].name, *rs.spec[i]);
+  if (rs.stable) s += std::string(s.empty() ? "" : ", ") + "the linearised loop at the hold stable (`spec.stable`)";
   return s.empty() ? "no bound (every run acceptable)" : s;
 }
 
@@ -578,6 +582,7 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
                              {"divergence_rate", json_number(a.divergence_rate[c])}, {"win_rate_against", wins},
                              {"linearised_draws", a.linearised_draws[c]},
                              {"unstable_rate", json_number(a.unstable_rate[c])},
+                             {"stable_probability", json_number(a.stable_probability[c])},
                              {"Ms", summary_json(a.Ms_summary[c])}};
     if (a.ran.worst) cand["worst_case"] = {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}};
     if (a.ran.margins) cand["margins"] = margins;
@@ -588,6 +593,7 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
   ordered_json spec = ordered_json::object();
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
     if (config.robustness.spec[i]) spec[std::string(kMetricInfo[i].name)] = *config.robustness.spec[i];
+  spec["stable"] = config.robustness.stable;
   ordered_json summary = {{"status", a.interrupted ? "interrupted" : "ok"},
                           {"candidates", a.labels},
                           {"seed", config.uncertainty.seed},

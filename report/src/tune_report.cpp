@@ -2,6 +2,7 @@
 #include "fjtune/report/tune.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -136,12 +137,69 @@ ordered_json tuned_margins_json(const tuning::Problem& p, const std::vector<doub
   return margins_json(margins_with(p, g));
 }
 
+// The loop constraints asked for, and for each active one whether it held at the returned gains
+// and the value it held with (tune --robust: the worst plant's, config's plant included).
 ordered_json loop_constraints_json(const TuningSpec::LoopConstraints& c, const tuning::TuneResult& r) {
   const auto opt = [](const std::optional<double>& v) { return v ? ordered_json(*v) : ordered_json(nullptr); };
   ordered_json o = {{"stable", c.stable}, {"phase_margin_deg", opt(c.phase_margin_deg)}, {"gain_margin", opt(c.gain_margin)},
                     {"Ms", opt(c.Ms)}};
   if (!r.loop_unchecked.empty()) o["checked"] = false, o["why_not"] = r.loop_unchecked;  // an arm
+  const tuning::Assessment& a = r.best;
+  if (a.loop_checked && !a.loop.available && r.loop_unchecked.empty())  // no linearisation (the STA)
+    o["checked"] = false, o["why_not"] = a.loop.why_not;
+  if (!a.loop_checked || !a.loop.available) return o;
+  ordered_json held = ordered_json::object();
+  std::size_t j = 0;
+  const auto add = [&](const char* name, ordered_json bound, auto value_of) {
+    const bool robust = j < a.loop_worst.size();
+    const analysis::Margins& m = robust ? a.loop_worst[j] : a.loop;
+    ordered_json e = {{"bound", bound}, {"value", value_of(m)}, {"held", a.loop_constraint_values[j] <= 0}};
+    if (robust) e["worst_scenario"] = a.loop_worst_scenario[j];  // -1: the config's plant
+    held[name] = e;
+    ++j;
+  };
+  if (c.stable) {
+    add("stable", "spectral radius < 1", [](const analysis::Margins& m) { return ordered_json(m.spectral_radius); });
+    if (!a.loop_worst.empty()) held["stable"]["unstable_plants"] = a.unstable_plants;
+  }
+  if (c.phase_margin_deg)
+    add("phase_margin_deg", *c.phase_margin_deg, [&](const analysis::Margins& m) { return opt(m.phase_margin_deg); });
+  if (c.gain_margin) add("gain_margin", *c.gain_margin, [&](const analysis::Margins& m) { return opt(m.gain_margin); });
+  if (c.Ms) add("Ms", *c.Ms, [](const analysis::Margins& m) { return ordered_json(m.Ms); });
+  o["held"] = held;
   return o;
+}
+
+// "loop constraints (tuning.constraints): stable held, Ms 1.9998 <= 2 held" (robust: the worst
+// plant's values, "on every plant of the set").
+std::string loop_constraints_line(const TuningSpec::LoopConstraints& c, const tuning::TuneResult& r, const tuning::Problem& p) {
+  const tuning::Assessment& a = r.best;
+  if (!c.any() || !a.loop_checked || !a.loop.available) return "";
+  std::vector<std::string> parts;
+  std::size_t j = 0;
+  const auto verdict = [&] { return a.loop_constraint_values[j++] <= 0 ? "held" : "NOT HELD"; };
+  const auto worst = [&]() -> const analysis::Margins& { return j < a.loop_worst.size() ? a.loop_worst[j] : a.loop; };
+  if (c.stable) {
+    const std::string what = a.unstable_plants > 0 ? fmt::format("stable ({} plants unstable)", a.unstable_plants) : "stable";
+    parts.push_back(fmt::format("{} {}", what, verdict()));
+  }
+  if (c.phase_margin_deg) {
+    const analysis::Margins& m = worst();
+    parts.push_back(fmt::format("phase margin {} >= {:g} deg {}", m.phase_margin_deg ? fmt::format("{:.2f}", *m.phase_margin_deg) : "none",
+                                *c.phase_margin_deg, verdict()));
+  }
+  if (c.gain_margin) {
+    const analysis::Margins& m = worst();
+    parts.push_back(fmt::format("gain margin {} >= {:g} {}", m.gain_margin ? fmt::format("{:.4g}", *m.gain_margin) : "none",
+                                *c.gain_margin, verdict()));
+  }
+  if (c.Ms) {
+    const analysis::Margins& m = worst();
+    parts.push_back(fmt::format("Ms {:.5g} <= {:g} {}", m.Ms, *c.Ms, verdict()));
+  }
+  return fmt::format("loop constraints{}: {}\n",
+                     p.robust() ? fmt::format(" (worst of the config's plant and the {} of the set)", p.scenarios().size()) : "",
+                     fmt::join(parts, ", "));
 }
 
 }  // namespace
@@ -168,7 +226,7 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
                         {"status", to_string(r.status)},
                         {"message", r.message},
                         {"margins", tuned_margins_json(problem, r.gains)},
-                        {"loop_constraints", loop_constraints_json(config.tuning.loop, r)},
+                        {"loop_constraints", loop_constraints_json(problem.spec().loop, r)},
                         {"rejected_unstable", r.rejected_unstable},
                         {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
                                      {"assessment", assessment_json(problem, r.initial)}}},
@@ -252,6 +310,7 @@ std::string tune_summary(const tuning::Problem& problem, const tuning::TuneResul
   if (config.tuning.loop.stable && r.loop_unchecked.empty())
     out += fmt::format("  {} of {} candidates refused: their linearised loop is unstable (tuning.constraints.stable)\n",
                        r.rejected_unstable, r.evaluations());
+  out += loop_constraints_line(problem.spec().loop, r, problem);
   return out;
 }
 

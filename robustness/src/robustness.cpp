@@ -206,19 +206,30 @@ double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spe
   return any ? margin : 1.0;
 }
 
+double stability_margin(const analysis::Margins& m, double Ts) {
+  if (!m.available || m.stable) return std::numeric_limits<double>::infinity();
+  return -1.0 - 100.0 * std::max(0.0, std::log(m.spectral_radius) / Ts);
+}
+
 namespace {
 Scenario perturbed_scenario(const Candidate& candidate, const Deltas& d) {
   Scenario s = candidate.scenario;
   perturb_plant(s.plant, s.nominal, s.joints, d);
   return s;
 }
-// The outcome of a run of scenario s (evaluate's, and the batched Monte Carlo's).
+// The outcome of a run of scenario s (evaluate's, and the batched Monte Carlo's), with the spec's
+// stability rule on s's linearised loop at the hold (eigenvalues only: cheap beside the run).
 Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimResult* run) {
   Outcome o;
   o.status = r.status;
   o.metrics = r.metrics;
   o.cost = weighted_cost(r.metrics, r.status == RunStatus::Ok, r.t_stop, s.simulation.t_end, config.tuning.weights);
   o.margin = spec_margin(r.metrics, r.status, config.robustness);
+  if (config.robustness.stable) {
+    analysis::AnalysisOptions eigenvalues_only;
+    eigenvalues_only.frequency_response = false;
+    o.margin = std::min(o.margin, stability_margin(analysis::margins_of(analysis::analyze_loop(s, eigenvalues_only)), s.simulation.Ts));
+  }
   o.ran = true;
   if (run) *run = std::move(r);
   return o;
@@ -579,6 +590,7 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
     }
     a.Ms_summary.push_back(summarise(Ms));
     a.unstable_rate.push_back(linearised > 0 ? static_cast<double>(unstable) / static_cast<double>(linearised) : Summary::kNone);
+    a.stable_probability.push_back(linearised > 0 ? 1.0 - a.unstable_rate.back() : Summary::kNone);
     a.linearised_draws.push_back(linearised);
   }
   a.win_rate.assign(C, std::vector<double>(C, 0.0));

@@ -35,6 +35,15 @@ Eigen::MatrixXd closed_loop_matrix(const StateSpace& L) {
   return L.A - L.B * (L.C / (1.0 + L.D(0, 0)));
 }
 
+// Frequencies (Hz, 0 < f < Nyquist) of the roots near the unit circle.
+void circle_frequencies(const std::vector<std::complex<double>>& roots, double Ts, std::vector<double>& f) {
+  const double nyquist = 0.5 / Ts;
+  for (const std::complex<double>& r : roots) {
+    const double fr = std::arg(r) / (2.0 * M_PI * Ts);
+    if (std::abs(r) > 0.2 && std::abs(r) < 5.0 && fr > 0.0 && fr < nyquist) f.push_back(fr);
+  }
+}
+
 // Frequencies (Hz, 0 < f < Nyquist) of the loop's poles and transmission zeros near the unit
 // circle: the grid is refined around them, where an undamped mode turns the phase abruptly.
 std::vector<double> critical_frequencies(const StateSpace& L, double Ts) {
@@ -51,19 +60,22 @@ std::vector<double> critical_frequencies(const StateSpace& L, double Ts) {
     if (std::abs(beta) > 1e-12 * std::abs(zeros.alphas()(i))) roots.push_back(zeros.alphas()(i) / beta);
   }
   std::vector<double> f;
-  const double nyquist = 0.5 / Ts;
-  for (const std::complex<double>& r : roots) {
-    const double fr = std::arg(r) / (2.0 * M_PI * Ts);
-    if (std::abs(r) > 0.2 && std::abs(r) < 5.0 && fr > 0.0 && fr < nyquist) f.push_back(fr);
-  }
+  circle_frequencies(roots, Ts, f);
   return f;
 }
 
-std::vector<double> analysis_grid(const StateSpace& L, double Ts, int n, int refine) {
+// The grid: n log-spaced frequencies, and `refine` geometric steps (1e-10 … 0.1 relative) either
+// side of each critical frequency of the loop and of each closed-loop pole near the circle. The
+// closed-loop poles are the poles of S = 1/(1 + L): a lightly damped one is a sharp peak of |S|,
+// narrower than the log spacing, which only points next to its frequency can see.
+std::vector<double> analysis_grid(const StateSpace& L, const Eigen::MatrixXd& closed_loop, double Ts, int n, int refine) {
   const double nyquist = 0.5 / Ts, f_min = 1e-3, f_max = nyquist * (1.0 - 1e-9);
   std::vector<double> f;
   for (int i = 0; i < n; ++i) f.push_back(f_min * std::pow(f_max / f_min, double(i) / (n - 1)));
-  for (double fc : critical_frequencies(L, Ts))
+  std::vector<double> centres = critical_frequencies(L, Ts);
+  const Eigen::VectorXcd cl = closed_loop.eigenvalues();
+  circle_frequencies(std::vector<std::complex<double>>(cl.data(), cl.data() + cl.size()), Ts, centres);
+  for (double fc : centres)
     for (int k = 0; k <= refine; ++k) {
       const double r = std::pow(10.0, -10.0 + 9.0 * k / refine);
       for (double s : {-1.0, 1.0}) {
@@ -134,24 +146,55 @@ void find_crossings(LoopAnalysis& a, const std::vector<double>& grid) {
   }
 }
 
-// max |1/(1 + L)| over the grid, refined by golden section around the largest sample.
+// The largest value of g on [lo, hi] by golden section, to `rel` relative in frequency, given a
+// sample at `x0` inside (its value g0) no lower than either end; one evaluation a step.
+template <class G>
+std::pair<double, double> golden_maximum(const G& g, double lo, double hi, double x0, double g0, double rel) {
+  const double r = 0.5 * (3.0 - std::sqrt(5.0));  // 0.382
+  double best_x = x0, best = g0;
+  // Start from a golden point of [lo, hi] (x0 may sit anywhere in it).
+  double x1 = lo + r * (hi - lo), x2 = hi - r * (hi - lo);
+  double g1 = g(x1), g2 = g(x2);
+  for (int i = 0; i < 200 && hi - lo > rel * hi; ++i) {
+    if (g1 >= g2) {
+      if (g1 > best) best = g1, best_x = x1;
+      hi = x2, x2 = x1, g2 = g1;
+      x1 = lo + r * (hi - lo), g1 = g(x1);
+    } else {
+      if (g2 > best) best = g2, best_x = x2;
+      lo = x1, x1 = x2, g1 = g2;
+      x2 = hi - r * (hi - lo), g2 = g(x2);
+    }
+  }
+  if (g1 > best) best = g1, best_x = x1;
+  if (g2 > best) best = g2, best_x = x2;
+  return {best_x, best};
+}
+
+// Ms = max |1/(1 + L)|: the grid's samples, then a golden-section search (to 1e-9 relative in
+// frequency) in the bracket of every local maximum of the samples that could be the peak: those
+// at least kCandidate times the largest sample. The grid is dense about every closed-loop pole
+// near the circle (analysis_grid), so a sharp peak has a sample within 1e-10 relative of the
+// pole's frequency and a hump that the grid sees at less than half the largest sample cannot be
+// the peak; the smaller bumps are left alone (the Monte Carlo runs this for every draw).
 void sensitivity_peak(LoopAnalysis& a, const std::vector<double>& grid) {
+  constexpr double kCandidate = 0.5, kRelative = 1e-9;
   const auto S = [&](double f) { return 1.0 / std::abs(1.0 + frequency_response(a.loop, a.Ts, f)); };
-  std::size_t best = 0;
-  double best_value = -1.0;
-  for (std::size_t i = 0; i < grid.size(); ++i) {
-    const double s = S(grid[i]);
-    if (s > best_value) { best_value = s; best = i; }
+  const std::size_t n = grid.size();
+  std::vector<double> s(n);
+  for (std::size_t i = 0; i < n; ++i) s[i] = S(grid[i]);
+  const std::size_t top = static_cast<std::size_t>(std::max_element(s.begin(), s.end()) - s.begin());
+  a.Ms = s[top];
+  a.Ms_hz = grid[top];
+  if (!std::isfinite(a.Ms)) return;
+  for (std::size_t i = 0; i < n; ++i) {
+    // A strict rise into i and no rise out of it (a plateau counts once); the ends, one-sided.
+    const bool rises_in = i == 0 || s[i] > s[i - 1], falls_out = i + 1 == n || s[i] >= s[i + 1];
+    if (!rises_in || !falls_out || s[i] < kCandidate * s[top]) continue;
+    const double lo = grid[i > 0 ? i - 1 : 0], hi = grid[std::min(i + 1, n - 1)];
+    const auto [f, value] = golden_maximum(S, lo, hi, grid[i], s[i], kRelative);
+    if (value > a.Ms) a.Ms = value, a.Ms_hz = f;
   }
-  double lo = grid[best > 0 ? best - 1 : 0], hi = grid[std::min(best + 1, grid.size() - 1)];
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  for (int i = 0; i < 100 && hi - lo > 1e-12 * hi; ++i) {
-    const double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-    if (S(x1) > S(x2)) hi = x2; else lo = x1;
-  }
-  const double f = 0.5 * (lo + hi), s = S(f);
-  a.Ms = std::max(s, best_value);
-  a.Ms_hz = s >= best_value ? f : grid[best];
 }
 
 void eigen_analysis(LoopAnalysis& a, const PlantParams<double>& plant) {
@@ -194,7 +237,7 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   a.closed_loop = closed_loop_matrix(a.loop);
   eigen_analysis(a, sc.plant[0]);
   if (options.frequency_response) {
-    const std::vector<double> grid = analysis_grid(a.loop, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
+    const std::vector<double> grid = analysis_grid(a.loop, a.closed_loop, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
     find_crossings(a, grid);
     sensitivity_peak(a, grid);
     a.has_frequency_response = true;

@@ -32,6 +32,7 @@ Problem::Problem(const Config& config, ControllerKind controller, bool robust, E
     : base_(config.scenario), controller_(controller), robust_(robust), spec_(config.tuning),
       uncertainty_(config.uncertainty), joint_(joint), evaluator_(std::move(evaluator)) {
   base_.controller = controller;
+  if (spec_.loop.Ms && *spec_.loop.Ms == 0.0) spec_.loop.Ms.reset();  // tuning.constraints.Ms = 0: no bound
   const int n = base_.joints;
   if (joint_ && (*joint_ < 0 || *joint_ >= n))
     throw InputError(fmt::format("joint {} is not a joint of this arm: plant.joints = {} (joints 1 … {})", *joint_ + 1, n, n));
@@ -143,7 +144,7 @@ Assessment Problem::assess(const std::vector<double>& g, const Ranks* ranks) con
   // One plant: the scalar run (a batch of one lane is slower).
   const Scenario s = scenario_with(g);
   const SimResult run = simulate(s);
-  return assessment_of(s, std::span<const SimResult>(&run, 1));
+  return assessment_of(s, {}, std::span<const SimResult>(&run, 1));
 }
 
 std::vector<Assessment> Problem::assess_all(const std::vector<std::vector<double>>& gains, long threads,
@@ -191,13 +192,16 @@ std::vector<Assessment> Problem::assess_all(const std::vector<std::vector<double
   // is its last run.
   parallel_for(n, threads, [&](long i) {
     const auto k = static_cast<std::size_t>(i);
-    out[k] = assessment_of(runs[first[k + 1] - 1], std::span<const SimResult>(done.data() + first[k], first[k + 1] - first[k]));
+    const std::size_t plants = first[k + 1] - first[k] - 1;
+    out[k] = assessment_of(runs[first[k + 1] - 1], std::span<const Scenario>(runs.data() + first[k], plants),
+                           std::span<const SimResult>(done.data() + first[k], plants + 1));
   });
   return out;
 }
 
 // The assessment from a candidate's runs (runs_of's order: the plants, then the nominal plant).
-Assessment Problem::assessment_of(const Scenario& s, std::span<const SimResult> runs) const {
+Assessment Problem::assessment_of(const Scenario& s, std::span<const Scenario> plants,
+                                  std::span<const SimResult> runs) const {
   const SimResult& nominal = runs.back();
   Assessment a;
   a.metrics = nominal.metrics;
@@ -222,12 +226,30 @@ Assessment Problem::assessment_of(const Scenario& s, std::span<const SimResult> 
     a.cost = aggregate(costs, uncertainty_.aggregate, uncertainty_.cvar_alpha);
     a.worst_scenario = std::max_element(costs.begin(), costs.end()) - costs.begin();
   }
-  check_loop(a, s);
+  check_loop(a, s, plants);
   return finish(std::move(a));
 }
 
-// The loop constraints of [tuning.constraints] on the linearised loop at the hold.
-void Problem::check_loop(Assessment& a, const Scenario& s) const {
+namespace {
+// The loop constraints' values (<= 0 where they hold) of one plant's linearised loop; none when
+// the controller has no linearisation (SMC with phi = 0): nothing to check.
+std::vector<double> loop_values(const TuningSpec::LoopConstraints& lc, const analysis::Margins& m, double Ts) {
+  std::vector<double> v;
+  if (!m.available) return v;
+  if (lc.stable) {
+    const double growth = std::log(m.spectral_radius) / Ts;  // 1/s
+    v.push_back(100.0 * growth + (m.stable ? 0.0 : 1.0));
+  }
+  if (lc.phase_margin_deg) v.push_back(m.phase_margin_deg ? 1.0 - *m.phase_margin_deg / *lc.phase_margin_deg : -1.0);
+  if (lc.gain_margin) v.push_back(m.gain_margin ? 1.0 - *m.gain_margin / *lc.gain_margin : -1.0);
+  if (lc.Ms) v.push_back(m.Ms / *lc.Ms - 1.0);
+  return v;
+}
+}  // namespace
+
+// The loop constraints of [tuning.constraints] on the linearised loop at the hold: on the
+// config's plant and (robust) on every plant of the set, the worst value of each counting.
+void Problem::check_loop(Assessment& a, const Scenario& s, std::span<const Scenario> plants) const {
   const TuningSpec::LoopConstraints& lc = spec_.loop;
   if (!lc.any()) return;
   analysis::AnalysisOptions o;
@@ -235,16 +257,21 @@ void Problem::check_loop(Assessment& a, const Scenario& s) const {
   o.grid_points = 1500;
   a.loop = analysis::margins_of(analysis::analyze_loop(s, o));
   a.loop_checked = true;
-  if (!a.loop.available) return;  // no linearisation (SMC with phi = 0): nothing to check
-  if (lc.stable) {
-    const double growth = std::log(a.loop.spectral_radius) / s.simulation.Ts;  // 1/s
-    a.loop_constraint_values.push_back(100.0 * growth + (a.loop.stable ? 0.0 : 1.0));
+  a.loop_constraint_values = loop_values(lc, a.loop, s.simulation.Ts);
+  if (plants.empty()) return;
+  a.loop_worst_scenario.assign(a.loop_constraint_values.size(), -1);
+  a.loop_worst.assign(a.loop_constraint_values.size(), a.loop);
+  for (std::size_t k = 0; k < plants.size(); ++k) {
+    const analysis::Margins m = analysis::margins_of(analysis::analyze_loop(plants[k], o));
+    if (m.available && !m.stable) ++a.unstable_plants;
+    const std::vector<double> v = loop_values(lc, m, s.simulation.Ts);
+    for (std::size_t j = 0; j < v.size() && j < a.loop_constraint_values.size(); ++j)
+      if (v[j] > a.loop_constraint_values[j]) {
+        a.loop_constraint_values[j] = v[j];
+        a.loop_worst_scenario[j] = static_cast<long>(k);
+        a.loop_worst[j] = m;
+      }
   }
-  if (lc.phase_margin_deg)
-    a.loop_constraint_values.push_back(a.loop.phase_margin_deg ? 1.0 - *a.loop.phase_margin_deg / *lc.phase_margin_deg : -1.0);
-  if (lc.gain_margin)
-    a.loop_constraint_values.push_back(a.loop.gain_margin ? 1.0 - *a.loop.gain_margin / *lc.gain_margin : -1.0);
-  if (lc.Ms) a.loop_constraint_values.push_back(a.loop.Ms / *lc.Ms - 1.0);
 }
 
 Assessment Problem::finish(Assessment a) const {
@@ -609,11 +636,14 @@ TuneResult tune(const Problem& problem, const std::atomic<bool>* stop, Progress*
       result.history.push_back(std::move(e));
     }
   }
+  // A best point that breaks a constraint is never "ok", nor "time_limit" (which exits 0).
   if (stopped) result.status = TuneStatus::Interrupted;
-  else if (timed_out) result.status = TuneStatus::TimeLimit;
   else if (result.history.size() == 1 && !result.message.empty()) result.status = TuneStatus::Failed;
-  else if (every_local_failed) result.status = TuneStatus::Failed;  // the polish never ran: not "ok"
   else if (!result.best.feasible) result.status = TuneStatus::Infeasible;
+  else if (timed_out) result.status = TuneStatus::TimeLimit;
+  else if (every_local_failed) result.status = TuneStatus::Failed;  // the polish never ran: not "ok"
+  if (timed_out && result.status == TuneStatus::Infeasible)
+    result.message += std::string(result.message.empty() ? "" : "; ") + "the time limit ended the search (tuning.time_limit)";
   if (refuse_unstable && result.best.loop_unstable()) {
     result.status = TuneStatus::Infeasible;
     result.message += std::string(result.message.empty() ? "" : "; ") +

@@ -17,7 +17,9 @@
 //
 // Every candidate is run on the same plants, so the comparison is pairwise. The cost is the
 // tuning cost ([tuning.cost]); the spec margin is min over the bounded metrics of
-// 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged.
+// 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged, and with spec.stable (the
+// default) at most -1 - 100 s × the growth rate ln(spectral radius)/Ts of a plant whose
+// linearised loop at the hold is unstable (MODEL.md section 10): such a plant fails the spec.
 #include <array>
 #include <atomic>
 #include <limits>
@@ -123,6 +125,8 @@ struct Analysis {
   // the fraction of draws whose linearised loop at the hold is unstable.
   std::vector<Summary> Ms_summary;
   std::vector<double> unstable_rate;
+  std::vector<double> stable_probability;  // P(stable): 1 - unstable_rate
+
   std::vector<long> linearised_draws;
   std::vector<std::vector<double>> win_rate;  // [a][b]: fraction of draws where a's cost < b's
   Envelope envelope;
@@ -145,6 +149,9 @@ analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool
 
 // The spec margin of a run's metrics (see above).
 double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec);
+// spec.stable's part of the margin: +inf when the loop is stable or has no linearisation, else
+// -1 - 100 s × ln(spectral radius)/Ts (<= -1).
+double stability_margin(const analysis::Margins& loop, double Ts);
 
 // The largest error of coordinate `param` either way within ±limit for which the spec holds.
 Margin find_margin(const Candidate& candidate, const UncertainParam& param, const Config& config);

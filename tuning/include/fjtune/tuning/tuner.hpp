@@ -8,8 +8,9 @@
 //   diverged or non-finite run: cost = 1e6 × (2 - t_stop / t_end), never NaN
 //   loop constraints (MODEL.md section 10, on the config's plant at the hold): stable (default
 //   on: 100 s × ln(spectral radius)/Ts, plus 1 when unstable), phase_margin_deg and gain_margin
-//   (1 - value/bound), Ms (value/bound - 1); they add to the violation like the others, and
-//   with `stable` the result is never a candidate whose linearised loop is unstable.
+//   (1 - value/bound), Ms (value/bound - 1, default bound 2: MODEL.md section 10, "Tuning at the
+//   hold"); they add to the violation like the others, and with `stable` the result is never a
+//   candidate whose linearised loop is unstable. Robust: on every plant of the set too.
 //
 // Robust tuning replaces the single plant by a set of perturbed plants (true = nominal × (1 +
 // delta), [uncertainty]) and the cost by their mean, worst case or CVaR; a constraint must hold on
@@ -68,8 +69,15 @@ struct Assessment {
   // constraint ([tuning.constraints] stable, phase_margin_deg, gain_margin, Ms) asks for it.
   bool loop_checked = false;
   analysis::Margins loop;
-  bool loop_unstable() const { return loop_checked && loop.available && !loop.stable; }
-  // <= 0 where it holds, in the order stable, phase_margin_deg, gain_margin, Ms (the active ones).
+  // Robust: the loop constraints hold on every plant of the set as well. How many plants' loops
+  // are unstable, and for each active loop constraint the plant (index into scenarios(); -1: the
+  // config's plant) where it is worst, with that plant's margins.
+  long unstable_plants = 0;
+  std::vector<long> loop_worst_scenario;
+  std::vector<analysis::Margins> loop_worst;
+  bool loop_unstable() const { return loop_checked && ((loop.available && !loop.stable) || unstable_plants > 0); }
+  // <= 0 where it holds, in the order stable, phase_margin_deg, gain_margin, Ms (the active
+  // ones); robust: the worst over the config's plant and every plant of the set.
   std::vector<double> loop_constraint_values;
 };
 
@@ -124,8 +132,9 @@ class Problem {
  private:
   Assessment finish(Assessment a) const;  // violation, feasibility and merit from the rest
   std::vector<Scenario> runs_of(const Scenario& s) const;  // robust: the plants; then s itself
-  Assessment assessment_of(const Scenario& s, std::span<const SimResult> runs) const;  // runs_of(s)'s results
-  void check_loop(Assessment& a, const Scenario& s) const;  // the loop constraints
+  // runs_of(s)'s results: the plants' (robust), then s's.
+  Assessment assessment_of(const Scenario& s, std::span<const Scenario> plants, std::span<const SimResult> runs) const;
+  void check_loop(Assessment& a, const Scenario& s, std::span<const Scenario> plants) const;  // the loop constraints
   double scenario_cost(const SimResult& r) const;
   std::vector<double> scenario_constraints(const SimResult& r) const;
 
