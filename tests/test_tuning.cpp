@@ -104,6 +104,7 @@ TEST(Tuning, AnUnstableRegionIsSurvivedWithFiniteCosts) {
   c.scenario.drive.Vdc = 1e9;
   c.scenario.drive.Imax = 1e9;
   c.tuning.bounds[1] = {1e-4, 10.0, false};
+  c.tuning.loop.Ms.reset();  // the unconstrained search, which reaches the unstable region
   const Problem p(c, kind_of<CascadePi>(), false);
   const TuneResult r = tune(p);
   long diverged = 0;
@@ -129,6 +130,9 @@ TEST(Tuning, RobustGainsAreNoWorseOnTheWorstScenarioOfTheirSet) {
     if (kParamInfo[i].name == "m1") c.uncertainty.params[i].range = 0.5;
   }
   c.uncertainty.aggregate = Aggregate::Worst;
+  // Without the default Ms <= 2, which robust tuning asks of every plant and nominal tuning of
+  // one: the same constraints on both, so that the robust search can only do better on its set.
+  c.tuning.loop.Ms.reset();
   const Problem nominal(c, kind_of<SlidingMode>(), false);
   const Problem robust(c, kind_of<SlidingMode>(), true);
   EXPECT_EQ(robust.scenarios().size(), 5u);  // 4 corners and the centre

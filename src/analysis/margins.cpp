@@ -30,6 +30,59 @@ StateSpace series_loop(const StateSpace& P, const StateSpace& C) {
   return L;
 }
 
+// L(z) at many frequencies: A reduced once to upper Hessenberg form H = Q^T A Q (with Q^T B and
+// C Q), so that each (z I - H) x = Q^T B is solved by Gaussian elimination with pivoting between
+// adjacent rows, O(n^2) and without allocation, instead of a dense LU per frequency.
+class LoopResponse {
+ public:
+  LoopResponse(const StateSpace& sys, double Ts) : Ts_(Ts), d_(sys.D(0, 0)) {
+    if (sys.A.rows() == 0) return;
+    const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(sys.A);
+    H_ = hd.matrixH();
+    const Eigen::MatrixXd Q = hd.matrixQ();
+    b_ = Q.transpose() * sys.B.col(0);
+    c_ = sys.C.row(0) * Q;
+  }
+
+  std::complex<double> operator()(double f_hz) const {
+    using Complex = std::complex<double>;
+    const Eigen::Index n = H_.rows();
+    if (n == 0) return d_;
+    const Complex z = std::polar(1.0, 2.0 * M_PI * f_hz * Ts_);
+    Eigen::Matrix<Complex, Eigen::Dynamic, Eigen::Dynamic, 0, kMax, kMax> M(n, n);
+    Eigen::Matrix<Complex, Eigen::Dynamic, 1, 0, kMax, 1> x(n);
+    M = -H_.cast<Complex>();
+    M.diagonal().array() += z;
+    x = b_.cast<Complex>();
+    for (Eigen::Index k = 0; k + 1 < n; ++k) {  // rows k and k+1 hold column k
+      if (std::abs(M(k + 1, k)) > std::abs(M(k, k))) {
+        M.row(k).tail(n - k).swap(M.row(k + 1).tail(n - k));
+        std::swap(x(k), x(k + 1));
+      }
+      if (M(k + 1, k) == 0.0) continue;
+      const Complex m = M(k + 1, k) / M(k, k);
+      M.row(k + 1).tail(n - k - 1) -= m * M.row(k).tail(n - k - 1);
+      x(k + 1) -= m * x(k);
+    }
+    for (Eigen::Index k = n - 1; k >= 0; --k) {
+      Complex v = x(k);
+      for (Eigen::Index j = k + 1; j < n; ++j) v -= M(k, j) * x(j);
+      x(k) = v / M(k, k);
+    }
+    Complex y = d_;
+    for (Eigen::Index j = 0; j < n; ++j) y += c_(j) * x(j);
+    return y;
+  }
+
+ private:
+  static constexpr int kMax = 24;  // states (the loop has 6 to 8); larger: Eigen allocates
+  double Ts_;
+  double d_;
+  Eigen::MatrixXd H_;
+  Eigen::VectorXd b_;
+  Eigen::RowVectorXd c_;
+};
+
 // Closing u = -y: x+ = (A - B (1 + D)^-1 C) x.
 Eigen::MatrixXd closed_loop_matrix(const StateSpace& L) {
   return L.A - L.B * (L.C / (1.0 + L.D(0, 0)));
@@ -101,7 +154,7 @@ std::pair<double, double> bisect(const G& g, double a, double b) {
 }
 
 void find_crossings(LoopAnalysis& a, const std::vector<double>& grid) {
-  const auto L = [&](double f) { return frequency_response(a.loop, a.Ts, f); };
+  const LoopResponse L(a.loop, a.Ts);
   const auto log_gain = [&](double f) { return std::log(std::abs(L(f))); };
   const auto imag = [&](double f) { return L(f).imag(); };
   std::complex<double> prev = L(grid[0]);
@@ -179,7 +232,8 @@ std::pair<double, double> golden_maximum(const G& g, double lo, double hi, doubl
 // the peak; the smaller bumps are left alone (the Monte Carlo runs this for every draw).
 void sensitivity_peak(LoopAnalysis& a, const std::vector<double>& grid) {
   constexpr double kCandidate = 0.5, kRelative = 1e-9;
-  const auto S = [&](double f) { return 1.0 / std::abs(1.0 + frequency_response(a.loop, a.Ts, f)); };
+  const LoopResponse L(a.loop, a.Ts);
+  const auto S = [&](double f) { return 1.0 / std::abs(1.0 + L(f)); };
   const std::size_t n = grid.size();
   std::vector<double> s(n);
   for (std::size_t i = 0; i < n; ++i) s[i] = S(grid[i]);

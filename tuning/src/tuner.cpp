@@ -254,7 +254,8 @@ void Problem::check_loop(Assessment& a, const Scenario& s, std::span<const Scena
   if (!lc.any()) return;
   analysis::AnalysisOptions o;
   o.frequency_response = lc.needs_margins();
-  o.grid_points = 1500;
+  o.grid_points = 600;  // the Monte Carlo's coarse grid: Ms is still the refined peak
+  o.refine_points = 12;
   a.loop = analysis::margins_of(analysis::analyze_loop(s, o));
   a.loop_checked = true;
   a.loop_constraint_values = loop_values(lc, a.loop, s.simulation.Ts);
