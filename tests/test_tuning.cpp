@@ -271,6 +271,10 @@ TEST(Tuning, TheDefaultTuneIsStableWithMsAtMostTwoAtTheReferenceCost) {
     EXPECT_LE(check.Ms, 2.0 * (1 + 1e-6)) << to_string(ref.kind);
     EXPECT_NEAR(check.Ms, r.best.loop.Ms, 1e-3 * check.Ms) << to_string(ref.kind);  // the search's own Ms is the peak
     EXPECT_NEAR(r.best.cost, ref.cost, 0.02 * ref.cost) << to_string(ref.kind);
+    const std::string k = to_string(ref.kind);
+    RecordProperty(k + "_cost", std::to_string(r.best.cost));
+    RecordProperty(k + "_Ms_fjtune", std::to_string(r.best.loop.Ms));
+    RecordProperty(k + "_Ms_independent", std::to_string(check.Ms));
   }
 }
 
