@@ -152,7 +152,7 @@ void add_tuning_fields(std::vector<Field>& v) {
     gm.optional_real = [](Config& c) -> std::optional<double>& { return c.tuning.loop.gain_margin; };
     v.push_back(gm);
     Field ms{"tuning.constraints.Ms", FieldType::OptionalReal, "1",
-             "upper bound: sensitivity peak max |1/(1+L)| <= value (unset: none)"};
+             "upper bound: sensitivity peak max |1/(1+L)| <= value (0 or \"none\": no bound)"};
     ms.optional_real = [](Config& c) -> std::optional<double>& { return c.tuning.loop.Ms; };
     v.push_back(ms);
   }
@@ -174,6 +174,8 @@ void add_robustness_fields(std::vector<Field>& v) {
     f.optional_real = [i](Config& c) -> std::optional<double>& { return c.robustness.spec[i]; };
     v.push_back(f);
   }
+  v.push_back(boolean("spec.stable", "acceptable only if the linearised loop at the hold is stable (MODEL.md section 10)",
+                      [](Config& c) -> bool& { return c.robustness.stable; }));
   v.push_back(integer("robustness.samples", "Monte Carlo draws (seeded by uncertainty.seed)", {1, 10000000},
                       [](Config& c, long long n) { c.robustness.samples = static_cast<long>(n); },
                       [](const Config& c) { return static_cast<long long>(c.robustness.samples); }));
@@ -745,8 +747,9 @@ void validate_tuning(const TuningSpec& t, const Origins& where) {
     fail("tuning.constraints.phase_margin_deg", fmt::format("must be in (0, 180) deg, got {}", *t.loop.phase_margin_deg));
   if (t.loop.gain_margin && !(*t.loop.gain_margin > 1 && std::isfinite(*t.loop.gain_margin)))
     fail("tuning.constraints.gain_margin", fmt::format("must be a finite number > 1, got {}", *t.loop.gain_margin));
-  if (t.loop.Ms && !(*t.loop.Ms >= 1 && std::isfinite(*t.loop.Ms)))
-    fail("tuning.constraints.Ms", fmt::format("must be a finite number >= 1 (Ms is never below 1 at high frequency), got {}", *t.loop.Ms));
+  if (t.loop.Ms && *t.loop.Ms != 0 && !(*t.loop.Ms >= 1 && std::isfinite(*t.loop.Ms)))
+    fail("tuning.constraints.Ms", fmt::format("must be 0 or \"none\" (no bound) or a finite number >= 1 (Ms is never below 1 "
+                                              "at high frequency), got {}", *t.loop.Ms));
   for (std::size_t i = 0; i < bound_gains().size(); ++i) {
     const GainBounds& b = t.bounds[i];
     const std::string key = "tuning.bounds." + std::string(bound_gains()[i].name);
