@@ -7,6 +7,7 @@ add_executable(fjtune_tests
   test_arm.cpp
   test_arm_tune.cpp
   test_trajectory.cpp
+  test_link_control.cpp
   test_integrators.cpp
   test_controllers.cpp
   test_sliding_family.cpp

@@ -899,3 +899,33 @@ TEST_F(Cli, TuneDesignBoundHoldsTheImpliedKsAndRecordsTheBound) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.output.find("super-twisting"), std::string::npos) << r.output;
 }
+
+// MODEL.md section 12.11: on the default plant sfb brings the link to its target with Ms <= 2,
+// its log has the link measurements and the integral, and analyze gives the section's margins.
+TEST_F(Cli, SimulateSfbBringsTheLinkToItsTargetAndAnalyzeGivesMODELsMargins) {
+  const CommandResult r = fjtune("simulate --controller sfb", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const fs::path out = dir / "results/simulate/sfb";
+  const auto m = nlohmann::json::parse(read(out / "metrics.json"));
+  EXPECT_EQ(m["controller"], "sfb");
+  EXPECT_LE(std::abs(m["metrics"]["final_e_q"].get<double>()), 1e-4);
+  EXPECT_TRUE(m["margins"]["stable"].get<bool>());
+  EXPECT_LE(m["margins"]["Ms"].get<double>(), 2.0);
+  const std::string csv = read(out / "trajectory.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref,q_m,w_m,z");
+  EXPECT_NE(r.output.find("linearised loop at the hold: stable"), std::string::npos) << r.output;
+
+  const CommandResult a = fjtune("analyze --controller sfb", dir);
+  ASSERT_EQ(a.code, 0) << a.output;
+  const auto margins = nlohmann::json::parse(read(dir / "results/analyze/sfb/margins.json"));
+  EXPECT_TRUE(margins["stable"].get<bool>());
+  EXPECT_NEAR(margins["phase_margin_deg"].get<double>(), 63.8, 0.05);
+  EXPECT_NEAR(margins["gain_margin"].get<double>(), 258.0, 0.5);
+  EXPECT_NEAR(margins["Ms"].get<double>(), 1.02, 0.005);
+  // Explicit gains bypass the design and replay through the resolved config.
+  const CommandResult k = fjtune("simulate --controller sfb --set 'controller.sfb.k=[-2.11859, 0.0317709, 0.119104, 7.69410e-4, 99.6153]' --out given", dir);
+  ASSERT_EQ(k.code, 0) << k.output;
+  EXPECT_NE(read(dir / "given/config.toml").find("k = [-2.11859, 0.0317709, 0.119104, 0.00076941, 99.6153]"), std::string::npos)
+      << read(dir / "given/config.toml");
+  EXPECT_EQ(fjtune("simulate --controller sfb --set 'controller.sfb.k=[1, 2]' --out bad", dir).code, 2);
+}

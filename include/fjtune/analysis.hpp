@@ -47,9 +47,10 @@ ContinuousPlant linearise_plant(const PlantParams<double>& plant, double q_hold)
 // Zero-order-hold discretisation at Ts: [[Ad, Bd], [0, I]] = exp([[A, B], [0, 0]] Ts).
 StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double Ts);
 
-// P(z): T* -> (theta_m, Omega_m). States [q, w, theta, Omega, I, xi_current]; ideal sensors.
+// P(z): T* -> (theta_m, Omega_m), or (q_m, theta_m, Omega_m) `with_link` (the link-side laws,
+// MODEL.md 12.8). States [q, w, theta, Omega, I, xi_current]; ideal sensors.
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
-                                 const CurrentLoopGains& current, double Ts, double q_hold);
+                                 const CurrentLoopGains& current, double Ts, double q_hold, bool with_link = false);
 
 // The position controllers' linear parts, from their equations in controllers.hpp: inputs the
 // measured (theta_m, Omega_m) deviations, output T*; the references are constant at the hold.
@@ -66,6 +67,9 @@ StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double
 StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts,
                             double q_hold);
 // (STA has none: alpha sqrt(|S|) sign(S) has an infinite slope at S = 0.)
+// The link-side laws pdg and sfb (MODEL.md 12.8): inputs (q_m, theta_m, Omega_m), states those of
+// (q_m,k-1, w_m,k-1, z) that reach T* (the link-speed filter and the link integral), from
+// AutoDiffScalar derivatives of the laws' own output<T> and link_speed_step<T>.
 
 struct GainCrossover {
   double frequency_hz;

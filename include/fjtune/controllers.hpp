@@ -1,5 +1,6 @@
 #pragma once
-// Controllers of MODEL.md section 4, all running on the *nominal* parameters, and the registry
+// Controllers of MODEL.md sections 4 and 9 (the link-side laws of section 12 are in
+// link_controllers.hpp), all running on the *nominal* parameters, and the registry
 // that makes the set open: one class per controller carrying its own descriptor.
 //
 // Motor-side references: theta_ref = N q_ref, Omega_ref = N w_ref, dOmega_ref = N a_ref,
@@ -31,6 +32,9 @@
 //   kChannels (ChannelSpec)                               extra log channels, e.g. the surface S
 //   kUsesLoadEstimate                                     needs the nominal gravity estimate
 //   Controller(const Gains&, const PlantParams<double>& nominal, const DriveLimits&, double Ts)
+//     (or with a fifth argument, the joint's JointTarget, for a design that needs the target)
+//   kUsesLink (optional, default false)                   a link-side law: reads ControlInput's
+//                                                         link reference, q_m and w_m
 //   double torque(const ControlInput&);  void reset();  void channels(double* out) const;
 // and one entry in ControllerTypes below. Everything else (config keys, gains.json, CLI choices,
 // display names, tuning, robustness, the simulator) reads the registry; a missing member is a
@@ -44,96 +48,11 @@
 #include <type_traits>
 #include <utility>
 
+#include "fjtune/control_basics.hpp"
+#include "fjtune/link_controllers.hpp"
 #include "fjtune/params.hpp"
 
 namespace fjtune {
-
-struct MotorReference {
-  double theta = 0.0;   // rad
-  double Omega = 0.0;   // rad/s
-  double dOmega = 0.0;  // rad/s²
-};
-
-struct Measurement {
-  double q = 0.0;      // link angle, rad (link encoder; not used by the controllers here)
-  double theta = 0.0;  // motor angle, rad
-  double Omega = 0.0;  // motor speed, rad/s
-  double I = 0.0;      // phase current, A
-};
-
-// What a position controller sees at a sample.
-struct ControlInput {
-  MotorReference r;
-  Measurement m;
-  // The nominal gravity torque on this joint at the rigid-joint estimate q = theta_m/N, N m
-  // (computed by the loop only for controllers with kUsesLoadEstimate).
-  double gravity = 0.0;
-};
-
-inline double saturate(double u, double limit) { return std::clamp(u, -limit, limit); }
-
-// Motor-side references from the link reference (q, w, a); `deflection_comp` adds the nominal
-// static spring deflection and its first two time derivatives (single joint).
-inline MotorReference motor_reference(double q, double w, double a, const PlantParams<double>& nom,
-                                      bool deflection_comp) {
-  MotorReference r{nom.N * q, nom.N * w, nom.N * a};
-  if (deflection_comp) {
-    const double c = nom.N * nom.m1 * kGravity * nom.l1 / nom.K;
-    const double s = std::sin(q);
-    const double co = std::cos(q);
-    r.theta += c * s;
-    r.Omega += c * co * w;
-    r.dOmega += c * (co * a - s * w * w);
-  }
-  return r;
-}
-
-// A PI integrator with clamping anti-windup; returns the saturated output. The gain arrives
-// pre-multiplied by Ts (xi += ki_Ts e): the loop's critical path is latency-bound.
-class ClampedPi {
- public:
-  double step(double e, double u_without_integral, double ki_Ts, double limit) {
-    const double u = u_without_integral + xi_;
-    const double y = saturate(u, limit);
-    if (u == y || e * u < 0.0) xi_ += ki_Ts * e;
-    return y;
-  }
-  void reset() { xi_ = 0.0; }
-  double integral() const { return xi_; }
-
- private:
-  double xi_ = 0.0;
-};
-
-// Descriptor entries.
-template <class G>
-struct GainField {
-  std::string_view name;
-  std::string_view unit;
-  std::string_view meaning;
-  double G::*member;
-  double lo, hi;  // the default search box (tuning.bounds.*): two decades either side of the default
-};
-template <class G>
-struct FlagField {
-  std::string_view name;
-  std::string_view meaning;
-  bool G::*member;
-};
-struct ChannelSpec {
-  std::string_view name;
-  std::string_view unit;
-  std::string_view meaning;
-};
-
-struct CurrentLoopGains {
-  double bandwidth_hz = 500.0;  // current-loop bandwidth fc, Hz
-};
-
-struct DriveLimits {
-  double Vdc = 24.0;  // voltage limit, V
-  double Imax = 8.0;  // current (torque) limit, A
-};
 
 class CascadePi {
  public:
@@ -362,8 +281,24 @@ class CurrentLoop {
 // ---- The registry ------------------------------------------------------------------------
 // Every position controller, in the order of the CLI's choices. Adding one here (and its class)
 // is the whole change: the compiler names whatever the class still lacks.
-using ControllerTypes = std::tuple<CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting>;
+using ControllerTypes = std::tuple<CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting, PdGravity, StateFeedback>;
 inline constexpr std::size_t kControllerCount = std::tuple_size_v<ControllerTypes>;
+
+// A link-side law (MODEL.md section 12): the loop fills ControlInput::link and ::w_m for it.
+template <class C>
+inline constexpr bool kUsesLink = requires { requires C::kUsesLink; };
+
+// Builds controller C of one joint; a law whose design needs the joint's target (the sfb's
+// design_q defaults to qf) takes it as a fifth argument.
+template <class C>
+C make_controller(const typename C::Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts,
+                  const JointTarget& target) {
+  if constexpr (std::is_constructible_v<C, const typename C::Gains&, const PlantParams<double>&, const DriveLimits&, double,
+                                        const JointTarget&>)
+    return C(g, nom, d, Ts, target);
+  else
+    return C(g, nom, d, Ts);
+}
 
 // Which controller: an index into ControllerTypes.
 struct ControllerKind {

@@ -22,7 +22,7 @@ template <class C>
 concept PositionControllerType = requires(C c, const C cc, const ControlInput& in, double* out,
                                           const typename C::Gains& g, const PlantParams<double>& nom,
                                           const DriveLimits& d) {
-  { C(g, nom, d, 1e-4) };
+  { make_controller<C>(g, nom, d, 1e-4, JointTarget{}) };
   { c.torque(in) } -> std::convertible_to<double>;
   { c.reset() };
   { cc.channels(out) };
@@ -155,8 +155,11 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   });
   auto dither = make_joint_array(seq, [&](int j) { return Prbs(sc.experiment, Ts, options.dither, dither_stream(j)); });
   auto controller = make_joint_array(seq, [&](int j) {
-    return Controller(gains[static_cast<std::size_t>(j)], nom[static_cast<std::size_t>(j)], sc.drive, Ts);
+    const JointTarget target{sc.trajectory.joint(j).final_angle()};
+    return make_controller<Controller>(gains[static_cast<std::size_t>(j)], nom[static_cast<std::size_t>(j)], sc.drive, Ts, target);
   });
+  // The link-speed estimate w_m (MODEL.md section 12.2), for the link-side laws only.
+  auto link_speed = make_joint_array(seq, [&](int) { return LinkSpeedEstimate(sc.sensors.link_speed_hz, Ts); });
   auto metrics = make_joint_array(seq, [&](int j) {
     const TrajectorySpec t = sc.trajectory.joint(j);
     return MetricsAccumulator(Ts, truth[static_cast<std::size_t>(j)].N, truth[static_cast<std::size_t>(j)].R, t.qi[0], t.final_angle(),
@@ -169,11 +172,13 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
     controller[jj].reset();
     current_loop[jj].reset();
     sensors[jj].reset();
+    link_speed[jj].reset();
   }
 
   const long log_every = options.log_every;
   SimResult result;
   result.joints = NJ;
+  result.link_measurements = kUsesLink<Controller>;
   for (const ChannelSpec& c : Controller::kChannels) result.channels.push_back(c);
   static_assert(Controller::kChannels.size() <= kMaxChannels, "raise kMaxChannels");
   if (log_every > 0) result.log.reserve(static_cast<std::size_t>(NJ * (n / log_every + 1)));
@@ -186,7 +191,7 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   const bool hooked = options.loop_gain != 1.0 || options.torque_injection != nullptr;
   typename Plant::template Input<double> V;
   std::array<Measurement, NJ> m;
-  std::array<double, NJ> T_ref, I_ref;
+  std::array<double, NJ> T_ref, I_ref, w_m{};
   std::array<MotorReference, NJ> mref;
   std::array<ReferenceSample, NJ> ref;
 
@@ -207,7 +212,12 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
       const auto jj = static_cast<std::size_t>(j);
       ref[jj] = trajectory[jj].at(t);
       mref[jj] = motor_reference(ref[jj].q, ref[jj].w, ref[jj].a, nom[jj], deflection_comp[jj]);
-      T_ref[jj] = controller[jj].torque({mref[jj], m[jj], gravity[j]});
+      ControlInput in{mref[jj], m[jj], gravity[j], {}, 0.0};
+      if constexpr (kUsesLink<Controller>) {
+        in.link = ref[jj];
+        in.w_m = w_m[jj] = link_speed[jj].update(m[jj].q);
+      }
+      T_ref[jj] = controller[jj].torque(in);
       if (hooked)
         T_ref[jj] = options.loop_gain * T_ref[jj] + (options.torque_injection ? options.torque_injection(t) : 0.0);
       I_ref[jj] = T_ref[jj] / nom[jj].Kt + dither[jj].at(k);
@@ -222,6 +232,7 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
         LogRow row{t, ref[jj].q, x[Plant::index(kQ, j)], x[Plant::index(kW, j)], mref[jj].theta,
                    x[Plant::index(kTheta, j)], mref[jj].Omega, x[Plant::index(kOmega, j)], I_ref[jj],
                    x[Plant::index(kI, j)], V[j], T_ref[jj], m[jj].q, m[jj].theta, m[jj].Omega, m[jj].I, {}};
+        row.w_m = w_m[jj];
         controller[jj].channels(row.channels.data());
         result.log.push_back(row);
       }

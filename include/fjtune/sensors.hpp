@@ -34,6 +34,7 @@ struct SensorOptions {
   double current_gain = 1.0;        // current sensor gain, 1
   double current_offset = 0.0;      // current sensor offset, A
   int current_delay = 0;            // current sensor delay, whole samples (0 .. kMaxCurrentDelay)
+  double link_speed_hz = 100.0;     // cut-off f_w of the link-speed estimate w_m, Hz (MODEL.md 12.2)
 
   static constexpr int kMaxCurrentDelay = 64;
 
@@ -109,6 +110,33 @@ class Sensors {
   std::array<double, SensorOptions::kMaxCurrentDelay + 1> current_history_{};
   double theta_previous_ = 0.0;
   double speed_filtered_ = 0.0;
+};
+
+// The link-speed estimate of MODEL.md section 12.2: a first-order low-pass on the backward
+// difference of q_m,  w_m,k = w_m,k-1 + a ((q_m,k - q_m,k-1)/Ts - w_m,k-1),  a = 1 - exp(-2 pi f_w Ts),
+// starting at rest (q_m,-1 = q_m,0, w_m,-1 = 0). One step over any scalar (the linear analysis
+// differentiates it), and the estimator that holds its two states.
+template <class T>
+T link_speed_step(const T& w_previous, const T& q_previous, const T& q_m, double a, double Ts) {
+  return w_previous + a * ((q_m - q_previous) / Ts - w_previous);
+}
+
+class LinkSpeedEstimate {
+ public:
+  LinkSpeedEstimate(double cutoff_hz, double Ts) : a_(1.0 - std::exp(-2.0 * M_PI * cutoff_hz * Ts)), Ts_(Ts) {}
+  double update(double q_m) {
+    if (!started_) q_previous_ = q_m, started_ = true;
+    w_ = link_speed_step(w_, q_previous_, q_m, a_, Ts_);
+    q_previous_ = q_m;
+    return w_;
+  }
+  void reset() { started_ = false, w_ = 0.0, q_previous_ = 0.0; }
+  double gain() const { return a_; }  // a
+
+ private:
+  double a_, Ts_;
+  bool started_ = false;
+  double w_ = 0.0, q_previous_ = 0.0;
 };
 
 std::string to_string(SpeedSensing s);

@@ -26,6 +26,7 @@ struct LogRow {
   double t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref;
   double q_m, theta_m, Omega_m, I_m;         // what the sensors measured
   std::array<double, kMaxChannels> channels;  // the controller's extra channels (SimResult::channels)
+  double w_m = 0.0;  // the link-speed estimate, rad/s (link-side laws only, MODEL.md 12.2; else 0)
 };
 
 struct RunOptions {
@@ -48,6 +49,7 @@ struct SimResult {
   // Logged samples, `joints` rows each (joint 1 first): row k * joints + j.
   std::vector<LogRow> log;
   std::vector<ChannelSpec> channels;   // names of LogRow::channels (e.g. the SMC's surface S)
+  bool link_measurements = false;      // a link-side law ran: the log's q_m and w_m are its inputs (MODEL.md 12.10)
 };
 
 // An arm's scalar metrics from its joints' (MODEL.md section 8): sums, maxima, the pooled rms

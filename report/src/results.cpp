@@ -70,12 +70,16 @@ void table(std::ostream& os, const SimResult& r, const std::vector<std::string>&
 
 void trajectory_csv(std::ostream& os, const SimResult& r) {
   std::vector<std::string> names{"q_ref", "q", "w", "theta_ref", "theta", "Omega_ref", "Omega", "I_ref", "I", "V", "T_ref"};
+  // The link-side laws' inputs (MODEL.md 12.10): the link encoder and the link-speed estimate.
+  const bool link = r.link_measurements;
+  if (link) names.insert(names.end(), {"q_m", "w_m"});
   for (const ChannelSpec& c : r.channels) names.emplace_back(c.name);
   const std::size_t channels = r.channels.size();
-  table(os, r, names, [channels](const LogRow& x, double* v) {
+  table(os, r, names, [channels, link](const LogRow& x, double* v) {
     const double row[] = {x.q_ref, x.q, x.w, x.theta_ref, x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref};
     std::size_t n = 0;
     for (double value : row) v[n++] = value;
+    if (link) v[n++] = x.q_m, v[n++] = x.w_m;
     for (std::size_t c = 0; c < channels; ++c) v[n++] = x.channels[c];
     return n;
   });

@@ -1,11 +1,18 @@
 // The position controllers' linear parts at the hold (MODEL.md section 10), each derived from its
-// equations in controllers.hpp; inputs (theta_m, Omega_m), output T*. See analysis.hpp.
+// equations in controllers.hpp; inputs (theta_m, Omega_m), output T*. The link-side laws'
+// (section 12.8; inputs (q, theta, Omega)) are the AutoDiffScalar derivatives of their own sample
+// maps (link_controllers.hpp). See analysis.hpp.
 #include <fmt/format.h>
 
 #include <cmath>
 #include <type_traits>
 
+#include <Eigen/Core>
+#include <unsupported/Eigen/AutoDiff>
+
 #include "fjtune/analysis.hpp"
+#include "fjtune/plant.hpp"
+#include "fjtune/sensors.hpp"
 
 namespace fjtune::analysis {
 
@@ -54,6 +61,61 @@ StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantPara
 
 namespace {
 
+// A link-side law's sample map at the hold (MODEL.md section 12.8), differentiated with
+// AutoDiffScalar through the law's own output<T> and the loop's link_speed_step<T>:
+//   states  x = (q_m,k-1, w_m,k-1, z),  inputs y = (q, theta, Omega),
+//   w_m = link_speed_step(w_m,k-1, q_m,k-1, q),  T* = output(ref, q, theta, Omega, w_m, z),
+//   x+ = (q, w_m, z + Ts (q_ref - q)).
+// States that cannot reach T* are left out (an unused integral would be an eigenvalue at 1).
+template <class C>
+StateSpace link_law_linear_part(const Scenario& sc, double q_hold) {
+  using Derivatives = Eigen::Matrix<double, 6, 1>;  // d/d[q_prev, w_prev, z, q, theta, Omega]
+  using AD = Eigen::AutoDiffScalar<Derivatives>;
+  const PlantParams<double>& nom = sc.nominal[0];
+  const double Ts = sc.simulation.Ts;
+  const C law = make_controller<C>(sc.gains_of<C>(), nom, sc.drive, Ts, JointTarget{sc.trajectory.final_angle()});
+  const State x0 = equilibrium_state(sc.plant[0], q_hold);
+  const ReferenceSample ref{q_hold, 0.0, 0.0, 0.0, 0.0};
+  const double a = LinkSpeedEstimate(sc.sensors.link_speed_hz, Ts).gain();
+  const double at[6] = {x0[kQ], 0.0, 0.0, x0[kQ], x0[kTheta], x0[kOmega]};
+  AD v[6];
+  for (int i = 0; i < 6; ++i) v[i] = AD(at[i], 6, i);
+  const AD w_m = link_speed_step<AD>(v[1], v[0], v[3], a, Ts);
+  const AD u = law.template output<AD>(ref, LinkFeedback<AD>{v[3], v[4], v[5], w_m, v[2]});
+  const AD next[3] = {v[3], w_m, v[2] + Ts * (ref.q - v[3])};
+  Eigen::Matrix3d A, B;
+  Eigen::RowVector3d Cr, Dr;
+  for (int i = 0; i < 3; ++i) {
+    A.row(i) = next[i].derivatives().head<3>().transpose();
+    B.row(i) = next[i].derivatives().tail<3>().transpose();
+  }
+  Cr = u.derivatives().head<3>().transpose();
+  Dr = u.derivatives().tail<3>().transpose();
+  // The states that reach the output, directly or through one another.
+  bool used[3] = {Cr(0) != 0.0, Cr(1) != 0.0, Cr(2) != 0.0};
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (int s = 0; s < 3; ++s)
+      for (int t = 0; t < 3; ++t)
+        if (!used[s] && used[t] && A(t, s) != 0.0) used[s] = grew = true;
+  }
+  std::vector<int> keep;
+  for (int s = 0; s < 3; ++s)
+    if (used[s]) keep.push_back(s);
+  const auto n = static_cast<Eigen::Index>(keep.size());
+  StateSpace c;
+  c.A = Eigen::MatrixXd(n, n);
+  c.B = Eigen::MatrixXd(n, 3);
+  c.C = Eigen::MatrixXd(1, n);
+  c.D = Dr;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = 0; j < n; ++j) c.A(i, j) = A(keep[static_cast<std::size_t>(i)], keep[static_cast<std::size_t>(j)]);
+    c.B.row(i) = B.row(keep[static_cast<std::size_t>(i)]);
+    c.C(0, i) = Cr(keep[static_cast<std::size_t>(i)]);
+  }
+  return c;
+}
+
 constexpr const char* kNoBoundaryLayer =
     "with phi = 0 it switches on sign(S), which has no derivative at S = 0: no linearisation (set phi > 0 for a "
     "boundary layer)";
@@ -88,6 +150,14 @@ std::optional<StateSpace> linear_part(std::type_identity<SuperTwisting>, const S
   return std::nullopt;
 }
 
+// The link-side laws (MODEL.md 12.8): inputs (q, theta, Omega), from their own sample maps.
+std::optional<StateSpace> linear_part(std::type_identity<PdGravity>, const Scenario& sc, double q_hold, std::string*) {
+  return link_law_linear_part<PdGravity>(sc, q_hold);
+}
+std::optional<StateSpace> linear_part(std::type_identity<StateFeedback>, const Scenario& sc, double q_hold, std::string*) {
+  return link_law_linear_part<StateFeedback>(sc, q_hold);
+}
+
 }  // namespace
 
 std::optional<StateSpace> controller_linear_part(const Scenario& sc, double q_hold, std::string* why_not) {
@@ -98,7 +168,8 @@ std::optional<StateSpace> controller_linear_part(const Scenario& sc, double q_ho
   }
   return visit_controller(sc.controller, [&](auto tag) {
     using C = typename decltype(tag)::type;
-    return linear_part(tag, sc.gains_of<C>(), sc.nominal[0], sc.simulation.Ts, q_hold, why_not);
+    if constexpr (kUsesLink<C>) return linear_part(tag, sc, q_hold, why_not);
+    else return linear_part(tag, sc.gains_of<C>(), sc.nominal[0], sc.simulation.Ts, q_hold, why_not);
   });
 }
 

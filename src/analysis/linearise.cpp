@@ -45,9 +45,10 @@ StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, d
 
 // Current loop (section 4, no limit): I* = T*/Kt_nom, e = I* - I_m,
 //   V = L_nom wc e + xi + KE_nom Omega_m,  xi+ = xi + R_nom wc Ts e,
-// then x+ = Ad x + Bd V. States [x; xi], input T*, outputs (theta_m, Omega_m).
+// then x+ = Ad x + Bd V. States [x; xi], input T*, outputs (theta_m, Omega_m), with q_m first for
+// the link-side laws (MODEL.md 12.8).
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
-                                 const CurrentLoopGains& current, double Ts, double q_hold) {
+                                 const CurrentLoopGains& current, double Ts, double q_hold, bool with_link) {
   const ContinuousPlant lin = linearise_plant(plant, q_hold);
   const StateSpace zoh = zero_order_hold(lin.A, lin.B, Ts);
   const double wc = 2.0 * M_PI * current.bandwidth_hz;
@@ -65,10 +66,12 @@ StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantPa
   P.B = Eigen::MatrixXd::Zero(6, 1);
   P.B.topRows(5) = zoh.B * (kp / nominal.Kt);
   P.B(5, 0) = ki_Ts / nominal.Kt;
-  P.C = Eigen::MatrixXd::Zero(2, 6);
-  P.C(0, kTheta) = 1.0;
-  P.C(1, kOmega) = 1.0;
-  P.D = Eigen::MatrixXd::Zero(2, 1);
+  const int first = with_link ? 1 : 0;  // (q,) theta, Omega
+  P.C = Eigen::MatrixXd::Zero(2 + first, 6);
+  if (with_link) P.C(0, kQ) = 1.0;
+  P.C(first, kTheta) = 1.0;
+  P.C(first + 1, kOmega) = 1.0;
+  P.D = Eigen::MatrixXd::Zero(2 + first, 1);
   return P;
 }
 

@@ -189,7 +189,8 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   if (!C) return a;
   a.available = true;
   a.controller = *C;
-  a.plant = torque_to_measurement(sc.plant[0], sc.nominal[0], sc.current_loop, a.Ts, a.q_hold);
+  const bool link = visit_controller(sc.controller, [](auto tag) { return kUsesLink<typename decltype(tag)::type>; });
+  a.plant = torque_to_measurement(sc.plant[0], sc.nominal[0], sc.current_loop, a.Ts, a.q_hold, link);
   a.loop = series_loop(a.plant, a.controller);
   a.closed_loop = closed_loop_matrix(a.loop);
   eigen_analysis(a, sc.plant[0]);

@@ -12,6 +12,7 @@ foreach(FJTUNE_NJ RANGE 1 6)
 endforeach()
 add_library(fjtune_core
   trajectory.cpp
+  link_design.cpp
   scenario.cpp
   simulator.cpp
   ${fjtune_simulate_joints}

@@ -19,7 +19,7 @@ namespace {
 
 // JointReal / JointBoolean: one value per joint (MODEL.md section 8): a scalar for every joint,
 // or an array of plant.joints values, base outwards.
-enum class FieldType { Real, OptionalReal, Integer, Boolean, Choice, Waypoints, Bounds, JointReal, JointBoolean };
+enum class FieldType { Real, OptionalReal, Integer, Boolean, Choice, Waypoints, Bounds, JointReal, JointBoolean, OptionalArray };
 
 struct Field {
   std::string key;  // dotted, e.g. "plant.Jm"
@@ -38,6 +38,10 @@ struct Field {
   std::function<GainBounds&(Config&)> bounds = nullptr;
   std::function<double&(Config&, int)> joint_real = nullptr;
   std::function<bool&(Config&, int)> joint_boolean = nullptr;
+  // OptionalArray: exactly array_size reals, or unset ("none").
+  std::size_t array_size = 0;
+  std::function<void(Config&, const std::optional<std::vector<double>>&)> set_array = nullptr;
+  std::function<std::optional<std::vector<double>>(const Config&)> get_array = nullptr;
 };
 
 Field joint_real(std::string key, std::string unit, std::string meaning, std::function<double&(Config&, int)> ref) {
@@ -244,13 +248,13 @@ const std::vector<Field>& schema() {
     v.push_back(real("drive.Vdc", "V", "voltage limit, |V| <= Vdc", [](Config& c) -> double& { return c.scenario.drive.Vdc; }));
     v.push_back(real("drive.Imax", "A", "current limit; torque command limited to Kt_nom Imax", [](Config& c) -> double& { return c.scenario.drive.Imax; }));
 
-    v.push_back(choice("trajectory.type", "reference shape", {"cubic", "quintic", "waypoints"},
+    v.push_back(choice("trajectory.type", "reference shape (septic: zero jerk at both ends, MODEL.md section 12.1)", {"cubic", "quintic", "waypoints", "septic"},
                        [](Config& c, int i) { c.scenario.trajectory.type = static_cast<TrajectoryType>(i); },
                        [](const Config& c) { return static_cast<int>(c.scenario.trajectory.type); }));
     v.push_back(joint_real("trajectory.qi", "rad", "initial link angle (start at rest in equilibrium)", [](Config& c, int j) -> double& { return c.scenario.trajectory.qi[static_cast<std::size_t>(j)]; }));
-    v.push_back(joint_real("trajectory.qf", "rad", "final link angle (cubic, quintic)", [](Config& c, int j) -> double& { return c.scenario.trajectory.qf[static_cast<std::size_t>(j)]; }));
-    v.push_back(real("trajectory.tf", "s", "duration of the move (cubic, quintic)", [](Config& c) -> double& { return c.scenario.trajectory.tf; }));
-    v.push_back(choice("trajectory.waypoint_shape", "shape of each waypoint move", {"cubic", "quintic"},
+    v.push_back(joint_real("trajectory.qf", "rad", "final link angle (cubic, quintic, septic)", [](Config& c, int j) -> double& { return c.scenario.trajectory.qf[static_cast<std::size_t>(j)]; }));
+    v.push_back(real("trajectory.tf", "s", "duration of the move (cubic, quintic, septic)", [](Config& c) -> double& { return c.scenario.trajectory.tf; }));
+    v.push_back(choice("trajectory.waypoint_shape", "shape of each waypoint move", {"cubic", "quintic", "septic"},
                        [](Config& c, int i) { c.scenario.trajectory.waypoint_shape = static_cast<MoveShape>(i); },
                        [](const Config& c) { return static_cast<int>(c.scenario.trajectory.waypoint_shape); }));
     {
@@ -286,6 +290,28 @@ const std::vector<Field>& schema() {
                                   [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
       }
     });
+    // The sfb's design point and explicit gains (MODEL.md sections 12.5, 12.10); one joint.
+    {
+      Field f{"controller.sfb.design_q", FieldType::OptionalReal, "rad",
+              "linearisation point of the LQR design (unset: the target trajectory.qf)"};
+      f.optional_real = [](Config& c) -> std::optional<double>& { return c.scenario.gains_of<StateFeedback>(0).design_q; };
+      v.push_back(f);
+      Field k{"controller.sfb.k", FieldType::OptionalArray, "N m/rad, N m s/rad, N m/rad, N m s/rad, N m/(rad s)",
+              "explicit gains [k_q, k_w, k_theta, k_Omega, k_z] (link rad, link rad/s, motor rad, motor rad/s, link rad s); "
+              "unset: from the LQR"};
+      k.array_size = 5;
+      k.set_array = [](Config& c, const std::optional<std::vector<double>>& a) {
+        auto& g = c.scenario.gains_of<StateFeedback>(0);
+        if (!a) return g.k.reset();
+        g.k = std::array<double, 5>{(*a)[0], (*a)[1], (*a)[2], (*a)[3], (*a)[4]};
+      };
+      k.get_array = [](const Config& c) -> std::optional<std::vector<double>> {
+        const auto& g = c.scenario.gains_of<StateFeedback>(0);
+        if (!g.k) return std::nullopt;
+        return std::vector<double>(g.k->begin(), g.k->end());
+      };
+      v.push_back(k);
+    }
 
     v.push_back(real("sensors.motor_counts", "counts/rev", "motor encoder counts per motor revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.motor_counts; }));
     v.push_back(real("sensors.link_counts", "counts/rev", "link encoder counts per link revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.link_counts; }));
@@ -300,6 +326,7 @@ const std::vector<Field>& schema() {
                         [](const Config& c) { return static_cast<long long>(c.scenario.sensors.seed); }));
     v.push_back(real("sensors.current_gain", "1", "current sensor gain: I_m = gain I(t - delay Ts) + offset", [](Config& c) -> double& { return c.scenario.sensors.current_gain; }));
     v.push_back(real("sensors.current_offset", "A", "current sensor offset", [](Config& c) -> double& { return c.scenario.sensors.current_offset; }));
+    v.push_back(real("sensors.link_speed_hz", "Hz", "cut-off of the link-speed estimate w_m (low-pass on the difference of q_m; link-side laws, MODEL.md 12.2)", [](Config& c) -> double& { return c.scenario.sensors.link_speed_hz; }));
     v.push_back(integer("sensors.current_delay", "current sensor delay, whole samples", {0, SensorOptions::kMaxCurrentDelay},
                         [](Config& c, long long n) { c.scenario.sensors.current_delay = static_cast<int>(n); },
                         [](const Config& c) { return static_cast<long long>(c.scenario.sensors.current_delay); }));
@@ -516,6 +543,24 @@ void apply(Config& c, const Field& f, const toml::node& node, const std::string&
     case FieldType::Bounds:
       f.bounds(c) = read_bounds(f, node, where);
       break;
+    case FieldType::OptionalArray: {
+      if (node.is_string() && *node.value<std::string>() == "none") {
+        f.set_array(c, std::nullopt);
+        break;
+      }
+      const toml::array* a = node.as_array();
+      if (!a || a->size() != f.array_size)
+        throw InputError(fmt::format("{}{} must be an array of {} numbers ({}), got {}", where, f.key, f.array_size, f.unit,
+                                     a ? fmt::format("an array of {}", a->size()) : type_name(node)));
+      std::vector<double> values;
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        if (!(*a)[i].is_number())
+          throw InputError(fmt::format("{}{}[{}] must be a number, got {}", where, f.key, i + 1, type_name((*a)[i])));
+        values.push_back(*(*a)[i].value<double>());
+      }
+      f.set_array(c, values);
+      break;
+    }
   }
 }
 
@@ -625,6 +670,13 @@ std::optional<std::string> value_text(const Config& c, const Field& f) {
       if (b.fixed) return format_real(b.lo);
       return fmt::format("[{}, {}]", format_real(b.lo), format_real(b.hi));
     }
+    case FieldType::OptionalArray: {
+      const std::optional<std::vector<double>> a = f.get_array(c);
+      if (!a) return std::nullopt;  // the default is unset
+      std::vector<std::string> items;
+      for (double x : *a) items.push_back(format_real(x));
+      return fmt::format("[{}]", fmt::join(items, ", "));
+    }
     case FieldType::JointReal:
     case FieldType::JointBoolean: {
       // One value when every joint has it, else one per joint.
@@ -644,6 +696,7 @@ std::string type_text(const Field& f) {
     case FieldType::Real: return "real";
     case FieldType::OptionalReal: return "real (optional)";
     case FieldType::Bounds: return "[lo, hi] or real";
+    case FieldType::OptionalArray: return fmt::format("array of {} reals (optional)", f.array_size);
     case FieldType::Integer: return "integer";
     case FieldType::Boolean: return "boolean";
     case FieldType::Choice: return fmt::format("{}", fmt::join(f.choices, " | "));
@@ -691,7 +744,7 @@ void validate_meaningful(const Scenario& sc, const Origins& where) {
     for (int j = 0; j < sc.joints; ++j) angle(joint_key("trajectory.qf", j), t.qf[static_cast<std::size_t>(j)]);
     if (!t.waypoints.empty())
       fail("trajectory.waypoints", fmt::format("are set but trajectory.type is \"{}\", which ignores them: set trajectory.type "
-                                               "= \"waypoints\" or remove them", t.type == TrajectoryType::Cubic ? "cubic" : "quintic"));
+                                               "= \"waypoints\" or remove them", to_string(t.type)));
   }
   // Noise beyond the current limit measures nothing but noise.
   if (!(sc.sensors.current_noise_std <= sc.drive.Imax))

@@ -140,11 +140,28 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
     c.fail("current_loop.bandwidth_hz", fmt::format("< the Nyquist frequency 1/(2 Ts) = {} Hz", nyquist), s.current_loop.bandwidth_hz);
 
   for_each_controller([&](auto tag) { check_gains<typename decltype(tag)::type>(c, s); });
+  // The link-side laws (MODEL.md section 12) are of one joint here; the arm's forms (12.9) are not built.
+  visit_controller(s.controller, [&](auto tag) {
+    using C = typename decltype(tag)::type;
+    if (kUsesLink<C> && s.joints > 1)
+      c.fail("controller.type", fmt::format("\"{}\" is for one joint only (plant.joints = 1): its arm form (MODEL.md "
+                                            "section 12.9) is not implemented", C::kName));
+  });
+  {
+    const StateFeedback::Gains& g = s.gains_of<StateFeedback>();
+    if (g.k) {
+      for (std::size_t i = 0; i < g.k->size(); ++i) c.finite(fmt::format("controller.sfb.k[{}]", i + 1), (*g.k)[i]);
+    } else {
+      c.positive("controller.sfb.r", g.r);
+    }
+    if (g.design_q) c.finite("controller.sfb.design_q", *g.design_q);
+  }
 
   const SensorOptions& se = s.sensors;
   c.non_negative("sensors.motor_counts", se.motor_counts);
   c.non_negative("sensors.link_counts", se.link_counts);
   c.positive("sensors.speed_filter_hz", se.speed_filter_hz);
+  c.positive("sensors.link_speed_hz", se.link_speed_hz);
   c.non_negative("sensors.current_noise_std", se.current_noise_std);
   c.non_negative("sensors.speed_noise_std", se.speed_noise_std);
   c.positive("sensors.current_gain", se.current_gain);

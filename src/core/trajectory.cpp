@@ -26,6 +26,9 @@ Trajectory::Trajectory(const TrajectorySpec& spec) : q_start_(spec.qi[0]), q_end
     case TrajectoryType::Quintic:
       segments_.push_back({0.0, spec.tf, spec.qi[0], spec.qf[0] - spec.qi[0], MoveShape::Quintic});
       break;
+    case TrajectoryType::Septic:
+      segments_.push_back({0.0, spec.tf, spec.qi[0], spec.qf[0] - spec.qi[0], MoveShape::Septic});
+      break;
     case TrajectoryType::Waypoints: {
       double t = 0.0;
       double q = spec.qi[0];
@@ -44,11 +47,19 @@ std::string to_string(TrajectoryType type) {
     case TrajectoryType::Cubic: return "cubic";
     case TrajectoryType::Quintic: return "quintic";
     case TrajectoryType::Waypoints: return "waypoints";
+    case TrajectoryType::Septic: return "septic";
   }
   return "?";
 }
 
-std::string to_string(MoveShape shape) { return shape == MoveShape::Cubic ? "cubic" : "quintic"; }
+std::string to_string(MoveShape shape) {
+  switch (shape) {
+    case MoveShape::Cubic: return "cubic";
+    case MoveShape::Quintic: return "quintic";
+    case MoveShape::Septic: return "septic";
+  }
+  return "?";
+}
 
 TrajectorySpec TrajectorySpec::joint(int j) const {
   TrajectorySpec t = *this;

@@ -1,0 +1,112 @@
+#pragma once
+// What every position controller is built from (MODEL.md section 4): the references and
+// measurements it sees, the saturation and clamped PI integrator, the descriptor entries and the
+// drive's limits. controllers.hpp holds the laws and the registry.
+#include <algorithm>
+#include <cmath>
+#include <string_view>
+
+#include "fjtune/params.hpp"
+#include "fjtune/trajectory.hpp"
+
+namespace fjtune {
+
+struct MotorReference {
+  double theta = 0.0;   // rad
+  double Omega = 0.0;   // rad/s
+  double dOmega = 0.0;  // rad/s²
+};
+
+struct Measurement {
+  double q = 0.0;      // link angle, rad (link encoder q_m; used by the link-side laws)
+  double theta = 0.0;  // motor angle, rad
+  double Omega = 0.0;  // motor speed, rad/s
+  double I = 0.0;      // phase current, A
+};
+
+// What a position controller sees at a sample.
+struct ControlInput {
+  MotorReference r;
+  Measurement m;
+  // The nominal gravity torque on this joint at the rigid-joint estimate q = theta_m/N, N m
+  // (computed by the loop only for controllers with kUsesLoadEstimate).
+  double gravity = 0.0;
+  // For the link-side laws (MODEL.md section 12; filled by the loop only for controllers with
+  // kUsesLink): the link reference with its derivatives up to the snap, and the link-speed
+  // estimate w_m (12.2). The link encoder's q_m is m.q.
+  ReferenceSample link;
+  double w_m = 0.0;  // rad/s
+};
+
+// What a controller may know of the run beyond its gains: the target of its joint's move, where
+// a design is linearised by default (the sfb's controller.sfb.design_q, MODEL.md section 12.5).
+struct JointTarget {
+  double qf = 0.0;  // the final link angle of the trajectory, rad
+};
+
+inline double saturate(double u, double limit) { return std::clamp(u, -limit, limit); }
+
+// Motor-side references from the link reference (q, w, a); `deflection_comp` adds the nominal
+// static spring deflection and its first two time derivatives (single joint).
+inline MotorReference motor_reference(double q, double w, double a, const PlantParams<double>& nom,
+                                      bool deflection_comp) {
+  MotorReference r{nom.N * q, nom.N * w, nom.N * a};
+  if (deflection_comp) {
+    const double c = nom.N * nom.m1 * kGravity * nom.l1 / nom.K;
+    const double s = std::sin(q);
+    const double co = std::cos(q);
+    r.theta += c * s;
+    r.Omega += c * co * w;
+    r.dOmega += c * (co * a - s * w * w);
+  }
+  return r;
+}
+
+// A PI integrator with clamping anti-windup; returns the saturated output. The gain arrives
+// pre-multiplied by Ts (xi += ki_Ts e): the loop's critical path is latency-bound.
+class ClampedPi {
+ public:
+  double step(double e, double u_without_integral, double ki_Ts, double limit) {
+    const double u = u_without_integral + xi_;
+    const double y = saturate(u, limit);
+    if (u == y || e * u < 0.0) xi_ += ki_Ts * e;
+    return y;
+  }
+  void reset() { xi_ = 0.0; }
+  double integral() const { return xi_; }
+
+ private:
+  double xi_ = 0.0;
+};
+
+// Descriptor entries.
+template <class G>
+struct GainField {
+  std::string_view name;
+  std::string_view unit;
+  std::string_view meaning;
+  double G::*member;
+  double lo, hi;  // the default search box (tuning.bounds.*): two decades either side of the default
+};
+template <class G>
+struct FlagField {
+  std::string_view name;
+  std::string_view meaning;
+  bool G::*member;
+};
+struct ChannelSpec {
+  std::string_view name;
+  std::string_view unit;
+  std::string_view meaning;
+};
+
+struct CurrentLoopGains {
+  double bandwidth_hz = 500.0;  // current-loop bandwidth fc, Hz
+};
+
+struct DriveLimits {
+  double Vdc = 24.0;  // voltage limit, V
+  double Imax = 8.0;  // current (torque) limit, A
+};
+
+}  // namespace fjtune

@@ -1,0 +1,215 @@
+#pragma once
+// Link-side control of one joint, MODEL.md section 12: the laws that also read the link encoder
+// q_m and the link-speed estimate w_m, place the motor where the link needs it (the nominal flat
+// inverse) and damp the joint mode.
+//
+// Nominal flat inverse (12.3), with g(q) = m1 g l1 sin q and nominal parameters, Ds_nom left out:
+//   tau_r   = J1 a + b1 w + g(q),   tau_r' = J1 j + b1 a + g'(q) w,
+//   tau_r'' = J1 s + b1 j + g'(q) a + g''(q) w²,
+//   theta_r = N (q + tau_r/K),  Omega_r = N (w + tau_r'/K),  dOmega_r = N (a + tau_r''/K),
+//   T_ff = Jm dOmega_r + F(Omega_r) + tau_r/(eta N)       (F: the whole nominal friction law)
+// Quasi-static inverse (12.3): theta_d = N (q + g/K), Omega_d = N w (1 + g'/K),
+//   dOmega_d = N (a (1 + g'/K) + w² g''/K),  T_d = Jm dOmega_d + F(Omega_d) + (J1 a + b1 w + g)/(eta N)
+// pdg (12.4): u = T_d + Kp (theta_d - theta_m) + Kd (Omega_d - Omega_m) + Ki_q z
+// sfb (12.5): u = T_ff + k_q e_q + k_w (w_ref - w_m) + k_th (theta_r - theta_m)
+//                 + k_Om (Omega_r - Omega_m) + k_z z,  k from a discrete LQR (sfb_lqr_gains)
+// Both: T* = sat(u, Kt_nom Imax); then the link integral z += e_q Ts, e_q = q_ref - q_m, only if
+// u == T* or e_q u < 0 (the clamping rule of section 4).
+//
+// Each law's output is one function template over the scalar (`output<T>`), which torque() runs
+// in double and the linear analysis (src/analysis/controllers_linear.cpp) differentiates with
+// Eigen's AutoDiffScalar: no second copy of a law.
+#include <array>
+#include <cmath>
+#include <optional>
+#include <string_view>
+
+#include "fjtune/control_basics.hpp"
+#include "fjtune/params.hpp"
+#include "fjtune/trajectory.hpp"
+
+namespace fjtune {
+
+// Motor-side references and the torque feedforward from an inverse of the joint (12.3).
+struct FlatReference {
+  double theta = 0.0;   // motor angle, rad
+  double Omega = 0.0;   // motor speed, rad/s
+  double dOmega = 0.0;  // motor acceleration, rad/s²
+  double torque = 0.0;  // feedforward motor torque T_ff (or T_d), N·m
+};
+
+// The nominal flat inverse of 12.3 along the link reference (q, w, a, j, s).
+inline FlatReference flat_inverse(const ReferenceSample& r, const PlantParams<double>& nom) {
+  const double mgl = nom.m1 * kGravity * nom.l1;
+  const double g = mgl * std::sin(r.q), g1 = mgl * std::cos(r.q), g2 = -g;
+  const double tau = nom.J1 * r.a + nom.b1 * r.w + g;
+  const double tau1 = nom.J1 * r.j + nom.b1 * r.a + g1 * r.w;
+  const double tau2 = nom.J1 * r.s + nom.b1 * r.j + g1 * r.a + g2 * r.w * r.w;
+  FlatReference f;
+  f.theta = nom.N * (r.q + tau / nom.K);
+  f.Omega = nom.N * (r.w + tau1 / nom.K);
+  f.dOmega = nom.N * (r.a + tau2 / nom.K);
+  f.torque = nom.Jm * f.dOmega + motor_friction(nom, f.Omega) + tau / (nom.eta * nom.N);
+  return f;
+}
+
+// The quasi-static inverse of 12.3: only the static deflection g(q_ref)/K.
+inline FlatReference quasi_static_inverse(const ReferenceSample& r, const PlantParams<double>& nom) {
+  const double mgl = nom.m1 * kGravity * nom.l1;
+  const double g = mgl * std::sin(r.q), g1 = mgl * std::cos(r.q), g2 = -g;
+  FlatReference d;
+  d.theta = nom.N * (r.q + g / nom.K);
+  d.Omega = nom.N * r.w * (1.0 + g1 / nom.K);
+  d.dOmega = nom.N * (r.a * (1.0 + g1 / nom.K) + r.w * r.w * g2 / nom.K);
+  d.torque = nom.Jm * d.dOmega + motor_friction(nom, d.Omega) + (nom.J1 * r.a + nom.b1 * r.w + g) / (nom.eta * nom.N);
+  return d;
+}
+
+// What a link-side law's output depends on at a sample, over any scalar: the measurements and
+// the link integral (the references are constants of the sample).
+template <class T>
+struct LinkFeedback {
+  T q_m, theta_m, Omega_m, w_m, z;
+};
+
+// The link integral z (rad·s) with the clamping rule (12, notation).
+class LinkIntegral {
+ public:
+  explicit LinkIntegral(double Ts) : Ts_(Ts) {}
+  // T* = sat(u, limit); then z += e_q Ts only if u == T* or e_q u < 0.
+  double close(double u, double e_q, double limit) {
+    const double y = saturate(u, limit);
+    if (u == y || e_q * u < 0.0) z_ += e_q * Ts_;
+    return y;
+  }
+  void reset() { z_ = 0.0; }
+  double value() const { return z_; }
+
+ private:
+  double Ts_;
+  double z_ = 0.0;
+};
+
+// MODEL.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
+// a link integral (Ki_q = 0: De Luca & Tomei's regulator).
+class PdGravity {
+ public:
+  struct Gains {
+    double Kp = 0.05;    // motor-side stiffness, N·m/rad
+    double Kd = 4e-4;    // motor-side damping, N·m·s/rad
+    double Ki_q = 30.0;  // link integral gain, N·m/(rad·s)
+    bool deflection_comp = false;  // not used: theta_d already holds the deflection (12.3); the loop's interface
+  };
+  static constexpr std::string_view kName = "pdg";
+  static constexpr std::string_view kDisplayName = "PDG";
+  static constexpr std::string_view kDescription =
+      "motor PD with gravity and deflection compensation and a link integral (MODEL.md section 12.4)";
+  static constexpr std::array<GainField<Gains>, 3> kGains{{
+      {"Kp", "N m/rad", "motor-side PD stiffness on theta_d - theta_m", &Gains::Kp, 5e-4, 5.0},
+      {"Kd", "N m s/rad", "motor-side PD damping on Omega_d - Omega_m", &Gains::Kd, 4e-6, 4e-2},
+      {"Ki_q", "N m/(rad s)", "gain of the link integral z (0: no integral, q_m unused)", &Gains::Ki_q, 0.3, 3000.0},
+  }};
+  static constexpr std::array<FlagField<Gains>, 0> kFlags{};
+  static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
+  static constexpr bool kUsesLoadEstimate = false;
+  static constexpr bool kUsesLink = true;  // reads q_m, the link reference (and w_m) from ControlInput
+
+  PdGravity(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), z_(Ts) {}
+  double torque(const ControlInput& in) {
+    const double u = output<double>(in.link, {in.m.q, in.m.theta, in.m.Omega, in.w_m, z_.value()});
+    return z_.close(u, in.link.q - in.m.q, torque_limit_);
+  }
+  // u before the saturation, over any scalar (the linear analysis differentiates it).
+  template <class T>
+  T output(const ReferenceSample& link, const LinkFeedback<T>& y) const {
+    const FlatReference d = quasi_static_inverse(link, nom_);
+    return d.torque + g_.Kp * (d.theta - y.theta_m) + g_.Kd * (d.Omega - y.Omega_m) + g_.Ki_q * y.z;
+  }
+  void reset() { z_.reset(); }
+  void channels(double* out) const { out[0] = z_.value(); }
+  const Gains& gains() const { return g_; }
+
+ private:
+  Gains g_;
+  PlantParams<double> nom_;
+  double torque_limit_;
+  LinkIntegral z_;
+};
+
+// The weights of sfb's LQR design (12.5).
+struct LqrWeights {
+  double q_q = 10.0;     // on the link angle, 1/rad²
+  double q_w = 0.0;      // on the link speed, 1/(rad/s)²
+  double q_theta = 0.0;  // on the motor angle, 1/rad²
+  double q_Omega = 0.0;  // on the motor speed, 1/(rad/s)²
+  double q_z = 1e4;      // on the link integral, 1/(rad·s)² (0: a 4-state design, k_z = 0)
+  double r = 1.0;        // on the motor torque, 1/(N·m)²
+};
+
+// MODEL.md 12.5: k = [k_q, k_w, k_th, k_Om, k_z] of the discrete LQR on the nominal mechanical
+// model linearised at rest at q0 (states q, w, theta, Omega; input the motor torque), ZOH at Ts,
+// augmented with zeta+ = zeta + Ts (q - q0); the DARE solved by the structure-preserving doubling
+// algorithm. src/core/link_design.cpp.
+std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, double q0, double Ts, const LqrWeights& w);
+
+// MODEL.md 12.5: full-state feedback about the flat inverse, with a link integral.
+class StateFeedback {
+ public:
+  struct Gains {
+    double q_q = 10.0, q_w = 0.0, q_theta = 0.0, q_Omega = 0.0, q_z = 1e4, r = 1.0;  // LqrWeights
+    std::optional<double> design_q;              // linearisation point of the design, rad (default: the target qf)
+    std::optional<std::array<double, 5>> k;      // explicit gains [k_q, k_w, k_th, k_Om, k_z] (bypass the design)
+    bool deflection_comp = false;  // not used: theta_r holds the deflection (12.3); the loop's interface
+    LqrWeights weights() const { return {q_q, q_w, q_theta, q_Omega, q_z, r}; }
+  };
+  static constexpr std::string_view kName = "sfb";
+  static constexpr std::string_view kDisplayName = "SFB";
+  static constexpr std::string_view kDescription =
+      "full-state feedback with the flat inverse as feedforward, LQR gains and a link integral (MODEL.md section 12.5)";
+  // The LQR weights: those of zero default get a box from 0 (linear scale).
+  static constexpr std::array<GainField<Gains>, 6> kGains{{
+      {"q_q", "1/rad^2", "LQR weight on the link angle", &Gains::q_q, 0.1, 1000.0},
+      {"q_w", "1/(rad/s)^2", "LQR weight on the link speed", &Gains::q_w, 0.0, 10.0},
+      {"q_theta", "1/rad^2", "LQR weight on the motor angle", &Gains::q_theta, 0.0, 1.0},
+      {"q_Omega", "1/(rad/s)^2", "LQR weight on the motor speed", &Gains::q_Omega, 0.0, 1e-3},
+      {"q_z", "1/(rad s)^2", "LQR weight on the link integral (0: no integral)", &Gains::q_z, 100.0, 1e6},
+      {"r", "1/(N m)^2", "LQR weight on the motor torque", &Gains::r, 0.01, 100.0},
+  }};
+  static constexpr std::array<FlagField<Gains>, 0> kFlags{};
+  static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
+  static constexpr bool kUsesLoadEstimate = false;
+  static constexpr bool kUsesLink = true;
+
+  // The gains of these settings: g.k, or the LQR at g.design_q (default target.qf).
+  static std::array<double, 5> resolved_gains(const Gains& g, const PlantParams<double>& nom, double Ts,
+                                              const JointTarget& target) {
+    if (g.k) return *g.k;
+    return sfb_lqr_gains(nom, g.design_q.value_or(target.qf), Ts, g.weights());
+  }
+
+  StateFeedback(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts, const JointTarget& target)
+      : k_(resolved_gains(g, nom, Ts, target)), nom_(nom), torque_limit_(nom.Kt * d.Imax), z_(Ts) {}
+  double torque(const ControlInput& in) {
+    const double u = output<double>(in.link, {in.m.q, in.m.theta, in.m.Omega, in.w_m, z_.value()});
+    return z_.close(u, in.link.q - in.m.q, torque_limit_);
+  }
+  // u before the saturation, over any scalar (the linear analysis differentiates it).
+  template <class T>
+  T output(const ReferenceSample& link, const LinkFeedback<T>& y) const {
+    const FlatReference r = flat_inverse(link, nom_);
+    return r.torque + k_[0] * (link.q - y.q_m) + k_[1] * (link.w - y.w_m) + k_[2] * (r.theta - y.theta_m) +
+           k_[3] * (r.Omega - y.Omega_m) + k_[4] * y.z;
+  }
+  void reset() { z_.reset(); }
+  void channels(double* out) const { out[0] = z_.value(); }
+  const std::array<double, 5>& k() const { return k_; }
+
+ private:
+  std::array<double, 5> k_;
+  PlantParams<double> nom_;
+  double torque_limit_;
+  LinkIntegral z_;
+};
+
+}  // namespace fjtune
