@@ -261,9 +261,11 @@ Contest run_contest(const Config& config, const ContestOptions& options,
           break;
         }
         case DesignKind::Bound:
-          if (c == kind_of<CascadePi>()) {
+          // Only a law with a switching gain Ks has a bound to size (the PI, pdg and sfb have none).
+          if (std::none_of(C::kGains.begin(), C::kGains.end(), [](const auto& g) { return g.name == "Ks"; }) &&
+              c != kind_of<SuperTwisting>()) {
             e.available = false;
-            e.why_not = "the PI has no switching gain to size";
+            e.why_not = fmt::format("the {} has no switching gain to size", display_name(c));
           } else if (!bound_designer) {
             e.available = false;
             e.why_not = "no bound designer";
