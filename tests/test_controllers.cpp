@@ -80,7 +80,7 @@ TEST(Controllers, SlidingConditionHoldsOutsideTheBoundaryLayer) {
   int reaching_samples = 0;
   for (int k = 0; k < 20000; ++k) {
     const Measurement m{x[kQ], x[kTheta], x[kOmega], x[kI]};
-    const double T = smc.torque({ref, m, gravity_torque(p, m.theta / p.N)});
+    const double T = smc.torque({ref, m, gravity_torque(p, m.theta / p.N), {}, 0.0});
     const double S = smc.surface();
     if (k > 10 && std::abs(S_previous) > g.phi) {  // after the current has built up (1 ms)
       EXPECT_LT(S_previous * (S - S_previous) / Ts, 0.0) << "k = " << k << ", S = " << S;

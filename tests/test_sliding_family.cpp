@@ -31,7 +31,7 @@ std::vector<double> reaching(const typename C::Gains& g, const PlantParams<doubl
   std::vector<double> S;
   for (int k = 0; k < 20000; ++k) {
     const Measurement m{x[kQ], x[kTheta], x[kOmega], x[kI]};
-    const double T = controller.torque({ref, m, gravity_torque(nom, m.theta / nom.N)});
+    const double T = controller.torque({ref, m, gravity_torque(nom, m.theta / nom.N), {}, 0.0});
     double ch[2];
     controller.channels(ch);
     S.push_back(ch[0]);
