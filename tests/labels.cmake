@@ -14,7 +14,9 @@
 # arm's log reader and free-set rules, ArmLog. and ArmIdentifyOptions., stay); the recoveries of the
 # friction and current-sensor extensions (IdentifyExtensions.: a fit per fault, a delay search of six
 # fits; IdentifyOptions. and the fault verdicts stay); two logs in one fit and a long log on windows
-# (IdentifyLogs.: three fits of 30,000 rows, a 200,000-row log; the columns, units and validation stay).
+# (IdentifyLogs.: three fits of 30,000 rows, a 200,000-row log; the columns, units and validation stay);
+# the default tune's and the robust tune's loop constraints against an independent check (two full
+# tunes, 10-20 s each; the constraints' bookkeeping and the sharp-peak search stay).
 set(fjtune_slow_pattern "^(Cli\\.StudyWritesEveryPartAndTiesThemTogether|\
 Cli\\.SameSeedGivesByteIdenticalJsonOnOneAndTwoThreads|\
 Cli\\.CtrlCStopsIdentifyRobustnessAndStudyAndTheFolderCanBeReused|\
@@ -23,7 +25,9 @@ Identify\\.TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet|\
 Identify\\.CleanLogsStayAdequateOverSeedsAndIntegrators|\
 ArmIdentify\\..*|CliArm\\..*|IdentifyExtensions\\..*|\
 IdentifyLogs\\.TwoLogsOfOnePlantGiveSmallerStandardErrorsThanEither|\
-IdentifyLogs\\.ALongLogIsFitOnWindowsSpreadOverIt)$")
+IdentifyLogs\\.ALongLogIsFitOnWindowsSpreadOverIt|\
+Tuning\\.TheDefaultTuneIsStableWithMsAtMostTwoAtTheReferenceCost|\
+Tuning\\.RobustTuneIsStableWithMsAtMostTwoOnEveryPlantOfItsSet)$")
 set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 # Also `unsanitized` (with fast or cli): make test and make check's release pass run them, but
 # its sanitizer pass leaves them out (CI's 90 minutes). Each costs minutes there, and the code it

@@ -189,7 +189,8 @@ void check_arm(const SensorOptions& sensors, std::uint64_t seed, int NJ = 2) {
 
 // Every controller of the registry, without anyone listing it: in simulate_many() (lanes where it
 // has a lane form, the scalar loop inside the batch where it has none) every run is simulate()'s,
-// bit for bit, for the single joint and a 2-link arm, ideal and real sensors, B = 8 and 3.
+// bit for bit, for the single joint and a 2-link arm (where the law has an arm form), ideal and
+// real sensors, B = 8 and 3.
 template <class Tuple>
 struct TypesOf;
 template <class... C>
@@ -204,8 +205,10 @@ TYPED_TEST(EveryController, SimulateManyIsSimulateBitForBit) {
   using C = TypeParam;
   for (const SensorOptions& sensors : {SensorOptions{}, real_sensors()}) {
     std::vector<Scenario> sc = random_scenarios<C>(9, 61, 4);
-    const std::vector<Scenario> arms = random_arms<C>(2, 5, 62, 2);
-    sc.insert(sc.end(), arms.begin(), arms.end());
+    if constexpr (!kUsesLink<C>) {  // the link-side laws have no arm form yet (MODEL.md 12.9; validate() refuses it)
+      const std::vector<Scenario> arms = random_arms<C>(2, 5, 62, 2);
+      sc.insert(sc.end(), arms.begin(), arms.end());
+    }
     for (Scenario& s : sc) s.sensors = sensors;
     std::vector<SimResult> scalar;
     for (const Scenario& s : sc) scalar.push_back(simulate(s, {100}));
