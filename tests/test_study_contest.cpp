@@ -118,7 +118,10 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
   o.bootstrap_resamples = 200;
   const Contest k = run_contest(c, o, {}, nullptr, nullptr);
   ASSERT_FALSE(k.interrupted);
-  ASSERT_EQ(k.entries.size(), kControllerCount * std::size(kDesignKinds));
+  std::size_t contestants = 0;
+  for (std::size_t ci = 0; ci < kControllerCount; ++ci) contestants += in_contest(ControllerKind{ci});
+  EXPECT_EQ(contestants, 4u);  // PI, SMC, ISMC, STA: the link-side laws are scored on the motor here
+  ASSERT_EQ(k.entries.size(), contestants * std::size(kDesignKinds));
   for (const Entry& e : k.entries) {
     const bool pi = e.controller == kind_of<CascadePi>(), sta = e.controller == kind_of<SuperTwisting>();
     if (e.design == DesignKind::Bound) {
@@ -160,5 +163,12 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
     EXPECT_EQ(k.entries[d.b].controller, kind_of<CascadePi>());
   }
   // The best entry of each controller is one of its own.
-  for (std::size_t ci = 0; ci < kControllerCount; ++ci) EXPECT_EQ(k.entries[k.best[ci]].controller.index, ci);
+  for (std::size_t ci = 0; ci < kControllerCount; ++ci) {
+    if (!in_contest(ControllerKind{ci})) {
+      EXPECT_EQ(k.best[ci], k.entries.size());  // none
+      continue;
+    }
+    ASSERT_LT(k.best[ci], k.entries.size());
+    EXPECT_EQ(k.entries[k.best[ci]].controller.index, ci);
+  }
 }

@@ -222,6 +222,7 @@ Contest run_contest(const Config& config, const ContestOptions& options,
 
   // 1. The designs, controller by controller in registry order.
   for_each_controller([&]<class C>(std::type_identity<C>) {
+    if constexpr (!kInContest<C>) return;
     const ControllerKind c = kind_of<C>();
     for (DesignKind k : kDesignKinds) {
       Entry e;

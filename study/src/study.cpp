@@ -464,11 +464,23 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
       margin_json.push_back({{"label", k.entries[e].label}, {"against", k.entries[margin_pi].label},
                              {"cost_ratio", {{"estimate", r.estimate}, {"lo", r.lo}, {"hi", r.hi}}}});
     }
-    md += fmt::format("Several of these best designs have no margin left at the hold (the table's Ms: the nominal PI's "
-                      "{:.3g}); a 2 s run does not see it, a real arm resting at `qf` would. **With a margin** (the loop at "
+    std::size_t without_margin = 0, best_count = 0;
+    for (std::size_t c = 0; c < kControllerCount; ++c) {
+      if (k.best[c] == k.entries.size()) continue;
+      ++best_count;
+      without_margin += !with_margin(k.best[c]);
+    }
+    md += without_margin > 0
+              ? fmt::format("{} of these {} best designs have no margin left at the hold (the table's Ms; the best PI's "
+                            "{:.3g}); a 2 s run does not see it, a real arm resting at `qf` would. ",
+                            without_margin, best_count, k.entries[best_pi].loop.Ms)
+              : fmt::format("Every one of these best designs is stable at the hold with Ms <= {:g} (the best PI's Ms "
+                            "{:.3g}). ",
+                            o.Ms_bound, k.entries[best_pi].loop.Ms);
+    md += fmt::format("**With a margin** (the loop at "
                       "the hold stable with Ms <= {:g}), the best PI is {} (Ms {:.3g}, P(spec) {:.1f} %, median cost {:.4g}), "
                       "and the best design of each other controller costs, against it: {}. ",
-                      k.entries[best_pi].loop.Ms, o.Ms_bound, k.entries[margin_pi].label, k.entries[margin_pi].loop.Ms,
+                      o.Ms_bound, k.entries[margin_pi].label, k.entries[margin_pi].loop.Ms,
                       100 * k.standings[margin_pi].p_spec.estimate, k.standings[margin_pi].median_cost,
                       t.empty() ? std::string("(none has such a design)") : t);
   }

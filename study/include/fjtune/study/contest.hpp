@@ -70,6 +70,16 @@ inline constexpr DesignKind kDesignKinds[] = {DesignKind::Paper, DesignKind::Nom
 // "paper", "nominal", "Ms<=2" (with the options' bound), "robust", "bound".
 std::string design_name(DesignKind k, double Ms_bound = 2.0);
 
+// The controllers in the contest: the motor-side laws. Its costs, spec and designs score the motor
+// (itae_theta, section 6's weights), which for the link-side laws of MODEL.md section 12 mostly
+// measures their deliberate deflection offset (12.7): they would come out last for the wrong
+// reason. They join when the contest scores the link (MODEL.md 12.7's cost; issue 22 item 3).
+template <class C>
+inline constexpr bool kInContest = !kUsesLink<C>;
+inline bool in_contest(ControllerKind c) {
+  return visit_controller(c, [](auto tag) { return kInContest<typename decltype(tag)::type>; });
+}
+
 struct ContestOptions {
   double Ms_bound = 2.0;                    // the sensitivity design's tuning.constraints.Ms
   // The robust design: the aggregate over `tuning_draws` seeded draws (uncertainty.seed), with a
@@ -144,6 +154,7 @@ struct Contest {
 
 // The available entry of `controller` with the highest P(spec), ties by the lower median cost,
 // among those `keep` accepts (null: all); k.entries.size() when there is none.
+// (entries.size() for a controller with no available entry, or not in the contest).
 std::size_t best_of(const Contest& k, ControllerKind controller, const std::function<bool(std::size_t)>& keep = nullptr);
 // Entry a against entry b on the trackable draws: the paired bootstrap intervals, seeded.
 Duel duel(const Contest& k, std::size_t a, std::size_t b, std::uint64_t seed);
