@@ -369,7 +369,9 @@ TEST(Robustness, ADrawUnstableAtTheHoldFailsTheSpec) {
       ASSERT_TRUE(o.loop.available);
       stable += o.loop.stable;
       met += o.meets_spec();
-      if (!o.loop.stable) EXPECT_FALSE(o.meets_spec()) << a.labels[k];
+      if (!o.loop.stable) {
+        EXPECT_FALSE(o.meets_spec()) << a.labels[k];
+      }
     }
     const double M = static_cast<double>(a.samples.size());
     EXPECT_DOUBLE_EQ(a.stable_probability[k], static_cast<double>(stable) / M) << a.labels[k];

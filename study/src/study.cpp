@@ -465,18 +465,21 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                              {"cost_ratio", {{"estimate", r.estimate}, {"lo", r.lo}, {"hi", r.hi}}}});
     }
     std::size_t without_margin = 0, best_count = 0;
+    std::string no_model;  // the best designs with no linear model (the STA, an SMC without boundary layer)
     for (std::size_t c = 0; c < kControllerCount; ++c) {
       if (k.best[c] == k.entries.size()) continue;
       ++best_count;
-      without_margin += !with_margin(k.best[c]);
+      if (!k.entries[k.best[c]].loop.available) no_model += (no_model.empty() ? "" : ", ") + k.entries[k.best[c]].label;
+      else without_margin += !with_margin(k.best[c]);
     }
+    if (!no_model.empty()) no_model = " (no linear model, so no margin to show: " + no_model + ")";
     md += without_margin > 0
               ? fmt::format("{} of these {} best designs have no margin left at the hold (the table's Ms; the best PI's "
-                            "{:.3g}); a 2 s run does not see it, a real arm resting at `qf` would. ",
-                            without_margin, best_count, k.entries[best_pi].loop.Ms)
-              : fmt::format("Every one of these best designs is stable at the hold with Ms <= {:g} (the best PI's Ms "
-                            "{:.3g}). ",
-                            o.Ms_bound, k.entries[best_pi].loop.Ms);
+                            "{:.3g}){}; a 2 s run does not see it, a real arm resting at `qf` would. ",
+                            without_margin, best_count, k.entries[best_pi].loop.Ms, no_model)
+              : fmt::format("Every one of these best designs that has a linear model is stable at the hold with Ms <= "
+                            "{:g} (the best PI's Ms {:.3g}){}. ",
+                            o.Ms_bound, k.entries[best_pi].loop.Ms, no_model);
     md += fmt::format("**With a margin** (the loop at "
                       "the hold stable with Ms <= {:g}), the best PI is {} (Ms {:.3g}, P(spec) {:.1f} %, median cost {:.4g}), "
                       "and the best design of each other controller costs, against it: {}. ",
