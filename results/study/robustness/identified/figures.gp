@@ -11,7 +11,7 @@ set multiplot layout 1,2 title 'Cost on the perturbed plant / cost on the nomina
 set ytics ('R' 0, 'L' 1, 'Jm' 2, 'm1' 3, 'J1' 4, 'f' 5, 'KE' 6, 'K' 7)
 set yrange [-0.7:7.7]
 set logscale x
-set xrange [0.6537167449874316:3028.343572985089]
+set xrange [0.5738900377462443:36922.00794419981]
 set xlabel 'cost / nominal cost [1]'
 set title 'pi_identified'
 plot 'tornado_cost.csv' skip 1 using (($3+$5)/2):($1+0.18):(($3<$5)?$3:$5):(($3<$5)?$5:$3):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($4+$5)/2):($1-0.18):(($4<$5)?$4:$5):(($4<$5)?$5:$4):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
@@ -30,7 +30,7 @@ set multiplot layout 1,2 title 'Spec margin (>= 0: acceptable) at each end of th
 set ytics ('R' 0, 'L' 1, 'Jm' 2, 'm1' 3, 'J1' 4, 'f' 5, 'KE' 6, 'K' 7)
 set yrange [-0.7:7.7]
 unset logscale x
-set xrange [-2.05:0.47349075087449083]
+set xrange [-2.05:0.473726754739708]
 set xlabel 'spec margin [1]'
 set arrow 1 from first 0, graph 0 to first 0, graph 1 nohead dt 3 lw 2 lc rgb '#000000'
 set title 'pi_identified'
@@ -72,15 +72,15 @@ if (near_) {
   set label 1 sprintf('spec bound %g rad s^2, off the scale', b_) at graph 0.98, graph 0.92 right
 }
 plot 'dist_itae_theta.csv' skip 1 using 1:2 with steps lw 2 lc rgb '#1f77b4' title 'pi_identified', 'dist_itae_theta.csv' skip 1 using 1:3 with steps lw 2 lc rgb '#d62728' title 'smc_identified'
-unset logscale x
+set logscale x
 set xlabel 'max_abs_e_q [rad]'
 set xrange [*:*]
 stats 'dist_max_abs_e_q.csv' skip 1 using 1 nooutput
 b_ = 0.08; lo_ = STATS_min; hi_ = STATS_max
-near_ = 0 ? (b_ > lo_ / 3 && b_ < hi_ * 3) : (b_ > lo_ - 0.5 * (hi_ - lo_) && b_ < hi_ + 0.5 * (hi_ - lo_))
+near_ = 1 ? (b_ > lo_ / 3 && b_ < hi_ * 3) : (b_ > lo_ - 0.5 * (hi_ - lo_) && b_ < hi_ + 0.5 * (hi_ - lo_))
 if (near_) {
   lo_ = b_ < lo_ ? b_ : lo_; hi_ = b_ > hi_ ? b_ : hi_
-  set xrange [0 ? lo_ / 1.1 : lo_ - 0.05 * (hi_ - lo_) : 0 ? hi_ * 1.1 : hi_ + 0.05 * (hi_ - lo_)]
+  set xrange [1 ? lo_ / 1.1 : lo_ - 0.05 * (hi_ - lo_) : 1 ? hi_ * 1.1 : hi_ + 0.05 * (hi_ - lo_)]
   set arrow 1 from first b_, graph 0 to first b_, graph 1 nohead dt 3 lw 2 lc rgb '#000000'
   unset label 1
 } else {
@@ -138,19 +138,19 @@ set key below
 set multiplot layout 2,2 title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'
 set title 'pi_identified'
 set ylabel 'link angle q [rad]'
-set yrange [-0.07791178941726686:1.636147577762604]
+set yrange [-0.10259178221225738:2.154427426457405]
 plot 'envelope.csv' skip 1 using 1:2:4 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:3 with lines lw 2 lc rgb '#1f77b4' title 'median'
 set title 'smc_identified'
 set ylabel 'link angle q [rad]'
-set yrange [-0.07791178941726686:1.636147577762604]
+set yrange [-0.10259178221225738:2.154427426457405]
 plot 'envelope.csv' skip 1 using 1:8:10 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:9 with lines lw 2 lc rgb '#d62728' title 'median'
 set title 'pi_identified'
 set ylabel 'motor error (theta_ref - theta)/N [rad]'
-set yrange [-0.047910570735111825:0.04830958751030265]
+set yrange [-0.5831902827322484:0.42363742545247074]
 plot 'envelope.csv' skip 1 using 1:5:7 with filledcurves fs transparent solid 0.3 lc rgb '#1f77b4' title '5-95 %', '' skip 1 using 1:6 with lines lw 2 lc rgb '#1f77b4' title 'median'
 set title 'smc_identified'
 set ylabel 'motor error (theta_ref - theta)/N [rad]'
-set yrange [-0.047910570735111825:0.04830958751030265]
+set yrange [-0.5831902827322484:0.42363742545247074]
 plot 'envelope.csv' skip 1 using 1:11:13 with filledcurves fs transparent solid 0.3 lc rgb '#d62728' title '5-95 %', '' skip 1 using 1:12 with lines lw 2 lc rgb '#d62728' title 'median'
 unset multiplot
 set yrange [*:*]
