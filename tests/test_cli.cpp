@@ -306,8 +306,11 @@ TEST_F(Cli, TuneWritesGainsThatSimulateReplays) {
 }
 
 TEST_F(Cli, CtrlCStopsTuningAndKeepsTheBestPointSoFar) {
-  // A budget far beyond a second; SIGINT after one second.
-  const CommandResult r = fjtune("tune --out t --set tuning.global_evaluations=1000000 --set tuning.time_limit=600 & "
+  // A budget far beyond a second; SIGINT after one second. Without the default loop bound (Ms <= 2):
+  // the paper's PI breaks it (Ms 4.25), so under it the best point so far is the best feasible one,
+  // which after few evaluations (a sanitized build) may cost more than the infeasible start.
+  const CommandResult r = fjtune("tune --out t --set tuning.constraints.Ms=0 --set tuning.global_evaluations=1000000 "
+                                 "--set tuning.time_limit=600 & "
                                  "pid=$!; sleep 1; kill -INT $pid; wait $pid; echo \"exit=$?\"", dir);
   EXPECT_NE(r.output.find("exit=130"), std::string::npos) << r.output;
   const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
