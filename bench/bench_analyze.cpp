@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 
 #include "fjtune/analysis.hpp"
+#include "fjtune/robustness/robustness.hpp"
 #include "fjtune/simulator.hpp"
 
 using namespace fjtune;
@@ -24,9 +25,7 @@ void BM_AnalyzeLoop(benchmark::State& state, ControllerKind c) {
 
 void BM_AnalyzeLoopMonteCarloGrid(benchmark::State& state, ControllerKind c) {
   const Scenario s = with(c);
-  analysis::AnalysisOptions o;
-  o.grid_points = 600;
-  o.refine_points = 12;
+  const analysis::AnalysisOptions o = robustness::monte_carlo_grid();
   for (auto _ : state) benchmark::DoNotOptimize(analysis::analyze_loop(s, o).Ms);
 }
 

@@ -3,6 +3,7 @@
 // under 60 s). The draws run as the analysis runs them: evaluate() with the envelope's thinned log.
 #include <benchmark/benchmark.h>
 
+#include "fjtune/batch.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/robustness/robustness.hpp"
@@ -50,6 +51,43 @@ void BM_MonteCarloAnalysis(benchmark::State& state, const char* batch) {
   }
 }
 
+// Issue 27's goal: the Monte Carlo as `FJTUNE_THREADS=1 fjtune robustness --controllers pi
+// --analyses montecarlo` runs it (each draw's run, outcome, envelope rows and linearised loop with
+// its margins and Ms), on one thread, within 1.5x of its own batched simulations without any
+// analysis (the baseline: the same draws' runs by simulate_many, the envelope's thinned log), i.e.
+// >= 3,000 draws/s per core where the batch reaches its 4,000 or so. Compare draws_per_s of the two.
+constexpr long kDraws = 2048;
+
+void BM_MonteCarloPiOneThread(benchmark::State& state) {
+  Config config;
+  config.robustness.threads = 1;
+  config.robustness.samples = kDraws;
+  robustness::Candidate pi{"pi", config.scenario};
+  pi.scenario.controller = kind_of<CascadePi>();
+  robustness::Analyses which{false, true, false, false};
+  for (auto _ : state) {
+    const robustness::Analysis a = robustness::analyse({pi}, config, nullptr, nullptr, which);
+    benchmark::DoNotOptimize(a.cost_summary);
+  }
+  state.counters["draws_per_s"] = benchmark::Counter(static_cast<double>(kDraws), benchmark::Counter::kIsIterationInvariantRate);
+}
+
+void BM_MonteCarloPiBaselineBatchedRunsOneThread(benchmark::State& state) {
+  const Config config;
+  std::vector<Scenario> draws;
+  for (long i = 0; i < kDraws; ++i) {
+    Scenario s = config.scenario;
+    s.controller = kind_of<CascadePi>();
+    perturb_plant(s.plant, s.nominal, 1, sample_deltas(config.uncertainty, i));
+    draws.push_back(s);
+  }
+  BatchOptions bo;
+  bo.threads = 1;
+  bo.log_every = std::max(1L, draws.front().sample_count() / (config.robustness.envelope_points - 1));
+  for (auto _ : state) benchmark::DoNotOptimize(simulate_many(draws, bo).back().metrics.itae_theta);
+  state.counters["draws_per_s"] = benchmark::Counter(static_cast<double>(kDraws), benchmark::Counter::kIsIterationInvariantRate);
+}
+
 void BM_DefaultAnalysis(benchmark::State& state) {
   const Config config;
   const std::vector<robustness::Candidate> cands = both(config);
@@ -66,4 +104,6 @@ void BM_DefaultAnalysis(benchmark::State& state) {
 BENCHMARK(BM_MonteCarlo1000BothControllers)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_off, "off")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK_CAPTURE(BM_MonteCarloAnalysis, batch_exact, "exact")->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_MonteCarloPiOneThread)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_MonteCarloPiBaselineBatchedRunsOneThread)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_DefaultAnalysis)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

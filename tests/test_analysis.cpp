@@ -293,10 +293,10 @@ TEST(Analysis, TheSharpSensitivityPeakOfANearlyUndampedLoopIsFound) {
   for (int i = 0; i < 4000; ++i) coarse = std::max(coarse, sensitivity_magnitude(a.loop, a.Ts, 1e-3 * std::pow(nyquist * (1 - 1e-9) / 1e-3, i / 3999.0)));
   EXPECT_LT(coarse, 0.5 * brute);
   // The refined search: every grid finds the spike; never below a sample the brute force saw.
-  for (int points : {4000, 1500, 600}) {
+  for (int points : {4000, 1500, 600, 300}) {  // (300: the Monte Carlo's, robustness::monte_carlo_grid)
     AnalysisOptions o;
     o.grid_points = points;
-    o.refine_points = points == 600 ? 12 : 60;
+    o.refine_points = points == 600 ? 12 : points == 300 ? 10 : 60;
     const LoopAnalysis r = analyze_loop(s, o);
     EXPECT_GE(r.Ms, brute * (1 - 1e-12)) << points;
     EXPECT_LE(r.Ms, brute * 1.001) << points;

@@ -382,5 +382,50 @@ TEST(Robustness, ADrawUnstableAtTheHoldFailsTheSpec) {
   EXPECT_EQ(a.stable_probability[1], 1.0);   // the default SMC on none
 }
 
+// Every draw's linearised loop (the Monte Carlo's form, loop_margins) is the one `fjtune analyze`
+// gives for that draw's plant (analyze_loop at its defaults, an independent grid four times as
+// dense): the verdict, Ms and every margin to 1e-6, over draws of the default PI, SMC and ISMC
+// and of a PI with little phase margin (the study's tuned designs sit near such corners).
+TEST(Robustness, EveryDrawsLoopMarginsAreAnalyzes) {
+  const Config c = small_config();
+  std::vector<Candidate> cands = report::robustness_candidates(c, "pi,smc,ismc", {});
+  Candidate sharp = cands.front();
+  sharp.label = "pi_sharp";
+  sharp.scenario.gains_of<CascadePi>().kp_theta = 541.5;
+  sharp.scenario.gains_of<CascadePi>().kp_omega = 0.0135;
+  sharp.scenario.gains_of<CascadePi>().ki_omega = 7.151;
+  cands.push_back(sharp);
+  double worst = 0.0;
+  for (const Candidate& cand : cands)
+    for (long i = 0; i < 48; ++i) {
+      const Deltas d = sample_deltas(c.uncertainty, i);
+      const analysis::Margins m = loop_margins(cand, d);
+      Scenario s = cand.scenario;
+      perturb_plant(s.plant, s.nominal, s.joints, d);
+      const analysis::LoopAnalysis fine = analysis::analyze_loop(s);
+      const std::string where = fmt::format("{} draw {}", cand.label, i);
+      ASSERT_TRUE(fine.available) << where;
+      EXPECT_EQ(m.stable, fine.stable) << where;
+      EXPECT_NEAR(m.spectral_radius, fine.spectral_radius, 1e-12) << where;
+      EXPECT_NEAR(m.Ms, fine.Ms, 1e-6 * fine.Ms) << where;
+      worst = std::max(worst, std::abs(m.Ms - fine.Ms) / fine.Ms);
+      ASSERT_EQ(m.phase_margin_deg.has_value(), fine.phase_margin_deg.has_value()) << where;
+      if (fine.phase_margin_deg) {
+        EXPECT_NEAR(*m.phase_margin_deg, *fine.phase_margin_deg, 1e-6) << where;
+        EXPECT_NEAR(*m.crossover_hz, *fine.crossover_hz, 1e-6 * *fine.crossover_hz) << where;
+        worst = std::max(worst, std::abs(*m.phase_margin_deg - *fine.phase_margin_deg));
+      }
+      ASSERT_EQ(m.gain_margin.has_value(), fine.gain_margin.has_value()) << where;
+      if (fine.gain_margin) {
+        EXPECT_NEAR(*m.gain_margin, *fine.gain_margin, 1e-6 * *fine.gain_margin) << where;
+      }
+      ASSERT_EQ(m.gain_margin_low.has_value(), fine.gain_margin_low.has_value()) << where;
+      if (fine.gain_margin_low) {
+        EXPECT_NEAR(*m.gain_margin_low, *fine.gain_margin_low, 1e-6 * *fine.gain_margin_low) << where;
+      }
+    }
+  RecordProperty("worst_difference", fmt::format("{:.3g}", worst));
+}
+
 }  // namespace
 }  // namespace fjtune::robustness

@@ -218,8 +218,10 @@ Scenario perturbed_scenario(const Candidate& candidate, const Deltas& d) {
   return s;
 }
 // The outcome of a run of scenario s (evaluate's, and the batched Monte Carlo's), with the spec's
-// stability rule on s's linearised loop at the hold (eigenvalues only: cheap beside the run).
-Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimResult* run) {
+// stability rule on s's linearised loop at the hold: `loop` when the caller has analysed it (the
+// Monte Carlo), else its eigenvalues only (cheap beside the run; the same verdict).
+Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimResult* run,
+                   const analysis::Margins* loop = nullptr) {
   Outcome o;
   o.status = r.status;
   o.metrics = r.metrics;
@@ -228,7 +230,8 @@ Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimRes
   if (config.robustness.stable) {
     analysis::AnalysisOptions eigenvalues_only;
     eigenvalues_only.frequency_response = false;
-    o.margin = std::min(o.margin, stability_margin(analysis::margins_of(analysis::analyze_loop(s, eigenvalues_only)), s.simulation.Ts));
+    o.margin = std::min(o.margin, stability_margin(loop ? *loop : analysis::margins_of(analysis::analyze_loop(s, eigenvalues_only)),
+                                                   s.simulation.Ts));
   }
   o.ran = true;
   if (run) *run = std::move(r);
@@ -282,15 +285,25 @@ Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& conf
   return outcome_of(r, s, config, run);
 }
 
-analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
-  Scenario s = candidate.scenario;
-  perturb_plant(s.plant, s.nominal, s.joints, d);
+// The crossings and the Ms peak are refined from this grid to analyze's values
+// (Robustness.EveryDrawsLoopMarginsAreAnalyzes: within 1e-6; 3e-10 seen over 1,600 draws, with
+// grids as sparse as 200 and 8).
+analysis::AnalysisOptions monte_carlo_grid() {
   analysis::AnalysisOptions o;
-  if (!fine) {
-    o.grid_points = 600;
-    o.refine_points = 12;
-  }
-  return analysis::margins_of(analysis::analyze_loop(s, o));
+  o.grid_points = 300;
+  o.refine_points = 10;
+  return o;
+}
+
+namespace {
+// The linearised loop of a (perturbed) scenario at the hold, on the Monte Carlo's grid or analyze's.
+analysis::Margins margins_at(const Scenario& s, bool fine) {
+  return analysis::margins_of(analysis::analyze_loop(s, fine ? analysis::AnalysisOptions{} : monte_carlo_grid()));
+}
+}  // namespace
+
+analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine) {
+  return margins_at(perturbed_scenario(candidate, d), fine);
 }
 
 Margin find_margin(const Candidate& candidate, std::size_t param, const Config& config) {
@@ -470,9 +483,8 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   const long J = a.joints;
   // [candidate * J + joint][draw * rows + row]
   std::vector<std::vector<float>> q_rows(C * J), e_rows(C * J);
-  // Draw i of candidate c from its run: the outcome, the linearised loop, the envelope's rows.
+  // Draw i of candidate c from its run: the envelope's rows.
   auto record = [&](long i, long c, SimResult& run) {
-    a.monte_carlo[c][i].loop = loop_margins(candidates[c], a.samples[i]);
     const long logged = static_cast<long>(run.log.size()) / J;  // rows of each joint
     for (long j = 0; j < J; ++j) {
       const double Nr = candidates[c].scenario.plant[static_cast<std::size_t>(j)].N;
@@ -507,7 +519,10 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
             if (stopped(stop)) return;  // (then some runs were skipped, and none is recorded)
             const long i = i0 + begin + job / static_cast<long>(C), c = job % static_cast<long>(C);
             SimResult& run = runs[static_cast<std::size_t>(job)];
-            a.monte_carlo[c][i] = outcome_of(run, scenarios[static_cast<std::size_t>(job)], config, nullptr);
+            const Scenario& drawn = scenarios[static_cast<std::size_t>(job)];
+            const analysis::Margins loop = margins_at(drawn, false);
+            a.monte_carlo[c][i] = outcome_of(run, drawn, config, nullptr, &loop);
+            a.monte_carlo[c][i].loop = loop;
             record(i, c, run);
           });
         },

@@ -6,9 +6,11 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "fjtune/analysis.hpp"
 #include "fjtune/plant.hpp"
+#include "loop_response.hpp"
 
 namespace fjtune::analysis {
 namespace {
@@ -29,59 +31,6 @@ StateSpace series_loop(const StateSpace& P, const StateSpace& C) {
   L.D = -C.D * P.D;
   return L;
 }
-
-// L(z) at many frequencies: A reduced once to upper Hessenberg form H = Q^T A Q (with Q^T B and
-// C Q), so that each (z I - H) x = Q^T B is solved by Gaussian elimination with pivoting between
-// adjacent rows, O(n^2) and without allocation, instead of a dense LU per frequency.
-class LoopResponse {
- public:
-  LoopResponse(const StateSpace& sys, double Ts) : Ts_(Ts), d_(sys.D(0, 0)) {
-    if (sys.A.rows() == 0) return;
-    const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(sys.A);
-    H_ = hd.matrixH();
-    const Eigen::MatrixXd Q = hd.matrixQ();
-    b_ = Q.transpose() * sys.B.col(0);
-    c_ = sys.C.row(0) * Q;
-  }
-
-  std::complex<double> operator()(double f_hz) const {
-    using Complex = std::complex<double>;
-    const Eigen::Index n = H_.rows();
-    if (n == 0) return d_;
-    const Complex z = std::polar(1.0, 2.0 * M_PI * f_hz * Ts_);
-    Eigen::Matrix<Complex, Eigen::Dynamic, Eigen::Dynamic, 0, kMax, kMax> M(n, n);
-    Eigen::Matrix<Complex, Eigen::Dynamic, 1, 0, kMax, 1> x(n);
-    M = -H_.cast<Complex>();
-    M.diagonal().array() += z;
-    x = b_.cast<Complex>();
-    for (Eigen::Index k = 0; k + 1 < n; ++k) {  // rows k and k+1 hold column k
-      if (std::abs(M(k + 1, k)) > std::abs(M(k, k))) {
-        M.row(k).tail(n - k).swap(M.row(k + 1).tail(n - k));
-        std::swap(x(k), x(k + 1));
-      }
-      if (M(k + 1, k) == 0.0) continue;
-      const Complex m = M(k + 1, k) / M(k, k);
-      M.row(k + 1).tail(n - k - 1) -= m * M.row(k).tail(n - k - 1);
-      x(k + 1) -= m * x(k);
-    }
-    for (Eigen::Index k = n - 1; k >= 0; --k) {
-      Complex v = x(k);
-      for (Eigen::Index j = k + 1; j < n; ++j) v -= M(k, j) * x(j);
-      x(k) = v / M(k, k);
-    }
-    Complex y = d_;
-    for (Eigen::Index j = 0; j < n; ++j) y += c_(j) * x(j);
-    return y;
-  }
-
- private:
-  static constexpr int kMax = 24;  // states (the loop has 6 to 8); larger: Eigen allocates
-  double Ts_;
-  double d_;
-  Eigen::MatrixXd H_;
-  Eigen::VectorXd b_;
-  Eigen::RowVectorXd c_;
-};
 
 // Closing u = -y: x+ = (A - B (1 + D)^-1 C) x.
 Eigen::MatrixXd closed_loop_matrix(const StateSpace& L) {
@@ -121,12 +70,11 @@ std::vector<double> critical_frequencies(const StateSpace& L, double Ts) {
 // side of each critical frequency of the loop and of each closed-loop pole near the circle. The
 // closed-loop poles are the poles of S = 1/(1 + L): a lightly damped one is a sharp peak of |S|,
 // narrower than the log spacing, which only points next to its frequency can see.
-std::vector<double> analysis_grid(const StateSpace& L, const Eigen::MatrixXd& closed_loop, double Ts, int n, int refine) {
+std::vector<double> analysis_grid(const StateSpace& L, const Eigen::VectorXcd& cl, double Ts, int n, int refine) {
   const double nyquist = 0.5 / Ts, f_min = 1e-3, f_max = nyquist * (1.0 - 1e-9);
   std::vector<double> f;
   for (int i = 0; i < n; ++i) f.push_back(f_min * std::pow(f_max / f_min, double(i) / (n - 1)));
   std::vector<double> centres = critical_frequencies(L, Ts);
-  const Eigen::VectorXcd cl = closed_loop.eigenvalues();
   circle_frequencies(std::vector<std::complex<double>>(cl.data(), cl.data() + cl.size()), Ts, centres);
   for (double fc : centres)
     for (int k = 0; k <= refine; ++k) {
@@ -141,27 +89,45 @@ std::vector<double> analysis_grid(const StateSpace& L, const Eigen::MatrixXd& cl
   return f;
 }
 
-// The root of g on [a, b] (g(a), g(b) of opposite signs) by bisection.
+// Searches by multisection: each step evaluates L at the kLanes points that cut the bracket into
+// kLanes + 1 equal parts, in one pass of the lanes kernel (as dear as a single point), so that a
+// bracket shrinks 9-fold a step where bisection shrinks it 2-fold.
+constexpr int kLanes = LoopResponse::kLanes;
+
+// The points a + (b - a) k / (kLanes + 1), k = 1 … kLanes, and L there (g of it in gv).
 template <class G>
-std::pair<double, double> bisect(const G& g, double a, double b) {
-  double ga = g(a);
-  for (int i = 0; i < 200 && b - a > 1e-14 * b; ++i) {
-    const double m = 0.5 * (a + b);
-    const double gm = g(m);
-    if ((gm > 0) == (ga > 0)) { a = m; ga = gm; } else { b = m; }
+void section(const LoopResponse& L, const G& g, double a, double b, double* x, double* gv) {
+  std::complex<double> v[kLanes];
+  for (int k = 0; k < kLanes; ++k) x[k] = a + (b - a) * (k + 1) / (kLanes + 1);
+  L.evaluate(std::span<const double>(x, kLanes), std::span<std::complex<double>>(v, kLanes));
+  for (int k = 0; k < kLanes; ++k) gv[k] = g(v[k]);
+}
+
+// A root of g(L(f)) on [a, b] (g of opposite signs at the ends): the bracket, to 1e-14 relative.
+template <class G>
+std::pair<double, double> bracket_root(const LoopResponse& L, const G& g, double a, double b, double ga) {
+  for (int i = 0; i < 40 && b - a > 1e-14 * b; ++i) {
+    double x[kLanes], gx[kLanes];
+    section(L, g, a, b, x, gx);
+    int k = 0;  // the first part [x_k-1, x_k] whose end differs in sign from a's side
+    while (k < kLanes && (gx[k] > 0) == (ga > 0)) ++k;
+    const double lo = k == 0 ? a : x[k - 1], hi = k == kLanes ? b : x[k];
+    if (k > 0) ga = gx[k - 1];
+    if (!(lo > a || hi < b)) break;  // no progress in floating point
+    a = lo, b = hi;
   }
   return {a, b};
 }
 
-void find_crossings(LoopAnalysis& a, const std::vector<double>& grid) {
-  const LoopResponse L(a.loop, a.Ts);
-  const auto log_gain = [&](double f) { return std::log(std::abs(L(f))); };
-  const auto imag = [&](double f) { return L(f).imag(); };
-  std::complex<double> prev = L(grid[0]);
+void find_crossings(LoopAnalysis& a, const LoopResponse& L, const std::vector<double>& grid,
+                    const std::vector<std::complex<double>>& values) {
+  const auto log_gain = [](std::complex<double> l) { return std::log(std::abs(l)); };
+  const auto imag = [](std::complex<double> l) { return l.imag(); };
+  std::complex<double> prev = values[0];
   for (std::size_t i = 1; i < grid.size(); ++i) {
-    const std::complex<double> cur = L(grid[i]);
-    if ((std::abs(prev) > 1.0) != (std::abs(cur) > 1.0)) {
-      const auto [lo, hi] = bisect(log_gain, grid[i - 1], grid[i]);
+    const std::complex<double> cur = values[i];
+    if ((std::norm(prev) > 1.0) != (std::norm(cur) > 1.0)) {
+      const auto [lo, hi] = bracket_root(L, log_gain, grid[i - 1], grid[i], log_gain(prev));
       const double f = 0.5 * (lo + hi);
       const std::complex<double> l = L(f);
       if (std::abs(std::log(std::abs(l))) < 1e-6) {
@@ -172,11 +138,14 @@ void find_crossings(LoopAnalysis& a, const std::vector<double>& grid) {
     if ((prev.imag() > 0.0) != (cur.imag() > 0.0)) {
       // A genuine crossing of the negative real axis is continuous; passing through a zero or a
       // pole on the circle flips the sign of the real part or the size of |L| instead.
-      const auto [lo, hi] = bisect(imag, grid[i - 1], grid[i]);
-      const std::complex<double> la = L(lo), lb = L(hi);
+      const auto [lo, hi] = bracket_root(L, imag, grid[i - 1], grid[i], imag(prev));
+      const double ends[3] = {lo, hi, 0.5 * (lo + hi)};
+      std::complex<double> at[3];
+      L.evaluate(ends, at);
+      const std::complex<double> la = at[0], lb = at[1];
       const double ratio = std::abs(la) / std::abs(lb);
       if (la.real() < 0.0 && lb.real() < 0.0 && std::abs(ratio - 1.0) < 1e-3) {
-        const double f = 0.5 * (lo + hi), m = std::abs(L(f));
+        const double f = ends[2], m = std::abs(at[2]);
         a.phase_crossovers.push_back({f, m, 1.0 / m});
       }
     }
@@ -199,28 +168,33 @@ void find_crossings(LoopAnalysis& a, const std::vector<double>& grid) {
   }
 }
 
-// The largest value of g on [lo, hi] by golden section, to `rel` relative in frequency, given a
-// sample at `x0` inside (its value g0) no lower than either end; one evaluation a step.
+// The largest value of g(L(f)) on [lo, hi], to `rel` relative in frequency, given a sample at x0
+// inside (its value g0) no lower than either end: each step samples the bracket at kLanes interior
+// points and keeps the two parts either side of the largest sample seen.
 template <class G>
-std::pair<double, double> golden_maximum(const G& g, double lo, double hi, double x0, double g0, double rel) {
-  const double r = 0.5 * (3.0 - std::sqrt(5.0));  // 0.382
+std::pair<double, double> bracket_maximum(const LoopResponse& L, const G& g, double lo, double hi, double x0, double g0,
+                                          double rel) {
   double best_x = x0, best = g0;
-  // Start from a golden point of [lo, hi] (x0 may sit anywhere in it).
-  double x1 = lo + r * (hi - lo), x2 = hi - r * (hi - lo);
-  double g1 = g(x1), g2 = g(x2);
-  for (int i = 0; i < 200 && hi - lo > rel * hi; ++i) {
-    if (g1 >= g2) {
-      if (g1 > best) best = g1, best_x = x1;
-      hi = x2, x2 = x1, g2 = g1;
-      x1 = lo + r * (hi - lo), g1 = g(x1);
+  for (int i = 0; i < 60 && hi - lo > rel * hi; ++i) {
+    double x[kLanes], gx[kLanes];
+    section(L, g, lo, hi, x, gx);
+    int top = -1;
+    for (int k = 0; k < kLanes; ++k)
+      if (gx[k] > best) best = gx[k], best_x = x[k], top = k;
+    // The best sample (a new one, or the earlier best, which lies in the bracket) and its neighbours.
+    double new_lo = lo, new_hi = hi;
+    if (top >= 0) {
+      new_lo = top == 0 ? lo : x[top - 1];
+      new_hi = top == kLanes - 1 ? hi : x[top + 1];
     } else {
-      if (g2 > best) best = g2, best_x = x2;
-      lo = x1, x1 = x2, g1 = g2;
-      x2 = hi - r * (hi - lo), g2 = g(x2);
+      for (int k = 0; k < kLanes; ++k) {
+        if (x[k] < best_x) new_lo = x[k];
+        if (x[k] > best_x && new_hi == hi) new_hi = x[k];
+      }
     }
+    if (!(new_lo > lo || new_hi < hi)) break;  // no progress in floating point
+    lo = new_lo, hi = new_hi;
   }
-  if (g1 > best) best = g1, best_x = x1;
-  if (g2 > best) best = g2, best_x = x2;
   return {best_x, best};
 }
 
@@ -230,13 +204,13 @@ std::pair<double, double> golden_maximum(const G& g, double lo, double hi, doubl
 // near the circle (analysis_grid), so a sharp peak has a sample within 1e-10 relative of the
 // pole's frequency and a hump that the grid sees at less than half the largest sample cannot be
 // the peak; the smaller bumps are left alone (the Monte Carlo runs this for every draw).
-void sensitivity_peak(LoopAnalysis& a, const std::vector<double>& grid) {
+void sensitivity_peak(LoopAnalysis& a, const LoopResponse& L, const std::vector<double>& grid,
+                      const std::vector<std::complex<double>>& values) {
   constexpr double kCandidate = 0.5, kRelative = 1e-9;
-  const LoopResponse L(a.loop, a.Ts);
-  const auto S = [&](double f) { return 1.0 / std::abs(1.0 + L(f)); };
+  const auto S = [](std::complex<double> l) { return 1.0 / std::sqrt(std::norm(1.0 + l)); };
   const std::size_t n = grid.size();
   std::vector<double> s(n);
-  for (std::size_t i = 0; i < n; ++i) s[i] = S(grid[i]);
+  for (std::size_t i = 0; i < n; ++i) s[i] = S(values[i]);
   const std::size_t top = static_cast<std::size_t>(std::max_element(s.begin(), s.end()) - s.begin());
   a.Ms = s[top];
   a.Ms_hz = grid[top];
@@ -246,12 +220,13 @@ void sensitivity_peak(LoopAnalysis& a, const std::vector<double>& grid) {
     const bool rises_in = i == 0 || s[i] > s[i - 1], falls_out = i + 1 == n || s[i] >= s[i + 1];
     if (!rises_in || !falls_out || s[i] < kCandidate * s[top]) continue;
     const double lo = grid[i > 0 ? i - 1 : 0], hi = grid[std::min(i + 1, n - 1)];
-    const auto [f, value] = golden_maximum(S, lo, hi, grid[i], s[i], kRelative);
+    const auto [f, value] = bracket_maximum(L, S, lo, hi, grid[i], s[i], kRelative);
     if (value > a.Ms) a.Ms = value, a.Ms_hz = f;
   }
 }
 
-void eigen_analysis(LoopAnalysis& a, const PlantParams<double>& plant) {
+// The closed loop's eigenvalues (returned: the grid is refined about those near the circle).
+Eigen::VectorXcd eigen_analysis(LoopAnalysis& a, const PlantParams<double>& plant) {
   const Eigen::VectorXcd eig = a.closed_loop.eigenvalues();
   a.spectral_radius = eig.cwiseAbs().maxCoeff();
   a.stable = a.spectral_radius < 1.0;
@@ -263,6 +238,7 @@ void eigen_analysis(LoopAnalysis& a, const PlantParams<double>& plant) {
   const double d = (plant.Ds + plant.b1) / (2.0 * plant.J1);
   const double w2 = (plant.K + plant.m1 * kGravity * plant.l1 * std::cos(a.q_hold)) / plant.J1 - d * d;
   a.antiresonance_hz = w2 > 0.0 ? std::sqrt(w2) / (2.0 * M_PI) : 0.0;
+  return eig;
 }
 
 }  // namespace
@@ -290,11 +266,15 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   a.plant = torque_to_measurement(sc.plant[0], sc.nominal[0], sc.current_loop, a.Ts, a.q_hold, link);
   a.loop = series_loop(a.plant, a.controller);
   a.closed_loop = closed_loop_matrix(a.loop);
-  eigen_analysis(a, sc.plant[0]);
+  const Eigen::VectorXcd closed_loop_poles = eigen_analysis(a, sc.plant[0]);
   if (options.frequency_response) {
-    const std::vector<double> grid = analysis_grid(a.loop, a.closed_loop, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
-    find_crossings(a, grid);
-    sensitivity_peak(a, grid);
+    const std::vector<double> grid = analysis_grid(a.loop, closed_loop_poles, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
+    // L on the grid once; the crossings and the peak read it and refine with further evaluations.
+    const LoopResponse L(a.loop, a.Ts);
+    std::vector<std::complex<double>> values(grid.size());
+    L.evaluate(grid, values);
+    find_crossings(a, L, grid, values);
+    sensitivity_peak(a, L, grid, values);
     a.has_frequency_response = true;
   }
   return a;

@@ -143,9 +143,13 @@ std::pair<double, double> box_of(const ParamUncertainty& u);
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every = 0,
                  SimResult* run = nullptr);
 
-// The linearised loop of `candidate` at the hold on the plant nominal × (1 + d): stability and
-// margins on a grid coarse enough for a Monte Carlo (Ms within about 1 %), or `fine` (analyze's).
+// The linearised loop of `candidate` at the hold on the plant nominal × (1 + d): stability, margins
+// and Ms on the Monte Carlo's grid (monte_carlo_grid()), or on analyze's (`fine`): the same values
+// to 1e-6 (the crossings and the peak are refined from either grid), the former at a third of the cost.
 analysis::Margins loop_margins(const Candidate& candidate, const Deltas& d, bool fine = false);
+// The Monte Carlo's frequency grid: 300 log-spaced points and 10 a side of each lightly damped
+// pole or zero (analyze's default: 4000 and 60).
+analysis::AnalysisOptions monte_carlo_grid();
 
 // The spec margin of a run's metrics (see above).
 double spec_margin(const Metrics& m, RunStatus status, const RobustnessSpec& spec);
