@@ -8,10 +8,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <optional>
+#include <set>
+#include <sstream>
 #include <system_error>
 
 #include "fjtune/error.hpp"
@@ -49,7 +53,94 @@ fs::path normalised(const fs::path& dir) {
 
 fs::path parent_of(const fs::path& dir) { return dir.has_parent_path() ? dir.parent_path() : fs::path("."); }
 
+const char* const kManifestHeader = "# fjtune output folder: the files and folders its run wrote, one a line. "
+                                    "fjtune --force replaces this folder only while it holds nothing else.";
+
+// The manifest's entries, or nullopt when `dir` has none (or it is not fjtune's).
+std::optional<std::set<std::string>> read_manifest(const fs::path& dir) {
+  std::ifstream in(dir / kManifestName);
+  if (!in) return std::nullopt;
+  std::string line;
+  if (!std::getline(in, line) || line != kManifestHeader) return std::nullopt;
+  std::set<std::string> entries;
+  while (std::getline(in, line))
+    if (!line.empty()) entries.insert(line);
+  return entries;
+}
+
+// A folder an earlier fjtune version wrote (before manifests): its config.toml has fjtune's header.
+bool legacy_fjtune_folder(const fs::path& dir) {
+  std::ifstream in(dir / "config.toml");
+  std::string line;
+  return in && std::getline(in, line) && line.rfind("# Resolved configuration written by fjtune", 0) == 0;
+}
+
+bool legacy_fjtune_kind(const fs::path& p) {
+  static const std::set<std::string> kinds{".svg", ".csv", ".json", ".md", ".html", ".toml", ".gp", ".log"};
+  return kinds.count(p.extension().string()) > 0;
+}
+
+// Every file and folder under `root`, relative, folders with a trailing '/', sorted.
+std::vector<std::string> listing(const fs::path& root) {
+  std::vector<std::string> out;
+  for (auto it = fs::recursive_directory_iterator(root); it != fs::recursive_directory_iterator(); ++it) {
+    const std::string rel = it->path().lexically_relative(root).generic_string();
+    const bool folder = it->is_directory() && !it->is_symlink();
+    out.push_back(folder ? rel + "/" : rel);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::string listed(const std::vector<std::string>& entries) {
+  std::string s;
+  const std::size_t shown = std::min<std::size_t>(entries.size(), 10);
+  for (std::size_t i = 0; i < shown; ++i) s += (i ? ", " : "") + entries[i];
+  if (entries.size() > shown) s += fmt::format(" and {} more", entries.size() - shown);
+  return s;
+}
+
 }  // namespace
+
+std::vector<std::string> foreign_entries(const fs::path& dir) {
+  std::vector<std::string> foreign;
+  const std::optional<std::set<std::string>> manifest = read_manifest(dir);
+  const bool legacy = !manifest && legacy_fjtune_folder(dir);
+  std::error_code ec;
+  auto it = fs::recursive_directory_iterator(dir, ec);
+  if (ec) throw InputError(fmt::format("{}: cannot read the output folder: {}", dir.string(), ec.message()));
+  for (; it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (ec) throw InputError(fmt::format("{}: cannot read the output folder: {}", dir.string(), ec.message()));
+    const fs::path& p = it->path();
+    const std::string rel = p.lexically_relative(dir).generic_string();
+    const bool folder = it->is_directory(ec) && !it->is_symlink(ec);
+    const std::string name = folder ? rel + "/" : rel;
+    bool ours = false;
+    if (it.depth() == 0 && (is_staging(p) || rel == kManifestName)) ours = true;  // an old version's staging; the manifest
+    else if (manifest) ours = manifest->count(name) > 0;
+    else if (legacy) ours = p.filename().string().front() != '.' && (folder || (it->is_regular_file(ec) && legacy_fjtune_kind(p)));
+    if (!ours) {
+      foreign.push_back(name);
+      if (folder) it.disable_recursion_pending();  // the folder is named, not its contents
+    }
+  }
+  std::sort(foreign.begin(), foreign.end());
+  return foreign;
+}
+
+bool is_mount_point(const fs::path& dir) {
+  struct stat self {}, up {};
+  if (::stat(dir.c_str(), &self) != 0 || !S_ISDIR(self.st_mode)) return false;
+  if (::stat((dir / "..").c_str(), &up) != 0) return false;
+  if (self.st_dev != up.st_dev) return true;
+#ifdef STATX_ATTR_MOUNT_ROOT
+  struct statx x {};
+  if (::statx(AT_FDCWD, dir.c_str(), AT_SYMLINK_NOFOLLOW, STATX_BASIC_STATS, &x) == 0 &&
+      (x.stx_attributes_mask & STATX_ATTR_MOUNT_ROOT))
+    return (x.stx_attributes & STATX_ATTR_MOUNT_ROOT) != 0;  // a bind mount of the same file system
+#endif
+  return false;
+}
 
 void write_file_atomically(const fs::path& path, const std::string& content) {
   write_file_atomically(path, [&](std::ostream& out) { out << content; });
@@ -94,6 +185,13 @@ OutputFolder::OutputFolder(fs::path dir, bool force, const std::string& replacea
   if (ec || !fs::is_directory(parent))
     throw InputError(fmt::format("{}: cannot create the output folder: {}", dir.string(),
                                  ec ? ec.message() : "its parent is not a folder"));
+  // A run is committed by renaming its staged folder onto DIR: a mount point cannot be renamed
+  // (EBUSY), so it is refused before any work, whatever its parent allows.
+  if (fs::is_directory(dir_, ec) && is_mount_point(dir_))
+    throw InputError(fmt::format("{}: the output folder is a mount point (the root of its own file system); fjtune puts a "
+                                 "result in place by renaming a folder onto it, which a mount point cannot take: choose "
+                                 "a folder inside it, e.g. --out {}",
+                                 dir.string(), (dir_ / "run").string()));
   lock_path_ = parent / fmt::format(".{}.lock", dir_.filename().string());
   lock();
   try {
@@ -103,10 +201,24 @@ OutputFolder::OutputFolder(fs::path dir, bool force, const std::string& replacea
       bool empty = true;
       for (const auto& entry : fs::directory_iterator(dir_, ec))
         if (!is_staging(entry.path())) empty = false;
-      const bool replaceable = !replaceable_marker.empty() && fs::exists(dir_ / replaceable_marker, ec);
-      if (!empty && !force && !replaceable)
-        throw InputError(fmt::format("{}: the output folder exists and is not empty; choose another "
-                                     "with --out or replace it with --force", dir.string()));
+      if (!empty) {
+        const std::vector<std::string> foreign = foreign_entries(dir_);
+        const bool fjtunes = read_manifest(dir_) || legacy_fjtune_folder(dir_);
+        if (!foreign.empty() && !fjtunes)
+          throw InputError(fmt::format("{}: the output folder exists and holds files fjtune did not write ({}); fjtune "
+                                       "never replaces them, --force included: choose another folder with --out",
+                                       dir.string(), listed(foreign)));
+        if (!foreign.empty())
+          throw InputError(fmt::format("{}: the output folder of an earlier fjtune run also holds files fjtune did not "
+                                       "write ({}); fjtune never removes them, --force included: move them out or "
+                                       "choose another folder with --out",
+                                       dir.string(), listed(foreign)));
+        const bool replaceable = !replaceable_marker.empty() && fs::exists(dir_ / replaceable_marker, ec);
+        if (!force && !replaceable)
+          throw InputError(fmt::format("{}: the output folder exists and is not empty; choose another "
+                                       "with --out or replace it with --force", dir.string()));
+        replaces_earlier_ = true;
+      }
     }
     remove_stale_staging();
     staging_ = parent / fmt::format(".{}.partial-{}", dir_.filename().string(), ::getpid());
@@ -115,7 +227,8 @@ OutputFolder::OutputFolder(fs::path dir, bool force, const std::string& replacea
     if (ec && no_space(ec.value()))
       throw IoError(fmt::format("{}: cannot create the staging folder: {}", dir.string(), ec.message()));
     if (ec || ::access(staging_.c_str(), W_OK) != 0)
-      throw InputError(fmt::format("{}: the output folder is not writable", dir.string()));
+      throw InputError(fmt::format("{}: cannot create the staging folder {} beside it: {}", dir.string(), staging_.string(),
+                                   ec ? ec.message() : std::string(std::strerror(errno))));
   } catch (...) {
     abandon();
     throw;
@@ -128,8 +241,10 @@ void OutputFolder::lock() {
   for (int attempt = 0; attempt < 20; ++attempt) {
     const int fd = ::open(lock_path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
     if (fd < 0) {
-      if (no_space(errno)) throw IoError(fmt::format("{}: cannot create the lock: {}", lock_path_.string(), std::strerror(errno)));
-      throw InputError(fmt::format("{}: the output folder is not writable", dir_.string()));
+      const int error = errno;
+      if (no_space(error)) throw IoError(fmt::format("{}: cannot create the lock: {}", lock_path_.string(), std::strerror(error)));
+      throw InputError(fmt::format("{}: the output folder is not writable: its lock {} cannot be created in the folder "
+                                   "around it: {}", dir_.string(), lock_path_.string(), std::strerror(error)));
     }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
       char buffer[32] = {};
@@ -195,6 +310,12 @@ void OutputFolder::write(const std::string& name, const std::function<void(std::
 
 void OutputFolder::commit() {
   std::error_code ec;
+  {
+    std::string manifest = std::string(kManifestHeader) + "\n";
+    for (const std::string& entry : listing(staging_)) manifest += entry + "\n";
+    manifest += std::string(kManifestName) + "\n";
+    write_file_atomically(staging_ / kManifestName, manifest);
+  }
   if (!fs::exists(dir_, ec)) {
     if (::rename(staging_.c_str(), dir_.c_str()) != 0)
       throw IoError(fmt::format("{}: cannot move the result into place: {}", dir_.string(), std::strerror(errno)));
@@ -214,7 +335,34 @@ void OutputFolder::commit() {
     fs::rename(old, staging_, ec);
   }
   committed_ = true;
-  abandon();  // staging now holds the earlier folder, if any: removed
+  // staging now holds the earlier folder, if any: removed, unless something fjtune did not write
+  // was put into it while this run computed.
+  if (fs::is_directory(staging_, ec)) {
+    std::vector<std::string> foreign;
+    try {
+      foreign = foreign_entries(staging_);
+    } catch (const InputError&) {
+      foreign = {"(unreadable)"};
+    }
+    if (!foreign.empty()) {
+      const fs::path kept = parent_of(dir_) / fmt::format("{}.earlier-{}", dir_.filename().string(), ::getpid());
+      if (::rename(staging_.c_str(), kept.c_str()) == 0) {
+        std::fprintf(stderr, "fjtune: warning: %s held files fjtune did not write (%s), put there during the run: "
+                     "the earlier folder is kept whole as %s\n", dir_.c_str(), listed(foreign).c_str(), kept.c_str());
+        staging_.clear();
+      }
+    }
+  }
+  abandon();
+}
+
+bool OutputFolder::commit_interrupted() {
+  if (replaces_earlier_) {
+    abandon();
+    return false;
+  }
+  commit();
+  return true;
 }
 
 }  // namespace fjtune::report

@@ -176,7 +176,11 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
                                                       report::provenance(command_line), header, interrupted);
   // Kept out of identified.json, so that it is the same file for any thread count.
   folder.write("run.json", ordered_json{{"elapsed_s", r.solver.time_s}}.dump(2) + "\n");
-  folder.commit();
+  // An interrupted run never replaces an earlier folder (OutputFolder::commit_interrupted).
+  if (interrupted ? !folder.commit_interrupted() : (folder.commit(), false)) {
+    fmt::print("identify interrupted: nothing written, the earlier folder {} is kept as it was\n", folder.dir().string());
+    return 130;
+  }
 
   fmt::print("{}{}{}", report::identification_table(r, truth, false), report::identification_summary(r),
              report::validation_summary(r.validation));

@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
   simulate->add_flag("--experiment", sim.experiment,
                      "Identification experiment: PRBS dither on I* ([experiment]), and experiment.csv with the "
                      "measured t, V, I, theta, Omega, q (what fjtune identify reads)");
-  simulate->add_flag("--force", sim.force, "Replace an existing non-empty output folder (its earlier files are removed)");
+  simulate->add_flag("--force", sim.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   simulate->callback([&] { run = [&] { return run_simulate(sim, command_line); }; });
 
   IdentifyArgs ident;
@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
                  "Largest delay --free current_delay tries, samples (default 5)");
   id->add_option("--substeps", ident.substeps,
                  "RK4 steps per log sample in the fit's model (default 0: 4 when Tc or Tst is free, else 1)");
-  id->add_flag("--force", ident.force, "Replace an existing non-empty output folder (its earlier files are removed)");
+  id->add_flag("--force", ident.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   id->callback([&] { run = [&] { return run_identify(ident, command_line); }; });
 
   RobustnessArgs rob;
@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
   rb->add_option("--analyses", rob.analyses, "Comma-separated analyses to run: sweeps, montecarlo, worst, margins "
                                              "(default all); the report and summary.json hold those only");
   rb->add_option("--out", rob.out, "Output folder (default results/robustness)");
-  rb->add_flag("--force", rob.force, "Replace an existing non-empty output folder (its earlier files are removed)");
+  rb->add_flag("--force", rob.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   rb->callback([&] { run = [&] { return run_robustness(rob, command_line); }; });
 
   TuneArgs tune;
@@ -149,14 +149,14 @@ int main(int argc, char** argv) {
                                           "tuning.bound_margin x the matched-uncertainty bound, held) and search the other gains "
                                           "(smc, ismc)")
       ->check(CLI::IsMember({"bound"}));
-  tn->add_flag("--force", tune.force, "Replace an existing non-empty output folder (its earlier files are removed)");
+  tn->add_flag("--force", tune.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
   StudyArgs study;
   CLI::App* st = app.add_subcommand("study", "The paper's study: PI and SMC at the defaults, figures 5-9 side by side, metrics table");
   add_scenario_options(st, study.scenario);
   st->add_option("--out", study.out, "Output folder (default results/study; an earlier study there is replaced)");
-  st->add_flag("--force", study.force, "Replace an existing non-empty output folder (its earlier files are removed)");
+  st->add_flag("--force", study.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   st->callback([&] { run = [&] { return run_study(study, command_line); }; });
 
   AnalyzeArgs an;
@@ -170,7 +170,7 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   az->add_option("--out", an.out, "Output folder (default results/analyze/<controller>)");
   az->add_option("--at", an.at, "Operating point q=VALUE: the hold's link angle in rad (default trajectory.qf)");
-  az->add_flag("--force", an.force, "Replace the files of an existing non-empty output folder");
+  az->add_flag("--force", an.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   az->callback([&] { run = [&] { return run_analyze(an, command_line); }; });
 
   ConfigArgs config;

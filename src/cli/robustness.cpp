@@ -53,7 +53,11 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   ordered_json run{{"elapsed_s", elapsed}, {"simulations", simulations}};
   if (ranks) run["ranks"] = ranks->size();
   folder->write("run.json", run.dump(2) + "\n");
-  folder->commit();
+  // An interrupted run never replaces an earlier folder (OutputFolder::commit_interrupted).
+  if (a.interrupted ? !folder->commit_interrupted() : (folder->commit(), false)) {
+    fmt::print("robustness interrupted: nothing written, the earlier folder {} is kept as it was\n", folder->dir().string());
+    return 130;
+  }
   // A signal while the report was written or drawn: the analysis is complete, the figures may not be.
   const bool stopped_late = !a.interrupted && stop_requested().load();
 

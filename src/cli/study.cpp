@@ -19,11 +19,15 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
   hooks.route_solver_diagnostics = route_solver_diagnostics;
   const study::Outcome outcome =
       study::run(config, folder, report::provenance(command_line), config_header(command_line), hooks);
-  folder.commit();
   if (outcome.interrupted()) {
-    fmt::print("study interrupted after part {}; wrote {}/report.md\n", outcome.completed_parts, folder.dir().string());
+    if (folder.commit_interrupted())
+      fmt::print("study interrupted after part {}; wrote {}/report.md\n", outcome.completed_parts, folder.dir().string());
+    else
+      fmt::print("study interrupted after part {}; nothing written: the earlier study in {} is kept as it was\n",
+                 outcome.completed_parts, folder.dir().string());
     return 130;
   }
+  folder.commit();
   fmt::print("{}\nwrote {}/report.md\n", report::metrics_table({"PI", "SMC", "PI tuned", "SMC tuned"}, outcome.metrics, false),
              folder.dir().string());
   return outcome.runs_ok ? 0 : 1;

@@ -69,7 +69,11 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   ordered_json run{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}};
   if (ranks) run["ranks"] = ranks->size();
   folder->write("run.json", run.dump(2) + "\n");
-  folder->commit();
+  // An interrupted run never replaces an earlier folder (OutputFolder::commit_interrupted).
+  if (r.status == tuning::TuneStatus::Interrupted ? !folder->commit_interrupted() : (folder->commit(), false)) {
+    fmt::print("tuning interrupted: nothing written, the earlier folder {} is kept as it was\n", folder->dir().string());
+    return 130;
+  }
   // A signal while the results were written or drawn: the search is complete, the figures may not be.
   const bool stopped_late = r.status != tuning::TuneStatus::Interrupted && stop_requested().load();
 
