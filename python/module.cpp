@@ -11,6 +11,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -131,11 +132,24 @@ py::dict trajectory_arrays(const SimResult& r) {
   return d;
 }
 
+// A file argument checked as the fjtune command checks it (CLI11's ExistingFile), in its words:
+// a folder (or a missing path) given as `config` would otherwise read as an empty file, the defaults.
+const std::optional<std::string>& existing_file(const char* argument, const std::optional<std::string>& path) {
+  if (!path) return path;
+  std::error_code ec;
+  if (!std::filesystem::exists(*path, ec))
+    throw InputError(fmt::format("{}: File does not exist: {}", argument, *path));
+  if (std::filesystem::is_directory(*path, ec))
+    throw InputError(fmt::format("{}: File is actually a directory: {}", argument, *path));
+  return path;
+}
+
 Simulation simulate(const std::optional<std::string>& config, const std::optional<std::string>& controller,
                     const std::optional<py::dict>& set, const std::optional<std::string>& gains, long log_every,
                     bool experiment) {
   if (log_every < 1) throw InputError(fmt::format("log_every must be >= 1, got {}", log_every));
-  const Scenario sc = load_scenario(config, cli::controller_sets(controller, gains, set_list(set)));
+  existing_file("gains", gains);
+  const Scenario sc = load_scenario(existing_file("config", config), cli::controller_sets(controller, gains, set_list(set)));
   SimResult r;
   {
     const py::gil_scoped_release unlocked;
@@ -161,7 +175,7 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   std::vector<std::string> sets = cli::controller_sets(controller, std::nullopt, set_list(set));
   if (seed) sets.push_back(fmt::format("tuning.seed={}", *seed));
   if (threads) sets.push_back(fmt::format("tuning.threads={}", threads));
-  const Config c = load_config(config, sets);
+  const Config c = load_config(existing_file("config", config), sets);
   const tuning::Problem problem(c, c.scenario.controller, robust);
   tuning::TuneResult r;
   {
@@ -194,7 +208,7 @@ py::object identify(const std::string& log_path, const std::optional<std::string
                     const std::optional<std::string>& fix, long segment, const std::string& loss, double loss_scale,
                     int max_iterations) {
   namespace id = identification;
-  const Config c = load_config(config, set_list(set));
+  const Config c = load_config(existing_file("config", config), set_list(set));
   id::IdentifyOptions options;
   if (free) options.free = id::parse_free_list(*free, "free", {}, true);
   if (fix) options.free = id::parse_free_list(*fix, "fix", options.free, false);
@@ -205,6 +219,7 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   options.loss_scale = loss_scale;
   options.max_iterations = max_iterations;
   options.validate(c.scenario.nominal[0]);
+  existing_file("log", log_path);
   const id::ExperimentLog log = id::read_log(log_path);
   id::IdentifyResult r;
   {
@@ -236,7 +251,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   if (samples) sets.push_back(fmt::format("robustness.samples={}", *samples));
   if (seed) sets.push_back(fmt::format("uncertainty.seed={}", *seed));
   if (threads) sets.push_back(fmt::format("robustness.threads={}", threads));
-  const Config c = load_config(config, sets);
+  const Config c = load_config(existing_file("config", config), sets);
   const std::vector<robustness::Candidate> candidates = report::robustness_candidates(c, controllers, gains);
   robustness::Analysis a;
   {

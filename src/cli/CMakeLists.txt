@@ -1,5 +1,5 @@
 # The commands as a library (the tests call them too), and the thin executable.
-add_library(fjtune_cli analyze.cpp simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp ranks.cpp)
+add_library(fjtune_cli analyze.cpp simulate.cpp tune.cpp identify.cpp robustness.cpp study.cpp config_cmd.cpp ranks.cpp inputs.cpp)
 fjtune_target_options(fjtune_cli)
 target_include_directories(fjtune_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(fjtune_cli fjtune_version)  # simulate.cpp includes fjtune/version.hpp

@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "commands.hpp"
+#include "inputs.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
@@ -116,6 +117,7 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   for (const std::string& path : args.logs) logs.push_back(read(path));
   std::vector<id::ExperimentLog> held_out;
   for (const std::string& path : args.validate) held_out.push_back(read(path));
+  refuse_identical_logs(args.logs, args.validate);  // the same experiment twice: refused, naming both
   std::vector<const id::ExperimentLog*> fitted;
   for (const id::ExperimentLog& l : logs) fitted.push_back(&l);
   const id::ExperimentLog& log = logs.front();

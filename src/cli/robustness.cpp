@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "commands.hpp"
+#include "inputs.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/ranks.hpp"
 #include "fjtune/report/output.hpp"
@@ -30,8 +31,22 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   check_memory(static_cast<double>(config.robustness.samples) * (256.0 + 2048.0 * static_cast<double>(candidates.size())),
                fmt::format("robustness.samples = {} draws of {} candidates", config.robustness.samples, candidates.size()),
                "fewer --samples");
-  // Under mpirun every rank runs its share of the analysis; rank 0 alone writes and prints.
+  // Under mpirun every rank runs its share of the analysis; rank 0 alone writes and prints. Every
+  // rank must have resolved the same configuration and read the same files (checked before any work).
   const Ranks* ranks = process_ranks();
+  if (ranks) {
+    RankInputs inputs(config, args.scenario.config);
+    inputs.option("--controllers", args.controllers.value_or("(default)"));
+    inputs.option("--analyses", args.analyses);
+    for (std::size_t i = 0; i < args.gains.size(); ++i) inputs.file(fmt::format("--gains file {}", i + 1), args.gains[i]);
+    for (std::size_t i = 0; i < args.candidates.size(); ++i) {
+      const std::string& c = args.candidates[i];
+      const std::size_t eq = c.find('=');
+      inputs.option(fmt::format("--candidate {} (label)", i + 1), c.substr(0, eq));
+      if (eq != std::string::npos) inputs.file(fmt::format("--candidate {} file", i + 1), c.substr(eq + 1));
+    }
+    agree_across_ranks(ranks, inputs);
+  }
   std::optional<report::OutputFolder> folder;
   if (writes_results()) folder.emplace(args.out.value_or("results/robustness"), args.force);
   install_stop_handlers();

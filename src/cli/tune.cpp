@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "commands.hpp"
+#include "inputs.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
@@ -41,6 +42,13 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   if (ranks && !args.robust)
     throw InputError("tune under mpirun splits the plants of a robust assessment across the ranks: add --robust, "
                      "or run tune without mpirun (a nominal tuning has one plant to run)");
+  // Every rank must have resolved the same configuration and read the same files (before any work).
+  if (ranks) {
+    RankInputs inputs(config, args.scenario.config);
+    inputs.option("--joint", args.joint ? std::to_string(*args.joint) : "(all)");
+    inputs.option("--design", args.design.value_or("(none)"));
+    agree_across_ranks(ranks, inputs);
+  }
   std::optional<report::OutputFolder> folder;
   if (writes_results())
     folder.emplace(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
