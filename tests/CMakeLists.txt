@@ -84,6 +84,10 @@ if(FJTUNE_HAVE_MPI)
     add_test(NAME Mpi.ThreeRanksWriteTheSingleProcessFilesByteForByte
              COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi.sh $<TARGET_FILE:fjtune> ${CMAKE_CURRENT_BINARY_DIR}/mpi-test)
     set_tests_properties(Mpi.ThreeRanksWriteTheSingleProcessFilesByteForByte PROPERTIES LABELS cli)
+    # Issue 26: an MPMD launch whose ranks resolved different configurations or read different files.
+    add_test(NAME Mpi.RanksThatResolvedDifferentInputsAreRefused
+             COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_mpi_mismatch.sh $<TARGET_FILE:fjtune> ${CMAKE_CURRENT_BINARY_DIR}/mpi-mismatch-test)
+    set_tests_properties(Mpi.RanksThatResolvedDifferentInputsAreRefused PROPERTIES LABELS cli SKIP_RETURN_CODE 77)
   endif()
 endif()
 

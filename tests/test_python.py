@@ -71,6 +71,23 @@ try:
 except ValueError as e:
     check("plant.Jm" in str(e), f"the message names the key: {e}")
 
+# A folder given as config is refused in the CLI's words (issue 26: it ran the defaults and said ok).
+(work / "a_folder").mkdir()
+refused = subprocess.run([exe, "simulate", "--config", "a_folder", "--out", "never"], cwd=work,
+                         capture_output=True, text=True)
+check(refused.returncode == 2, f"the CLI accepted a folder as --config: exit {refused.returncode}")
+check("File is actually a directory: a_folder" in refused.stderr + refused.stdout, f"the CLI's words: {refused.stderr}")
+for call in (lambda: fjtune.simulate(config=str(work / "a_folder")),
+             lambda: fjtune.tune(config=str(work / "a_folder")),
+             lambda: fjtune.robustness(config=str(work / "a_folder"), samples=1),
+             lambda: fjtune.simulate(config=str(work / "no_such.toml"))):
+    try:
+        call()
+        check(False, "a folder or a missing file as config was run")
+    except ValueError as e:
+        check("config: File is actually a directory: " in str(e) or "config: File does not exist: " in str(e),
+              f"the message is the CLI's: {e}")
+
 # The GIL is released during a run: another Python thread runs meanwhile.
 ticks = []
 stop = threading.Event()

@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -289,13 +291,11 @@ TEST_F(Reliability, D07_ForceLeavesNoFileOfAnEarlierRun) {
   ASSERT_EQ(run_fjtune("simulate --experiment --out run", dir).code, 0);
   ASSERT_TRUE(fs::exists(dir / "run/experiment.csv"));
   ASSERT_TRUE(fs::exists(dir / "run/position.svg"));
-  std::ofstream(dir / "run/notes.txt") << "an earlier file";
   // Without gnuplot, no figure is drawn: none of the earlier ones may stay beside the new run.
   const Result r = run_fjtune("simulate --force --out run --set plant.Jm=2e-5", dir, "PATH=/nonexistent");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_FALSE(fs::exists(dir / "run/experiment.csv"));
   EXPECT_FALSE(fs::exists(dir / "run/position.svg"));
-  EXPECT_FALSE(fs::exists(dir / "run/notes.txt"));
   EXPECT_NE(read(dir / "run/config.toml").find("Jm = 2e-05"), std::string::npos);
   expect_no_leftovers(dir);
 }
@@ -602,4 +602,183 @@ TEST_F(Reliability, D09_Rk4StepSizeInstabilityIsNamedNotCalledADivergedLoop) {
   const fjtune::SimResult d = fjtune::simulate(loop);
   ASSERT_EQ(d.status, fjtune::RunStatus::Diverged);
   EXPECT_EQ(d.message.find("RK4"), std::string::npos) << d.message;
+}
+
+// ---- Issue 26 (a second red-team run): never lose a user's files or computation ----
+
+namespace {
+
+// Every file under `root` with its content, by relative path (folders as "name/").
+std::map<std::string, std::string> snapshot(const fs::path& root) {
+  std::map<std::string, std::string> s;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    const std::string rel = e.path().lexically_relative(root).generic_string();
+    s[e.is_directory() ? rel + "/" : rel] = e.is_directory() ? "" : read(e.path());
+  }
+  return s;
+}
+
+// A tmpfs mounted for the test's life (root only); mounted() false where mount fails.
+struct TmpfsMount {
+  explicit TmpfsMount(const fs::path& at) : path(at) {
+    fs::create_directories(at);
+    ok = std::system(("mount -t tmpfs -o size=16m tmpfs '" + at.string() + "' 2>/dev/null").c_str()) == 0;
+  }
+  ~TmpfsMount() {
+    if (ok) std::system(("umount -l '" + path.string() + "' 2>/dev/null").c_str());
+  }
+  TmpfsMount(const TmpfsMount&) = delete;
+  TmpfsMount& operator=(const TmpfsMount&) = delete;
+  bool mounted() const { return ok; }
+  fs::path path;
+  bool ok = false;
+};
+
+}  // namespace
+
+TEST_F(Reliability, I26_ForceReplacesOnlyWhatFjtuneWrote) {
+  ASSERT_EQ(run_fjtune("simulate --out run --log-every 100", dir, "PATH=/nonexistent").code, 0);
+  ASSERT_TRUE(fs::exists(dir / "run/.fjtune-files"));
+  const std::string before = read(dir / "run/metrics.json");
+  // A user's files beside fjtune's: --force refuses, lists them and deletes nothing.
+  fs::create_directories(dir / "run/.git");
+  std::ofstream(dir / "run/.git/HEAD") << "ref: refs/heads/main\n";
+  fs::create_directories(dir / "run/thesis");
+  std::ofstream(dir / "run/thesis/chapter1.tex") << "mine";
+  std::ofstream(dir / "run/notes.txt") << "mine";
+  Result r = run_fjtune("simulate --out run --force --log-every 100 --set plant.Jm=2e-5", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("run: the output folder of an earlier fjtune run also holds files fjtune did not write "
+                          "(.git/, notes.txt, thesis/)"), std::string::npos) << r.output;
+  EXPECT_EQ(read(dir / "run/metrics.json"), before);
+  EXPECT_EQ(read(dir / "run/thesis/chapter1.tex"), "mine");
+  EXPECT_EQ(read(dir / "run/notes.txt"), "mine");
+  EXPECT_TRUE(fs::exists(dir / "run/.git/HEAD"));
+  // Without them, --force replaces the folder.
+  fs::remove_all(dir / "run/.git"), fs::remove_all(dir / "run/thesis"), fs::remove(dir / "run/notes.txt");
+  r = run_fjtune("simulate --out run --force --log-every 100 --set plant.Jm=2e-5", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(read(dir / "run/metrics.json"), before);
+
+  // A folder fjtune did not write is never replaced, --force or not.
+  fs::create_directories(dir / "mine/src");
+  std::ofstream(dir / "mine/src/main.c") << "int main() {}";
+  r = run_fjtune("simulate --out mine --force", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("mine: the output folder exists and holds files fjtune did not write (src/); fjtune never "
+                          "replaces them, --force included"), std::string::npos) << r.output;
+  EXPECT_EQ(read(dir / "mine/src/main.c"), "int main() {}");
+  r = run_fjtune("study --out mine", dir);  // nor by a study (its folder is replaced without --force)
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_EQ(read(dir / "mine/src/main.c"), "int main() {}");
+
+  // A folder of an earlier fjtune version (no manifest, its config.toml fjtune's): fjtune's kinds
+  // of files are replaced, anything else is kept.
+  fs::remove(dir / "run/.fjtune-files");
+  std::ofstream(dir / "run/thesis.tex") << "mine";
+  r = run_fjtune("simulate --out run --force --log-every 100", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("(thesis.tex)"), std::string::npos) << r.output;
+  EXPECT_EQ(read(dir / "run/thesis.tex"), "mine");
+  fs::remove(dir / "run/thesis.tex");
+  EXPECT_EQ(run_fjtune("simulate --out run --force --log-every 100", dir, "PATH=/nonexistent").code, 0);
+  expect_no_leftovers(dir);
+}
+
+TEST_F(Reliability, I26_AFileAddedToTheEarlierFolderDuringTheRunIsKept) {
+  ASSERT_EQ(run_fjtune("simulate --out run --log-every 100", dir, "PATH=/nonexistent").code, 0);
+  // While the second run draws its figures, the user saves a file into the earlier folder.
+  const std::string path = fake_gnuplot("echo mine > ../run/late.txt; exec /usr/bin/gnuplot \"$@\"");
+  const Result r = run_fjtune("simulate --out run --force --log-every 100 --set plant.Jm=2e-5", dir, "PATH=" + path);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(read(dir / "run/config.toml").find("Jm = 2e-05"), std::string::npos);
+  bool kept = false;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().rfind("run.earlier-", 0) == 0) kept = read(e.path() / "late.txt") == "mine\n";
+  EXPECT_TRUE(kept) << r.output;
+  EXPECT_NE(r.output.find("the earlier folder is kept whole as"), std::string::npos) << r.output;
+}
+
+TEST_F(Reliability, I26_AnInterruptedRerunLeavesTheEarlierFolderAsItWas) {
+  // A study folder is re-run without --force; an interrupted re-run must not replace it. (The
+  // earlier study here is itself an interrupted one, committed into a new folder: a whole study is
+  // too long for this test; what is checked is that the second run changes nothing.)
+  const auto interrupt_after = [&](const std::vector<std::string>& args, double seconds) {
+    const Child c = start(args, dir, dir / "log.txt");
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    ::kill(-c.pid, SIGINT);
+    return c.wait();
+  };
+  ASSERT_EQ(interrupt_after({"study", "--out", "s"}, 1.5), 130) << read(dir / "log.txt");
+  ASSERT_TRUE(fs::exists(dir / "s/study.json")) << read(dir / "log.txt");
+  const auto before = snapshot(dir / "s");
+  struct stat folder {};
+  ASSERT_EQ(::stat((dir / "s").c_str(), &folder), 0);
+  EXPECT_EQ(interrupt_after({"study", "--out", "s"}, 1.5), 130) << read(dir / "log.txt");
+  EXPECT_NE(read(dir / "log.txt").find("the earlier study in s is kept as it was"), std::string::npos) << read(dir / "log.txt");
+  EXPECT_TRUE(snapshot(dir / "s") == before);
+  struct stat after {};
+  ASSERT_EQ(::stat((dir / "s").c_str(), &after), 0);
+  EXPECT_EQ(after.st_ino, folder.st_ino);  // the same folder, not a new one put in its place
+  expect_no_leftovers(dir);
+
+  // The same for any command: tune --force, interrupted, keeps the earlier gains.
+  ASSERT_EQ(run_fjtune("tune --out t" + kQuickTune, dir, "PATH=/nonexistent").code, 0);
+  const std::string gains = read(dir / "t/gains.json");
+  EXPECT_EQ(interrupt_after({"tune", "--out", "t", "--force", "--set", "tuning.global_evaluations=1000000", "--set",
+                             "tuning.time_limit=600"}, 1.0), 130) << read(dir / "log.txt");
+  EXPECT_NE(read(dir / "log.txt").find("nothing written, the earlier folder t is kept as it was"), std::string::npos)
+      << read(dir / "log.txt");
+  EXPECT_EQ(read(dir / "t/gains.json"), gains);
+  expect_no_leftovers(dir);
+}
+
+TEST_F(Reliability, I26_AMountPointAsOutputFolderIsRefusedBeforeAnyWork) {
+  const TmpfsMount volume(dir / "vol");
+  if (!volume.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here (not root, or no mount in this container)";
+  // A long run: refused at once, not after computing (the rename onto a mount point fails, EBUSY).
+  const auto t0 = std::chrono::steady_clock::now();
+  Result r = run_fjtune("simulate --out vol --set simulation.t_end=200", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_LT(seconds_since(t0), 2.0);
+  EXPECT_NE(r.output.find("vol: the output folder is a mount point"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("--out vol/run"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::is_empty(dir / "vol"));
+  // A folder inside it works.
+  r = run_fjtune("simulate --out vol/run --log-every 100", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir / "vol/run/metrics.json"));
+
+  // A writable mount in a read-only parent: the real reason, not "not writable".
+  const TmpfsMount parent(dir / "ro");
+  ASSERT_TRUE(parent.mounted());
+  const TmpfsMount inner(dir / "ro/vol");
+  ASSERT_TRUE(inner.mounted());
+  ASSERT_EQ(std::system(("mount -o remount,ro '" + (dir / "ro").string() + "'").c_str()), 0);
+  r = run_fjtune("simulate --out ro/vol", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("ro/vol: the output folder is a mount point"), std::string::npos) << r.output;
+  r = run_fjtune("simulate --out ro/other", dir, "PATH=/nonexistent");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("ro/other: the output folder is not writable: its lock ro/.other.lock cannot be created in the "
+                          "folder around it: Read-only file system"), std::string::npos) << r.output;
+  EXPECT_EQ(run_fjtune("simulate --out ro/vol/run --log-every 100", dir, "PATH=/nonexistent").code, 0);
+}
+
+TEST_F(Reliability, I26_TheSameLogTwiceIsRefusedNamingBoth) {
+  const std::string cfg = std::string(FJTUNE_SOURCE_DIR) + "/configs/experiment.toml";
+  ASSERT_EQ(run_fjtune("simulate --experiment --config '" + cfg + "' --out exp", dir,
+                       "PATH=/nonexistent").code, 0);
+  fs::copy_file(dir / "exp/experiment.csv", dir / "copy.csv");
+  Result r = run_fjtune("identify --log exp/experiment.csv --log exp/experiment.csv --out id", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--log exp/experiment.csv and --log exp/experiment.csv: the same file"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sqrt(2)"), std::string::npos) << r.output;
+  r = run_fjtune("identify --log exp/experiment.csv --log copy.csv --out id", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--log exp/experiment.csv and --log copy.csv: byte-identical files"), std::string::npos) << r.output;
+  r = run_fjtune("identify --log exp/experiment.csv --validate copy.csv --out id", dir);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--log exp/experiment.csv and --validate copy.csv: byte-identical files"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(dir / "id"));
 }
