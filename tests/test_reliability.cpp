@@ -709,12 +709,20 @@ TEST_F(Reliability, I26_AnInterruptedRerunLeavesTheEarlierFolderAsItWas) {
     ::kill(-c.pid, SIGINT);
     return c.wait();
   };
-  ASSERT_EQ(interrupt_after({"study", "--out", "s"}, 1.5), 130) << read(dir / "log.txt");
+  // A study is interrupted once part 1 is staged (its runs' files), whatever the build's speed.
+  const auto interrupt_study = [&] {
+    const Child c = start({"study", "--out", "s"}, dir, dir / "log.txt");
+    const bool staged = wait_for(dir / fmt::format(".s.partial-{}", c.pid) / "pi/metrics.json", 120);
+    ::kill(-c.pid, SIGINT);
+    const int code = c.wait();
+    return staged ? code : -1;
+  };
+  ASSERT_EQ(interrupt_study(), 130) << read(dir / "log.txt");
   ASSERT_TRUE(fs::exists(dir / "s/study.json")) << read(dir / "log.txt");
   const auto before = snapshot(dir / "s");
   struct stat folder {};
   ASSERT_EQ(::stat((dir / "s").c_str(), &folder), 0);
-  EXPECT_EQ(interrupt_after({"study", "--out", "s"}, 1.5), 130) << read(dir / "log.txt");
+  EXPECT_EQ(interrupt_study(), 130) << read(dir / "log.txt");
   EXPECT_NE(read(dir / "log.txt").find("the earlier study in s is kept as it was"), std::string::npos) << read(dir / "log.txt");
   EXPECT_TRUE(snapshot(dir / "s") == before);
   struct stat after {};
