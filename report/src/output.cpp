@@ -188,9 +188,9 @@ OutputFolder::OutputFolder(fs::path dir, bool force, const std::string& replacea
   // A run is committed by renaming its staged folder onto DIR: a mount point cannot be renamed
   // (EBUSY), so it is refused before any work, whatever its parent allows.
   if (fs::is_directory(dir_, ec) && is_mount_point(dir_))
-    throw InputError(fmt::format("{}: the output folder is a mount point (the root of its own file system); fjtune puts a "
-                                 "result in place by renaming a folder onto it, which a mount point cannot take: choose "
-                                 "a folder inside it, e.g. --out {}",
+    throw InputError(fmt::format("{}: the output folder is a mount point (a file system or a bind mount is mounted "
+                                 "there); fjtune puts a result in place by renaming a folder onto it, which a mount "
+                                 "point cannot take: choose a folder inside it, e.g. --out {}",
                                  dir.string(), (dir_ / "run").string()));
   lock_path_ = parent / fmt::format(".{}.lock", dir_.filename().string());
   lock();
