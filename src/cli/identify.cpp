@@ -13,6 +13,7 @@
 #include <system_error>
 
 #include "commands.hpp"
+#include "inputs.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
@@ -116,6 +117,7 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   for (const std::string& path : args.logs) logs.push_back(read(path));
   std::vector<id::ExperimentLog> held_out;
   for (const std::string& path : args.validate) held_out.push_back(read(path));
+  refuse_identical_logs(args.logs, args.validate);  // the same experiment twice: refused, naming both
   std::vector<const id::ExperimentLog*> fitted;
   for (const id::ExperimentLog& l : logs) fitted.push_back(&l);
   const id::ExperimentLog& log = logs.front();
@@ -176,7 +178,11 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
                                                       report::provenance(command_line), header, interrupted);
   // Kept out of identified.json, so that it is the same file for any thread count.
   folder.write("run.json", ordered_json{{"elapsed_s", r.solver.time_s}}.dump(2) + "\n");
-  folder.commit();
+  // An interrupted run never replaces an earlier folder (OutputFolder::commit_interrupted).
+  if (interrupted ? !folder.commit_interrupted() : (folder.commit(), false)) {
+    fmt::print("identify interrupted: nothing written, the earlier folder {} is kept as it was\n", folder.dir().string());
+    return 130;
+  }
 
   fmt::print("{}{}{}", report::identification_table(r, truth, false), report::identification_summary(r),
              report::validation_summary(r.validation));

@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "commands.hpp"
+#include "inputs.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
@@ -41,6 +42,13 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   if (ranks && !args.robust)
     throw InputError("tune under mpirun splits the plants of a robust assessment across the ranks: add --robust, "
                      "or run tune without mpirun (a nominal tuning has one plant to run)");
+  // Every rank must have resolved the same configuration and read the same files (before any work).
+  if (ranks) {
+    RankInputs inputs(config, args.scenario.config);
+    inputs.option("--joint", args.joint ? std::to_string(*args.joint) : "(all)");
+    inputs.option("--design", args.design.value_or("(none)"));
+    agree_across_ranks(ranks, inputs);
+  }
   std::optional<report::OutputFolder> folder;
   if (writes_results())
     folder.emplace(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
@@ -69,7 +77,11 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   ordered_json run{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}};
   if (ranks) run["ranks"] = ranks->size();
   folder->write("run.json", run.dump(2) + "\n");
-  folder->commit();
+  // An interrupted run never replaces an earlier folder (OutputFolder::commit_interrupted).
+  if (r.status == tuning::TuneStatus::Interrupted ? !folder->commit_interrupted() : (folder->commit(), false)) {
+    fmt::print("tuning interrupted: nothing written, the earlier folder {} is kept as it was\n", folder->dir().string());
+    return 130;
+  }
   // A signal while the results were written or drawn: the search is complete, the figures may not be.
   const bool stopped_late = r.status != tuning::TuneStatus::Interrupted && stop_requested().load();
 
