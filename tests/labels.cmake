@@ -35,10 +35,17 @@ set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 # other Identify.*), another tool's columns read and fit (LogColumns.*) and a held-out log
 # validated (IdentifyLogs.AHeldOutLog...). Measured under ASan + UBSan at -O1: the columns, two
 # logs and validation through the CLI 288 s (36 s in Release); the unidentifiable eta-K-J1-m1
-# scaling 90 s; the fit from the nominal values without the equation-error start 80 s.
+# scaling 90 s; the fit from the nominal values without the equation-error start 80 s. Also the
+# three longest release tests after those (21-37 s each there, several minutes sanitized): the
+# verdicts over the fault logs (one fit each; the adequacy code runs sanitized in Adequacy.* and
+# the clean-log fit), the Huber fit (Ceres' loss; the residuals are the plain fit's) and the
+# lockstep chains of the batch (the sanitizer build has no lanes: its batches are the scalar
+# loop, which the Batch.* tests run).
 set(fjtune_unsanitized_pattern "^(Cli\\.IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates|\
 Identify\\.TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable|\
-Identify\\.ConvergesFromTheNominalValuesWithoutTheEquationErrorStart)$")
+Identify\\.ConvergesFromTheNominalValuesWithoutTheEquationErrorStart|\
+Identify\\.EachFaultLogIsFlaggedNamingTheChannel|Identify\\.HuberLossResistsOutliers|\
+BatchUse\\.LockstepChainsAreTheOneByOneChains)$")
 
 get_cmake_property(fjtune_variables VARIABLES)
 foreach(list IN LISTS fjtune_variables)
