@@ -1,4 +1,4 @@
-// The Python module `fjtune`: the four commands as functions that return their numbers
+// The Python module `fjtune`: the commands as functions that return their numbers
 // (dicts, and the trajectory as NumPy arrays) instead of writing folders. They read the
 // configuration exactly as the command line does (defaults, then `config`, then `set`), call
 // the same library functions, and release the GIL while they run.
@@ -7,19 +7,23 @@
 //   r = fjtune.simulate(controller="pi", set={"plant.K": 40})
 //   r.status, r.metrics["itae_theta"], r.trajectory["q"]
 #include <fmt/format.h>
+#include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "fjtune/analysis.hpp"
 #include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/identification/identify.hpp"
+#include "fjtune/report/analysis.hpp"
 #include "fjtune/report/identify.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/robustness.hpp"
@@ -161,6 +165,39 @@ Simulation simulate(const std::optional<std::string>& config, const std::optiona
   s.metrics = py::dict(to_python(j["metrics"]));
   s.trajectory = trajectory_arrays(r);
   return s;
+}
+
+// A sampled state space as python-control's ss(A, B, C, D, dt) takes it: NumPy arrays and dt.
+py::dict state_space(const analysis::StateSpace& s, double Ts) {
+  py::dict d;
+  d["A"] = s.A, d["B"] = s.B, d["C"] = s.C, d["D"] = s.D, d["dt"] = Ts;
+  return d;
+}
+
+// margins.json's numbers (fjtune analyze), and the linear model: the loop L(z) = -C(z) P(z) broken
+// at the torque command, the plant P and the controller's linear part C, each as a state space.
+py::object analyze(const std::optional<std::string>& config, const std::optional<std::string>& controller,
+                   const std::optional<py::dict>& set, const std::optional<std::string>& gains,
+                   std::optional<double> at) {
+  existing_file("gains", gains);
+  const Scenario sc = load_scenario(existing_file("config", config), cli::controller_sets(controller, gains, set_list(set)));
+  analysis::AnalysisOptions options;
+  if (at) {
+    if (!std::isfinite(*at)) throw InputError(fmt::format("at: expected the link angle of the hold in rad, a finite number, got {}", *at));
+    options.q_hold = *at;
+  }
+  analysis::LoopAnalysis a;
+  {
+    const py::gil_scoped_release unlocked;
+    a = analysis::analyze_loop(sc, options);
+  }
+  if (!a.available) throw InputError("controller " + to_string(sc.controller) + ": " + a.why_not);
+  py::dict d = to_python(report::margins_json(a));
+  d["controller"] = to_string(sc.controller);
+  d["loop"] = state_space(a.loop, a.Ts);
+  d["plant"] = state_space(a.plant, a.Ts);
+  d["compensator"] = state_space(a.controller, a.Ts);
+  return d;
 }
 
 ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g) {
@@ -314,6 +351,15 @@ PYBIND11_MODULE(fjtune, m) {
   m.def("simulate", &simulate, "One closed-loop run (fjtune simulate), kept in memory.", arg("config") = py::none(),
         arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(), arg("log_every") = 1,
         arg("experiment") = false);
+  m.def("analyze", &analyze,
+        "The loop linearised at the hold (fjtune analyze): margins.json's numbers (stable, phase_margin_deg, "
+        "crossover_hz, gain_margin, Ms, ...) and the linear model as state spaces {A, B, C, D, dt}: 'loop' "
+        "L(z) = -C(z) P(z) broken at the torque command (closed loop 1/(1 + L): python-control's "
+        "control.ss(**r['loop']) and control.margin give the same margins), 'plant' P(z) from the torque "
+        "command to the measurements, 'compensator' C(z). `at`: the hold's link angle in rad (default: "
+        "the trajectory's end).",
+        arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(),
+        arg("at") = py::none());
   m.def("tune", &tune, "Tune the gains by optimisation (fjtune tune); returns gains.json's numbers as a dict.",
         arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("robust") = false,
         arg("seed") = py::none(), arg("threads") = 0);

@@ -1,6 +1,7 @@
 """ctest Python.ModuleMatchesTheCli: the module imported from the build tree gives the numbers
 the fjtune executable writes, for simulate (metrics.json, trajectory.csv), tune (gains.json),
-identify (identified.json) and robustness (summary.json).
+identify (identified.json), robustness (summary.json) and analyze (margins.json, with a loop model
+that reproduces the margins through a frequency response computed here).
 
     PYTHONPATH=<build>/python python3 test_python.py <fjtune executable> <work folder>
 """
@@ -144,8 +145,55 @@ for c in b["candidates"]:
         same(b["controllers"][c]["worst_case"][w], s["controllers"][c]["worst_case"][w]["outcome"],
              f"robustness.{c}.worst_case.{w}")
 
+# analyze: margins.json's numbers, and a loop model that reproduces them through a frequency
+# response computed here, independently (numpy's dense solve of C (zI - A)^-1 B + D).
+cli("analyze", "--controller", "smc", "--set", "plant.K=40", "--out", "ana")
+a = fjtune.analyze(controller="smc", set={"plant.K": 40})
+m = read("ana/margins.json")
+same({k: v for k, v in a.items() if k not in ("loop", "plant", "compensator")},
+     {k: v for k, v in m.items() if k != "provenance"}, "analyze")
+L = a["loop"]
+check(set(L) == {"A", "B", "C", "D", "dt"} and L["A"].shape[0] == L["A"].shape[1] == L["B"].shape[0],
+      f"loop state space: {sorted(L)}")
+
+
+def response(ss, f):
+    """C (zI - A)^-1 B + D at f Hz (a matrix; D alone for a system without states)."""
+    z = np.exp(2j * np.pi * f * ss["dt"])
+    n = ss["A"].shape[0]
+    if n == 0:
+        return ss["D"].astype(complex)
+    return ss["C"] @ np.linalg.solve(z * np.eye(n) - ss["A"], ss["B"]) + ss["D"]
+
+
+def loop(f):
+    return response(L, f)[0, 0]
+
+
+lc = loop(a["crossover_hz"])
+check(abs(abs(lc) - 1) < 1e-6, f"|L| at the crossover {abs(lc)}")
+check(abs((180 - abs(np.degrees(np.angle(lc)))) - a["phase_margin_deg"]) < 1e-6,
+      f"phase margin {180 - abs(np.degrees(np.angle(lc)))} against {a['phase_margin_deg']}")
+if a["gain_margin"] is not None:
+    lp = loop(a["phase_crossover_hz"])
+    check(abs(1 / abs(lp) - a["gain_margin"]) < 1e-6 * a["gain_margin"], f"gain margin {1 / abs(lp)}")
+check(abs(abs(1 / (1 + loop(a["Ms_hz"]))) - a["Ms"]) < 1e-9 * a["Ms"], f"|S| at Ms_hz against Ms {a['Ms']}")
+peak = max(abs(1 / (1 + loop(f))) for f in np.linspace(0.999 * a["Ms_hz"], 1.001 * a["Ms_hz"], 401))
+check(peak <= a["Ms"] * (1 + 1e-9), f"a sample of |S| near the peak {peak} above Ms {a['Ms']}")
+closed = L["A"] - L["B"] @ L["C"] / (1 + L["D"][0, 0])
+check((max(abs(np.linalg.eigvals(closed))) < 1) == a["stable"], "closed-loop eigenvalues against stable")
+# The plant and the controller's linear part in series give the loop: L = -C P.
+for f in (1.0, a["crossover_hz"], 300.0):
+    series = -(response(a["compensator"], f) @ response(a["plant"], f))[0, 0]
+    check(abs(series - loop(f)) < 1e-9 * abs(loop(f)), f"-C P {series} against L {loop(f)} at {f} Hz")
+try:
+    fjtune.analyze(controller="sta")
+    check(False, "analyze(controller='sta') raised nothing")
+except ValueError as e:
+    check("no linearisation" in str(e), f"sta: {e}")
+
 if failures:
     print(f"{len(failures)} failure(s)")
     sys.exit(1)
 shutil.rmtree(work, ignore_errors=True)
-print("the module matches the CLI: simulate, tune, identify, robustness")
+print("the module matches the CLI: simulate, tune, identify, robustness, analyze")
