@@ -1,7 +1,10 @@
 # The commands of the README. Each installs any missing Debian package first, then builds
 # (Release) into build/:
 #   make            build everything (the executable, libraries, tests, benchmarks, Python module)
-#   make study      build only the fjtune executable and run the study into results/study
+#   make study      build only the fjtune executable and run the study into build/study (STUDY_OUT;
+#                   untracked: the checkout stays clean, and the build does not call itself -dirty)
+#   make study-results  the same into results/study, the committed copy the README links: run it
+#                   deliberately on a clean tree when the study's numbers change, and commit the result
 #   make test       the fast and cli tests (ctest -L 'fast|cli'), a few minutes
 #   make check      every release test (slow too), then the fast and cli tests under AddressSanitizer
 #                   and UndefinedBehaviorSanitizer (build-asan/; the slow tier, and the three tests
@@ -14,6 +17,7 @@ BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
+STUDY_OUT ?= $(BUILD_DIR)/study
 WERROR ?= OFF
 # The sanitizer build's optimisation: -O1 with line tables (what the sanitizers' stack traces need)
 # compiles the arm's loop instantiations about three times faster than RelWithDebInfo's -O2 -g.
@@ -25,7 +29,7 @@ CMAKE_FLAGS = -DFJTUNE_WERROR=$(WERROR) $(if $(CCACHE),-DCMAKE_CXX_COMPILER_LAUN
 SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
                 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
-.PHONY: all deps configure build study test check test-release test-sanitize fuzz install bench clean
+.PHONY: all deps configure build study study-results test check test-release test-sanitize fuzz install bench clean
 
 all: build
 
@@ -40,7 +44,11 @@ build: configure
 
 study: configure
 	cmake --build $(BUILD_DIR) -j $(JOBS) --target fjtune
-	./$(BUILD_DIR)/fjtune study
+	./$(BUILD_DIR)/fjtune study --out $(STUDY_OUT)
+
+study-results: configure
+	cmake --build $(BUILD_DIR) -j $(JOBS) --target fjtune
+	./$(BUILD_DIR)/fjtune study --out results/study
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) -L 'fast|cli'
