@@ -1,4 +1,4 @@
-// Speed of the linear analysis (MODEL.md section 10): the whole analysis as fjtune analyze runs
+// Speed of the linear analysis (docs/model.md section 10): the whole analysis as fjtune analyze runs
 // it (goal: well under 1 s), the coarser Monte Carlo form, and the stability-only check that
 // tuning runs on every candidate (its overhead on a tuning run: BM_TuneDefault, pi vs
 // pi_no_stability_check, goal under 10 %), against one 2 s simulation.

@@ -13,7 +13,7 @@ using namespace fjtune;
 
 namespace {
 
-// MODEL.md sections 1-6 for the PI cascade, written out in plain doubles: cubic reference,
+// docs/model.md sections 1-6 for the PI cascade, written out in plain doubles: cubic reference,
 // P-PI cascade with clamping, current loop, RK4 with one substep, and every metric of section 6
 // (the same work as the library's loop); returns the metrics.
 // The parameters arrive at run time, as they do in any configurable simulator, so that the

@@ -12,7 +12,7 @@ target_link_libraries(fjtune_study PUBLIC fjtune_core fjtune_tuning fjtune_robus
 file(READ ${PROJECT_SOURCE_DIR}/configs/experiment.toml FJTUNE_EXPERIMENT_TOML)
 configure_file(experiment_toml.hpp.in ${FJTUNE_GENERATED_DIR}/fjtune/experiment_toml.hpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/experiment.toml)
-# Part 6's arm is configs/arm2.toml (MODEL.md section 8), embedded the same way.
+# Part 6's arm is configs/arm2.toml (docs/model.md section 8), embedded the same way.
 file(READ ${PROJECT_SOURCE_DIR}/configs/arm2.toml FJTUNE_ARM_TOML)
 configure_file(arm_toml.hpp.in ${FJTUNE_GENERATED_DIR}/fjtune/arm_toml.hpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/configs/arm2.toml)

@@ -1,4 +1,4 @@
-// Linear analysis of the sampled loop (MODEL.md section 10): reference values, and cross-checks
+// Linear analysis of the sampled loop (docs/model.md section 10): reference values, and cross-checks
 // against the nonlinear loop of section 4 (finite differences, a small injected sine, the gain
 // margin at qf = 0).
 #include <gtest/gtest.h>
@@ -22,7 +22,7 @@ Scenario defaults(ControllerKind c) {
   return s;
 }
 
-// The study's PI gains that minimise the default 2 s cost (MODEL.md section 10).
+// The study's PI gains that minimise the default 2 s cost (docs/model.md section 10).
 Scenario tuned_pi() {
   Scenario s = defaults(kind_of<CascadePi>());
   s.gains_of<CascadePi>().kp_theta = 541.5;
@@ -31,7 +31,7 @@ Scenario tuned_pi() {
   return s;
 }
 
-// MODEL.md prints the values rounded: 0.1 % of the value plus half the last printed digit.
+// docs/model.md prints the values rounded: 0.1 % of the value plus half the last printed digit.
 void expect_value(double got, double printed, double last_digit, const char* what) {
   EXPECT_NEAR(got, printed, 1e-3 * std::abs(printed) + 0.5 * last_digit) << what;
 }
@@ -141,7 +141,7 @@ std::complex<double> phasor(const std::vector<double>& t, const std::vector<doub
 
 // The linearised closed loop against central differences of the nonlinear sampled loop (the
 // simulator, RK4 with 4 substeps): the plant block of A_cl^m is d x_m / d x_0 for m = 1, 2, 3
-// (integrators start at their value; no limit active). MODEL.md linearises the SMC's load estimate
+// (integrators start at their value; no limit active). docs/model.md linearises the SMC's load estimate
 // at cos(qf), the nonlinear law at cos(theta/N) = cos(qf + deflection): 5e-5 of dT*/dtheta apart
 // at q = 1 rad, nothing at q = 0.
 TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {

@@ -1,4 +1,4 @@
-// The n-joint arm of MODEL.md section 8: its model against closed forms and against the
+// The n-joint arm of docs/model.md section 8: its model against closed forms and against the
 // Lagrangian differentiated numerically, energy, equilibrium, integrators, the reference table,
 // and a controller defined here only, run through the same loop (the open registry).
 #include <gtest/gtest.h>
@@ -18,7 +18,7 @@ namespace {
 template <int NJ>
 using Arm = ArmPlant<NJ>;
 
-// The default arm of MODEL.md section 8 (configs/arm2.toml).
+// The default arm of docs/model.md section 8 (configs/arm2.toml).
 Scenario default_arm() { return load_scenario(std::string(FJTUNE_SOURCE_DIR) + "/configs/arm2.toml"); }
 
 template <int NJ>
@@ -27,7 +27,7 @@ typename Arm<NJ>::template Params<double> random_params(std::mt19937& rng) {
   typename Arm<NJ>::template Params<double> p;
   for (auto& j : p) {
     j.m1 *= u(rng), j.l1 *= u(rng), j.a = 0.4 * u(rng), j.K *= u(rng), j.N *= u(rng);
-    j.J1 = j.m1 * j.l1 * j.l1 * (1.0 + u(rng));  // >= m lc² (MODEL.md section 8)
+    j.J1 = j.m1 * j.l1 * j.l1 * (1.0 + u(rng));  // >= m lc² (docs/model.md section 8)
   }
   return p;
 }
@@ -183,7 +183,7 @@ TEST(Arm, TwoLinkTermsMatchTheClosedFormsOfModelMd) {
 }
 
 TEST(Arm, OneJointIsTheSingleJointBitForBit) {
-  // MODEL.md section 1, written out here independently of the arm's code.
+  // docs/model.md section 1, written out here independently of the arm's code.
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-2.0, 2.0);
   PlantParams<double> p;
@@ -261,7 +261,7 @@ TEST(Arm, Rk4AgreesWithCvode) {
   EXPECT_LT(worst, 1e-7);
 }
 
-// MODEL.md section 8's reference table, joint 1 / joint 2, to 0.1 %.
+// docs/model.md section 8's reference table, joint 1 / joint 2, to 0.1 %.
 TEST(Arm, DefaultArmMatchesTheReferenceTable) {
   struct Row {
     ControllerKind c;
@@ -280,7 +280,7 @@ TEST(Arm, DefaultArmMatchesTheReferenceTable) {
       EXPECT_NEAR(m.tv_voltage, r.tv_voltage[j], 1e-3 * r.tv_voltage[j]) << to_string(r.c) << " joint " << j + 1;
       EXPECT_NEAR(m.final_e_q, r.final_e_q[j], 1e-3 * r.final_e_q[j]) << to_string(r.c) << " joint " << j + 1;
     }
-    // The aggregate of MODEL.md section 8.
+    // The aggregate of docs/model.md section 8.
     EXPECT_DOUBLE_EQ(res.metrics.itae_theta, res.joint_metrics[0].itae_theta + res.joint_metrics[1].itae_theta);
     EXPECT_DOUBLE_EQ(res.metrics.peak_current, std::max(res.joint_metrics[0].peak_current, res.joint_metrics[1].peak_current));
     EXPECT_DOUBLE_EQ(res.metrics.final_e_q, res.joint_metrics[0].final_e_q);  // the larger one

@@ -1,4 +1,4 @@
-// Identification of an arm (MODEL.md section 8): the reader of suffixed logs, recovery of each
+// Identification of an arm (docs/model.md section 8): the reader of suffixed logs, recovery of each
 // joint's winding, motor, spring and link parameters from simulate's 2-joint experiment on a
 // plant 10-30 % off nominal (clean: to 1 %; noisy: within three standard errors; from data
 // simulated more finely than the fit's model: within a few %), the base-parameter combination a

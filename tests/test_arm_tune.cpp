@@ -1,4 +1,4 @@
-// Tuning and robustness on the n-joint arm (MODEL.md section 8): one search over every joint's
+// Tuning and robustness on the n-joint arm (docs/model.md section 8): one search over every joint's
 // gains lowers the arm's cost, which is the joints' costs summed; --joint tunes one joint and
 // leaves the others' gains exactly as configured; an arm's gains.json round-trips to the bit;
 // the uncertainty draws are per joint, independent, within their ranges and thread independent.
@@ -24,7 +24,7 @@ Config arm_config(std::vector<std::string> sets = {}) {
   return load_config(kArm, sets);
 }
 
-// The default cost (MODEL.md section 6) of each joint's own metrics, summed.
+// The default cost (docs/model.md section 6) of each joint's own metrics, summed.
 double cost_summed_over_joints(const SimResult& r) {
   double sum = 0;
   for (const Metrics& m : r.joint_metrics) sum += m.itae_theta + 1e-6 * m.tv_voltage;

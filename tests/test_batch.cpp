@@ -143,7 +143,7 @@ TEST(Batch, IsmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_contro
 TEST(Batch, StaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_controller<SuperTwisting>(real_sensors(), 8); }
 
 // A waypoint trajectory and deflection compensation on every lane, with two substeps.
-// An arm of NJ joints (MODEL.md section 8): configs/arm2.toml's, its outer link repeated for the
+// An arm of NJ joints (docs/model.md section 8): configs/arm2.toml's, its outer link repeated for the
 // joints beyond two. `count` scenarios of controller C, draw i of the arm's default uncertainty
 // set as the true plant (every joint's parameters), every
 // joint's gains scaled by U(0.6, 1.6) and its flags drawn (but deflection compensation, the single
@@ -205,7 +205,7 @@ TYPED_TEST(EveryController, SimulateManyIsSimulateBitForBit) {
   using C = TypeParam;
   for (const SensorOptions& sensors : {SensorOptions{}, real_sensors()}) {
     std::vector<Scenario> sc = random_scenarios<C>(9, 61, 4);
-    if constexpr (!kUsesLink<C>) {  // the link-side laws have no arm form yet (MODEL.md 12.9; validate() refuses it)
+    if constexpr (!kUsesLink<C>) {  // the link-side laws have no arm form yet (docs/model.md 12.9; validate() refuses it)
       const std::vector<Scenario> arms = random_arms<C>(2, 5, 62, 2);
       sc.insert(sc.end(), arms.begin(), arms.end());
     }
@@ -288,7 +288,7 @@ TEST(Batch, ResultsDoNotDependOnLanesOrThreadsAndKeepTheInputOrder) {
   EXPECT_FALSE(batchable(cvode_arm));
   EXPECT_EQ(batchable(arm), batch_available());
   EXPECT_EQ(batchable(arm3), batch_available());
-  // MODEL.md section 9's friction (truth or model) and current sensor: run one by one.
+  // docs/model.md section 9's friction (truth or model) and current sensor: run one by one.
   Scenario coulomb = pi[2], known = smc[2], sensor = pi[3];
   coulomb.plant[0].Tc = 0.01;
   known.nominal[0].Tst = 0.005;

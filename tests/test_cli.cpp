@@ -775,14 +775,14 @@ TEST_F(Cli, AnalyzeWritesMarginsBodeFiguresAndExplainsSta) {
   EXPECT_EQ(fjtune("analyze", dir).code, 2);  // the earlier result stays
 }
 
-// The arm (MODEL.md section 8) from the command line: tune both joints in one search, replay the
+// The arm (docs/model.md section 8) from the command line: tune both joints in one search, replay the
 // gains with simulate, tune one joint, and assess the tuned gains with robustness.
 TEST_F(Cli, ArmTuneWritesPerJointGainsThatSimulateAndRobustnessReplay) {
   const std::string arm = std::string(" --config '") + FJTUNE_SOURCE_DIR + "/configs/arm2.toml'";
   const std::string small = " --set tuning.starts=1 --set tuning.global_evaluations=30 --set tuning.local_evaluations=20";
   const CommandResult r = fjtune("tune" + arm + small + " --out t", dir);
   ASSERT_EQ(r.code, 0) << r.output;
-  EXPECT_NE(r.output.find("not checked: the linear analysis (MODEL.md section 10) is of one joint"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("not checked: the linear analysis (docs/model.md section 10) is of one joint"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("candidates refused"), std::string::npos) << r.output;  // no claim of stability
   const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
   EXPECT_EQ(g["joints"], 2);
@@ -903,7 +903,7 @@ TEST_F(Cli, TuneDesignBoundHoldsTheImpliedKsAndRecordsTheBound) {
   EXPECT_NE(r.output.find("super-twisting"), std::string::npos) << r.output;
 }
 
-// MODEL.md section 12.11: on the default plant sfb brings the link to its target with Ms <= 2,
+// docs/model.md section 12.11: on the default plant sfb brings the link to its target with Ms <= 2,
 // its log has the link measurements and the integral, and analyze gives the section's margins.
 TEST_F(Cli, SimulateSfbBringsTheLinkToItsTargetAndAnalyzeGivesMODELsMargins) {
   const CommandResult r = fjtune("simulate --controller sfb", dir);

@@ -1,4 +1,4 @@
-// Control laws of MODEL.md section 4 and the reference values of section 6.
+// Control laws of docs/model.md section 4 and the reference values of section 6.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -29,7 +29,7 @@ TEST(Controllers, DefaultsReproduceMODELTable) {
     const SimResult r = simulate(defaults(row.c));
     ASSERT_EQ(r.status, RunStatus::Ok);
     EXPECT_EQ(r.samples, 20001);
-    // MODEL.md prints four significant figures: 0.1 % of the value, plus half its last digit.
+    // docs/model.md prints four significant figures: 0.1 % of the value, plus half its last digit.
     EXPECT_NEAR(r.metrics.itae_theta, row.itae_theta, 1e-3 * row.itae_theta) << to_string(row.c);
     EXPECT_NEAR(r.metrics.tv_voltage, row.tv_voltage, 1e-3 * row.tv_voltage) << to_string(row.c);
     EXPECT_NEAR(r.metrics.final_e_q, row.final_e_q, 1e-3 * row.final_e_q + 5e-5) << to_string(row.c);

@@ -133,7 +133,7 @@ TEST(Design, DefaultBoxBoundIsWhereTheIssueMeasuredIt) {
 }
 
 // The real truth: with the designed Ks, on the worst corner of the box, the closed loop of
-// MODEL.md section 4 keeps S dS/dt < 0 wherever |S| > phi after the reaching phase; with Ks at
+// docs/model.md section 4 keeps S dS/dt < 0 wherever |S| > phi after the reaching phase; with Ks at
 // half the bound it does not. The torque limit is lifted (Imax 30 A): it is the actuator's
 // limit, not the matched uncertainty's, and the worst corner needs more than Kt_nom 8 A.
 TEST(Design, DesignedKsKeepsTheSlidingConditionOnTheWorstCorner) {

@@ -55,7 +55,7 @@ double bisect(F f, double lo, double hi) {
 
 // ---- 1. Friction feedforward at the reference speed ---------------------------------------
 
-// Off by default: MODEL.md's u_eq, bit for bit (the reference values stay those of the tables).
+// Off by default: docs/model.md's u_eq, bit for bit (the reference values stay those of the tables).
 TEST(FrictionFeedforward, OffByDefaultAndSchemaKeysExist) {
   const Config c = load_config(std::nullopt, {});
   EXPECT_FALSE(c.scenario.gains_of<SlidingMode>().friction_at_reference);
@@ -90,7 +90,7 @@ TEST(FrictionFeedforward, EquivalentControlUsesTheReferenceSpeed) {
 // above its own Jm_nom K1 = 5e-4 outside the boundary layer: the motor runs away from the
 // reference (the link turns over, more than 5 rad off by 4 s). At the reference speed the same
 // mismatch is a bounded disturbance (f_nom - f) Omega_ref: the error during the move is bounded
-// and the link is back at its static deflection (m1 g l1 / K = 0.0507 rad, MODEL.md section 6)
+// and the link is back at its static deflection (m1 g l1 / K = 0.0507 rad, docs/model.md section 6)
 // by t = 4 s. The ISMC and the STA do not run away (their integral terms absorb part of it) but
 // are still far off at 4 s with the measured form, and back with the reference form.
 TEST(FrictionFeedforward, LowTrueFrictionMakesTheMeasuredFeedforwardRunAway) {
@@ -134,7 +134,7 @@ TEST(FrictionFeedforward, BothFormsAgreeOnTheNominalPlant) {
   }
 }
 
-// The linear part at the hold: the flag removes exactly f_nom from dT*/dOmega_m (MODEL.md
+// The linear part at the hold: the flag removes exactly f_nom from dT*/dOmega_m (docs/model.md
 // section 10's SMC and ISMC), and the analysis sees the consequence. With a wide boundary layer
 // (Ks/phi = 2e-4) and the true friction at 10 % of nominal, the measured feedforward's speed
 // loop has the net damping Jm K1 + Ks/phi - (f_nom - f) < 0: the analysis calls the hold
@@ -202,7 +202,7 @@ TEST(Disturbance, ZeroAmplitudesChangeNothing) {
 
 // A step d on the link at the final hold, under a cascade PI whose speed integral holds the
 // motor at theta_ref = N qf: the link comes to rest where K (qf - q) - m1 g l1 sin q + d = 0
-// (MODEL.md section 1 at rest), solved here by bisection. The link gets some viscous friction b1
+// (docs/model.md section 1 at rest), solved here by bisection. The link gets some viscous friction b1
 // so that it settles (b1 does not move the equilibrium). Both signs of d, both integrators.
 TEST(Disturbance, StepMovesTheStaticEquilibriumOfTheLink) {
   for (double d : {0.8, -1.5}) {
@@ -277,7 +277,7 @@ TEST(Disturbance, SineStartsWithPhaseZeroAndActsOnTheLink) {
 }
 
 // The arm: the step acts on the joint disturbance.joint names, and the arm's static
-// equilibrium under the PI holding both motors is K_j (qf_j - q_j) = G_j(q) - d_j (MODEL.md
+// equilibrium under the PI holding both motors is K_j (qf_j - q_j) = G_j(q) - d_j (docs/model.md
 // section 8's G for n = 2), solved here by Newton's method.
 TEST(Disturbance, ArmJointGetsTheStepAtItsEquilibrium) {
   Scenario s = load_scenario(std::string(FJTUNE_SOURCE_DIR) + "/configs/arm2.toml",
@@ -408,7 +408,7 @@ TEST(ResidualVibration, MatchesTheLogAndAStiffLinkFollowsItsMotor) {
     const SimResult r = simulate(s, {1});
     const double from_log = hold_rms(r, tf, [](const LogRow& row) { return row.q; });
     EXPECT_NEAR(r.metrics.residual_vibration, from_log, 1e-9 * from_log) << to_string(c);
-    EXPECT_GT(from_log, 5e-4) << to_string(c);  // the default link rings (MODEL.md section 6)
+    EXPECT_GT(from_log, 5e-4) << to_string(c);  // the default link rings (docs/model.md section 6)
 
     s.plant[0].K = s.nominal[0].K = 1e5;
     const SimResult stiff = simulate(s, {1});

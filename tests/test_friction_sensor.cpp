@@ -1,4 +1,4 @@
-// MODEL.md section 9's motor friction (Coulomb + Stribeck) and current sensor (gain, offset,
+// docs/model.md section 9's motor friction (Coulomb + Stribeck) and current sensor (gain, offset,
 // delay): the law against hand values, its derivatives, the reference row of section 9, the
 // sensor's sequence, the linearisation at rest, and the random draws of earlier parameters.
 #include <gtest/gtest.h>
@@ -61,7 +61,7 @@ TEST(FrictionSensor, AFreeCoulombTermAtZeroIsDifferentiated) {
 }
 
 TEST(FrictionSensor, PiWithFrictionReproducesSectionNinesReferenceRow) {
-  // MODEL.md section 9: PI at the defaults, true plant with Tc = 0.01, Tst = 0.005, omega_s = 20.
+  // docs/model.md section 9: PI at the defaults, true plant with Tc = 0.01, Tst = 0.005, omega_s = 20.
   const Scenario s = load_scenario(std::nullopt, {"plant.Tc=0.01", "plant.Tst=0.005", "plant.omega_s=20"});
   ASSERT_EQ(s.nominal[0].Tc, 0.0);  // the controllers do not know it
   const SimResult r = simulate(s);

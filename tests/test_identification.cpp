@@ -565,7 +565,7 @@ TEST(Identify, TuningOnTheIdentifiedModelBeatsTuningOnTheDatasheet) {
 namespace fjtune::identification {
 namespace {
 
-// MODEL.md section 9's extensions, freed: each fault log (made by simulate with n_sub = 8, so
+// docs/model.md section 9's extensions, freed: each fault log (made by simulate with n_sub = 8, so
 // not by the fit's own RK4 at the log's step) is flagged with the default free set and, once its
 // term is free, adequate again, with every parameter within 2 % (5 % for K and m1) and within
 // three standard errors of the truth.

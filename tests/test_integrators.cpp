@@ -1,4 +1,4 @@
-// RK4 against the CVODE reference (MODEL.md section 5), and RK4's order of convergence.
+// RK4 against the CVODE reference (docs/model.md section 5), and RK4's order of convergence.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Link-side control, MODEL.md section 12: the sfb's LQR design against the section's printed
+// Link-side control, docs/model.md section 12: the sfb's LQR design against the section's printed
 // gains, the link-speed estimate, the flat inverse at rest, the laws' linear parts from their own
 // sample maps, the reference values of 12.11 (runs and margins), and the batches.
 #include <gtest/gtest.h>
@@ -18,7 +18,7 @@ using namespace fjtune;
 
 namespace {
 
-// A value printed in MODEL.md with the digits it shows: the tolerance is half a unit of its last
+// A value printed in docs/model.md with the digits it shows: the tolerance is half a unit of its last
 // digit (and at least `relative` of it), so that "4.19e-4" accepts [4.185e-4, 4.195e-4].
 void expect_printed(double value, const char* printed, const std::string& what, double relative = 0.0) {
   const double expected = std::strtod(printed, nullptr);
@@ -31,7 +31,7 @@ void expect_printed(double value, const char* printed, const std::string& what, 
   const auto dot = mantissa.find('.');
   const int decimals = dot == std::string::npos ? 0 : static_cast<int>(mantissa.size() - dot - 1);
   const double tolerance = std::max(0.5 * std::pow(10.0, exponent - decimals), relative * std::abs(expected));
-  EXPECT_NEAR(value, expected, tolerance) << what << ": MODEL.md prints " << printed;
+  EXPECT_NEAR(value, expected, tolerance) << what << ": docs/model.md prints " << printed;
 }
 
 Scenario link_scenario(ControllerKind kind) {
@@ -46,7 +46,7 @@ Scenario pdg_scenario(double Ki_q = 30.0) {
   return sc;
 }
 
-void mismatch(Scenario& sc) {  // MODEL.md 12.11: the true plant K -25 %, m1 +30 %, f -30 %
+void mismatch(Scenario& sc) {  // docs/model.md 12.11: the true plant K -25 %, m1 +30 %, f -30 %
   sc.plant[0].K *= 0.75;
   sc.plant[0].m1 *= 1.3;
   sc.plant[0].f *= 0.7;
@@ -177,7 +177,7 @@ TEST(LinkControl, LinearPartsFromTheLawsOwnSampleMapsAreTheHandDerivedOnes) {
   EXPECT_LT((c->D - D).norm(), 1e-9 * D.norm());
 }
 
-// MODEL.md 12.11, the table's rows of the laws built here.
+// docs/model.md 12.11, the table's rows of the laws built here.
 TEST(LinkControl, PdgReproducesMODELsReferenceRow) {
   expect_row(pdg_scenario(), {"-4.94e-6", "4.19e-4", "4.18e-4", "24.2", "6.39", "70.4", "4.1", "1.33"}, "pdg");
 }
@@ -234,7 +234,7 @@ TEST(LinkControl, QuantisedEncodersKeepTheLinkErrorsSmall) {
   };
   std::vector<Case> cases{{pdg_scenario(), "-3.3e-5", "27"}, {link_scenario(kind_of<StateFeedback>()), "-7.8e-6", "453"}};
   for (Case& c : cases) {
-    // MODEL.md's "16384 / 131072 counts" are the motor's and the link's: the other way round
+    // docs/model.md's "16384 / 131072 counts" are the motor's and the link's: the other way round
     // gives final_e_q -2.2e-4 and tv_voltage 4303 V for sfb.
     c.sc.sensors.motor_counts = 16384;
     c.sc.sensors.link_counts = 131072;

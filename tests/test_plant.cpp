@@ -1,4 +1,4 @@
-// Analytic truths of the plant (MODEL.md section 1): energy, equilibrium, natural frequencies.
+// Analytic truths of the plant (docs/model.md section 1): energy, equilibrium, natural frequencies.
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
@@ -96,7 +96,7 @@ TEST(Plant, FreeOscillationRingsAtTheJointFrequency) {
   x << 0.0, 0.0, p.N * 0.01, 0.0, 0.0;  // stretched spring, at rest
   const double measured = simulated_frequency(p, x, 1.0, 1e-5);
   EXPECT_NEAR(measured, expected, 1e-5 * expected);
-  EXPECT_NEAR(expected / (2 * M_PI), 15.07, 0.01);  // MODEL.md: "about 15 Hz"
+  EXPECT_NEAR(expected / (2 * M_PI), 15.07, 0.01);  // docs/model.md: "about 15 Hz"
 }
 
 TEST(Plant, OscillationWithGravityMatchesTheLinearisation) {

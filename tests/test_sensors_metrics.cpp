@@ -1,4 +1,4 @@
-// Sensors (quantisation, filtered differences, seeded noise) and the metrics of MODEL.md section 6.
+// Sensors (quantisation, filtered differences, seeded noise) and the metrics of docs/model.md section 6.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// The integral and super-twisting sliding modes of MODEL.md section 9: the reference table, what
+// The integral and super-twisting sliding modes of docs/model.md section 9: the reference table, what
 // the integral buys (no static motor error under an unmodelled load), and the reaching of S = 0.
 #include <gtest/gtest.h>
 
@@ -119,7 +119,7 @@ TEST(SlidingFamily, SuperTwistingReachesAndHoldsTheSurface) {
   EXPECT_LT(band, 1e-3 * start) << "first zero at sample " << first_zero;
 }
 
-// The ISMC's linear part (MODEL.md section 10's method applied to section 9's law) against a sine
+// The ISMC's linear part (docs/model.md section 10's method applied to section 9's law) against a sine
 // injected at T* in the nonlinear loop, as for the PI and the SMC in test_analysis.cpp; the STA
 // says why it has none.
 TEST(SlidingFamily, IsmcLinearPartAndStaHasNone) {

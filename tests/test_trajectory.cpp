@@ -1,4 +1,4 @@
-// Reference trajectories (MODEL.md section 2): boundary conditions and derivatives.
+// Reference trajectories (docs/model.md section 2): boundary conditions and derivatives.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -87,7 +87,7 @@ TEST(Trajectory, WaypointsMoveAndHold) {
   expect_consistent_derivatives(tr, s.motion_end());
 }
 
-// MODEL.md section 12.1: the jerk and snap of every shape, and the septic's boundary conditions.
+// docs/model.md section 12.1: the jerk and snap of every shape, and the septic's boundary conditions.
 namespace {
 
 // Central differences of a and j against j and s inside the moves (away from the cubic's steps).
@@ -145,7 +145,7 @@ TEST(Trajectory, SepticMeetsItsBoundaryConditionsAndMatchesItsPolynomial) {
   EXPECT_EQ(after.a, 0.0);
   EXPECT_EQ(after.j, 0.0);
   EXPECT_EQ(after.s, 0.0);
-  // q against MODEL.md's polynomial, and its derivatives against finite differences.
+  // q against docs/model.md's polynomial, and its derivatives against finite differences.
   const double u = 0.3 / s.tf;
   EXPECT_NEAR(tr.at(0.3).q, s.qi[0] + d * (35 * std::pow(u, 4) - 84 * std::pow(u, 5) + 70 * std::pow(u, 6) - 20 * std::pow(u, 7)), 1e-14);
   expect_consistent_derivatives(tr, s.tf);

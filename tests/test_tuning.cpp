@@ -70,7 +70,7 @@ TEST(Tuning, TuningLowersTheDefaultCostOfBothControllers) {
     const Problem p(small_budget(), kind, false);
     const TuneResult r = tune(p);
     ASSERT_EQ(r.status, TuneStatus::Ok) << r.message;
-    // The default cost is MODEL.md's itae_theta + 1e-6 tv_voltage at the default gains.
+    // The default cost is docs/model.md's itae_theta + 1e-6 tv_voltage at the default gains.
     const Metrics m0 = simulate([&] { Scenario s; s.controller = kind; return s; }()).metrics;
     EXPECT_DOUBLE_EQ(r.initial.cost, m0.itae_theta + 1e-6 * m0.tv_voltage);
     EXPECT_LT(r.best.cost, 0.7 * r.initial.cost) << to_string(kind);
@@ -167,7 +167,7 @@ TEST(Tuning, AStopRequestEndsTheSearchWithTheBestSoFar) {
   EXPECT_EQ(r.best.cost, r.initial.cost);
 }
 
-// MODEL.md section 10: the PI gains that minimise the default 2 s cost leave the link mode
+// docs/model.md section 10: the PI gains that minimise the default 2 s cost leave the link mode
 // undamped and the loop unstable at the hold; tuning.constraints.stable (the default) refuses them.
 TEST(Tuning, TheUnstableTunedPiIsRefusedAndWhatTuneReturnsIsStable) {
   const std::vector<double> unstable{541.5, 0.0135, 7.151};
@@ -253,7 +253,7 @@ LoopCheck independent_check(const Scenario& s) {
 
 }  // namespace
 
-// MODEL.md section 10, "Tuning at the hold": the default tune is stable with Ms <= 2 at the hold,
+// docs/model.md section 10, "Tuning at the hold": the default tune is stable with Ms <= 2 at the hold,
 // and its cost is within 2 % of an independent global search's under the same bound (PI 5.652e-5,
 // SMC 3.056e-5).
 TEST(Tuning, TheDefaultTuneIsStableWithMsAtMostTwoAtTheReferenceCost) {

@@ -1,6 +1,6 @@
 // Options and the equation-error estimate: see include/fjtune/identification/identify.hpp.
 //
-// Each equation of MODEL.md section 1 is integrated over windows of W samples, which turns the
+// Each equation of docs/model.md section 1 is integrated over windows of W samples, which turns the
 // derivatives into differences of logged signals and averages the noise (V is held between
 // samples, so its integral is exact):
 //   winding:  L (I[k+W] - I[k]) + R ∫I + KE (theta[k+W] - theta[k]) = ∫V
@@ -106,12 +106,12 @@ void IdentifyOptions::validate(const std::vector<PlantParams<double>>& nominal) 
       any = true;
       const std::string name = parameter_name(static_cast<std::size_t>(j) * kParamInfo.size() + i, joints);
       if (kParamInfo[i].has(kShared))
-        throw InputError(fmt::format("--free {}: the gear ratio is known exactly (MODEL.md section 3) and is never identified", name));
+        throw InputError(fmt::format("--free {}: the gear ratio is known exactly (docs/model.md section 3) and is never identified", name));
       if (kParamInfo[i].has(kArmOnly) && joints == 1)
         throw InputError(fmt::format("--free {}: a link length has no effect on a single joint", name));
       if (kParamInfo[i].has(kArmOnly) && j == joints - 1)
         throw InputError(fmt::format("--free {}: the last link's length reaches no further joint and has no effect "
-                                     "(MODEL.md section 8)", name));
+                                     "(docs/model.md section 8)", name));
       const double v = nominal[static_cast<std::size_t>(j)].*kParamInfo[i].member;
       // A parameter that may be 0 is searched from 0 on a linear scale; one that must be > 0 from
       // its nominal value on a log scale (output_error.cpp).
@@ -174,7 +174,7 @@ std::vector<FreeSet> parse_joint_free_list(const std::string& list, const std::s
                                    "write '{}'", option, list, name, bare));
     if (!digits || j < 1 || j > joints)
       throw InputError(fmt::format("{} {}: '{}' names joint {}, but the arm has {} joints (suffixes _1 .. _{}, "
-                                   "MODEL.md section 8)", option, list, name, suffix, joints, joints));
+                                   "docs/model.md section 8)", option, list, name, suffix, joints, joints));
     base[static_cast<std::size_t>(j - 1)][i] = value;
   }
   return base;

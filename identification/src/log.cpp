@@ -147,7 +147,7 @@ class Reader {
     }
     if (unsuffixed && suffixed)
       fail(1, "both unsuffixed (a single joint's) and suffixed (an arm's, V_1 .. V_n) signal columns: a log is one "
-              "or the other (MODEL.md section 8)");
+              "or the other (docs/model.md section 8)");
     const auto missing = [&](std::size_t c, int j) {
       const std::string arm = suffixed ? fmt::format(" for each of its {} joints, suffixed _1 .. _{}", joints_, joints_) : "";
       fail(1, fmt::format("missing column '{}' (a log needs t, V, I, theta, Omega and may have q{}{}; found: {})",
@@ -301,7 +301,7 @@ class Reader {
       if (suffix.front() < '1' || suffix.front() > '9') continue;  // no sign, no leading zero (fuzzer: "theta_-05")
       if (ec != std::errc() || end != suffix.data() + suffix.size()) continue;
       if (n > kMaxJoints)
-        fail(1, fmt::format("column '{}': joint {}, but an arm has at most {} joints (MODEL.md section 8)", shown(field), n,
+        fail(1, fmt::format("column '{}': joint {}, but an arm has at most {} joints (docs/model.md section 8)", shown(field), n,
                             kMaxJoints));
       arm_ = true;
       return {c, n - 1};

@@ -6,7 +6,7 @@
 // parameter whose nominal value is > 0 is searched as z = log(p / p_nominal) (z's standard error
 // is p's relative one); one whose nominal value is 0 (Coulomb friction, a sensor offset) as
 // z = p / scale, with a scale of its unit (kZeroScale), since no multiple of 0 reaches it. Everything is templated on the
-// chain length NJ (ArmPlant<NJ>, MODEL.md section 8); the single joint is NJ = 1, number for number. A segment's residual block simulates the
+// chain length NJ (ArmPlant<NJ>, docs/model.md section 8); the single joint is NJ = 1, number for number. A segment's residual block simulates the
 // plant from its start state with the logged V (RK4 at the log's step, zero-order hold) and
 // returns, per sample, (model - measured) / noise for I, Omega, theta (and q), then the gap
 // between its end state and the next segment's start state, per state scale, times a weight.

@@ -1,5 +1,5 @@
 #pragma once
-// Linear analysis of the sampled loop, MODEL.md section 10 (single joint).
+// Linear analysis of the sampled loop, docs/model.md section 10 (single joint).
 //
 // Operating point: the final hold, at rest in static equilibrium at q = q_hold (true plant),
 // references constant (they drop out of the deviations). The plant of section 1 is linearised
@@ -48,7 +48,7 @@ ContinuousPlant linearise_plant(const PlantParams<double>& plant, double q_hold)
 StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double Ts);
 
 // P(z): T* -> (theta_m, Omega_m), or (q_m, theta_m, Omega_m) `with_link` (the link-side laws,
-// MODEL.md 12.8). States [q, w, theta, Omega, I, xi_current]; ideal sensors.
+// docs/model.md 12.8). States [q, w, theta, Omega, I, xi_current]; ideal sensors.
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
                                  const CurrentLoopGains& current, double Ts, double q_hold, bool with_link = false);
 
@@ -67,7 +67,7 @@ StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double
 StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts,
                             double q_hold);
 // (STA has none: alpha sqrt(|S|) sign(S) has an infinite slope at S = 0.)
-// The link-side laws pdg and sfb (MODEL.md 12.8): inputs (q_m, theta_m, Omega_m), states those of
+// The link-side laws pdg and sfb (docs/model.md 12.8): inputs (q_m, theta_m, Omega_m), states those of
 // (q_m,k-1, w_m,k-1, z) that reach T* (the link-speed filter and the link integral), from
 // AutoDiffScalar derivatives of the laws' own output<T> and link_speed_step<T>.
 
@@ -132,11 +132,11 @@ LoopAnalysis analyze_loop(const Scenario& scenario, const AnalysisOptions& optio
 // The controller's linear part for the scenario, or a reason why it has none.
 std::optional<StateSpace> controller_linear_part(const Scenario& scenario, double q_hold, std::string* why_not);
 
-// Why the super-twisting law (MODEL.md section 9) has no linearisation.
+// Why the super-twisting law (docs/model.md section 9) has no linearisation.
 inline constexpr std::string_view kSuperTwistingNoLinearisation =
     "the super-twisting law has no linearisation: its term alpha sqrt(|S|) sign(S) has an infinite "
     "slope at S = 0 and its integral term integrates sign(S), a discontinuity, so near the hold it "
-    "is not a linear loop and has no margins (MODEL.md section 10); judge it by simulation "
+    "is not a linear loop and has no margins (docs/model.md section 10); judge it by simulation "
     "(fjtune simulate, fjtune robustness)";
 
 // Frequency response of a SISO discrete system at f (Hz): C (zI - A)^-1 B + D, z = exp(j 2 pi f Ts).

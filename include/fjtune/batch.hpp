@@ -1,6 +1,6 @@
 #pragma once
 // Batched lockstep simulation (issue 13): many independent runs of the single joint or of an arm
-// (MODEL.md section 8), advanced together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
+// (docs/model.md section 8), advanced together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
 // the widest SIMD vectors the machine has (Highway, dispatched at run time: AVX-512, AVX2, SSE4,
 // …). Each lane has its own true plant, nominal model, drive, current loop, gains and controller
 // flags, and its own controller, current-loop, sensor and metrics state; a lane that diverges
@@ -41,7 +41,7 @@ struct BatchOptions {
 
 // Whether simulate_many() runs this scenario in a batch; otherwise it runs simulate(). Batched:
 // any chain length (1 … 6 joints), RK4, no active [disturbance], every plant parameter the lane loop does not model at
-// its default (a parameter added to params.hpp is refused until the loop models it: MODEL.md
+// its default (a parameter added to params.hpp is refused until the loop models it: docs/model.md
 // section 9's Tc, Tst), an ideal current sensor but for its noise (no gain, offset or delay), and
 // fjtune built with Highway. Anything else the batched loop does not model (a new sensor option, say)
 // must be refused here.

@@ -1,5 +1,5 @@
 #pragma once
-// Configuration in TOML: MODEL.md's defaults, then a file, then `--set KEY=VALUE` overrides, each
+// Configuration in TOML: docs/model.md's defaults, then a file, then `--set KEY=VALUE` overrides, each
 // key checked against one schema (type, unit, rule). The same schema writes the resolved
 // configuration back (with a comment per key) and documents the keys.
 //
@@ -25,11 +25,11 @@ struct GainBounds {
 };
 
 struct TuningSpec {
-  // Cost = Σ weight × metric, in kMetricInfo's order. MODEL.md: itae_theta + 1e-6 tv_voltage.
+  // Cost = Σ weight × metric, in kMetricInfo's order. docs/model.md: itae_theta + 1e-6 tv_voltage.
   std::array<double, kMetricInfo.size()> weights = default_weights();
   // metric <= bound, in kMetricInfo's order; empty: no constraint.
   std::array<std::optional<double>, kMetricInfo.size()> constraints{};
-  // The linearised loop at the hold (MODEL.md section 10), on the config's plant (robust: and on
+  // The linearised loop at the hold (docs/model.md section 10), on the config's plant (robust: and on
   // every plant of the set): tuning.constraints.stable, .phase_margin_deg (>=), .gain_margin
   // (>=), .Ms (<=). By default stable with Ms <= 2 (section 10, "Tuning at the hold").
   struct LoopConstraints {
@@ -40,7 +40,7 @@ struct TuningSpec {
     bool any() const { return stable || phase_margin_deg || gain_margin || Ms; }
     bool needs_margins() const { return phase_margin_deg || gain_margin || Ms; }
   } loop;
-  // Search box of each gain, in bound_gains()'s order: two decades either side of MODEL.md's value.
+  // Search box of each gain, in bound_gains()'s order: two decades either side of docs/model.md's value.
   std::vector<GainBounds> bounds = default_bounds();
 
   std::string global_algorithm = "GN_CRS2_LM";  // or GN_DIRECT_L, GN_ISRES, GN_MLSL_LDS, none
@@ -70,7 +70,7 @@ struct RobustnessSpec {
   // metric <= bound, in kMetricInfo's order; unset: no bound. Defaults: max_abs_e_q <= 0.08 rad,
   // itae_theta <= 5e-4 rad s², peak_current <= 8 A, tv_voltage <= 500 V.
   std::array<std::optional<double>, kMetricInfo.size()> spec = default_spec();
-  // spec.stable: a plant whose linearised loop at the hold (MODEL.md section 10) is unstable
+  // spec.stable: a plant whose linearised loop at the hold (docs/model.md section 10) is unstable
   // fails the spec, whatever its metrics (a controller without a linearisation: no rule).
   bool stable = true;
   long samples = 1000;            // Monte Carlo draws (seed: uncertainty.seed)

@@ -1,5 +1,5 @@
 #pragma once
-// What every position controller is built from (MODEL.md section 4): the references and
+// What every position controller is built from (docs/model.md section 4): the references and
 // measurements it sees, the saturation and clamped PI integrator, the descriptor entries and the
 // drive's limits. controllers.hpp holds the laws and the registry.
 #include <algorithm>
@@ -31,7 +31,7 @@ struct ControlInput {
   // The nominal gravity torque on this joint at the rigid-joint estimate q = theta_m/N, N m
   // (computed by the loop only for controllers with kUsesLoadEstimate).
   double gravity = 0.0;
-  // For the link-side laws (MODEL.md section 12; filled by the loop only for controllers with
+  // For the link-side laws (docs/model.md section 12; filled by the loop only for controllers with
   // kUsesLink): the link reference with its derivatives up to the snap, and the link-speed
   // estimate w_m (12.2). The link encoder's q_m is m.q.
   ReferenceSample link;
@@ -39,7 +39,7 @@ struct ControlInput {
 };
 
 // What a controller may know of the run beyond its gains: the target of its joint's move, where
-// a design is linearised by default (the sfb's controller.sfb.design_q, MODEL.md section 12.5).
+// a design is linearised by default (the sfb's controller.sfb.design_q, docs/model.md section 12.5).
 struct JointTarget {
   double qf = 0.0;  // the final link angle of the trajectory, rad
 };

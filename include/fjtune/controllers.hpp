@@ -1,5 +1,5 @@
 #pragma once
-// Controllers of MODEL.md sections 4 and 9 (the link-side laws of section 12 are in
+// Controllers of docs/model.md sections 4 and 9 (the link-side laws of section 12 are in
 // link_controllers.hpp), all running on the *nominal* parameters, and the registry
 // that makes the set open: one class per controller carrying its own descriptor.
 //
@@ -17,15 +17,15 @@
 //                     m1 g l1 sin(theta_m/N)/(eta N), for an arm the nominal gravity of the chain),
 //              u_s = Ks sign(S) (phi = 0) or Ks sat(S/phi, 1) (phi > 0),  T* = sat(u_eq + u_s, .)
 // ISMC:        S = K1 e_th + e_Om + K0 z,  z += e_th Ts after the output,
-//              u_eq = the SMC's + Jm_nom K0 e_th,  u_s and T* as the SMC's       (MODEL.md section 9)
+//              u_eq = the SMC's + Jm_nom K0 e_th,  u_s and T* as the SMC's       (docs/model.md section 9)
 // STA:         on the SMC's S, T* = sat(u_eq + alpha sqrt(|S|) sign(S) + v, .),
-//              then v = sat(v + beta sign(S) Ts, .)                               (MODEL.md section 9)
+//              then v = sat(v + beta sign(S) Ts, .)                               (docs/model.md section 9)
 // Current loop: e = I* - I_m,  u = L_nom wc e + xi + KE_nom Omega_m,  V = sat(u, Vdc),
 //              xi += R_nom wc e Ts (clamped)
 // Clamping anti-windup: the integral is updated only if u == sat(u) or e·u < 0.
 //
 // A controller is one class with:
-//   struct Gains { double ...; bool deflection_comp; }    its settings, MODEL.md's defaults in-class
+//   struct Gains { double ...; bool deflection_comp; }    its settings, docs/model.md's defaults in-class
 //   kName, kDisplayName, kDescription                     "pi", "PI", one line
 //   kGains  (GainField<Gains>: name, unit, meaning, member, search box)   the tunable gains
 //   kFlags  (FlagField<Gains>: name, meaning, member)         the boolean options
@@ -64,7 +64,7 @@ class CascadePi {
   };
   static constexpr std::string_view kName = "pi";
   static constexpr std::string_view kDisplayName = "PI";
-  static constexpr std::string_view kDescription = "cascade: position P, speed PI (MODEL.md section 4)";
+  static constexpr std::string_view kDescription = "cascade: position P, speed PI (docs/model.md section 4)";
   static constexpr std::array<GainField<Gains>, 3> kGains{{
       {"kp_theta", "1/s", "position gain", &Gains::kp_theta, 0.785, 7850.0},
       {"kp_omega", "N m s/rad", "speed proportional gain", &Gains::kp_omega, 3.66e-5, 0.366},
@@ -93,8 +93,8 @@ class CascadePi {
   ClampedPi speed_pi_;
 };
 
-// The SMC family's equivalent control and switching term (MODEL.md sections 4 and 9).
-// The friction feedforward is the nominal friction law at Omega_m (MODEL.md; f_nom Omega_m without
+// The SMC family's equivalent control and switching term (docs/model.md sections 4 and 9).
+// The friction feedforward is the nominal friction law at Omega_m (docs/model.md; f_nom Omega_m without
 // Coulomb and Stribeck terms) or, with `friction_at_reference`, at Omega_ref: the measured-speed form is a positive speed feedback of gain f_nom, which a
 // true friction below f_nom cannot absorb (the motor runs away); the reference form is open loop.
 struct SlidingTerms {
@@ -122,7 +122,7 @@ class SlidingMode {
   };
   static constexpr std::string_view kName = "smc";
   static constexpr std::string_view kDisplayName = "SMC";
-  static constexpr std::string_view kDescription = "sliding mode on the motor-side errors (MODEL.md section 4)";
+  static constexpr std::string_view kDescription = "sliding mode on the motor-side errors (docs/model.md section 4)";
   static constexpr std::array<GainField<Gains>, 3> kGains{{
       {"K1", "1/s", "sliding-surface slope, S = K1 e_theta + e_Omega", &Gains::K1, 0.5, 5000.0},
       {"Ks", "N m", "switching gain", &Gains::Ks, 2e-4, 2.0},
@@ -156,7 +156,7 @@ class SlidingMode {
   double S_ = 0.0;
 };
 
-// Integral sliding mode (MODEL.md section 9): the SMC's surface plus K0 times the integral z of
+// Integral sliding mode (docs/model.md section 9): the SMC's surface plus K0 times the integral z of
 // the position error, so that a constant load leaves no static motor error.
 class IntegralSlidingMode {
  public:
@@ -171,7 +171,7 @@ class IntegralSlidingMode {
   };
   static constexpr std::string_view kName = "ismc";
   static constexpr std::string_view kDisplayName = "ISMC";
-  static constexpr std::string_view kDescription = "integral sliding mode, S = K1 e_theta + e_Omega + K0 z (MODEL.md section 9)";
+  static constexpr std::string_view kDescription = "integral sliding mode, S = K1 e_theta + e_Omega + K0 z (docs/model.md section 9)";
   static constexpr std::array<GainField<Gains>, 4> kGains{{
       {"K1", "1/s", "sliding-surface slope", &Gains::K1, 0.5, 5000.0},
       {"K0", "1/s^2", "weight of the integral of e_theta in S", &Gains::K0, 5.0, 50000.0},
@@ -208,7 +208,7 @@ class IntegralSlidingMode {
   double S_ = 0.0, z_ = 0.0;
 };
 
-// Super-twisting sliding mode (MODEL.md section 9): a continuous second-order sliding mode on
+// Super-twisting sliding mode (docs/model.md section 9): a continuous second-order sliding mode on
 // the SMC's surface, T* = u_eq + alpha sqrt(|S|) sign(S) + v, v' = beta sign(S).
 class SuperTwisting {
  public:
@@ -222,7 +222,7 @@ class SuperTwisting {
   };
   static constexpr std::string_view kName = "sta";
   static constexpr std::string_view kDisplayName = "STA";
-  static constexpr std::string_view kDescription = "super-twisting sliding mode on the SMC's surface (MODEL.md section 9)";
+  static constexpr std::string_view kDescription = "super-twisting sliding mode on the SMC's surface (docs/model.md section 9)";
   static constexpr std::array<GainField<Gains>, 3> kGains{{
       {"K1", "1/s", "sliding-surface slope", &Gains::K1, 0.5, 5000.0},
       {"alpha", "N m/(rad/s)^0.5", "gain of sqrt(|S|) sign(S)", &Gains::alpha, 2e-5, 0.2},
@@ -284,7 +284,7 @@ class CurrentLoop {
 using ControllerTypes = std::tuple<CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting, PdGravity, StateFeedback>;
 inline constexpr std::size_t kControllerCount = std::tuple_size_v<ControllerTypes>;
 
-// A link-side law (MODEL.md section 12): the loop fills ControlInput::link and ::w_m for it.
+// A link-side law (docs/model.md section 12): the loop fills ControlInput::link and ::w_m for it.
 template <class C>
 inline constexpr bool kUsesLink = requires { requires C::kUsesLink; };
 

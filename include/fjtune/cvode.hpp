@@ -1,5 +1,5 @@
 #pragma once
-// The reference integrator (MODEL.md section 5): SUNDIALS CVODE, BDF, dense Newton with the
+// The reference integrator (docs/model.md section 5): SUNDIALS CVODE, BDF, dense Newton with the
 // plant's own (differentiated) Jacobian, rtol 1e-10, atol 1e-12, re-initialised at every sample
 // because V jumps there, and stopped exactly at the next sample (CVodeSetStopTime). Allocates
 // once, at construction. One instance per chain length (1 … kMaxJoints joints). An active link

@@ -1,11 +1,11 @@
 #pragma once
 // A load-torque disturbance on one link (the [disturbance] section): a torque d(t) added to the
-// link equation of MODEL.md section 1 (section 8: to joint j's generalised torque), positive in
+// link equation of docs/model.md section 1 (section 8: to joint j's generalised torque), positive in
 // the +q direction, unknown to every controller:
 //   J1 w' = tau_s - m1 g l1 sin(q) - b1 w + d(t)
 //   d(t)  = step_amplitude             for t >= step_time   (0 before)
 //         + sine_amplitude sin(2 pi sine_frequency (t - sine_start))   for t >= sine_start (0 before)
-// Both amplitudes default to 0: no disturbance, and the plant's equations are exactly MODEL.md's.
+// Both amplitudes default to 0: no disturbance, and the plant's equations are exactly docs/model.md's.
 // The step is exact in both integrators: an interval that contains step_time is split there.
 #include <cmath>
 

@@ -1,5 +1,5 @@
 #pragma once
-// Link-side control of one joint, MODEL.md section 12: the laws that also read the link encoder
+// Link-side control of one joint, docs/model.md section 12: the laws that also read the link encoder
 // q_m and the link-speed estimate w_m, place the motor where the link needs it (the nominal flat
 // inverse) and damp the joint mode.
 //
@@ -90,7 +90,7 @@ class LinkIntegral {
   double z_ = 0.0;
 };
 
-// MODEL.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
+// docs/model.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
 // a link integral (Ki_q = 0: De Luca & Tomei's regulator).
 class PdGravity {
  public:
@@ -103,7 +103,7 @@ class PdGravity {
   static constexpr std::string_view kName = "pdg";
   static constexpr std::string_view kDisplayName = "PDG";
   static constexpr std::string_view kDescription =
-      "motor PD with gravity and deflection compensation and a link integral (MODEL.md section 12.4)";
+      "motor PD with gravity and deflection compensation and a link integral (docs/model.md section 12.4)";
   static constexpr std::array<GainField<Gains>, 3> kGains{{
       {"Kp", "N m/rad", "motor-side PD stiffness on theta_d - theta_m", &Gains::Kp, 5e-4, 5.0},
       {"Kd", "N m s/rad", "motor-side PD damping on Omega_d - Omega_m", &Gains::Kd, 4e-6, 4e-2},
@@ -147,13 +147,13 @@ struct LqrWeights {
   double r = 1.0;        // on the motor torque, 1/(N·m)²
 };
 
-// MODEL.md 12.5: k = [k_q, k_w, k_th, k_Om, k_z] of the discrete LQR on the nominal mechanical
+// docs/model.md 12.5: k = [k_q, k_w, k_th, k_Om, k_z] of the discrete LQR on the nominal mechanical
 // model linearised at rest at q0 (states q, w, theta, Omega; input the motor torque), ZOH at Ts,
 // augmented with zeta+ = zeta + Ts (q - q0); the DARE solved by the structure-preserving doubling
 // algorithm. src/core/link_design.cpp.
 std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, double q0, double Ts, const LqrWeights& w);
 
-// MODEL.md 12.5: full-state feedback about the flat inverse, with a link integral.
+// docs/model.md 12.5: full-state feedback about the flat inverse, with a link integral.
 class StateFeedback {
  public:
   struct Gains {
@@ -166,7 +166,7 @@ class StateFeedback {
   static constexpr std::string_view kName = "sfb";
   static constexpr std::string_view kDisplayName = "SFB";
   static constexpr std::string_view kDescription =
-      "full-state feedback with the flat inverse as feedforward, LQR gains and a link integral (MODEL.md section 12.5)";
+      "full-state feedback with the flat inverse as feedforward, LQR gains and a link integral (docs/model.md section 12.5)";
   // The LQR weights: those of zero default get a box from 0 (linear scale).
   static constexpr std::array<GainField<Gains>, 6> kGains{{
       {"q_q", "1/rad^2", "LQR weight on the link angle", &Gains::q_q, 0.1, 1000.0},

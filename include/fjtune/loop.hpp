@@ -1,5 +1,5 @@
 #pragma once
-// The sampled closed loop itself (MODEL.md sections 4-6 and 8), as templates over the chain
+// The sampled closed loop itself (docs/model.md sections 4-6 and 8), as templates over the chain
 // length, the controller and the integrator, so that nothing inside is dispatched at run time.
 // simulate() (simulator.hpp) instantiates it for every registered controller; simulate_with<C>()
 // runs any class that has a controller's shape (PositionControllerType), registered or not.
@@ -42,7 +42,7 @@ template <int NJ>
 struct Rk4 {
   const typename ArmPlant<NJ>::template Params<double>& p;
   int n_sub;
-  const LinkDisturbance* disturbance = nullptr;  // an active one, or none (MODEL.md's plant)
+  const LinkDisturbance* disturbance = nullptr;  // an active one, or none (docs/model.md's plant)
   FJTUNE_ALWAYS_INLINE bool step(typename ArmPlant<NJ>::template State<double>& x,
                                  const typename ArmPlant<NJ>::template Input<double>& V, double t, double Ts) {
     if (!disturbance) {
@@ -169,7 +169,7 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
     const JointTarget target{sc.trajectory.joint(j).final_angle()};
     return make_controller<Controller>(gains[static_cast<std::size_t>(j)], nom[static_cast<std::size_t>(j)], sc.drive, Ts, target);
   });
-  // The link-speed estimate w_m (MODEL.md section 12.2), for the link-side laws only.
+  // The link-speed estimate w_m (docs/model.md section 12.2), for the link-side laws only.
   auto link_speed = make_joint_array(seq, [&](int) { return LinkSpeedEstimate(sc.sensors.link_speed_hz, Ts); });
   auto metrics = make_joint_array(seq, [&](int j) {
     const TrajectorySpec t = sc.trajectory.joint(j);

@@ -1,5 +1,5 @@
 #pragma once
-// Closed-loop metrics of MODEL.md section 6, accumulated on the fly from the true states.
+// Closed-loop metrics of docs/model.md section 6, accumulated on the fly from the true states.
 // Integrals are left Riemann sums over k = 0 … n-1; maxima and the final error over k = 0 … n;
 // tv_voltage sums |V_k - V_k-1| for k = 1 … n.
 // When qf == qi (no net move) overshoot is 0 and the settling band is 0.02 rad.

@@ -1,8 +1,8 @@
 #pragma once
-// Physical parameters of one flexible joint and its BLDC drive (MODEL.md section 1, Table I; the
+// Physical parameters of one flexible joint and its BLDC drive (docs/model.md section 1, Table I; the
 // link length `a` of section 8). One struct, templated on the scalar so the same set runs in
 // double (simulation) and in ceres::Jet (identification). The true plant and the controllers'
-// nominal model are two instances of it (MODEL.md section 3); an arm has one per joint.
+// nominal model are two instances of it (docs/model.md section 3); an arm has one per joint.
 //
 // The parameters are listed once, in FJTUNE_JOINT_PARAMETERS: that one list makes the struct's
 // members, their defaults, the table kParamInfo (name, unit, meaning, rule, relations) and the
@@ -18,7 +18,7 @@
 
 namespace fjtune {
 
-inline constexpr double kGravity = 9.81;  // m/s², MODEL.md section 1
+inline constexpr double kGravity = 9.81;  // m/s², docs/model.md section 1
 
 // What a parameter's value must satisfy.
 enum class ParamRule {
@@ -152,13 +152,13 @@ inline bool satisfies(ParamRule r, double v) {
   return false;
 }
 
-// The parameters of MODEL.md sections 1 and 8; those after them (section 9's friction) were
+// The parameters of docs/model.md sections 1 and 8; those after them (section 9's friction) were
 // added later. Random draws keep this order: the first kOriginalParamCount of every joint first,
 // so that adding parameters left every earlier draw alone (uncertainty.cpp).
 inline constexpr std::size_t kOriginalParamCount = 15;
 static_assert(kParamInfo[kOriginalParamCount - 1].name == "a");
 
-// Motor friction torque at speed Omega (MODEL.md section 9): viscous f Omega plus Coulomb and
+// Motor friction torque at speed Omega (docs/model.md section 9): viscous f Omega plus Coulomb and
 // Stribeck, (Tc + Tst exp(-(Omega/omega_s)²)) tanh(Omega/omega_c). In double, with Tc = Tst = 0
 // it is f Omega exactly (sections 1-8 number for number), and likewise in a Jet or AutoDiff
 // scalar unless Tc or Tst carries a derivative (a free Tc at 0 is differentiated through the law).

@@ -1,6 +1,6 @@
 #pragma once
 // The plant ODE: a planar chain of n flexible joints, each driven by a BLDC motor through a
-// gearbox (MODEL.md section 8, paper eqs. 1-2); n = 1 is MODEL.md section 1, number for number.
+// gearbox (docs/model.md section 8, paper eqs. 1-2); n = 1 is docs/model.md section 1, number for number.
 //
 // State [q_1..q_n, w_1..w_n, theta_1..theta_n, Omega_1..Omega_n, I_1..I_n], input [V_1..V_n]:
 //   tau_s,j = K_j (theta_j/N_j - q_j) + Ds_j (Omega_j/N_j - w_j)            spring, link side
@@ -25,7 +25,7 @@
 
 namespace fjtune {
 
-inline constexpr int kMaxJoints = 6;  // MODEL.md section 8: 1 <= n <= 6
+inline constexpr int kMaxJoints = 6;  // docs/model.md section 8: 1 <= n <= 6
 
 // Every chain length, for the few places that must name each one (explicit instantiations and
 // their extern declarations): X(1) … X(kMaxJoints).
@@ -82,7 +82,7 @@ struct ArmPlant {
   using Params = std::array<PlantParams<T>, NJ>;
 
   static constexpr int index(int signal, int joint) { return signal * NJ + joint; }
-  // "theta" for one joint, "theta_2" for joint 2 of an arm (MODEL.md section 8's log columns).
+  // "theta" for one joint, "theta_2" for joint 2 of an arm (docs/model.md section 8's log columns).
   static std::string state_name(int i) {
     const std::string base = kSignalNames[static_cast<std::size_t>(i / NJ)];
     return NJ == 1 ? base : base + "_" + std::to_string(i % NJ + 1);
@@ -283,7 +283,7 @@ struct ArmPlant {
     return A;
   }
 
-  // Static equilibrium at link angles q (MODEL.md sections 1 and 8): at rest, each spring
+  // Static equilibrium at link angles q (docs/model.md sections 1 and 8): at rest, each spring
   // holding its gravity torque, each current holding its spring.
   template <typename T, class P>
   static State<T> equilibrium(const P& p, const Vec<T>& q) {
@@ -364,7 +364,7 @@ struct ArmPlant {
   }
 };
 
-// The single joint of MODEL.md section 1: the arm with n = 1.
+// The single joint of docs/model.md section 1: the arm with n = 1.
 using JointPlant = ArmPlant<1>;
 
 template <typename T>

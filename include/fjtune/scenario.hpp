@@ -1,9 +1,9 @@
 #pragma once
 // Everything one closed-loop run needs: the true plant, the nominal model the controllers use,
 // the drive, the trajectory, the controllers' gains, the sensors and the integrator. An arm
-// (MODEL.md section 8) has `joints` joints; every per-joint value is held for kMaxJoints and
+// (docs/model.md section 8) has `joints` joints; every per-joint value is held for kMaxJoints and
 // the first `joints` are used (the single joint: index 0). `disturbance` acts on the plant only.
-// In-class defaults are MODEL.md's; validate() refuses what cannot be simulated.
+// In-class defaults are docs/model.md's; validate() refuses what cannot be simulated.
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -54,7 +54,7 @@ struct GainsOf<std::tuple<C...>> {
 using ControllerGains = GainsOf<ControllerTypes>::type;
 
 struct Scenario {
-  int joints = 1;                          // n, 1 … kMaxJoints (MODEL.md section 8)
+  int joints = 1;                          // n, 1 … kMaxJoints (docs/model.md section 8)
   PerJoint<PlantParams<double>> plant;     // the true plant, joint by joint
   PerJoint<PlantParams<double>> nominal;   // what the controllers believe (N is always plant's)
   DriveLimits drive;

@@ -1,5 +1,5 @@
 #pragma once
-// What the controllers see of the true state (MODEL.md section 4, step 1). Ideal by default.
+// What the controllers see of the true state (docs/model.md section 4, step 1). Ideal by default.
 // Options, each off by default:
 //   encoder quantisation: theta_m = floor(theta / step) step, step = 2 pi / counts per motor
 //     revolution (link encoder likewise, counts per link revolution);
@@ -7,7 +7,7 @@
 //     first-order low-pass y_k = y_k-1 + a (raw_k - y_k-1), a = 1 - exp(-2 pi fc Ts);
 //   Gaussian noise on the current and speed measurements, standard deviations in A and rad/s,
 //     from a seeded generator (same seed, same noise);
-//   a current sensor with gain, offset and delay (MODEL.md section 9):
+//   a current sensor with gain, offset and delay (docs/model.md section 9):
 //     I_m = current_gain I(t_k - current_delay Ts) + current_offset (+ noise), the current before
 //     t = 0 being the initial one.
 #include <array>
@@ -34,7 +34,7 @@ struct SensorOptions {
   double current_gain = 1.0;        // current sensor gain, 1
   double current_offset = 0.0;      // current sensor offset, A
   int current_delay = 0;            // current sensor delay, whole samples (0 .. kMaxCurrentDelay)
-  double link_speed_hz = 100.0;     // cut-off f_w of the link-speed estimate w_m, Hz (MODEL.md 12.2)
+  double link_speed_hz = 100.0;     // cut-off f_w of the link-speed estimate w_m, Hz (docs/model.md 12.2)
 
   static constexpr int kMaxCurrentDelay = 64;
 
@@ -112,7 +112,7 @@ class Sensors {
   double speed_filtered_ = 0.0;
 };
 
-// The link-speed estimate of MODEL.md section 12.2: a first-order low-pass on the backward
+// The link-speed estimate of docs/model.md section 12.2: a first-order low-pass on the backward
 // difference of q_m,  w_m,k = w_m,k-1 + a ((q_m,k - q_m,k-1)/Ts - w_m,k-1),  a = 1 - exp(-2 pi f_w Ts),
 // starting at rest (q_m,-1 = q_m,0, w_m,-1 = 0). One step over any scalar (the linear analysis
 // differentiates it), and the estimator that holds its two states.

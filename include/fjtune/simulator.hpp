@@ -1,7 +1,7 @@
 #pragma once
-// The sampled closed loop of MODEL.md section 4: at each t_k = k Ts, k = 0 … n, measure,
+// The sampled closed loop of docs/model.md section 4: at each t_k = k Ts, k = 0 … n, measure,
 // evaluate the references, compute T* and V_k, hold V_k over [t_k, t_k+1) while the plant is
-// integrated (RK4 with n_sub substeps, or CVODE restarted at every sample). An arm (MODEL.md
+// integrated (RK4 with n_sub substeps, or CVODE restarted at every sample). An arm (docs/model.md
 // section 8) runs one such loop per joint on the coupled plant, in lockstep. Metrics are
 // accumulated on the fly; the per-sample log is optional. The loop does not allocate.
 #include <array>
@@ -26,13 +26,13 @@ struct LogRow {
   double t, q_ref, q, w, theta_ref, theta, Omega_ref, Omega, I_ref, I, V, T_ref;
   double q_m, theta_m, Omega_m, I_m;         // what the sensors measured
   std::array<double, kMaxChannels> channels;  // the controller's extra channels (SimResult::channels)
-  double w_m = 0.0;  // the link-speed estimate, rad/s (link-side laws only, MODEL.md 12.2; else 0)
+  double w_m = 0.0;  // the link-speed estimate, rad/s (link-side laws only, docs/model.md 12.2; else 0)
 };
 
 struct RunOptions {
   long log_every = 0;  // keep every K-th sample in SimResult::log; 0 keeps none
   bool dither = false; // add the scenario's PRBS dither to I* (an identification experiment)
-  // Hooks of the linear-analysis cross-checks (MODEL.md section 10); the defaults change nothing.
+  // Hooks of the linear-analysis cross-checks (docs/model.md section 10); the defaults change nothing.
   const State* initial_state = nullptr;  // start here instead of at rest in equilibrium at qi
   double loop_gain = 1.0;                // the current loop gets loop_gain T* + torque_injection(t)
   std::function<double(double)> torque_injection{};  // N·m added to T* at t_k (LogRow::T_ref has both)
@@ -44,15 +44,15 @@ struct SimResult {
   double t_stop = 0.0;       // time of the last sample simulated, s
   long samples = 0;          // samples taken (n + 1 when ok)
   int joints = 1;
-  Metrics metrics;           // over the samples taken; an arm's aggregate (MODEL.md section 8)
+  Metrics metrics;           // over the samples taken; an arm's aggregate (docs/model.md section 8)
   std::vector<Metrics> joint_metrics;  // each joint's (one entry for a single joint)
   // Logged samples, `joints` rows each (joint 1 first): row k * joints + j.
   std::vector<LogRow> log;
   std::vector<ChannelSpec> channels;   // names of LogRow::channels (e.g. the SMC's surface S)
-  bool link_measurements = false;      // a link-side law ran: the log's q_m and w_m are its inputs (MODEL.md 12.10)
+  bool link_measurements = false;      // a link-side law ran: the log's q_m and w_m are its inputs (docs/model.md 12.10)
 };
 
-// An arm's scalar metrics from its joints' (MODEL.md section 8): sums, maxima, the pooled rms
+// An arm's scalar metrics from its joints' (docs/model.md section 8): sums, maxima, the pooled rms
 // current, the largest final error (signed). One joint: that joint's metrics, unchanged.
 Metrics aggregate_joints(const std::vector<Metrics>& joints);
 

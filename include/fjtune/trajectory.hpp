@@ -1,14 +1,14 @@
 #pragma once
-// Reference trajectories for the link (MODEL.md section 2, paper eqs. 7-9).
+// Reference trajectories for the link (docs/model.md section 2, paper eqs. 7-9).
 //   cubic:     q = qi + d (3 s² - 2 s³),           s = t/tf, d = qf - qi (zero speed at both ends)
 //   quintic:   q = qi + d (10 s³ - 15 s⁴ + 6 s⁵)   (zero speed and acceleration at both ends)
 //   septic:    q = qi + d (35 s⁴ - 84 s⁵ + 70 s⁶ - 20 s⁷)   (zero speed, acceleration and jerk at
-//              both ends; MODEL.md section 12.1)
+//              both ends; docs/model.md section 12.1)
 //   waypoints: from qi, a move to each waypoint in turn (cubic or quintic, over `move` s),
 //              then a hold at it for `hold` s; after the last move the reference stays put.
 // Before t = 0 the reference is qi; after the last move it is the final angle with zero rates.
 // Every sample carries the derivatives up to the 4th (jerk j, snap s) for the link-side laws
-// (MODEL.md section 12.1). The cubic is only C¹: inside a move j = -12 d/tf³ and s = 0, and the
+// (docs/model.md section 12.1). The cubic is only C¹: inside a move j = -12 d/tf³ and s = 0, and the
 // steps of a at both ends (the Dirac impulses of j there are dropped) are part of the contract.
 #include <array>
 #include <string>
@@ -29,7 +29,7 @@ inline constexpr int kMaxTrajectoryJoints = 6;  // = kMaxJoints (plant.hpp)
 
 struct TrajectorySpec {
   TrajectoryType type = TrajectoryType::Cubic;
-  // Per joint, base outwards (an arm: MODEL.md section 8); the single joint uses [0].
+  // Per joint, base outwards (an arm: docs/model.md section 8); the single joint uses [0].
   std::array<double, kMaxTrajectoryJoints> qi = filled(0.0);                 // initial link angle, rad
   std::array<double, kMaxTrajectoryJoints> qf = filled(1.5707963267948966);  // final link angle, rad (cubic, quintic)
   double tf = 1.0;                       // duration of the move, s (cubic, quintic)
@@ -82,7 +82,7 @@ inline ReferenceSample Trajectory::at(double t) const {
       const double tau = t - seg.t0;
       const double d = seg.dq;
       if (seg.shape == MoveShape::Cubic) {
-        // MODEL.md section 2, written exactly as there; j and s as section 12.1 says.
+        // docs/model.md section 2, written exactly as there; j and s as section 12.1 says.
         return {seg.q0 + 3.0 * d * tau * tau / (T * T) - 2.0 * d * tau * tau * tau / (T * T * T),
                 6.0 * d * tau / (T * T) - 6.0 * d * tau * tau / (T * T * T),
                 6.0 * d / (T * T) - 12.0 * d * tau / (T * T * T),
@@ -93,7 +93,7 @@ inline ReferenceSample Trajectory::at(double t) const {
       const double s2 = s * s;
       const double s3 = s2 * s;
       if (seg.shape == MoveShape::Septic) {
-        // MODEL.md section 12.1, written as there.
+        // docs/model.md section 12.1, written as there.
         const double s4 = s3 * s, s5 = s4 * s, s6 = s5 * s, s7 = s6 * s;
         return {seg.q0 + d * (35.0 * s4 - 84.0 * s5 + 70.0 * s6 - 20.0 * s7),
                 d / T * (140.0 * s3 - 420.0 * s4 + 420.0 * s5 - 140.0 * s6),

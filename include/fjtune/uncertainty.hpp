@@ -1,5 +1,5 @@
 #pragma once
-// Parameter uncertainty (MODEL.md section 3): true = nominal × (1 + delta), per parameter.
+// Parameter uncertainty (docs/model.md section 3): true = nominal × (1 + delta), per parameter.
 // One description serves robust tuning and the robustness report: for each parameter a relative
 // range and a distribution, and the set of scenarios drawn from it.
 //   uniform:   delta ~ U(-range, range)
@@ -8,7 +8,7 @@
 // The set is the box's 2^k corners plus its centre (k = number of varied parameters), or N
 // seeded draws; draw i depends only on the seed and i, whatever the thread count.
 //
-// An arm (MODEL.md section 8): every varied parameter is varied on every joint, each joint drawn
+// An arm (docs/model.md section 8): every varied parameter is varied on every joint, each joint drawn
 // independently (joint 1's draws are the single joint's, the next joints' follow from the same
 // seeded stream); a varied parameter of one joint is one coordinate of the box, named with the
 // joint's suffix (K_1, K_2). N (kShared) is known exactly and never perturbed; Kt follows KE joint

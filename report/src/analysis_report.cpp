@@ -100,7 +100,7 @@ std::string analysis_figures_script(const std::vector<BodeCurve>& curves, const 
     return s;
   };
   std::string s = "# Regenerate with: gnuplot " + stem + "analysis.gp (in this folder)\n" + gnuplot_terminal(900, 640);
-  s += fmt::format("set output '{}bode.svg'\nset multiplot layout 2,1 title 'Loop L(z) broken at T* (MODEL.md section 10)'\n"
+  s += fmt::format("set output '{}bode.svg'\nset multiplot layout 2,1 title 'Loop L(z) broken at T* (docs/model.md section 10)'\n"
                    "set logscale x\nset format x '10^{{%L}}'\nset ylabel '|L| [dB]'\nunset xlabel\n", stem);
   s += plot("1:3", "") + ", 0 with lines dt 2 lc rgb 'gray' notitle\n";
   s += "set xlabel 'f [Hz]'\nset ylabel 'arg L [deg]'\nset yrange [-180:180]\nset ytics 45\n";
@@ -169,7 +169,7 @@ std::string analysis_report_md(const std::string& controller, const analysis::Lo
                                const std::vector<std::string>& figures) {
   std::string s = fmt::format("# Linear analysis: {} at the hold q = {:.6g} rad\n\n", controller, a.q_hold);
   if (!a.available) return s + "No linearisation: " + a.why_not + ".\n";
-  s += "The sampled loop (MODEL.md section 10) linearised at rest in static equilibrium at the hold (true plant, "
+  s += "The sampled loop (docs/model.md section 10) linearised at rest in static equilibrium at the hold (true plant, "
        "ideal sensors, no limits), broken at the torque command T*: L(z) = -C(z) P(z).\n\n";
   s += "**Verdict:** " + analysis::summary_line(a) + ".\n\n";
   s += margins_table({controller}, {a}, true) + "\n";

@@ -95,7 +95,7 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
                            fmt::join(hows, " / "));
     }
   }
-  if (r.current_sensor.fitted) {  // the rig's current sensor as identified (MODEL.md section 9)
+  if (r.current_sensor.fitted) {  // the rig's current sensor as identified (docs/model.md section 9)
     const id::CurrentSensorEstimate& c = r.current_sensor;
     const auto how = [](bool free, double se) {
       return !free ? std::string("fixed") : std::isfinite(se) ? fmt::format("+- {:.3g}", se) : std::string("NOT DETERMINED by the data");
@@ -299,7 +299,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   ordered_json log_json = {{"file", log.source}, {"samples", log.size()}, {"Ts", log.Ts}, {"t0", log.t0}, {"has_q", log.has_q()}};
   if (!log.columns.empty()) log_json["columns"] = columns_json(log.columns);
   ordered_json offsets = {{"theta", r.theta_offset}, {"q", r.q_offset}};
-  if (r.joints > 1) {  // an arm (MODEL.md section 8): its joints, offsets per joint, the fit's start
+  if (r.joints > 1) {  // an arm (docs/model.md section 8): its joints, offsets per joint, the fit's start
     log_json["joints"] = r.joints;
     offsets = ordered_json::object();
     for (int j = 0; j < r.joints; ++j) {
@@ -360,7 +360,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
   }
   if (!r.validation.empty()) out["validation"] = validation_json(r.validation);
   if (r.joints > 1) out["options"]["start"] = r.equation_error_start ? "equation error" : "nominal (the equation-error start is single-joint)";
-  if (r.current_sensor.fitted) {  // MODEL.md section 9: I_m = gain I(t - delay Ts) + offset
+  if (r.current_sensor.fitted) {  // docs/model.md section 9: I_m = gain I(t - delay Ts) + offset
     const id::CurrentSensorEstimate& c = r.current_sensor;
     out["current_sensor"] = {{"offset", c.offset}, {"offset_std_error", json_number(c.offset_std_error)}, {"offset_free", c.offset_free},
                              {"gain", c.gain}, {"gain_std_error", json_number(c.gain_std_error)}, {"gain_free", c.gain_free},

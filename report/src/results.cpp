@@ -30,7 +30,7 @@ namespace fjtune::report {
 
 namespace {
 
-// "theta" for one joint; "theta_1,theta_2" for an arm (MODEL.md section 8's log columns).
+// "theta" for one joint; "theta_1,theta_2" for an arm (docs/model.md section 8's log columns).
 std::string columns(const std::vector<std::string>& names, int joints) {
   std::string out;
   for (const std::string& name : names)
@@ -70,7 +70,7 @@ void table(std::ostream& os, const SimResult& r, const std::vector<std::string>&
 
 void trajectory_csv(std::ostream& os, const SimResult& r) {
   std::vector<std::string> names{"q_ref", "q", "w", "theta_ref", "theta", "Omega_ref", "Omega", "I_ref", "I", "V", "T_ref"};
-  // The link-side laws' inputs (MODEL.md 12.10): the link encoder and the link-speed estimate.
+  // The link-side laws' inputs (docs/model.md 12.10): the link encoder and the link-speed estimate.
   const bool link = r.link_measurements;
   if (link) names.insert(names.end(), {"q_m", "w_m"});
   for (const ChannelSpec& c : r.channels) names.emplace_back(c.name);
@@ -127,7 +127,7 @@ nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
                                 {"samples", r.samples},
                                 {"integrator", to_string(sc.simulation.integrator)},
                                 {"metrics", metric_values(r.metrics)}};
-  // An arm (MODEL.md section 8): `metrics` aggregates the joints, `joints` holds each one's.
+  // An arm (docs/model.md section 8): `metrics` aggregates the joints, `joints` holds each one's.
   if (r.joints > 1) {
     out["joints"] = nlohmann::ordered_json::array();
     for (const Metrics& m : r.joint_metrics) out["joints"].push_back(metric_values(m));

@@ -29,7 +29,7 @@ namespace rb = robustness;
 
 const std::array<const char*, 6> kColours{"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b"};
 
-// A coordinate's name: "K", or an arm's "K_2" (MODEL.md section 8).
+// A coordinate's name: "K", or an arm's "K_2" (docs/model.md section 8).
 const std::string& pname(const UncertainParam& u) { return u.name; }
 
 // A statistic for a table: "-" when there is none (NaN: no draw counted).
@@ -452,7 +452,7 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
     add("P(spec met)", "P(spec met)", [&](std::size_t c) { return percent(a.spec_probability[c]); });
     add("diverged", "diverged", [&](std::size_t c) { return percent(a.divergence_rate[c]); });
   }
-  // The linearised loop at the hold (MODEL.md section 10): nominal plant, then over the draws.
+  // The linearised loop at the hold (docs/model.md section 10): nominal plant, then over the draws.
   const auto linearised = [&](std::size_t c) { return a.nominal[c].loop.available; };
   add("loop at the hold, nominal", "loop, nominal", [&](std::size_t c) {
     const analysis::Margins& m = a.nominal[c].loop;

@@ -17,7 +17,7 @@ namespace {
 
 using nlohmann::ordered_json;
 
-// {gain: value}; an arm's {gain: [joint 1, …, joint n]} (MODEL.md section 8).
+// {gain: value}; an arm's {gain: [joint 1, …, joint n]} (docs/model.md section 8).
 ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g) {
   ordered_json o = ordered_json::object();
   for (std::size_t i = 0; i < p.gains().size(); ++i) {
@@ -128,7 +128,7 @@ std::string figures_script(long starts, const Scenario& sc, const std::string& c
   return s;
 }
 
-// The full linear analysis (MODEL.md section 10) of a gain set on the config's plant.
+// The full linear analysis (docs/model.md section 10) of a gain set on the config's plant.
 analysis::Margins margins_with(const tuning::Problem& p, const std::vector<double>& g) {
   return analysis::margins_of(analysis::analyze_loop(p.scenario_with(g)));
 }

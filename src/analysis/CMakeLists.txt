@@ -1,4 +1,4 @@
-# Linear analysis of the sampled loop (MODEL.md section 10): linearisation by AutoDiff, zero-order
+# Linear analysis of the sampled loop (docs/model.md section 10): linearisation by AutoDiff, zero-order
 # hold, the controllers' linear parts, margins and frequency responses.
 add_library(fjtune_analysis linearise.cpp controllers_linear.cpp margins.cpp)
 add_library(fjtune::analysis ALIAS fjtune_analysis)

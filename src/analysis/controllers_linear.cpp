@@ -1,4 +1,4 @@
-// The position controllers' linear parts at the hold (MODEL.md section 10), each derived from its
+// The position controllers' linear parts at the hold (docs/model.md section 10), each derived from its
 // equations in controllers.hpp; inputs (theta_m, Omega_m), output T*. The link-side laws'
 // (section 12.8; inputs (q, theta, Omega)) are the AutoDiffScalar derivatives of their own sample
 // maps (link_controllers.hpp). See analysis.hpp.
@@ -61,7 +61,7 @@ StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantPara
 
 namespace {
 
-// A link-side law's sample map at the hold (MODEL.md section 12.8), differentiated with
+// A link-side law's sample map at the hold (docs/model.md section 12.8), differentiated with
 // AutoDiffScalar through the law's own output<T> and the loop's link_speed_step<T>:
 //   states  x = (q_m,k-1, w_m,k-1, z),  inputs y = (q, theta, Omega),
 //   w_m = link_speed_step(w_m,k-1, q_m,k-1, q),  T* = output(ref, q, theta, Omega, w_m, z),
@@ -150,7 +150,7 @@ std::optional<StateSpace> linear_part(std::type_identity<SuperTwisting>, const S
   return std::nullopt;
 }
 
-// The link-side laws (MODEL.md 12.8): inputs (q, theta, Omega), from their own sample maps.
+// The link-side laws (docs/model.md 12.8): inputs (q, theta, Omega), from their own sample maps.
 std::optional<StateSpace> linear_part(std::type_identity<PdGravity>, const Scenario& sc, double q_hold, std::string*) {
   return link_law_linear_part<PdGravity>(sc, q_hold);
 }
@@ -163,7 +163,7 @@ std::optional<StateSpace> linear_part(std::type_identity<StateFeedback>, const S
 std::optional<StateSpace> controller_linear_part(const Scenario& sc, double q_hold, std::string* why_not) {
   if (sc.joints != 1) {
     if (why_not)
-      *why_not = fmt::format("the linear analysis (MODEL.md section 10) is of one joint; this arm has plant.joints = {}", sc.joints);
+      *why_not = fmt::format("the linear analysis (docs/model.md section 10) is of one joint; this arm has plant.joints = {}", sc.joints);
     return std::nullopt;
   }
   return visit_controller(sc.controller, [&](auto tag) {

@@ -1,4 +1,4 @@
-// The plant of MODEL.md section 1 linearised at the hold by AutoDiffScalar derivatives of the one
+// The plant of docs/model.md section 1 linearised at the hold by AutoDiffScalar derivatives of the one
 // templated plant_derivative<T>, discretised with a zero-order hold, closed by the current loop
 // of section 4 (no limits): P(z) from T* to the measured (theta, Omega). See analysis.hpp.
 #include "fjtune/analysis.hpp"
@@ -46,7 +46,7 @@ StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, d
 // Current loop (section 4, no limit): I* = T*/Kt_nom, e = I* - I_m,
 //   V = L_nom wc e + xi + KE_nom Omega_m,  xi+ = xi + R_nom wc Ts e,
 // then x+ = Ad x + Bd V. States [x; xi], input T*, outputs (theta_m, Omega_m), with q_m first for
-// the link-side laws (MODEL.md 12.8).
+// the link-side laws (docs/model.md 12.8).
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
                                  const CurrentLoopGains& current, double Ts, double q_hold, bool with_link) {
   const ContinuousPlant lin = linearise_plant(plant, q_hold);

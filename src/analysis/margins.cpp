@@ -1,5 +1,5 @@
 // The loop L(z) = -C(z) P(z) broken at T*, its crossings, margins, sensitivity peak, closed-loop
-// eigenvalues, resonance and anti-resonance (MODEL.md section 10). See analysis.hpp.
+// eigenvalues, resonance and anti-resonance (docs/model.md section 10). See analysis.hpp.
 #include <fmt/format.h>
 
 #include <Eigen/Dense>

@@ -1,4 +1,4 @@
-// fjtune analyze: the sampled loop linearised at the hold (MODEL.md section 10) into an output
+// fjtune analyze: the sampled loop linearised at the hold (docs/model.md section 10) into an output
 // folder: margins.json, bode.csv, figures, report.md, run.json, config.toml.
 #include <fmt/format.h>
 

@@ -39,7 +39,7 @@ struct SimulateArgs {
   std::optional<std::string> controller;  // pi | smc, overrides controller.type
   std::optional<std::string> out;         // default results/simulate/<controller>
   long log_every = 1;
-  bool experiment = false;  // PRBS dither on, and experiment.csv in MODEL.md section 7's format
+  bool experiment = false;  // PRBS dither on, and experiment.csv in docs/model.md section 7's format
   bool force = false;
 };
 
@@ -56,7 +56,7 @@ struct TuneArgs {
 
 struct IdentifyArgs {
   ScenarioArgs scenario;                  // the nominal set the search starts from
-  std::vector<std::string> logs;          // --log FILE.csv (MODEL.md section 7), repeatable: one fit
+  std::vector<std::string> logs;          // --log FILE.csv (docs/model.md section 7), repeatable: one fit
   std::optional<std::string> columns;     // --columns t=time_s,I=iq:mA,...: the logs' column names and units
   std::optional<double> counts_per_rev;   // --counts-per-rev N: what a bare ":counts" means
   std::vector<std::string> validate;      // --validate FILE.csv, repeatable: held-out logs

@@ -65,7 +65,7 @@ std::string replay_arguments(const IdentifyArgs& args) {
 
 int run_identify(const IdentifyArgs& args, const std::vector<std::string>& command_line) {
   const Config config = with_environment_threads(load_config(args.scenario.config, args.scenario.sets));
-  // An arm (plant.joints > 1, MODEL.md section 8): one nominal set, one free set per joint.
+  // An arm (plant.joints > 1, docs/model.md section 8): one nominal set, one free set per joint.
   const int joints = config.scenario.joints;
   const std::vector<PlantParams<double>> nominal(config.scenario.nominal.begin(), config.scenario.nominal.begin() + joints);
   report::Truth truth;
@@ -77,7 +77,7 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   }
 
   id::IdentifyOptions options;
-  // The current sensor's terms (MODEL.md section 9) are named in --free beside the parameters.
+  // The current sensor's terms (docs/model.md section 9) are named in --free beside the parameters.
   options.current.delay = args.current_delay;
   options.current.max_delay = args.max_current_delay;
   options.substeps = args.substeps;

@@ -240,7 +240,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
              result.samples, to_string(result.status), result.message.empty() ? "" : " (" + result.message + ")");
   if (result.joints == 1) {
     fmt::print("{}", report::metrics_table({name}, {result.metrics}, false));
-  } else {  // an arm: each joint, then the aggregate of MODEL.md section 8
+  } else {  // an arm: each joint, then the aggregate of docs/model.md section 8
     std::vector<std::string> columns;
     for (int j = 1; j <= result.joints; ++j) columns.push_back(fmt::format("joint {}", j));
     columns.push_back("arm");

@@ -1,5 +1,5 @@
 # The closed loop's instantiations, one TU per chain length (see simulate_joints.hpp); the range
-# is MODEL.md section 8's 1 <= n <= 6 (kMaxJoints in plant.hpp).
+# is docs/model.md section 8's 1 <= n <= 6 (kMaxJoints in plant.hpp).
 set(fjtune_simulate_joints)
 # The fuzzers' build (they never simulate an arm) has a stub for the arms' lengths instead.
 foreach(FJTUNE_NJ RANGE 1 6)

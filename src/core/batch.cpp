@@ -66,7 +66,7 @@ bool batchable(const Scenario& s) {
   if (!batch_available() || s.joints < 1 || s.joints > kMaxJoints ||
       s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active())
     return false;
-  // The lane loop's current sensor is ideal but for its noise (MODEL.md section 9's gain, offset
+  // The lane loop's current sensor is ideal but for its noise (docs/model.md section 9's gain, offset
   // and delay run one by one).
   if (!s.sensors.ideal_current()) return false;
 #ifdef FJTUNE_HAVE_HWY

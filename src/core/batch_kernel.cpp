@@ -294,7 +294,7 @@ HWY_INLINE void CholeskySolve(const P (&A)[NJ][NJ], const P (&b)[NJ], P (&x)[NJ]
   }
 }
 
-// ArmPlant<NJ>::derivative, in its order: for NJ = 1 MODEL.md section 1's joint, for NJ = 2 the
+// ArmPlant<NJ>::derivative, in its order: for NJ = 1 docs/model.md section 1's joint, for NJ = 2 the
 // links and Cramer's rule, for more the links and the Cholesky solve.
 template <int K, int NJ, class O = Ops<K>, class P = Pk<K>>
 HWY_INLINE void Derivative(D d, const PlantV<K, NJ>& p, const P (&x)[5 * NJ], const P (&u)[NJ], P (&dx)[5 * NJ]) {

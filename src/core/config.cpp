@@ -17,7 +17,7 @@
 namespace fjtune {
 namespace {
 
-// JointReal / JointBoolean: one value per joint (MODEL.md section 8): a scalar for every joint,
+// JointReal / JointBoolean: one value per joint (docs/model.md section 8): a scalar for every joint,
 // or an array of plant.joints values, base outwards.
 enum class FieldType { Real, OptionalReal, Integer, Boolean, Choice, Waypoints, Bounds, JointReal, JointBoolean, OptionalArray };
 
@@ -144,7 +144,7 @@ void add_tuning_fields(std::vector<Field>& v) {
     f.optional_real = [i](Config& c) -> std::optional<double>& { return c.tuning.constraints[i]; };
     v.push_back(f);
   }
-  v.push_back(boolean("tuning.constraints.stable", "the linearised loop at the hold must be stable (MODEL.md section 10)",
+  v.push_back(boolean("tuning.constraints.stable", "the linearised loop at the hold must be stable (docs/model.md section 10)",
                       [](Config& c) -> bool& { return c.tuning.loop.stable; }));
   {
     Field pm{"tuning.constraints.phase_margin_deg", FieldType::OptionalReal, "deg",
@@ -178,7 +178,7 @@ void add_robustness_fields(std::vector<Field>& v) {
     f.optional_real = [i](Config& c) -> std::optional<double>& { return c.robustness.spec[i]; };
     v.push_back(f);
   }
-  v.push_back(boolean("spec.stable", "acceptable only if the linearised loop at the hold is stable (MODEL.md section 10)",
+  v.push_back(boolean("spec.stable", "acceptable only if the linearised loop at the hold is stable (docs/model.md section 10)",
                       [](Config& c) -> bool& { return c.robustness.stable; }));
   v.push_back(integer("robustness.samples", "Monte Carlo draws (seeded by uncertainty.seed)", {1, 10000000},
                       [](Config& c, long long n) { c.robustness.samples = static_cast<long>(n); },
@@ -250,7 +250,7 @@ const std::vector<Field>& schema() {
     v.push_back(real("drive.Vdc", "V", "voltage limit, |V| <= Vdc", [](Config& c) -> double& { return c.scenario.drive.Vdc; }));
     v.push_back(real("drive.Imax", "A", "current limit; torque command limited to Kt_nom Imax", [](Config& c) -> double& { return c.scenario.drive.Imax; }));
 
-    v.push_back(choice("trajectory.type", "reference shape (septic: zero jerk at both ends, MODEL.md section 12.1)", {"cubic", "quintic", "waypoints", "septic"},
+    v.push_back(choice("trajectory.type", "reference shape (septic: zero jerk at both ends, docs/model.md section 12.1)", {"cubic", "quintic", "waypoints", "septic"},
                        [](Config& c, int i) { c.scenario.trajectory.type = static_cast<TrajectoryType>(i); },
                        [](const Config& c) { return static_cast<int>(c.scenario.trajectory.type); }));
     v.push_back(joint_real("trajectory.qi", "rad", "initial link angle (start at rest in equilibrium)", [](Config& c, int j) -> double& { return c.scenario.trajectory.qi[static_cast<std::size_t>(j)]; }));
@@ -292,7 +292,7 @@ const std::vector<Field>& schema() {
                                   [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
       }
     });
-    // The sfb's design point and explicit gains (MODEL.md sections 12.5, 12.10); one joint.
+    // The sfb's design point and explicit gains (docs/model.md sections 12.5, 12.10); one joint.
     {
       Field f{"controller.sfb.design_q", FieldType::OptionalReal, "rad",
               "linearisation point of the LQR design (unset: the target trajectory.qf)"};
@@ -328,7 +328,7 @@ const std::vector<Field>& schema() {
                         [](const Config& c) { return static_cast<long long>(c.scenario.sensors.seed); }));
     v.push_back(real("sensors.current_gain", "1", "current sensor gain: I_m = gain I(t - delay Ts) + offset", [](Config& c) -> double& { return c.scenario.sensors.current_gain; }));
     v.push_back(real("sensors.current_offset", "A", "current sensor offset", [](Config& c) -> double& { return c.scenario.sensors.current_offset; }));
-    v.push_back(real("sensors.link_speed_hz", "Hz", "cut-off of the link-speed estimate w_m (low-pass on the difference of q_m; link-side laws, MODEL.md 12.2)", [](Config& c) -> double& { return c.scenario.sensors.link_speed_hz; }));
+    v.push_back(real("sensors.link_speed_hz", "Hz", "cut-off of the link-speed estimate w_m (low-pass on the difference of q_m; link-side laws, docs/model.md 12.2)", [](Config& c) -> double& { return c.scenario.sensors.link_speed_hz; }));
     v.push_back(integer("sensors.current_delay", "current sensor delay, whole samples", {0, SensorOptions::kMaxCurrentDelay},
                         [](Config& c, long long n) { c.scenario.sensors.current_delay = static_cast<int>(n); },
                         [](const Config& c) { return static_cast<long long>(c.scenario.sensors.current_delay); }));

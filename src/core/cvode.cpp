@@ -1,4 +1,4 @@
-// CVODE reference integrator: see include/fjtune/cvode.hpp and MODEL.md section 5.
+// CVODE reference integrator: see include/fjtune/cvode.hpp and docs/model.md section 5.
 #include "fjtune/cvode.hpp"
 
 #include <cvode/cvode.h>

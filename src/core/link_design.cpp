@@ -1,4 +1,4 @@
-// The sfb's LQR design, MODEL.md section 12.5: see include/fjtune/link_controllers.hpp.
+// The sfb's LQR design, docs/model.md section 12.5: see include/fjtune/link_controllers.hpp.
 //
 // Continuous design model (nominal, at rest at q0, input the motor torque Kt I):
 //   A = [[0, 1, 0, 0],

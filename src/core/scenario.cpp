@@ -61,7 +61,7 @@ void check_params(const Checker& c, const std::string& section, const PlantParam
   // A gear ratio beyond 1e6 is no gearbox: its products overflow the motor-side angles.
   const std::size_t iN = param_with(kShared);
   if (p.*kParamInfo[iN].member > 1e6) c.fail(joint_key("plant", kParamInfo[iN].name, j, n), "<= 1e6 (a gear ratio)", p.*kParamInfo[iN].member);
-  // MODEL.md section 8: link k >= 2 pivots about its joint with its centre of mass at lc.
+  // docs/model.md section 8: link k >= 2 pivots about its joint with its centre of mass at lc.
   if (j >= 1 && p.J1 < p.m1 * p.l1 * p.l1)
     c.fail(joint_key(section, "J1", j, n),
            fmt::format(">= m1 l1^2 = {} (the inertia about the joint of link {}, mass {} kg at {} m)",
@@ -140,11 +140,11 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
     c.fail("current_loop.bandwidth_hz", fmt::format("< the Nyquist frequency 1/(2 Ts) = {} Hz", nyquist), s.current_loop.bandwidth_hz);
 
   for_each_controller([&](auto tag) { check_gains<typename decltype(tag)::type>(c, s); });
-  // The link-side laws (MODEL.md section 12) are of one joint here; the arm's forms (12.9) are not built.
+  // The link-side laws (docs/model.md section 12) are of one joint here; the arm's forms (12.9) are not built.
   visit_controller(s.controller, [&](auto tag) {
     using C = typename decltype(tag)::type;
     if (kUsesLink<C> && s.joints > 1)
-      c.fail("controller.type", fmt::format("\"{}\" is for one joint only (plant.joints = 1): its arm form (MODEL.md "
+      c.fail("controller.type", fmt::format("\"{}\" is for one joint only (plant.joints = 1): its arm form (docs/model.md "
                                             "section 12.9) is not implemented", C::kName));
   });
   {

@@ -1,4 +1,4 @@
-// The sampled closed loop: see include/fjtune/simulator.hpp and MODEL.md sections 4-6 and 8.
+// The sampled closed loop: see include/fjtune/simulator.hpp and docs/model.md sections 4-6 and 8.
 #include "fjtune/simulator.hpp"
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Reference trajectories: see include/fjtune/trajectory.hpp and MODEL.md section 2.
+// Reference trajectories: see include/fjtune/trajectory.hpp and docs/model.md section 2.
 #include "fjtune/trajectory.hpp"
 
 namespace fjtune {

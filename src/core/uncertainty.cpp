@@ -45,7 +45,7 @@ Deltas sample_deltas(const UncertaintySpec& spec, long index, int joints) {
   Deltas d{};
   // Joint by joint from one stream: joint 1 draws what the single joint draws, each further
   // joint the next values (independent of the others').
-  // The parameters added after the original ones (friction, MODEL.md section 9) draw after every
+  // The parameters added after the original ones (friction, docs/model.md section 9) draw after every
   // joint's original ones, so that adding them left every earlier draw alone.
   const auto draw = [&](int j, std::size_t i) {
     // Every parameter consumes its draws, varied or not, so that varying one more parameter
@@ -106,7 +106,7 @@ void perturb_plant(std::array<PlantParams<double>, kMaxJoints>& plant,
   for (std::size_t j = 0; j < static_cast<std::size_t>(joints); ++j) {
     plant[j] = perturbed(nominal[j], d.joint[j]);
     plant[j].N = nominal[j].N;
-    // Link k >= 2 pivots about its joint (J1 >= m1 l1², MODEL.md section 8): its J1 error is that
+    // Link k >= 2 pivots about its joint (J1 >= m1 l1², docs/model.md section 8): its J1 error is that
     // of its inertia about its centre of mass, so that a heavier link stays a physical one.
     if (j >= 1) {
       const PlantParams<double>& n = nominal[j];

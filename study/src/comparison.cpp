@@ -41,7 +41,7 @@ std::vector<Row> comparison_rows(const robustness::Analysis& a, std::size_t pi, 
   rows.push_back({pair + ", Monte Carlo", "95 % cost", a.cost_summary[pi].p95, a.cost_summary[smc].p95});
   rows.push_back({pair + ", Monte Carlo", "P(spec met)", a.spec_probability[pi], a.spec_probability[smc], true});
   rows.push_back({pair + ", worst case in the box", "cost", a.worst_cost[pi].outcome.cost, a.worst_cost[smc].outcome.cost});
-  // The linearised loop at the hold (MODEL.md section 10): an unstable loop counts as infinitely
+  // The linearised loop at the hold (docs/model.md section 10): an unstable loop counts as infinitely
   // sensitive, so a controller whose gains are unstable at the hold never wins these rows.
   const auto Ms_of = [](const analysis::Margins& m) {
     return m.available && m.stable ? m.Ms : std::numeric_limits<double>::infinity();

@@ -12,7 +12,7 @@ namespace fjtune::fuzz {
 // A scenario: leading lines "--set KEY=VALUE" (until the first blank line) are --set arguments,
 // the rest is the TOML file. An accepted config must read back from its own to_toml unchanged.
 void config_input(const std::uint8_t* data, std::size_t size);
-// An experiment log (MODEL.md section 7). An accepted log must have >= 200 samples and Ts > 0.
+// An experiment log (docs/model.md section 7). An accepted log must have >= 200 samples and Ts > 0.
 void log_input(const std::uint8_t* data, std::size_t size);
 // A gains.json.
 void gains_input(const std::uint8_t* data, std::size_t size);

@@ -4,7 +4,7 @@
 //   log (V, I, theta, Omega[, q]) ──► equation error (Eigen, linear LS on windowed integrals)
 //        │                                  │ starting values for the free parameters
 //        └──────────────────────────► output error (Ceres): the logged V drives the plant model
-//                                     of MODEL.md section 1 (plant_derivative on ceres::Jet, RK4 at
+//                                     of docs/model.md section 1 (plant_derivative on ceres::Jet, RK4 at
 //                                     the log's step), residuals on I, Omega, theta (and q)
 //                                     divided by each channel's noise level, multiple shooting
 //                                     over segments (segment start states are unknowns, tied by
@@ -14,7 +14,7 @@
 // error is p's relative one. The (eta, K, J1, m1) scaling leaves every logged signal unchanged
 // and (Kt, Jm, f, 1/eta) likewise when Kt is free: such sets are reported, not "identified".
 //
-// An arm (MODEL.md section 8; a log with columns V_1 .. V_n) is the same method over
+// An arm (docs/model.md section 8; a log with columns V_1 .. V_n) is the same method over
 // ArmPlant<n> (n = 1 .. kMaxIdentifyJoints): one z per joint and parameter (joint j's parameter
 // i at j * kParamCount + i, named "R_2", "m1_2"), per-joint channels and encoder offsets, the
 // arm's coupled dynamics in every segment. A planar arm's links are seen only through their base
@@ -86,7 +86,7 @@ struct ChannelAdequacy {
 // One channel's verdict from its noise floor and its residuals (model - measured).
 ChannelAdequacy assess_channel(const NoiseFloor& floor, const std::vector<double>& residuals, const AdequacyRule& rule);
 
-// The current sensor's terms of MODEL.md section 9 (I_m = gain I(t - delay Ts) + offset) in
+// The current sensor's terms of docs/model.md section 9 (I_m = gain I(t - delay Ts) + offset) in
 // the fit: the offset and the gain are unknowns when free (from 0 A and 1), the delay a whole
 // number of samples, either given or found by search over 0 .. max_delay (one fit each; the
 // lowest cost wins). A single joint only.
@@ -156,7 +156,7 @@ std::vector<FreeSet> parse_joint_free_list(const std::string& list, const std::s
                                            std::vector<FreeSet> base, bool value);
 
 // The name of parameter `index` (joint index / kParamCount's parameter index % kParamCount):
-// "R" for a single joint, "R_2" for joint 2's of an arm (MODEL.md section 8).
+// "R" for a single joint, "R_2" for joint 2's of an arm (docs/model.md section 8).
 std::string parameter_name(std::size_t index, int joints);
 
 struct ParameterEstimate {
@@ -189,7 +189,7 @@ struct SolverReport {
   long residuals = 0, unknowns = 0, segments = 0;
 };
 
-// The current sensor as identified (MODEL.md section 9); the ideal sensor when not fitted.
+// The current sensor as identified (docs/model.md section 9); the ideal sensor when not fitted.
 struct CurrentSensorEstimate {
   bool fitted = false;               // any term was free or given
   bool offset_free = false, gain_free = false, delay_searched = false;

@@ -1,8 +1,8 @@
 #pragma once
-// An experiment's log (MODEL.md section 7): CSV with a header row, columns by name in any order,
+// An experiment's log (docs/model.md section 7): CSV with a header row, columns by name in any order,
 // extra columns ignored: t (s, strictly increasing, uniform up to the rounding of the printed
 // timestamps), V (the voltage applied from this sample to the next), I, theta, Omega, optional q.
-// An arm's log (MODEL.md section 8) has those columns once per joint, suffixed _1 .. _n
+// An arm's log (docs/model.md section 8) has those columns once per joint, suffixed _1 .. _n
 // (V_1, I_1, theta_1, Omega_1[, q_1], V_2, ...): the number of joints is read from the columns,
 // and q is logged for every joint or for none.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// What a linear analysis (MODEL.md section 10) writes: margins as JSON, the frequency response
+// What a linear analysis (docs/model.md section 10) writes: margins as JSON, the frequency response
 // as CSV, the Bode, sensitivity and Nyquist figures, a short Markdown report.
 #include <string>
 #include <vector>

@@ -1,7 +1,7 @@
 #pragma once
 // gains.json, as `fjtune tune` writes it and `simulate`, `robustness` read it back:
 // {"controller": "pi" | "smc" | …, "gains": {name: value}, "status": ..., "nominal": {param: value},
-// ...}; an arm's (MODEL.md section 8) holds each gain, and each nominal parameter, as an array of
+// ...}; an arm's (docs/model.md section 8) holds each gain, and each nominal parameter, as an array of
 // its n joints' values, base outwards ("joints": n). Only those keys are read ("nominal", the model the gains were tuned on, is optional: files
 // written before it was recorded have none); they are checked strictly (the file, the key and the
 // rule named on error). A file whose search failed is refused; one that was interrupted, ran out

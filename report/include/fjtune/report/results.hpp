@@ -23,7 +23,7 @@ namespace fjtune::report {
 std::string trajectory_csv(const SimResult& result);
 void trajectory_csv(std::ostream& out, const SimResult& result);  // the same, streamed
 
-// experiment.csv (MODEL.md section 7): t, V, I, theta, Omega (and q) as the sensors measured them, V
+// experiment.csv (docs/model.md section 7): t, V, I, theta, Omega (and q) as the sensors measured them, V
 // the voltage applied from this sample to the next.
 std::string experiment_csv(const SimResult& result, bool with_q = true);
 void experiment_csv(std::ostream& out, const SimResult& result, bool with_q);  // the same, streamed

@@ -10,7 +10,7 @@
 //                 ─► margins (per parameter and side: the largest error for which [spec] holds,
 //                    the others nominal; a grid, then bisection)
 //
-// An arm (MODEL.md section 8): every varied parameter is a coordinate per joint (K_1, K_2, …; see
+// An arm (docs/model.md section 8): every varied parameter is a coordinate per joint (K_1, K_2, …; see
 // uncertainty.hpp), each joint drawn independently; the sweeps and margins take one joint's
 // parameter at a time (K_1 alone, then K_2 alone), the worst-case search runs over every
 // coordinate, and the costs and spec are on the arm's aggregate metrics.
@@ -19,7 +19,7 @@
 // tuning cost ([tuning.cost]); the spec margin is min over the bounded metrics of
 // 1 - metric / bound (>= 0: acceptable), -1e3 for a run that diverged, and with spec.stable (the
 // default) at most -1 - 100 s × the growth rate ln(spectral radius)/Ts of a plant whose
-// linearised loop at the hold is unstable (MODEL.md section 10): such a plant fails the spec.
+// linearised loop at the hold is unstable (docs/model.md section 10): such a plant fails the spec.
 #include <array>
 #include <atomic>
 #include <limits>
@@ -50,7 +50,7 @@ struct Outcome {
   double margin = 0.0;  // spec margin, >= 0 when every bound holds
   bool ran = false;     // false: not simulated (the analysis was interrupted first)
   // Monte Carlo draws and the nominal plant: the linearised loop at the hold on this plant
-  // (MODEL.md section 10; available = false for a controller without a linearisation).
+  // (docs/model.md section 10; available = false for a controller without a linearisation).
   analysis::Margins loop;
   bool meets_spec() const { return margin >= 0.0; }
 };

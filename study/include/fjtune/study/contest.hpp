@@ -71,9 +71,9 @@ inline constexpr DesignKind kDesignKinds[] = {DesignKind::Paper, DesignKind::Nom
 std::string design_name(DesignKind k, double Ms_bound = 2.0);
 
 // The controllers in the contest: the motor-side laws. Its costs, spec and designs score the motor
-// (itae_theta, section 6's weights), which for the link-side laws of MODEL.md section 12 mostly
+// (itae_theta, section 6's weights), which for the link-side laws of docs/model.md section 12 mostly
 // measures their deliberate deflection offset (12.7): they would come out last for the wrong
-// reason. They join when the contest scores the link (MODEL.md 12.7's cost; issue 22 item 3).
+// reason. They join when the contest scores the link (docs/model.md 12.7's cost; issue 22 item 3).
 template <class C>
 inline constexpr bool kInContest = !kUsesLink<C>;
 inline bool in_contest(ControllerKind c) {

@@ -1,6 +1,6 @@
 #pragma once
 // fjtune study: the paper's comparison end to end, into one folder.
-//   1. PI and SMC at the resolved scenario (MODEL.md's defaults with no arguments): figures 5-9
+//   1. PI and SMC at the resolved scenario (docs/model.md's defaults with no arguments): figures 5-9
 //      side by side, the metrics table, the paper's claim checked with numbers;
 //   2. both controllers tuned on the nominal model with the same cost, and compared again;
 //   3. an identification experiment on a plant 20-40 % off the datasheet (configs/experiment.toml),
@@ -13,7 +13,7 @@
 //      tuned on the nominal model, tuned under Ms <= 2, robust-tuned and (the sliding-mode family)
 //      sized by the matched-uncertainty bound, scored on held-out draws with the untrackable
 //      plants apart, bootstrap intervals on P(spec) and on the median-cost ratio;
-//   6. the two-link arm (MODEL.md section 8): both controllers tuned on it, and their robustness.
+//   6. the two-link arm (docs/model.md section 8): both controllers tuned on it, and their robustness.
 // report.html ties it together and links the robustness sub-reports. The analysis of parts 3-4
 // is fjtune/study/comparison.hpp's, part 5's fjtune/study/contest.hpp's.
 #include <atomic>

@@ -4,14 +4,14 @@
 // uncertainty that u_eq leaves uncancelled when the plant is a member of [uncertainty].
 //
 // With the current loop taken as ideal (the motor torque is kappa T*, kappa = Kt/Kt_nom), the
-// motor equation of MODEL.md section 1 and the SMC of section 4 give, for S = K1 e_th + e_Om and
+// motor equation of docs/model.md section 1 and the SMC of section 4 give, for S = K1 e_th + e_Om and
 // a = dOmega_ref + K1 e_Om,
 //   Jm dS/dt = Delta - kappa u_s,
 //   Delta    = (Jm - kappa Jm_nom) a + (f - kappa f_nom) Omega + tau_s/(eta N) - kappa tauL,
 // so that S dS/dt < 0 outside the boundary layer (u_s = Ks sign S) whenever Ks > |Delta|/kappa.
 // delta = Delta/kappa, in the units of T* (N·m), is the sum of three terms:
 //   inertia  (Jm/kappa - Jm_nom) a
-//   friction (f/kappa - f_nom) Omega (+ the Coulomb and Stribeck terms' error, MODEL.md section 9)
+//   friction (f/kappa - f_nom) Omega (+ the Coulomb and Stribeck terms' error, docs/model.md section 9)
 //   load     tau_s/(eta N kappa) - tauL   (what the rigid-joint estimate misses: link inertia,
 //            spring deflection and oscillation, gravity, eta and m1 errors; all of tau_s without
 //            the load estimate)

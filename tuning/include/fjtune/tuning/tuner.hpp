@@ -1,14 +1,14 @@
 #pragma once
-// Gain tuning by optimisation (NLopt) against the time-domain metrics of MODEL.md section 6.
+// Gain tuning by optimisation (NLopt) against the time-domain metrics of docs/model.md section 6.
 //
-//   cost(gains)  = Σ_i w_i metric_i                         ([tuning.cost], default MODEL.md's
+//   cost(gains)  = Σ_i w_i metric_i                         ([tuning.cost], default docs/model.md's
 //                                                              itae_theta + 1e-6 tv_voltage)
 //   violation    = Σ_j max(0, metric_j / b_j - 1)            ([tuning.constraints], metric <= b)
 //   merit        = cost + penalty_weight × violation         (what ranks every evaluated point)
 //   diverged or non-finite run: cost = 1e6 × (2 - t_stop / t_end), never NaN
-//   loop constraints (MODEL.md section 10, on the config's plant at the hold): stable (default
+//   loop constraints (docs/model.md section 10, on the config's plant at the hold): stable (default
 //   on: 100 s × ln(spectral radius)/Ts, plus 1 when unstable), phase_margin_deg and gain_margin
-//   (1 - value/bound), Ms (value/bound - 1, default bound 2: MODEL.md section 10, "Tuning at the
+//   (1 - value/bound), Ms (value/bound - 1, default bound 2: docs/model.md section 10, "Tuning at the
 //   hold"); they add to the violation like the others, and with `stable` the result is never a
 //   candidate whose linearised loop is unstable. Robust: on every plant of the set too.
 //
@@ -26,7 +26,7 @@
 // Algorithms that take inequality constraints (LN_COBYLA, GN_ISRES) get them as such; the others
 // see the merit.
 //
-// An arm (MODEL.md section 8): the search vector is every gain of every joint (gain by gain, joint
+// An arm (docs/model.md section 8): the search vector is every gain of every joint (gain by gain, joint
 // by joint: Kp_1, Kp_2, Ki_1, …; tuning.bounds.<gain> for each joint), in one search with the same
 // chains; the cost and the constraints are on the arm's aggregate metrics (sums and maxima over
 // the joints, so the default cost is the joints' costs summed). With `joint`, only that joint's
@@ -65,7 +65,7 @@ struct Assessment {
   // metric_j / b_j - 1 for each constrained metric (constrained_metrics()), worst over the
   // plants; 1e3 for a run that diverged. <= 0 where the constraint holds.
   std::vector<double> constraint_values;
-  // The linearised loop at the hold on the config's plant (MODEL.md section 10), when a loop
+  // The linearised loop at the hold on the config's plant (docs/model.md section 10), when a loop
   // constraint ([tuning.constraints] stable, phase_margin_deg, gain_margin, Ms) asks for it.
   bool loop_checked = false;
   analysis::Margins loop;
