@@ -153,14 +153,16 @@ int main(int argc, char** argv) {
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
   StudyArgs study;
-  CLI::App* st = app.add_subcommand("study", "The paper's study: PI and SMC at the defaults, figures 5-9 side by side, metrics table");
+  CLI::App* st = app.add_subcommand("study", "The study, in six parts: PI and SMC at the paper's gains (figures 5-9) and tuned; identified from an "
+                                    "experiment and re-tuned; their robustness; a contest of the motor-side laws (PI, SMC, ISMC, STA) "
+                                    "under five designs on held-out draws; the two-link arm. One report");
   add_scenario_options(st, study.scenario);
   st->add_option("--out", study.out, "Output folder (default results/study; an earlier study there is replaced)");
   st->add_flag("--force", study.force, "Replace an existing non-empty output folder (its earlier files are removed)");
   st->callback([&] { run = [&] { return run_study(study, command_line); }; });
 
   AnalyzeArgs an;
-  CLI::App* az = app.add_subcommand("analyze", "Linear analysis of the sampled loop at the final hold (MODEL.md section 10): "
+  CLI::App* az = app.add_subcommand("analyze", "Linear analysis of the sampled loop at the final hold (docs/model.md section 10): "
                                                "margins.json, bode.csv, Bode/sensitivity/Nyquist figures, report.md");
   add_scenario_options(az, an.scenario);
   az->add_option("--controller", an.controller, "Position controller (overrides controller.type; default pi; one without a "

@@ -151,7 +151,7 @@ std::string conclusion_table(const std::vector<Row>& rows) {
   return md;
 }
 
-// The linearised loops at the hold (MODEL.md section 10) of the paper's and the tuned gains: the
+// The linearised loops at the hold (docs/model.md section 10) of the paper's and the tuned gains: the
 // margins table, loops/<label>_bode.csv and the Bode, sensitivity and Nyquist figures of all four.
 std::string loop_section(const report::OutputFolder& folder, const std::vector<std::pair<std::string, Scenario>>& loops,
                          nlohmann::ordered_json& summary) {
@@ -172,7 +172,7 @@ std::string loop_section(const report::OutputFolder& folder, const std::vector<s
     analyses.push_back(a);
   }
   summary["margins"] = margins;
-  std::string md = "### The linearised loops at the hold\n\nMODEL.md section 10: the sampled loop linearised at rest at `qf`, "
+  std::string md = "### The linearised loops at the hold\n\ndocs/model.md section 10: the sampled loop linearised at rest at `qf`, "
                    "broken at `T*`. A 2 s metric cannot see an unstable hold; these can.\n\n";
   md += report::margins_table(names, analyses, true) + "\n";
   if (report::run_gnuplot(folder.staging(), "loops.gp", report::analysis_figures_script(curves, "loops_"))) {
@@ -236,6 +236,18 @@ double peak_motor_speed(const Scenario& s) {
 double smc_ks_over_phi(const Scenario& s) {
   const SlidingMode::Gains& g = s.gains_of<SlidingMode>();
   return g.phi > 0 ? g.Ks / g.phi : std::numeric_limits<double>::infinity();
+}
+
+// The contest's controllers (kInContest, in registry order) for the progress line: "PI, SMC, ISMC and STA".
+std::string contest_names() {
+  std::vector<std::string> names;
+  for_each_controller([&]<class C>(std::type_identity<C>) {
+    if constexpr (kInContest<C>) names.push_back(display_name(kind_of<C>()));
+  });
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    out += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
+  return out;
 }
 
 // The bound design of the contest: Ks = tuning.bound_margin × the matched-uncertainty bound over
@@ -716,7 +728,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   if (stopped()) return interrupted_after(4);
 
   // 5. The contest: every controller under every design, on held-out draws.
-  progress("study: the contest: PI, SMC, ISMC and STA under five designs, on held-out draws ...");
+  progress(fmt::format("study: the contest: {} under up to five designs each, on held-out draws ...", contest_names()));
   const Contest contest = run_contest(config, ContestOptions{},
                                       {{kind_of<CascadePi>(), tuned_pi}, {kind_of<SlidingMode>(), tuned_smc}},
                                       bound_designer(), hooks.stop);
@@ -725,7 +737,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   md += contest_section(contest, config, contest_json);
   if (stopped()) return interrupted_after(5);
 
-  // 6. The two-link arm (MODEL.md section 8): both controllers tuned on it with the same cost,
+  // 6. The two-link arm (docs/model.md section 8): both controllers tuned on it with the same cost,
   // compared joint by joint, and their robustness with every joint's parameters drawn apart.
   progress("study: the two-link arm: tuning PI and SMC, robustness ...");
   const Config arm = arm_config(config);
