@@ -102,4 +102,23 @@ if(TARGET fjtune_python)
                        ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:fjtune_python>;PYTHONDONTWRITEBYTECODE=1")
 endif()
 
+# The examples of README.md and docs/examples.md against this build's fjtune (and Python module):
+# scripts/check-readme runs each file top to bottom in one fresh folder and compares what every
+# command prints with what the page shows. `slow` (make check's release pass, not make test: a few
+# minutes of tuning and fitting) and `unsanitized` (not under the sanitizers either, where the same
+# runs cost ten times as much; the code paths are the cli tests'). Without MPI, its block is
+# skipped with a message (check-readme: CHECK_README_SKIP_MPI).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME Docs.ExamplesPrintWhatTheyShow
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-readme $<TARGET_FILE_DIR:fjtune>
+                   ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/docs/examples.md)
+  set(check_readme_env "")
+  if(NOT FJTUNE_HAVE_MPI)
+    set(check_readme_env "CHECK_README_SKIP_MPI=this build has no MPI")
+  endif()
+  set_tests_properties(Docs.ExamplesPrintWhatTheyShow PROPERTIES LABELS "slow;unsanitized" COST 300 TIMEOUT 3600
+                       ENVIRONMENT "${check_readme_env}")
+endif()
+
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/labels.cmake)
