@@ -2,7 +2,9 @@
 # gtest_discover_tests writes, <target>_TESTS): `slow` for those make check runs but make test
 # skips, `cli` for those that run the fjtune executable, `fast` for every other. A new test file
 # or test executable needs no line here unless a test is slow: then name it in the pattern, with
-# why make test can do without it.
+# why make test can do without it. The tests that are not gtest's (add_test in tests/CMakeLists.txt:
+# Install., Mpi., Completion., Python., Docs.) set their LABELS there; Docs.ExamplesPrintWhatTheyShow
+# (every example of README.md and docs/examples.md, run by scripts/check-readme) is slow and unsanitized.
 #
 # The slow ones: the whole study (make study runs it), the thread-count byte identity of
 # robustness + tune + identify (Tuning. and Robustness. test thread independence in process),
