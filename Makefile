@@ -1,7 +1,7 @@
 # The commands of the README. Each installs any missing Debian package first, then builds
 # (Release) into build/:
 #   make            build everything (the executable, libraries, tests, benchmarks, Python module)
-#   make study      build only the fjtune executable and run the study into build/study (STUDY_OUT;
+#   make study      build only the fjtune executable and run the study into build/study-report (STUDY_OUT;
 #                   untracked: the checkout stays clean, and the build does not call itself -dirty)
 #   make study-results  the same into results/study, the committed copy the README links: run it
 #                   deliberately on a clean tree when the study's numbers change, and commit the result
@@ -17,7 +17,7 @@ BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 PREFIX ?= /usr/local
 FUZZ_SECONDS ?= 60
-STUDY_OUT ?= $(BUILD_DIR)/study
+STUDY_OUT ?= $(BUILD_DIR)/study-report
 WERROR ?= OFF
 # The sanitizer build's optimisation: -O1 with line tables (what the sanitizers' stack traces need)
 # compiles the arm's loop instantiations about three times faster than RelWithDebInfo's -O2 -g.
