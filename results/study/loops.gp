@@ -4,7 +4,7 @@ set datafile separator ','
 set grid
 set key below
 set output 'loops_bode.svg'
-set multiplot layout 2,1 title 'Loop L(z) broken at T* (MODEL.md section 10)'
+set multiplot layout 2,1 title 'Loop L(z) broken at T* (docs/model.md section 10)'
 set logscale x
 set format x '10^{%L}'
 set ylabel '|L| [dB]'
