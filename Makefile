@@ -47,6 +47,7 @@ study: configure
 	./$(BUILD_DIR)/fjtune study --out $(STUDY_OUT)
 
 study-results: configure
+	@git diff --quiet HEAD -- || { echo "make study-results: the tree has uncommitted changes; commit them first, or the committed reports would name a <hash>-dirty build" >&2; exit 2; }
 	cmake --build $(BUILD_DIR) -j $(JOBS) --target fjtune
 	./$(BUILD_DIR)/fjtune study --out results/study
 
