@@ -1,6 +1,6 @@
 #pragma once
 // The frequency response of a SISO sampled loop, L(z) = C (zI - A)^-1 B + D on z = exp(j 2 pi f Ts),
-// at many frequencies (MODEL.md section 10's margins and Ms). A is reduced once to upper Hessenberg
+// at many frequencies (docs/model.md section 10's margins and Ms). A is reduced once to upper Hessenberg
 // form H = Q^T A Q (with Q^T B and C Q), so that each (z I - H) x = Q^T B is solved by Gaussian
 // elimination with pivoting between adjacent rows: O(n^2) a frequency, no allocation, instead of a
 // dense complex LU. The frequencies go kLanes at a time through one real-arithmetic kernel (the
