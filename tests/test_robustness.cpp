@@ -35,6 +35,17 @@ Config small_config(long threads = 0) {
 
 std::vector<Candidate> both(const Config& c) { return report::robustness_candidates(c, "pi,smc", {}); }
 
+// The PI an earlier study tuned without a loop constraint: its linearised hold is unstable on the
+// nominal plant: `pi` with those gains.
+Candidate pi_unstable_at_the_hold(Candidate pi) {
+  pi.label = "pi_unstable";
+  CascadePi::Gains& g = pi.scenario.gains_of<CascadePi>();
+  g.kp_theta = 541.5;
+  g.kp_omega = 0.0135;
+  g.ki_omega = 7.151;
+  return pi;
+}
+
 bool same(const Outcome& a, const Outcome& b) {
   if (a.status != b.status || a.cost != b.cost || a.margin != b.margin) return false;
   for (const MetricInfo& m : kMetricInfo)
@@ -310,12 +321,7 @@ TEST(Robustness, RefusesBadCandidatesAndSpecs) {
 TEST(Robustness, MonteCarloRecordsMsAndTheFractionOfUnstableLoops) {
   const Config c = small_config();
   std::vector<Candidate> cands = both(c);
-  Candidate tuned = cands.front();
-  tuned.label = "pi_unstable";
-  tuned.scenario.gains_of<CascadePi>().kp_theta = 541.5;
-  tuned.scenario.gains_of<CascadePi>().kp_omega = 0.0135;
-  tuned.scenario.gains_of<CascadePi>().ki_omega = 7.151;
-  cands.push_back(tuned);
+  cands.push_back(pi_unstable_at_the_hold(cands.front()));
   const Analysis a = analyse(cands, c);
   ASSERT_EQ(a.Ms_summary.size(), 3u);
   for (std::size_t k = 0; k < cands.size(); ++k) {
@@ -342,11 +348,7 @@ TEST(Robustness, MonteCarloRecordsMsAndTheFractionOfUnstableLoops) {
 TEST(Robustness, ADrawUnstableAtTheHoldFailsTheSpec) {
   Config c = small_config();
   ASSERT_TRUE(c.robustness.stable);
-  Candidate tuned = both(c).front();
-  tuned.label = "pi_unstable";
-  tuned.scenario.gains_of<CascadePi>().kp_theta = 541.5;
-  tuned.scenario.gains_of<CascadePi>().kp_omega = 0.0135;
-  tuned.scenario.gains_of<CascadePi>().ki_omega = 7.151;
+  const Candidate tuned = pi_unstable_at_the_hold(both(c).front());
   ASSERT_FALSE(loop_margins(tuned, Deltas{}).stable);
   const Outcome with_rule = evaluate(tuned, Deltas{}, c);
   EXPECT_EQ(with_rule.status, RunStatus::Ok);
@@ -385,16 +387,11 @@ TEST(Robustness, ADrawUnstableAtTheHoldFailsTheSpec) {
 // Every draw's linearised loop (the Monte Carlo's form, loop_margins) is the one `fjtune analyze`
 // gives for that draw's plant (analyze_loop at its defaults, an independent grid four times as
 // dense): the verdict, Ms and every margin to 1e-6, over draws of the default PI, SMC and ISMC
-// and of a PI with little phase margin (the study's tuned designs sit near such corners).
+// and of a PI unstable at the hold, whose draws sit on both sides of the stability boundary.
 TEST(Robustness, EveryDrawsLoopMarginsAreAnalyzes) {
   const Config c = small_config();
   std::vector<Candidate> cands = report::robustness_candidates(c, "pi,smc,ismc", {});
-  Candidate sharp = cands.front();
-  sharp.label = "pi_sharp";
-  sharp.scenario.gains_of<CascadePi>().kp_theta = 541.5;
-  sharp.scenario.gains_of<CascadePi>().kp_omega = 0.0135;
-  sharp.scenario.gains_of<CascadePi>().ki_omega = 7.151;
-  cands.push_back(sharp);
+  cands.push_back(pi_unstable_at_the_hold(cands.front()));
   double worst = 0.0;
   for (const Candidate& cand : cands)
     for (long i = 0; i < 48; ++i) {

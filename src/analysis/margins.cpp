@@ -6,7 +6,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
 #include "fjtune/analysis.hpp"
 #include "fjtune/plant.hpp"
