@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -104,6 +107,119 @@ TEST(Analysis, SmcWithoutBoundaryLayerHasNoLinearisation) {
 
 namespace {
 
+// The controllers' linear parts derived by hand from their equations (docs/model.md section 10):
+// until the analysis differentiated the laws' own sample maps, these were its linear parts.
+// Inputs (theta_m, Omega_m), output T*.
+// PI: state xi; e = -kp_theta theta_m - Omega_m, T* = kp_omega e + xi, xi+ = xi + ki_omega Ts e.
+StateSpace pi_by_hand(const CascadePi::Gains& g, double Ts) {
+  const Eigen::RowVector2d de(-g.kp_theta, -1.0);
+  StateSpace c;
+  c.A = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  c.B = g.ki_omega * Ts * de;
+  c.C = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  c.D = g.kp_omega * de;
+  return c;
+}
+// SMC inside its boundary layer, no state: S = -K1 theta_m - Omega_m,
+// T* = -Jm K1 Omega_m + F'(0) Omega_m + c theta_m + (Ks/phi) S, c = m1 g l1 cos(q_hold)/(eta N^2)
+// with the load estimate, F'(0) = f + (Tc + Tst)/omega_c unless friction_at_reference.
+StateSpace smc_by_hand(double K1, double Ks, double phi, bool load_comp, bool at_reference, const PlantParams<double>& nom,
+                       double q_hold) {
+  const double df = at_reference ? 0.0 : motor_friction_slope_at_rest(nom);
+  const double c = load_comp ? nom.m1 * kGravity * nom.l1 * std::cos(q_hold) / (nom.eta * nom.N * nom.N) : 0.0;
+  const double ks = Ks / phi;
+  StateSpace p;
+  p.A = Eigen::MatrixXd::Zero(0, 0);
+  p.B = Eigen::MatrixXd::Zero(0, 2);
+  p.C = Eigen::MatrixXd::Zero(1, 0);
+  p.D = Eigen::MatrixXd(1, 2);
+  p.D << c - ks * K1, -nom.Jm * K1 + df - ks;
+  return p;
+}
+// ISMC: the SMC's plus state z, z+ = z - Ts theta_m, S += K0 z, T* += -Jm K0 theta_m + (Ks/phi) K0 z.
+StateSpace ismc_by_hand(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nom, double Ts, double q_hold) {
+  const StateSpace base = smc_by_hand(g.K1, g.Ks, g.phi, g.load_comp, g.friction_at_reference, nom, q_hold);
+  StateSpace c;
+  c.A = Eigen::MatrixXd::Constant(1, 1, 1.0);
+  c.B = Eigen::MatrixXd(1, 2);
+  c.B << -Ts, 0.0;
+  c.C = Eigen::MatrixXd::Constant(1, 1, g.Ks / g.phi * g.K0);
+  c.D = base.D;
+  c.D(0, 0) -= nom.Jm * g.K0;
+  return c;
+}
+
+// Each matrix entry within 1e-9 of the matrix's largest entry.
+void expect_same_part(const StateSpace& generated, const StateSpace& by_hand, const std::string& what) {
+  const std::pair<const Eigen::MatrixXd*, const Eigen::MatrixXd*> pairs[] = {
+      {&generated.A, &by_hand.A}, {&generated.B, &by_hand.B}, {&generated.C, &by_hand.C}, {&generated.D, &by_hand.D}};
+  const char* names = "ABCD";
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::MatrixXd& g = *pairs[k].first;
+    const Eigen::MatrixXd& h = *pairs[k].second;
+    ASSERT_EQ(g.rows(), h.rows()) << what << " " << names[k];
+    ASSERT_EQ(g.cols(), h.cols()) << what << " " << names[k];
+    if (h.size() == 0) continue;
+    const double scale = h.cwiseAbs().maxCoeff();
+    for (Eigen::Index i = 0; i < h.rows(); ++i)
+      for (Eigen::Index j = 0; j < h.cols(); ++j)
+        EXPECT_NEAR(g(i, j), h(i, j), 1e-9 * scale) << what << " " << names[k] << "(" << i << "," << j << ")";
+  }
+}
+
+}  // namespace
+
+// The linear parts the analysis generates from the laws' own sample maps (AutoDiffScalar) are the
+// hand-derived ones, for the PI, SMC and ISMC over their flags, the nominal Coulomb and Stribeck
+// friction and several holds, to 1e-9; the super-twisting law and a pure-sign SMC have none.
+TEST(Analysis, GeneratedLinearPartsAreTheHandDerivedOnes) {
+  for (double q_hold : {M_PI / 2, 1.0, 0.0}) {
+    for (bool coulomb : {false, true}) {
+      Scenario s;
+      if (coulomb) s.nominal[0].Tc = 0.01, s.nominal[0].Tst = 0.005, s.nominal[0].omega_c = 0.05;
+      const PlantParams<double>& nom = s.nominal[0];
+      const double Ts = s.simulation.Ts;
+      const std::string at = " at q_hold " + std::to_string(q_hold) + (coulomb ? " with Coulomb friction" : "");
+      std::string why;
+      for (const CascadePi::Gains& g : {CascadePi::Gains{}, CascadePi::Gains{541.5, 0.0135, 7.151, false}}) {
+        s.controller = kind_of<CascadePi>();
+        s.gains_of<CascadePi>() = g;
+        const auto c = controller_linear_part(s, q_hold, &why);
+        ASSERT_TRUE(c) << why;
+        expect_same_part(*c, pi_by_hand(g, Ts), "PI" + at);
+      }
+      for (bool load_comp : {true, false}) {
+        for (bool at_reference : {false, true}) {
+          const std::string flags = at + (load_comp ? "" : ", no load estimate") + (at_reference ? ", friction at reference" : "");
+          SlidingMode::Gains g{149.6, 0.2648, 5.898, load_comp, false, at_reference};
+          s.controller = kind_of<SlidingMode>();
+          s.gains_of<SlidingMode>() = g;
+          const auto c = controller_linear_part(s, q_hold, &why);
+          ASSERT_TRUE(c) << why;
+          expect_same_part(*c, smc_by_hand(g.K1, g.Ks, g.phi, load_comp, at_reference, nom, q_hold), "SMC" + flags);
+          IntegralSlidingMode::Gains gi{149.6, 700.0, 0.2648, 5.898, load_comp, false, at_reference};
+          s.controller = kind_of<IntegralSlidingMode>();
+          s.gains_of<IntegralSlidingMode>() = gi;
+          const auto ci = controller_linear_part(s, q_hold, &why);
+          ASSERT_TRUE(ci) << why;
+          expect_same_part(*ci, ismc_by_hand(gi, nom, Ts, q_hold), "ISMC" + flags);
+        }
+      }
+    }
+  }
+  Scenario s;
+  std::string why;
+  s.controller = kind_of<SuperTwisting>();
+  EXPECT_FALSE(controller_linear_part(s, M_PI / 2, &why));
+  EXPECT_NE(why.find("sqrt(|S|)"), std::string::npos) << why;
+  s.controller = kind_of<IntegralSlidingMode>();
+  s.gains_of<IntegralSlidingMode>().phi = 0.0;
+  EXPECT_FALSE(controller_linear_part(s, M_PI / 2, &why));
+  EXPECT_NE(why.find("controller.ismc.phi"), std::string::npos) << why;
+}
+
+namespace {
+
 // A scenario holding still at q (references constant), limits out of the way.
 Scenario hold_at(ControllerKind c, double q, bool wide_limits) {
   Scenario s = defaults(c);
@@ -144,10 +260,22 @@ std::complex<double> phasor(const std::vector<double>& t, const std::vector<doub
 // (integrators start at their value; no limit active). docs/model.md linearises the SMC's load estimate
 // at cos(qf), the nonlinear law at cos(theta/N) = cos(qf + deflection): 5e-5 of dT*/dtheta apart
 // at q = 1 rad, nothing at q = 0.
+// Every law of the registry that has a linearisation at its defaults, at two holds; a law without
+// one must say why.
 TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
   struct Case { ControllerKind c; double q0, relative; };
-  for (const Case& k : {Case{kind_of<CascadePi>(), 1.0, 1e-6}, Case{kind_of<SlidingMode>(), 0.0, 1e-6},
-                        Case{kind_of<SlidingMode>(), 1.0, 1e-4}, Case{kind_of<IntegralSlidingMode>(), 0.0, 1e-6}}) {
+  std::vector<Case> cases;
+  for_each_controller([&](auto tag) {
+    using C = typename decltype(tag)::type;
+    if (!C::no_linearisation(typename C::Gains{}).empty()) {
+      EXPECT_FALSE(analyze_loop(defaults(kind_of<C>())).available) << C::kName;
+      return;
+    }
+    cases.push_back({kind_of<C>(), 0.0, 1e-6});
+    cases.push_back({kind_of<C>(), 1.0, C::kUsesLoadEstimate ? 1e-4 : 1e-6});
+  });
+  ASSERT_GE(cases.size(), 8u);
+  for (const Case& k : cases) {
     const ControllerKind c = k.c;
     const double q0 = k.q0;
     Scenario s = hold_at(c, q0, true);
@@ -156,7 +284,7 @@ TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
     s.simulation.n_sub = 4;
     s.simulation.t_end = 3 * s.simulation.Ts;
     const LoopAnalysis a = analyze_loop(s);
-    ASSERT_TRUE(a.available);
+    ASSERT_TRUE(a.available) << to_string(c) << ": " << a.why_not;
     const State x0 = equilibrium_state(s.plant[0], q0);
     const double scale[5] = {1e-6, 1e-5, 1e-4, 1e-3, 1e-5};
     Eigen::MatrixXd Am = Eigen::MatrixXd::Identity(a.closed_loop.rows(), a.closed_loop.cols());
@@ -173,7 +301,15 @@ TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
         ASSERT_EQ(rp.log.size(), 4u);
         const Eigen::Matrix<double, 5, 1> fd =
             (log_state(rp.log[m]) - log_state(rm.log[m])) / (2.0 * scale[j]);
-        const Eigen::Matrix<double, 5, 1> lin = Am.block(0, j, 5, 1);
+        // The loop's link-speed estimate starts with q_m,k-1 = the first q_m (sensors.hpp): a link-side
+        // law's delay state (x+ = q_m, no other term) starts perturbed with q.
+        Eigen::VectorXd dx = Eigen::VectorXd::Unit(a.closed_loop.rows(), j);
+        const Eigen::Index np = a.plant.states();
+        for (Eigen::Index i = 0; i < a.controller.states(); ++i)
+          if (j == kQ && a.controller.B.cols() == 3 && a.controller.A.row(i).isZero() &&
+              a.controller.B.row(i) == Eigen::RowVector3d(1.0, 0.0, 0.0))
+            dx(np + i) = 1.0;
+        const Eigen::Matrix<double, 5, 1> lin = (Am * dx).head<5>();
         for (int i = 0; i < 5; ++i)
           EXPECT_NEAR(fd[i], lin[i], k.relative * std::abs(lin[i]) + 1e-6 * scale[i] / scale[j] + 1e-12)
               << to_string(c) << " q " << q0 << " m " << m << " d x" << i << "/d x" << j;

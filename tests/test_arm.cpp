@@ -330,20 +330,36 @@ class MotorPd {
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"e_theta", "rad", "motor angle error"}}};
   static constexpr bool kUsesLoadEstimate = true;
 
+  static constexpr std::size_t kStates = 0;
+  template <class T>
+  using States = std::array<T, kStates>;
+
   MotorPd(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double)
       : g_(g), nom_(nom), limit_(nom.Kt * d.Imax) {}
+  template <class T>
+  T output(const ControlInputT<T>& in, const States<T>&) const {
+    return g_.kp * (in.r.theta - in.m.theta) + g_.kd * (in.r.Omega - in.m.Omega) + in.gravity / (nom_.eta * nom_.N);
+  }
+  template <class T>
+  States<T> advance(const ControlInputT<T>&, const States<T>&) const {
+    return {};
+  }
+  static std::string no_linearisation(const Gains&) { return {}; }
   double torque(const ControlInput& in) {
     e_ = in.r.theta - in.m.theta;
-    return saturate(g_.kp * e_ + g_.kd * (in.r.Omega - in.m.Omega) + in.gravity / (nom_.eta * nom_.N), limit_);
+    return saturate(output(in, x_), limit_);
   }
   void reset() { e_ = 0.0; }
   void channels(double* out) const { out[0] = e_; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>&) {}
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double limit_;
   double e_ = 0.0;
+  States<double> x_{};
 };
 static_assert(PositionControllerType<MotorPd>);
 

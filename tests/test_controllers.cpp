@@ -94,17 +94,27 @@ TEST(Controllers, SlidingConditionHoldsOutsideTheBoundaryLayer) {
   EXPECT_LE(std::abs(smc.surface()), g.phi);  // and it reached the layer
 }
 
+// The PI's speed integral under the clamping rule (docs/model.md section 4), with kp_theta = 0 so
+// that e = Omega_ref, a torque limit of 1 N m and ki_omega Ts = 0.2.
 TEST(Controllers, ClampingAntiWindupFreezesTheIntegralInSaturation) {
-  ClampedPi pi;
+  PlantParams<double> nom;
+  const DriveLimits limits{24.0, 1.0 / nom.Kt};
+  CascadePi pi({0.0, 5.0, 0.2, false}, nom, limits, 1.0);
+  ControlInput in{};
   // Saturated, error pushing further into saturation: the integral stays.
-  EXPECT_EQ(pi.step(1.0, 5.0, 0.2, 1.0), 1.0);
-  EXPECT_EQ(pi.integral(), 0.0);
-  // Saturated but the error pulls back (e u < 0): the integral moves.
-  EXPECT_EQ(pi.step(-1.0, 5.0, 0.2, 1.0), 1.0);
-  EXPECT_DOUBLE_EQ(pi.integral(), -0.2);
+  in.r.Omega = 1.0;
+  EXPECT_EQ(pi.torque(in), 1.0);
+  EXPECT_EQ(pi.states()[0], 0.0);
+  // Saturated (u = -5 + 10) but the error pulls back (e u < 0): the integral moves.
+  pi.set_states({10.0});
+  in.r.Omega = -1.0;
+  EXPECT_EQ(pi.torque(in), 1.0);
+  EXPECT_DOUBLE_EQ(pi.states()[0], 9.8);
   // Unsaturated: it integrates.
-  EXPECT_DOUBLE_EQ(pi.step(0.5, 0.1, 0.2, 1.0), 0.1 - 0.2);
-  EXPECT_DOUBLE_EQ(pi.integral(), -0.1);
+  pi.set_states({0.0});
+  in.r.Omega = 0.1;
+  EXPECT_DOUBLE_EQ(pi.torque(in), 0.5);
+  EXPECT_DOUBLE_EQ(pi.states()[0], 0.02);
 }
 
 TEST(Controllers, MismatchChangesThePlantAndLeavesTheNominalModelAlone) {

@@ -142,17 +142,16 @@ TEST(FrictionFeedforward, BothFormsAgreeOnTheNominalPlant) {
 // speed the damping is Jm K1 + Ks/phi + f > 0: stable, and the perturbation dies out.
 TEST(FrictionFeedforward, LinearAnalysisHonoursTheFlagAndMatchesTheNonlinearLoop) {
   const PlantParams<double> nom;
-  SlidingMode::Gains g;
-  const analysis::StateSpace a = analysis::smc_linear_part(g, nom, 1e-4, M_PI / 2);
-  g.friction_at_reference = true;
-  const analysis::StateSpace b = analysis::smc_linear_part(g, nom, 1e-4, M_PI / 2);
-  EXPECT_DOUBLE_EQ(b.D(0, 0), a.D(0, 0));
-  EXPECT_NEAR(a.D(0, 1) - b.D(0, 1), nom.f, 1e-18);
-  IntegralSlidingMode::Gains gi;
-  const analysis::StateSpace ai = analysis::ismc_linear_part(gi, nom, 1e-4, M_PI / 2);
-  gi.friction_at_reference = true;
-  const analysis::StateSpace bi = analysis::ismc_linear_part(gi, nom, 1e-4, M_PI / 2);
-  EXPECT_NEAR(ai.D(0, 1) - bi.D(0, 1), nom.f, 1e-18);
+  for (ControllerKind c : {kind_of<SlidingMode>(), kind_of<IntegralSlidingMode>()}) {
+    Scenario s = with(c);
+    std::string why;
+    const auto a = analysis::controller_linear_part(s, M_PI / 2, &why);
+    friction_at_reference(s, true);
+    const auto b = analysis::controller_linear_part(s, M_PI / 2, &why);
+    ASSERT_TRUE(a && b) << why;
+    EXPECT_DOUBLE_EQ(b->D(0, 0), a->D(0, 0)) << to_string(c);
+    EXPECT_NEAR(a->D(0, 1) - b->D(0, 1), nom.f, 1e-18) << to_string(c);
+  }
 
   for (ControllerKind c : {kind_of<SlidingMode>(), kind_of<IntegralSlidingMode>()}) {
     for (bool at_reference : {false, true}) {

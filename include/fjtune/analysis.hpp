@@ -52,24 +52,13 @@ StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, d
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
                                  const CurrentLoopGains& current, double Ts, double q_hold, bool with_link = false);
 
-// The position controllers' linear parts, from their equations in controllers.hpp: inputs the
-// measured (theta_m, Omega_m) deviations, output T*; the references are constant at the hold.
-// Cascade PI: state the speed integral xi;  e = -kp_theta theta_m - Omega_m,
-//   T* = kp_omega e + xi,  xi+ = xi + ki_omega Ts e.
-StateSpace pi_linear_part(const CascadePi::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
-// SMC inside its boundary layer (phi > 0), no state: S = -K1 theta_m - Omega_m,
-//   T* = -Jm_nom K1 Omega_m + f_nom Omega_m + c theta_m + (Ks/phi) S,
-//   c = m1_nom g l1_nom cos(q_hold) / (eta_nom N^2) with the load estimate on, else 0;
-//   without the f_nom Omega_m term when friction_at_reference (f_nom Omega_ref is constant).
-StateSpace smc_linear_part(const SlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts, double q_hold);
-// ISMC inside its boundary layer, state z:  e_th = -theta_m,  S = -K1 theta_m - Omega_m + K0 z,
-//   T* = the SMC's - Jm_nom K0 theta_m + (Ks/phi) K0 z,  z+ = z - Ts theta_m.
-StateSpace ismc_linear_part(const IntegralSlidingMode::Gains& g, const PlantParams<double>& nominal, double Ts,
-                            double q_hold);
-// (STA has none: alpha sqrt(|S|) sign(S) has an infinite slope at S = 0.)
-// The link-side laws pdg and sfb (docs/model.md 12.8): inputs (q_m, theta_m, Omega_m), states those of
-// (q_m,k-1, w_m,k-1, z) that reach T* (the link-speed filter and the link integral), from
-// AutoDiffScalar derivatives of the laws' own output<T> and link_speed_step<T>.
+// The position controller's linear part (controller_linear_part below) is the AutoDiffScalar
+// derivative of the law's own sample map (output<T>, advance<T>) at the hold: inputs the measured
+// (theta_m, Omega_m) deviations, or (q_m, theta_m, Omega_m) for a link-side law (12.8), output T*,
+// states the law's integrators (and, for a link-side law, the link-speed estimate's q_m,k-1 and
+// w_m,k-1) that reach T*. The SMC family is taken inside its boundary layer (phi > 0) with its
+// load estimate linearised at q_hold; a law whose no_linearisation() gives a reason (the
+// super-twisting law, a pure-sign SMC) has none.
 
 struct GainCrossover {
   double frequency_hz;
@@ -131,13 +120,6 @@ LoopAnalysis analyze_loop(const Scenario& scenario, const AnalysisOptions& optio
 
 // The controller's linear part for the scenario, or a reason why it has none.
 std::optional<StateSpace> controller_linear_part(const Scenario& scenario, double q_hold, std::string* why_not);
-
-// Why the super-twisting law (docs/model.md section 9) has no linearisation.
-inline constexpr std::string_view kSuperTwistingNoLinearisation =
-    "the super-twisting law has no linearisation: its term alpha sqrt(|S|) sign(S) has an infinite "
-    "slope at S = 0 and its integral term integrates sign(S), a discontinuity, so near the hold it "
-    "is not a linear loop and has no margins (docs/model.md section 10); judge it by simulation "
-    "(fjtune simulate, fjtune robustness)";
 
 // Frequency response of a SISO discrete system at f (Hz): C (zI - A)^-1 B + D, z = exp(j 2 pi f Ts).
 std::complex<double> frequency_response(const StateSpace& sys, double Ts, double f_hz);

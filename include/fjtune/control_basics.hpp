@@ -17,26 +17,34 @@ struct MotorReference {
   double dOmega = 0.0;  // rad/s²
 };
 
-struct Measurement {
-  double q = 0.0;      // link angle, rad (link encoder q_m; used by the link-side laws)
-  double theta = 0.0;  // motor angle, rad
-  double Omega = 0.0;  // motor speed, rad/s
-  double I = 0.0;      // phase current, A
+// The measurements, over any scalar: double in the loop, an automatic-differentiation scalar in
+// the linear analysis (src/analysis/controllers_linear.cpp), which differentiates the laws' own
+// sample maps.
+template <class T>
+struct MeasurementT {
+  T q = T(0.0);      // link angle, rad (link encoder q_m; used by the link-side laws)
+  T theta = T(0.0);  // motor angle, rad
+  T Omega = T(0.0);  // motor speed, rad/s
+  T I = T(0.0);      // phase current, A
 };
+using Measurement = MeasurementT<double>;
 
-// What a position controller sees at a sample.
-struct ControlInput {
+// What a position controller sees at a sample. The references are constants of the sample
+// (double); what the loop feeds back is T.
+template <class T>
+struct ControlInputT {
   MotorReference r;
-  Measurement m;
+  MeasurementT<T> m;
   // The nominal gravity torque on this joint at the rigid-joint estimate q = theta_m/N, N m
   // (computed by the loop only for controllers with kUsesLoadEstimate).
-  double gravity = 0.0;
+  T gravity = T(0.0);
   // For the link-side laws (docs/model.md section 12; filled by the loop only for controllers with
   // kUsesLink): the link reference with its derivatives up to the snap, and the link-speed
   // estimate w_m (12.2). The link encoder's q_m is m.q.
   ReferenceSample link;
-  double w_m = 0.0;  // rad/s
+  T w_m = T(0.0);  // rad/s
 };
+using ControlInput = ControlInputT<double>;
 
 // What a controller may know of the run beyond its gains: the target of its joint's move, where
 // a design is linearised by default (the sfb's controller.sfb.design_q, docs/model.md section 12.5).
@@ -45,6 +53,17 @@ struct JointTarget {
 };
 
 inline double saturate(double u, double limit) { return std::clamp(u, -limit, limit); }
+// The same over any scalar (std::clamp's comparisons, so the double overload's bits).
+template <class T>
+T saturate(const T& u, double limit) {
+  if (u < -limit) return T(-limit);
+  if (limit < u) return T(limit);
+  return u;
+}
+
+// The clamping anti-windup rule of section 4: an integrator fed by the error e advances only if
+// the output u is not saturated (u == sat(u)) or e drives u back from the limit (e u < 0).
+inline bool integrates(double u, double saturated, double e) { return u == saturated || e * u < 0.0; }
 
 // Motor-side references from the link reference (q, w, a); `deflection_comp` adds the nominal
 // static spring deflection and its first two time derivatives (single joint).
@@ -61,23 +80,6 @@ inline MotorReference motor_reference(double q, double w, double a, const PlantP
   }
   return r;
 }
-
-// A PI integrator with clamping anti-windup; returns the saturated output. The gain arrives
-// pre-multiplied by Ts (xi += ki_Ts e): the loop's critical path is latency-bound.
-class ClampedPi {
- public:
-  double step(double e, double u_without_integral, double ki_Ts, double limit) {
-    const double u = u_without_integral + xi_;
-    const double y = saturate(u, limit);
-    if (u == y || e * u < 0.0) xi_ += ki_Ts * e;
-    return y;
-  }
-  void reset() { xi_ = 0.0; }
-  double integral() const { return xi_; }
-
- private:
-  double xi_ = 0.0;
-};
 
 // Descriptor entries.
 template <class G>

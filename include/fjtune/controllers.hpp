@@ -35,14 +35,25 @@
 //     (or with a fifth argument, the joint's JointTarget, for a design that needs the target)
 //   kUsesLink (optional, default false)                   a link-side law: reads ControlInput's
 //                                                         link reference, q_m and w_m
+//   kStates, States<T> = std::array<T, kStates>           its integrators
+//   T output(const ControlInputT<T>&, const States<T>&)   u before the saturation, any scalar T
+//   States<T> advance(const ControlInputT<T>&, const States<T>&)   the integrators after the
+//                                                         sample, unclamped, any scalar T
+//   static std::string no_linearisation(const Gains&)     why the law has no linear model ("" if
+//                                                         it has one: output/advance are smooth)
 //   double torque(const ControlInput&);  void reset();  void channels(double* out) const;
-// and one entry in ControllerTypes below. Everything else (config keys, gains.json, CLI choices,
-// display names, tuning, robustness, the simulator) reads the registry; a missing member is a
-// compile error, not a silent fallback.
+//   states(), set_states()                                its integrators, read and set
+// torque() is output() saturated, then advance() under the law's anti-windup rule: the law is
+// written once, and the linear analysis differentiates the same output and advance
+// (src/analysis/controllers_linear.cpp), so it needs nothing written by hand. Add the class and
+// one entry in ControllerTypes below. Everything else (config keys, gains.json, CLI choices,
+// display names, tuning, robustness, the simulator, the analysis) reads the registry; a missing
+// member is a compile error (PositionControllerType in loop.hpp), not a silent fallback.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <string>
 #include <string_view>
 #include <tuple>
 #include <type_traits>
@@ -75,38 +86,72 @@ class CascadePi {
   }};
   static constexpr std::array<ChannelSpec, 0> kChannels{};
   static constexpr bool kUsesLoadEstimate = false;
+  static constexpr std::size_t kStates = 1;  // the speed integral xi, N m
+  template <class T>
+  using States = std::array<T, kStates>;
 
   CascadePi(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), torque_limit_(nom.Kt * d.Imax), ki_Ts_(g.ki_omega * Ts) {}
-  double torque(const ControlInput& in) {
-    const double Omega_star = in.r.Omega + g_.kp_theta * (in.r.theta - in.m.theta);
-    const double e = Omega_star - in.m.Omega;
-    return speed_pi_.step(e, g_.kp_omega * e, ki_Ts_, torque_limit_);
+
+  // The speed error e = Omega* - Omega_m, Omega* = Omega_ref + kp_theta (theta_ref - theta_m).
+  template <class T>
+  T speed_error(const ControlInputT<T>& in) const {
+    const T Omega_star = in.r.Omega + g_.kp_theta * (in.r.theta - in.m.theta);
+    return Omega_star - in.m.Omega;
   }
-  void reset() { speed_pi_.reset(); }
+  // u = kp_omega e + xi before the saturation, and xi after the sample unclamped.
+  template <class T>
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    return g_.kp_omega * speed_error(in) + x[0];
+  }
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {x[0] + ki_Ts_ * speed_error(in)};
+  }
+  static std::string no_linearisation(const Gains&) { return {}; }
+
+  double torque(const ControlInput& in) {
+    const double u = output(in, x_);
+    const double y = saturate(u, torque_limit_);
+    if (integrates(u, y, speed_error(in))) x_ = advance(in, x_);
+    return y;
+  }
+  void reset() { x_ = {}; }
   void channels(double*) const {}
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   Gains g_;
   double torque_limit_;
   double ki_Ts_;
-  ClampedPi speed_pi_;
+  States<double> x_{};
 };
 
-// The SMC family's equivalent control and switching term (docs/model.md sections 4 and 9).
-// The friction feedforward is the nominal friction law at Omega_m (docs/model.md; f_nom Omega_m without
-// Coulomb and Stribeck terms) or, with `friction_at_reference`, at Omega_ref: the measured-speed form is a positive speed feedback of gain f_nom, which a
-// true friction below f_nom cannot absorb (the motor runs away); the reference form is open loop.
+// The SMC family's equivalent control and switching term (docs/model.md sections 4 and 9), over
+// any scalar. The friction feedforward is the nominal friction law at Omega_m (docs/model.md;
+// f_nom Omega_m without Coulomb and Stribeck terms) or, with `friction_at_reference`, at Omega_ref:
+// the measured-speed form is a positive speed feedback of gain f_nom, which a true friction below
+// f_nom cannot absorb (the motor runs away); the reference form is open loop.
 struct SlidingTerms {
-  static double equivalent(const ControlInput& in, const PlantParams<double>& nom, double K1, double e_Om, bool load_comp,
-                           bool friction_at_reference = false) {
-    const double tauL = load_comp ? in.gravity / (nom.eta * nom.N) : 0.0;
-    const double friction_speed = friction_at_reference ? in.r.Omega : in.m.Omega;
-    return nom.Jm * (in.r.dOmega + K1 * e_Om) + motor_friction(nom, friction_speed) + tauL;
+  template <class T>
+  static T equivalent(const ControlInputT<T>& in, const PlantParams<double>& nom, double K1, const T& e_Om, bool load_comp,
+                      bool friction_at_reference = false) {
+    const T tauL = load_comp ? T(in.gravity / (nom.eta * nom.N)) : T(0.0);
+    const T friction = friction_at_reference ? T(motor_friction(nom, in.r.Omega)) : motor_friction(nom, in.m.Omega);
+    return nom.Jm * (in.r.dOmega + K1 * e_Om) + friction + tauL;
   }
-  static double sign(double S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
-  static double switching(double S, double Ks, double phi) {
-    return phi > 0.0 ? Ks * saturate(S / phi, 1.0) : Ks * sign(S);
+  template <class T>
+  static double sign(const T& S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
+  template <class T>
+  static T switching(const T& S, double Ks, double phi) {
+    return phi > 0.0 ? T(Ks * saturate(T(S / phi), 1.0)) : T(Ks * sign(S));
+  }
+  // Why a law that switches on sign(S) (phi = 0) has no linearisation; key names its phi.
+  static std::string no_boundary_layer(std::string_view law, std::string_view key) {
+    return std::string("the ") + std::string(law) +
+           " with phi = 0 switches on sign(S), which has no derivative at S = 0: no linearisation (set phi > 0 "
+           "for a boundary layer) (" + std::string(key) + ")";
   }
 };
 
@@ -135,25 +180,49 @@ class SlidingMode {
   }};
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"S", "rad/s", "sliding surface"}}};
   static constexpr bool kUsesLoadEstimate = true;
+  static constexpr std::size_t kStates = 0;
+  template <class T>
+  using States = std::array<T, kStates>;
 
   SlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double = 0.0)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
+
+  // S = K1 e_th + e_Om.
+  template <class T>
+  T surface(const ControlInputT<T>& in, const States<T>&) const {
+    return g_.K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
+  }
+  // u = u_eq + u_s before the saturation.
+  template <class T>
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    const T e_Om = in.r.Omega - in.m.Omega;
+    const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
+    return u_eq + SlidingTerms::switching(surface(in, x), g_.Ks, g_.phi);
+  }
+  template <class T>
+  States<T> advance(const ControlInputT<T>&, const States<T>&) const {
+    return {};
+  }
+  static std::string no_linearisation(const Gains& g) {
+    return g.phi > 0.0 ? std::string() : SlidingTerms::no_boundary_layer("SMC", "controller.smc.phi");
+  }
+
   double torque(const ControlInput& in) {
-    const double e_th = in.r.theta - in.m.theta;
-    const double e_Om = in.r.Omega - in.m.Omega;
-    S_ = g_.K1 * e_th + e_Om;
-    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
-    return saturate(u_eq + SlidingTerms::switching(S_, g_.Ks, g_.phi), torque_limit_);
+    S_ = surface(in, x_);
+    return saturate(output(in, x_), torque_limit_);
   }
   void reset() { S_ = 0.0; }
   void channels(double* out) const { out[0] = S_; }
   double surface() const { return S_; }  // S of the last call, rad/s
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>&) {}
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double torque_limit_;
   double S_ = 0.0;
+  States<double> x_{};
 };
 
 // Integral sliding mode (docs/model.md section 9): the SMC's surface plus K0 times the integral z of
@@ -186,27 +255,60 @@ class IntegralSlidingMode {
   static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
                                                          {"z", "rad s", "integral of the motor position error"}}};
   static constexpr bool kUsesLoadEstimate = true;
+  static constexpr std::size_t kStates = 1;  // z, the integral of e_theta, rad s
+  template <class T>
+  using States = std::array<T, kStates>;
 
   IntegralSlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+
+  // S = K1 e_th + e_Om + K0 z.
+  template <class T>
+  T surface(const ControlInputT<T>& in, const States<T>& x) const {
+    return g_.K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega) + g_.K0 * x[0];
+  }
+  // u = the SMC's u_eq + Jm_nom K0 e_th + u_s before the saturation.
+  template <class T>
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    const T e_th = in.r.theta - in.m.theta;
+    const T e_Om = in.r.Omega - in.m.Omega;
+    const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference) + nom_.Jm * g_.K0 * e_th;
+    return u_eq + SlidingTerms::switching(surface(in, x), g_.Ks, g_.phi);
+  }
+  // z += e_th Ts after the sample's output (no clamping).
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {x[0] + (in.r.theta - in.m.theta) * Ts_};
+  }
+  static std::string no_linearisation(const Gains& g) {
+    return g.phi > 0.0 ? std::string() : SlidingTerms::no_boundary_layer("ISMC", "controller.ismc.phi");
+  }
+
   double torque(const ControlInput& in) {
-    const double e_th = in.r.theta - in.m.theta;
-    const double e_Om = in.r.Omega - in.m.Omega;
-    S_ = g_.K1 * e_th + e_Om + g_.K0 * z_;
-    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference) + nom_.Jm * g_.K0 * e_th;
-    const double T = saturate(u_eq + SlidingTerms::switching(S_, g_.Ks, g_.phi), torque_limit_);
-    z_ += e_th * Ts_;  // after the sample's output
+    S_ = surface(in, x_);
+    const double T = saturate(output(in, x_), torque_limit_);
+    x_ = advance(in, x_);
     return T;
   }
-  void reset() { S_ = z_ = 0.0; }
-  void channels(double* out) const { out[0] = S_, out[1] = z_; }
+  void reset() { S_ = 0.0, x_ = {}; }
+  void channels(double* out) const { out[0] = S_, out[1] = x_[0]; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double torque_limit_, Ts_;
-  double S_ = 0.0, z_ = 0.0;
+  double S_ = 0.0;
+  States<double> x_{};
 };
+
+// Why the super-twisting law (docs/model.md section 9) has no linearisation.
+inline constexpr std::string_view kSuperTwistingNoLinearisation =
+    "the super-twisting law has no linearisation: its term alpha sqrt(|S|) sign(S) has an infinite "
+    "slope at S = 0 and its integral term integrates sign(S), a discontinuity, so near the hold it "
+    "is not a linear loop and has no margins (docs/model.md section 10); judge it by simulation "
+    "(fjtune simulate, fjtune robustness)";
 
 // Super-twisting sliding mode (docs/model.md section 9): a continuous second-order sliding mode on
 // the SMC's surface, T* = u_eq + alpha sqrt(|S|) sign(S) + v, v' = beta sign(S).
@@ -236,27 +338,52 @@ class SuperTwisting {
   static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
                                                          {"v", "N m", "integral term of the super-twisting law"}}};
   static constexpr bool kUsesLoadEstimate = true;
+  static constexpr std::size_t kStates = 1;  // v, the integral term, N m
+  template <class T>
+  using States = std::array<T, kStates>;
 
   SuperTwisting(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), beta_Ts_(g.beta * Ts) {}
+
+  // S = K1 e_th + e_Om (the SMC's).
+  template <class T>
+  T surface(const ControlInputT<T>& in, const States<T>&) const {
+    return g_.K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
+  }
+  // u = u_eq + alpha sqrt(|S|) sign(S) + v before the saturation.
+  template <class T>
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    using std::abs;
+    using std::sqrt;
+    const T S = surface(in, x);
+    const T e_Om = in.r.Omega - in.m.Omega;
+    const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
+    return u_eq + g_.alpha * sqrt(abs(S)) * SlidingTerms::sign(S) + x[0];
+  }
+  // v = sat(v + beta sign(S) Ts, Kt_nom Imax).
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {saturate(T(x[0] + beta_Ts_ * SlidingTerms::sign(surface(in, x))), torque_limit_)};
+  }
+  static std::string no_linearisation(const Gains&) { return std::string(kSuperTwistingNoLinearisation); }
+
   double torque(const ControlInput& in) {
-    const double e_th = in.r.theta - in.m.theta;
-    const double e_Om = in.r.Omega - in.m.Omega;
-    S_ = g_.K1 * e_th + e_Om;
-    const double sgn = SlidingTerms::sign(S_);
-    const double u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
-    const double T = saturate(u_eq + g_.alpha * std::sqrt(std::abs(S_)) * sgn + v_, torque_limit_);
-    v_ = saturate(v_ + beta_Ts_ * sgn, torque_limit_);
+    S_ = surface(in, x_);
+    const double T = saturate(output(in, x_), torque_limit_);
+    x_ = advance(in, x_);
     return T;
   }
-  void reset() { S_ = v_ = 0.0; }
-  void channels(double* out) const { out[0] = S_, out[1] = v_; }
+  void reset() { S_ = 0.0, x_ = {}; }
+  void channels(double* out) const { out[0] = S_, out[1] = x_[0]; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double torque_limit_, beta_Ts_;
-  double S_ = 0.0, v_ = 0.0;
+  double S_ = 0.0;
+  States<double> x_{};
 };
 
 class CurrentLoop {
@@ -265,17 +392,29 @@ class CurrentLoop {
               double Ts)
       : kp_(nom.L * 2.0 * M_PI * g.bandwidth_hz), ki_Ts_(nom.R * 2.0 * M_PI * g.bandwidth_hz * Ts),
         nom_KE_(nom.KE), Vdc_(d.Vdc) {}
-  double voltage(double I_ref, const Measurement& m) {
-    const double e = I_ref - m.I;
-    return pi_.step(e, kp_ * e + nom_KE_ * m.Omega, ki_Ts_, Vdc_);
+  // u = L_nom wc e + KE_nom Omega_m + xi before the saturation, e = I* - I_m, over any scalar (the
+  // linear analysis differentiates it: src/analysis/linearise.cpp), and xi after the sample.
+  template <class T>
+  T output(const T& I_ref, const MeasurementT<T>& m, const T& xi) const {
+    return kp_ * (I_ref - m.I) + nom_KE_ * m.Omega + xi;
   }
-  void reset() { pi_.reset(); }
+  template <class T>
+  T advance(const T& I_ref, const MeasurementT<T>& m, const T& xi) const {
+    return xi + ki_Ts_ * (I_ref - m.I);
+  }
+  double voltage(double I_ref, const Measurement& m) {
+    const double u = output(I_ref, m, xi_);
+    const double V = saturate(u, Vdc_);
+    if (integrates(u, V, I_ref - m.I)) xi_ = advance(I_ref, m, xi_);
+    return V;
+  }
+  void reset() { xi_ = 0.0; }
 
  private:
   double kp_;     // L_nom wc, V/A
   double ki_Ts_;  // R_nom wc Ts, V/A
   double nom_KE_, Vdc_;
-  ClampedPi pi_;
+  double xi_ = 0.0;  // the integral, V
 };
 
 // ---- The registry ------------------------------------------------------------------------

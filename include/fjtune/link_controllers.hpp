@@ -16,12 +16,14 @@
 // Both: T* = sat(u, Kt_nom Imax); then the link integral z += e_q Ts, e_q = q_ref - q_m, only if
 // u == T* or e_q u < 0 (the clamping rule of section 4).
 //
-// Each law's output is one function template over the scalar (`output<T>`), which torque() runs
-// in double and the linear analysis (src/analysis/controllers_linear.cpp) differentiates with
-// Eigen's AutoDiffScalar: no second copy of a law.
+// Each law's sample map is one pair of function templates over the scalar (`output<T>`,
+// `advance<T>`), which torque() runs in double and the linear analysis
+// (src/analysis/controllers_linear.cpp) differentiates with Eigen's AutoDiffScalar: no second copy
+// of a law. controllers.hpp's laws have the same shape.
 #include <array>
 #include <cmath>
 #include <optional>
+#include <string>
 #include <string_view>
 
 #include "fjtune/control_basics.hpp"
@@ -65,30 +67,12 @@ inline FlatReference quasi_static_inverse(const ReferenceSample& r, const PlantP
   return d;
 }
 
-// What a link-side law's output depends on at a sample, over any scalar: the measurements and
-// the link integral (the references are constants of the sample).
+// The link integral z (rad·s) of both laws: z += e_q Ts, e_q = q_ref - q_m, after the sample's
+// output, with the clamping rule of section 4 (`integrates`).
 template <class T>
-struct LinkFeedback {
-  T q_m, theta_m, Omega_m, w_m, z;
-};
-
-// The link integral z (rad·s) with the clamping rule (12, notation).
-class LinkIntegral {
- public:
-  explicit LinkIntegral(double Ts) : Ts_(Ts) {}
-  // T* = sat(u, limit); then z += e_q Ts only if u == T* or e_q u < 0.
-  double close(double u, double e_q, double limit) {
-    const double y = saturate(u, limit);
-    if (u == y || e_q * u < 0.0) z_ += e_q * Ts_;
-    return y;
-  }
-  void reset() { z_ = 0.0; }
-  double value() const { return z_; }
-
- private:
-  double Ts_;
-  double z_ = 0.0;
-};
+T link_error(const ControlInputT<T>& in) {
+  return in.link.q - in.m.q;
+}
 
 // docs/model.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
 // a link integral (Ki_q = 0: De Luca & Tomei's regulator).
@@ -114,27 +98,41 @@ class PdGravity {
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;  // reads q_m, the link reference (and w_m) from ControlInput
 
+  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
+  template <class T>
+  using States = std::array<T, kStates>;
+
   PdGravity(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), z_(Ts) {}
-  double torque(const ControlInput& in) {
-    const double u = output<double>(in.link, {in.m.q, in.m.theta, in.m.Omega, in.w_m, z_.value()});
-    return z_.close(u, in.link.q - in.m.q, torque_limit_);
-  }
+      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
-  T output(const ReferenceSample& link, const LinkFeedback<T>& y) const {
-    const FlatReference d = quasi_static_inverse(link, nom_);
-    return d.torque + g_.Kp * (d.theta - y.theta_m) + g_.Kd * (d.Omega - y.Omega_m) + g_.Ki_q * y.z;
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    const FlatReference d = quasi_static_inverse(in.link, nom_);
+    return d.torque + g_.Kp * (d.theta - in.m.theta) + g_.Kd * (d.Omega - in.m.Omega) + g_.Ki_q * x[0];
   }
-  void reset() { z_.reset(); }
-  void channels(double* out) const { out[0] = z_.value(); }
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {x[0] + link_error(in) * Ts_};
+  }
+  static std::string no_linearisation(const Gains&) { return {}; }
+
+  double torque(const ControlInput& in) {
+    const double u = output(in, x_);
+    const double y = saturate(u, torque_limit_);
+    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
+    return y;
+  }
+  void reset() { x_ = {}; }
+  void channels(double* out) const { out[0] = x_[0]; }
   const Gains& gains() const { return g_; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   Gains g_;
   PlantParams<double> nom_;
-  double torque_limit_;
-  LinkIntegral z_;
+  double torque_limit_, Ts_;
+  States<double> x_{};
 };
 
 // The weights of sfb's LQR design (12.5).
@@ -188,28 +186,42 @@ class StateFeedback {
     return sfb_lqr_gains(nom, g.design_q.value_or(target.qf), Ts, g.weights());
   }
 
+  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
+  template <class T>
+  using States = std::array<T, kStates>;
+
   StateFeedback(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts, const JointTarget& target)
-      : k_(resolved_gains(g, nom, Ts, target)), nom_(nom), torque_limit_(nom.Kt * d.Imax), z_(Ts) {}
-  double torque(const ControlInput& in) {
-    const double u = output<double>(in.link, {in.m.q, in.m.theta, in.m.Omega, in.w_m, z_.value()});
-    return z_.close(u, in.link.q - in.m.q, torque_limit_);
-  }
+      : k_(resolved_gains(g, nom, Ts, target)), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
-  T output(const ReferenceSample& link, const LinkFeedback<T>& y) const {
-    const FlatReference r = flat_inverse(link, nom_);
-    return r.torque + k_[0] * (link.q - y.q_m) + k_[1] * (link.w - y.w_m) + k_[2] * (r.theta - y.theta_m) +
-           k_[3] * (r.Omega - y.Omega_m) + k_[4] * y.z;
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    const FlatReference r = flat_inverse(in.link, nom_);
+    return r.torque + k_[0] * (in.link.q - in.m.q) + k_[1] * (in.link.w - in.w_m) + k_[2] * (r.theta - in.m.theta) +
+           k_[3] * (r.Omega - in.m.Omega) + k_[4] * x[0];
   }
-  void reset() { z_.reset(); }
-  void channels(double* out) const { out[0] = z_.value(); }
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {x[0] + link_error(in) * Ts_};
+  }
+  static std::string no_linearisation(const Gains&) { return {}; }
+
+  double torque(const ControlInput& in) {
+    const double u = output(in, x_);
+    const double y = saturate(u, torque_limit_);
+    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
+    return y;
+  }
+  void reset() { x_ = {}; }
+  void channels(double* out) const { out[0] = x_[0]; }
   const std::array<double, 5>& k() const { return k_; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   std::array<double, 5> k_;
   PlantParams<double> nom_;
-  double torque_limit_;
-  LinkIntegral z_;
+  double torque_limit_, Ts_;
+  States<double> x_{};
 };
 
 }  // namespace fjtune

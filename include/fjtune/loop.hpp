@@ -25,6 +25,9 @@ concept PositionControllerType = requires(C c, const C cc, const ControlInput& i
                                           const DriveLimits& d) {
   { make_controller<C>(g, nom, d, 1e-4, JointTarget{}) };
   { c.torque(in) } -> std::convertible_to<double>;
+  { cc.output(in, cc.states()) } -> std::convertible_to<double>;
+  { cc.advance(in, cc.states()) } -> std::same_as<typename C::template States<double>>;
+  { C::no_linearisation(g) } -> std::convertible_to<std::string>;
   { c.reset() };
   { cc.channels(out) };
   { C::kName } -> std::convertible_to<std::string_view>;

@@ -176,19 +176,21 @@ inline bool exactly_zero(const T& x) {
   }
 }
 
-// The Coulomb and Stribeck part alone, (Tc + Tst exp(-(Omega/omega_s)²)) tanh(Omega/omega_c).
-template <typename T>
-inline T coulomb_stribeck(const PlantParams<T>& p, const T& Omega) {
+// The Coulomb and Stribeck part alone, (Tc + Tst exp(-(Omega/omega_s)²)) tanh(Omega/omega_c). P is
+// the parameters' scalar, T the speed's: the same (a Jet in identification), or double parameters
+// with a differentiated speed (the linear analysis of a law's friction feedforward).
+template <typename P, typename T>
+inline T coulomb_stribeck(const PlantParams<P>& p, const T& Omega) {
   using std::exp;
   using std::tanh;
   const T x = Omega / p.omega_s;
-  return (p.Tc + p.Tst * exp(-(x * x))) * tanh(Omega / p.omega_c);
+  return T((p.Tc + p.Tst * exp(-(x * x))) * tanh(T(Omega / p.omega_c)));
 }
-template <typename T>
-inline T motor_friction(const PlantParams<T>& p, const T& Omega) {
+template <typename P, typename T>
+inline T motor_friction(const PlantParams<P>& p, const T& Omega) {
   // Without Coulomb and Stribeck terms (nor derivatives of them) the law is f Omega exactly.
-  if (exactly_zero(p.Tc) && exactly_zero(p.Tst)) return p.f * Omega;
-  return p.f * Omega + coulomb_stribeck(p, Omega);
+  if (exactly_zero(p.Tc) && exactly_zero(p.Tst)) return T(p.f * Omega);
+  return T(p.f * Omega + coulomb_stribeck(p, Omega));
 }
 // Its slope at rest, d/dOmega at Omega = 0: f + (Tc + Tst) / omega_c (the linear analysis).
 inline double motor_friction_slope_at_rest(const PlantParams<double>& p) { return p.f + (p.Tc + p.Tst) / p.omega_c; }

@@ -1,6 +1,7 @@
 // The plant of docs/model.md section 1 linearised at the hold by AutoDiffScalar derivatives of the one
 // templated plant_derivative<T>, discretised with a zero-order hold, closed by the current loop
-// of section 4 (no limits): P(z) from T* to the measured (theta, Omega). See analysis.hpp.
+// of section 4 (no limits, differentiated through CurrentLoop's own sample map): P(z) from T* to
+// the measured (theta, Omega). See analysis.hpp.
 #include "fjtune/analysis.hpp"
 
 #include <Eigen/Core>
@@ -43,29 +44,37 @@ StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, d
   return d;
 }
 
-// Current loop (section 4, no limit): I* = T*/Kt_nom, e = I* - I_m,
-//   V = L_nom wc e + xi + KE_nom Omega_m,  xi+ = xi + R_nom wc Ts e,
-// then x+ = Ad x + Bd V. States [x; xi], input T*, outputs (theta_m, Omega_m), with q_m first for
-// the link-side laws (docs/model.md 12.8).
+// The current loop of section 4 without its limit, differentiated through CurrentLoop's own
+// sample map (output<T>, advance<T>) with I* = T*/Kt_nom as the loop forms it:
+//   V = dV/dx x + dV/dxi xi + dV/dT* T*,  xi+ = the same of advance,  then x+ = Ad x + Bd V.
+// States [x; xi], input T*, outputs (theta_m, Omega_m), with q_m first for the link-side laws
+// (docs/model.md 12.8).
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
                                  const CurrentLoopGains& current, double Ts, double q_hold, bool with_link) {
   const ContinuousPlant lin = linearise_plant(plant, q_hold);
   const StateSpace zoh = zero_order_hold(lin.A, lin.B, Ts);
-  const double wc = 2.0 * M_PI * current.bandwidth_hz;
-  const double kp = nominal.L * wc, ki_Ts = nominal.R * wc * Ts;
-  // V = v_x x + xi + (kp / Kt_nom) T*
-  Eigen::RowVectorXd v_x = Eigen::RowVectorXd::Zero(5);
-  v_x(kI) = -kp;
-  v_x(kOmega) = nominal.KE;
+  using Derivatives = Eigen::Matrix<double, 7, 1>;  // d/d[q, w, theta, Omega, I, xi, T*]
+  using AD = Eigen::AutoDiffScalar<Derivatives>;
+  const CurrentLoop loop(current, nominal, DriveLimits{}, Ts);
+  const State x0 = equilibrium_state(plant, q_hold);
+  MeasurementT<AD> m;  // ideal sensors
+  m.q = AD(x0[kQ], 7, kQ);
+  m.theta = AD(x0[kTheta], 7, kTheta);
+  m.Omega = AD(x0[kOmega], 7, kOmega);
+  m.I = AD(x0[kI], 7, kI);
+  const AD xi(0.0, 7, 5);
+  const AD T_ref(0.0, 7, 6);
+  const AD I_ref = T_ref / nominal.Kt;
+  const Derivatives dV = loop.output(I_ref, m, xi).derivatives();
+  const Derivatives dxi = loop.advance(I_ref, m, xi).derivatives();
   StateSpace P;
   P.A = Eigen::MatrixXd::Zero(6, 6);
-  P.A.topLeftCorner(5, 5) = zoh.A + zoh.B * v_x;
-  P.A.block(0, 5, 5, 1) = zoh.B;
-  P.A(5, kI) = -ki_Ts;
-  P.A(5, 5) = 1.0;
+  P.A.topLeftCorner(5, 5) = zoh.A + zoh.B * dV.head<5>().transpose();
+  P.A.block(0, 5, 5, 1) = zoh.B * dV(5);
+  P.A.row(5) = dxi.head<6>().transpose();
   P.B = Eigen::MatrixXd::Zero(6, 1);
-  P.B.topRows(5) = zoh.B * (kp / nominal.Kt);
-  P.B(5, 0) = ki_Ts / nominal.Kt;
+  P.B.topRows(5) = zoh.B * dV(6);
+  P.B(5, 0) = dxi(6);
   const int first = with_link ? 1 : 0;  // (q,) theta, Omega
   P.C = Eigen::MatrixXd::Zero(2 + first, 6);
   if (with_link) P.C(0, kQ) = 1.0;

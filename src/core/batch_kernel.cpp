@@ -146,7 +146,7 @@ HWY_INLINE P LaneSign(D d, P S) {
   const P one = O::Set(d, 1.0), zero = O::Zero(d);
   return O::Sub(O::IfThenElse(O::Gt(S, zero), one, zero), O::IfThenElse(O::Lt(S, zero), one, zero));
 }
-// ClampedPi::step: u = u_wo + xi, y = sat(u), xi += ki_Ts e if u == y or e u < 0.
+// The clamping rule (integrates(), control_basics.hpp): u = u_wo + xi, y = sat(u), xi += ki_Ts e if u == y or e u < 0.
 template <int K, class O = Ops<K>, class P = Pk<K>, class Q = Pm<K>>
 HWY_INLINE P PiStep(D d, P& xi, P e, P u_wo, P ki_Ts, P limit) {
   const P u = O::Add(u_wo, xi);
