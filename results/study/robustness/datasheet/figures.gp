@@ -34,7 +34,7 @@ set multiplot layout 1,4 title 'Spec margin (>= 0: acceptable) at each end of th
 set ytics ('R' 0, 'L' 1, 'Jm' 2, 'm1' 3, 'J1' 4, 'f' 5, 'KE' 6, 'K' 7)
 set yrange [-0.7:7.7]
 unset logscale x
-set xrange [-2.05:0.39204405847142926]
+set xrange [-2.05:0.3920440584744241]
 set xlabel 'spec margin [1]'
 set arrow 1 from first 0, graph 0 to first 0, graph 1 nohead dt 3 lw 2 lc rgb '#000000'
 set title 'pi_paper'

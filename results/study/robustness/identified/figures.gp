@@ -11,7 +11,7 @@ set multiplot layout 1,2 title 'Cost on the perturbed plant / cost on the nomina
 set ytics ('R' 0, 'L' 1, 'Jm' 2, 'm1' 3, 'J1' 4, 'f' 5, 'KE' 6, 'K' 7)
 set yrange [-0.7:7.7]
 set logscale x
-set xrange [0.5738900377445071:36922.00795180491]
+set xrange [0.5738900377445071:36922.00795224147]
 set xlabel 'cost / nominal cost [1]'
 set title 'pi_identified'
 plot 'tornado_cost.csv' skip 1 using (($3+$5)/2):($1+0.18):(($3<$5)?$3:$5):(($3<$5)?$5:$3):($1):($1+0.36) with boxxyerror fs solid 0.7 lc rgb '#1f77b4', '' skip 1 using (($4+$5)/2):($1-0.18):(($4<$5)?$4:$5):(($4<$5)?$5:$4):($1-0.36):($1) with boxxyerror fs solid 0.7 lc rgb '#d62728', '' skip 1 using (1):1 with lines dt 2 lc rgb '#444444'
