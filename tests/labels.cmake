@@ -33,17 +33,22 @@ Tuning\\.RobustTuneIsStableWithMsAtMostTwoOnEveryPlantOfItsSet)$")
 set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 # Also `unsanitized` (with fast or cli): make test and make check's release pass run them, but
 # its sanitizer pass leaves them out (CI's 90 minutes). Each costs minutes there, and the code it
-# reaches also runs sanitized in shorter tests: Ceres fits (Cli.ExperimentThenIdentify..., the
-# other Identify.*), another tool's columns read and fit (LogColumns.*) and a held-out log
-# validated (IdentifyLogs.AHeldOutLog...). Measured under ASan + UBSan at -O1: the columns, two
+# reaches also runs sanitized in shorter tests: Ceres fits (Cli.ExperimentThenIdentify...), another
+# tool's columns read (the LogColumns reader tests) and a held-out log validated
+# (IdentifyLogs.AHeldOutLog...). Measured under ASan + UBSan at -O1: the columns, two
 # logs and validation through the CLI 288 s (36 s in Release); the unidentifiable eta-K-J1-m1
 # scaling 90 s; the fit from the nominal values without the equation-error start 80 s. Also the
 # three longest release tests after those (21-37 s each there, several minutes sanitized): the
 # verdicts over the fault logs (one fit each; the adequacy code runs sanitized in Adequacy.* and
 # the clean-log fit), the Huber fit (Ceres' loss; the residuals are the plain fit's) and the
 # lockstep chains of the batch (the sanitizer build has no lanes: its batches are the scalar
-# loop, which the Batch.* tests run).
+# loop, which the Batch.* tests run). And the two longest sanitized tests after those (measured in
+# CI's sanitizer pass: 223 s and 130 s, a third of its CPU): the eight-parameter fit of a clean log
+# and another tool's log fit; the Ceres fit, the columns and units and the report run sanitized in
+# Cli.ExperimentThenIdentify... (185 s there), IdentifyLogs.AHeldOutLog... (66 s) and the
+# LogColumns reader tests of test_identify_io.cpp.
 set(fjtune_unsanitized_pattern "^(Cli\\.IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates|\
+Identify\\.CleanLogGivesEveryFreeParameterWithinOnePercent|LogColumns\\.ALogOfAnotherToolIdentifiesToTheSameParameters|\
 Identify\\.TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable|\
 Identify\\.ConvergesFromTheNominalValuesWithoutTheEquationErrorStart|\
 Identify\\.EachFaultLogIsFlaggedNamingTheChannel|Identify\\.HuberLossResistsOutliers|\
