@@ -420,7 +420,8 @@ class CurrentLoop {
 // ---- The registry ------------------------------------------------------------------------
 // Every position controller, in the order of the CLI's choices. Adding one here (and its class)
 // is the whole change: the compiler names whatever the class still lacks.
-using ControllerTypes = std::tuple<CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting, PdGravity, StateFeedback>;
+using ControllerTypes =
+    std::tuple<CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting, PdGravity, StateFeedback, Composite>;
 inline constexpr std::size_t kControllerCount = std::tuple_size_v<ControllerTypes>;
 
 // A link-side law (docs/model.md section 12): the loop fills ControlInput::link and ::w_m for it.

@@ -13,7 +13,10 @@
 // pdg (12.4): u = T_d + Kp (theta_d - theta_m) + Kd (Omega_d - Omega_m) + Ki_q z
 // sfb (12.5): u = T_ff + k_q e_q + k_w (w_ref - w_m) + k_th (theta_r - theta_m)
 //                 + k_Om (Omega_r - Omega_m) + k_z z,  k from a discrete LQR (sfb_lqr_gains)
-// Both: T* = sat(u, Kt_nom Imax); then the link integral z += e_q Ts, e_q = q_ref - q_m, only if
+// composite (12.6): v = a_ref + kd_q (w_ref - w_m) + kp_q (q_ref - q_m) + ki_q z,
+//                 u = J_r v + F(Omega_d) + (b1 w_ref + g(q_m))/(eta N)                 (slow, rigid)
+//                     + Kf ((N w_m - Omega_m) - (N w_ref - Omega_d)),  J_r = Jm N + J1/(eta N)  (fast)
+// All: T* = sat(u, Kt_nom Imax); then the link integral z += e_q Ts, e_q = q_ref - q_m, only if
 // u == T* or e_q u < 0 (the clamping rule of section 4).
 //
 // Each law's sample map is one pair of function templates over the scalar (`output<T>`,
@@ -28,6 +31,7 @@
 
 #include "fjtune/control_basics.hpp"
 #include "fjtune/params.hpp"
+#include "fjtune/sine.hpp"
 #include "fjtune/trajectory.hpp"
 
 namespace fjtune {
@@ -220,6 +224,75 @@ class StateFeedback {
  private:
   std::array<double, 5> k_;
   PlantParams<double> nom_;
+  double torque_limit_, Ts_;
+  States<double> x_{};
+};
+
+// docs/model.md 12.6: singular-perturbation composite control (Spong 1987): a rigid computed torque
+// on the link variables (the slow part) plus a damping of the deflection rate in motor units (the
+// fast part), with a link integral.
+class Composite {
+ public:
+  struct Gains {
+    double kp_q = 900.0;   // link stiffness of the slow part, 1/s²
+    double kd_q = 60.0;    // link damping of the slow part, 1/s
+    double ki_q = 5400.0;  // link integral of the slow part, 1/s³
+    double Kf = 3e-3;      // fast damping of the deflection rate, N·m·s/rad (motor side)
+    bool deflection_comp = false;  // not used: Omega_d holds the deflection rate (12.3); the loop's interface
+  };
+  static constexpr std::string_view kName = "composite";
+  static constexpr std::string_view kDisplayName = "Composite";
+  static constexpr std::string_view kDescription =
+      "singular-perturbation composite law: rigid computed torque on the link plus fast damping of the deflection "
+      "rate (docs/model.md section 12.6)";
+  static constexpr std::array<GainField<Gains>, 4> kGains{{
+      {"kp_q", "1/s^2", "slow part: link stiffness on q_ref - q_m", &Gains::kp_q, 9.0, 90000.0},
+      {"kd_q", "1/s", "slow part: link damping on w_ref - w_m", &Gains::kd_q, 0.6, 6000.0},
+      {"ki_q", "1/s^3", "slow part: gain of the link integral z", &Gains::ki_q, 54.0, 540000.0},
+      {"Kf", "N m s/rad", "fast part: damping of the deflection rate N w_m - Omega_m", &Gains::Kf, 3e-5, 0.3},
+  }};
+  static constexpr std::array<FlagField<Gains>, 0> kFlags{};
+  static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
+  static constexpr bool kUsesLoadEstimate = false;
+  static constexpr bool kUsesLink = true;
+  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
+  template <class T>
+  using States = std::array<T, kStates>;
+
+  Composite(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : g_(g), nom_(nom), J_r_(nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N)), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+  // u before the saturation, over any scalar (the linear analysis differentiates it).
+  template <class T>
+  T output(const ControlInputT<T>& in, const States<T>& x) const {
+    const ReferenceSample& r = in.link;
+    const FlatReference d = quasi_static_inverse(r, nom_);
+    const T v = r.a + g_.kd_q * (r.w - in.w_m) + g_.kp_q * (r.q - in.m.q) + g_.ki_q * x[0];
+    const T gravity = nom_.m1 * kGravity * nom_.l1 * sine(in.m.q);
+    const T slow = J_r_ * v + motor_friction(nom_, d.Omega) + (nom_.b1 * r.w + gravity) / (nom_.eta * nom_.N);
+    const T fast = g_.Kf * ((nom_.N * in.w_m - in.m.Omega) - (nom_.N * r.w - d.Omega));
+    return slow + fast;
+  }
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {x[0] + link_error(in) * Ts_};
+  }
+  static std::string no_linearisation(const Gains&) { return {}; }
+
+  double torque(const ControlInput& in) {
+    const double u = output(in, x_);
+    const double y = saturate(u, torque_limit_);
+    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
+    return y;
+  }
+  void reset() { x_ = {}; }
+  void channels(double* out) const { out[0] = x_[0]; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
+
+ private:
+  Gains g_;
+  PlantParams<double> nom_;
+  double J_r_;  // Jm N + J1/(eta N): the rigid inertia the motor torque sees for a link acceleration, kg m²
   double torque_limit_, Ts_;
   States<double> x_{};
 };
