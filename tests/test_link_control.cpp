@@ -3,12 +3,16 @@
 // sample maps, the reference values of 12.11 (runs and margins), and the batches.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include "fjtune/analysis.hpp"
 #include "fjtune/batch.hpp"
@@ -175,6 +179,27 @@ TEST(LinkControl, LinearPartsFromTheLawsOwnSampleMapsAreTheHandDerivedOnes) {
   EXPECT_LT((c->B - B).norm(), 1e-9 * B.norm());
   EXPECT_LT((c->C - C).norm(), 1e-9 * C.norm());
   EXPECT_LT((c->D - D).norm(), 1e-9 * D.norm());
+
+  // composite (12.6, 12.8): T* = J_r (-kd_q w_m - kp_q q + ki_q z) + g'(qf)/(eta N) q + Kf (N w_m - Omega),
+  // the same filter states; g(q_m) contributes g'(qf)/(eta N) on q.
+  Scenario sp = link_scenario(kind_of<Composite>());
+  const Composite::Gains& gc = sp.gains_of<Composite>();
+  const PlantParams<double>& nom = sp.nominal[0];
+  for (double q_hold : {M_PI / 2, 1.0}) {
+    const auto cc = analysis::controller_linear_part(sp, q_hold, &why);
+    ASSERT_TRUE(cc) << why;
+    ASSERT_EQ(cc->states(), 3);
+    const double J_r = nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N);
+    const double dw = -J_r * gc.kd_q + gc.Kf * nom.N;  // dT*/dw_m
+    const double dg = nom.m1 * kGravity * nom.l1 * std::cos(q_hold) / (nom.eta * nom.N);
+    Eigen::MatrixXd Cc(1, 3), Dc(1, 3);
+    Cc << -dw * a / Ts, dw * (1 - a), J_r * gc.ki_q;
+    Dc << dw * a / Ts - J_r * gc.kp_q + dg, 0.0, -gc.Kf;
+    EXPECT_LT((cc->A - A).norm(), 1e-9 * A.norm());
+    EXPECT_LT((cc->B - B).norm(), 1e-9 * B.norm());
+    EXPECT_LT((cc->C - Cc).norm(), 1e-9 * Cc.norm()) << cc->C;
+    EXPECT_LT((cc->D - Dc).norm(), 1e-9 * Dc.norm()) << cc->D;
+  }
 }
 
 // docs/model.md 12.11, the table's rows of the laws built here.
@@ -190,6 +215,34 @@ TEST(LinkControl, SfbReproducesMODELsReferenceRow) {
   expect_row(link_scenario(kind_of<StateFeedback>()), {"-1.5e-8", "1.10e-4", "2.52e-4", "28.3", "6.39", "63.8", "258", "1.02"}, "sfb");
 }
 
+TEST(LinkControl, CompositeReproducesMODELsReferenceRow) {
+  expect_row(link_scenario(kind_of<Composite>()), {"-1.39e-4", "2.10e-3", "1.23e-3", "25.9", "6.40", "39.3", "6.6", "1.70"},
+             "composite");
+}
+
+// 12.6: the gain margin sits at 7.3 Hz (12.11); with the 100 Hz speed filter the least-damped
+// closed-loop mode has a damping ratio of 0.13; without Kf the link PD is unstable
+// (non-collocated), and the linear analysis and the nonlinear loop agree on it.
+TEST(LinkControl, CompositeNeedsItsFastPartAndItsLeastDampedModeIsMODELs) {
+  Scenario sc = link_scenario(kind_of<Composite>());
+  const analysis::LoopAnalysis a = analysis::analyze_loop(sc);
+  ASSERT_TRUE(a.available) << a.why_not;
+  ASSERT_TRUE(a.phase_crossover_hz);
+  EXPECT_NEAR(*a.phase_crossover_hz, 7.3, 0.05);
+  const Eigen::VectorXcd z = a.closed_loop.eigenvalues();
+  double least = 1.0;
+  for (Eigen::Index i = 0; i < z.size(); ++i) {
+    const std::complex<double> s = std::log(z(i)) / sc.simulation.Ts;  // the continuous-time pole
+    if (std::abs(s.imag()) < 1e-9 || std::abs(z(i)) < 1e-6) continue;  // real, or a delay state at the origin
+    least = std::min(least, -s.real() / std::abs(s));
+  }
+  EXPECT_NEAR(least, 0.13, 0.005);
+  sc.gains_of<Composite>().Kf = 0.0;
+  EXPECT_FALSE(analysis::analyze_loop(sc).stable);
+  const SimResult r = simulate(sc);
+  EXPECT_GT(r.metrics.residual_vibration, 100 * 1.23e-3);  // it rings instead of settling
+}
+
 TEST(LinkControl, WhatAnImplementationMustReachAtTheDefaults) {
   for (const Scenario& sc : {pdg_scenario(), link_scenario(kind_of<StateFeedback>())}) {
     const SimResult r = simulate(sc);
@@ -201,6 +254,12 @@ TEST(LinkControl, WhatAnImplementationMustReachAtTheDefaults) {
     EXPECT_TRUE(a.stable) << name;
     EXPECT_LE(a.Ms, 2.0) << name;
   }
+  // composite: |final_e_q| <= 1e-3 with Ms <= 2.
+  const Scenario sc = link_scenario(kind_of<Composite>());
+  EXPECT_LE(std::abs(simulate(sc).metrics.final_e_q), 1e-3);
+  const analysis::LoopAnalysis a = analysis::analyze_loop(sc);
+  EXPECT_TRUE(a.stable);
+  EXPECT_LE(a.Ms, 2.0);
 }
 
 TEST(LinkControl, UnderTheMismatchTheLinkStillReachesItsTarget) {
@@ -210,12 +269,13 @@ TEST(LinkControl, UnderTheMismatchTheLinkStillReachesItsTarget) {
   };
   std::vector<Case> cases{{pdg_scenario(), "1.1e-5", "1.68"},
                           {pdg_scenario(0.0), "0.041", "1.22"},
-                          {link_scenario(kind_of<StateFeedback>()), "-2e-11", "1.07"}};
+                          {link_scenario(kind_of<StateFeedback>()), "-2e-11", "1.07"},
+                          {link_scenario(kind_of<Composite>()), "1.2e-5", "1.94"}};
   for (Case& c : cases) {
     mismatch(c.sc);
     const SimResult r = simulate(c.sc);
     const analysis::LoopAnalysis a = analysis::analyze_loop(c.sc);
-    const std::string label = to_string(c.sc.controller) + (c.sc.gains_of<PdGravity>().Ki_q == 0.0 ? ", Ki_q = 0" : "") + ", mismatch";
+    const std::string label = to_string(c.sc.controller) + (c.sc.controller == kind_of<PdGravity>() && c.sc.gains_of<PdGravity>().Ki_q == 0.0 ? ", Ki_q = 0" : "") + ", mismatch";
     print_run(label.c_str(), r, a);
     ASSERT_EQ(r.status, RunStatus::Ok) << label;
     expect_printed(r.metrics.final_e_q, c.final_e_q, label + " final_e_q");
@@ -232,7 +292,9 @@ TEST(LinkControl, QuantisedEncodersKeepTheLinkErrorsSmall) {
     Scenario sc;
     const char *final_e_q, *tv_voltage;
   };
-  std::vector<Case> cases{{pdg_scenario(), "-3.3e-5", "27"}, {link_scenario(kind_of<StateFeedback>()), "-7.8e-6", "453"}};
+  std::vector<Case> cases{{pdg_scenario(), "-3.3e-5", "27"},
+                          {link_scenario(kind_of<StateFeedback>()), "-7.8e-6", "453"},
+                          {link_scenario(kind_of<Composite>()), nullptr, "2807"}};
   for (Case& c : cases) {
     // docs/model.md's "16384 / 131072 counts" are the motor's and the link's: the other way round
     // gives final_e_q -2.2e-4 and tv_voltage 4303 V for sfb.
@@ -243,8 +305,9 @@ TEST(LinkControl, QuantisedEncodersKeepTheLinkErrorsSmall) {
     const std::string label = to_string(c.sc.controller) + ", quantised";
     print_run(label.c_str(), r, a);
     ASSERT_EQ(r.status, RunStatus::Ok) << label;
-    expect_printed(r.metrics.final_e_q, c.final_e_q, label + " final_e_q", 1e-3);
     expect_printed(r.metrics.tv_voltage, c.tv_voltage, label + " tv_voltage", 1e-3);
+    if (!c.final_e_q) continue;  // 12.11 prints no quantised final_e_q for the composite law
+    expect_printed(r.metrics.final_e_q, c.final_e_q, label + " final_e_q", 1e-3);
     EXPECT_LE(std::abs(r.metrics.final_e_q), 1e-4) << label;
   }
 }
@@ -288,7 +351,7 @@ TEST(LinkControl, TheLogCarriesTheLinkMeasurementsAndTheIntegral) {
 TEST(LinkControl, BatchesOfTheLinkLawsAreTheScalarRunsBitForBit) {
   std::vector<Scenario> sc;
   for (int i = 0; i < 6; ++i) {
-    Scenario s = i % 2 ? pdg_scenario(10.0 * i) : link_scenario(kind_of<StateFeedback>());
+    Scenario s = i % 3 == 1 ? pdg_scenario(10.0 * i) : link_scenario(i % 3 ? kind_of<Composite>() : kind_of<StateFeedback>());
     s.simulation.t_end = 1.2;
     s.plant[0].K *= 1.0 - 0.05 * i;
     if (i == 4) s.sensors.motor_counts = 16384, s.sensors.link_counts = 131072;

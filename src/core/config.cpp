@@ -278,22 +278,9 @@ const std::vector<Field>& schema() {
     v.push_back(choice("controller.type", "position controller (--controller overrides)", controller_names(),
                        [](Config& c, int i) { c.scenario.controller = {static_cast<std::size_t>(i)}; },
                        [](const Config& c) { return static_cast<int>(c.scenario.controller.index); }));
-    for_each_controller([&](auto tag) {
-      using C = typename decltype(tag)::type;
-      const std::string section = "controller." + std::string(C::kName) + ".";
-      for (const auto& g : C::kGains) {
-        auto member = g.member;
-        v.push_back(joint_real(section + std::string(g.name), std::string(g.unit), std::string(g.meaning),
-                               [member](Config& c, int j) -> double& { return c.scenario.gains_of<C>(j).*member; }));
-      }
-      for (const auto& flag : C::kFlags) {
-        auto member = flag.member;
-        v.push_back(joint_boolean(section + std::string(flag.name), std::string(flag.meaning),
-                                  [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
-      }
-    });
-    // The sfb's design point and explicit gains (docs/model.md sections 12.5, 12.10); one joint.
-    {
+    // The sfb's design point and explicit gains (docs/model.md sections 12.5, 12.10; one joint), in
+    // its own table, after its gains.
+    const auto sfb_settings = [&v] {
       Field f{"controller.sfb.design_q", FieldType::OptionalReal, "rad",
               "linearisation point of the LQR design (unset: the target trajectory.qf)"};
       f.optional_real = [](Config& c) -> std::optional<double>& { return c.scenario.gains_of<StateFeedback>(0).design_q; };
@@ -313,7 +300,22 @@ const std::vector<Field>& schema() {
         return std::vector<double>(g.k->begin(), g.k->end());
       };
       v.push_back(k);
-    }
+    };
+    for_each_controller([&](auto tag) {
+      using C = typename decltype(tag)::type;
+      const std::string section = "controller." + std::string(C::kName) + ".";
+      for (const auto& g : C::kGains) {
+        auto member = g.member;
+        v.push_back(joint_real(section + std::string(g.name), std::string(g.unit), std::string(g.meaning),
+                               [member](Config& c, int j) -> double& { return c.scenario.gains_of<C>(j).*member; }));
+      }
+      for (const auto& flag : C::kFlags) {
+        auto member = flag.member;
+        v.push_back(joint_boolean(section + std::string(flag.name), std::string(flag.meaning),
+                                  [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
+      }
+      if constexpr (std::is_same_v<C, StateFeedback>) sfb_settings();
+    });
 
     v.push_back(real("sensors.motor_counts", "counts/rev", "motor encoder counts per motor revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.motor_counts; }));
     v.push_back(real("sensors.link_counts", "counts/rev", "link encoder counts per link revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.link_counts; }));
