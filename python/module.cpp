@@ -208,8 +208,9 @@ ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g
 
 // gains.json's numbers: controller, gains, cost, metrics, status, evaluations, initial.
 py::object tune(const std::optional<std::string>& config, const std::optional<std::string>& controller,
-                const std::optional<py::dict>& set, bool robust, std::optional<unsigned long long> seed, long threads) {
-  std::vector<std::string> sets = cli::controller_sets(controller, std::nullopt, set_list(set));
+                const std::optional<py::dict>& set, bool robust, std::optional<unsigned long long> seed, long threads,
+                const std::optional<std::string>& cost) {
+  std::vector<std::string> sets = cli::controller_sets(controller, std::nullopt, cli::cost_sets(cost, set_list(set)));
   if (seed) sets.push_back(fmt::format("tuning.seed={}", *seed));
   if (threads) sets.push_back(fmt::format("tuning.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
@@ -360,9 +361,11 @@ PYBIND11_MODULE(fjtune, m) {
         "the trajectory's end).",
         arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(),
         arg("at") = py::none());
-  m.def("tune", &tune, "Tune the gains by optimisation (fjtune tune); returns gains.json's numbers as a dict.",
+  m.def("tune", &tune,
+        "Tune the gains by optimisation (fjtune tune); returns gains.json's numbers as a dict. cost: 'motor' or "
+        "'link' (fjtune tune --cost), applied before set.",
         arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("robust") = false,
-        arg("seed") = py::none(), arg("threads") = 0);
+        arg("seed") = py::none(), arg("threads") = 0, arg("cost") = py::none());
   m.def("identify", &identify,
         "Identify plant parameters from an experiment log (fjtune identify); returns identified.json's numbers.",
         arg("log"), arg("config") = py::none(), arg("set") = py::none(), arg("free") = py::none(),

@@ -18,7 +18,7 @@ _fjtune() {
     [simulate]="$scenario --controller --gains --out --log-every --experiment --force"
     [identify]="$scenario --log --columns --counts-per-rev --validate --max-samples --windows --free --fix --truth --out --segment --loss --loss-scale --max-iterations --current-delay --max-current-delay --substeps --force"
     [robustness]="$scenario --controllers --gains --candidate --samples --seed --analyses --out --force"
-    [tune]="$scenario --controller --out --robust --seed --joint --design --force"
+    [tune]="$scenario --controller --out --robust --seed --joint --design --cost --force"
     [study]="$scenario --out --force"
     [config]="$scenario --keys --format"
     [analyze]="$scenario --controller --gains --out --at --force"
@@ -51,13 +51,16 @@ _fjtune() {
       COMPREPLY=($(compgen -d -- "$cur"))
       return ;;
     --controller)
-      COMPREPLY=($(compgen -W "pi smc ismc sta" -- "$cur"))
+      COMPREPLY=($(compgen -W "pi smc ismc sta pdg sfb composite" -- "$cur"))
       return ;;
     --controllers)
       COMPREPLY=($(compgen -W "pi,smc pi,smc,ismc,sta pi smc ismc sta" -- "$cur"))
       return ;;
     --design)
       COMPREPLY=($(compgen -W "bound" -- "$cur"))
+      return ;;
+    --cost)
+      COMPREPLY=($(compgen -W "motor link" -- "$cur"))
       return ;;
     --loss)
       COMPREPLY=($(compgen -W "none huber cauchy" -- "$cur"))

@@ -247,6 +247,33 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   EXPECT_EQ(read(dir / "other/keep.txt"), "mine");
 }
 
+// tune --cost link (docs/model.md 12.7): a link-side law tuned on the link, itae_q + 1e-6 tv_voltage;
+// the weights are written to config.toml, --set still overrides one, and a wrong name is refused.
+TEST_F(Cli, TuneCostLinkScoresTheLinkAndSetStillOverrides) {
+  const std::string budget = " --set tuning.starts=2 --set tuning.global_evaluations=60 --set tuning.local_evaluations=30";
+  const CommandResult r = fjtune("tune --controller composite --cost link --out t" + budget, dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const auto g = nlohmann::json::parse(read(dir / "t/gains.json"));
+  EXPECT_EQ(g["controller"], "composite");
+  EXPECT_FALSE(g["terms"].contains("itae_theta")) << g["terms"];
+  EXPECT_NEAR(g["cost"].get<double>(), g["metrics"]["itae_q"].get<double>() + 1e-6 * g["metrics"]["tv_voltage"].get<double>(),
+              1e-15);
+  EXPECT_LT(g["cost"].get<double>(), g["initial"]["assessment"]["cost"].get<double>());
+  const std::string config = read(dir / "t/config.toml");
+  EXPECT_NE(config.find("itae_q = 1.0"), std::string::npos) << config;
+  EXPECT_NE(config.find("itae_theta = 0.0"), std::string::npos) << config;
+
+  const CommandResult o = fjtune("tune --controller composite --cost link --set tuning.cost.tv_voltage=2e-6 --out o" + budget, dir);
+  ASSERT_EQ(o.code, 0) << o.output;
+  const auto go = nlohmann::json::parse(read(dir / "o/gains.json"));
+  EXPECT_NEAR(go["terms"]["tv_voltage"].get<double>(), 2e-6 * go["metrics"]["tv_voltage"].get<double>(), 1e-18);
+
+  const CommandResult bad = fjtune("tune --cost links --out b", dir);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.output.find("--cost"), std::string::npos) << bad.output;
+  EXPECT_FALSE(fs::exists(dir / "b"));
+}
+
 TEST_F(Cli, TuneWritesGainsThatSimulateReplays) {
   const CommandResult r = fjtune("tune --controller smc --out t --set tuning.starts=2 --set tuning.global_evaluations=80 "
                                  "--set tuning.local_evaluations=40", dir);

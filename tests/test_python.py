@@ -118,6 +118,12 @@ t = fjtune.tune(controller="pi", seed=5, set=small)
 g = read("tune/gains.json")
 for key in ("controller", "gains", "cost", "metrics", "status", "evaluations", "feasible"):
     same(t[key], g[key], f"tune.{key}")
+# tune's cost=: the CLI's --cost, the same numbers.
+cli("tune", "--controller", "composite", "--cost", "link", "--seed", "5", *sets, "--out", "tune_link")
+tl = fjtune.tune(controller="composite", cost="link", seed=5, set=small)
+gl = read("tune_link/gains.json")
+for key in ("gains", "cost", "metrics", "evaluations"):
+    same(tl[key], gl[key], f"tune(cost='link').{key}")
 
 # identify: the parameters of identified.json from the same experiment log.
 experiment = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "experiment.toml")

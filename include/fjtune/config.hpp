@@ -9,6 +9,7 @@
 // the layers that use them.
 #include <array>
 #include <optional>
+#include <string_view>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,11 @@ struct TuningSpec {
 
   static std::array<double, kMetricInfo.size()> default_weights();
   static std::vector<GainBounds> default_bounds();
+  // The named costs of `fjtune tune --cost NAME`, each a whole weight vector: "motor" is
+  // default_weights() (docs/model.md section 6: itae_theta + 1e-6 tv_voltage), "link" the cost for
+  // tuning the link-side laws (section 12.7: itae_q + 1e-6 tv_voltage). Unknown name: none.
+  static constexpr std::array<std::string_view, 2> kNamedCosts{"motor", "link"};
+  static std::optional<std::array<double, kMetricInfo.size()>> named_weights(std::string_view name);
 };
 
 // The robustness report ([spec] and [robustness]): what "still acceptable" means, and how

@@ -50,6 +50,7 @@ struct TuneArgs {
   std::optional<unsigned long long> seed; // overrides tuning.seed
   std::optional<long> joint;              // --joint J (1-based): an arm's joint J only, the others held
   std::optional<std::string> design;      // --design bound: Ks from the uncertainty set (tuning/design.hpp)
+  std::optional<std::string> cost;        // --cost motor|link: a named weight vector (TuningSpec::named_weights)
   bool robust = false;
   bool force = false;
 };
@@ -119,6 +120,9 @@ int run_study(const StudyArgs& args, const std::vector<std::string>& command_lin
 int run_config(const ConfigArgs& args);
 int run_analyze(const AnalyzeArgs& args, const std::vector<std::string>& command_line);
 
+// tune --cost NAME (TuningSpec::named_weights): a --set for every tuning.cost weight, then the
+// user's own (which may override one); none without a name; an unknown name is an InputError.
+std::vector<std::string> cost_sets(const std::optional<std::string>& cost, const std::vector<std::string>& user_sets);
 // --set arguments for a --controller flag and a --gains file, to go before the user's own.
 std::vector<std::string> controller_sets(const std::optional<std::string>& controller,
                                          const std::optional<std::string>& gains_file,

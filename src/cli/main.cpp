@@ -149,6 +149,10 @@ int main(int argc, char** argv) {
                                           "tuning.bound_margin x the matched-uncertainty bound, held) and search the other gains "
                                           "(smc, ismc)")
       ->check(CLI::IsMember({"bound"}));
+  tn->add_option("--cost", tune.cost, "motor: docs/model.md section 6's cost (itae_theta + 1e-6 tv_voltage, the default); "
+                                      "link: section 12.7's link cost for the link-side laws (itae_q + 1e-6 tv_voltage); "
+                                      "sets every tuning.cost weight (after --config; --set overrides)")
+      ->check(CLI::IsMember({"motor", "link"}));
   tn->add_flag("--force", tune.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 

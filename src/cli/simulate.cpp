@@ -119,6 +119,18 @@ double TerminalProgress::elapsed() const {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
 }
 
+std::vector<std::string> cost_sets(const std::optional<std::string>& cost, const std::vector<std::string>& user_sets) {
+  std::vector<std::string> sets;
+  if (cost) {
+    const auto weights = TuningSpec::named_weights(*cost);
+    if (!weights) throw InputError(fmt::format("--cost {}: expected one of motor, link", *cost));
+    for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+      sets.push_back(fmt::format("tuning.cost.{}={}", kMetricInfo[i].name, (*weights)[i]));
+  }
+  sets.insert(sets.end(), user_sets.begin(), user_sets.end());
+  return sets;
+}
+
 std::vector<std::string> controller_sets(const std::optional<std::string>& controller,
                                          const std::optional<std::string>& gains_file,
                                          const std::vector<std::string>& user_sets) {

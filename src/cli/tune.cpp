@@ -21,7 +21,7 @@ namespace fjtune::cli {
 using nlohmann::ordered_json;
 
 int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line) {
-  std::vector<std::string> sets = controller_sets(args.controller, std::nullopt, args.scenario.sets);
+  std::vector<std::string> sets = controller_sets(args.controller, std::nullopt, cost_sets(args.cost, args.scenario.sets));
   if (args.seed) sets.push_back(fmt::format("tuning.seed={}", *args.seed));
   Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const ControllerKind kind = config.scenario.controller;

@@ -855,6 +855,17 @@ std::array<double, kMetricInfo.size()> TuningSpec::default_weights() {
   return w;
 }
 
+std::optional<std::array<double, kMetricInfo.size()>> TuningSpec::named_weights(std::string_view name) {
+  if (name == "motor") return default_weights();
+  if (name != "link") return std::nullopt;
+  std::array<double, kMetricInfo.size()> w{};
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
+    if (kMetricInfo[i].name == "itae_q") w[i] = 1.0;
+    if (kMetricInfo[i].name == "tv_voltage") w[i] = 1e-6;
+  }
+  return w;
+}
+
 std::array<std::optional<double>, kMetricInfo.size()> RobustnessSpec::default_spec() {
   std::array<std::optional<double>, kMetricInfo.size()> s{};
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
