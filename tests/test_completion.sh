@@ -27,5 +27,17 @@ for c in $commands; do
     status=1
   fi
 done
+# The values of every option whose --help lists its choices ({a,b,c}): the registry's controllers,
+# --cost, --design and the others, so that a new controller or choice cannot be left out here.
+for c in $commands; do
+  while read -r flag choices; do
+    listed=$(tr ',' '\n' <<< "$choices" | sort -u)
+    offered=$(complete_words fjtune "$c" "$flag" "")
+    if [[ "$listed" != "$offered" ]]; then
+      echo "fjtune $c $flag: --help lists [$(echo $listed)], the completion offers [$(echo $offered)]"
+      status=1
+    fi
+  done < <("$exe" "$c" --help | sed -nE 's/^ +(--[a-z-]+) TEXT:\{([^}]*)\}.*/\1 \2/p')
+done
 [[ $status -eq 0 ]] && echo "completion matches fjtune --help for: $(echo $commands)"
 exit $status
