@@ -78,9 +78,40 @@ T link_error(const ControlInputT<T>& in) {
   return in.link.q - in.m.q;
 }
 
+// What the link-side laws share around their output<T>: the link integral z as their one state
+// (and log channel), advanced by e_q Ts under the clamping rule, and T* = sat(u, Kt_nom Imax).
+// A law derives from LinkIntegralLaw<Law> and writes output<T> alone.
+template <class Law>
+class LinkIntegralLaw {
+ public:
+  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
+  template <class T>
+  using States = std::array<T, kStates>;
+
+  LinkIntegralLaw(double torque_limit, double Ts) : torque_limit_(torque_limit), Ts_(Ts) {}
+  template <class T>
+  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+    return {x[0] + link_error(in) * Ts_};
+  }
+  double torque(const ControlInput& in) {
+    const double u = static_cast<const Law&>(*this).output(in, x_);
+    const double y = saturate(u, torque_limit_);
+    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
+    return y;
+  }
+  void reset() { x_ = {}; }
+  void channels(double* out) const { out[0] = x_[0]; }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
+
+ private:
+  double torque_limit_, Ts_;
+  States<double> x_{};
+};
+
 // docs/model.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
 // a link integral (Ki_q = 0: De Luca & Tomei's regulator).
-class PdGravity {
+class PdGravity : public LinkIntegralLaw<PdGravity> {
  public:
   struct Gains {
     double Kp = 0.05;    // motor-side stiffness, N·m/rad
@@ -102,41 +133,20 @@ class PdGravity {
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;  // reads q_m, the link reference (and w_m) from ControlInput
 
-  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
-  template <class T>
-  using States = std::array<T, kStates>;
-
   PdGravity(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+      : LinkIntegralLaw(nom.Kt * d.Imax, Ts), g_(g), nom_(nom) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   T output(const ControlInputT<T>& in, const States<T>& x) const {
     const FlatReference d = quasi_static_inverse(in.link, nom_);
     return d.torque + g_.Kp * (d.theta - in.m.theta) + g_.Kd * (d.Omega - in.m.Omega) + g_.Ki_q * x[0];
   }
-  template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
-    return {x[0] + link_error(in) * Ts_};
-  }
   static std::string no_linearisation(const Gains&) { return {}; }
-
-  double torque(const ControlInput& in) {
-    const double u = output(in, x_);
-    const double y = saturate(u, torque_limit_);
-    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
-    return y;
-  }
-  void reset() { x_ = {}; }
-  void channels(double* out) const { out[0] = x_[0]; }
   const Gains& gains() const { return g_; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   Gains g_;
   PlantParams<double> nom_;
-  double torque_limit_, Ts_;
-  States<double> x_{};
 };
 
 // The weights of sfb's LQR design (12.5).
@@ -156,7 +166,7 @@ struct LqrWeights {
 std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, double q0, double Ts, const LqrWeights& w);
 
 // docs/model.md 12.5: full-state feedback about the flat inverse, with a link integral.
-class StateFeedback {
+class StateFeedback : public LinkIntegralLaw<StateFeedback> {
  public:
   struct Gains {
     double q_q = 10.0, q_w = 0.0, q_theta = 0.0, q_Omega = 0.0, q_z = 1e4, r = 1.0;  // LqrWeights
@@ -190,12 +200,8 @@ class StateFeedback {
     return sfb_lqr_gains(nom, g.design_q.value_or(target.qf), Ts, g.weights());
   }
 
-  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
-  template <class T>
-  using States = std::array<T, kStates>;
-
   StateFeedback(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts, const JointTarget& target)
-      : k_(resolved_gains(g, nom, Ts, target)), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+      : LinkIntegralLaw(nom.Kt * d.Imax, Ts), k_(resolved_gains(g, nom, Ts, target)), nom_(nom) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   T output(const ControlInputT<T>& in, const States<T>& x) const {
@@ -203,35 +209,18 @@ class StateFeedback {
     return r.torque + k_[0] * (in.link.q - in.m.q) + k_[1] * (in.link.w - in.w_m) + k_[2] * (r.theta - in.m.theta) +
            k_[3] * (r.Omega - in.m.Omega) + k_[4] * x[0];
   }
-  template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
-    return {x[0] + link_error(in) * Ts_};
-  }
   static std::string no_linearisation(const Gains&) { return {}; }
-
-  double torque(const ControlInput& in) {
-    const double u = output(in, x_);
-    const double y = saturate(u, torque_limit_);
-    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
-    return y;
-  }
-  void reset() { x_ = {}; }
-  void channels(double* out) const { out[0] = x_[0]; }
   const std::array<double, 5>& k() const { return k_; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   std::array<double, 5> k_;
   PlantParams<double> nom_;
-  double torque_limit_, Ts_;
-  States<double> x_{};
 };
 
 // docs/model.md 12.6: singular-perturbation composite control (Spong 1987): a rigid computed torque
 // on the link variables (the slow part) plus a damping of the deflection rate in motor units (the
 // fast part), with a link integral.
-class Composite {
+class Composite : public LinkIntegralLaw<Composite> {
  public:
   struct Gains {
     double kp_q = 900.0;   // link stiffness of the slow part, 1/s²
@@ -255,12 +244,8 @@ class Composite {
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;
-  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
-  template <class T>
-  using States = std::array<T, kStates>;
-
   Composite(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), nom_(nom), J_r_(nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N)), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+      : LinkIntegralLaw(nom.Kt * d.Imax, Ts), g_(g), nom_(nom), J_r_(nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N)) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   T output(const ControlInputT<T>& in, const States<T>& x) const {
@@ -272,29 +257,12 @@ class Composite {
     const T fast = g_.Kf * ((nom_.N * in.w_m - in.m.Omega) - (nom_.N * r.w - d.Omega));
     return slow + fast;
   }
-  template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
-    return {x[0] + link_error(in) * Ts_};
-  }
   static std::string no_linearisation(const Gains&) { return {}; }
-
-  double torque(const ControlInput& in) {
-    const double u = output(in, x_);
-    const double y = saturate(u, torque_limit_);
-    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
-    return y;
-  }
-  void reset() { x_ = {}; }
-  void channels(double* out) const { out[0] = x_[0]; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double J_r_;  // Jm N + J1/(eta N): the rigid inertia the motor torque sees for a link acceleration, kg m²
-  double torque_limit_, Ts_;
-  States<double> x_{};
 };
 
 }  // namespace fjtune
