@@ -141,6 +141,11 @@ struct SlidingTerms {
     const T friction = friction_at_reference ? T(motor_friction(nom, in.r.Omega)) : motor_friction(nom, in.m.Omega);
     return nom.Jm * (in.r.dOmega + K1 * e_Om) + friction + tauL;
   }
+  // The surface S = K1 e_th + e_Om of the SMC and the STA (the ISMC adds K0 z).
+  template <class T>
+  static T surface(const ControlInputT<T>& in, double K1) {
+    return K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
+  }
   template <class T>
   static double sign(const T& S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
   template <class T>
@@ -187,10 +192,9 @@ class SlidingMode {
   SlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double = 0.0)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
 
-  // S = K1 e_th + e_Om.
   template <class T>
   T surface(const ControlInputT<T>& in, const States<T>&) const {
-    return g_.K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
+    return SlidingTerms::surface(in, g_.K1);
   }
   // u = u_eq + u_s before the saturation.
   template <class T>
@@ -265,7 +269,7 @@ class IntegralSlidingMode {
   // S = K1 e_th + e_Om + K0 z.
   template <class T>
   T surface(const ControlInputT<T>& in, const States<T>& x) const {
-    return g_.K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega) + g_.K0 * x[0];
+    return SlidingTerms::surface(in, g_.K1) + g_.K0 * x[0];
   }
   // u = the SMC's u_eq + Jm_nom K0 e_th + u_s before the saturation.
   template <class T>
@@ -345,10 +349,9 @@ class SuperTwisting {
   SuperTwisting(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), beta_Ts_(g.beta * Ts) {}
 
-  // S = K1 e_th + e_Om (the SMC's).
   template <class T>
   T surface(const ControlInputT<T>& in, const States<T>&) const {
-    return g_.K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
+    return SlidingTerms::surface(in, g_.K1);
   }
   // u = u_eq + alpha sqrt(|S|) sign(S) + v before the saturation.
   template <class T>
