@@ -230,6 +230,22 @@ void add_uncertainty_fields(std::vector<Field>& v) {
   }
 }
 
+// Each table's fields together, tables in the order of their first field, fields in the order
+// they were added: to_toml writes each table's header once (a TOML table defined twice is
+// invalid) and the reference lists a table in one place, whatever order the fields are added in.
+std::vector<Field> grouped_by_table(const std::vector<Field>& fields) {
+  const auto table = [](const Field& f) { return f.key.substr(0, f.key.rfind('.')); };
+  std::vector<Field> out;
+  std::vector<bool> taken(fields.size(), false);
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    if (taken[i]) continue;
+    const std::string t = table(fields[i]);
+    for (std::size_t j = i; j < fields.size(); ++j)
+      if (!taken[j] && table(fields[j]) == t) out.push_back(fields[j]), taken[j] = true;
+  }
+  return out;
+}
+
 const std::vector<Field>& schema() {
   static const std::vector<Field> fields = [] {
     std::vector<Field> v;
@@ -278,9 +294,22 @@ const std::vector<Field>& schema() {
     v.push_back(choice("controller.type", "position controller (--controller overrides)", controller_names(),
                        [](Config& c, int i) { c.scenario.controller = {static_cast<std::size_t>(i)}; },
                        [](const Config& c) { return static_cast<int>(c.scenario.controller.index); }));
-    // The sfb's design point and explicit gains (docs/model.md sections 12.5, 12.10; one joint), in
-    // its own table, after its gains.
-    const auto sfb_settings = [&v] {
+    for_each_controller([&](auto tag) {
+      using C = typename decltype(tag)::type;
+      const std::string section = "controller." + std::string(C::kName) + ".";
+      for (const auto& g : C::kGains) {
+        auto member = g.member;
+        v.push_back(joint_real(section + std::string(g.name), std::string(g.unit), std::string(g.meaning),
+                               [member](Config& c, int j) -> double& { return c.scenario.gains_of<C>(j).*member; }));
+      }
+      for (const auto& flag : C::kFlags) {
+        auto member = flag.member;
+        v.push_back(joint_boolean(section + std::string(flag.name), std::string(flag.meaning),
+                                  [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
+      }
+    });
+    // The sfb's design point and explicit gains (docs/model.md sections 12.5, 12.10); one joint.
+    {
       Field f{"controller.sfb.design_q", FieldType::OptionalReal, "rad",
               "linearisation point of the LQR design (unset: the target trajectory.qf)"};
       f.optional_real = [](Config& c) -> std::optional<double>& { return c.scenario.gains_of<StateFeedback>(0).design_q; };
@@ -300,22 +329,7 @@ const std::vector<Field>& schema() {
         return std::vector<double>(g.k->begin(), g.k->end());
       };
       v.push_back(k);
-    };
-    for_each_controller([&](auto tag) {
-      using C = typename decltype(tag)::type;
-      const std::string section = "controller." + std::string(C::kName) + ".";
-      for (const auto& g : C::kGains) {
-        auto member = g.member;
-        v.push_back(joint_real(section + std::string(g.name), std::string(g.unit), std::string(g.meaning),
-                               [member](Config& c, int j) -> double& { return c.scenario.gains_of<C>(j).*member; }));
-      }
-      for (const auto& flag : C::kFlags) {
-        auto member = flag.member;
-        v.push_back(joint_boolean(section + std::string(flag.name), std::string(flag.meaning),
-                                  [member](Config& c, int j) -> bool& { return c.scenario.gains_of<C>(j).*member; }));
-      }
-      if constexpr (std::is_same_v<C, StateFeedback>) sfb_settings();
-    });
+    }
 
     v.push_back(real("sensors.motor_counts", "counts/rev", "motor encoder counts per motor revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.motor_counts; }));
     v.push_back(real("sensors.link_counts", "counts/rev", "link encoder counts per link revolution (0: ideal)", [](Config& c) -> double& { return c.scenario.sensors.link_counts; }));
@@ -351,7 +365,7 @@ const std::vector<Field>& schema() {
     add_tuning_fields(v);
     add_uncertainty_fields(v);
     add_robustness_fields(v);
-    return v;
+    return grouped_by_table(v);
   }();
   return fields;
 }
