@@ -125,7 +125,7 @@ StateSpace pi_by_hand(const CascadePi::Gains& g, double Ts) {
 // with the load estimate, F'(0) = f + (Tc + Tst)/omega_c unless friction_at_reference.
 StateSpace smc_by_hand(double K1, double Ks, double phi, bool load_comp, bool at_reference, const PlantParams<double>& nom,
                        double q_hold) {
-  const double df = at_reference ? 0.0 : motor_friction_slope_at_rest(nom);
+  const double df = at_reference ? 0.0 : nom.f + (nom.Tc + nom.Tst) / nom.omega_c;  // the friction law's slope at rest
   const double c = load_comp ? nom.m1 * kGravity * nom.l1 * std::cos(q_hold) / (nom.eta * nom.N * nom.N) : 0.0;
   const double ks = Ks / phi;
   StateSpace p;

@@ -36,7 +36,9 @@ TEST(FrictionSensor, FrictionLawIsSectionNinesFormula) {
   EXPECT_NEAR(motor_friction(p, 0.025), p.f * 0.025 + (0.01 + 0.005 * std::exp(-x * x)) * std::tanh(0.5), 1e-16);
   // Far above omega_s the breakaway excess has gone: Coulomb alone.
   EXPECT_NEAR(motor_friction(p, 200.0) - p.f * 200.0, 0.01, 1e-12);
-  EXPECT_NEAR(motor_friction_slope_at_rest(p), p.f + 0.015 / 0.05, 1e-15);
+  // Its slope at rest, with double parameters and a differentiated speed (the linear analysis's
+  // form): f + (Tc + Tst) / omega_c.
+  EXPECT_NEAR(motor_friction(p, ceres::Jet<double, 1>(0.0, 0)).v[0], p.f + 0.015 / 0.05, 1e-15);
 }
 
 TEST(FrictionSensor, AFreeCoulombTermAtZeroIsDifferentiated) {

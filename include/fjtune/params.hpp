@@ -192,8 +192,6 @@ inline T motor_friction(const PlantParams<P>& p, const T& Omega) {
   if (exactly_zero(p.Tc) && exactly_zero(p.Tst)) return T(p.f * Omega);
   return T(p.f * Omega + coulomb_stribeck(p, Omega));
 }
-// Its slope at rest, d/dOmega at Omega = 0: f + (Tc + Tst) / omega_c (the linear analysis).
-inline double motor_friction_slope_at_rest(const PlantParams<double>& p) { return p.f + (p.Tc + p.Tst) / p.omega_c; }
 
 // Gravity torque on the link at angle q, N·m (q = 0 hangs straight down).
 template <typename T>
