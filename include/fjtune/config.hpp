@@ -66,6 +66,7 @@ struct TuningSpec {
   // The named costs of `fjtune tune --cost NAME`, each a whole weight vector: "motor" is
   // default_weights() (docs/model.md section 6: itae_theta + 1e-6 tv_voltage), "link" the cost for
   // tuning the link-side laws (section 12.7: itae_q + 1e-6 tv_voltage). Unknown name: none.
+  // kNamedCosts lists them for the command line's choices and messages.
   static constexpr std::array<std::string_view, 2> kNamedCosts{"motor", "link"};
   static std::optional<std::array<double, kMetricInfo.size()>> named_weights(std::string_view name);
 };

@@ -13,6 +13,7 @@
 
 #include "commands.hpp"
 #include "mpi.hpp"
+#include "fjtune/config.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/version.hpp"
@@ -152,7 +153,8 @@ int main(int argc, char** argv) {
   tn->add_option("--cost", tune.cost, "motor: docs/model.md section 6's cost (itae_theta + 1e-6 tv_voltage, the default); "
                                       "link: section 12.7's link cost for the link-side laws (itae_q + 1e-6 tv_voltage); "
                                       "sets every tuning.cost weight (after --config; --set overrides)")
-      ->check(CLI::IsMember({"motor", "link"}));
+      ->check(CLI::IsMember(std::vector<std::string>(fjtune::TuningSpec::kNamedCosts.begin(),
+                                                     fjtune::TuningSpec::kNamedCosts.end())));
   tn->add_flag("--force", tune.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 

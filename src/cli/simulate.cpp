@@ -1,5 +1,6 @@
 // fjtune simulate: one closed-loop run into an output folder.
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <csignal>
 #include <cstdlib>
@@ -123,7 +124,7 @@ std::vector<std::string> cost_sets(const std::optional<std::string>& cost, const
   std::vector<std::string> sets;
   if (cost) {
     const auto weights = TuningSpec::named_weights(*cost);
-    if (!weights) throw InputError(fmt::format("--cost {}: expected one of motor, link", *cost));
+    if (!weights) throw InputError(fmt::format("--cost {}: expected one of {}", *cost, fmt::join(TuningSpec::kNamedCosts, ", ")));
     for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
       sets.push_back(fmt::format("tuning.cost.{}={}", kMetricInfo[i].name, (*weights)[i]));
   }
