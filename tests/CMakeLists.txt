@@ -91,6 +91,12 @@ if(FJTUNE_HAVE_MPI)
   endif()
 endif()
 
+# The batched kernel's laws on the lanes scalar are all inlined into its per-target code (no law
+# function on a target's vectors compiled for the baseline: src/core/lanes-inl.h).
+add_test(NAME Batch.NoLawOnTheLanesScalarIsLeftOutOfLine
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_lane_symbols.sh $<TARGET_FILE:fjtune_core>)
+set_tests_properties(Batch.NoLawOnTheLanesScalarIsLeftOutOfLine PROPERTIES LABELS fast SKIP_RETURN_CODE 77)
+
 # The bash completion against every subcommand's --help.
 add_test(NAME Completion.OffersEveryFlagOfEverySubcommand
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/test_completion.sh $<TARGET_FILE:fjtune>

@@ -316,12 +316,13 @@ TEST(Arm, ConfigNamesTheKeyAndTheJoint) {
 
 // A third controller defined in this file only: a PD on the motor angle. The loop, the log and
 // the metrics take it as they take the registered ones.
-class MotorPd {
+class MotorPd : public SampledLaw<MotorPd, 0, 1> {
  public:
   struct Gains {
     double kp = 2.0;    // N m/rad
     double kd = 0.02;   // N m s/rad
     bool deflection_comp = false;
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "pd";
   static constexpr std::string_view kDisplayName = "PD";
@@ -329,10 +330,6 @@ class MotorPd {
   static constexpr std::array<FlagField<Gains>, 0> kFlags{};
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"e_theta", "rad", "motor angle error"}}};
   static constexpr bool kUsesLoadEstimate = true;
-
-  static constexpr std::size_t kStates = 0;
-  template <class T>
-  using States = std::array<T, kStates>;
 
   MotorPd(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double)
       : g_(g), nom_(nom), limit_(nom.Kt * d.Imax) {}
@@ -344,15 +341,12 @@ class MotorPd {
   States<T> advance(const ControlInputT<T>&, const States<T>&) const {
     return {};
   }
-  static std::string no_linearisation(const Gains&) { return {}; }
-  double torque(const ControlInput& in) {
-    e_ = in.r.theta - in.m.theta;
-    return saturate(output(in, x_), limit_);
+  template <class T>
+  T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
+    channels[0] = in.r.theta - in.m.theta;
+    return saturate(output(in, x), limit_);
   }
-  void reset() { e_ = 0.0; }
-  void channels(double* out) const { out[0] = e_; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>&) {}
+  static std::string no_linearisation(const Gains&) { return {}; }
 
  private:
   Gains g_;

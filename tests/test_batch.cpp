@@ -23,25 +23,32 @@ namespace {
 
 using namespace fjtune;
 
-// `count` scenarios of controller C: draw i of the default uncertainty set as the true plant,
-// gains scaled by U(0.6, 1.6) and the flags drawn, lane `diverging` with an RK4-unstable winding.
+// `count` scenarios of controller C: draw i of the default uncertainty set as the true plant, and
+// a controller for every three of them (the lanes of a batch share theirs: batch.cpp's groups),
+// gains scaled by U(0.6, 1.6), the flags, the current limit and the current loop's bandwidth drawn,
+// the second controller a pure sign where the law has a boundary layer; lane `diverging` with an
+// RK4-unstable winding.
 template <class C>
 std::vector<Scenario> random_scenarios(int count, std::uint64_t seed, int diverging = -1) {
   const Config config;
   Rng rng(seed, 11);
   std::vector<Scenario> out;
+  Scenario controller = config.scenario;
   for (int i = 0; i < count; ++i) {
-    Scenario s = config.scenario;
-    s.controller = kind_of<C>();
-    perturb_plant(s.plant, s.nominal, 1, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100));
-    typename C::Gains& g = s.gains_of<C>(0);
-    for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
-    for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
-    if constexpr (requires { g.phi; }) {
-      if (i % 5 == 3) g.phi = 0.0;  // pure sign
+    if (i % 3 == 0) {
+      controller = config.scenario;
+      controller.controller = kind_of<C>();
+      typename C::Gains& g = controller.gains_of<C>(0);
+      for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
+      for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
+      if constexpr (requires { g.phi; }) {
+        if (i == 3) g.phi = 0.0;  // pure sign
+      }
+      controller.drive.Imax = 6.0 + 4.0 * rng.uniform();
+      controller.current_loop.bandwidth_hz = 400.0 + 200.0 * rng.uniform();
     }
-    s.drive.Imax = 6.0 + 4.0 * rng.uniform();
-    s.current_loop.bandwidth_hz = 400.0 + 200.0 * rng.uniform();
+    Scenario s = controller;
+    perturb_plant(s.plant, s.nominal, 1, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100));
     if (i == diverging) s.plant[0].L = 1e-7;  // the winding's pole R/L far outside RK4's region at Ts
     out.push_back(s);
   }
@@ -142,12 +149,11 @@ TEST(Batch, SmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_control
 TEST(Batch, IsmcLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_controller<IntegralSlidingMode>(real_sensors(), 7); }
 TEST(Batch, StaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_controller<SuperTwisting>(real_sensors(), 8); }
 
-// A waypoint trajectory and deflection compensation on every lane, with two substeps.
 // An arm of NJ joints (docs/model.md section 8): configs/arm2.toml's, its outer link repeated for the
 // joints beyond two. `count` scenarios of controller C, draw i of the arm's default uncertainty
 // set as the true plant (every joint's parameters), every
 // joint's gains scaled by U(0.6, 1.6) and its flags drawn (but deflection compensation, the single
-// joint's only), a move of both joints, lane
+// joint's only) for every three arms, a move of both joints, lane
 // `diverging` with an RK4-unstable winding on the outer joint.
 template <class C>
 std::vector<Scenario> random_arms(int NJ, int count, std::uint64_t seed, int diverging = -1) {
@@ -160,17 +166,21 @@ std::vector<Scenario> random_arms(int NJ, int count, std::uint64_t seed, int div
   }
   Rng rng(seed, 12);
   std::vector<Scenario> out;
+  Scenario controller = arm;
   for (int i = 0; i < count; ++i) {
-    Scenario s = arm;
-    s.controller = kind_of<C>();
-    perturb_plant(s.plant, s.nominal, NJ, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100, NJ));
-    for (int j = 0; j < NJ; ++j) {
-      typename C::Gains& g = s.gains_of<C>(j);
-      for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
-      for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
-      g.deflection_comp = false;  // the single joint's only
+    if (i % 3 == 0) {  // a controller for every three arms, as random_scenarios
+      controller = arm;
+      controller.controller = kind_of<C>();
+      for (int j = 0; j < NJ; ++j) {
+        typename C::Gains& g = controller.gains_of<C>(j);
+        for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
+        for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
+        g.deflection_comp = false;  // the single joint's only
+      }
+      controller.drive.Imax = 6.0 + 4.0 * rng.uniform();
     }
-    s.drive.Imax = 6.0 + 4.0 * rng.uniform();
+    Scenario s = controller;
+    perturb_plant(s.plant, s.nominal, NJ, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100, NJ));
     if (i == diverging) s.plant[1].L = 1e-7;
     out.push_back(s);
   }
@@ -187,10 +197,10 @@ void check_arm(const SensorOptions& sensors, std::uint64_t seed, int NJ = 2) {
   expect_lanes_are_the_scalar_runs(sc, std::to_string(NJ) + "-link arm, " + std::string(C::kName) + ", " + sensors_label(sensors));
 }
 
-// Every controller of the registry, without anyone listing it: in simulate_many() (lanes where it
-// has a lane form, the scalar loop inside the batch where it has none) every run is simulate()'s,
-// bit for bit, for the single joint and a 2-link arm (where the law has an arm form), ideal and
-// real sensors, B = 8 and 3.
+// Every controller of the registry, without anyone listing it, in lanes (its own step() on the
+// lanes scalar, lanes-inl.h): every run is simulate()'s, bit for bit, on every instruction set, for
+// the single joint and a 2-link arm (where the law has an arm form), ideal and real sensors,
+// B = 16, 8 and 3.
 template <class Tuple>
 struct TypesOf;
 template <class... C>
@@ -201,8 +211,9 @@ template <class C>
 class EveryController : public ::testing::Test {};
 TYPED_TEST_SUITE(EveryController, TypesOf<ControllerTypes>::type);
 
-TYPED_TEST(EveryController, SimulateManyIsSimulateBitForBit) {
+TYPED_TEST(EveryController, RunsInLanesBitForBitOnEveryInstructionSet) {
   using C = TypeParam;
+  if (!batch_available()) GTEST_SKIP() << "built without the batched loop (no Highway, or an instrumented build): simulate_many runs simulate()";
   for (const SensorOptions& sensors : {SensorOptions{}, real_sensors()}) {
     std::vector<Scenario> sc = random_scenarios<C>(9, 61, 4);
     if constexpr (!kUsesLink<C>) {  // the link-side laws have no arm form yet (docs/model.md 12.9; validate() refuses it)
@@ -210,18 +221,13 @@ TYPED_TEST(EveryController, SimulateManyIsSimulateBitForBit) {
       sc.insert(sc.end(), arms.begin(), arms.end());
     }
     for (Scenario& s : sc) s.sensors = sensors;
-    std::vector<SimResult> scalar;
-    for (const Scenario& s : sc) scalar.push_back(simulate(s, {100}));
-    EXPECT_EQ(scalar[4].status, RunStatus::Diverged);
-    for (int lanes : {8, 3}) {
-      BatchOptions o;
-      o.lanes = lanes;
-      o.log_every = 100;
-      const std::vector<SimResult> many = simulate_many(sc, o);
-      for (std::size_t i = 0; i < sc.size(); ++i)
-        expect_bit_identical(many[i], scalar[i], std::string(C::kName) + ", " + sensors_label(sensors) + ", B = " +
-                                                     std::to_string(lanes) + ", run " + std::to_string(i));
-    }
+    expect_lanes_are_the_scalar_runs(sc, std::string(C::kName) + ", " + sensors_label(sensors));
+    BatchOptions o;
+    o.lanes = 3;
+    o.log_every = 100;
+    const std::vector<SimResult> many = simulate_many(sc, o);
+    for (std::size_t i = 0; i < sc.size(); ++i)
+      expect_bit_identical(many[i], simulate(sc[i], {100}), std::string(C::kName) + ", B = 3, run " + std::to_string(i));
   }
 }
 

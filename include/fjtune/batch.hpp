@@ -2,15 +2,17 @@
 // Batched lockstep simulation (issue 13): many independent runs of the single joint or of an arm
 // (docs/model.md section 8), advanced together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
 // the widest SIMD vectors the machine has (Highway, dispatched at run time: AVX-512, AVX2, SSE4,
-// …). Each lane has its own true plant, nominal model, drive, current loop, gains and controller
-// flags, and its own controller, current-loop, sensor and metrics state; a lane that diverges
-// stops there (its SimResult says Diverged, with the scalar run's message) while the others go on.
+// …). Each lane has its own true plant and initial state, and its own controller, current-loop,
+// sensor and metrics state; the lanes of a batch share the controller itself (gains, flags,
+// nominal model, drive, current loop), as a Monte Carlo's draws or a robust tuning's plants do,
+// and run its own step() in SIMD lanes (src/core/lanes-inl.h). A lane that diverges stops there
+// (its SimResult says Diverged, with the scalar run's message) while the others go on.
 //
 //   scenarios ─► batchable? ─ no ─► simulate() (the scalar reference, unchanged)
 //                    │ yes
 //                    ▼
-//   groups sharing the chain length, the controller, Ts, the sample count, n_sub, the
-//   trajectories and the sensor options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
+//   groups sharing the chain length, the controller (its gains, nominal model, drive and current
+//   loop), Ts, the sample count, n_sub, the trajectories and the sensor options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
 //
 // simulate() stays the reference: every lane computes its scenario's loop operation for
 // operation in the scalar loop's order (loop.hpp, plant.hpp, simulator.hpp's rk4_step,
@@ -40,7 +42,7 @@ struct BatchOptions {
 };
 
 // Whether simulate_many() runs this scenario in a batch; otherwise it runs simulate(). Batched:
-// any chain length (1 … 6 joints), RK4, no active [disturbance], every plant parameter the lane loop does not model at
+// every controller of the registry, any chain length (1 … 6 joints), RK4, no active [disturbance], every plant parameter the lane loop does not model at
 // its default (a parameter added to params.hpp is refused until the loop models it: docs/model.md
 // section 9's Tc, Tst), an ideal current sensor but for its noise (no gain, offset or delay), and
 // fjtune built with Highway. Anything else the batched loop does not model (a new sensor option, say)

@@ -3,8 +3,11 @@
 // measurements it sees, the saturation and clamped PI integrator, the descriptor entries and the
 // drive's limits. controllers.hpp holds the laws and the registry.
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <string_view>
+#include <type_traits>
 
 #include "fjtune/params.hpp"
 #include "fjtune/trajectory.hpp"
@@ -52,18 +55,78 @@ struct JointTarget {
   double qf = 0.0;  // the final link angle of the trajectory, rad
 };
 
+// Branch-free choices over any scalar: a controller's sample map runs in double (the loop), in an
+// automatic-differentiation scalar (the linear analysis) and in SIMD lanes (the batched loop,
+// src/core/batch_kernel.cpp, whose lanes type overloads select() for its per-lane masks, found by
+// argument-dependent lookup). For double and the AD scalar a comparison is a bool and select the
+// ternary: the same comparisons, so the same bits, as the branches they replace.
+template <class T>
+FJTUNE_ALWAYS_INLINE T select(bool condition, const T& a, const T& b) {
+  return condition ? a : b;
+}
+// Element by element, for a law's integrators.
+template <class M, class T, std::size_t N>
+FJTUNE_ALWAYS_INLINE std::array<T, N> select_each(const M& condition, const std::array<T, N>& a, const std::array<T, N>& b) {
+  std::array<T, N> out;
+  for (std::size_t i = 0; i < N; ++i) out[i] = select(condition, a[i], b[i]);
+  return out;
+}
+
+// x = advanced() where `condition` holds (an integrator under its anti-windup rule): a branch
+// for a bool (the double and AD loops, which skip the work), a per-lane choice for a lanes mask.
+template <class M, class X, class F>
+FJTUNE_ALWAYS_INLINE void advance_where(const M& condition, X& x, F&& advanced) {
+  if constexpr (std::is_convertible_v<M, bool>) {
+    if (condition) x = advanced();
+  } else if constexpr (requires { select(condition, x, x); }) {
+    x = select(condition, advanced(), x);
+  } else {
+    x = select_each(condition, advanced(), x);
+  }
+}
+
 inline double saturate(double u, double limit) { return std::clamp(u, -limit, limit); }
 // The same over any scalar (std::clamp's comparisons, so the double overload's bits).
 template <class T>
-T saturate(const T& u, double limit) {
-  if (u < -limit) return T(-limit);
-  if (limit < u) return T(limit);
-  return u;
+FJTUNE_ALWAYS_INLINE T saturate(const T& u, double limit) {
+  return select(u < -limit, T(-limit), select(limit < u, T(limit), u));
 }
 
 // The clamping anti-windup rule of section 4: an integrator fed by the error e advances only if
 // the output u is not saturated (u == sat(u)) or e drives u back from the limit (e u < 0).
 inline bool integrates(double u, double saturated, double e) { return u == saturated || e * u < 0.0; }
+template <class T>
+FJTUNE_ALWAYS_INLINE auto integrates(const T& u, const T& saturated, const T& e) {
+  return (u == saturated) | (e * u < 0.0);
+}
+
+// What every law's double form is, given its one sample map over any scalar,
+//   T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const
+// (T* = sat(u), the integrators x advanced under the law's anti-windup rule, the sample's log
+// channels): the integrators and the last sample's channels, kept for the scalar loop. The batched
+// loop runs the same step() in SIMD lanes, the linear analysis differentiates its output() and
+// advance(): the law is written once.
+template <class Law, std::size_t NStates, std::size_t NChannels>
+class SampledLaw {
+ public:
+  static constexpr std::size_t kStates = NStates;
+  template <class T>
+  using States = std::array<T, NStates>;
+  template <class T>
+  using Channels = std::array<T, NChannels>;
+
+  double torque(const ControlInput& in) { return static_cast<const Law&>(*this).step(in, x_, channels_); }
+  void reset() { x_ = {}, channels_ = {}; }
+  void channels(double* out) const {
+    for (std::size_t i = 0; i < NChannels; ++i) out[i] = channels_[i];
+  }
+  const States<double>& states() const { return x_; }
+  void set_states(const States<double>& x) { x_ = x; }
+
+ private:
+  States<double> x_{};
+  Channels<double> channels_{};
+};
 
 // Motor-side references from the link reference (q, w, a); `deflection_comp` adds the nominal
 // static spring deflection and its first two time derivatives (single joint).
@@ -104,11 +167,13 @@ struct ChannelSpec {
 
 struct CurrentLoopGains {
   double bandwidth_hz = 500.0;  // current-loop bandwidth fc, Hz
+  bool operator==(const CurrentLoopGains&) const = default;
 };
 
 struct DriveLimits {
   double Vdc = 24.0;  // voltage limit, V
   double Imax = 8.0;  // current (torque) limit, A
+  bool operator==(const DriveLimits&) const = default;
 };
 
 }  // namespace fjtune

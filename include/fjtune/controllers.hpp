@@ -24,8 +24,10 @@
 //              xi += R_nom wc e Ts (clamped)
 // Clamping anti-windup: the integral is updated only if u == sat(u) or e·u < 0.
 //
-// A controller is one class with:
-//   struct Gains { double ...; bool deflection_comp; }    its settings, docs/model.md's defaults in-class
+// A controller is one class, deriving from SampledLaw<Law, kStates, channel count>
+// (control_basics.hpp: its double form for the scalar loop), with:
+//   struct Gains { double ...; bool deflection_comp; bool operator==(const Gains&) const = default; }
+//                                                         its settings, docs/model.md's defaults in-class
 //   kName, kDisplayName, kDescription                     "pi", "PI", one line
 //   kGains  (GainField<Gains>: name, unit, meaning, member, search box)   the tunable gains
 //   kFlags  (FlagField<Gains>: name, meaning, member)         the boolean options
@@ -35,20 +37,22 @@
 //     (or with a fifth argument, the joint's JointTarget, for a design that needs the target)
 //   kUsesLink (optional, default false)                   a link-side law: reads ControlInput's
 //                                                         link reference, q_m and w_m
-//   kStates, States<T> = std::array<T, kStates>           its integrators
 //   T output(const ControlInputT<T>&, const States<T>&)   u before the saturation, any scalar T
 //   States<T> advance(const ControlInputT<T>&, const States<T>&)   the integrators after the
 //                                                         sample, unclamped, any scalar T
+//   T step(const ControlInputT<T>&, States<T>&, Channels<T>&)   one sample: T* = sat(u), the
+//                                                         integrators advanced under the law's
+//                                                         anti-windup rule, the log channels
 //   static std::string no_linearisation(const Gains&)     why the law has no linear model ("" if
 //                                                         it has one: output/advance are smooth)
-//   double torque(const ControlInput&);  void reset();  void channels(double* out) const;
-//   states(), set_states()                                its integrators, read and set
-// torque() is output() saturated, then advance() under the law's anti-windup rule: the law is
-// written once, and the linear analysis differentiates the same output and advance
-// (src/analysis/controllers_linear.cpp), so it needs nothing written by hand. Add the class and
-// one entry in ControllerTypes below. Everything else (config keys, gains.json, CLI choices,
-// display names, tuning, robustness, the simulator, the analysis) reads the registry; a missing
-// member is a compile error (PositionControllerType in loop.hpp), not a silent fallback.
+// The law is written once, over the scalar T, with select() where the double code would branch
+// on a signal (saturate, integrates and SlidingTerms::sign already do): the scalar loop runs step()
+// in double (SampledLaw::torque), the batched loop in SIMD lanes (src/core/lanes-inl.h, the lanes
+// of a batch sharing the law's object), and the linear analysis differentiates output() and
+// advance() (src/analysis/controllers_linear.cpp). Add the class and one entry in ControllerTypes
+// below. Everything else (config keys, gains.json, CLI choices, display names, tuning,
+// robustness, the simulator, the batches, the analysis) reads the registry; a missing member is
+// a compile error (PositionControllerType in loop.hpp), not a silent fallback.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -65,13 +69,14 @@
 
 namespace fjtune {
 
-class CascadePi {
+class CascadePi : public SampledLaw<CascadePi, 1, 0> {  // one state: the speed integral xi, N m
  public:
   struct Gains {
     double kp_theta = 78.5;     // position gain, 1/s
     double kp_omega = 3.66e-3;  // speed proportional gain, N·m·s/rad
     double ki_omega = 0.287;    // speed integral gain, N·m/rad
     bool deflection_comp = false;
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "pi";
   static constexpr std::string_view kDisplayName = "PI";
@@ -86,46 +91,39 @@ class CascadePi {
   }};
   static constexpr std::array<ChannelSpec, 0> kChannels{};
   static constexpr bool kUsesLoadEstimate = false;
-  static constexpr std::size_t kStates = 1;  // the speed integral xi, N m
-  template <class T>
-  using States = std::array<T, kStates>;
 
   CascadePi(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), torque_limit_(nom.Kt * d.Imax), ki_Ts_(g.ki_omega * Ts) {}
 
   // The speed error e = Omega* - Omega_m, Omega* = Omega_ref + kp_theta (theta_ref - theta_m).
   template <class T>
-  T speed_error(const ControlInputT<T>& in) const {
+  FJTUNE_ALWAYS_INLINE T speed_error(const ControlInputT<T>& in) const {
     const T Omega_star = in.r.Omega + g_.kp_theta * (in.r.theta - in.m.theta);
     return Omega_star - in.m.Omega;
   }
   // u = kp_omega e + xi before the saturation, and xi after the sample unclamped.
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     return g_.kp_omega * speed_error(in) + x[0];
   }
   template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
     return {x[0] + ki_Ts_ * speed_error(in)};
   }
-  static std::string no_linearisation(const Gains&) { return {}; }
-
-  double torque(const ControlInput& in) {
-    const double u = output(in, x_);
-    const double y = saturate(u, torque_limit_);
-    if (integrates(u, y, speed_error(in))) x_ = advance(in, x_);
+  // T* = sat(u); xi advances under the clamping rule.
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>&) const {
+    const T u = output(in, x);
+    const T y = saturate(u, torque_limit_);
+    advance_where(integrates(u, y, speed_error(in)), x, [&] { return advance(in, x); });
     return y;
   }
-  void reset() { x_ = {}; }
-  void channels(double*) const {}
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
+  static std::string no_linearisation(const Gains&) { return {}; }
 
  private:
   Gains g_;
   double torque_limit_;
   double ki_Ts_;
-  States<double> x_{};
 };
 
 // The SMC family's equivalent control and switching term (docs/model.md sections 4 and 9), over
@@ -135,7 +133,7 @@ class CascadePi {
 // f_nom cannot absorb (the motor runs away); the reference form is open loop.
 struct SlidingTerms {
   template <class T>
-  static T equivalent(const ControlInputT<T>& in, const PlantParams<double>& nom, double K1, const T& e_Om, bool load_comp,
+  static FJTUNE_ALWAYS_INLINE T equivalent(const ControlInputT<T>& in, const PlantParams<double>& nom, double K1, const T& e_Om, bool load_comp,
                       bool friction_at_reference = false) {
     const T tauL = load_comp ? T(in.gravity / (nom.eta * nom.N)) : T(0.0);
     const T friction = friction_at_reference ? T(motor_friction(nom, in.r.Omega)) : motor_friction(nom, in.m.Omega);
@@ -143,13 +141,16 @@ struct SlidingTerms {
   }
   // The surface S = K1 e_th + e_Om of the SMC and the STA (the ISMC adds K0 z).
   template <class T>
-  static T surface(const ControlInputT<T>& in, double K1) {
+  static FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, double K1) {
     return K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
   }
+  // (S > 0) - (S < 0).
   template <class T>
-  static double sign(const T& S) { return static_cast<double>((S > 0.0) - (S < 0.0)); }
+  static FJTUNE_ALWAYS_INLINE T sign(const T& S) {
+    return select(S > 0.0, T(1.0), T(0.0)) - select(S < 0.0, T(1.0), T(0.0));
+  }
   template <class T>
-  static T switching(const T& S, double Ks, double phi) {
+  static FJTUNE_ALWAYS_INLINE T switching(const T& S, double Ks, double phi) {
     return phi > 0.0 ? T(Ks * saturate(T(S / phi), 1.0)) : T(Ks * sign(S));
   }
   // Why a law that switches on sign(S) (phi = 0) has no linearisation; key names its phi.
@@ -160,7 +161,7 @@ struct SlidingTerms {
   }
 };
 
-class SlidingMode {
+class SlidingMode : public SampledLaw<SlidingMode, 0, 1> {  // no state; the surface S as a channel
  public:
   struct Gains {
     double K1 = 50.0;    // surface slope, 1/s
@@ -169,6 +170,7 @@ class SlidingMode {
     bool load_comp = true;        // rigid-joint load estimate in u_eq
     bool deflection_comp = false;
     bool friction_at_reference = false;  // friction feedforward at Omega_ref, not Omega_m
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "smc";
   static constexpr std::string_view kDisplayName = "SMC";
@@ -185,53 +187,48 @@ class SlidingMode {
   }};
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"S", "rad/s", "sliding surface"}}};
   static constexpr bool kUsesLoadEstimate = true;
-  static constexpr std::size_t kStates = 0;
-  template <class T>
-  using States = std::array<T, kStates>;
 
   SlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double = 0.0)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
 
   template <class T>
-  T surface(const ControlInputT<T>& in, const States<T>&) const {
+  FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const States<T>&) const {
     return SlidingTerms::surface(in, g_.K1);
   }
   // u = u_eq + u_s before the saturation.
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const T e_Om = in.r.Omega - in.m.Omega;
     const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
     return u_eq + SlidingTerms::switching(surface(in, x), g_.Ks, g_.phi);
   }
   template <class T>
-  States<T> advance(const ControlInputT<T>&, const States<T>&) const {
+  FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>&, const States<T>&) const {
     return {};
+  }
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
+    channels[0] = surface(in, x);
+    return saturate(output(in, x), torque_limit_);
   }
   static std::string no_linearisation(const Gains& g) {
     return g.phi > 0.0 ? std::string() : SlidingTerms::no_boundary_layer("SMC", "controller.smc.phi");
   }
-
-  double torque(const ControlInput& in) {
-    S_ = surface(in, x_);
-    return saturate(output(in, x_), torque_limit_);
+  double surface() const {  // S of the last sample, rad/s
+    double S;
+    channels(&S);
+    return S;
   }
-  void reset() { S_ = 0.0; }
-  void channels(double* out) const { out[0] = S_; }
-  double surface() const { return S_; }  // S of the last call, rad/s
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>&) {}
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double torque_limit_;
-  double S_ = 0.0;
-  States<double> x_{};
 };
 
 // Integral sliding mode (docs/model.md section 9): the SMC's surface plus K0 times the integral z of
 // the position error, so that a constant load leaves no static motor error.
-class IntegralSlidingMode {
+class IntegralSlidingMode : public SampledLaw<IntegralSlidingMode, 1, 2> {  // z, the integral of e_theta, rad s
  public:
   struct Gains {
     double K1 = 50.0;   // surface slope, 1/s
@@ -241,6 +238,7 @@ class IntegralSlidingMode {
     bool load_comp = true;
     bool deflection_comp = false;
     bool friction_at_reference = false;  // friction feedforward at Omega_ref, not Omega_m
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "ismc";
   static constexpr std::string_view kDisplayName = "ISMC";
@@ -259,21 +257,18 @@ class IntegralSlidingMode {
   static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
                                                          {"z", "rad s", "integral of the motor position error"}}};
   static constexpr bool kUsesLoadEstimate = true;
-  static constexpr std::size_t kStates = 1;  // z, the integral of e_theta, rad s
-  template <class T>
-  using States = std::array<T, kStates>;
 
   IntegralSlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
 
   // S = K1 e_th + e_Om + K0 z.
   template <class T>
-  T surface(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const States<T>& x) const {
     return SlidingTerms::surface(in, g_.K1) + g_.K0 * x[0];
   }
   // u = the SMC's u_eq + Jm_nom K0 e_th + u_s before the saturation.
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const T e_th = in.r.theta - in.m.theta;
     const T e_Om = in.r.Omega - in.m.Omega;
     const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference) + nom_.Jm * g_.K0 * e_th;
@@ -281,30 +276,25 @@ class IntegralSlidingMode {
   }
   // z += e_th Ts after the sample's output (no clamping).
   template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
     return {x[0] + (in.r.theta - in.m.theta) * Ts_};
+  }
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
+    channels[0] = surface(in, x);
+    const T y = saturate(output(in, x), torque_limit_);
+    x = advance(in, x);
+    channels[1] = x[0];
+    return y;
   }
   static std::string no_linearisation(const Gains& g) {
     return g.phi > 0.0 ? std::string() : SlidingTerms::no_boundary_layer("ISMC", "controller.ismc.phi");
   }
 
-  double torque(const ControlInput& in) {
-    S_ = surface(in, x_);
-    const double T = saturate(output(in, x_), torque_limit_);
-    x_ = advance(in, x_);
-    return T;
-  }
-  void reset() { S_ = 0.0, x_ = {}; }
-  void channels(double* out) const { out[0] = S_, out[1] = x_[0]; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
-
  private:
   Gains g_;
   PlantParams<double> nom_;
   double torque_limit_, Ts_;
-  double S_ = 0.0;
-  States<double> x_{};
 };
 
 // Why the super-twisting law (docs/model.md section 9) has no linearisation.
@@ -316,7 +306,7 @@ inline constexpr std::string_view kSuperTwistingNoLinearisation =
 
 // Super-twisting sliding mode (docs/model.md section 9): a continuous second-order sliding mode on
 // the SMC's surface, T* = u_eq + alpha sqrt(|S|) sign(S) + v, v' = beta sign(S).
-class SuperTwisting {
+class SuperTwisting : public SampledLaw<SuperTwisting, 1, 2> {  // v, the integral term, N m
  public:
   struct Gains {
     double K1 = 50.0;      // surface slope, 1/s
@@ -325,6 +315,7 @@ class SuperTwisting {
     bool load_comp = true;
     bool deflection_comp = false;
     bool friction_at_reference = false;  // friction feedforward at Omega_ref, not Omega_m
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "sta";
   static constexpr std::string_view kDisplayName = "STA";
@@ -342,20 +333,17 @@ class SuperTwisting {
   static constexpr std::array<ChannelSpec, 2> kChannels{{{"S", "rad/s", "sliding surface"},
                                                          {"v", "N m", "integral term of the super-twisting law"}}};
   static constexpr bool kUsesLoadEstimate = true;
-  static constexpr std::size_t kStates = 1;  // v, the integral term, N m
-  template <class T>
-  using States = std::array<T, kStates>;
 
   SuperTwisting(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), beta_Ts_(g.beta * Ts) {}
 
   template <class T>
-  T surface(const ControlInputT<T>& in, const States<T>&) const {
+  FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const States<T>&) const {
     return SlidingTerms::surface(in, g_.K1);
   }
   // u = u_eq + alpha sqrt(|S|) sign(S) + v before the saturation.
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     using std::abs;
     using std::sqrt;
     const T S = surface(in, x);
@@ -365,28 +353,23 @@ class SuperTwisting {
   }
   // v = sat(v + beta sign(S) Ts, Kt_nom Imax).
   template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
     return {saturate(T(x[0] + beta_Ts_ * SlidingTerms::sign(surface(in, x))), torque_limit_)};
   }
-  static std::string no_linearisation(const Gains&) { return std::string(kSuperTwistingNoLinearisation); }
-
-  double torque(const ControlInput& in) {
-    S_ = surface(in, x_);
-    const double T = saturate(output(in, x_), torque_limit_);
-    x_ = advance(in, x_);
-    return T;
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
+    channels[0] = surface(in, x);
+    const T y = saturate(output(in, x), torque_limit_);
+    x = advance(in, x);
+    channels[1] = x[0];
+    return y;
   }
-  void reset() { S_ = 0.0, x_ = {}; }
-  void channels(double* out) const { out[0] = S_, out[1] = x_[0]; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
+  static std::string no_linearisation(const Gains&) { return std::string(kSuperTwistingNoLinearisation); }
 
  private:
   Gains g_;
   PlantParams<double> nom_;
   double torque_limit_, beta_Ts_;
-  double S_ = 0.0;
-  States<double> x_{};
 };
 
 class CurrentLoop {
@@ -398,19 +381,22 @@ class CurrentLoop {
   // u = L_nom wc e + KE_nom Omega_m + xi before the saturation, e = I* - I_m, over any scalar (the
   // linear analysis differentiates it: src/analysis/linearise.cpp), and xi after the sample.
   template <class T>
-  T output(const T& I_ref, const MeasurementT<T>& m, const T& xi) const {
+  FJTUNE_ALWAYS_INLINE T output(const T& I_ref, const MeasurementT<T>& m, const T& xi) const {
     return kp_ * (I_ref - m.I) + nom_KE_ * m.Omega + xi;
   }
   template <class T>
-  T advance(const T& I_ref, const MeasurementT<T>& m, const T& xi) const {
+  FJTUNE_ALWAYS_INLINE T advance(const T& I_ref, const MeasurementT<T>& m, const T& xi) const {
     return xi + ki_Ts_ * (I_ref - m.I);
   }
-  double voltage(double I_ref, const Measurement& m) {
-    const double u = output(I_ref, m, xi_);
-    const double V = saturate(u, Vdc_);
-    if (integrates(u, V, I_ref - m.I)) xi_ = advance(I_ref, m, xi_);
+  // V = sat(u, Vdc); xi advances under the clamping rule.
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T step(const T& I_ref, const MeasurementT<T>& m, T& xi) const {
+    const T u = output(I_ref, m, xi);
+    const T V = saturate(u, Vdc_);
+    advance_where(integrates(u, V, T(I_ref - m.I)), xi, [&] { return advance(I_ref, m, xi); });
     return V;
   }
+  double voltage(double I_ref, const Measurement& m) { return step(I_ref, m, xi_); }
   void reset() { xi_ = 0.0; }
 
  private:

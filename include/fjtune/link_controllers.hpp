@@ -74,7 +74,7 @@ inline FlatReference quasi_static_inverse(const ReferenceSample& r, const PlantP
 // The link integral z (rad·s) of both laws: z += e_q Ts, e_q = q_ref - q_m, after the sample's
 // output, with the clamping rule of section 4 (`integrates`).
 template <class T>
-T link_error(const ControlInputT<T>& in) {
+FJTUNE_ALWAYS_INLINE T link_error(const ControlInputT<T>& in) {
   return in.link.q - in.m.q;
 }
 
@@ -82,31 +82,29 @@ T link_error(const ControlInputT<T>& in) {
 // (and log channel), advanced by e_q Ts under the clamping rule, and T* = sat(u, Kt_nom Imax).
 // A law derives from LinkIntegralLaw<Law> and writes output<T> alone.
 template <class Law>
-class LinkIntegralLaw {
+class LinkIntegralLaw : public SampledLaw<Law, 1, 1> {
  public:
-  static constexpr std::size_t kStates = 1;  // the link integral z, rad s
   template <class T>
-  using States = std::array<T, kStates>;
+  using States = std::array<T, 1>;
+  template <class T>
+  using Channels = std::array<T, 1>;
 
   LinkIntegralLaw(double torque_limit, double Ts) : torque_limit_(torque_limit), Ts_(Ts) {}
   template <class T>
-  States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
     return {x[0] + link_error(in) * Ts_};
   }
-  double torque(const ControlInput& in) {
-    const double u = static_cast<const Law&>(*this).output(in, x_);
-    const double y = saturate(u, torque_limit_);
-    if (integrates(u, y, link_error(in))) x_ = advance(in, x_);
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
+    const T u = static_cast<const Law&>(*this).output(in, x);
+    const T y = saturate(u, torque_limit_);
+    advance_where(integrates(u, y, link_error(in)), x, [&] { return advance(in, x); });
+    channels[0] = x[0];
     return y;
   }
-  void reset() { x_ = {}; }
-  void channels(double* out) const { out[0] = x_[0]; }
-  const States<double>& states() const { return x_; }
-  void set_states(const States<double>& x) { x_ = x; }
 
  private:
   double torque_limit_, Ts_;
-  States<double> x_{};
 };
 
 // docs/model.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
@@ -118,6 +116,7 @@ class PdGravity : public LinkIntegralLaw<PdGravity> {
     double Kd = 4e-4;    // motor-side damping, N·m·s/rad
     double Ki_q = 30.0;  // link integral gain, N·m/(rad·s)
     bool deflection_comp = false;  // not used: theta_d already holds the deflection (12.3); the loop's interface
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "pdg";
   static constexpr std::string_view kDisplayName = "PDG";
@@ -137,7 +136,7 @@ class PdGravity : public LinkIntegralLaw<PdGravity> {
       : LinkIntegralLaw(nom.Kt * d.Imax, Ts), g_(g), nom_(nom) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const FlatReference d = quasi_static_inverse(in.link, nom_);
     return d.torque + g_.Kp * (d.theta - in.m.theta) + g_.Kd * (d.Omega - in.m.Omega) + g_.Ki_q * x[0];
   }
@@ -173,6 +172,7 @@ class StateFeedback : public LinkIntegralLaw<StateFeedback> {
     std::optional<double> design_q;              // linearisation point of the design, rad (default: the target qf)
     std::optional<std::array<double, 5>> k;      // explicit gains [k_q, k_w, k_th, k_Om, k_z] (bypass the design)
     bool deflection_comp = false;  // not used: theta_r holds the deflection (12.3); the loop's interface
+    bool operator==(const Gains&) const = default;
     LqrWeights weights() const { return {q_q, q_w, q_theta, q_Omega, q_z, r}; }
   };
   static constexpr std::string_view kName = "sfb";
@@ -204,7 +204,7 @@ class StateFeedback : public LinkIntegralLaw<StateFeedback> {
       : LinkIntegralLaw(nom.Kt * d.Imax, Ts), k_(resolved_gains(g, nom, Ts, target)), nom_(nom) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const FlatReference r = flat_inverse(in.link, nom_);
     return r.torque + k_[0] * (in.link.q - in.m.q) + k_[1] * (in.link.w - in.w_m) + k_[2] * (r.theta - in.m.theta) +
            k_[3] * (r.Omega - in.m.Omega) + k_[4] * x[0];
@@ -228,6 +228,7 @@ class Composite : public LinkIntegralLaw<Composite> {
     double ki_q = 5400.0;  // link integral of the slow part, 1/s³
     double Kf = 3e-3;      // fast damping of the deflection rate, N·m·s/rad (motor side)
     bool deflection_comp = false;  // not used: Omega_d holds the deflection rate (12.3); the loop's interface
+    bool operator==(const Gains&) const = default;
   };
   static constexpr std::string_view kName = "composite";
   static constexpr std::string_view kDisplayName = "Composite";
@@ -248,7 +249,7 @@ class Composite : public LinkIntegralLaw<Composite> {
       : LinkIntegralLaw(nom.Kt * d.Imax, Ts), g_(g), nom_(nom), J_r_(nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N)) {}
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
-  T output(const ControlInputT<T>& in, const States<T>& x) const {
+  FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const ReferenceSample& r = in.link;
     const FlatReference d = quasi_static_inverse(r, nom_);
     const T v = r.a + g_.kd_q * (r.w - in.w_m) + g_.kp_q * (r.q - in.m.q) + g_.ki_q * x[0];

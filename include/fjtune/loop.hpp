@@ -27,6 +27,11 @@ concept PositionControllerType = requires(C c, const C cc, const ControlInput& i
   { c.torque(in) } -> std::convertible_to<double>;
   { cc.output(in, cc.states()) } -> std::convertible_to<double>;
   { cc.advance(in, cc.states()) } -> std::same_as<typename C::template States<double>>;
+  requires requires(typename C::template States<double>& x, typename C::template Channels<double>& ch) {
+    { cc.step(in, x, ch) } -> std::same_as<double>;
+  };
+  requires std::tuple_size_v<typename C::template Channels<double>> == C::kChannels.size();
+  { g == g } -> std::convertible_to<bool>;  // the batched loop shares one controller among equal lanes
   { C::no_linearisation(g) } -> std::convertible_to<std::string>;
   { c.reset() };
   { cc.channels(out) };

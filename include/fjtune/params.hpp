@@ -16,6 +16,17 @@
 
 #include "fjtune/sine.hpp"
 
+// The sample maps of the laws and the functions they call, always inlined: the batched loop runs
+// them on its per-target lanes scalar, which only the kernel's per-target code may call
+// (src/core/lanes-inl.h); and the scalar loop's innermost calls.
+#ifndef FJTUNE_ALWAYS_INLINE
+#if defined(__GNUC__)
+#define FJTUNE_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define FJTUNE_ALWAYS_INLINE inline
+#endif
+#endif
+
 namespace fjtune {
 
 inline constexpr double kGravity = 9.81;  // m/s², docs/model.md section 1
@@ -65,6 +76,7 @@ struct PlantParams {
 
   template <typename U>
   PlantParams<U> cast() const;
+  bool operator==(const PlantParams&) const = default;
 };
 
 // The members of PlantParams<T> in the table's order, for any scalar type.
@@ -180,14 +192,14 @@ inline bool exactly_zero(const T& x) {
 // the parameters' scalar, T the speed's: the same (a Jet in identification), or double parameters
 // with a differentiated speed (the linear analysis of a law's friction feedforward).
 template <typename P, typename T>
-inline T coulomb_stribeck(const PlantParams<P>& p, const T& Omega) {
+FJTUNE_ALWAYS_INLINE T coulomb_stribeck(const PlantParams<P>& p, const T& Omega) {
   using std::exp;
   using std::tanh;
   const T x = Omega / p.omega_s;
   return T((p.Tc + p.Tst * exp(-(x * x))) * tanh(T(Omega / p.omega_c)));
 }
 template <typename P, typename T>
-inline T motor_friction(const PlantParams<P>& p, const T& Omega) {
+FJTUNE_ALWAYS_INLINE T motor_friction(const PlantParams<P>& p, const T& Omega) {
   // Without Coulomb and Stribeck terms (nor derivatives of them) the law is f Omega exactly.
   if (exactly_zero(p.Tc) && exactly_zero(p.Tst)) return T(p.f * Omega);
   return T(p.f * Omega + coulomb_stribeck(p, Omega));

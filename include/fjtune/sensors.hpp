@@ -117,7 +117,7 @@ class Sensors {
 // starting at rest (q_m,-1 = q_m,0, w_m,-1 = 0). One step over any scalar (the linear analysis
 // differentiates it), and the estimator that holds its two states.
 template <class T>
-T link_speed_step(const T& w_previous, const T& q_previous, const T& q_m, double a, double Ts) {
+FJTUNE_ALWAYS_INLINE T link_speed_step(const T& w_previous, const T& q_previous, const T& q_m, double a, double Ts) {
   return w_previous + a * ((q_m - q_previous) / Ts - w_previous);
 }
 

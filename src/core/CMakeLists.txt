@@ -24,7 +24,9 @@ add_library(fjtune_core
 )
 target_link_libraries(fjtune_core PRIVATE PkgConfig::SLEEF)
 # The batched loop: one TU compiled once per Highway target (hwy/foreach_target.h). No fused
-# multiply-add where the scalar loop rounds twice: -ffp-contract=off (GCC's default is "fast").
+# multiply-add where the scalar loop rounds twice: -ffp-contract=off (GCC's default is "fast");
+# -Wno-psabi: the laws' templates, compiled for the baseline, take the lanes' vectors by reference
+# and are inlined into the kernel (lanes-inl.h); GCC notes the vector ABI of their declarations.
 # One TU per chain length (batch_kernel_joints.cpp.in includes batch_kernel.cpp with NJ set), so
 # that the targets' copies of the loop compile in parallel.
 if(FJTUNE_HAVE_HWY)
@@ -36,7 +38,7 @@ if(FJTUNE_HAVE_HWY)
   target_sources(fjtune_core PRIVATE ${fjtune_batch_kernels})
   # Every x86 target Highway 1.0 attains but SSSE3 (a CPU with SSSE3 and no SSE4.1 is from 2008 or
   # before; it would run the EMU128 copy, same bits, slower): a fifth of the kernels' compile time.
-  set_source_files_properties(${fjtune_batch_kernels} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off"
+  set_source_files_properties(${fjtune_batch_kernels} PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-Wno-psabi"
                               COMPILE_DEFINITIONS "HWY_DISABLED_TARGETS=HWY_SSSE3")
   target_compile_definitions(fjtune_core PRIVATE FJTUNE_HAVE_HWY=1)
   target_link_libraries(fjtune_core PRIVATE hwy::hwy)

@@ -69,11 +69,6 @@ bool batchable(const Scenario& s) {
   // The lane loop's current sensor is ideal but for its noise (docs/model.md section 9's gain, offset
   // and delay run one by one).
   if (!s.sensors.ideal_current()) return false;
-#ifdef FJTUNE_HAVE_HWY
-  // A controller without a lane form runs through the scalar loop.
-  if (!visit_controller(s.controller, [](auto tag) { return batch_detail::kHasLaneForm<typename decltype(tag)::type>; }))
-    return false;
-#endif
   for (int j = 0; j < s.joints; ++j) {
     const auto jj = static_cast<std::size_t>(j);
     for (const ParamInfo& p : kParamInfo)
@@ -100,15 +95,29 @@ bool same_trajectory(const TrajectorySpec& a, const TrajectorySpec& b, int joint
 bool same_sensors(const SensorOptions& a, const SensorOptions& b) {
   return a.motor_counts == b.motor_counts && a.link_counts == b.link_counts && a.speed == b.speed &&
          a.speed_filter_hz == b.speed_filter_hz && a.current_noise_std == b.current_noise_std &&
-         a.speed_noise_std == b.speed_noise_std && a.seed == b.seed;
+         a.speed_noise_std == b.speed_noise_std && a.seed == b.seed && a.link_speed_hz == b.link_speed_hz;
 }
 
-// Scenarios that can share a batch: the same chain length, sampling grid, controller, trajectories
-// and sensors.
+// The same controller in every joint: gains, nominal model, drive and current loop (the lanes of
+// a batch share their controller objects and run its step() in lanes).
+bool same_controller(const Scenario& a, const Scenario& b) {
+  if (a.controller != b.controller || !(a.drive == b.drive) || !(a.current_loop == b.current_loop)) return false;
+  for (int j = 0; j < a.joints; ++j)
+    if (!(a.nominal[static_cast<std::size_t>(j)] == b.nominal[static_cast<std::size_t>(j)])) return false;
+  return visit_controller(a.controller, [&](auto tag) {
+    using C = typename decltype(tag)::type;
+    for (int j = 0; j < a.joints; ++j)
+      if (!(a.gains_of<C>(j) == b.gains_of<C>(j))) return false;
+    return true;
+  });
+}
+
+// Scenarios that can share a batch: the same chain length, sampling grid, controller (with its
+// gains and nominal model), trajectories and sensors; the true plants and initial states differ.
 bool same_group(const Scenario& a, const Scenario& b) {
   return a.joints == b.joints && a.controller == b.controller && a.simulation.Ts == b.simulation.Ts && a.sample_count() == b.sample_count() &&
          a.simulation.n_sub == b.simulation.n_sub && same_trajectory(a.trajectory, b.trajectory, a.joints) &&
-         same_sensors(a.sensors, b.sensors);
+         same_sensors(a.sensors, b.sensors) && same_controller(a, b);
 }
 
 #ifdef FJTUNE_HAVE_HWY
@@ -123,36 +132,9 @@ void fill_lane(Job& job, int lane, const Scenario& sc) {
     auto set = [&](int f, double v) { job.in_col(f, j)[lane] = v; };
     const PlantParams<double>& p = sc.plant[jj];
     const PlantParams<double>& nom = sc.nominal[jj];
-    const double Ts = sc.simulation.Ts;
     set(kPK, p.K), set(kPN, p.N), set(kPDs, p.Ds), set(kPm1gl1, p.m1 * kGravity * p.l1), set(kPb1, p.b1), set(kPJ1, p.J1);
     set(kPKt, p.Kt), set(kPf, p.f), set(kPetaN, p.eta * p.N), set(kPJm, p.Jm), set(kPR, p.R), set(kPKE, p.KE), set(kPL, p.L);
-    set(kNN, nom.N), set(kNJm, nom.Jm), set(kNf, nom.f), set(kNm1gl1, nom.m1 * kGravity * nom.l1), set(kNetaN, nom.eta * nom.N);
-    set(kNKt, nom.Kt), set(kNDefl, nom.N * nom.m1 * kGravity * nom.l1 / nom.K);
-    set(kTorqueLimit, nom.Kt * sc.drive.Imax), set(kVdc, sc.drive.Vdc);
-    set(kCLkp, nom.L * 2.0 * M_PI * sc.current_loop.bandwidth_hz);
-    set(kCLkiTs, nom.R * 2.0 * M_PI * sc.current_loop.bandwidth_hz * Ts);
-    set(kNKE, nom.KE);
-    double g[5] = {0, 0, 0, 0, 0};
-    bool load_comp = false, friction_ref = false, defl = false;
-    visit_controller(sc.controller, [&](auto tag) {
-      using C = typename decltype(tag)::type;
-      const typename C::Gains& G = sc.gains_of<C>(j);
-      defl = G.deflection_comp;
-      if constexpr (std::is_same_v<C, CascadePi>) {
-        g[0] = G.kp_theta, g[1] = G.kp_omega, g[2] = G.ki_omega * Ts;
-      } else if constexpr (std::is_same_v<C, SlidingMode>) {
-        g[0] = G.K1, g[1] = G.Ks, g[2] = G.phi;
-      } else if constexpr (std::is_same_v<C, IntegralSlidingMode>) {
-        g[0] = G.K1, g[1] = G.K0, g[2] = G.Ks, g[3] = G.phi, g[4] = nom.Jm * G.K0;
-      } else if constexpr (std::is_same_v<C, SuperTwisting>) {
-        g[0] = G.K1, g[1] = G.alpha, g[2] = G.beta * Ts;
-      } else {
-        static_assert(!kHasLaneForm<C>, "a controller with a lane form needs its gains' columns here");
-      }
-      if constexpr (requires { G.load_comp; }) load_comp = G.load_comp, friction_ref = G.friction_at_reference;
-    });
-    for (int i = 0; i < 5; ++i) set(kG0 + i, g[i]);
-    set(kLoadComp, load_comp ? 1.0 : 0.0), set(kFrictionRef, friction_ref ? 1.0 : 0.0), set(kDeflComp, defl ? 1.0 : 0.0);
+    set(kNN, nom.N), set(kNm1gl1, nom.m1 * kGravity * nom.l1);
   }
   // The arm's parameter-only link terms, as ArmPlant<NJ>::links and ::gravity round them.
   if (NJ > 1) {
@@ -209,7 +191,7 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
   Job job;
   job.lanes = static_cast<int>((count + kLaneAlign - 1) / kLaneAlign * kLaneAlign);
   job.real_lanes = static_cast<int>(count);
-  job.controller = static_cast<int>(first.controller.index);
+  job.scenario = &first;
   job.n = first.sample_count();
   job.Ts = first.simulation.Ts;
   job.n_sub = first.simulation.n_sub;

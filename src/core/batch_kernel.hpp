@@ -21,22 +21,12 @@ namespace fjtune::batch_detail {
 inline constexpr int kLaneAlign = 8;  // the widest vector: 8 doubles (AVX-512)
 inline constexpr int kMaxBatchJoints = kMaxJoints;  // every chain length: 1 … 6 joints
 
-// The controllers the lane loop (batch_kernel.cpp) has a lane form of, each tested bit for bit
-// against simulate(). A registered controller not named here runs through the scalar loop in
-// every batch (batchable() says no), never as another law; the kernel static_asserts each one.
-template <class C>
-inline constexpr bool kHasLaneForm = std::is_same_v<C, CascadePi> || std::is_same_v<C, SlidingMode> ||
-                                     std::is_same_v<C, IntegralSlidingMode> || std::is_same_v<C, SuperTwisting>;
-
 // Per-lane inputs, each computed as the scalar loop computes it (see batch.cpp).
 enum In : int {
   // the true plant (rk4_step's derivative): K, N, Ds, m1 g l1, b1, J1, Kt, f, eta N, Jm, R, KE, L
   kPK, kPN, kPDs, kPm1gl1, kPb1, kPJ1, kPKt, kPf, kPetaN, kPJm, kPR, kPKE, kPL,
-  // the nominal model the controllers use
-  kNN, kNJm, kNf, kNm1gl1, kNetaN, kNKt, kNDefl,  // kNDefl: N m1 g l1 / K (deflection compensation)
-  kTorqueLimit, kVdc, kCLkp, kCLkiTs, kNKE,       // drive and current loop (CurrentLoop's members)
-  // the position controller's gains (as its members hold them) and flags (0 or 1)
-  kG0, kG1, kG2, kG3, kG4, kLoadComp, kFrictionRef, kDeflComp,
+  // the nominal model's terms of the SMC family's load estimate (ArmPlant::gravity): N, m1 g l1
+  kNN, kNm1gl1,
   // the initial state (equilibrium at qi)
   kX0q, kX0w, kX0th, kX0Om, kX0I,
   // the arm's links (plant.hpp's ArmPlant::links, its parameter-only terms as it rounds them):
@@ -58,7 +48,9 @@ enum Out : int {
 struct Job {
   int lanes = 0;
   int joints = 1;      // 1 … kMaxBatchJoints
-  int controller = 0;  // ControllerKind::index (CascadePi, SlidingMode, IntegralSlidingMode, SuperTwisting)
+  // The scenario of lane 0, whose controller, nominal model, drive, current loop and link-speed
+  // estimate every lane shares (batch.cpp's groups): the lanes run its controllers' own step().
+  const Scenario* scenario = nullptr;
   long n = 0;          // samples after t = 0
   double Ts = 0.0;
   int n_sub = 1;
