@@ -23,11 +23,12 @@ namespace {
 
 using namespace fjtune;
 
-// `count` scenarios of controller C: draw i of the default uncertainty set as the true plant, and
-// a controller for every three of them (the lanes of a batch share theirs: batch.cpp's groups),
-// gains scaled by U(0.6, 1.6), the flags, the current limit and the current loop's bandwidth drawn,
-// the second controller a pure sign where the law has a boundary layer; lane `diverging` with an
-// RK4-unstable winding.
+// `count` scenarios of controller C: draw i of the default uncertainty set as the true plant, each
+// with its own gains (scaled by U(0.6, 1.6): the lanes of one vector differ in their gains, as
+// a tuning's candidates do), and for every three of them the flags, the current limit and the
+// current loop's bandwidth drawn (what the lanes of a batch share: batch.cpp's groups); scenario 3
+// a pure sign where the law has a boundary layer, in a group whose others have one; lane
+// `diverging` with an RK4-unstable winding.
 template <class C>
 std::vector<Scenario> random_scenarios(int count, std::uint64_t seed, int diverging = -1) {
   const Config config;
@@ -38,16 +39,16 @@ std::vector<Scenario> random_scenarios(int count, std::uint64_t seed, int diverg
     if (i % 3 == 0) {
       controller = config.scenario;
       controller.controller = kind_of<C>();
-      typename C::Gains& g = controller.gains_of<C>(0);
-      for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
-      for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
-      if constexpr (requires { g.phi; }) {
-        if (i == 3) g.phi = 0.0;  // pure sign
-      }
+      for (const auto& flag : C::kFlags) controller.gains_of<C>(0).*flag.member = rng.uniform() < 0.3;
       controller.drive.Imax = 6.0 + 4.0 * rng.uniform();
       controller.current_loop.bandwidth_hz = 400.0 + 200.0 * rng.uniform();
     }
     Scenario s = controller;
+    typename C::Gains& g = s.gains_of<C>(0);
+    for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
+    if constexpr (requires { g.phi; }) {
+      if (i == 3) g.phi = 0.0;  // pure sign
+    }
     perturb_plant(s.plant, s.nominal, 1, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100));
     if (i == diverging) s.plant[0].L = 1e-7;  // the winding's pole R/L far outside RK4's region at Ts
     out.push_back(s);
@@ -152,8 +153,8 @@ TEST(Batch, StaLanesWithQuantisedNoisySensorsEqualTheScalarRuns) { check_control
 // An arm of NJ joints (docs/model.md section 8): configs/arm2.toml's, its outer link repeated for the
 // joints beyond two. `count` scenarios of controller C, draw i of the arm's default uncertainty
 // set as the true plant (every joint's parameters), every
-// joint's gains scaled by U(0.6, 1.6) and its flags drawn (but deflection compensation, the single
-// joint's only) for every three arms, a move of both joints, lane
+// joint's gains scaled by U(0.6, 1.6) for every arm and its flags drawn (but deflection compensation,
+// the single joint's only) for every three arms, a move of both joints, lane
 // `diverging` with an RK4-unstable winding on the outer joint.
 template <class C>
 std::vector<Scenario> random_arms(int NJ, int count, std::uint64_t seed, int diverging = -1) {
@@ -168,18 +169,19 @@ std::vector<Scenario> random_arms(int NJ, int count, std::uint64_t seed, int div
   std::vector<Scenario> out;
   Scenario controller = arm;
   for (int i = 0; i < count; ++i) {
-    if (i % 3 == 0) {  // a controller for every three arms, as random_scenarios
+    if (i % 3 == 0) {  // the shared settings for every three arms, as random_scenarios
       controller = arm;
       controller.controller = kind_of<C>();
       for (int j = 0; j < NJ; ++j) {
         typename C::Gains& g = controller.gains_of<C>(j);
-        for (const auto& field : C::kGains) g.*field.member *= 0.6 + rng.uniform();
         for (const auto& flag : C::kFlags) g.*flag.member = rng.uniform() < 0.3;
         g.deflection_comp = false;  // the single joint's only
       }
       controller.drive.Imax = 6.0 + 4.0 * rng.uniform();
     }
     Scenario s = controller;
+    for (int j = 0; j < NJ; ++j)
+      for (const auto& field : C::kGains) s.gains_of<C>(j).*field.member *= 0.6 + rng.uniform();
     perturb_plant(s.plant, s.nominal, NJ, sample_deltas(config.uncertainty, i + static_cast<long>(seed) * 100, NJ));
     if (i == diverging) s.plant[1].L = 1e-7;
     out.push_back(s);

@@ -3,16 +3,17 @@
 // (docs/model.md section 8), advanced together, B scenarios at a time, in structure-of-arrays form with the batch index innermost, on
 // the widest SIMD vectors the machine has (Highway, dispatched at run time: AVX-512, AVX2, SSE4,
 // …). Each lane has its own true plant and initial state, and its own controller, current-loop,
-// sensor and metrics state; the lanes of a batch share the controller itself (gains, flags,
-// nominal model, drive, current loop), as a Monte Carlo's draws or a robust tuning's plants do,
-// and run its own step() in SIMD lanes (src/core/lanes-inl.h). A lane that diverges stops there
+// sensor and metrics state, and its own controller gains (a tuning's candidates batch together);
+// the lanes of a batch share the controller's settings (its flags and options, nominal model,
+// drive, current loop), as a Monte Carlo's draws or a robust tuning's plants do, and run the law's
+// own step() in SIMD lanes (src/core/lanes-inl.h), each lane with its gains. A lane that diverges stops there
 // (its SimResult says Diverged, with the scalar run's message) while the others go on.
 //
 //   scenarios ─► batchable? ─ no ─► simulate() (the scalar reference, unchanged)
 //                    │ yes
 //                    ▼
-//   groups sharing the chain length, the controller (its gains, nominal model, drive and current
-//   loop), Ts, the sample count, n_sub, the trajectories and the sensor options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
+//   groups sharing the chain length, the controller (its settings, nominal model, drive and
+//   current loop; not its gains), Ts, the sample count, n_sub, the trajectories and the sensor options ─► batches of B lanes ─► the lockstep loop ─► one SimResult per scenario, in order
 //
 // simulate() stays the reference: every lane computes its scenario's loop operation for
 // operation in the scalar loop's order (loop.hpp, plant.hpp, simulator.hpp's rk4_step,

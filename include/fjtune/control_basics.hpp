@@ -85,6 +85,17 @@ FJTUNE_ALWAYS_INLINE void advance_where(const M& condition, X& x, F&& advanced) 
   }
 }
 
+// a() where `condition` holds, else b(): a branch for a bool (only the chosen side is computed),
+// a per-lane choice for a lanes mask (both are, and select() picks per lane).
+template <class M, class A, class B>
+FJTUNE_ALWAYS_INLINE auto choose(const M& condition, A&& a, B&& b) {
+  if constexpr (std::is_convertible_v<M, bool>) {
+    return condition ? a() : b();
+  } else {
+    return select(condition, a(), b());
+  }
+}
+
 inline double saturate(double u, double limit) { return std::clamp(u, -limit, limit); }
 // The same over any scalar (std::clamp's comparisons, so the double overload's bits).
 template <class T>

@@ -24,7 +24,8 @@
 //              xi += R_nom wc e Ts (clamped)
 // Clamping anti-windup: the integral is updated only if u == sat(u) or e·u < 0.
 //
-// A controller is one class, deriving from SampledLaw<Law, kStates, channel count>
+// A controller is one class template over its parameters' scalar P (CascadePiT<P>; the registry
+// names CascadePi = CascadePiT<double>), deriving from SampledLaw<Law, kStates, channel count>
 // (control_basics.hpp: its double form for the scalar loop), with:
 //   struct Gains { double ...; bool deflection_comp; bool operator==(const Gains&) const = default; }
 //                                                         its settings, docs/model.md's defaults in-class
@@ -45,10 +46,15 @@
 //                                                         anti-windup rule, the log channels
 //   static std::string no_linearisation(const Gains&)     why the law has no linear model ("" if
 //                                                         it has one: output/advance are smooth)
+//   per_lane(self), shared(self)                          std::tie of its members of type P (the
+//                                                         gains, what derives from them), which
+//                                                         the lanes of a batch each have, and of
+//                                                         the others (flags, nominal model,
+//                                                         limits), which they share
 // The law is written once, over the scalar T, with select() where the double code would branch
 // on a signal (saturate, integrates and SlidingTerms::sign already do): the scalar loop runs step()
-// in double (SampledLaw::torque), the batched loop in SIMD lanes (src/core/lanes-inl.h, the lanes
-// of a batch sharing the law's object), and the linear analysis differentiates output() and
+// in double (SampledLaw::torque), the batched loop in SIMD lanes (src/core/lanes-inl.h: the law
+// over P = the lanes scalar, each lane with its own gains), and the linear analysis differentiates output() and
 // advance() (src/analysis/controllers_linear.cpp). Add the class and one entry in ControllerTypes
 // below. Everything else (config keys, gains.json, CLI choices, display names, tuning,
 // robustness, the simulator, the batches, the analysis) reads the registry; a missing member is
@@ -69,8 +75,13 @@
 
 namespace fjtune {
 
-class CascadePi : public SampledLaw<CascadePi, 1, 0> {  // one state: the speed integral xi, N m
+template <class P = double>
+class CascadePiT : public SampledLaw<CascadePiT<P>, 1, 0> {  // one state: the speed integral xi, N m
  public:
+  template <class T>
+  using States = std::array<T, 1>;
+  template <class T>
+  using Channels = std::array<T, 0>;
   struct Gains {
     double kp_theta = 78.5;     // position gain, 1/s
     double kp_omega = 3.66e-3;  // speed proportional gain, N·m·s/rad
@@ -92,19 +103,25 @@ class CascadePi : public SampledLaw<CascadePi, 1, 0> {  // one state: the speed 
   static constexpr std::array<ChannelSpec, 0> kChannels{};
   static constexpr bool kUsesLoadEstimate = false;
 
-  CascadePi(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), torque_limit_(nom.Kt * d.Imax), ki_Ts_(g.ki_omega * Ts) {}
+  CascadePiT() = default;
+  CascadePiT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : kp_theta_(g.kp_theta), kp_omega_(g.kp_omega), ki_Ts_(g.ki_omega * Ts), torque_limit_(nom.Kt * d.Imax) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.kp_theta_, s.kp_omega_, s.ki_Ts_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.torque_limit_); }
 
   // The speed error e = Omega* - Omega_m, Omega* = Omega_ref + kp_theta (theta_ref - theta_m).
   template <class T>
   FJTUNE_ALWAYS_INLINE T speed_error(const ControlInputT<T>& in) const {
-    const T Omega_star = in.r.Omega + g_.kp_theta * (in.r.theta - in.m.theta);
+    const T Omega_star = in.r.Omega + kp_theta_ * (in.r.theta - in.m.theta);
     return Omega_star - in.m.Omega;
   }
   // u = kp_omega e + xi before the saturation, and xi after the sample unclamped.
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
-    return g_.kp_omega * speed_error(in) + x[0];
+    return kp_omega_ * speed_error(in) + x[0];
   }
   template <class T>
   FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
@@ -121,10 +138,10 @@ class CascadePi : public SampledLaw<CascadePi, 1, 0> {  // one state: the speed 
   static std::string no_linearisation(const Gains&) { return {}; }
 
  private:
-  Gains g_;
+  P kp_theta_, kp_omega_, ki_Ts_;
   double torque_limit_;
-  double ki_Ts_;
 };
+using CascadePi = CascadePiT<>;
 
 // The SMC family's equivalent control and switching term (docs/model.md sections 4 and 9), over
 // any scalar. The friction feedforward is the nominal friction law at Omega_m (docs/model.md;
@@ -132,16 +149,16 @@ class CascadePi : public SampledLaw<CascadePi, 1, 0> {  // one state: the speed 
 // the measured-speed form is a positive speed feedback of gain f_nom, which a true friction below
 // f_nom cannot absorb (the motor runs away); the reference form is open loop.
 struct SlidingTerms {
-  template <class T>
-  static FJTUNE_ALWAYS_INLINE T equivalent(const ControlInputT<T>& in, const PlantParams<double>& nom, double K1, const T& e_Om, bool load_comp,
-                      bool friction_at_reference = false) {
+  template <class T, class P>
+  static FJTUNE_ALWAYS_INLINE T equivalent(const ControlInputT<T>& in, const PlantParams<double>& nom, const P& K1, const T& e_Om,
+                                           bool load_comp, bool friction_at_reference = false) {
     const T tauL = load_comp ? T(in.gravity / (nom.eta * nom.N)) : T(0.0);
     const T friction = friction_at_reference ? T(motor_friction(nom, in.r.Omega)) : motor_friction(nom, in.m.Omega);
     return nom.Jm * (in.r.dOmega + K1 * e_Om) + friction + tauL;
   }
   // The surface S = K1 e_th + e_Om of the SMC and the STA (the ISMC adds K0 z).
-  template <class T>
-  static FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, double K1) {
+  template <class T, class P>
+  static FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const P& K1) {
     return K1 * (in.r.theta - in.m.theta) + (in.r.Omega - in.m.Omega);
   }
   // (S > 0) - (S < 0).
@@ -149,9 +166,10 @@ struct SlidingTerms {
   static FJTUNE_ALWAYS_INLINE T sign(const T& S) {
     return select(S > 0.0, T(1.0), T(0.0)) - select(S < 0.0, T(1.0), T(0.0));
   }
-  template <class T>
-  static FJTUNE_ALWAYS_INLINE T switching(const T& S, double Ks, double phi) {
-    return phi > 0.0 ? T(Ks * saturate(T(S / phi), 1.0)) : T(Ks * sign(S));
+  // phi > 0: Ks sat(S/phi, 1), else Ks sign(S) (per lane in a batch whose lanes differ in phi).
+  template <class T, class P>
+  static FJTUNE_ALWAYS_INLINE T switching(const T& S, const P& Ks, const P& phi) {
+    return choose(phi > 0.0, [&] { return T(Ks * saturate(T(S / phi), 1.0)); }, [&] { return T(Ks * sign(S)); });
   }
   // Why a law that switches on sign(S) (phi = 0) has no linearisation; key names its phi.
   static std::string no_boundary_layer(std::string_view law, std::string_view key) {
@@ -161,8 +179,13 @@ struct SlidingTerms {
   }
 };
 
-class SlidingMode : public SampledLaw<SlidingMode, 0, 1> {  // no state; the surface S as a channel
+template <class P = double>
+class SlidingModeT : public SampledLaw<SlidingModeT<P>, 0, 1> {  // no state; the surface S as a channel
  public:
+  template <class T>
+  using States = std::array<T, 0>;
+  template <class T>
+  using Channels = std::array<T, 1>;
   struct Gains {
     double K1 = 50.0;    // surface slope, 1/s
     double Ks = 0.02;    // switching gain, N·m
@@ -188,19 +211,26 @@ class SlidingMode : public SampledLaw<SlidingMode, 0, 1> {  // no state; the sur
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"S", "rad/s", "sliding surface"}}};
   static constexpr bool kUsesLoadEstimate = true;
 
-  SlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double = 0.0)
-      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
+  SlidingModeT() = default;
+  SlidingModeT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double = 0.0)
+      : K1_(g.K1), Ks_(g.Ks), phi_(g.phi), load_comp_(g.load_comp), friction_at_reference_(g.friction_at_reference),
+        nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.K1_, s.Ks_, s.phi_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.load_comp_, s.friction_at_reference_, s.nom_, s.torque_limit_); }
 
   template <class T>
   FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const States<T>&) const {
-    return SlidingTerms::surface(in, g_.K1);
+    return SlidingTerms::surface(in, K1_);
   }
   // u = u_eq + u_s before the saturation.
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const T e_Om = in.r.Omega - in.m.Omega;
-    const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
-    return u_eq + SlidingTerms::switching(surface(in, x), g_.Ks, g_.phi);
+    const T u_eq = SlidingTerms::equivalent(in, nom_, K1_, e_Om, load_comp_, friction_at_reference_);
+    return u_eq + SlidingTerms::switching(surface(in, x), Ks_, phi_);
   }
   template <class T>
   FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>&, const States<T>&) const {
@@ -216,20 +246,27 @@ class SlidingMode : public SampledLaw<SlidingMode, 0, 1> {  // no state; the sur
   }
   double surface() const {  // S of the last sample, rad/s
     double S;
-    channels(&S);
+    this->channels(&S);
     return S;
   }
 
  private:
-  Gains g_;
+  P K1_, Ks_, phi_;
+  bool load_comp_, friction_at_reference_;
   PlantParams<double> nom_;
   double torque_limit_;
 };
+using SlidingMode = SlidingModeT<>;
 
 // Integral sliding mode (docs/model.md section 9): the SMC's surface plus K0 times the integral z of
 // the position error, so that a constant load leaves no static motor error.
-class IntegralSlidingMode : public SampledLaw<IntegralSlidingMode, 1, 2> {  // z, the integral of e_theta, rad s
+template <class P = double>
+class IntegralSlidingModeT : public SampledLaw<IntegralSlidingModeT<P>, 1, 2> {  // z, the integral of e_theta, rad s
  public:
+  template <class T>
+  using States = std::array<T, 1>;
+  template <class T>
+  using Channels = std::array<T, 2>;
   struct Gains {
     double K1 = 50.0;   // surface slope, 1/s
     double K0 = 500.0;  // integral weight, 1/s²
@@ -258,21 +295,28 @@ class IntegralSlidingMode : public SampledLaw<IntegralSlidingMode, 1, 2> {  // z
                                                          {"z", "rad s", "integral of the motor position error"}}};
   static constexpr bool kUsesLoadEstimate = true;
 
-  IntegralSlidingMode(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+  IntegralSlidingModeT() = default;
+  IntegralSlidingModeT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : K1_(g.K1), K0_(g.K0), Ks_(g.Ks), phi_(g.phi), load_comp_(g.load_comp),
+        friction_at_reference_(g.friction_at_reference), nom_(nom), torque_limit_(nom.Kt * d.Imax), Ts_(Ts) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.K1_, s.K0_, s.Ks_, s.phi_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.load_comp_, s.friction_at_reference_, s.nom_, s.torque_limit_, s.Ts_); }
 
   // S = K1 e_th + e_Om + K0 z.
   template <class T>
   FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const States<T>& x) const {
-    return SlidingTerms::surface(in, g_.K1) + g_.K0 * x[0];
+    return SlidingTerms::surface(in, K1_) + K0_ * x[0];
   }
   // u = the SMC's u_eq + Jm_nom K0 e_th + u_s before the saturation.
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const T e_th = in.r.theta - in.m.theta;
     const T e_Om = in.r.Omega - in.m.Omega;
-    const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference) + nom_.Jm * g_.K0 * e_th;
-    return u_eq + SlidingTerms::switching(surface(in, x), g_.Ks, g_.phi);
+    const T u_eq = SlidingTerms::equivalent(in, nom_, K1_, e_Om, load_comp_, friction_at_reference_) + nom_.Jm * K0_ * e_th;
+    return u_eq + SlidingTerms::switching(surface(in, x), Ks_, phi_);
   }
   // z += e_th Ts after the sample's output (no clamping).
   template <class T>
@@ -292,10 +336,12 @@ class IntegralSlidingMode : public SampledLaw<IntegralSlidingMode, 1, 2> {  // z
   }
 
  private:
-  Gains g_;
+  P K1_, K0_, Ks_, phi_;
+  bool load_comp_, friction_at_reference_;
   PlantParams<double> nom_;
   double torque_limit_, Ts_;
 };
+using IntegralSlidingMode = IntegralSlidingModeT<>;
 
 // Why the super-twisting law (docs/model.md section 9) has no linearisation.
 inline constexpr std::string_view kSuperTwistingNoLinearisation =
@@ -306,8 +352,13 @@ inline constexpr std::string_view kSuperTwistingNoLinearisation =
 
 // Super-twisting sliding mode (docs/model.md section 9): a continuous second-order sliding mode on
 // the SMC's surface, T* = u_eq + alpha sqrt(|S|) sign(S) + v, v' = beta sign(S).
-class SuperTwisting : public SampledLaw<SuperTwisting, 1, 2> {  // v, the integral term, N m
+template <class P = double>
+class SuperTwistingT : public SampledLaw<SuperTwistingT<P>, 1, 2> {  // v, the integral term, N m
  public:
+  template <class T>
+  using States = std::array<T, 1>;
+  template <class T>
+  using Channels = std::array<T, 2>;
   struct Gains {
     double K1 = 50.0;      // surface slope, 1/s
     double alpha = 0.002;  // proportional twisting gain, N·m/(rad/s)^½
@@ -334,12 +385,19 @@ class SuperTwisting : public SampledLaw<SuperTwisting, 1, 2> {  // v, the integr
                                                          {"v", "N m", "integral term of the super-twisting law"}}};
   static constexpr bool kUsesLoadEstimate = true;
 
-  SuperTwisting(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : g_(g), nom_(nom), torque_limit_(nom.Kt * d.Imax), beta_Ts_(g.beta * Ts) {}
+  SuperTwistingT() = default;
+  SuperTwistingT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : K1_(g.K1), alpha_(g.alpha), beta_Ts_(g.beta * Ts), load_comp_(g.load_comp),
+        friction_at_reference_(g.friction_at_reference), nom_(nom), torque_limit_(nom.Kt * d.Imax) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.K1_, s.alpha_, s.beta_Ts_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.load_comp_, s.friction_at_reference_, s.nom_, s.torque_limit_); }
 
   template <class T>
   FJTUNE_ALWAYS_INLINE T surface(const ControlInputT<T>& in, const States<T>&) const {
-    return SlidingTerms::surface(in, g_.K1);
+    return SlidingTerms::surface(in, K1_);
   }
   // u = u_eq + alpha sqrt(|S|) sign(S) + v before the saturation.
   template <class T>
@@ -348,8 +406,8 @@ class SuperTwisting : public SampledLaw<SuperTwisting, 1, 2> {  // v, the integr
     using std::sqrt;
     const T S = surface(in, x);
     const T e_Om = in.r.Omega - in.m.Omega;
-    const T u_eq = SlidingTerms::equivalent(in, nom_, g_.K1, e_Om, g_.load_comp, g_.friction_at_reference);
-    return u_eq + g_.alpha * sqrt(abs(S)) * SlidingTerms::sign(S) + x[0];
+    const T u_eq = SlidingTerms::equivalent(in, nom_, K1_, e_Om, load_comp_, friction_at_reference_);
+    return u_eq + alpha_ * sqrt(abs(S)) * SlidingTerms::sign(S) + x[0];
   }
   // v = sat(v + beta sign(S) Ts, Kt_nom Imax).
   template <class T>
@@ -367,10 +425,12 @@ class SuperTwisting : public SampledLaw<SuperTwisting, 1, 2> {  // v, the integr
   static std::string no_linearisation(const Gains&) { return std::string(kSuperTwistingNoLinearisation); }
 
  private:
-  Gains g_;
+  P K1_, alpha_, beta_Ts_;
+  bool load_comp_, friction_at_reference_;
   PlantParams<double> nom_;
-  double torque_limit_, beta_Ts_;
+  double torque_limit_;
 };
+using SuperTwisting = SuperTwistingT<>;
 
 class CurrentLoop {
  public:

@@ -28,6 +28,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 
 #include "fjtune/control_basics.hpp"
 #include "fjtune/params.hpp"
@@ -89,6 +90,7 @@ class LinkIntegralLaw : public SampledLaw<Law, 1, 1> {
   template <class T>
   using Channels = std::array<T, 1>;
 
+  LinkIntegralLaw() = default;
   LinkIntegralLaw(double torque_limit, double Ts) : torque_limit_(torque_limit), Ts_(Ts) {}
   template <class T>
   FJTUNE_ALWAYS_INLINE States<T> advance(const ControlInputT<T>& in, const States<T>& x) const {
@@ -103,14 +105,17 @@ class LinkIntegralLaw : public SampledLaw<Law, 1, 1> {
     return y;
   }
 
- private:
-  double torque_limit_, Ts_;
+ protected:
+  double torque_limit_, Ts_;  // shared by a batch's lanes (the laws' shared())
 };
 
 // docs/model.md 12.4: motor PD on the quasi-static motor references, with the gravity feedforward and
 // a link integral (Ki_q = 0: De Luca & Tomei's regulator).
-class PdGravity : public LinkIntegralLaw<PdGravity> {
+template <class P = double>
+class PdGravityT : public LinkIntegralLaw<PdGravityT<P>> {
  public:
+  template <class T>
+  using States = std::array<T, 1>;
   struct Gains {
     double Kp = 0.05;    // motor-side stiffness, N·m/rad
     double Kd = 4e-4;    // motor-side damping, N·m·s/rad
@@ -132,21 +137,27 @@ class PdGravity : public LinkIntegralLaw<PdGravity> {
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;  // reads q_m, the link reference (and w_m) from ControlInput
 
-  PdGravity(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : LinkIntegralLaw(nom.Kt * d.Imax, Ts), g_(g), nom_(nom) {}
+  PdGravityT() = default;
+  PdGravityT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : LinkIntegralLaw<PdGravityT>(nom.Kt * d.Imax, Ts), Kp_(g.Kp), Kd_(g.Kd), Ki_q_(g.Ki_q), nom_(nom) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.Kp_, s.Kd_, s.Ki_q_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.nom_, s.torque_limit_, s.Ts_); }
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const FlatReference d = quasi_static_inverse(in.link, nom_);
-    return d.torque + g_.Kp * (d.theta - in.m.theta) + g_.Kd * (d.Omega - in.m.Omega) + g_.Ki_q * x[0];
+    return d.torque + Kp_ * (d.theta - in.m.theta) + Kd_ * (d.Omega - in.m.Omega) + Ki_q_ * x[0];
   }
   static std::string no_linearisation(const Gains&) { return {}; }
-  const Gains& gains() const { return g_; }
 
  private:
-  Gains g_;
+  P Kp_, Kd_, Ki_q_;
   PlantParams<double> nom_;
 };
+using PdGravity = PdGravityT<>;
 
 // The weights of sfb's LQR design (12.5).
 struct LqrWeights {
@@ -165,8 +176,11 @@ struct LqrWeights {
 std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, double q0, double Ts, const LqrWeights& w);
 
 // docs/model.md 12.5: full-state feedback about the flat inverse, with a link integral.
-class StateFeedback : public LinkIntegralLaw<StateFeedback> {
+template <class P = double>
+class StateFeedbackT : public LinkIntegralLaw<StateFeedbackT<P>> {
  public:
+  template <class T>
+  using States = std::array<T, 1>;
   struct Gains {
     double q_q = 10.0, q_w = 0.0, q_theta = 0.0, q_Omega = 0.0, q_z = 1e4, r = 1.0;  // LqrWeights
     std::optional<double> design_q;              // linearisation point of the design, rad (default: the target qf)
@@ -200,8 +214,14 @@ class StateFeedback : public LinkIntegralLaw<StateFeedback> {
     return sfb_lqr_gains(nom, g.design_q.value_or(target.qf), Ts, g.weights());
   }
 
-  StateFeedback(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts, const JointTarget& target)
-      : LinkIntegralLaw(nom.Kt * d.Imax, Ts), k_(resolved_gains(g, nom, Ts, target)), nom_(nom) {}
+  StateFeedbackT() = default;
+  StateFeedbackT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts, const JointTarget& target)
+      : LinkIntegralLaw<StateFeedbackT>(nom.Kt * d.Imax, Ts), k_(resolved_gains(g, nom, Ts, target)), nom_(nom) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.k_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.nom_, s.torque_limit_, s.Ts_); }
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
@@ -210,18 +230,22 @@ class StateFeedback : public LinkIntegralLaw<StateFeedback> {
            k_[3] * (r.Omega - in.m.Omega) + k_[4] * x[0];
   }
   static std::string no_linearisation(const Gains&) { return {}; }
-  const std::array<double, 5>& k() const { return k_; }
+  const std::array<P, 5>& k() const { return k_; }
 
  private:
-  std::array<double, 5> k_;
+  std::array<P, 5> k_;
   PlantParams<double> nom_;
 };
+using StateFeedback = StateFeedbackT<>;
 
 // docs/model.md 12.6: singular-perturbation composite control (Spong 1987): a rigid computed torque
 // on the link variables (the slow part) plus a damping of the deflection rate in motor units (the
 // fast part), with a link integral.
-class Composite : public LinkIntegralLaw<Composite> {
+template <class P = double>
+class CompositeT : public LinkIntegralLaw<CompositeT<P>> {
  public:
+  template <class T>
+  using States = std::array<T, 1>;
   struct Gains {
     double kp_q = 900.0;   // link stiffness of the slow part, 1/s²
     double kd_q = 60.0;    // link damping of the slow part, 1/s
@@ -245,25 +269,33 @@ class Composite : public LinkIntegralLaw<Composite> {
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;
-  Composite(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
-      : LinkIntegralLaw(nom.Kt * d.Imax, Ts), g_(g), nom_(nom), J_r_(nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N)) {}
+  CompositeT() = default;
+  CompositeT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
+      : LinkIntegralLaw<CompositeT>(nom.Kt * d.Imax, Ts), kp_q_(g.kp_q), kd_q_(g.kd_q), ki_q_(g.ki_q), Kf_(g.Kf), nom_(nom),
+        J_r_(nom.Jm * nom.N + nom.J1 / (nom.eta * nom.N)) {}
+  // The members that may differ between the lanes of a batch, and those its lanes share.
+  template <class Self>
+  static auto per_lane(Self& s) { return std::tie(s.kp_q_, s.kd_q_, s.ki_q_, s.Kf_); }
+  template <class Self>
+  static auto shared(Self& s) { return std::tie(s.nom_, s.J_r_, s.torque_limit_, s.Ts_); }
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const ReferenceSample& r = in.link;
     const FlatReference d = quasi_static_inverse(r, nom_);
-    const T v = r.a + g_.kd_q * (r.w - in.w_m) + g_.kp_q * (r.q - in.m.q) + g_.ki_q * x[0];
+    const T v = r.a + kd_q_ * (r.w - in.w_m) + kp_q_ * (r.q - in.m.q) + ki_q_ * x[0];
     const T gravity = nom_.m1 * kGravity * nom_.l1 * sine(in.m.q);
     const T slow = J_r_ * v + motor_friction(nom_, d.Omega) + (nom_.b1 * r.w + gravity) / (nom_.eta * nom_.N);
-    const T fast = g_.Kf * ((nom_.N * in.w_m - in.m.Omega) - (nom_.N * r.w - d.Omega));
+    const T fast = Kf_ * ((nom_.N * in.w_m - in.m.Omega) - (nom_.N * r.w - d.Omega));
     return slow + fast;
   }
   static std::string no_linearisation(const Gains&) { return {}; }
 
  private:
-  Gains g_;
+  P kp_q_, kd_q_, ki_q_, Kf_;
   PlantParams<double> nom_;
   double J_r_;  // Jm N + J1/(eta N): the rigid inertia the motor torque sees for a link acceleration, kg m²
 };
+using Composite = CompositeT<>;
 
 }  // namespace fjtune

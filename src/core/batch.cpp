@@ -98,8 +98,17 @@ bool same_sensors(const SensorOptions& a, const SensorOptions& b) {
          a.speed_noise_std == b.speed_noise_std && a.seed == b.seed && a.link_speed_hz == b.link_speed_hz;
 }
 
-// The same controller in every joint: gains, nominal model, drive and current loop (the lanes of
-// a batch share their controller objects and run its step() in lanes).
+// g without its tunable gains (the law's kGains, zeroed): its flags and other settings.
+template <class C>
+typename C::Gains structure_of(typename C::Gains g) {
+  for (const auto& field : C::kGains) g.*(field.member) = 0.0;
+  return g;
+}
+
+// The same controller in every joint but for its gains: the law's settings (flags, options),
+// nominal model, drive and current loop. The lanes of a batch share these; each lane's law has its
+// own gains (the kernel gathers each law's per_lane() members, and checks that its shared() ones
+// agree).
 bool same_controller(const Scenario& a, const Scenario& b) {
   if (a.controller != b.controller || !(a.drive == b.drive) || !(a.current_loop == b.current_loop)) return false;
   for (int j = 0; j < a.joints; ++j)
@@ -107,13 +116,14 @@ bool same_controller(const Scenario& a, const Scenario& b) {
   return visit_controller(a.controller, [&](auto tag) {
     using C = typename decltype(tag)::type;
     for (int j = 0; j < a.joints; ++j)
-      if (!(a.gains_of<C>(j) == b.gains_of<C>(j))) return false;
+      if (!(structure_of<C>(a.gains_of<C>(j)) == structure_of<C>(b.gains_of<C>(j)))) return false;
     return true;
   });
 }
 
 // Scenarios that can share a batch: the same chain length, sampling grid, controller (with its
-// gains and nominal model), trajectories and sensors; the true plants and initial states differ.
+// settings and nominal model), trajectories and sensors; the gains, true plants and initial states
+// differ.
 bool same_group(const Scenario& a, const Scenario& b) {
   return a.joints == b.joints && a.controller == b.controller && a.simulation.Ts == b.simulation.Ts && a.sample_count() == b.sample_count() &&
          a.simulation.n_sub == b.simulation.n_sub && same_trajectory(a.trajectory, b.trajectory, a.joints) &&
@@ -215,8 +225,11 @@ void run_batch(std::span<const Scenario> scenarios, const std::vector<std::size_
   const std::size_t columns = static_cast<std::size_t>(job.joints) * static_cast<std::size_t>(job.lanes);
   job.in.assign(static_cast<std::size_t>(kInCount) * columns, 0.0);
   job.out.assign(static_cast<std::size_t>(kOutCount) * columns, 0.0);
-  for (int lane = 0; lane < job.lanes; ++lane)
-    fill_lane(job, lane, scenarios[idx[begin + static_cast<std::size_t>(lane < job.real_lanes ? lane : 0)]]);
+  for (int lane = 0; lane < job.lanes; ++lane) {
+    const Scenario& sc = scenarios[idx[begin + static_cast<std::size_t>(lane < job.real_lanes ? lane : 0)]];
+    fill_lane(job, lane, sc);
+    job.lane_scenario.push_back(&sc);
+  }
   std::vector<std::vector<LogRow>> logs(static_cast<std::size_t>(job.lanes));
   if (options.log_every > 0) {
     for (std::size_t l = 0; l < count; ++l)

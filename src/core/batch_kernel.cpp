@@ -35,6 +35,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <stdexcept>
+#include <tuple>
 #include <string>
 #include <utility>
 #include <vector>
@@ -349,12 +351,11 @@ struct MetricsV {
       hold_count, tv, V_previous;
 };
 
-// What the lanes of a job share: its controllers and current loops (one per joint, built as the
-// scalar loop builds them from the job's scenario), the motor references' nominal model and
-// flags, and the link-speed estimate's gain.
+// What the lanes of a job share: its current loops (one per joint, built as the scalar loop builds
+// them from the job's scenario), the motor references' nominal model and flags, and the link-speed
+// estimate's gain.
 template <class C, int NJ>
 struct Shared {
-  std::array<C, NJ> controller;
   std::array<CurrentLoop, NJ> current_loop;
   std::array<PlantParams<double>, NJ> nominal;
   std::array<bool, NJ> deflection_comp;
@@ -366,14 +367,62 @@ Shared<C, NJ> shared_of(const Scenario& sc) {
   const double Ts = sc.simulation.Ts;
   auto build = [&]<size_t... J>(std::index_sequence<J...>) {
     return Shared<C, NJ>{
-        {make_controller<C>(sc.gains_of<C>(static_cast<int>(J)), sc.nominal[J], sc.drive, Ts,
-                            JointTarget{sc.trajectory.joint(static_cast<int>(J)).final_angle()})...},
         {CurrentLoop(sc.current_loop, sc.nominal[J], sc.drive, Ts)...},
         {sc.nominal[J]...},
         {sc.gains_of<C>(static_cast<int>(J)).deflection_comp...},
         LinkSpeedEstimate(sc.sensors.link_speed_hz, Ts).gain()};
   };
   return build(std::make_index_sequence<NJ>{});
+}
+
+// The law C (a class template over its parameters' scalar, CascadePiT<double> ...) over the
+// lanes scalar: each lane with its own gains.
+template <class C>
+struct Rebind;
+template <template <class> class L, class P>
+struct Rebind<L<P>> {
+  template <class Q>
+  using With = L<Q>;
+};
+template <class C>
+using LanesOf = typename Rebind<C>::template With<LaneV>;
+
+// out's lane i is get(i), i < W.
+template <class F>
+void GatherLane(LaneV& out, F&& get, size_t W) {
+  double buf[hn::MaxLanes(D())] = {};
+  for (size_t i = 0; i < W; ++i) buf[i] = get(i);
+  out = LaneV(hn::LoadU(D(), buf));
+}
+template <class F, size_t N>
+void GatherLane(std::array<LaneV, N>& out, F&& get, size_t W) {
+  for (size_t n = 0; n < N; ++n) GatherLane(out[n], [&](size_t i) { return get(i)[n]; }, W);
+}
+template <class C, size_t... I>
+void GatherPerLane(LanesOf<C>& out, const C* laws, size_t W, std::index_sequence<I...>) {
+  auto to = LanesOf<C>::per_lane(out);
+  (GatherLane(std::get<I>(to), [&](size_t i) -> decltype(auto) { return std::get<I>(C::per_lane(laws[i])); }, W), ...);
+}
+template <class C, size_t... I>
+void CopyShared(LanesOf<C>& out, const C* laws, size_t W, std::index_sequence<I...>) {
+  auto to = LanesOf<C>::shared(out);
+  const auto first = C::shared(laws[0]);
+  ((std::get<I>(to) = std::get<I>(first)), ...);
+  for (size_t i = 1; i < W; ++i) {
+    const auto other = C::shared(laws[i]);
+    if (!((std::get<I>(other) == std::get<I>(first)) && ...))
+      throw std::logic_error("batched loop: the lanes of a job differ in a setting of their controller that they must share "
+                             "(batch.cpp's same_controller let them into one group)");
+  }
+}
+// The lanes' law from W laws in double, one per lane: each lane's per_lane() members, the shared()
+// ones (equal in every lane) once.
+template <class C>
+LanesOf<C> LawOfLanes(const C* laws, size_t W) {
+  LanesOf<C> out;
+  GatherPerLane<C>(out, laws, W, std::make_index_sequence<std::tuple_size_v<decltype(C::per_lane(laws[0]))>>{});
+  CopyShared<C>(out, laws, W, std::make_index_sequence<std::tuple_size_v<decltype(C::shared(laws[0]))>>{});
+  return out;
 }
 
 // One vector's controller state: the law's integrators and log channels, the current loop's
@@ -395,7 +444,7 @@ struct LawLanes {
 // it (lanes-inl.h: nothing of the law is left as a call into baseline code); called once per
 // vector and sample, so that RunVector's code stays as it was.
 template <class C>
-HWY_NOINLINE HWY_FLATTEN void LawStep(const C& law, const CurrentLoop& current_loop, const PlantParams<double>& nominal,
+HWY_NOINLINE HWY_FLATTEN void LawStep(const LanesOf<C>& law, const CurrentLoop& current_loop, const PlantParams<double>& nominal,
                                       double link_speed_gain, double Ts, bool first, const MotorReference& mref,
                                       const ReferenceSample& ref, V q_m, V theta_m, V Omega_m, V I_m, V gravity,
                                       LawLanes<C>& s, V& torque, V& current_ref, V& voltage) {
@@ -454,6 +503,22 @@ HWY_NOINLINE void RunVector(Job& job, const Shared<C, NJ>& shared, size_t lane0)
   // The controllers' integrators and channels, the current loops' integrals, the link-speed
   // estimates (LinkSpeedEstimate: w_m and the previous q_m).
   LawLanes<C> law[NJ][K];
+  // Each vector's laws, joint by joint: every lane's built as the scalar loop builds it from the
+  // lane's scenario, gathered.
+  LanesOf<C> controller[NJ][K];
+  {
+    const size_t V1 = hn::Lanes(d);
+    C lanes_law[hn::MaxLanes(D())];
+    for (int j = 0; j < NJ; ++j)
+      for (int h = 0; h < K; ++h) {
+        for (size_t i = 0; i < V1; ++i) {
+          const Scenario& sc = *job.lane_scenario[lane0 + static_cast<size_t>(h) * V1 + i];
+          lanes_law[i] = make_controller<C>(sc.gains_of<C>(j), sc.nominal[static_cast<size_t>(j)], sc.drive, Ts,
+                                            JointTarget{sc.trajectory.joint(j).final_angle()});
+        }
+        controller[j][h] = LawOfLanes<C>(lanes_law, V1);
+      }
+  }
   MetricsV<K> mt[NJ];
   for (int j = 0; j < NJ; ++j) {
     theta_previous[j] = speed_filtered[j] = zero;
@@ -515,7 +580,7 @@ HWY_NOINLINE void RunVector(Job& job, const Shared<C, NJ>& shared, size_t lane0)
       // 3. The position controller, the law's own step() in lanes, and 4. the current loop (no
       // dither: + 0.0 as the scalar loop adds its zero dither): each vector of the pack.
       for (int h = 0; h < K; ++h)
-        LawStep(shared.controller[js], shared.current_loop[js], shared.nominal[js], shared.link_speed_gain, Ts, k == 0, mref[j], r,
+        LawStep<C>(controller[j][h], shared.current_loop[js], shared.nominal[js], shared.link_speed_gain, Ts, k == 0, mref[j], r,
                 mq[j].v[h], mth[j].v[h], mOm[j].v[h], mI[j].v[h], C::kUsesLoadEstimate ? gravity[j].v[h] : zero.v[h], law[j][h],
                 T[j].v[h], I_ref[j].v[h], Vout[j].v[h]);
       // 5. Metrics (MetricsAccumulator::add), masked to the lanes still running.

@@ -48,9 +48,11 @@ enum Out : int {
 struct Job {
   int lanes = 0;
   int joints = 1;      // 1 … kMaxBatchJoints
-  // The scenario of lane 0, whose controller, nominal model, drive, current loop and link-speed
-  // estimate every lane shares (batch.cpp's groups): the lanes run its controllers' own step().
+  // The scenario of lane 0, whose controller settings, nominal model, drive, current loop and
+  // link-speed estimate every lane shares (batch.cpp's groups), and every lane's scenario, whose
+  // controllers' gains the lanes' laws gather (the lanes run the laws' own step()).
   const Scenario* scenario = nullptr;
+  std::vector<const Scenario*> lane_scenario;  // [lane]
   long n = 0;          // samples after t = 0
   double Ts = 0.0;
   int n_sub = 1;

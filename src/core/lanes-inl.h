@@ -5,8 +5,10 @@
 //
 // Each operation is the IEEE operation of the double code, lane by lane (Highway's Add, Mul, Lt,
 // IfThenElse, Sqrt, ...). A double converts to every lane, so `gain * e` is the scalar code's
-// product in each lane; the laws keep their double parameters (the lanes of a batch share their
-// controller: batch.cpp groups them so). A comparison gives a LaneMask, and select() (found by
+// product in each lane. A law is a class template over its parameters' scalar (CascadePiT<P>):
+// the kernel builds each lane's law in double, as the scalar loop does, and gathers the members
+// that may differ per lane (the law's per_lane(): its gains) into one law over this scalar, the
+// others (shared(): flags, nominal model, limits) once, equal in every lane (checked). A comparison gives a LaneMask, and select() (found by
 // argument-dependent lookup from control_basics.hpp's templates) chooses per lane where the
 // double code branches. So a law is written once, and each lane computes what the scalar loop
 // computes for its scenario, bit for bit (the kernel is compiled with -ffp-contract=off: no
