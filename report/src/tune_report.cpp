@@ -106,6 +106,7 @@ std::string figures_script(long starts, const Scenario& sc, const std::string& c
     s += fmt::format("{}'convergence.csv' skip 1 using 1:{} with lines lw 1.5 title 'start {}'", k ? ", " : "", k + 2, k);
   s += "\nunset logscale xy\nset format y '%g'\n";
   const int n = sc.joints;
+  const bool link_side = visit_controller(sc.controller, [](auto tag) { return kUsesLink<typename decltype(tag)::type>; });
   s += gnuplot_terminal(1200, 420 * n);
   s += fmt::format("set output 'response.svg'\nset multiplot layout {},2 title '{} before and after tuning (config plant)'\n"
                    "set xlabel 't [s]'\n",
@@ -118,11 +119,22 @@ std::string figures_script(long starts, const Scenario& sc, const std::string& c
         "set title 'Link angle{0}'\nset ylabel 'angle [rad]'\n"
         "plot 'default/trajectory.csv' skip 1 using 1:{1} with lines lw 1.5 title 'q_{{ref}}', "
         "'default/trajectory.csv' skip 1 using 1:{2} with lines lw 1.5 title 'q, default gains', "
-        "'tuned/trajectory.csv' skip 1 using 1:{2} with lines lw 1.5 title 'q, tuned gains'\n"
-        "set title 'Motor position error, referred to the link{0}'\nset ylabel 'error [mrad]'\n"
-        "plot 'default/trajectory.csv' skip 1 using 1:(1000*(${3}-${4})/{5}) with lines lw 1.5 title 'default gains', "
-        "'tuned/trajectory.csv' skip 1 using 1:(1000*(${3}-${4})/{5}) with lines lw 1.5 title 'tuned gains'\n",
-        joint, q_ref, q, theta_ref, theta, N);
+        "'tuned/trajectory.csv' skip 1 using 1:{2} with lines lw 1.5 title 'q, tuned gains'\n",
+        joint, q_ref, q);
+    // The error the law acts on: a link-side law's the link's, q_ref - q; a motor-side law's the
+    // motor's, referred to the link (its link error adds the spring's deflection).
+    if (link_side)
+      s += fmt::format(
+          "set title 'Link position error: reference minus link angle{0}'\nset ylabel 'error [mrad]'\n"
+          "plot 'default/trajectory.csv' skip 1 using 1:(1000*(${1}-${2})) with lines lw 1.5 title 'default gains', "
+          "'tuned/trajectory.csv' skip 1 using 1:(1000*(${1}-${2})) with lines lw 1.5 title 'tuned gains'\n",
+          joint, q_ref, q);
+    else
+      s += fmt::format(
+          "set title 'Motor position error, referred to the link{0}'\nset ylabel 'error [mrad]'\n"
+          "plot 'default/trajectory.csv' skip 1 using 1:(1000*(${1}-${2})/{3}) with lines lw 1.5 title 'default gains', "
+          "'tuned/trajectory.csv' skip 1 using 1:(1000*(${1}-${2})/{3}) with lines lw 1.5 title 'tuned gains'\n",
+          joint, theta_ref, theta, N);
   }
   s += "unset multiplot\n";
   return s;
