@@ -360,7 +360,7 @@ TEST(LinkControl, BatchesOfTheLinkLawsAreTheScalarRunsBitForBit) {
   const std::vector<SimResult> batch = simulate_many(sc, {.lanes = 4, .threads = 1, .log_every = 50});
   ASSERT_EQ(batch.size(), sc.size());
   for (std::size_t i = 0; i < sc.size(); ++i) {
-    EXPECT_TRUE(batchable(sc[i]));  // in lanes: the law's own step() on the lanes scalar
+    EXPECT_EQ(batchable(sc[i]), batch_available());  // in lanes where the build has them: the law's own step()
     const SimResult scalar = simulate(sc[i], {50});
     EXPECT_EQ(batch[i].status, scalar.status);
     for (const MetricInfo& m : kMetricInfo)
