@@ -65,6 +65,31 @@ TEST(Tuning, FixedGainsStayFixedAndBoundsHold) {
   EXPECT_NEAR(r.gains[2], 1.5, 1.5e-2);
 }
 
+// Every controller of the registry searches its own default boxes (its kGains), not another
+// law's of the same gain name: the config's unset entries here hold other boxes, and are not used;
+// a given one is.
+TEST(Tuning, EachControllerSearchesItsOwnDefaultBoxUnlessOneIsGiven) {
+  for_each_controller([&](auto tag) {
+    using C = typename decltype(tag)::type;
+    Config c;
+    c.scenario.controller = kind_of<C>();
+    for (GainBounds& b : c.tuning.bounds) b = {b.lo * 0.5, b.hi * 3.0, false, true};  // another law's box, unset
+    const Problem p(c, kind_of<C>(), false, [](const std::vector<double>&) { return Assessment{}; });
+    ASSERT_EQ(p.dimension(), C::kGains.size()) << C::kName;
+    const std::vector<double> lo = p.gains_from_unit(std::vector<double>(p.dimension(), 0.0));
+    const std::vector<double> hi = p.gains_from_unit(std::vector<double>(p.dimension(), 1.0));
+    for (std::size_t i = 0; i < C::kGains.size(); ++i) {
+      EXPECT_NEAR(lo[i], C::kGains[i].lo, 1e-12 * C::kGains[i].hi) << C::kName << "." << C::kGains[i].name;
+      EXPECT_NEAR(hi[i], C::kGains[i].hi, 1e-12 * C::kGains[i].hi) << C::kName << "." << C::kGains[i].name;
+    }
+    // Given (a config key or --set), the entry is the box.
+    const auto& g0 = C::kGains[0];
+    c.tuning.bounds[bound_index(g0.name)] = {g0.lo * 2.0, g0.hi * 0.5, false};
+    const Problem given(c, kind_of<C>(), false, [](const std::vector<double>&) { return Assessment{}; });
+    EXPECT_NEAR(given.gains_from_unit(std::vector<double>(given.dimension(), 0.0))[0], g0.lo * 2.0, 1e-12 * g0.hi) << C::kName;
+  });
+}
+
 TEST(Tuning, TuningLowersTheDefaultCostOfBothControllers) {
   for (ControllerKind kind : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     const Problem p(small_budget(), kind, false);

@@ -23,6 +23,10 @@ struct GainBounds {
   double lo = 0.0;      // lower bound (0 allowed: then searched in linear scale)
   double hi = 0.0;      // upper bound
   bool fixed = false;   // held at `lo` (= hi), not searched
+  // Not given (by a config key, --set or a design): the tuned controller's own default box
+  // (its kGains entry) applies, whatever lo and hi say (default_bounds() holds the first
+  // registered law's box of the name, for the schema's listing).
+  bool is_default = false;
 };
 
 struct TuningSpec {
@@ -41,7 +45,9 @@ struct TuningSpec {
     bool any() const { return stable || phase_margin_deg || gain_margin || Ms; }
     bool needs_margins() const { return phase_margin_deg || gain_margin || Ms; }
   } loop;
-  // Search box of each gain, in bound_gains()'s order: two decades either side of docs/model.md's value.
+  // Search box of each gain name, in bound_gains()'s order (tuning.bounds.<gain>, for the tuned
+  // controller's gain of that name); unset (is_default), the controller's own box: two decades
+  // either side of docs/model.md's value. effective_bounds() resolves one.
   std::vector<GainBounds> bounds = default_bounds();
 
   std::string global_algorithm = "GN_CRS2_LM";  // or GN_DIRECT_L, GN_ISRES, GN_MLSL_LDS, none
@@ -63,6 +69,9 @@ struct TuningSpec {
 
   static std::array<double, kMetricInfo.size()> default_weights();
   static std::vector<GainBounds> default_bounds();
+  // The box that tuning `g` (a gain of one controller) searches: the given tuning.bounds.<name>,
+  // or g's own controller's default box.
+  GainBounds effective_bounds(const GainInfo& g) const;
   // The named costs of `fjtune tune --cost NAME`, each a whole weight vector: "motor" is
   // default_weights() (docs/model.md section 6: itae_theta + 1e-6 tv_voltage), "link" the cost for
   // tuning the link-side laws (section 12.7: itae_q + 1e-6 tv_voltage). Unknown name: none.

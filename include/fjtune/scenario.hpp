@@ -103,8 +103,9 @@ struct GainInfo {
 const std::vector<GainInfo>& all_gains();
 // The gains of one controller, in its kGains order.
 std::vector<GainInfo> gains_of(ControllerKind c);
-// The gain names that tuning.bounds.* knows, each once (a bound applies to every controller
-// with a gain of that name), in registry order; and a name's index there.
+// The gain names that tuning.bounds.* knows, each once (a bound given applies to the tuned
+// controller's gain of that name; unset, each controller searches its own box,
+// TuningSpec::effective_bounds), in registry order; and a name's index there.
 const std::vector<GainInfo>& bound_gains();
 std::size_t bound_index(std::string_view gain_name);
 // The scenario's value of a gain, of joint j.

@@ -684,7 +684,11 @@ std::optional<std::string> value_text(const Config& c, const Field& f) {
       return fmt::format("[{}]", fmt::join(items, ", "));
     }
     case FieldType::Bounds: {
-      const GainBounds b = f.bounds(copy);
+      // Unset: the box the config's controller searches (its own default, where it has the gain).
+      GainBounds b = f.bounds(copy);
+      if (b.is_default)
+        for (const GainInfo& g : gains_of(c.scenario.controller))
+          if ("tuning.bounds." + std::string(g.name) == f.key) b = c.tuning.effective_bounds(g);
       if (b.fixed) return format_real(b.lo);
       return fmt::format("[{}, {}]", format_real(b.lo), format_real(b.hi));
     }
@@ -894,8 +898,13 @@ std::array<std::optional<double>, kMetricInfo.size()> RobustnessSpec::default_sp
 
 std::vector<GainBounds> TuningSpec::default_bounds() {
   std::vector<GainBounds> b;
-  for (const GainInfo& g : bound_gains()) b.push_back({g.default_lo, g.default_hi, false});
+  for (const GainInfo& g : bound_gains()) b.push_back({g.default_lo, g.default_hi, false, true});
   return b;
+}
+
+GainBounds TuningSpec::effective_bounds(const GainInfo& g) const {
+  const GainBounds& b = bounds[bound_index(g.name)];
+  return b.is_default ? GainBounds{g.default_lo, g.default_hi, false, true} : b;
 }
 
 Config load_from(toml::table root, const std::optional<std::string>& path, const std::vector<std::string>& sets);

@@ -43,7 +43,7 @@ Problem::Problem(const Config& config, ControllerKind controller, bool robust, E
       labels_.push_back(n == 1 ? std::string(g.name) : fmt::format("{}_{}", g.name, j + 1));
     }
   for (std::size_t i = 0; i < gains_.size(); ++i) {
-    bounds_.push_back(spec_.bounds[bound_index(gains_[i].name)]);
+    bounds_.push_back(spec_.effective_bounds(gains_[i]));  // the controller's own box unless given
     if (!bounds_.back().fixed && (!joint_ || *joint_ == gain_joints_[i])) free_.push_back(i);
   }
   for (std::size_t j = 0; j < kMetricInfo.size(); ++j)
