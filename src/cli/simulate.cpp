@@ -102,12 +102,14 @@ void check_memory(double bytes, const std::string& what, const std::string& inst
 TerminalProgress::TerminalProgress(std::function<std::string(double)> line)
     : line_(std::move(line)), start_(std::chrono::steady_clock::now()) {
   if (!::isatty(STDERR_FILENO) || !writes_results()) return;
+  // Each line clears what is left of the one before (ESC [K: erase to the end of the line), so a
+  // shorter line never shows the tail of a longer one; a terminal only (isatty above).
   thread_ = std::thread([this] {
     while (!done_.load()) {
-      fmt::print(stderr, "\r{}", line_(elapsed()));
+      fmt::print(stderr, "\r{}\x1b[K", line_(elapsed()));
       std::this_thread::sleep_for(std::chrono::milliseconds(250));
     }
-    fmt::print(stderr, "\r{:78}\r", "");
+    fmt::print(stderr, "\r\x1b[K");
   });
 }
 
