@@ -174,7 +174,10 @@ void judge_model(IdentifyResult& result, double Ts) {
         "try: Coulomb and Stribeck friction (--free ...,Tc,Tst: a constant torque opposing the motion shows as residuals "
         "that change sign with Omega); check that Omega is the motor speed itself (a filtered or differenced speed lags it)");
   if (link)
-    result.inadequacy.push_back("try: free the link's terms (--free ...,J1,Ds,eta) and check the link encoder's zero and counts");
+    result.inadequacy.push_back(
+        "try: free the link's terms (--free ...,J1,Ds,b1,eta: the link's inertia, the joint's damping, the link's "
+        "viscous friction, the gear efficiency; K and m1 where they are not free yet) and check the link encoder's "
+        "zero and counts");
   result.inadequacy.push_back(fmt::format(
       "try: log at the control rate (the log's step is {:.6g} s: a log that keeps every n-th row of a faster loop "
       "does not hold V between its rows); check the time column and that V is the voltage applied from each row to the next",
