@@ -12,10 +12,16 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <exception>
 #include <filesystem>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "commands.hpp"
@@ -58,6 +64,60 @@ py::object to_python(const ordered_json& j) {
       return d;
     }
   }
+}
+
+// Runs work(stop) on a worker thread with the GIL released, while the calling thread checks
+// Python's signal handlers every 50 ms (PyErr_CheckSignals: only the main thread has any). When
+// one raises (Ctrl-C: KeyboardInterrupt), `stop` is set, which the library's long calls poll; the
+// call ends within about a second with what finished, and `raised` holds the exception, to be
+// raised once the caller has attached the partial result (raise_with). Another thread's call
+// has no signals to check and runs to its end.
+template <class F>
+auto interruptible(F&& work, std::optional<py::error_already_set>& raised) {
+  using R = decltype(work(std::declval<const std::atomic<bool>&>()));
+  std::atomic<bool> stop{false};
+  std::optional<R> result;
+  std::exception_ptr error;
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  {
+    const py::gil_scoped_release unlocked;
+    std::thread worker([&] {
+      try {
+        result.emplace(work(stop));
+      } catch (...) {
+        error = std::current_exception();
+      }
+      const std::lock_guard<std::mutex> lock(m);
+      done = true;
+      cv.notify_one();
+    });
+    std::unique_lock<std::mutex> lock(m);
+    while (!cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) {
+      if (raised) continue;
+      lock.unlock();
+      {
+        const py::gil_scoped_acquire locked;
+        if (PyErr_CheckSignals() != 0) {
+          raised.emplace();  // fetches the exception the handler raised
+          stop = true;
+        }
+      }
+      lock.lock();
+    }
+    lock.unlock();
+    worker.join();
+  }
+  if (error) std::rethrow_exception(error);
+  return std::move(*result);
+}
+
+// The partial result as the raised exception's `result` attribute (e.result), then the exception.
+py::object raise_with(std::optional<py::error_already_set>& raised, py::object result) {
+  if (!raised) return result;
+  if (raised->value()) py::setattr(raised->value(), "result", result);
+  throw *raised;
 }
 
 // A Python value as the TOML text of `--set KEY=VALUE`: numbers exact to the bit, booleans,
@@ -215,11 +275,8 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   if (threads) sets.push_back(fmt::format("tuning.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
   const tuning::Problem problem(c, c.scenario.controller, robust);
-  tuning::TuneResult r;
-  {
-    const py::gil_scoped_release unlocked;
-    r = tuning::tune(problem);
-  }
+  std::optional<py::error_already_set> raised;
+  const tuning::TuneResult r = interruptible([&](const std::atomic<bool>& stop) { return tuning::tune(problem, &stop); }, raised);
   const ordered_json j = {
       {"controller", to_string(problem.controller())},
       {"gains", gains_object(problem, r.gains)},
@@ -237,7 +294,7 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
       {"message", r.message},
       {"initial", {{"gains", gains_object(problem, problem.initial_gains())}, {"cost", r.initial.cost},
                    {"metrics", metrics_object(r.initial.metrics)}}}};
-  return to_python(j);
+  return raise_with(raised, to_python(j));
 }
 
 // identified.json's object, as the CLI writes it, but for its provenance.
@@ -259,14 +316,18 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   options.validate(c.scenario.nominal[0]);
   existing_file("log", log_path);
   const id::ExperimentLog log = id::read_log(log_path);
-  id::IdentifyResult r;
-  {
-    const py::gil_scoped_release unlocked;
-    r = id::identify(log, c.scenario.nominal[0], options);
-  }
+  std::optional<py::error_already_set> raised;
+  const id::IdentifyResult r = interruptible(
+      [&](const std::atomic<bool>& stop) {
+        options.should_stop = [&stop] { return stop.load(); };
+        return id::identify(log, c.scenario.nominal[0], options);
+      },
+      raised);
+  options.should_stop = nullptr;  // it read the call's own flag
   ordered_json j = report::identified_json(log, options, r, {}, ordered_json::object());
   j.erase("provenance");
-  return to_python(j);
+  if (raised) j["interrupted"] = true;
+  return raise_with(raised, to_python(j));
 }
 
 ordered_json summary_object(const robustness::Summary& s) {
@@ -291,11 +352,9 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   if (threads) sets.push_back(fmt::format("robustness.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
   const std::vector<robustness::Candidate> candidates = report::robustness_candidates(c, controllers, gains);
-  robustness::Analysis a;
-  {
-    const py::gil_scoped_release unlocked;
-    a = robustness::analyse(candidates, c);
-  }
+  std::optional<py::error_already_set> raised;
+  const robustness::Analysis a =
+      interruptible([&](const std::atomic<bool>& stop) { return robustness::analyse(candidates, c, &stop); }, raised);
   ordered_json per = ordered_json::object();
   for (std::size_t k = 0; k < a.labels.size(); ++k) {
     ordered_json metrics = ordered_json::object();
@@ -320,7 +379,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   }
   const ordered_json j = {{"status", a.interrupted ? "interrupted" : "ok"}, {"candidates", a.labels},
                           {"seed", c.uncertainty.seed}, {"samples", a.samples.size()}, {"controllers", per}};
-  return to_python(j);
+  return raise_with(raised, to_python(j));
 }
 
 }  // namespace
@@ -331,7 +390,9 @@ PYBIND11_MODULE(fjtune, m) {
   using py::arg;
   m.doc() = "fjtune: simulate, tune, identify and assess a flexible joint driven by a BLDC motor. Each function "
             "reads the configuration as the fjtune command does (defaults, then the TOML file `config`, then the "
-            "`set` overrides {key: value}) and returns the numbers the command writes. SI units throughout.";
+            "`set` overrides {key: value}) and returns the numbers the command writes. SI units throughout. "
+            "Ctrl-C stops tune, identify and robustness within about a second: they raise KeyboardInterrupt, "
+            "whose `result` attribute holds what finished (status 'interrupted').";
   m.attr("__version__") = fjtune::kVersion;
   m.attr("git_describe") = fjtune::kGitDescribe;
   py::register_exception<fjtune::InputError>(m, "InputError", PyExc_ValueError);

@@ -1,17 +1,21 @@
 """ctest Python.ModuleMatchesTheCli: the module imported from the build tree gives the numbers
 the fjtune executable writes, for simulate (metrics.json, trajectory.csv), tune (gains.json),
 identify (identified.json), robustness (summary.json) and analyze (margins.json, with a loop model
-that reproduces the margins through a frequency response computed here).
+that reproduces the margins through a frequency response computed here); and Ctrl-C stops tune
+and robustness within a second, keeping what finished.
 
     PYTHONPATH=<build>/python python3 test_python.py <fjtune executable> <work folder>
 """
 import json
 import math
+import os
 import pathlib
 import shutil
+import signal
 import subprocess
 import sys
 import threading
+import time
 
 import numpy as np
 
@@ -197,6 +201,37 @@ try:
     check(False, "analyze(controller='sta') raised nothing")
 except ValueError as e:
     check("no linearisation" in str(e), f"sta: {e}")
+
+# Ctrl-C (SIGINT to the process) mid-call: the call stops within a second and raises
+# KeyboardInterrupt, whose `result` holds what finished.
+def interrupted(call, what):
+    sent = {}
+
+    def send():
+        sent["at"] = time.monotonic()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Timer(1.0, send).start()
+    try:
+        call()
+        check(False, f"{what} ran to its end through a SIGINT")
+    except KeyboardInterrupt as e:
+        late = time.monotonic() - sent["at"]
+        check(late < 1.0, f"{what} stopped {late:.2f} s after the SIGINT")
+        result = getattr(e, "result", None)
+        check(isinstance(result, dict), f"{what}: no partial result on the KeyboardInterrupt")
+        return result or {}
+    return {}
+
+
+partial = interrupted(lambda: fjtune.robustness(controllers="pi", samples=400000), "robustness")
+check(partial.get("status") == "interrupted", f"robustness's partial result says {partial.get('status')}")
+partial = interrupted(lambda: fjtune.tune(controller="pi", set={"tuning.time_limit": 900, "tuning.global_evaluations": 1000000}),
+                      "tune")
+check(partial.get("status") == "interrupted", f"tune's partial result says {partial.get('status')}")
+check(set(partial.get("gains", {})) == {"kp_theta", "kp_omega", "ki_omega"}, f"tune's partial gains {partial.get('gains')}")
+after = fjtune.simulate(controller="pi")  # the module works on after an interruption
+check(after.status == "ok", f"simulate after the interruptions: {after.status}")
 
 if failures:
     print(f"{len(failures)} failure(s)")
