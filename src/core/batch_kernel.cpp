@@ -692,7 +692,16 @@ void RunController(Job& job) {
 // Every controller of the registry: the job's scenario says which.
 void RunJob(Job& job) {
   HWY_ASSERT(job.joints == FJTUNE_KERNEL_NJ && job.scenario != nullptr);
-  visit_controller(job.scenario->controller, [&](auto tag) { RunController<typename decltype(tag)::type, FJTUNE_KERNEL_NJ>(job); });
+  visit_controller(job.scenario->controller, [&](auto tag) {
+    using C = typename decltype(tag)::type;
+    if constexpr (kUsesLink<C> && FJTUNE_KERNEL_NJ > 1) {
+      // validate() refuses a link-side law on an arm (docs/model.md 12.9's form is not built):
+      // not compiled for arms.
+      throw std::logic_error("batched loop: a link-side law on an arm, which validate() refuses");
+    } else {
+      RunController<C, FJTUNE_KERNEL_NJ>(job);
+    }
+  });
 }
 
 const char* TargetName() { return hwy::TargetName(HWY_TARGET); }
