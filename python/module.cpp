@@ -12,13 +12,11 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <signal.h>
+
 #include <atomic>
-#include <chrono>
 #include <cmath>
-#include <condition_variable>
-#include <exception>
 #include <filesystem>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
@@ -66,58 +64,53 @@ py::object to_python(const ordered_json& j) {
   }
 }
 
-// Runs work(stop) on a worker thread with the GIL released, while the calling thread checks
-// Python's signal handlers every 50 ms (PyErr_CheckSignals: only the main thread has any). When
-// one raises (Ctrl-C: KeyboardInterrupt), `stop` is set, which the library's long calls poll; the
-// call ends within about a second with what finished, and `raised` holds the exception, to be
-// raised once the caller has attached the partial result (raise_with). Another thread's call
-// has no signals to check and runs to its end.
-template <class F>
-auto interruptible(F&& work, std::optional<py::error_already_set>& raised) {
-  using R = decltype(work(std::declval<const std::atomic<bool>&>()));
-  std::atomic<bool> stop{false};
-  std::optional<R> result;
-  std::exception_ptr error;
-  std::mutex m;
-  std::condition_variable cv;
-  bool done = false;
-  {
-    const py::gil_scoped_release unlocked;
-    std::thread worker([&] {
-      try {
-        result.emplace(work(stop));
-      } catch (...) {
-        error = std::current_exception();
-      }
-      const std::lock_guard<std::mutex> lock(m);
-      done = true;
-      cv.notify_one();
-    });
-    std::unique_lock<std::mutex> lock(m);
-    while (!cv.wait_for(lock, std::chrono::milliseconds(50), [&] { return done; })) {
-      if (raised) continue;
-      lock.unlock();
-      {
-        const py::gil_scoped_acquire locked;
-        if (PyErr_CheckSignals() != 0) {
-          raised.emplace();  // fetches the exception the handler raised
-          stop = true;
-        }
-      }
-      lock.lock();
-    }
-    lock.unlock();
-    worker.join();
-  }
-  if (error) std::rethrow_exception(error);
-  return std::move(*result);
+// Ctrl-C during a long call (tune, identify, robustness). The call runs on the calling thread with
+// the GIL released, so Python's own SIGINT handler cannot run until it returns; for its duration
+// (when called from the main thread, which Python's signals belong to) a C handler takes SIGINT
+// and sets the library's stop flag, which those calls poll: the call ends within about a second
+// with what finished, the previous handler is restored, and the caller raises KeyboardInterrupt
+// with that partial result (raise_with).
+std::atomic<std::atomic<bool>*> g_stop_flag{nullptr};  // lock-free: read in the handler
+std::thread::id g_main_thread;
+
+extern "C" void on_interrupt(int) {
+  if (std::atomic<bool>* stop = g_stop_flag.load()) stop->store(true);
 }
 
-// The partial result as the raised exception's `result` attribute (e.result), then the exception.
-py::object raise_with(std::optional<py::error_already_set>& raised, py::object result) {
-  if (!raised) return result;
-  if (raised->value()) py::setattr(raised->value(), "result", result);
-  throw *raised;
+template <class F>
+auto interruptible(F&& work, bool& interrupted) {
+  std::atomic<bool> stop{false};
+  const bool main_thread = std::this_thread::get_id() == g_main_thread && g_stop_flag.load() == nullptr;
+  struct sigaction previous {};
+  if (main_thread) {
+    struct sigaction take {};
+    take.sa_handler = on_interrupt;
+    sigemptyset(&take.sa_mask);
+    g_stop_flag = &stop;
+    sigaction(SIGINT, &take, &previous);
+  }
+  struct Restore {
+    bool active;
+    struct sigaction* previous;
+    ~Restore() {
+      if (!active) return;
+      sigaction(SIGINT, previous, nullptr);
+      g_stop_flag = nullptr;
+    }
+  } restore{main_thread, &previous};
+  const py::gil_scoped_release unlocked;
+  auto result = work(static_cast<const std::atomic<bool>&>(stop));
+  interrupted = stop.load();
+  return result;
+}
+
+// The result, or (interrupted) KeyboardInterrupt carrying it as its `result` attribute.
+py::object raise_with(bool interrupted, py::object result) {
+  if (!interrupted) return result;
+  py::object error = py::module_::import("builtins").attr("KeyboardInterrupt")("interrupted: e.result holds what finished");
+  py::setattr(error, "result", result);
+  PyErr_SetObject(PyExc_KeyboardInterrupt, error.ptr());
+  throw py::error_already_set();
 }
 
 // A Python value as the TOML text of `--set KEY=VALUE`: numbers exact to the bit, booleans,
@@ -275,7 +268,7 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   if (threads) sets.push_back(fmt::format("tuning.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
   const tuning::Problem problem(c, c.scenario.controller, robust);
-  std::optional<py::error_already_set> raised;
+  bool raised = false;
   const tuning::TuneResult r = interruptible([&](const std::atomic<bool>& stop) { return tuning::tune(problem, &stop); }, raised);
   const ordered_json j = {
       {"controller", to_string(problem.controller())},
@@ -316,7 +309,7 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   options.validate(c.scenario.nominal[0]);
   existing_file("log", log_path);
   const id::ExperimentLog log = id::read_log(log_path);
-  std::optional<py::error_already_set> raised;
+  bool raised = false;
   const id::IdentifyResult r = interruptible(
       [&](const std::atomic<bool>& stop) {
         options.should_stop = [&stop] { return stop.load(); };
@@ -352,7 +345,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   if (threads) sets.push_back(fmt::format("robustness.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
   const std::vector<robustness::Candidate> candidates = report::robustness_candidates(c, controllers, gains);
-  std::optional<py::error_already_set> raised;
+  bool raised = false;
   const robustness::Analysis a =
       interruptible([&](const std::atomic<bool>& stop) { return robustness::analyse(candidates, c, &stop); }, raised);
   ordered_json per = ordered_json::object();
@@ -393,6 +386,7 @@ PYBIND11_MODULE(fjtune, m) {
             "`set` overrides {key: value}) and returns the numbers the command writes. SI units throughout. "
             "Ctrl-C stops tune, identify and robustness within about a second: they raise KeyboardInterrupt, "
             "whose `result` attribute holds what finished (status 'interrupted').";
+  g_main_thread = std::this_thread::get_id();  // the import's thread: Python's main thread
   m.attr("__version__") = fjtune::kVersion;
   m.attr("git_describe") = fjtune::kGitDescribe;
   py::register_exception<fjtune::InputError>(m, "InputError", PyExc_ValueError);
