@@ -171,6 +171,17 @@ struct SlidingTerms {
   static FJTUNE_ALWAYS_INLINE T switching(const T& S, const P& Ks, const P& phi) {
     return choose(phi > 0.0, [&] { return T(Ks * saturate(T(S / phi), 1.0)); }, [&] { return T(Ks * sign(S)); });
   }
+  // One sample of a law with one state advanced after its output, unclamped by the output (the
+  // ISMC's z, the STA's v): S as channel 0, T* = sat(u), the state advanced, as channel 1.
+  template <class Law, class T, class X, class Ch>
+  static FJTUNE_ALWAYS_INLINE T step_then_advance(const Law& law, const ControlInputT<T>& in, X& x, Ch& channels,
+                                                  double torque_limit) {
+    channels[0] = law.surface(in, x);
+    const T y = saturate(law.output(in, x), torque_limit);
+    x = law.advance(in, x);
+    channels[1] = x[0];
+    return y;
+  }
   // Why a law that switches on sign(S) (phi = 0) has no linearisation; key names its phi.
   static std::string no_boundary_layer(std::string_view law, std::string_view key) {
     return std::string("the ") + std::string(law) +
@@ -325,11 +336,7 @@ class IntegralSlidingModeT : public SampledLaw<IntegralSlidingModeT<P>, 1, 2> { 
   }
   template <class T>
   FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
-    channels[0] = surface(in, x);
-    const T y = saturate(output(in, x), torque_limit_);
-    x = advance(in, x);
-    channels[1] = x[0];
-    return y;
+    return SlidingTerms::step_then_advance(*this, in, x, channels, torque_limit_);
   }
   static std::string no_linearisation(const Gains& g) {
     return g.phi > 0.0 ? std::string() : SlidingTerms::no_boundary_layer("ISMC", "controller.ismc.phi");
@@ -416,11 +423,7 @@ class SuperTwistingT : public SampledLaw<SuperTwistingT<P>, 1, 2> {  // v, the i
   }
   template <class T>
   FJTUNE_ALWAYS_INLINE T step(const ControlInputT<T>& in, States<T>& x, Channels<T>& channels) const {
-    channels[0] = surface(in, x);
-    const T y = saturate(output(in, x), torque_limit_);
-    x = advance(in, x);
-    channels[1] = x[0];
-    return y;
+    return SlidingTerms::step_then_advance(*this, in, x, channels, torque_limit_);
   }
   static std::string no_linearisation(const Gains&) { return std::string(kSuperTwistingNoLinearisation); }
 

@@ -49,14 +49,8 @@ enum StateIndex : int { kQ = 0, kW = 1, kTheta = 2, kOmega = 3, kI = 4 };
 inline constexpr int kSignalsPerJoint = 5;
 inline constexpr std::array<const char*, kSignalsPerJoint> kSignalNames{"q", "w", "theta", "Omega", "I"};
 
-// Always inlined: it is the innermost call of the simulation (four times per RK4 step).
-#ifndef FJTUNE_ALWAYS_INLINE
-#if defined(__GNUC__)
-#define FJTUNE_ALWAYS_INLINE inline __attribute__((always_inline))
-#else
-#define FJTUNE_ALWAYS_INLINE inline
-#endif
-#endif
+// The model's derivative is FJTUNE_ALWAYS_INLINE (params.hpp): it is the innermost call of the
+// simulation (four times per RK4 step).
 
 // The parameters of a whole chain as seen by the model: p[j] is joint j's set. Any type with
 // operator[] returning a PlantParams<T> serves (std::array, or a view of one joint).

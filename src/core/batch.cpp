@@ -110,7 +110,7 @@ typename C::Gains structure_of(typename C::Gains g) {
 // own gains (the kernel gathers each law's per_lane() members, and checks that its shared() ones
 // agree).
 bool same_controller(const Scenario& a, const Scenario& b) {
-  if (a.controller != b.controller || !(a.drive == b.drive) || !(a.current_loop == b.current_loop)) return false;
+  if (!(a.drive == b.drive) || !(a.current_loop == b.current_loop)) return false;  // same_group compares the kind
   for (int j = 0; j < a.joints; ++j)
     if (!(a.nominal[static_cast<std::size_t>(j)] == b.nominal[static_cast<std::size_t>(j)])) return false;
   return visit_controller(a.controller, [&](auto tag) {

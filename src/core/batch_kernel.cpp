@@ -512,7 +512,14 @@ HWY_NOINLINE void RunVector(Job& job, const Shared<C, NJ>& shared, size_t lane0)
     for (int j = 0; j < NJ; ++j)
       for (int h = 0; h < K; ++h) {
         for (size_t i = 0; i < V1; ++i) {
-          const Scenario& sc = *job.lane_scenario[lane0 + static_cast<size_t>(h) * V1 + i];
+          const size_t lane = lane0 + static_cast<size_t>(h) * V1 + i;
+          const Scenario& sc = *job.lane_scenario[lane];
+          // A Monte Carlo's lanes share their gains (the rest of the law the group shares):
+          // built once, not once per lane (the sfb's design is an LQR).
+          if (i > 0 && sc.gains_of<C>(j) == job.lane_scenario[lane - 1]->gains_of<C>(j)) {
+            lanes_law[i] = lanes_law[i - 1];
+            continue;
+          }
           lanes_law[i] = make_controller<C>(sc.gains_of<C>(j), sc.nominal[static_cast<size_t>(j)], sc.drive, Ts,
                                             JointTarget{sc.trajectory.joint(j).final_angle()});
         }
