@@ -207,6 +207,8 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   if constexpr (NJ == 1) {
     if (options.initial_state) x = *options.initial_state;
   }
+  // A stepper with a state of its own (the three-phase drive, bldc.hpp) starts from this one.
+  if constexpr (requires { stepper.start(x); }) stepper.start(x);
   const bool hooked = options.loop_gain != 1.0 || options.torque_injection != nullptr;
   typename Plant::template Input<double> V;
   std::array<Measurement, NJ> m;
@@ -241,6 +243,8 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
         T_ref[jj] = options.loop_gain * T_ref[jj] + (options.torque_injection ? options.torque_injection(t) : 0.0);
       I_ref[jj] = T_ref[jj] / nom[jj].Kt + dither[jj].at(k);
       V[j] = current_loop[jj].voltage(I_ref[jj], m[jj]);
+      // The three-phase drive integrates the sample here: its logged voltage is the sample's mean.
+      if constexpr (requires { stepper.sample(0.0, 0.0, false); }) V[j] = stepper.sample(I_ref[jj], V[j], k == n);
       metrics[jj].add({t, ref[jj].q, x[Plant::index(kQ, j)], mref[jj].theta, x[Plant::index(kTheta, j)],
                        x[Plant::index(kI, j)], V[j]},
                       k == n);
@@ -255,6 +259,7 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
         controller[jj].channels(row.channels.data());
         result.log.push_back(row);
       }
+      if constexpr (requires { stepper.phase_row(); }) result.phase_log.push_back(stepper.phase_row());
     }
     result.samples = k + 1;
     if (k == n) break;
@@ -276,6 +281,10 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   }
   result.t_stop = static_cast<double>(result.samples - 1) * Ts;
   for (const MetricsAccumulator& a : metrics) result.joint_metrics.push_back(a.result());
+  if constexpr (requires { stepper.metrics(); }) {  // docs/model.md 11.7: the phases' copper loss
+    result.joint_metrics[0].copper_energy = stepper.copper_energy();
+    result.drive = stepper.metrics();
+  }
   result.metrics = aggregate_joints(result.joint_metrics);
   return result;
 }
@@ -286,6 +295,12 @@ SimResult run_with_integrator(const Scenario& sc, const PerJoint<typename Contro
   if (sc.simulation.integrator == IntegratorKind::Cvode) {
     ArmCvodeStepper<NJ> stepper(per_joint<NJ>(sc.plant), 1e-10, 1e-12, sc.disturbance);
     return run_loop<NJ, Controller>(sc, gains, stepper, options);
+  }
+  if constexpr (NJ == 1) {
+    if (sc.bldc.enabled) {  // docs/model.md section 11 (validate(): one joint, RK4, n_sub = 1)
+      BldcDrive stepper(sc);
+      return run_loop<NJ, Controller>(sc, gains, stepper, options);
+    }
   }
   const auto truth = per_joint<NJ>(sc.plant);
   Rk4<NJ> stepper{truth, sc.simulation.n_sub, sc.disturbance.active() ? &sc.disturbance : nullptr};

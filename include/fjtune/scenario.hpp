@@ -12,6 +12,7 @@
 #include <tuple>
 #include <vector>
 
+#include "fjtune/bldc.hpp"
 #include "fjtune/controllers.hpp"
 #include "fjtune/disturbance.hpp"
 #include "fjtune/params.hpp"
@@ -66,6 +67,8 @@ struct Scenario {
   SensorOptions sensors;
   ExperimentOptions experiment;
   LinkDisturbance disturbance;  // a load torque on one link, unknown to the controllers (default none)
+  BldcMachine bldc;             // the three-phase true plant (docs/model.md section 11; off by default)
+  InverterOptions inverter;     // its inverter and current control ([drive]'s section 11 keys)
 
   // Controller C's gains of joint j.
   template <class C>

@@ -6,6 +6,7 @@
 // accumulated on the fly; the per-sample log is optional. The loop does not allocate.
 #include <array>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,10 @@ struct SimResult {
   std::vector<LogRow> log;
   std::vector<ChannelSpec> channels;   // names of LogRow::channels (e.g. the SMC's surface S)
   bool link_measurements = false;      // a link-side law ran: the log's q_m and w_m are its inputs (docs/model.md 12.10)
+  // The three-phase drive's (docs/model.md 11.7; plant.bldc.enabled): its metrics, and the log's
+  // phase columns, one per row of `log`.
+  std::optional<DriveMetrics> drive;
+  std::vector<PhaseSample> phase_log;
 };
 
 // An arm's scalar metrics from its joints' (docs/model.md section 8): sums, maxima, the pooled rms

@@ -21,6 +21,7 @@ add_library(fjtune_core
   uncertainty.cpp
   batch.cpp
   sine.cpp
+  bldc.cpp
 )
 target_link_libraries(fjtune_core PRIVATE PkgConfig::SLEEF)
 # The batched loop: one TU compiled once per Highway target (hwy/foreach_target.h). No fused

@@ -64,7 +64,7 @@ bool modelled_parameter(std::string_view name) {
 
 bool batchable(const Scenario& s) {
   if (!batch_available() || s.joints < 1 || s.joints > kMaxJoints ||
-      s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active())
+      s.simulation.integrator != IntegratorKind::Rk4 || s.disturbance.active() || s.bldc.enabled)
     return false;
   // The lane loop's current sensor is ideal but for its noise (docs/model.md section 9's gain, offset
   // and delay run one by one).

@@ -1,6 +1,7 @@
 // Scenario validation: every rule a run needs, each naming its key.
 #include "fjtune/scenario.hpp"
 
+#include <numbers>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -184,6 +185,33 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
     c.fail("disturbance.step_time", fmt::format("<= simulation.t_end = {} s (a later step never acts)", sim.t_end), d.step_time);
   if (d.sine_amplitude != 0.0 && d.sine_start > sim.t_end)
     c.fail("disturbance.sine_start", fmt::format("<= simulation.t_end = {} s (a later sinusoid never acts)", sim.t_end), d.sine_start);
+
+  // docs/model.md section 11: the three-phase drive; none of its keys matters when it is off.
+  if (s.bldc.enabled) {
+    const BldcMachine& b = s.bldc;
+    const InverterOptions& in = s.inverter;
+    if (s.joints != 1) c.fail("plant.bldc.enabled", "is for one joint only (plant.joints = 1)");
+    if (sim.integrator != IntegratorKind::Rk4)
+      c.fail("simulation.integrator", "must be \"rk4\" with plant.bldc.enabled (the drive switches on a fine grid of drive.n_fast steps)");
+    if (sim.n_sub != 1)
+      c.fail("simulation.n_sub", "must be 1 with plant.bldc.enabled (the step is Ts / drive.n_fast)", sim.n_sub);
+    if (d.active()) c.fail("disturbance", "is not modelled with plant.bldc.enabled (a load torque on the three-phase plant is not implemented)");
+    if (b.p < 1) c.fail("plant.bldc.p", ">= 1", b.p);
+    if (b.Rph) c.positive("plant.bldc.Rph", *b.Rph);
+    if (b.ke_ph) c.positive("plant.bldc.ke_ph", *b.ke_ph);
+    if (b.kt_ph) c.positive("plant.bldc.kt_ph", *b.kt_ph);
+    c.finite("plant.bldc.M", b.M);
+    const BldcResolved r = resolve(b, s.plant[0]);
+    if (!(r.Lp > 0))
+      c.fail(b.Ls ? "plant.bldc.Ls" : "plant.bldc.M", fmt::format("must leave Ls - M > 0 (Ls = {}, M = {})", r.Lp + b.M, b.M));
+    if (!(b.flat_width >= 0 && b.flat_width <= std::numbers::pi)) c.fail("plant.bldc.flat_width", "in [0, pi]", b.flat_width);
+    c.finite("plant.bldc.hall_offset", b.hall_offset);
+    c.positive("drive.band", in.band);
+    if (in.n_fast < 1) c.fail("drive.n_fast", ">= 1", in.n_fast);
+    if (in.dead_steps < 0) c.fail("drive.dead_steps", ">= 0", in.dead_steps);
+    if (in.dead_steps > 0 && in.current_control == CurrentControl::Averaged)
+      c.fail("drive.dead_steps", "must be 0 with drive.current_control = \"averaged\" (the averaged inverter has no dead time)", in.dead_steps);
+  }
 }
 
 const std::vector<GainInfo>& all_gains() {
