@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
@@ -958,4 +959,55 @@ TEST_F(Cli, SimulateSfbBringsTheLinkToItsTargetAndAnalyzeGivesMODELsMargins) {
   EXPECT_NE(read(dir / "given/config.toml").find("k = [-2.11859, 0.0317709, 0.119104, 0.00076941, 99.6153]"), std::string::npos)
       << read(dir / "given/config.toml");
   EXPECT_EQ(fjtune("simulate --controller sfb --set 'controller.sfb.k=[1, 2]' --out bad", dir).code, 2);
+}
+
+// docs/model.md section 11 through the command a user runs: the phase columns, the drive's
+// metrics, the DC-equivalent's margins, a replayable folder, and refusals that name the key and
+// leave no folder behind.
+TEST_F(Cli, SimulateRunsTheThreePhaseDrive) {
+  const CommandResult r = fjtune("simulate --controller smc --set plant.bldc.enabled=true --out bldc", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("three-phase drive (averaged, pair sensing, diode commutation)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the DC-equivalent of the three-phase plant"), std::string::npos) << r.output;
+  const auto m = nlohmann::json::parse(read(dir / "bldc/metrics.json"));
+  EXPECT_EQ(m["status"], "ok");
+  EXPECT_NEAR(m["metrics"]["itae_theta"].get<double>(), 1.157e-4, 0.0005e-4);  // docs/model.md 11.8
+  EXPECT_NEAR(m["drive"]["torque_ripple6"].get<double>(), 0.01223, 0.000005);
+  EXPECT_EQ(m["drive"]["commutations"].get<long>(), 444);
+  EXPECT_EQ(m["drive"]["switch_count"].get<long>(), 0);
+  EXPECT_TRUE(m["margins"]["available"].get<bool>());
+  const std::string csv = read(dir / "bldc/trajectory.csv");
+  std::istringstream lines(csv);
+  std::string line;
+  std::getline(lines, line);
+  EXPECT_EQ(line, "t,q_ref,q,w,theta_ref,theta,Omega_ref,Omega,I_ref,I,V,T_ref,S,ia,ib,ic,Te,sector");
+  long rows = 0;
+  std::set<int> sectors;
+  while (std::getline(lines, line)) {
+    std::vector<double> v;
+    std::istringstream fields(line);
+    for (std::string f; std::getline(fields, f, ',');) v.push_back(std::stod(f));
+    ASSERT_EQ(v.size(), 18u) << line;
+    EXPECT_NEAR(v[13] + v[14] + v[15], 0.0, 1e-9) << "the phase currents sum to zero: " << line;
+    sectors.insert(static_cast<int>(v[17]));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 20001);
+  EXPECT_EQ(sectors, (std::set<int>{0, 1, 2, 3, 4, 5}));
+  // The folder replays itself: its config.toml holds the drive's keys.
+  const CommandResult again = fjtune("simulate --config bldc/config.toml --out again", dir);
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_EQ(read(dir / "again/trajectory.csv"), csv);
+  // Refused by key, and nothing written.
+  for (const auto& [set, key] : std::vector<std::pair<std::string, std::string>>{
+           {"--set simulation.integrator=cvode", "simulation.integrator"},
+           {"--set simulation.n_sub=4", "simulation.n_sub"},
+           {"--set drive.dead_steps=2", "drive.dead_steps"},
+           {"--set plant.bldc.flat_width=3.5", "plant.bldc.flat_width"},
+           {"--set plant.bldc.pole_pairs=4", "plant.bldc.pole_pairs"}}) {
+    const CommandResult bad = fjtune("simulate --set plant.bldc.enabled=true " + set + " --out refused", dir);
+    EXPECT_EQ(bad.code, 2) << set << ": " << bad.output;
+    EXPECT_NE(bad.output.find(key), std::string::npos) << bad.output;
+    EXPECT_FALSE(fs::exists(dir / "refused")) << set;
+  }
 }

@@ -86,6 +86,7 @@ struct DriveMetricInfo {
   const char* name;
   const char* unit;
   const char* meaning;
+  bool count = false;  // a whole number
 };
 inline constexpr std::array<DriveMetricInfo, 8> kDriveMetricInfo{{
     {"rms_phase_current", "A", "sqrt(mean_k (ia^2 + ib^2 + ic^2) / 3)"},
@@ -93,9 +94,9 @@ inline constexpr std::array<DriveMetricInfo, 8> kDriveMetricInfo{{
     {"torque_ripple6", "N m", "6th electrical harmonic of Te over [0.25 tf, 0.75 tf)"},
     {"speed_ripple6", "rad/s", "6th electrical harmonic of Omega over the same window"},
     {"f_e_window", "Hz", "mean electrical frequency over the window"},
-    {"switch_count", "1", "changes of the hysteresis comparator over the run"},
+    {"switch_count", "1", "changes of the hysteresis comparator over the run", true},
     {"f_sw_mean", "Hz", "switch_count / (2 t_end)"},
-    {"commutations", "1", "changes of the Hall sector over the run"},
+    {"commutations", "1", "changes of the Hall sector over the run", true},
 }};
 double drive_metric(const DriveMetrics& d, std::size_t i);
 

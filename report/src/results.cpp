@@ -66,6 +66,17 @@ void table(std::ostream& os, const SimResult& r, const std::vector<std::string>&
   os.write(out.data(), static_cast<std::streamsize>(out.size()));
 }
 
+// The three-phase drive's columns (docs/model.md 11.7), after the others; identification ignores them.
+bool with_phases(const SimResult& r, std::vector<std::string>& names) {
+  if (r.phase_log.empty() || r.phase_log.size() != r.log.size()) return false;
+  names.insert(names.end(), {"ia", "ib", "ic", "Te", "sector"});
+  return true;
+}
+std::size_t phase_columns(const PhaseSample& p, double* v, std::size_t n) {
+  v[n++] = p.ia + 0.0, v[n++] = p.ib + 0.0, v[n++] = p.ic + 0.0, v[n++] = p.Te + 0.0, v[n++] = p.sector;  // + 0.0: no "-0"
+  return n;
+}
+
 }  // namespace
 
 void trajectory_csv(std::ostream& os, const SimResult& r) {
@@ -75,12 +86,15 @@ void trajectory_csv(std::ostream& os, const SimResult& r) {
   if (link) names.insert(names.end(), {"q_m", "w_m"});
   for (const ChannelSpec& c : r.channels) names.emplace_back(c.name);
   const std::size_t channels = r.channels.size();
-  table(os, r, names, [channels, link](const LogRow& x, double* v) {
+  const bool phases = with_phases(r, names);
+  std::size_t k = 0;
+  table(os, r, names, [&, channels, link](const LogRow& x, double* v) {
     const double row[] = {x.q_ref, x.q, x.w, x.theta_ref, x.theta, x.Omega_ref, x.Omega, x.I_ref, x.I, x.V, x.T_ref};
     std::size_t n = 0;
     for (double value : row) v[n++] = value;
     if (link) v[n++] = x.q_m, v[n++] = x.w_m;
     for (std::size_t c = 0; c < channels; ++c) v[n++] = x.channels[c];
+    if (phases) n = phase_columns(r.phase_log[k++], v, n);
     return n;
   });
 }
@@ -94,10 +108,13 @@ std::string trajectory_csv(const SimResult& r) {
 void experiment_csv(std::ostream& os, const SimResult& r, bool with_q) {
   std::vector<std::string> names{"V", "I", "theta", "Omega"};
   if (with_q) names.emplace_back("q");
-  table(os, r, names, [with_q](const LogRow& x, double* v) {
+  const bool phases = with_phases(r, names);
+  std::size_t k = 0;
+  table(os, r, names, [&, with_q](const LogRow& x, double* v) {
     v[0] = x.V, v[1] = x.I_m, v[2] = x.theta_m, v[3] = x.Omega_m;
     if (with_q) v[4] = x.q_m;
-    return with_q ? std::size_t{5} : std::size_t{4};
+    const std::size_t n = with_q ? std::size_t{5} : std::size_t{4};
+    return phases ? phase_columns(r.phase_log[k++], v, n) : n;
   });
 }
 
@@ -128,6 +145,15 @@ nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
                                 {"integrator", to_string(sc.simulation.integrator)},
                                 {"metrics", metric_values(r.metrics)}};
   // An arm (docs/model.md section 8): `metrics` aggregates the joints, `joints` holds each one's.
+  if (r.drive) {  // the three-phase drive (docs/model.md 11.7)
+    nlohmann::ordered_json d = nlohmann::ordered_json::object();
+    for (std::size_t i = 0; i < kDriveMetricInfo.size(); ++i) {
+      const double v = drive_metric(*r.drive, i);
+      d[kDriveMetricInfo[i].name] = kDriveMetricInfo[i].count ? nlohmann::ordered_json(std::lround(v)) : json_number(v);
+    }
+    out["drive"] = d;
+    out["plant"] = "three-phase BLDC drive (docs/model.md section 11); margins: its DC-equivalent";
+  }
   if (r.joints > 1) {
     out["joints"] = nlohmann::ordered_json::array();
     for (const Metrics& m : r.joint_metrics) out["joints"].push_back(metric_values(m));

@@ -262,10 +262,13 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   a.available = true;
   a.controller = *C;
   const bool link = visit_controller(sc.controller, [](auto tag) { return kUsesLink<typename decltype(tag)::type>; });
-  a.plant = torque_to_measurement(sc.plant[0], sc.nominal[0], sc.current_loop, a.Ts, a.q_hold, link);
+  // The three-phase drive is analysed as its DC-equivalent (docs/model.md 11.8): commutation, the
+  // inverter and a hysteresis comparator have no linearisation.
+  const PlantParams<double> truth = sc.bldc.enabled ? dc_equivalent(sc.bldc, sc.plant[0]) : sc.plant[0];
+  a.plant = torque_to_measurement(truth, sc.nominal[0], sc.current_loop, a.Ts, a.q_hold, link);
   a.loop = series_loop(a.plant, a.controller);
   a.closed_loop = closed_loop_matrix(a.loop);
-  const Eigen::VectorXcd closed_loop_poles = eigen_analysis(a, sc.plant[0]);
+  const Eigen::VectorXcd closed_loop_poles = eigen_analysis(a, truth);
   if (options.frequency_response) {
     const std::vector<double> grid = analysis_grid(a.loop, closed_loop_poles, a.Ts, std::max(options.grid_points, 100), std::max(options.refine_points, 4));
     // L on the grid once; the crossings and the peak read it and refine with further evaluations.

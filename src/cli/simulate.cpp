@@ -263,6 +263,18 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
     runs.push_back(result.metrics);
     fmt::print("{}", report::metrics_table(columns, runs, false));
   }
+  if (result.drive) {  // docs/model.md 11.7
+    fmt::print("three-phase drive ({}, {} sensing, {} commutation):\n",
+               sc.inverter.current_control == CurrentControl::Averaged ? "averaged" : fmt::format("hysteresis, band {:g} A", sc.inverter.band),
+               sc.inverter.current_sensing == CurrentSensing::Pair ? "pair" : "rectified",
+               sc.inverter.commutation == Commutation::Diode ? "diode" : "ideal");
+    for (std::size_t i = 0; i < kDriveMetricInfo.size(); ++i)
+      if (kDriveMetricInfo[i].count)
+        fmt::print("{:<18}  {:<8}  {:>12}\n", kDriveMetricInfo[i].name, kDriveMetricInfo[i].unit, std::lround(drive_metric(*result.drive, i)));
+      else
+        fmt::print("{:<18}  {:<8}  {:>12.4g}\n", kDriveMetricInfo[i].name, kDriveMetricInfo[i].unit, drive_metric(*result.drive, i));
+    fmt::print("margins below: the DC-equivalent of the three-phase plant (docs/model.md 11.8)\n");
+  }
   fmt::print("{}\n", report::margins_line(analysis::margins_of(analysis::analyze_loop(sc))));
   fmt::print("wrote {}/: metrics.json, trajectory.csv, {}config.toml{}\n", folder.dir().string(),
              args.experiment ? "experiment.csv, " : "",

@@ -262,29 +262,30 @@ const std::vector<Field>& schema() {
                              is_plant ? std::function<double&(Config&, int)>([member](Config& c, int j) -> double& { return c.scenario.plant[static_cast<std::size_t>(j)].*member; })
                                       : std::function<double&(Config&, int)>([member](Config& c, int j) -> double& { return c.scenario.nominal[static_cast<std::size_t>(j)].*member; })));
       }
+      if (!is_plant) continue;
+      // The three-phase drive (docs/model.md section 11): off by default, and then none of these is read.
+      v.push_back(boolean("plant.bldc.enabled", "true plant: the three-phase BLDC drive of docs/model.md section 11 (one joint, RK4)",
+                          [](Config& c) -> bool& { return c.scenario.bldc.enabled; }));
+      v.push_back(integer("plant.bldc.p", "pole pairs", {1, 1000}, [](Config& c, long long n) { c.scenario.bldc.p = static_cast<int>(n); },
+                          [](const Config& c) { return static_cast<long long>(c.scenario.bldc.p); }));
+      const auto optional = [&v](std::string key, std::string unit, std::string meaning, std::optional<double> BldcMachine::*member) {
+        Field f{std::move(key), FieldType::OptionalReal, std::move(unit), std::move(meaning)};
+        f.optional_real = [member](Config& c) -> std::optional<double>& { return c.scenario.bldc.*member; };
+        v.push_back(f);
+      };
+      optional("plant.bldc.Rph", "ohm", "phase resistance (unset: plant.R / 2)", &BldcMachine::Rph);
+      v.push_back(real("plant.bldc.M", "H", "mutual inductance between phases (usually <= 0)", [](Config& c) -> double& { return c.scenario.bldc.M; }));
+      optional("plant.bldc.Ls", "H", "phase self inductance (unset: plant.L / 2 + M)", &BldcMachine::Ls);
+      optional("plant.bldc.ke_ph", "V s/rad", "phase back-EMF constant, flat-top value (unset: plant.KE / 2)", &BldcMachine::ke_ph);
+      optional("plant.bldc.kt_ph", "N m/A", "phase torque constant (unset: plant.Kt / 2)", &BldcMachine::kt_ph);
+      v.push_back(choice("plant.bldc.emf_shape", "back-EMF shape", {"trapezoidal", "sinusoidal"},
+                         [](Config& c, int i) { c.scenario.bldc.emf_shape = static_cast<EmfShape>(i); },
+                         [](const Config& c) { return static_cast<int>(c.scenario.bldc.emf_shape); }));
+      v.push_back(real("plant.bldc.flat_width", "rad", "flat-top width of the trapezoid, electrical, in [0, pi]", [](Config& c) -> double& { return c.scenario.bldc.flat_width; }));
+      v.push_back(real("plant.bldc.hall_offset", "rad", "Hall mounting error, electrical (> 0: the Halls read ahead)", [](Config& c) -> double& { return c.scenario.bldc.hall_offset; }));
     }
     v.push_back(real("drive.Vdc", "V", "voltage limit, |V| <= Vdc", [](Config& c) -> double& { return c.scenario.drive.Vdc; }));
     v.push_back(real("drive.Imax", "A", "current limit; torque command limited to Kt_nom Imax", [](Config& c) -> double& { return c.scenario.drive.Imax; }));
-    // The three-phase drive (docs/model.md section 11): off by default, and then none of these is read.
-    v.push_back(boolean("plant.bldc.enabled", "true plant: the three-phase BLDC drive of docs/model.md section 11 (one joint, RK4)",
-                        [](Config& c) -> bool& { return c.scenario.bldc.enabled; }));
-    v.push_back(integer("plant.bldc.p", "pole pairs", {1, 1000}, [](Config& c, long long n) { c.scenario.bldc.p = static_cast<int>(n); },
-                        [](const Config& c) { return static_cast<long long>(c.scenario.bldc.p); }));
-    const auto optional = [&v](std::string key, std::string unit, std::string meaning, std::optional<double> BldcMachine::*member) {
-      Field f{std::move(key), FieldType::OptionalReal, std::move(unit), std::move(meaning)};
-      f.optional_real = [member](Config& c) -> std::optional<double>& { return c.scenario.bldc.*member; };
-      v.push_back(f);
-    };
-    optional("plant.bldc.Rph", "Ohm", "phase resistance (unset: plant.R / 2)", &BldcMachine::Rph);
-    v.push_back(real("plant.bldc.M", "H", "mutual inductance between phases (usually <= 0)", [](Config& c) -> double& { return c.scenario.bldc.M; }));
-    optional("plant.bldc.Ls", "H", "phase self inductance (unset: plant.L / 2 + M)", &BldcMachine::Ls);
-    optional("plant.bldc.ke_ph", "V s/rad", "phase back-EMF constant, flat-top value (unset: plant.KE / 2)", &BldcMachine::ke_ph);
-    optional("plant.bldc.kt_ph", "N m/A", "phase torque constant (unset: plant.Kt / 2)", &BldcMachine::kt_ph);
-    v.push_back(choice("plant.bldc.emf_shape", "back-EMF shape", {"trapezoidal", "sinusoidal"},
-                       [](Config& c, int i) { c.scenario.bldc.emf_shape = static_cast<EmfShape>(i); },
-                       [](const Config& c) { return static_cast<int>(c.scenario.bldc.emf_shape); }));
-    v.push_back(real("plant.bldc.flat_width", "rad", "flat-top width of the trapezoid, electrical, in [0, pi]", [](Config& c) -> double& { return c.scenario.bldc.flat_width; }));
-    v.push_back(real("plant.bldc.hall_offset", "rad", "Hall mounting error, electrical (> 0: the Halls read ahead)", [](Config& c) -> double& { return c.scenario.bldc.hall_offset; }));
     v.push_back(choice("drive.current_control", "three-phase drive: averaged (section 4's current PI, duty-averaged) or hysteresis", {"averaged", "hysteresis"},
                        [](Config& c, int i) { c.scenario.inverter.current_control = static_cast<CurrentControl>(i); },
                        [](const Config& c) { return static_cast<int>(c.scenario.inverter.current_control); }));
