@@ -152,6 +152,7 @@ struct Simulation {
   long samples = 0;
   py::dict metrics;     // name -> value (metrics.json's "metrics"; None where not finite)
   py::dict trajectory;  // column -> numpy array (trajectory.csv's columns, and the measured ones)
+  py::object drive = py::none();  // the three-phase drive's metrics (metrics.json's "drive"), or None
 };
 
 // The trajectory columns, as trajectory.csv names them, then what the sensors measured.
@@ -186,6 +187,23 @@ py::dict trajectory_arrays(const SimResult& r) {
   for (std::size_t ch = 0; ch < r.channels.size(); ++ch)  // the controller's own channels, e.g. S
     for (std::size_t j = 0; j < joints; ++j)
       column(name(r.channels[ch].name, j), j, [&](const LogRow& row) { return row.channels[ch]; });
+  if (r.phase_log.size() == r.log.size() && !r.phase_log.empty()) {  // the three-phase drive's columns
+    struct Phase {
+      const char* name;
+      double (*get)(const PhaseSample&);
+    };
+    static constexpr Phase phases[] = {{"ia", [](const PhaseSample& p) { return p.ia; }},
+                                       {"ib", [](const PhaseSample& p) { return p.ib; }},
+                                       {"ic", [](const PhaseSample& p) { return p.ic; }},
+                                       {"Te", [](const PhaseSample& p) { return p.Te; }},
+                                       {"sector", [](const PhaseSample& p) { return static_cast<double>(p.sector); }}};
+    for (const Phase& ph : phases) {
+      py::array_t<double> a(n);
+      double* out = a.mutable_data();
+      for (py::ssize_t k = 0; k < n; ++k) out[k] = ph.get(r.phase_log[static_cast<std::size_t>(k)]);
+      d[ph.name] = a;
+    }
+  }
   return d;
 }
 
@@ -217,6 +235,7 @@ Simulation simulate(const std::optional<std::string>& config, const std::optiona
                r.t_stop, r.samples, {}, {}};
   s.metrics = py::dict(to_python(j["metrics"]));
   s.trajectory = trajectory_arrays(r);
+  if (j.contains("drive")) s.drive = to_python(j["drive"]);
   return s;
 }
 
@@ -399,7 +418,11 @@ PYBIND11_MODULE(fjtune, m) {
       .def_readonly("samples", &Simulation::samples)
       .def_readonly("metrics", &Simulation::metrics, "metric name -> value, as metrics.json")
       .def_readonly("trajectory", &Simulation::trajectory,
-                    "column -> numpy array: trajectory.csv's columns, then the measured q_m, theta_m, Omega_m, I_m")
+                    "column -> numpy array: trajectory.csv's columns, then the measured q_m, theta_m, Omega_m, I_m "
+                    "(the three-phase drive: and ia, ib, ic, Te, sector)")
+      .def_readonly("drive", &Simulation::drive,
+                    "the three-phase drive's metrics (plant.bldc.enabled, docs/model.md 11.7) as metrics.json's "
+                    "\"drive\", else None")
       .def("__repr__", [](const Simulation& s) {
         return fmt::format("<fjtune.Simulation {} {}, {} samples>", s.controller, s.status, s.samples);
       });

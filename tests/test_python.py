@@ -41,15 +41,19 @@ def read(path):
     return json.loads((work / path).read_text())
 
 
-def same(a, b, what):
-    """Equal numbers (both None where JSON has null), dict by dict."""
+def same(a, b, what, rtol=0.0):
+    """Equal numbers (both None where JSON has null), dict by dict and list by list; to `rtol` where given."""
     if isinstance(a, dict):
         check(set(a) <= set(b), f"{what}: keys {sorted(set(a) - set(b))} missing from the CLI's file")
         for k in a:
             if k in b:
-                same(a[k], b[k], f"{what}.{k}")
+                same(a[k], b[k], f"{what}.{k}", rtol)
+    elif isinstance(a, list) and isinstance(b, list) and rtol > 0:
+        check(len(a) == len(b), f"{what}: {len(a)} entries, CLI {len(b)}")
+        for n, (x, y) in enumerate(zip(a, b)):
+            same(x, y, f"{what}[{n}]", rtol)
     elif isinstance(a, float) and isinstance(b, float):
-        check(a == b or (math.isnan(a) and math.isnan(b)), f"{what}: module {a!r}, CLI {b!r}")
+        check(a == b or (math.isnan(a) and math.isnan(b)) or abs(a - b) <= rtol * abs(b), f"{what}: module {a!r}, CLI {b!r}")
     else:
         check(a == b, f"{what}: module {a!r}, CLI {b!r}")
 
@@ -68,6 +72,18 @@ for column in ("t", "q", "theta", "I", "V", "S"):
           f"trajectory {column} differs from trajectory.csv")
 # The override took effect: plant.K = 40 is not the default run.
 check(fjtune.simulate(controller="smc").metrics != r.metrics, "set={'plant.K': 40} changed nothing")
+
+# The three-phase drive (docs/model.md section 11): its metrics and phase columns, as the CLI's.
+cli("simulate", "--set", "plant.bldc.enabled=true", "--out", "bldc")
+b = fjtune.simulate(set={"plant.bldc.enabled": True})
+check(r.drive is None, f"a section 1 run has drive metrics: {r.drive}")
+check(isinstance(b.drive, dict), f"the three-phase run's drive: {b.drive!r}")
+if isinstance(b.drive, dict):
+    same(b.drive, read("bldc/metrics.json")["drive"], "simulate.drive")
+bcsv = np.genfromtxt(work / "bldc/trajectory.csv", delimiter=",", names=True)
+for column in ("ia", "ib", "ic", "Te", "sector"):
+    check(column in b.trajectory and np.allclose(b.trajectory[column], bcsv[column], rtol=1e-12, atol=0),
+          f"three-phase trajectory {column} differs from trajectory.csv")
 
 # Bad input is a ValueError naming the key.
 try:
@@ -136,9 +152,19 @@ cli("identify", "--log", "exp/experiment.csv", "--free", "R,L,KE,Jm,f", "--out",
 i = fjtune.identify(str(work / "exp/experiment.csv"), free="R,L,KE,Jm,f")
 written = read("id/identified.json")
 check(set(i) == set(written) - {"provenance"}, f"identify's keys {sorted(i)}")
+# The estimates to the bit; what derives from the covariance to 1e-10: ceres::Covariance factorises
+# JᵀJ by SuiteSparseQR on the system BLAS, whose kernels' summation order follows the alignment of
+# their workspace, so its last digits depend on what the process allocated before (here: the
+# three-phase run above moved them by 3e-15).
 for key in written:
-    if key not in ("provenance", "log"):  # the log's file name is as each was given it
-        same(i[key], written[key], f"identify.{key}")
+    if key in ("provenance", "log"):  # the log's file name is as each was given it
+        continue
+    if key == "parameters":
+        for name, p in written[key].items():
+            for field, v in p.items():
+                same(i[key].get(name, {}).get(field), v, f"identify.{key}.{name}.{field}", 1e-10 if field == "std_error" else 0.0)
+    else:
+        same(i[key], written[key], f"identify.{key}", 1e-10 if key in ("correlation", "covariance") else 0.0)
 check(i["solver"]["converged"], "identification converged")
 
 # robustness: summary.json's Monte Carlo, worst cases and margins.

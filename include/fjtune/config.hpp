@@ -66,6 +66,10 @@ struct TuningSpec {
   // (include/fjtune/batch.hpp): "exact" (bit-identical to the scalar loop), "fast" the same (older
   // configs' name), "off" one by one, each chain on its own.
   std::string batch = "exact";
+  // With plant.bldc.enabled (docs/model.md section 11): search on the three-phase plant itself
+  // ("three_phase"), or on its DC-equivalent ("dc_equivalent", about 20 times faster per run); either
+  // way `fjtune tune` scores the result on the three-phase plant too.
+  std::string bldc = "three_phase";
 
   static std::array<double, kMetricInfo.size()> default_weights();
   static std::vector<GainBounds> default_bounds();

@@ -308,8 +308,10 @@ std::string tune_summary(const tuning::Problem& problem, const tuning::TuneResul
   const std::vector<double> g0 = problem.initial_gains();
   for (std::size_t i = 0; i < problem.gains().size(); ++i)
     out += fmt::format("{:<10} {:>14.6g} {:>14.6g}   [{}]\n", problem.gain_label(i), g0[i], r.gains[i], problem.gains()[i].unit);
-  out += fmt::format("{:<10} {:>14.6g} {:>14.6g}   ({:.1f} % lower)\n", problem.robust() ? "cost*" : "cost", r.initial.cost,
-                     r.best.cost, 100.0 * (1.0 - r.best.cost / r.initial.cost));
+  // Higher than the initial gains' when those break a constraint the tuned ones must hold (Ms <= 2).
+  const bool lower = r.best.cost <= r.initial.cost;
+  out += fmt::format("{:<10} {:>14.6g} {:>14.6g}   ({:.1f} % {})\n", problem.robust() ? "cost*" : "cost", r.initial.cost,
+                     r.best.cost, 100.0 * std::abs(1.0 - r.best.cost / r.initial.cost), lower ? "lower" : "higher");
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
     if (config.tuning.weights[i] > 0)
       out += fmt::format("  {:<14} {:>12.6g} {:>14.6g}\n", kMetricInfo[i].name, r.initial.terms[i], r.best.terms[i]);

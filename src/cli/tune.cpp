@@ -10,6 +10,7 @@
 #include "fjtune/config.hpp"
 #include "fjtune/parallel.hpp"
 #include "fjtune/ranks.hpp"
+#include "fjtune/simulator.hpp"
 #include "fjtune/report/output.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/tune.hpp"
@@ -49,10 +50,26 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
     inputs.option("--design", args.design.value_or("(none)"));
     agree_across_ranks(ranks, inputs);
   }
+  // docs/model.md 11.7: on the three-phase plant tv_voltage counts every commutation's voltage transient.
+  if (config.scenario.bldc.enabled && config.tuning.bldc == "three_phase" && config.tuning.weights[metric_index("tv_voltage")] > 0 &&
+      (!ranks || ranks->rank() == 0))
+    fmt::print(stderr,
+               "note: on the three-phase plant tv_voltage counts every commutation's voltage transient (about 1e4 V in the "
+               "default move), so its weight {:g} outweighs itae_theta: the search trades tracking for fewer voltage steps. "
+               "Set tuning.weights.tv_voltage = 0, or tuning.bldc = \"dc_equivalent\" to search on the DC-equivalent\n",
+               config.tuning.weights[metric_index("tv_voltage")]);
   std::optional<report::OutputFolder> folder;
   if (writes_results())
     folder.emplace(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
-  const tuning::Problem problem(config, kind, args.robust, nullptr,
+  // The three-phase drive tuned on its DC-equivalent (tuning.bldc): the search's plant is section 1's
+  // winding with R = 2 Rph, L = 2 (Ls - M), KE = 2 ke_ph, Kt = 2 kt_ph (docs/model.md 11.8).
+  const bool three_phase = config.scenario.bldc.enabled;
+  Config search = config;
+  if (three_phase && config.tuning.bldc == "dc_equivalent") {
+    search.scenario.plant[0] = dc_equivalent(config.scenario.bldc, config.scenario.plant[0]);
+    search.scenario.bldc.enabled = false;
+  }
+  const tuning::Problem problem(search, kind, args.robust, nullptr,
                                 args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 
   install_stop_handlers();
@@ -74,6 +91,31 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
 
   const bool plotted = report::write_tune_outputs(*folder, "", problem, r, config, report::provenance(command_line),
                                                   config_header(command_line), design ? &*design : nullptr);
+  // The tuned gains on the three-phase plant itself (and, when the search ran on it, on its DC-equivalent).
+  std::string three_phase_lines;
+  if (three_phase && r.status != tuning::TuneStatus::Interrupted) {
+    ordered_json scores = ordered_json::object();
+    const auto score = [&](const char* name, Scenario s) {
+      const std::vector<GainInfo> infos = gains_of(kind);
+      for (std::size_t i = 0; i < infos.size(); ++i) gain(s, infos[i]) = r.gains[i];
+      const SimResult run = simulate(s);
+      const double cost = weighted_cost(run.metrics, run.status == RunStatus::Ok, run.t_stop, s.simulation.t_end, config.tuning.weights);
+      ordered_json j = report::metrics_json(s, run);
+      j["cost"] = cost;
+      scores[name] = j;
+      three_phase_lines += fmt::format("  on the {}: cost {:.6g}, itae_theta {:.6g}, tv_voltage {:.6g}{}\n",
+                                       std::string(name) == "three_phase" ? "three-phase plant" : "DC-equivalent", cost,
+                                       run.metrics.itae_theta, run.metrics.tv_voltage,
+                                       run.drive ? fmt::format(", torque_ripple6 {:.4g}", run.drive->torque_ripple6) : "");
+    };
+    Scenario dc = config.scenario;
+    dc.plant[0] = dc_equivalent(config.scenario.bldc, config.scenario.plant[0]);
+    dc.bldc.enabled = false;
+    score("three_phase", config.scenario);
+    score("dc_equivalent", dc);
+    scores["searched_on"] = config.tuning.bldc;
+    folder->write("three_phase.json", scores.dump(2) + "\n");
+  }
   ordered_json run{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}};
   if (ranks) run["ranks"] = ranks->size();
   folder->write("run.json", run.dump(2) + "\n");
@@ -92,7 +134,10 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   if (!r.message.empty()) fmt::print("  note: {}\n", r.message);
   if (design) fmt::print("{}", tuning::bound_line(*design));
   fmt::print("{}", report::tune_summary(problem, r, config));
-  fmt::print("wrote {}/: gains.json, history.csv, config.toml{}\n", folder->dir().string(),
+  if (!three_phase_lines.empty())
+    fmt::print("the tuned gains (searched on the {}; docs/model.md section 11):\n{}",
+               config.tuning.bldc == "dc_equivalent" ? "DC-equivalent" : "three-phase plant", three_phase_lines);
+  fmt::print("wrote {}/: gains.json, history.csv, config.toml{}{}\n", folder->dir().string(), three_phase_lines.empty() ? "" : ", three_phase.json",
              plotted ? ", convergence.svg, response.svg" : "");
   if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot tune.gp)\n");
   return stopped_late ? 130 : code;

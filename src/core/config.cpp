@@ -132,6 +132,10 @@ void add_tuning_fields(std::vector<Field>& v) {
                             "plants) in one batch, bit-identical to one by one: exact; fast (the same, kept for older "
                             "configs); off (one by one, each chain on its own)",
                             {"exact", "fast", "off"}, [](Config& c) -> std::string& { return c.tuning.batch; }));
+  v.push_back(string_choice("tuning.bldc",
+                            "with plant.bldc.enabled: search on the three-phase plant (three_phase) or on its DC-equivalent "
+                            "(dc_equivalent, about 20 times faster); tune scores the result on the three-phase plant either way",
+                            {"three_phase", "dc_equivalent"}, [](Config& c) -> std::string& { return c.tuning.bldc; }));
   for (std::size_t i = 0; i < kMetricInfo.size(); ++i) {
     const MetricInfo& m = kMetricInfo[i];
     v.push_back(real("tuning.cost." + std::string(m.name), weight_unit(m), "weight of this metric in the cost",

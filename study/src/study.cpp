@@ -517,6 +517,122 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
           {"duels", duels}};
   return md;
 }
+
+// Part 7: designs made on the DC-equivalent winding of section 1 (the paper's gains and part 2's
+// tuned ones), run on the three-phase drive of docs/model.md section 11 (Hall commutation, the
+// inverter's diodes) under averaged and under hysteresis current control, true plant = nominal.
+// `designs`: the paper's PI and SMC, then the tuned PI and SMC.
+std::string three_phase_section(const report::OutputFolder& folder, const Config& config,
+                                const std::vector<std::pair<std::string, Scenario>>& designs, nlohmann::ordered_json& out) {
+  struct Plant {
+    const char* label;
+    const char* key;
+    bool bldc;
+    CurrentControl control;
+  };
+  const Plant plants[] = {{"DC-equivalent (section 1)", "dc_equivalent", false, CurrentControl::Averaged},
+                          {"three-phase, averaged", "averaged", true, CurrentControl::Averaged},
+                          {"three-phase, hysteresis", "hysteresis", true, CurrentControl::Hysteresis}};
+  const auto& w = config.tuning.weights;
+  const std::size_t i_tv = metric_index("tv_voltage");
+  std::string table =
+      "| design | plant | cost | itae_theta [rad s²] | final_e_q [rad] | tv_voltage [V] | torque_ripple6 [N m] | "
+      "speed_ripple6 [rad/s] | switching [kHz] |\n"
+      "|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
+  std::vector<std::array<double, 3>> itae(designs.size()), tv_share(designs.size());
+  std::string itae_csv = "# design,dc_equivalent,averaged,hysteresis (itae_theta, rad s^2)\n";
+  // The last design's torque near peak speed on each plant (the DC-equivalent's: Kt I).
+  const double t0 = 0.5 * config.scenario.trajectory.tf - 0.01, t1 = t0 + 0.02;
+  std::vector<std::array<double, 4>> torque;
+  out = nlohmann::ordered_json::object();
+  for (std::size_t d = 0; d < designs.size(); ++d) {
+    const auto& [label, base] = designs[d];
+    for (std::size_t p = 0; p < 3; ++p) {
+      Scenario s = base;
+      s.bldc.enabled = plants[p].bldc;
+      s.inverter.current_control = plants[p].control;
+      const bool last = d + 1 == designs.size();
+      const SimResult r = simulate(s, {last ? 1L : 0L});
+      const bool ok = r.status == RunStatus::Ok;
+      const double cost = weighted_cost(r.metrics, ok, r.t_stop, s.simulation.t_end, w);
+      const Metrics& m = r.metrics;
+      const auto drive_cell = [&](double v) { return r.drive ? fmt::format("{:.4g}", v) : std::string("-"); };
+      table += fmt::format("| {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {} | {} | {} |\n", label, plants[p].label, cost,
+                           m.itae_theta, m.final_e_q, m.tv_voltage, drive_cell(r.drive ? r.drive->torque_ripple6 : 0.0),
+                           drive_cell(r.drive ? r.drive->speed_ripple6 : 0.0),
+                           r.drive && r.drive->switch_count > 0 ? fmt::format("{:.1f}", r.drive->f_sw_mean / 1e3) : std::string("-"));
+      itae[d][p] = ok ? m.itae_theta : std::numeric_limits<double>::quiet_NaN();
+      tv_share[d][p] = cost > 0 ? w[i_tv] * m.tv_voltage / cost : 0.0;
+      if (last) {
+        for (std::size_t k = 0, row = 0; k < r.log.size(); ++k) {
+          const LogRow& x = r.log[k];
+          if (x.t < t0 || x.t > t1) continue;
+          if (p == 0) torque.push_back({x.t, s.plant[0].Kt * x.I, 0.0, 0.0});
+          else if (row < torque.size()) torque[row][p + 1] = r.phase_log[k].Te;
+          ++row;
+        }
+      }
+      nlohmann::ordered_json j = report::metrics_json(s, r);
+      j["cost"] = cost;
+      out[label][plants[p].key] = j;
+    }
+    itae_csv += fmt::format("\"{}\",{},{},{}\n", label, itae[d][0], itae[d][1], itae[d][2]);
+  }
+  folder.write("three_phase/itae.csv", itae_csv);
+  std::string torque_csv = "t,dc_equivalent,averaged,hysteresis\n";
+  for (const auto& row : torque) torque_csv += fmt::format("{},{},{},{}\n", row[0], row[1], row[2], row[3]);
+  folder.write("three_phase/torque.csv", torque_csv);
+  const std::string& last_label = designs.back().first;
+  const std::string script = report::gnuplot_terminal(900, 380) +
+      "set datafile separator ','\nset output 'three_phase/itae.svg'\n"
+      "set title 'Motor-side tracking (itae\\_theta) of each design on each plant'\nset style data histograms\n"
+      "set style histogram clustered gap 1\nset style fill solid 0.8 border -1\nset boxwidth 0.9\nset logscale y\n"
+      "set ylabel 'itae\\_theta [rad s^2] (log)'\nset format y '10^{%L}'\nset key inside top left\nset grid ytics\n"
+      "plot 'three_phase/itae.csv' using 2:xtic(1) title 'DC-equivalent (section 1)' lc rgb '#4477aa', "
+      "'' using 3 title 'three-phase, averaged current PI' lc rgb '#ee6677', "
+      "'' using 4 title 'three-phase, hysteresis' lc rgb '#228833'\n"
+      "unset logscale y\nset format y '%g'\nset style data lines\n" + report::gnuplot_terminal(900, 380) +
+      fmt::format("set output 'three_phase/torque.svg'\nset title '{}: electromagnetic torque near peak speed'\n"
+                  "set xlabel 't [s]'\nset ylabel 'torque [N m]'\nset key bottom right\n"
+                  "plot 'three_phase/torque.csv' skip 1 using 1:2 with lines lw 2 lc rgb '#4477aa' title 'DC-equivalent: K_t I', "
+                  "'' skip 1 using 1:3 with lines lw 1.5 lc rgb '#ee6677' title 'three-phase, averaged: T_e', "
+                  "'' skip 1 using 1:4 with lines lw 1 lc rgb '#228833' title 'three-phase, hysteresis: T_e'\n",
+                  last_label);
+  const bool drawn = report::run_gnuplot(folder.staging(), "three_phase/figures.gp", script);
+  // What the drive does to each controller's tuned design (designs 2 and 3: PI, SMC), and to their order.
+  const auto ratio = [&](std::size_t d, std::size_t p) { return itae[d][p] / itae[d][0]; };
+  const auto order = [&](std::size_t p) {
+    const double r = itae[3][p] / itae[2][p];  // tuned SMC against tuned PI
+    return r < 1 ? fmt::format("the SMC {:.3g} times better than the PI", 1 / r) : fmt::format("the SMC {:.3g} times worse than the PI", r);
+  };
+  std::string md = fmt::format(
+      "## 7. The designs on a three-phase drive\n\n"
+      "Every design above was made on section 1's motor, a DC-equivalent winding. Here the paper's gains and part 2's "
+      "tuned gains run, unchanged, on the three-phase BLDC drive of docs/model.md section 11 (the same motor split into "
+      "phases: {} pole pairs, 120° trapezoidal back-EMF, Hall six-step commutation, a two-level inverter whose outgoing "
+      "phase freewheels through a diode), under the averaged current PI and under hysteresis current control (band "
+      "{:g} A), true plant = nominal model.\n\n"
+      "**What changes**: the tuned SMC's motor-side tracking (`itae_theta`) is {:.3g} times its DC-equivalent value "
+      "on the averaged drive and {:.3g} times with hysteresis; the tuned PI's {:.3g} and {:.3g} times. Tuned designs "
+      "compared, {} on the DC-equivalent, {} on the averaged drive, and {} with hysteresis.\n\n",
+      config.scenario.bldc.p, config.scenario.inverter.band, ratio(3, 1), ratio(3, 2), ratio(2, 1), ratio(2, 2), order(0),
+      order(1), order(2));
+  if (drawn) md += "![itae_theta per design and plant](three_phase/itae.svg)\n\n![torque](three_phase/torque.svg)\n\n";
+  else md += "(gnuplot was not available: run `gnuplot three_phase/figures.gp` to draw the figures.)\n\n";
+  md += fmt::format(
+      "The same cost as part 2, on each plant:\n\n{}\n"
+      "Reading: the drive dips the torque at every commutation (with pair sensing the current loop sees the pair current "
+      "drop and answers with a voltage burst); a design that holds the motor angle stiffly through its boundary layer "
+      "passes the dips on to it, and hysteresis control, far faster than the 500 Hz current PI, shrinks them. The "
+      "cost's `tv_voltage` term counts each commutation's voltage transient and, with hysteresis, the switching "
+      "quantisation of the sample-mean voltage: for {} it is {:.0f} % of the cost on the DC-equivalent, {:.0f} % "
+      "averaged and {:.0f} % with hysteresis, so on the three-phase plant the cost ranks the designs by their voltage "
+      "activity; `itae_theta` is the paper's measure. `fjtune tune` with `plant.bldc.enabled = true` says so, and "
+      "`tuning.bldc = \"dc_equivalent\"` searches on the DC-equivalent and scores on the drive.\n\n",
+      table, last_label, 100 * tv_share.back()[0], 100 * tv_share.back()[1], 100 * tv_share.back()[2]);
+  return md;
+}
+
 }  // namespace
 
 Outcome run(const Config& config, const report::OutputFolder& folder, const nlohmann::ordered_json& prov,
@@ -793,6 +909,14 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
                                                 {"smc", report::metrics_json(arm_tuned.smc, arm_tuned.r_smc)}}},
                                      {"cost", {{"pi", arm_pi.best.cost}, {"smc", arm_smc.best.cost}}},
                                      {"wins", {{"pi", arm_wins.pi}, {"smc", arm_wins.smc}}}};
+  if (stopped()) return interrupted_after(6);
+
+  // 7. The designs of parts 1-2 on the three-phase drive (docs/model.md section 11).
+  progress("study: the designs on the three-phase drive ...");
+  nlohmann::ordered_json three_phase_json;
+  md += three_phase_section(folder, config,
+                            {{"PI, paper", defaults.pi}, {"SMC, paper", defaults.smc}, {"PI, tuned", tuned.pi}, {"SMC, tuned", tuned.smc}},
+                            three_phase_json);
   write_report();
   nlohmann::ordered_json id_json = nlohmann::ordered_json::object();
   for (int i : ident.free_index)
@@ -813,7 +937,8 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   summary["conclusion"] = conclusion;
   summary["contest"] = contest_json;
   summary["arm"] = arm_json;
-  if (stopped()) return interrupted_after(5);  // a signal while part 6's figures were drawn
+  summary["three_phase"] = three_phase_json;
+  if (stopped()) return interrupted_after(6);  // a signal while part 7's runs or the figures were drawn
   folder.write("study.json", summary.dump(2) + "\n");
   outcome.metrics = {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics};
   outcome.runs_ok = defaults.r_pi.status == RunStatus::Ok && defaults.r_smc.status == RunStatus::Ok &&
