@@ -159,9 +159,9 @@ int main(int argc, char** argv) {
   tn->callback([&] { run = [&] { return run_tune(tune, command_line); }; });
 
   StudyArgs study;
-  CLI::App* st = app.add_subcommand("study", "The study, in six parts: PI and SMC at the paper's gains (figures 5-9) and tuned; identified from an "
+  CLI::App* st = app.add_subcommand("study", "The study, in seven parts: PI and SMC at the paper's gains (figures 5-9) and tuned; identified from an "
                                     "experiment and re-tuned; their robustness; a contest of the motor-side laws (PI, SMC, ISMC, STA) "
-                                    "under five designs on held-out draws; the two-link arm. One report");
+                                    "under five designs on held-out draws; the two-link arm; the designs on a three-phase drive. One report");
   add_scenario_options(st, study.scenario);
   st->add_option("--out", study.out, "Output folder (default results/study; an earlier study there is replaced)");
   st->add_flag("--force", study.force, "Replace an earlier fjtune output folder (refused if it holds files fjtune did not write)");
