@@ -193,9 +193,17 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
                         "identification/nominal.toml", "robustness/datasheet/report.html",
                         "robustness/datasheet/summary.json", "robustness/identified/report.html", "arm/config.toml",
                         "arm/tuning/pi/gains.json", "arm/tuning/smc/response.svg", "arm/tuned/pi/metrics.json",
-                        "arm/robustness/report.html", "arm/robustness/samples.csv"})
+                        "arm/robustness/report.html", "arm/robustness/samples.csv", "three_phase/itae.svg",
+                        "three_phase/torque.svg", "three_phase/itae.csv"})
     EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
   const auto j = nlohmann::json::parse(read(dir / "s/study.json"));
+  // Part 7: the four designs on the DC-equivalent and on the three-phase drive in both modes; the
+  // DC-equivalent runs are part 1's and part 2's runs, number for number.
+  ASSERT_EQ(j["three_phase"].size(), 4u);
+  EXPECT_EQ(j["three_phase"]["SMC, paper"]["dc_equivalent"]["metrics"], j["defaults"]["smc"]["metrics"]);
+  EXPECT_EQ(j["three_phase"]["PI, tuned"]["dc_equivalent"]["metrics"], j["tuned"]["pi"]["metrics"]);
+  EXPECT_EQ(j["three_phase"]["SMC, paper"]["averaged"]["drive"]["commutations"].get<long>(), 444);
+  EXPECT_GT(j["three_phase"]["SMC, tuned"]["hysteresis"]["drive"]["switch_count"].get<long>(), 100000);
   // Part 6: the arm, both controllers tuned on it (every joint's gains), and its robustness per joint.
   EXPECT_EQ(j["arm"]["tuned"]["pi"]["joints"].size(), 2u);
   const auto arm_gains = nlohmann::json::parse(read(dir / "s/arm/tuning/smc/gains.json"));
@@ -1010,4 +1018,26 @@ TEST_F(Cli, SimulateRunsTheThreePhaseDrive) {
     EXPECT_NE(bad.output.find(key), std::string::npos) << bad.output;
     EXPECT_FALSE(fs::exists(dir / "refused")) << set;
   }
+}
+
+// tune on the three-phase drive (docs/model.md section 11): searched on its DC-equivalent, the
+// result is scored on both plants; the DC-equivalent's score is the search's own (the default drive
+// is the default winding split in two phases, exactly), and the three-phase search prints its note.
+TEST_F(Cli, TuneOnTheThreePhaseDriveScoresBothPlants) {
+  const std::string budget = " --set tuning.starts=1 --set tuning.global_evaluations=20 --set tuning.local_evaluations=10";
+  const CommandResult r = fjtune("tune --controller pi --set plant.bldc.enabled=true --set tuning.bldc=dc_equivalent --out t" + budget, dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("searched on the DC-equivalent"), std::string::npos) << r.output;
+  const auto scores = nlohmann::json::parse(read(dir / "t/three_phase.json"));
+  const auto gains = nlohmann::json::parse(read(dir / "t/gains.json"));
+  EXPECT_EQ(scores["searched_on"], "dc_equivalent");
+  EXPECT_EQ(scores["dc_equivalent"]["cost"].get<double>(), gains["cost"].get<double>());
+  EXPECT_EQ(scores["three_phase"]["drive"]["commutations"].get<long>() > 400, true);
+  // On the drive, tv_voltage counts every commutation's transient: orders of magnitude above the winding's.
+  EXPECT_GT(scores["three_phase"]["metrics"]["tv_voltage"].get<double>(), 100 * scores["dc_equivalent"]["metrics"]["tv_voltage"].get<double>());
+  const CommandResult on_drive = fjtune("tune --controller pi --set plant.bldc.enabled=true --out d" + budget, dir);
+  ASSERT_EQ(on_drive.code, 0) << on_drive.output;
+  EXPECT_NE(on_drive.output.find("note: on the three-phase plant tv_voltage counts every commutation"), std::string::npos) << on_drive.output;
+  EXPECT_EQ(nlohmann::json::parse(read(dir / "d/three_phase.json"))["three_phase"]["cost"].get<double>(),
+            nlohmann::json::parse(read(dir / "d/gains.json"))["cost"].get<double>());
 }
