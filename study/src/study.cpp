@@ -593,7 +593,7 @@ std::string three_phase_section(const report::OutputFolder& folder, const Config
       "'' using 4 title 'three-phase, hysteresis' lc rgb '#228833'\n"
       "unset logscale y\nset format y '%g'\nset style data lines\n" + report::gnuplot_terminal(900, 380) +
       fmt::format("set output 'three_phase/torque.svg'\nset title '{}: electromagnetic torque near peak speed'\n"
-                  "set xlabel 't [s]'\nset ylabel 'torque [N m]'\nset key bottom right\n"
+                  "set xlabel 't [s]'\nset ylabel 'torque [N m]'\n"
                   "plot 'three_phase/torque.csv' skip 1 using 1:2 with lines lw 2 lc rgb '#4477aa' title 'DC-equivalent: K_t I', "
                   "'' skip 1 using 1:3 with lines lw 1.5 lc rgb '#ee6677' title 'three-phase, averaged: T_e', "
                   "'' skip 1 using 1:4 with lines lw 1 lc rgb '#228833' title 'three-phase, hysteresis: T_e'\n",
