@@ -12,6 +12,7 @@
 #include "fjtune/bldc.hpp"
 #include "fjtune/error.hpp"
 #include "fjtune/simulator.hpp"
+#include "printed.hpp"
 
 using namespace fjtune;
 
@@ -19,20 +20,6 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180;
-
-// A value printed in docs/model.md with the digits it shows: half a unit of its last digit.
-void expect_printed(double value, const char* printed, const std::string& what) {
-  const double expected = std::strtod(printed, nullptr);
-  std::string mantissa(printed);
-  int exponent = 0;
-  if (const auto e = mantissa.find_first_of("eE"); e != std::string::npos) {
-    exponent = std::atoi(mantissa.c_str() + e + 1);
-    mantissa.resize(e);
-  }
-  const auto dot = mantissa.find('.');
-  const int decimals = dot == std::string::npos ? 0 : static_cast<int>(mantissa.size() - dot - 1);
-  EXPECT_NEAR(value, expected, 0.5 * std::pow(10.0, exponent - decimals)) << what << ": docs/model.md prints " << printed;
-}
 
 Scenario three_phase(ControllerKind c) {
   Scenario s;
