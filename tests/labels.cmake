@@ -46,8 +46,10 @@ set(fjtune_cli_pattern "^Cli(Arm)?\\.")
 # CI's sanitizer pass: 223 s and 130 s, a third of its CPU): the eight-parameter fit of a clean log
 # and another tool's log fit; the Ceres fit, the columns and units and the report run sanitized in
 # Cli.ExperimentThenIdentify... (185 s there), IdentifyLogs.AHeldOutLog... (66 s) and the
-# LogColumns reader tests of test_identify_io.cpp.
-set(fjtune_unsanitized_pattern "^(Cli\\.IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates|\
+# LogColumns reader tests of test_identify_io.cpp. And the two tunes on the three-phase drive (5 s
+# in Release, each of its runs 20 times a section 1 run; the drive runs sanitized in
+# Cli.SimulateRunsTheThreePhaseDrive and Bldc.*).
+set(fjtune_unsanitized_pattern "^(Cli\\.IdentifyReadsAnotherToolsColumnsFitsTwoLogsAndValidates|Cli\\.TuneOnTheThreePhaseDriveScoresBothPlants|\
 Identify\\.CleanLogGivesEveryFreeParameterWithinOnePercent|LogColumns\\.ALogOfAnotherToolIdentifiesToTheSameParameters|\
 Identify\\.TheScalingOfEtaKJ1AndM1IsReportedUnidentifiable|\
 Identify\\.ConvergesFromTheNominalValuesWithoutTheEquationErrorStart|\
