@@ -106,6 +106,40 @@ TEST(Bldc, ConductionSetsConserveCurrentAndPower) {
   EXPECT_EQ(d1[6], 0.0);
 }
 
+// 11.8: "an open phase pushed above the rail by its back-EMF starts conducting with a negative
+// current" (and below the rail, with a positive one). No current anywhere, averaged control at
+// V = 0 (the pair's legs at Vdc/2), and the motor spun so fast that the off phase's back-EMF
+// passes Vdc/2: at theta_e = 35 deg (sector 0, pair a-b) phase c is near its +1 top, F = 0.83, so
+// e_c = ±24 V. A 10 us sample keeps the sector.
+TEST(Bldc, AnOpenPhaseBeyondTheRailStartsConductingThroughItsDiode) {
+  for (const double speed : {1500.0, -1500.0}) {
+    Scenario s = three_phase(kind_of<CascadePi>());
+    s.simulation.Ts = 1e-5;
+    BldcDrive d(s);
+    State x = State::Zero();
+    x[kTheta] = 35 * kDeg / s.bldc.p;
+    x[kOmega] = speed;
+    d.start(x);
+    ASSERT_EQ(d.sector(), 0);
+    ASSERT_EQ(d.full_state()[6], 0.0);
+    d.sample(0.0, 0.0, false);
+    const BldcDrive::Full& y = d.full_state();
+    EXPECT_EQ(d.sector(), 0) << "still in sector 0 after one sample";
+    if (speed > 0) EXPECT_LT(y[6], -1e-3) << "above the upper rail: the upper diode, a negative current";
+    else EXPECT_GT(y[6], 1e-3) << "below the lower rail: the lower diode, a positive current";
+    EXPECT_NEAR(y[4] + y[5] + y[6], 0.0, 1e-12);
+  }
+  // At the sector's centre the off phase's back-EMF is 0: it stays open.
+  const Scenario s = three_phase(kind_of<CascadePi>());
+  BldcDrive d(s);
+  State x = State::Zero();
+  x[kTheta] = 60 * kDeg / s.bldc.p;
+  x[kOmega] = 1.0;
+  d.start(x);
+  d.sample(0.0, 0.0, false);
+  EXPECT_EQ(d.full_state()[6], 0.0);
+}
+
 // The DC-equivalent limit of 11.8: ideal commutation and a square back-EMF are section 1
 // integrated by RK4 at h = Ts / n_fast.
 TEST(Bldc, IdealCommutationWithSquareEmfIsSectionOne) {

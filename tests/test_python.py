@@ -144,6 +144,15 @@ tl = fjtune.tune(controller="composite", cost="link", seed=5, set=small)
 gl = read("tune_link/gains.json")
 for key in ("gains", "cost", "metrics", "evaluations"):
     same(tl[key], gl[key], f"tune(cost='link').{key}")
+# The three-phase drive searched on its DC-equivalent (tuning.bldc): the module searches as the CLI.
+bsmall = {**small, "plant.bldc.enabled": True, "tuning.bldc": "dc_equivalent"}
+bsets = [a for k, v in bsmall.items() for a in ("--set", f"{k}={str(v).lower() if isinstance(v, bool) else v}")]
+cli("tune", "--controller", "pi", "--seed", "5", *bsets, "--out", "tune_bldc")
+tb = fjtune.tune(controller="pi", seed=5, set=bsmall)
+gb = read("tune_bldc/gains.json")
+for key in ("gains", "cost", "evaluations"):
+    same(tb[key], gb[key], f"tune(tuning.bldc=dc_equivalent).{key}")
+check(read("tune_bldc/three_phase.json")["dc_equivalent"]["cost"] == gb["cost"], "three_phase.json's DC-equivalent cost is the search's")
 
 # identify: the parameters of identified.json from the same experiment log.
 experiment = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "experiment.toml")

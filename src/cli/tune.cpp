@@ -61,15 +61,10 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   std::optional<report::OutputFolder> folder;
   if (writes_results())
     folder.emplace(args.out.value_or("results/tune/" + name + (args.robust ? "_robust" : "") + (design ? "_bound" : "")), args.force);
-  // The three-phase drive tuned on its DC-equivalent (tuning.bldc): the search's plant is section 1's
+  // The three-phase drive: tuning.bldc = "dc_equivalent" makes the Problem search on section 1's
   // winding with R = 2 Rph, L = 2 (Ls - M), KE = 2 ke_ph, Kt = 2 kt_ph (docs/model.md 11.8).
   const bool three_phase = config.scenario.bldc.enabled;
-  Config search = config;
-  if (three_phase && config.tuning.bldc == "dc_equivalent") {
-    search.scenario.plant[0] = dc_equivalent(config.scenario.bldc, config.scenario.plant[0]);
-    search.scenario.bldc.enabled = false;
-  }
-  const tuning::Problem problem(search, kind, args.robust, nullptr,
+  const tuning::Problem problem(config, kind, args.robust, nullptr,
                                 args.joint ? std::optional<int>(static_cast<int>(*args.joint) - 1) : std::nullopt);
 
   install_stop_handlers();
