@@ -66,6 +66,8 @@ PlantParams<double> dc_equivalent(const BldcMachine& m, const PlantParams<double
 // The back-EMF shape F(th) of 11.2 (th electrical, any real), and the Hall sector of 11.3 (0..5)
 // of the Halls' angle th_h.
 double emf_shape(const BldcResolved& m, double th);
+// F of the phases a, b, c at electrical angle th_e (they lag by 0, 2 pi/3, 4 pi/3).
+std::array<double, 3> phase_shapes(const BldcResolved& m, double th_e);
 int hall_sector(double th_h);
 // The sector's positive, negative and off phase (0 = a, 1 = b, 2 = c), 11.3's table.
 inline constexpr std::array<std::array<int, 3>, 6> kSectorPhases{{{0, 1, 2}, {0, 2, 1}, {1, 2, 0}, {1, 0, 2}, {2, 0, 1}, {2, 1, 0}}};

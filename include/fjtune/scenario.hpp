@@ -84,6 +84,10 @@ struct Scenario {
   long sample_count() const;
 };
 
+// The scenario with its three-phase drive replaced by the drive's DC-equivalent winding (docs/model.md
+// 11.8) and turned off; `s` itself when the drive is off.
+Scenario dc_equivalent(const Scenario& s);
+
 // Checks every rule a simulation needs (positive inertias, 0 < eta <= 1, Ts > 0, tf <= t_end,
 // …). Throws InputError naming the key and the rule; `where(key)` may prefix the message with
 // the key's origin (a file and line); by default it returns "".

@@ -103,11 +103,8 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
                                        run.metrics.itae_theta, run.metrics.tv_voltage,
                                        run.drive ? fmt::format(", torque_ripple6 {:.4g}", run.drive->torque_ripple6) : "");
     };
-    Scenario dc = config.scenario;
-    dc.plant[0] = dc_equivalent(config.scenario.bldc, config.scenario.plant[0]);
-    dc.bldc.enabled = false;
     score("three_phase", config.scenario);
-    score("dc_equivalent", dc);
+    score("dc_equivalent", dc_equivalent(config.scenario));
     scores["searched_on"] = config.tuning.bldc;
     folder->write("three_phase.json", scores.dump(2) + "\n");
   }

@@ -55,6 +55,10 @@ double emf_shape(const BldcResolved& m, double th) {
   return std::clamp(s * 2 / (kPi - m.flat_width), -1.0, 1.0);
 }
 
+std::array<double, 3> phase_shapes(const BldcResolved& m, double th_e) {
+  return {emf_shape(m, th_e), emf_shape(m, th_e - 2 * kPi / 3), emf_shape(m, th_e - 4 * kPi / 3)};
+}
+
 int hall_sector(double th_h) {
   double r = std::fmod(th_h - kPi / 6, 2 * kPi);
   if (r < 0) r += 2 * kPi;
@@ -88,8 +92,8 @@ const std::string& BldcDrive::error() {
 }
 
 double BldcDrive::torque(const Full& y) const {
-  const double th = m_.p * y[2];
-  return m_.kt * (emf_shape(m_, th) * y[4] + emf_shape(m_, th - 2 * kPi / 3) * y[5] + emf_shape(m_, th - 4 * kPi / 3) * y[6]);
+  const std::array<double, 3> f = phase_shapes(m_, m_.p * y[2]);
+  return m_.kt * (f[0] * y[4] + f[1] * y[5] + f[2] * y[6]);
 }
 
 double BldcDrive::measured_current(const Full& y, int sector) const {
@@ -104,7 +108,7 @@ BldcDrive::Full BldcDrive::derivative(const Full& y, const std::array<bool, 3>& 
   const PlantParams<double>& p = plant_;
   const double q = y[0], w = y[1], th = y[2], Om = y[3];
   const double th_e = m_.p * th;
-  const std::array<double, 3> f{emf_shape(m_, th_e), emf_shape(m_, th_e - 2 * kPi / 3), emf_shape(m_, th_e - 4 * kPi / 3)};
+  const std::array<double, 3> f = phase_shapes(m_, th_e);
   std::array<double, 3> e;
   for (int x = 0; x < 3; ++x) e[x] = m_.ke * f[x] * Om;
   const double Te = m_.kt * (f[0] * y[4] + f[1] * y[5] + f[2] * y[6]);
@@ -233,19 +237,19 @@ double BldcDrive::sample(double I_ref, double V, bool last) {
         else if (i < 0) conducting[x] = true, vt[x] = Vdc_, dir[x] = -1;
       }
       // A leg with no current conducts when its open-circuit voltage leaves the rails.
-      const double th_e = m_.p * y_[2];
+      const std::array<double, 3> f = phase_shapes(m_, m_.p * y_[2]);
       for (int x = 0; x < 3; ++x) {
         if (conducting[x] || locked[x] || x == held_open) continue;
         double vN = 0;
         int others = 0;
         for (int z = 0; z < 3; ++z)
           if (z != x && conducting[z]) {
-            vN += vt[z] - m_.ke * emf_shape(m_, th_e - z * 2 * kPi / 3) * y_[3];
+            vN += vt[z] - m_.ke * f[z] * y_[3];
             ++others;
           }
         if (others == 0) continue;
         vN /= others;
-        const double v_oc = vN + m_.ke * emf_shape(m_, th_e - x * 2 * kPi / 3) * y_[3];
+        const double v_oc = vN + m_.ke * f[x] * y_[3];
         if (v_oc > Vdc_) conducting[x] = true, vt[x] = Vdc_, dir[x] = -1;
         else if (v_oc < 0) conducting[x] = true, vt[x] = 0.0, dir[x] = 1;
       }

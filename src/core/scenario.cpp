@@ -81,6 +81,14 @@ void check_gains(const Checker& ch, const Scenario& s) {
 
 }  // namespace
 
+Scenario dc_equivalent(const Scenario& s) {
+  Scenario dc = s;
+  if (!s.bldc.enabled) return dc;
+  dc.plant[0] = dc_equivalent(s.bldc, s.plant[0]);
+  dc.bldc.enabled = false;
+  return dc;
+}
+
 long Scenario::sample_count() const { return std::lround(simulation.t_end / simulation.Ts); }
 
 void validate(const Scenario& s, const std::function<std::string(const std::string&)>& where) {

@@ -33,10 +33,7 @@ Problem::Problem(const Config& config, ControllerKind controller, bool robust, E
       uncertainty_(config.uncertainty), joint_(joint), evaluator_(std::move(evaluator)) {
   base_.controller = controller;
   // The three-phase drive searched on its DC-equivalent (tuning.bldc, docs/model.md 11.8).
-  if (base_.bldc.enabled && spec_.bldc == "dc_equivalent") {
-    base_.plant[0] = dc_equivalent(base_.bldc, base_.plant[0]);
-    base_.bldc.enabled = false;
-  }
+  if (spec_.bldc == "dc_equivalent") base_ = dc_equivalent(base_);
   if (spec_.loop.Ms && *spec_.loop.Ms == 0.0) spec_.loop.Ms.reset();  // tuning.constraints.Ms = 0: no bound
   const int n = base_.joints;
   if (joint_ && (*joint_ < 0 || *joint_ >= n))
