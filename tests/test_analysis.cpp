@@ -318,46 +318,102 @@ TEST(Analysis, LinearisationMatchesFiniteDifferencesOfTheNonlinearLoop) {
   }
 }
 
-// A small sine injected at T* in the nonlinear loop at qf = 0: the controller's answer over what
+namespace {
+
+// A small sine injected at T* in the nonlinear loop of `s`: the controller's answer over what
 // enters the current loop is -L(e^{j w Ts}); amplitude within 1 %, phase within 1 deg.
-TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
-  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>(), kind_of<IntegralSlidingMode>()}) {
-    Scenario s = hold_at(c, 0.0, false);
-    const LoopAnalysis a = analyze_loop(s);
-    ASSERT_TRUE(a.available);
-    for (double f : {5.0, 30.0, 300.0}) {
-      const double amplitude = 1e-3, ramp = 1.0;  // N·m, s
-      s.simulation.t_end = 6.0;
-      RunOptions o{1};
-      o.torque_injection = [&](double t) {
-        const double w = t < ramp ? 0.5 * (1.0 - std::cos(M_PI * t / ramp)) : 1.0;
-        return amplitude * w * std::sin(2.0 * M_PI * f * t);
-      };
-      const SimResult r = simulate(s, o);
-      ASSERT_EQ(r.status, RunStatus::Ok);
-      std::vector<double> t, applied, controller;
-      for (const LogRow& row : r.log) {
-        t.push_back(row.t);
-        applied.push_back(row.T_ref);
-        controller.push_back(row.T_ref - o.torque_injection(row.t));
-      }
-      const std::size_t from = t.size() - 20000;  // the last 2 s, whole periods of every f
-      const std::complex<double> L_sim = -phasor(t, controller, from, f) / phasor(t, applied, from, f);
-      const std::complex<double> L_lin = frequency_response(a.loop, a.Ts, f);
-      EXPECT_NEAR(std::abs(L_sim) / std::abs(L_lin), 1.0, 0.01) << to_string(c) << " at " << f << " Hz";
-      EXPECT_NEAR(std::arg(L_sim / L_lin) * 180.0 / M_PI, 0.0, 1.0) << to_string(c) << " at " << f << " Hz";
+void expect_simulated_sine_matches_L(Scenario s, const std::string& what) {
+  const LoopAnalysis a = analyze_loop(s);
+  ASSERT_TRUE(a.available) << what;
+  for (double f : {5.0, 30.0, 300.0}) {
+    const double amplitude = 1e-3, ramp = 1.0;  // N·m, s
+    s.simulation.t_end = 6.0;
+    RunOptions o{1};
+    o.torque_injection = [&](double t) {
+      const double w = t < ramp ? 0.5 * (1.0 - std::cos(M_PI * t / ramp)) : 1.0;
+      return amplitude * w * std::sin(2.0 * M_PI * f * t);
+    };
+    const SimResult r = simulate(s, o);
+    ASSERT_EQ(r.status, RunStatus::Ok) << what;
+    std::vector<double> t, applied, controller;
+    for (const LogRow& row : r.log) {
+      t.push_back(row.t);
+      applied.push_back(row.T_ref);
+      controller.push_back(row.T_ref - o.torque_injection(row.t));
     }
+    const std::size_t from = t.size() - 20000;  // the last 2 s, whole periods of every f
+    const std::complex<double> L_sim = -phasor(t, controller, from, f) / phasor(t, applied, from, f);
+    const std::complex<double> L_lin = frequency_response(a.loop, a.Ts, f);
+    EXPECT_NEAR(std::abs(L_sim) / std::abs(L_lin), 1.0, 0.01) << what << " at " << f << " Hz";
+    EXPECT_NEAR(std::arg(L_sim / L_lin) * 180.0 / M_PI, 0.0, 1.0) << what << " at " << f << " Hz";
   }
+}
+
+// The sensors with a linear part (docs/model.md sections 4 and 9): a current sensor of gain 0.95
+// delayed one sample, the motor speed from (unquantised) angle differences through a 300 Hz filter.
+SensorOptions sensors_with_dynamics() {
+  SensorOptions o;
+  o.current_gain = 0.95;
+  o.current_delay = 1;
+  o.speed = SpeedSensing::EncoderDifference;
+  o.speed_filter_hz = 300.0;
+  return o;
+}
+
+}  // namespace
+
+// At qf = 0, where the loop is linear up to the limits.
+TEST(Analysis, FrequencyResponseMatchesASimulatedSineAtTStar) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>(), kind_of<IntegralSlidingMode>()})
+    expect_simulated_sine_matches_L(hold_at(c, 0.0, false), to_string(c));
+}
+
+// The same with the current sensor's gain and delay and the filtered speed difference: the
+// linearisation carries their states (torque_to_measurement), so L still matches the loop.
+TEST(Analysis, FrequencyResponseWithSensorDynamicsMatchesASimulatedSine) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
+    Scenario s = hold_at(c, 0.0, false);
+    s.sensors = sensors_with_dynamics();
+    EXPECT_EQ(analyze_loop(s).plant.states(), 6 + 1 + 2) << to_string(c);
+    expect_simulated_sine_matches_L(s, to_string(c) + " with sensor dynamics");
+  }
+}
+
+// Issue 26's case: five samples of current-sensor delay make the default PI's current loop
+// limit-cycle. The linearised verdict says unstable (it said "stable, PM 14 deg" when the
+// linearisation took the sensors as ideal), and without the delay the same loop holds still.
+TEST(Analysis, ACurrentSensorDelayThatDestabilisesTheLoopIsSeenByTheLinearisation) {
+  const auto current_spread = [](const Scenario& s) {
+    const SimResult r = simulate(s, RunOptions{1});
+    double sum = 0, sum2 = 0;
+    int n = 0;
+    for (const LogRow& row : r.log)
+      if (row.t > s.simulation.t_end - 0.2) sum += row.I, sum2 += row.I * row.I, ++n;
+    return std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n)));
+  };
+  Scenario s = defaults(kind_of<CascadePi>());
+  s.simulation.t_end = 2.0;
+  const LoopAnalysis ideal = analyze_loop(s);
+  EXPECT_TRUE(ideal.stable);
+  EXPECT_LT(current_spread(s), 0.05);
+  s.sensors.current_delay = 5;
+  const LoopAnalysis delayed = analyze_loop(s);
+  EXPECT_EQ(delayed.plant.states(), 6 + 5);
+  EXPECT_FALSE(delayed.stable) << "spectral radius " << delayed.spectral_radius;
+  EXPECT_GT(current_spread(s), 1.0);
 }
 
 // The gain margin in the nonlinear loop at qf = 0 (no feedforward saturates): with the loop gain
 // at 0.9x the margin a small perturbation of the hold dies out, at 1.1x it grows. The mode at the
 // phase crossover (about 1.3 kHz) is watched through the sample-to-sample change of T*, which the
 // slow modes (the integrators, the link) hardly move; the perturbation is small enough that no
-// limit is reached within the 50 ms watched.
+// limit is reached within the 50 ms watched. Also with the sensors' dynamics (a delayed, scaled
+// current and the filtered speed difference), which the linearisation carries.
 TEST(Analysis, GainMarginMatchesTheNonlinearLoop) {
+  for (const bool with_sensors : {false, true})
   for (ControllerKind c : {kind_of<CascadePi>(), kind_of<SlidingMode>()}) {
     Scenario s = hold_at(c, 0.0, false);
+    if (with_sensors) s.sensors = sensors_with_dynamics();
     const LoopAnalysis a = analyze_loop(s);
     ASSERT_TRUE(a.available && a.gain_margin);
     s.simulation.t_end = 0.05;
@@ -377,8 +433,9 @@ TEST(Analysis, GainMarginMatchesTheNonlinearLoop) {
       }
       return last / first;
     };
-    EXPECT_LT(growth(0.9), 0.1) << to_string(c) << ", gain margin " << *a.gain_margin;
-    EXPECT_GT(growth(1.1), 10.0) << to_string(c) << ", gain margin " << *a.gain_margin;
+    const std::string what = to_string(c) + (with_sensors ? " with sensor dynamics" : "");
+    EXPECT_LT(growth(0.9), 0.1) << what << ", gain margin " << *a.gain_margin;
+    EXPECT_GT(growth(1.1), 10.0) << what << ", gain margin " << *a.gain_margin;
   }
 }
 

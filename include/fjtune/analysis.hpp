@@ -48,9 +48,13 @@ ContinuousPlant linearise_plant(const PlantParams<double>& plant, double q_hold)
 StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double Ts);
 
 // P(z): T* -> (theta_m, Omega_m), or (q_m, theta_m, Omega_m) `with_link` (the link-side laws,
-// docs/model.md 12.8). States [q, w, theta, Omega, I, xi_current]; ideal sensors.
+// docs/model.md 12.8). States [q, w, theta, Omega, I, xi_current], then what the sensors' linear
+// part needs: a current delay of d samples adds I_k-1 ... I_k-d, the encoder-difference speed
+// theta_m,k-1 and Omega_m,k-1; the current gain scales I_m. Encoder quantisation, noise and the
+// current offset (a constant) have no linear part: they are left out.
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
-                                 const CurrentLoopGains& current, double Ts, double q_hold, bool with_link = false);
+                                 const CurrentLoopGains& current, double Ts, double q_hold, bool with_link = false,
+                                 const SensorOptions& sensors = {});
 
 // The position controller's linear part (controller_linear_part below) is the AutoDiffScalar
 // derivative of the law's own sample map (output<T>, advance<T>) at the hold: inputs the measured

@@ -9,6 +9,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "fjtune/plant.hpp"
+#include "fjtune/sensors.hpp"
 
 namespace fjtune::analysis {
 
@@ -48,38 +49,58 @@ StateSpace zero_order_hold(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, d
 // sample map (output<T>, advance<T>) with I* = T*/Kt_nom as the loop forms it:
 //   V = dV/dx x + dV/dxi xi + dV/dT* T*,  xi+ = the same of advance,  then x+ = Ad x + Bd V.
 // States [x; xi], input T*, outputs (theta_m, Omega_m), with q_m first for the link-side laws
-// (docs/model.md 12.8).
+// (docs/model.md 12.8). The sensors' linear part (sensors.hpp) is differentiated the same way, with
+// the states it needs after those: a current delay of d samples adds I_k-1 ... I_k-d
+// (I_m = current_gain I_k-d), the encoder-difference speed adds theta_m,k-1 and the filter's
+// Omega_m,k-1. Ideal sensors add none and give the matrices bit for bit as before.
 StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantParams<double>& nominal,
-                                 const CurrentLoopGains& current, double Ts, double q_hold, bool with_link) {
+                                 const CurrentLoopGains& current, double Ts, double q_hold, bool with_link,
+                                 const SensorOptions& sensors) {
   const ContinuousPlant lin = linearise_plant(plant, q_hold);
   const StateSpace zoh = zero_order_hold(lin.A, lin.B, Ts);
-  using Derivatives = Eigen::Matrix<double, 7, 1>;  // d/d[q, w, theta, Omega, I, xi, T*]
-  using AD = Eigen::AutoDiffScalar<Derivatives>;
+  const int delay = sensors.current_delay;
+  const bool difference = sensors.speed == SpeedSensing::EncoderDifference;
+  const int n = 6 + delay + (difference ? 2 : 0);  // [q, w, theta, Omega, I, xi, I_k-1.., theta_k-1, Omega_m,k-1]
+  const int history = 6, previous_theta = 6 + delay, previous_speed = previous_theta + 1;
+  // d/d[the n states, T*]
+  using AD = Eigen::AutoDiffScalar<Eigen::VectorXd>;
+  const auto variable = [&](double value, int index) { return AD(value, n + 1, index); };
   const CurrentLoop loop(current, nominal, DriveLimits{}, Ts);
   const State x0 = equilibrium_state(plant, q_hold);
-  MeasurementT<AD> m;  // ideal sensors
-  m.q = AD(x0[kQ], 7, kQ);
-  m.theta = AD(x0[kTheta], 7, kTheta);
-  m.Omega = AD(x0[kOmega], 7, kOmega);
-  m.I = AD(x0[kI], 7, kI);
-  const AD xi(0.0, 7, 5);
-  const AD T_ref(0.0, 7, 6);
+  MeasurementT<AD> m;
+  m.q = variable(x0[kQ], kQ);
+  m.theta = variable(x0[kTheta], kTheta);
+  m.Omega = variable(x0[kOmega], kOmega);
+  m.I = variable(x0[kI], kI);
+  if (!sensors.ideal_current()) m.I = sensors.current_gain * (delay == 0 ? m.I : variable(x0[kI], history + delay - 1));
+  if (difference) {
+    const double alpha = 1.0 - std::exp(-2.0 * M_PI * sensors.speed_filter_hz * Ts);  // as Sensors forms it
+    const AD previous = variable(0.0, previous_speed);
+    m.Omega = previous + alpha * ((m.theta - variable(x0[kTheta], previous_theta)) / Ts - previous);
+  }
+  const AD xi = variable(0.0, 5);
+  const AD T_ref = variable(0.0, n);
   const AD I_ref = T_ref / nominal.Kt;
-  const Derivatives dV = loop.output(I_ref, m, xi).derivatives();
-  const Derivatives dxi = loop.advance(I_ref, m, xi).derivatives();
+  const Eigen::VectorXd dV = loop.output(I_ref, m, xi).derivatives();
+  const Eigen::VectorXd dxi = loop.advance(I_ref, m, xi).derivatives();
   StateSpace P;
-  P.A = Eigen::MatrixXd::Zero(6, 6);
-  P.A.topLeftCorner(5, 5) = zoh.A + zoh.B * dV.head<5>().transpose();
-  P.A.block(0, 5, 5, 1) = zoh.B * dV(5);
-  P.A.row(5) = dxi.head<6>().transpose();
-  P.B = Eigen::MatrixXd::Zero(6, 1);
-  P.B.topRows(5) = zoh.B * dV(6);
-  P.B(5, 0) = dxi(6);
+  P.A = Eigen::MatrixXd::Zero(n, n);
+  P.A.topRows(5) = zoh.B * dV.head(n).transpose();
+  P.A.topLeftCorner(5, 5) += zoh.A;
+  P.A.row(5) = dxi.head(n).transpose();
+  for (int j = 0; j < delay; ++j) P.A(history + j, j == 0 ? kI : history + j - 1) = 1.0;
+  if (difference) {
+    P.A(previous_theta, kTheta) = 1.0;
+    P.A.row(previous_speed) = m.Omega.derivatives().head(n).transpose();
+  }
+  P.B = Eigen::MatrixXd::Zero(n, 1);
+  P.B.topRows(5) = zoh.B * dV(n);
+  P.B(5, 0) = dxi(n);
   const int first = with_link ? 1 : 0;  // (q,) theta, Omega
-  P.C = Eigen::MatrixXd::Zero(2 + first, 6);
+  P.C = Eigen::MatrixXd::Zero(2 + first, n);
   if (with_link) P.C(0, kQ) = 1.0;
   P.C(first, kTheta) = 1.0;
-  P.C(first + 1, kOmega) = 1.0;
+  P.C.row(first + 1) = m.Omega.derivatives().head(n).transpose();
   P.D = Eigen::MatrixXd::Zero(2 + first, 1);
   return P;
 }

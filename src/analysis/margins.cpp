@@ -265,7 +265,7 @@ LoopAnalysis analyze_loop(const Scenario& sc, const AnalysisOptions& options) {
   // The three-phase drive is analysed as its DC-equivalent (docs/model.md 11.8): commutation, the
   // inverter and a hysteresis comparator have no linearisation.
   const PlantParams<double> truth = sc.bldc.enabled ? dc_equivalent(sc.bldc, sc.plant[0]) : sc.plant[0];
-  a.plant = torque_to_measurement(truth, sc.nominal[0], sc.current_loop, a.Ts, a.q_hold, link);
+  a.plant = torque_to_measurement(truth, sc.nominal[0], sc.current_loop, a.Ts, a.q_hold, link, sc.sensors);
   a.loop = series_loop(a.plant, a.controller);
   a.closed_loop = closed_loop_matrix(a.loop);
   const Eigen::VectorXcd closed_loop_poles = eigen_analysis(a, truth);
