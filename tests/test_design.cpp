@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <utility>
 
 #include "fjtune/config.hpp"
@@ -181,6 +182,42 @@ TEST(Design, RefusesWhatHasNoSwitchingGainToSize) {
   const UncertaintyBound b = matched_uncertainty_bound(none, kSmc);
   EXPECT_EQ(b.bound, 0.0);
   EXPECT_THROW(with_designed_switching_gain(none, b), InputError);
+}
+
+// Issue 26 item 10: a user's tuning.bounds.Ks that does not contain the designed Ks is refused, not
+// silently replaced (one that contains it is kept and the design holds Ks); a margin that sizes Ks
+// above the torque limit is refused before any search, naming the largest usable margin; a margin
+// below 1 is said in the bound's line.
+TEST(Design, DesignedKsRespectsTheUsersBoxAndTheTorqueLimit) {
+  Config c;
+  c.uncertainty.set = ScenarioSet::Corners;
+  const UncertaintyBound b = matched_uncertainty_bound(c, kSmc);
+  ASSERT_GT(b.Ks, 0.0);
+  Config boxed = c;
+  boxed.tuning.bounds[bound_index("Ks")] = {0.5 * b.Ks, 0.9 * b.Ks, false, false};
+  try {
+    with_designed_switching_gain(boxed, b);
+    ADD_FAILURE() << "a box without the designed Ks was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("tuning.bounds.Ks"), std::string::npos) << e.what();
+  }
+  boxed.tuning.bounds[bound_index("Ks")] = {0.5 * b.Ks, 2.0 * b.Ks, false, false};
+  EXPECT_EQ(Problem(with_designed_switching_gain(boxed, b), kSmc, false).initial_gains()[1], b.Ks);
+
+  Config huge = c;
+  huge.tuning.bound_margin = 1e300;
+  const UncertaintyBound bh = matched_uncertainty_bound(huge, kSmc);
+  try {
+    with_designed_switching_gain(huge, bh);
+    ADD_FAILURE() << "Ks = " << bh.Ks << " above the torque limit " << bh.torque_limit << " was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("torque limit"), std::string::npos) << e.what();
+  }
+
+  Config low = c;
+  low.tuning.bound_margin = 0.5;
+  EXPECT_NE(bound_line(matched_uncertainty_bound(low, kSmc)).find("< 1"), std::string::npos);
+  EXPECT_EQ(bound_line(b).find("< 1"), std::string::npos);
 }
 
 // The designed config holds Ks at the implied value and searches the others.

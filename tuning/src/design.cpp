@@ -162,6 +162,17 @@ Config with_designed_switching_gain(Config config, const UncertaintyBound& b) {
     throw InputError(fmt::format("--design bound: the matched uncertainty is {} N·m on every scenario of [uncertainty] "
                                  "(nothing uncertain?): no Ks to size",
                                  b.bound));
+  if (b.Ks > b.torque_limit)
+    throw InputError(fmt::format("--design bound: tuning.bound_margin = {} sizes Ks = {:.4g} N·m, above the torque limit "
+                                 "Kt_nom Imax = {:.4g} N·m: the switching term alone would saturate the drive (the "
+                                 "limit, not Ks, would decide the sliding condition); use a margin of at most {:.4g}",
+                                 b.margin, b.Ks, b.torque_limit, b.torque_limit / b.bound));
+  const GainBounds& given = config.tuning.bounds[bound_index("Ks")];
+  if (!given.is_default && (b.Ks < given.lo || b.Ks > given.hi))
+    throw InputError(fmt::format("--design bound sizes Ks = {:.6g} N·m (tuning.bound_margin x the bound), outside "
+                                 "tuning.bounds.Ks = [{:.6g}, {:.6g}] that the configuration gives: the design holds Ks "
+                                 "at its size, so leave tuning.bounds.Ks unset or let it contain that value",
+                                 b.Ks, given.lo, given.hi));
   for (const GainInfo& g : gains_of(b.controller))
     if (g.name == "Ks") {
       gain(config.scenario, g) = b.Ks;
@@ -180,6 +191,10 @@ std::string bound_line(const UncertaintyBound& b) {
       "  inertia {:+.4g}, friction {:+.4g}, load {:+.4g} N·m;  Ks = {} × {:.4g} = {:.4g} N·m (held; the other gains searched)\n",
       b.bound, b.at_time, b.scenario, b.scenarios, b.set, deltas.empty() ? "the nominal plant" : deltas, b.terms.inertia,
       b.terms.friction, b.terms.load, b.margin, b.bound, b.Ks);
+  if (b.margin < 1)
+    out += fmt::format("  note: tuning.bound_margin = {} < 1: Ks is below the bound, so the sliding condition fails "
+                       "where the matched uncertainty exceeds Ks (on scenario {} at least)\n",
+                       b.margin, b.scenario);
   if (b.peak_torque + b.Ks > b.torque_limit)
     out += fmt::format("  note: the ideal motion needs up to |u_eq + delta| = {:.4g} N·m on some scenario ({:.4g} with Ks), "
                        "above the torque limit Kt_nom Imax = {:.4g} N·m: there the limit, not Ks, decides the sliding "
