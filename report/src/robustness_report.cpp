@@ -501,6 +501,72 @@ std::string uncertainty_text(const rb::Analysis& a, const Config& config) {
 
 }  // namespace
 
+ordered_json robustness_summary_json(const std::vector<robustness::Candidate>& candidates, const robustness::Analysis& a,
+                                     const Config& config, const std::string* shown_dir, const ordered_json* provenance) {
+  const std::size_t C = candidates.size();
+  ordered_json per = ordered_json::object();
+  for (std::size_t c = 0; c < C; ++c) {
+    ordered_json metrics = ordered_json::object();
+    for (std::size_t m = 0; m < kMetricInfo.size(); ++m) metrics[std::string(kMetricInfo[m].name)] = summary_json(a.metric_summary[c][m]);
+    ordered_json wins = ordered_json::object();
+    for (std::size_t d = 0; d < C; ++d)
+      if (d != c) wins[a.labels[d]] = json_number(a.win_rate[c][d]);
+    ordered_json margins = ordered_json::object();
+    for (std::size_t j = 0; a.ran.margins && j < a.varied.size(); ++j) {
+      const rb::Margin& m = a.margins[c][j];
+      margins[pname(a.varied[j])] = m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
+                                                              {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
+                                               : ordered_json(nullptr);
+    }
+    ordered_json sweeps = ordered_json::object();
+    for (const rb::Sweep& s : a.sweeps) {
+      ordered_json pts = ordered_json::array();
+      for (std::size_t k = 0; k < s.deltas.size(); ++k)
+        pts.push_back({{"delta", s.deltas[k]}, {"cost", s.outcomes[c][k].ran ? json_number(s.outcomes[c][k].cost) : ordered_json(nullptr)},
+                       {"spec_margin", s.outcomes[c][k].ran ? json_number(s.outcomes[c][k].margin) : ordered_json(nullptr)}});
+      sweeps[pname(s.param)] = pts;
+    }
+    auto worst_json = [&](const rb::WorstCase& w) {
+      ordered_json j{{"objective", w.objective}, {"deltas", deltas_json(w.deltas, a.varied)},
+                     {"outcome", outcome_json(w.outcome)}, {"evaluations", w.evaluations},
+                     {"from_monte_carlo", w.from_monte_carlo}};
+      if (shown_dir) j["replay"] = replay_command(*shown_dir, candidates[c], w.deltas);
+      return j;
+    };
+    // The keys of the analyses that ran, in the same order as ever.
+    ordered_json& cand = per[a.labels[c]];
+    cand = {{"nominal", outcome_json(a.nominal[c])}};
+    if (a.ran.monte_carlo)
+      cand["monte_carlo"] = {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
+                             {"metrics", metrics}, {"spec_probability", json_number(a.spec_probability[c])},
+                             {"divergence_rate", json_number(a.divergence_rate[c])}, {"win_rate_against", wins},
+                             {"linearised_draws", a.linearised_draws[c]},
+                             {"unstable_rate", json_number(a.unstable_rate[c])},
+                             {"stable_probability", json_number(a.stable_probability[c])},
+                             {"Ms", summary_json(a.Ms_summary[c])}};
+    if (a.ran.worst) cand["worst_case"] = {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}};
+    if (a.ran.margins) cand["margins"] = margins;
+    if (a.ran.sweeps) cand["sweeps"] = sweeps;
+  }
+  ordered_json box = ordered_json::object();
+  for (std::size_t j = 0; j < a.varied.size(); ++j) box[pname(a.varied[j])] = {a.box[j].first, a.box[j].second};
+  ordered_json spec = ordered_json::object();
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (config.robustness.spec[i]) spec[std::string(kMetricInfo[i].name)] = *config.robustness.spec[i];
+  spec["stable"] = config.robustness.stable;
+  ordered_json summary = {{"status", a.interrupted ? "interrupted" : "ok"},
+                          {"candidates", a.labels},
+                          {"seed", config.uncertainty.seed},
+                          {"samples", a.samples.size()},
+                          {"box", box},
+                          {"spec", spec},
+                          {"controllers", per}};
+  if (provenance) summary["provenance"] = *provenance;
+  // A partial selection says which ran (a default run's summary.json is as it always was).
+  if (!a.ran.all()) summary["analyses"] = rb::analysis_names(a.ran);
+  return summary;
+}
+
 RobustnessReport write_robustness_report(const OutputFolder& folder, const std::string& subdir,
                                          const std::vector<robustness::Candidate>& candidates,
                                          const robustness::Analysis& a, const Config& config,
@@ -544,66 +610,7 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
   if (a.interrupted) folder.write(prefix + "figures.gp", fig.script);
   if (plotted) out.figures = fig.files;
 
-  // summary.json
-  ordered_json per = ordered_json::object();
-  for (std::size_t c = 0; c < C; ++c) {
-    ordered_json metrics = ordered_json::object();
-    for (std::size_t m = 0; m < kMetricInfo.size(); ++m) metrics[std::string(kMetricInfo[m].name)] = summary_json(a.metric_summary[c][m]);
-    ordered_json wins = ordered_json::object();
-    for (std::size_t d = 0; d < C; ++d)
-      if (d != c) wins[a.labels[d]] = json_number(a.win_rate[c][d]);
-    ordered_json margins = ordered_json::object();
-    for (std::size_t j = 0; a.ran.margins && j < a.varied.size(); ++j) {
-      const rb::Margin& m = a.margins[c][j];
-      margins[pname(a.varied[j])] = m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
-                                                              {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
-                                               : ordered_json(nullptr);
-    }
-    ordered_json sweeps = ordered_json::object();
-    for (const rb::Sweep& s : a.sweeps) {
-      ordered_json pts = ordered_json::array();
-      for (std::size_t k = 0; k < s.deltas.size(); ++k)
-        pts.push_back({{"delta", s.deltas[k]}, {"cost", s.outcomes[c][k].ran ? json_number(s.outcomes[c][k].cost) : ordered_json(nullptr)},
-                       {"spec_margin", s.outcomes[c][k].ran ? json_number(s.outcomes[c][k].margin) : ordered_json(nullptr)}});
-      sweeps[pname(s.param)] = pts;
-    }
-    auto worst_json = [&](const rb::WorstCase& w) {
-      return ordered_json{{"objective", w.objective}, {"deltas", deltas_json(w.deltas, a.varied)},
-                          {"outcome", outcome_json(w.outcome)}, {"evaluations", w.evaluations},
-                          {"from_monte_carlo", w.from_monte_carlo},
-                          {"replay", replay_command(shown_dir, candidates[c], w.deltas)}};
-    };
-    // The keys of the analyses that ran, in the same order as ever.
-    ordered_json& cand = per[a.labels[c]];
-    cand = {{"nominal", outcome_json(a.nominal[c])}};
-    if (a.ran.monte_carlo)
-      cand["monte_carlo"] = {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
-                             {"metrics", metrics}, {"spec_probability", json_number(a.spec_probability[c])},
-                             {"divergence_rate", json_number(a.divergence_rate[c])}, {"win_rate_against", wins},
-                             {"linearised_draws", a.linearised_draws[c]},
-                             {"unstable_rate", json_number(a.unstable_rate[c])},
-                             {"stable_probability", json_number(a.stable_probability[c])},
-                             {"Ms", summary_json(a.Ms_summary[c])}};
-    if (a.ran.worst) cand["worst_case"] = {{"cost", worst_json(a.worst_cost[c])}, {"margin", worst_json(a.worst_margin[c])}};
-    if (a.ran.margins) cand["margins"] = margins;
-    if (a.ran.sweeps) cand["sweeps"] = sweeps;
-  }
-  ordered_json box = ordered_json::object();
-  for (std::size_t j = 0; j < a.varied.size(); ++j) box[pname(a.varied[j])] = {a.box[j].first, a.box[j].second};
-  ordered_json spec = ordered_json::object();
-  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
-    if (config.robustness.spec[i]) spec[std::string(kMetricInfo[i].name)] = *config.robustness.spec[i];
-  spec["stable"] = config.robustness.stable;
-  ordered_json summary = {{"status", a.interrupted ? "interrupted" : "ok"},
-                          {"candidates", a.labels},
-                          {"seed", config.uncertainty.seed},
-                          {"samples", a.samples.size()},
-                          {"box", box},
-                          {"spec", spec},
-                          {"controllers", per},
-                          {"provenance", provenance}};
-  // A partial selection says which ran (a default run's summary.json is as it always was).
-  if (!a.ran.all()) summary["analyses"] = rb::analysis_names(a.ran);
+  const ordered_json summary = robustness_summary_json(candidates, a, config, &shown_dir, &provenance);
   folder.write(prefix + "summary.json", summary.dump(2) + "\n");
   out.summary = summary;
 

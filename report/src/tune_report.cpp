@@ -216,10 +216,8 @@ std::string loop_constraints_line(const TuningSpec::LoopConstraints& c, const tu
 
 }  // namespace
 
-bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
-                        const tuning::TuneResult& r, const Config& config, const nlohmann::ordered_json& prov,
-                        const std::vector<std::string>& header, const tuning::UncertaintyBound* design) {
-  const std::string prefix = subdir.empty() ? "" : subdir + "/";
+ordered_json tune_json(const tuning::Problem& problem, const tuning::TuneResult& r, const Config& config,
+                       const tuning::UncertaintyBound* design, const ordered_json* prov) {
   const std::string name = to_string(problem.controller());
   const ordered_json best = assessment_json(problem, r.best);
   ordered_json gains = {{"controller", name},
@@ -242,9 +240,11 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
                         {"rejected_unstable", r.rejected_unstable},
                         {"initial", {{"gains", gains_object(problem, problem.initial_gains())},
                                      {"assessment", assessment_json(problem, r.initial)}}},
-                        {"nominal", nominal_json(config.scenario)},
-                        {"provenance", prov},
-                        {"config", "config.toml"}};
+                        {"nominal", nominal_json(config.scenario)}};
+  if (prov) {
+    gains["provenance"] = *prov;
+    gains["config"] = "config.toml";
+  }
   if (problem.joints() > 1) {  // an arm: the joints, and the one tuned (--joint)
     gains["joints"] = problem.joints();
     gains["joint"] = problem.tuned_joint() ? ordered_json(*problem.tuned_joint() + 1) : ordered_json("all");
@@ -266,7 +266,14 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
                             {"worst_deltas", worst}};
   }
   if (design) gains["design"] = design_json(*design);
-  folder.write(prefix + "gains.json", gains.dump(2) + "\n");
+  return gains;
+}
+
+bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, const tuning::Problem& problem,
+                        const tuning::TuneResult& r, const Config& config, const nlohmann::ordered_json& prov,
+                        const std::vector<std::string>& header, const tuning::UncertaintyBound* design) {
+  const std::string prefix = subdir.empty() ? "" : subdir + "/";
+  folder.write(prefix + "gains.json", tune_json(problem, r, config, design, &prov).dump(2) + "\n");
   folder.write(prefix + "history.csv", history_csv(problem, r));
   folder.write(prefix + "convergence.csv", convergence_csv(r));
   // config.toml replays the tuned run: the config with the tuned gains (and the tuned controller).
@@ -281,6 +288,28 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
   folder.write(prefix + "tuned/trajectory.csv", trajectory_csv(after));
   return run_gnuplot(folder.staged(prefix + "tune.gp").parent_path(), "tune.gp",
                              figures_script(r.starts, config.scenario, display_name(config.scenario.controller)));
+}
+
+ThreePhaseScores three_phase_scores(const Config& config, ControllerKind kind, const std::vector<double>& gains) {
+  ThreePhaseScores out;
+  out.json = ordered_json::object();
+  const auto score = [&](const char* name, Scenario s) {
+    const std::vector<GainInfo> infos = gains_of(kind);
+    for (std::size_t i = 0; i < infos.size(); ++i) gain(s, infos[i]) = gains[i];
+    const SimResult run = simulate(s);
+    const double cost = weighted_cost(run.metrics, run.status == RunStatus::Ok, run.t_stop, s.simulation.t_end, config.tuning.weights);
+    ordered_json j = metrics_json(s, run);
+    j["cost"] = cost;
+    out.json[name] = j;
+    out.lines += fmt::format("  on the {}: cost {:.6g}, itae_theta {:.6g}, tv_voltage {:.6g}{}\n",
+                             std::string(name) == "three_phase" ? "three-phase plant" : "DC-equivalent", cost,
+                             run.metrics.itae_theta, run.metrics.tv_voltage,
+                             run.drive ? fmt::format(", torque_ripple6 {:.4g}", run.drive->torque_ripple6) : "");
+  };
+  score("three_phase", config.scenario);
+  score("dc_equivalent", dc_equivalent(config.scenario));
+  out.json["searched_on"] = config.tuning.bldc;
+  return out;
 }
 
 ordered_json design_json(const tuning::UncertaintyBound& b) {

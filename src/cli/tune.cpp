@@ -89,24 +89,9 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
   // The tuned gains on the three-phase plant itself (and, when the search ran on it, on its DC-equivalent).
   std::string three_phase_lines;
   if (three_phase && r.status != tuning::TuneStatus::Interrupted) {
-    ordered_json scores = ordered_json::object();
-    const auto score = [&](const char* name, Scenario s) {
-      const std::vector<GainInfo> infos = gains_of(kind);
-      for (std::size_t i = 0; i < infos.size(); ++i) gain(s, infos[i]) = r.gains[i];
-      const SimResult run = simulate(s);
-      const double cost = weighted_cost(run.metrics, run.status == RunStatus::Ok, run.t_stop, s.simulation.t_end, config.tuning.weights);
-      ordered_json j = report::metrics_json(s, run);
-      j["cost"] = cost;
-      scores[name] = j;
-      three_phase_lines += fmt::format("  on the {}: cost {:.6g}, itae_theta {:.6g}, tv_voltage {:.6g}{}\n",
-                                       std::string(name) == "three_phase" ? "three-phase plant" : "DC-equivalent", cost,
-                                       run.metrics.itae_theta, run.metrics.tv_voltage,
-                                       run.drive ? fmt::format(", torque_ripple6 {:.4g}", run.drive->torque_ripple6) : "");
-    };
-    score("three_phase", config.scenario);
-    score("dc_equivalent", dc_equivalent(config.scenario));
-    scores["searched_on"] = config.tuning.bldc;
-    folder->write("three_phase.json", scores.dump(2) + "\n");
+    const report::ThreePhaseScores scores = report::three_phase_scores(config, kind, r.gains);
+    folder->write("three_phase.json", scores.json.dump(2) + "\n");
+    three_phase_lines = scores.lines;
   }
   ordered_json run{{"elapsed_s", elapsed}, {"threads", resolve_threads(config.tuning.threads)}};
   if (ranks) run["ranks"] = ranks->size();

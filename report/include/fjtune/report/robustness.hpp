@@ -31,6 +31,16 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
                                          const nlohmann::ordered_json& provenance,
                                          const std::vector<std::string>& config_header, const std::string& title);
 
+// summary.json's object: per candidate the nominal run, the Monte Carlo (cost and metric
+// summaries, P(spec), P(stable), Ms, win rates), the worst cases, margins and sweeps of the analyses
+// that ran, then the box and the spec. With `shown_dir` (the folder as the terminal shows it) each
+// worst case carries its "replay" command; with `provenance`, the "provenance" record. The Python
+// module's robustness() returns it without either.
+nlohmann::ordered_json robustness_summary_json(const std::vector<robustness::Candidate>& candidates,
+                                               const robustness::Analysis& analysis, const Config& config,
+                                               const std::string* shown_dir = nullptr,
+                                               const nlohmann::ordered_json* provenance = nullptr);
+
 // The terminal's table: report.md's "at a glance" rows with short labels, one column a candidate.
 std::string robustness_glance_table(const robustness::Analysis& analysis);
 

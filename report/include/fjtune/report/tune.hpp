@@ -21,6 +21,23 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
                         const tuning::TuneResult& result, const Config& config, const nlohmann::ordered_json& provenance,
                         const std::vector<std::string>& config_header, const tuning::UncertaintyBound* design = nullptr);
 
+// gains.json's object: the tuned gains, cost, terms, metrics, constraints, margins, the initial
+// gains' assessment, the nominal model (and, robust, the set; `design`, its record). With
+// `provenance`, also its "provenance" and "config" (the file); the Python module's tune() returns
+// it without.
+nlohmann::ordered_json tune_json(const tuning::Problem& problem, const tuning::TuneResult& result, const Config& config,
+                                 const tuning::UncertaintyBound* design = nullptr,
+                                 const nlohmann::ordered_json* provenance = nullptr);
+
+// The three-phase drive (plant.bldc.enabled): the tuned gains run on the drive and on its
+// DC-equivalent (docs/model.md 11.8). `json` is three_phase.json ({"three_phase", "dc_equivalent":
+// metrics.json's object with its "cost"; "searched_on": tuning.bldc}), `lines` the terminal's.
+struct ThreePhaseScores {
+  nlohmann::ordered_json json;
+  std::string lines;
+};
+ThreePhaseScores three_phase_scores(const Config& config, ControllerKind kind, const std::vector<double>& gains);
+
 // gains.json's "design" record of a Ks sized by the bound: {"kind": "bound", "bound", "at_time",
 // "scenario", "deltas", "terms", "margin", "Ks", ...}.
 nlohmann::ordered_json design_json(const tuning::UncertaintyBound& b);
