@@ -33,3 +33,6 @@ set(FJTUNE_PYTHON_INSTALL_DIR lib/python${Python3_VERSION_MAJOR}.${Python3_VERSI
     CACHE STRING "Where cmake --install puts the Python module, relative to the prefix")
 install(TARGETS fjtune_python LIBRARY DESTINATION ${FJTUNE_PYTHON_INSTALL_DIR})
 set(Python3_EXECUTABLE ${Python3_EXECUTABLE} PARENT_SCOPE)
+# The type stubs beside the module (IDEs and mypy read fjtune.pyi), in the build tree and installed.
+configure_file(fjtune.pyi ${CMAKE_CURRENT_BINARY_DIR}/fjtune.pyi COPYONLY)
+install(FILES fjtune.pyi DESTINATION ${FJTUNE_PYTHON_INSTALL_DIR})

@@ -31,6 +31,7 @@
 #include "fjtune/report/identify.hpp"
 #include "fjtune/report/results.hpp"
 #include "fjtune/report/robustness.hpp"
+#include "fjtune/report/tune.hpp"
 #include "fjtune/robustness/robustness.hpp"
 #include "fjtune/simulator.hpp"
 #include "fjtune/tuning/tuner.hpp"
@@ -115,7 +116,11 @@ py::object raise_with(bool interrupted, py::object result) {
 
 // A Python value as the TOML text of `--set KEY=VALUE`: numbers exact to the bit, booleans,
 // lists as arrays; a string is taken as TOML already (as on the command line: pi, "pi", [1, 2]).
-std::string toml_value(const py::handle& v, const std::string& key) {
+std::string toml_value(const py::handle& v_in, const std::string& key) {
+  // NumPy's scalars (numpy.int64, numpy.float64, numpy.bool_) and arrays (a per-joint value) as the
+  // Python numbers and lists their tolist() gives.
+  py::object v = py::reinterpret_borrow<py::object>(v_in);
+  if (!py::isinstance<py::str>(v) && py::hasattr(v, "tolist") && py::hasattr(v, "dtype")) v = v.attr("tolist")();
   if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
   if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
   if (py::isinstance<py::float_>(v)) return fmt::format("{}", v.cast<double>());
@@ -133,16 +138,15 @@ std::vector<std::string> set_list(const std::optional<py::dict>& set) {
   std::vector<std::string> sets;
   if (!set) return sets;
   for (const auto& [k, v] : *set) {
+    if (!py::isinstance<py::str>(k))
+      throw InputError(fmt::format("set: the keys are configuration keys as strings (\"plant.K\"), got {}",
+                                   py::str(py::type::handle_of(k).attr("__name__")).cast<std::string>()));
     const std::string key = py::str(k).cast<std::string>();
+    if (key.find('=') != std::string::npos)
+      throw InputError(fmt::format("set[\"{}\"]: a key has no '=' (give {{\"plant.K\": 40}}, not {{\"plant.K=40\": ...}})", key));
     sets.push_back(key + "=" + toml_value(v, key));
   }
   return sets;
-}
-
-ordered_json metrics_object(const Metrics& m) {
-  ordered_json j = ordered_json::object();
-  for (const MetricInfo& info : kMetricInfo) j[std::string(info.name)] = report::json_number(m.*info.member);
-  return j;
 }
 
 // The result of simulate(): status, message, t_stop, samples, metrics, trajectory.
@@ -153,6 +157,8 @@ struct Simulation {
   py::dict metrics;     // name -> value (metrics.json's "metrics"; None where not finite)
   py::dict trajectory;  // column -> numpy array (trajectory.csv's columns, and the measured ones)
   py::object drive = py::none();  // the three-phase drive's metrics (metrics.json's "drive"), or None
+  py::object joints = py::none();  // an arm's per-joint metrics (metrics.json's "joints"), or None
+  py::dict margins;                // the linearised loop at the hold (metrics.json's "margins")
 };
 
 // The trajectory columns, as trajectory.csv names them, then what the sensors measured.
@@ -219,6 +225,35 @@ const std::optional<std::string>& existing_file(const char* argument, const std:
   return path;
 }
 
+// A path argument: a str or an os.PathLike (pathlib.Path), as the CLI's file arguments; None: not given.
+std::optional<std::string> path_argument(const char* argument, const py::object& v) {
+  if (v.is_none()) return std::nullopt;
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  if (py::hasattr(v, "__fspath__")) {
+    const py::object p = py::module_::import("os").attr("fspath")(v);
+    if (py::isinstance<py::str>(p)) return p.cast<std::string>();
+  }
+  throw InputError(fmt::format("{}: expected a path (a str or a pathlib.Path), got {}", argument,
+                               py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>()));
+}
+
+// A list of names given as "pi,smc" or as ["pi", "smc"].
+std::string name_list(const char* argument, const py::object& v) {
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
+    std::string out;
+    for (const py::handle& e : v) {
+      if (!py::isinstance<py::str>(e))
+        throw InputError(fmt::format("{}: expected names (str), got {}", argument,
+                                     py::str(py::type::handle_of(e).attr("__name__")).cast<std::string>()));
+      out += (out.empty() ? "" : ",") + e.cast<std::string>();
+    }
+    return out;
+  }
+  throw InputError(fmt::format("{}: expected \"pi,smc\" or [\"pi\", \"smc\"], got {}", argument,
+                               py::str(py::type::handle_of(v).attr("__name__")).cast<std::string>()));
+}
+
 Simulation simulate(const std::optional<std::string>& config, const std::optional<std::string>& controller,
                     const std::optional<py::dict>& set, const std::optional<std::string>& gains, long log_every,
                     bool experiment) {
@@ -232,10 +267,19 @@ Simulation simulate(const std::optional<std::string>& config, const std::optiona
   }
   const ordered_json j = report::metrics_json(sc, r);
   Simulation s{j["controller"].get<std::string>(), j["status"].get<std::string>(), j["message"].get<std::string>(),
-               r.t_stop, r.samples, {}, {}};
+               r.t_stop, r.samples, {}, {}, py::none(), py::none(), {}};
   s.metrics = py::dict(to_python(j["metrics"]));
   s.trajectory = trajectory_arrays(r);
   if (j.contains("drive")) s.drive = to_python(j["drive"]);
+  if (j.contains("joints")) s.joints = to_python(j["joints"]);
+  {
+    ordered_json margins;
+    {
+      const py::gil_scoped_release unlocked;
+      margins = report::margins_json(analysis::margins_of(analysis::analyze_loop(sc)));
+    }
+    s.margins = py::dict(to_python(margins));
+  }
   return s;
 }
 
@@ -272,12 +316,6 @@ py::object analyze(const std::optional<std::string>& config, const std::optional
   return d;
 }
 
-ordered_json gains_object(const tuning::Problem& p, const std::vector<double>& g) {
-  ordered_json j = ordered_json::object();
-  for (std::size_t i = 0; i < p.gains().size(); ++i) j[std::string(p.gains()[i].name)] = g[i];
-  return j;
-}
-
 // gains.json's numbers: controller, gains, cost, metrics, status, evaluations, initial.
 py::object tune(const std::optional<std::string>& config, const std::optional<std::string>& controller,
                 const std::optional<py::dict>& set, bool robust, std::optional<unsigned long long> seed, long threads,
@@ -289,23 +327,19 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   const tuning::Problem problem(c, c.scenario.controller, robust);
   bool raised = false;
   const tuning::TuneResult r = interruptible([&](const std::atomic<bool>& stop) { return tuning::tune(problem, &stop); }, raised);
-  const ordered_json j = {
-      {"controller", to_string(problem.controller())},
-      {"gains", gains_object(problem, r.gains)},
-      {"cost", r.best.cost},
-      {"merit", r.best.merit},
-      {"feasible", r.best.feasible},
-      {"metrics", metrics_object(r.best.metrics)},
-      {"evaluations", r.evaluations()},
-      {"algorithm", r.algorithm},
-      {"starts", r.starts},
-      {"best_start", r.best_start},
-      {"seed", c.tuning.seed},
-      {"robust", problem.robust()},
-      {"status", to_string(r.status)},
-      {"message", r.message},
-      {"initial", {{"gains", gains_object(problem, problem.initial_gains())}, {"cost", r.initial.cost},
-                   {"metrics", metrics_object(r.initial.metrics)}}}};
+  ordered_json j = report::tune_json(problem, r, c);
+  // Also the search's merit, and the initial gains' cost and metrics beside their assessment.
+  j["merit"] = r.best.merit;
+  j["initial"]["cost"] = r.initial.cost;
+  j["initial"]["metrics"] = j["initial"]["assessment"]["metrics"];
+  if (c.scenario.bldc.enabled && r.status != tuning::TuneStatus::Interrupted) {
+    ordered_json scores;
+    {
+      const py::gil_scoped_release unlocked;
+      scores = report::three_phase_scores(c, problem.controller(), r.gains).json;
+    }
+    j["three_phase"] = scores;
+  }
   return raise_with(raised, to_python(j));
 }
 
@@ -342,18 +376,6 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   return raise_with(raised, to_python(j));
 }
 
-ordered_json summary_object(const robustness::Summary& s) {
-  return {{"mean", report::json_number(s.mean)}, {"min", report::json_number(s.min)},
-          {"p5", report::json_number(s.p5)},     {"p25", report::json_number(s.p25)},
-          {"p50", report::json_number(s.p50)},   {"p75", report::json_number(s.p75)},
-          {"p95", report::json_number(s.p95)},   {"max", report::json_number(s.max)}};
-}
-
-ordered_json outcome_object(const robustness::Outcome& o) {
-  return {{"status", to_string(o.status)}, {"cost", o.cost}, {"spec_margin", o.margin},
-          {"meets_spec", o.meets_spec()}, {"metrics", metrics_object(o.metrics)}};
-}
-
 // summary.json's numbers per controller: nominal, Monte Carlo, worst cases, margins.
 py::object robustness(const std::optional<std::string>& config, const std::optional<py::dict>& set,
                       const std::string& controllers, const std::vector<std::string>& gains,
@@ -367,30 +389,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   bool raised = false;
   const robustness::Analysis a =
       interruptible([&](const std::atomic<bool>& stop) { return robustness::analyse(candidates, c, &stop); }, raised);
-  ordered_json per = ordered_json::object();
-  for (std::size_t k = 0; k < a.labels.size(); ++k) {
-    ordered_json metrics = ordered_json::object();
-    for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
-      metrics[std::string(kMetricInfo[m].name)] = summary_object(a.metric_summary[k][m]);
-    ordered_json margins = ordered_json::object();
-    for (std::size_t j = 0; j < a.varied.size(); ++j) {
-      const robustness::Margin& m = a.margins[k][j];
-      margins[a.varied[j].name] =
-          m.computed ? ordered_json{{"lower", m.lower}, {"upper", m.upper}, {"lower_open", m.lower_open},
-                                    {"upper_open", m.upper_open}, {"fails_at_nominal", m.fails_at_nominal}}
-                     : ordered_json(nullptr);
-    }
-    per[a.labels[k]] = {
-        {"nominal", outcome_object(a.nominal[k])},
-        {"monte_carlo", {{"samples", a.samples.size()}, {"cost", summary_object(a.cost_summary[k])},
-                         {"metrics", metrics}, {"spec_probability", a.spec_probability[k]},
-                         {"divergence_rate", a.divergence_rate[k]}}},
-        {"worst_case", {{"cost", outcome_object(a.worst_cost[k].outcome)},
-                        {"margin", outcome_object(a.worst_margin[k].outcome)}}},
-        {"margins", margins}};
-  }
-  const ordered_json j = {{"status", a.interrupted ? "interrupted" : "ok"}, {"candidates", a.labels},
-                          {"seed", c.uncertainty.seed}, {"samples", a.samples.size()}, {"controllers", per}};
+  const ordered_json j = report::robustness_summary_json(candidates, a, c);
   return raise_with(raised, to_python(j));
 }
 
@@ -420,6 +419,10 @@ PYBIND11_MODULE(fjtune, m) {
       .def_readonly("trajectory", &Simulation::trajectory,
                     "column -> numpy array: trajectory.csv's columns, then the measured q_m, theta_m, Omega_m, I_m "
                     "(the three-phase drive: and ia, ib, ic, Te, sector)")
+      .def_readonly("margins", &Simulation::margins,
+                    "the loop linearised at the hold: metrics.json's \"margins\" (stable, phase_margin_deg, gain_margin, "
+                    "Ms, ...)")
+      .def_readonly("joints", &Simulation::joints, "an arm's metrics joint by joint (metrics.json's \"joints\"), else None")
       .def_readonly("drive", &Simulation::drive,
                     "the three-phase drive's metrics (plant.bldc.enabled, docs/model.md 11.7) as metrics.json's "
                     "\"drive\", else None")
@@ -427,31 +430,90 @@ PYBIND11_MODULE(fjtune, m) {
         return fmt::format("<fjtune.Simulation {} {}, {} samples>", s.controller, s.status, s.samples);
       });
 
-  m.def("simulate", &simulate, "One closed-loop run (fjtune simulate), kept in memory.", arg("config") = py::none(),
-        arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(), arg("log_every") = 1,
-        arg("experiment") = false);
-  m.def("analyze", &analyze,
-        "The loop linearised at the hold (fjtune analyze): margins.json's numbers (stable, phase_margin_deg, "
-        "crossover_hz, gain_margin, Ms, ...) and the linear model as state spaces {A, B, C, D, dt}: 'loop' "
-        "L(z) = -C(z) P(z) broken at the torque command (closed loop 1/(1 + L): python-control's "
-        "control.ss(**r['loop']) and control.margin give the same margins), 'plant' P(z) from the torque "
-        "command to the measurements, 'compensator' C(z). `at`: the hold's link angle in rad (default: "
-        "the trajectory's end).",
-        arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(),
-        arg("at") = py::none());
-  m.def("tune", &tune,
-        "Tune the gains by optimisation (fjtune tune); returns gains.json's numbers as a dict. cost: 'motor' or "
-        "'link' (fjtune tune --cost), applied before set.",
-        arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("robust") = false,
-        arg("seed") = py::none(), arg("threads") = 0, arg("cost") = py::none());
-  m.def("identify", &identify,
-        "Identify plant parameters from an experiment log (fjtune identify); returns identified.json's numbers.",
-        arg("log"), arg("config") = py::none(), arg("set") = py::none(), arg("free") = py::none(),
-        arg("fix") = py::none(), arg("segment") = 500, arg("loss") = "none", arg("loss_scale") = 3.0,
-        arg("max_iterations") = 200);
-  m.def("robustness", &robustness,
-        "Sweeps, Monte Carlo, worst case and margins (fjtune robustness); returns summary.json's numbers.",
-        arg("config") = py::none(), arg("set") = py::none(), arg("controllers") = "pi,smc",
-        arg("gains") = std::vector<std::string>{}, arg("samples") = py::none(), arg("seed") = py::none(),
-        arg("threads") = 0);
+  // The functions take paths as str or os.PathLike, names as "a,b" or a list (path_argument, name_list).
+  const auto path = [](const char* argument, const py::object& v) { return path_argument(argument, v); };
+  const auto names = [](const char* argument, const py::object& v) -> std::optional<std::string> {
+    if (v.is_none()) return std::nullopt;
+    return name_list(argument, v);
+  };
+  m.def(
+      "simulate",
+      [=](const py::object& config, const std::optional<std::string>& controller, const std::optional<py::dict>& set,
+          const py::object& gains, long log_every, bool experiment) {
+        return simulate(path("config", config), controller, set, path("gains", gains), log_every, experiment);
+      },
+      "One closed-loop run (fjtune simulate), kept in memory.\n\n"
+      "config: a TOML file (str or pathlib.Path); controller: pi, smc, ismc, sta, ... (default: the config's); "
+      "set: {key: value} overrides, applied after the file (numbers, booleans, strings, lists, NumPy scalars and "
+      "arrays); gains: a gains.json written by tune; log_every: keep every K-th sample in the trajectory; "
+      "experiment: add the identification experiment's PRBS dither.\n\n"
+      "Returns a Simulation: status, message, metrics (metrics.json's), margins (the linearised loop at the "
+      "hold), joints (an arm's per-joint metrics), drive (the three-phase drive's metrics) and the trajectory "
+      "as NumPy arrays.",
+      arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(),
+      arg("log_every") = 1, arg("experiment") = false);
+  m.def(
+      "analyze",
+      [=](const py::object& config, const std::optional<std::string>& controller, const std::optional<py::dict>& set,
+          const py::object& gains, std::optional<double> at) {
+        return analyze(path("config", config), controller, set, path("gains", gains), at);
+      },
+      "The loop linearised at the hold (fjtune analyze): margins.json's numbers (stable, phase_margin_deg, "
+      "crossover_hz, gain_margin, Ms, ...) and the linear model as state spaces {A, B, C, D, dt}: 'loop' "
+      "L(z) = -C(z) P(z) broken at the torque command (closed loop 1/(1 + L): python-control's "
+      "control.ss(**r['loop']) and control.margin give the same margins), 'plant' P(z) from the torque "
+      "command to the measurements, 'compensator' C(z). `at`: the hold's link angle in rad (default: "
+      "the trajectory's end). Raises ValueError for a law without a linearisation (sta).",
+      arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("gains") = py::none(),
+      arg("at") = py::none());
+  m.def(
+      "tune",
+      [=](const py::object& config, const std::optional<std::string>& controller, const std::optional<py::dict>& set,
+          bool robust, std::optional<unsigned long long> seed, long threads, const std::optional<std::string>& cost) {
+        return tune(path("config", config), controller, set, robust, seed, threads, cost);
+      },
+      "Tune the gains by optimisation (fjtune tune); returns gains.json's object (but its provenance): gains, "
+      "cost, terms, metrics, constraints, margins, loop_constraints, status, initial, nominal, and, robust, "
+      "uncertainty; also merit, and three_phase (three_phase.json's scores) on the three-phase drive.\n\n"
+      "robust: assess each candidate on the [uncertainty] set (tune --robust); seed: tuning.seed; threads: 0 "
+      "for all cores; cost: 'motor' or 'link' (fjtune tune --cost), applied before set. Ctrl-C raises "
+      "KeyboardInterrupt with the best gains so far as its `result`.",
+      arg("config") = py::none(), arg("controller") = py::none(), arg("set") = py::none(), arg("robust") = false,
+      arg("seed") = py::none(), arg("threads") = 0, arg("cost") = py::none());
+  m.def(
+      "identify",
+      [=](const py::object& log, const py::object& config, const std::optional<py::dict>& set, const py::object& free,
+          const py::object& fix, long segment, const std::string& loss, double loss_scale, int max_iterations) {
+        const std::optional<std::string> log_path = path("log", log);
+        if (!log_path) throw fjtune::InputError("log: expected the experiment log's path, got None");
+        return identify(*log_path, path("config", config), set, names("free", free), names("fix", fix), segment, loss,
+                        loss_scale, max_iterations);
+      },
+      "Identify plant parameters from an experiment log (fjtune identify); returns identified.json's object (but "
+      "its provenance): parameters with standard errors, correlation, residuals, adequacy verdict and advice.\n\n"
+      "log: the CSV (str or pathlib.Path); free / fix: the parameters to estimate, \"R,L,KE\" or a list; "
+      "segment: samples per multiple-shooting segment; loss: none, huber or cauchy, with loss_scale; "
+      "max_iterations: of the solver. Ctrl-C raises KeyboardInterrupt with what was fitted as its `result`.",
+      arg("log"), arg("config") = py::none(), arg("set") = py::none(), arg("free") = py::none(), arg("fix") = py::none(),
+      arg("segment") = 500, arg("loss") = "none", arg("loss_scale") = 3.0, arg("max_iterations") = 200);
+  m.def(
+      "robustness",
+      [=](const py::object& config, const std::optional<py::dict>& set, const py::object& controllers,
+          const std::vector<py::object>& gains, std::optional<long> samples, std::optional<unsigned long long> seed,
+          long threads) {
+        std::vector<std::string> files;
+        for (const py::object& g : gains) files.push_back(*path("gains", g));
+        return robustness(path("config", config), set, name_list("controllers", controllers), files, samples, seed,
+                          threads);
+      },
+      "Sweeps, Monte Carlo, worst case and margins (fjtune robustness); returns summary.json's object (but its "
+      "provenance and the replay commands): per candidate the nominal run, monte_carlo (cost and metric "
+      "summaries, spec_probability, stable_probability, Ms, win rates), worst_case, margins and sweeps; the box "
+      "and the spec.\n\n"
+      "controllers: \"pi,smc\" or a list; gains: gains.json files replacing those controllers' gains; samples: "
+      "Monte Carlo draws; seed: uncertainty.seed; threads: 0 for all cores. Ctrl-C raises KeyboardInterrupt with "
+      "what finished as its `result`.",
+      arg("config") = py::none(), arg("set") = py::none(), arg("controllers") = "pi,smc",
+      arg("gains") = std::vector<py::object>{}, arg("samples") = py::none(), arg("seed") = py::none(),
+      arg("threads") = 0);
 }

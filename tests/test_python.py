@@ -70,6 +70,33 @@ check(len(r.trajectory["t"]) == len(csv) == r.samples, f"{len(r.trajectory['t'])
 for column in ("t", "q", "theta", "I", "V", "S"):
     check(np.allclose(r.trajectory[column], csv[column], rtol=1e-12, atol=0),
           f"trajectory {column} differs from trajectory.csv")
+# The linearised loop at the hold, as metrics.json's "margins".
+same(r.margins, cli_metrics["margins"], "simulate.margins")
+# Paths as pathlib.Path, NumPy scalars and arrays in set (issue 25): the same run as str and Python numbers.
+p = fjtune.simulate(config=pathlib.Path(__file__).resolve().parents[1] / "configs" / "paper.toml", controller="smc",
+                    set={"plant.K": np.float64(40.0), "simulation.n_sub": np.int64(1)})
+same(p.metrics, cli_metrics["metrics"], "simulate(config=pathlib.Path, set=NumPy scalars).metrics")
+for bad_key in ({"plant.K=40": 1}, {3: 40}):
+    try:
+        fjtune.simulate(set=bad_key)
+        check(False, f"set={bad_key} was accepted")
+    except ValueError as e:
+        check("set" in str(e), f"set={bad_key}: {e}")
+try:
+    fjtune.simulate(config=42)
+    check(False, "config=42 was accepted")
+except ValueError as e:
+    check("config: expected a path" in str(e), f"config=42: {e}")
+# An arm: per-joint metrics as metrics.json's "joints"; a per-joint value given as a NumPy array.
+arm_config = pathlib.Path(__file__).resolve().parents[1] / "configs" / "arm2.toml"
+cli("simulate", "--config", str(arm_config), "--set", "plant.K=[40.0, 60.0]", "--set", "simulation.t_end=1.0", "--out", "arm")
+arm = fjtune.simulate(config=arm_config, set={"plant.K": np.array([40.0, 60.0]), "simulation.t_end": 1.0})
+arm_metrics = read("arm/metrics.json")
+check(isinstance(arm.joints, list) and len(arm.joints) == 2, f"the arm's joints: {arm.joints!r}")
+if isinstance(arm.joints, list):
+    for n, joint in enumerate(arm_metrics["joints"]):
+        same(arm.joints[n], joint, f"simulate(arm).joints[{n}]")
+check(r.joints is None, "a single joint has no per-joint metrics")
 # The override took effect: plant.K = 40 is not the default run.
 check(fjtune.simulate(controller="smc").metrics != r.metrics, "set={'plant.K': 40} changed nothing")
 
@@ -136,8 +163,14 @@ sets = [a for k, v in small.items() for a in ("--set", f"{k}={v}")]
 cli("tune", "--controller", "pi", "--seed", "5", *sets, "--out", "tune")
 t = fjtune.tune(controller="pi", seed=5, set=small)
 g = read("tune/gains.json")
-for key in ("controller", "gains", "cost", "metrics", "status", "evaluations", "feasible"):
-    same(t[key], g[key], f"tune.{key}")
+# All of gains.json but its provenance and file name (issue 25: the module returned a part), and the
+# initial gains' cost as before.
+same({k: v for k, v in g.items() if k not in ("provenance", "config")}, t, "gains.json against tune()")
+same(t["initial"]["cost"], g["initial"]["assessment"]["cost"], "tune.initial.cost")
+# The tuned gains replayed, the file given as a pathlib.Path.
+cli("simulate", "--gains", "tune/gains.json", "--out", "sim_tuned")
+same(fjtune.simulate(gains=work / "tune" / "gains.json").metrics, read("sim_tuned/metrics.json")["metrics"],
+     "simulate(gains=pathlib.Path).metrics")
 # tune's cost=: the CLI's --cost, the same numbers.
 cli("tune", "--controller", "composite", "--cost", "link", "--seed", "5", *sets, "--out", "tune_link")
 tl = fjtune.tune(controller="composite", cost="link", seed=5, set=small)
@@ -153,6 +186,7 @@ gb = read("tune_bldc/gains.json")
 for key in ("gains", "cost", "evaluations"):
     same(tb[key], gb[key], f"tune(tuning.bldc=dc_equivalent).{key}")
 check(read("tune_bldc/three_phase.json")["dc_equivalent"]["cost"] == gb["cost"], "three_phase.json's DC-equivalent cost is the search's")
+same(read("tune_bldc/three_phase.json"), tb.get("three_phase"), "three_phase.json against tune()['three_phase']")
 
 # identify: the parameters of identified.json from the same experiment log.
 experiment = str(pathlib.Path(__file__).resolve().parents[1] / "configs" / "experiment.toml")
@@ -183,12 +217,14 @@ cli("robustness", "--samples", "12", "--seed", "3", *sets, "--out", "rob")
 b = fjtune.robustness(samples=12, seed=3, set=rsets)
 s = read("rob/summary.json")
 check(b["candidates"] == s["candidates"], f"candidates {b['candidates']}")
-for c in b["candidates"]:
-    for part in ("nominal", "monte_carlo", "margins"):
-        same(b["controllers"][c][part], s["controllers"][c][part], f"robustness.{c}.{part}")
-    for w in ("cost", "margin"):
-        same(b["controllers"][c]["worst_case"][w], s["controllers"][c]["worst_case"][w]["outcome"],
-             f"robustness.{c}.worst_case.{w}")
+# All of summary.json but its provenance and the replay commands (which name the folder).
+for c in s["controllers"]:
+    for w in s["controllers"][c].get("worst_case", {}).values():
+        w.pop("replay", None)
+same({k: v for k, v in s.items() if k != "provenance"}, b, "summary.json against robustness()")
+# controllers as a list, gains files as pathlib.Path: the same numbers.
+bl = fjtune.robustness(samples=12, seed=3, set=rsets, controllers=["pi", "smc"])
+same(b, bl, "robustness(controllers=[...]) against controllers='pi,smc'")
 
 # analyze: margins.json's numbers, and a loop model that reproduces them through a frequency
 # response computed here, independently (numpy's dense solve of C (zI - A)^-1 B + D).
@@ -267,6 +303,32 @@ check(partial.get("status") == "interrupted", f"tune's partial result says {part
 check(set(partial.get("gains", {})) == {"kp_theta", "kp_omega", "ki_omega"}, f"tune's partial gains {partial.get('gains')}")
 after = fjtune.simulate(controller="pi")  # the module works on after an interruption
 check(after.status == "ok", f"simulate after the interruptions: {after.status}")
+
+# The type stubs (fjtune.pyi beside the module): every function with the module's parameters and
+# defaults, in order; every attribute of Simulation; nothing the module lacks.
+import ast  # noqa: E402
+
+stub_path = pathlib.Path(fjtune.__file__).with_name("fjtune.pyi")
+check(stub_path.is_file(), f"no type stubs at {stub_path}")
+if stub_path.is_file():
+    stub = ast.parse(stub_path.read_text())
+    stub_functions = {n.name: n for n in stub.body if isinstance(n, ast.FunctionDef)}
+    stub_classes = {n.name: n for n in stub.body if isinstance(n, ast.ClassDef)}
+    module_functions = [n for n in dir(fjtune) if not n.startswith("_") and callable(getattr(fjtune, n))
+                        and not isinstance(getattr(fjtune, n), type)]
+    check(sorted(stub_functions) == sorted(module_functions), f"stub functions {sorted(stub_functions)}, module {module_functions}")
+    for name in module_functions:
+        head = getattr(fjtune, name).__doc__.splitlines()[0]  # pybind11's signature line
+        params = ast.parse("def " + head.split(" -> ")[0] + ": pass").body[0].args
+        node = stub_functions.get(name)
+        if node is None:
+            continue
+        check([a.arg for a in node.args.args] == [a.arg for a in params.args], f"stub {name}: parameters")
+        check([ast.literal_eval(d) for d in node.args.defaults] == [ast.literal_eval(d) for d in params.defaults],
+              f"stub {name}: defaults")
+    attributes = {n.target.id for n in stub_classes.get("Simulation", ast.ClassDef(body=[])).body if isinstance(n, ast.AnnAssign)}
+    check(attributes == {n for n in dir(fjtune.Simulation) if not n.startswith("_")}, f"stub Simulation: {sorted(attributes)}")
+    check("InputError" in stub_classes, "stub: InputError")
 
 if failures:
     print(f"{len(failures)} failure(s)")
