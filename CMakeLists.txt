@@ -60,6 +60,9 @@ option(FJTUNE_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 option(FJTUNE_FUZZ "Build the libFuzzer targets (tests/fuzz), instrumented; needs clang" OFF)
 option(FJTUNE_BUILD_BENCH "Build the Google Benchmark suite" ${PROJECT_IS_TOP_LEVEL})
 option(FJTUNE_PYTHON "Build the Python module (pybind11) when Python's development headers are found" ON)
+# A build-system check's build (the fuzzers', the add_subdirectory test's): simulate() of an arm is a
+# stub that throws, and the arm's five loop instantiations, most of core's compile time, are left out.
+option(FJTUNE_SINGLE_JOINT_ONLY "Leave the arm's loop out of fjtune_core (simulate() refuses an arm); for build checks" ${FJTUNE_FUZZ})
 if(FJTUNE_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "FJTUNE_FUZZ needs clang: configure with CC=clang CXX=clang++")
 endif()

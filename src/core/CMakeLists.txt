@@ -1,10 +1,11 @@
 # The closed loop's instantiations, one TU per chain length (see simulate_joints.hpp); the range
 # is docs/model.md section 8's 1 <= n <= 6 (kMaxJoints in plant.hpp).
 set(fjtune_simulate_joints)
-# The fuzzers' build (they never simulate an arm) has a stub for the arms' lengths instead.
+# FJTUNE_SINGLE_JOINT_ONLY (the fuzzers' build, which never simulates an arm, and the add_subdirectory
+# test's) has a stub for the arms' lengths instead.
 foreach(FJTUNE_NJ RANGE 1 6)
   set(template simulate_joints.cpp.in)
-  if(FJTUNE_FUZZ AND FJTUNE_NJ GREATER 1)
+  if(FJTUNE_SINGLE_JOINT_ONLY AND FJTUNE_NJ GREATER 1)
     set(template simulate_joints_fuzz.cpp.in)
   endif()
   configure_file(${template} ${CMAKE_CURRENT_BINARY_DIR}/simulate_joints_${FJTUNE_NJ}.cpp @ONLY)
