@@ -568,6 +568,36 @@ TEST_F(Cli, RobustnessWritesItsReportAndItsReplayCommandReproducesTheWorstCase) 
 
 // --analyses runs only the analyses named: their files, summary.json keys and report sections,
 // none of the others'; the Monte Carlo alone gives the same draws, byte for byte, as a full run.
+// Issue 26 item 11: a plant RK4 cannot integrate at the configured step (K = 1e8 N·m/rad: its fastest
+// mode needs n_sub >= 7). Every draw diverges; the terminal, report.md and summary.json say why (RK4,
+// not the loop, whose linearisation is stable), the figures of an empty set are not attempted (gnuplot
+// failed on them), and the draws on which both diverged are no win for either.
+TEST_F(Cli, RobustnessSaysWhenRk4CannotIntegrateThePlant) {
+  const CommandResult r =
+      fjtune("robustness --set plant.K=1e8 --set nominal.K=1e8 --samples 8 --analyses montecarlo --out stiff", dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("note: the nominal run of pi diverged:"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("RK4 is numerically unstable at this step"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("gnuplot failed"), std::string::npos) << r.output;
+  const auto s = nlohmann::json::parse(read(dir / "stiff/summary.json"));
+  for (const char* c : {"pi", "smc"}) {
+    const auto& cand = s["controllers"][c];
+    EXPECT_EQ(cand["monte_carlo"]["divergence_rate"].get<double>(), 1.0) << c;
+    EXPECT_NE(cand["nominal"]["message"].get<std::string>().find("simulation.n_sub to 7"), std::string::npos) << c;
+    for (const auto& [other, rate] : cand["monte_carlo"]["win_rate_against"].items()) EXPECT_EQ(rate.get<double>(), 0.0) << c << " " << other;
+  }
+  const std::string md = read(dir / "stiff/report.md");
+  EXPECT_NE(md.find("**The nominal run of smc diverged**"), std::string::npos);
+  EXPECT_NE(md.find("Every draw of every candidate diverged"), std::string::npos);
+  EXPECT_NE(md.find("a draw on which both diverged counts for neither"), std::string::npos);
+  EXPECT_EQ(md.find("distributions.svg"), std::string::npos);
+  // A plant RK4 integrates: none of it.
+  const CommandResult ok = fjtune("robustness --samples 8 --analyses montecarlo --out fine", dir);
+  ASSERT_EQ(ok.code, 0) << ok.output;
+  EXPECT_EQ(ok.output.find("note: the nominal run"), std::string::npos) << ok.output;
+  EXPECT_FALSE(nlohmann::json::parse(read(dir / "fine/summary.json"))["controllers"]["pi"]["nominal"].contains("message"));
+}
+
 TEST_F(Cli, RobustnessAnalysesRunsOnlyThoseNamed) {
   const std::string small = " --samples 8 --set robustness.worst_evaluations=20 --set robustness.sweep_points=3";
   CommandResult r = fjtune("robustness" + small + " --out full", dir);

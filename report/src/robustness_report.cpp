@@ -233,8 +233,9 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
     s += "unset multiplot\nunset logscale x\nset yrange [*:*]\nset xrange [*:*]\nset ytics autofreq\n"
          "unset arrow 1\nunset xlabel\n";
   }
-  // Distributions of four metrics, overlaid per candidate.
-  if (a.ran.monte_carlo) {
+  // Distributions of four metrics, overlaid per candidate (none when every draw diverged: no data).
+  const bool distributions = a.ran.monte_carlo && a.any_draw_finished();
+  if (distributions) {
   s += "\n" + gnuplot_terminal(1200, 700) + plain + "unset title\nset output 'distributions.svg'\nset key tmargin right horizontal\nset format x '%g'\nset ylabel 'fraction of draws [1]'\n"
        "set multiplot layout 2,2 title 'Metric distributions over the Monte Carlo draws (dotted: the spec bound)'\n";
   f.files.push_back("distributions.svg");
@@ -267,7 +268,7 @@ FigureData figures(const rb::Analysis& a, const std::map<std::string, bool>& log
   // Envelopes, one column per candidate, on shared y ranges.
   // An arm: two rows per joint.
   const std::size_t J = static_cast<std::size_t>(a.envelope.joints);
-  if (a.ran.monte_carlo) {
+  if (distributions) {
   s += "\n" + gnuplot_terminal(1200, 380 * 2 * static_cast<int>(J)) + plain + "set output 'envelope.svg'\nset key below\n" +
        fmt::format("set multiplot layout {},{} title '5-95 % envelope (band) and median (line) over the Monte Carlo draws'\n", 2 * J, C);
   f.files.push_back("envelope.svg");
@@ -465,13 +466,13 @@ std::vector<GlanceRow> glance(const rb::Analysis& a) {
   });
   if (!a.ran.monte_carlo) return rows;
   add("Ms, Monte Carlo median (stable draws)", "Ms, median", [&](std::size_t c) {
-    return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].p50) : std::string("-");
+    return linearised(c) && std::isfinite(a.Ms_summary[c].p50) ? fmt::format("{:.3g}", a.Ms_summary[c].p50) : std::string("-");
   });
   add("Ms, Monte Carlo 95 % (stable draws)", "Ms, 95 %", [&](std::size_t c) {
-    return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].p95) : std::string("-");
+    return linearised(c) && std::isfinite(a.Ms_summary[c].p95) ? fmt::format("{:.3g}", a.Ms_summary[c].p95) : std::string("-");
   });
   add("Ms, Monte Carlo max (stable draws)", "Ms, max", [&](std::size_t c) {
-    return linearised(c) ? fmt::format("{:.3g}", a.Ms_summary[c].max) : std::string("-");
+    return linearised(c) && std::isfinite(a.Ms_summary[c].max) ? fmt::format("{:.3g}", a.Ms_summary[c].max) : std::string("-");
   });
   add("P(stable at the hold)", "P(stable)", [&](std::size_t c) {
     return linearised(c) ? percent(a.stable_probability[c]) : std::string("-");
@@ -536,6 +537,7 @@ ordered_json robustness_summary_json(const std::vector<robustness::Candidate>& c
     // The keys of the analyses that ran, in the same order as ever.
     ordered_json& cand = per[a.labels[c]];
     cand = {{"nominal", outcome_json(a.nominal[c])}};
+    if (!a.nominal_message[c].empty()) cand["nominal"]["message"] = a.nominal_message[c];
     if (a.ran.monte_carlo)
       cand["monte_carlo"] = {{"samples", a.samples.size()}, {"cost", summary_json(a.cost_summary[c])},
                              {"metrics", metrics}, {"spec_probability", json_number(a.spec_probability[c])},
@@ -643,8 +645,14 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
   }
   for (const GlanceRow& r : rows) md += fmt::format("| {} | {} |\n", r.label, fmt::join(r.values, " | "));
   md += "\n";
+  for (std::size_t c = 0; c < C; ++c)
+    if (!a.nominal_message[c].empty())
+      md += fmt::format("**The nominal run of {} {}**: {}.\n\n", a.labels[c], to_string(a.nominal[c].status), a.nominal_message[c]);
   if (C > 1 && a.ran.monte_carlo) {
-    md += "Pairwise win rate (fraction of draws where the row's cost is lower than the column's):\n\n| |";
+    bool diverged = false;
+    for (std::size_t c = 0; c < C; ++c) diverged = diverged || a.divergence_rate[c] > 0;
+    md += fmt::format("Pairwise win rate (fraction of draws where the row's cost is lower than the column's{}):\n\n| |",
+                      diverged ? "; a draw on which both diverged counts for neither" : "");
     for (const std::string& l : a.labels) md += " " + l + " |";
     md += "\n|---|";
     for (std::size_t c = 0; c < C; ++c) md += "---:|";
@@ -674,7 +682,9 @@ RobustnessReport write_robustness_report(const OutputFolder& folder, const std::
     }
     md += "\n";
   }
-  md += "\n" + figure("distributions", "distributions.svg") + figure("envelope", "envelope.svg");
+  md += "\n";
+  if (a.any_draw_finished()) md += figure("distributions", "distributions.svg") + figure("envelope", "envelope.svg");
+  else md += "Every draw of every candidate diverged: there is no distribution or envelope to draw.\n\n";
   }
   // Sweeps and tornado.
   if (a.ran.sweeps)
@@ -844,6 +854,9 @@ std::string robustness_glance_table(const rb::Analysis& a) {
     for (const std::string& v : r.values) out += fmt::format("  {:>20}", v);
     out += "\n";
   }
+  for (std::size_t c = 0; c < a.nominal_message.size(); ++c)
+    if (!a.nominal_message[c].empty())
+      out += fmt::format("note: the nominal run of {} {}: {}\n", a.labels[c], to_string(a.nominal[c].status), a.nominal_message[c]);
   return out;
 }
 

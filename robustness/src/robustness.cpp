@@ -279,6 +279,13 @@ std::vector<SimResult> run_all(const std::vector<Scenario>& scenarios, const Rob
 }
 }  // namespace
 
+bool Analysis::any_draw_finished() const {
+  for (std::size_t c = 0; c < monte_carlo.size(); ++c)
+    for (const Outcome& o : monte_carlo[c])
+      if (o.ran && o.status == RunStatus::Ok) return true;
+  return false;
+}
+
 Outcome evaluate(const Candidate& candidate, const Deltas& d, const Config& config, long log_every, SimResult* run) {
   const Scenario s = perturbed_scenario(candidate, d);
   SimResult r = simulate(s, {log_every});
@@ -423,8 +430,11 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
 
   // Nominal runs.
   a.nominal.resize(C);
+  a.nominal_message.resize(C);
   parallel_for(static_cast<long>(C), threads, [&](long c) {
-    a.nominal[c] = evaluate(candidates[c], Deltas{}, config);
+    SimResult run;
+    a.nominal[c] = evaluate(candidates[c], Deltas{}, config, 0, &run);
+    a.nominal_message[c] = run.message;
     a.nominal[c].loop = loop_margins(candidates[c], Deltas{}, true);
     if (!ranks || ranks->rank() == 0) tick();  // every rank runs them: counted once
   });
@@ -612,7 +622,13 @@ Analysis analyse(const std::vector<Candidate>& candidates, const Config& config,
   for (std::size_t x = 0; x < C; ++x)
     for (std::size_t y = 0; y < C; ++y) {
       long wins = 0;
-      for (long i = 0; i < M; ++i) wins += a.monte_carlo[x][i].cost < a.monte_carlo[y][i].cost;
+      // A draw on which both diverged (or failed) is no win for either: their costs are only
+      // the divergence penalty (issue 26: the win rates were read off those alone).
+      for (long i = 0; i < M; ++i) {
+        const Outcome &ox = a.monte_carlo[x][i], &oy = a.monte_carlo[y][i];
+        if (ox.status != RunStatus::Ok && oy.status != RunStatus::Ok) continue;
+        wins += ox.cost < oy.cost;
+      }
       a.win_rate[x][y] = M > 0 ? static_cast<double>(wins) / static_cast<double>(M) : Summary::kNone;
     }
 

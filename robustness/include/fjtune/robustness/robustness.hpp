@@ -115,6 +115,7 @@ struct Analysis {
   std::vector<UncertainParam> varied;          // the coordinates (UncertaintySpec::coordinates)
   std::vector<std::pair<double, double>> box;  // [lo, hi] per coordinate
   std::vector<Outcome> nominal;                // [candidate], delta = 0
+  std::vector<std::string> nominal_message;    // [candidate]: why its nominal run diverged or failed ("" when ok)
   std::vector<Sweep> sweeps;                   // per varied parameter
   std::vector<Deltas> samples;                 // the Monte Carlo draws (interrupted: the complete prefix)
   std::vector<std::vector<Outcome>> monte_carlo;  // [candidate][draw]
@@ -128,11 +129,13 @@ struct Analysis {
   std::vector<double> stable_probability;  // P(stable): 1 - unstable_rate
 
   std::vector<long> linearised_draws;
-  std::vector<std::vector<double>> win_rate;  // [a][b]: fraction of draws where a's cost < b's
+  std::vector<std::vector<double>> win_rate;  // [a][b]: fraction of draws where a's cost < b's (a draw both diverged on: neither's)
   Envelope envelope;
   std::vector<WorstCase> worst_cost, worst_margin;  // [candidate]
   std::vector<std::vector<Margin>> margins;         // [candidate][varied parameter]
   bool interrupted = false;
+  // Whether any candidate has a Monte Carlo draw that did not diverge (distributions to draw).
+  bool any_draw_finished() const;
 };
 
 // The box searched for each varied parameter: [-range, range], or [1/(1+range) - 1, range] for
