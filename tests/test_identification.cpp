@@ -200,6 +200,17 @@ TEST(Adequacy, NoiseFloorFromTheRawSignal) {
   f = noise_floor(y);
   EXPECT_NEAR(f.value, step / std::sqrt(12.0), 0.05 * step / std::sqrt(12.0)) << f.method;
   EXPECT_NE(f.method.find("quantised"), std::string::npos);
+  // ... and the same angle at 116 rad and faster (up to about 60 counts a sample), as another tool
+  // prints it, to 9 significant digits (1e-6 rad): still on the lattice (issue 24: the smallest
+  // change alone put changes of more than about 8 counts off it, and the floor fell back to a MAD
+  // of second differences, 182 times too small where the motor stuck).
+  for (int k = 0; k < n; ++k) {
+    const double angle = std::floor((116.0 + 38.0 * (k * Ts) * (k * Ts) + 0.5 * std::sin(7.0 * k * Ts)) / step) * step;
+    y[k] = std::stod(fmt::format("{:.9g}", angle));
+  }
+  f = noise_floor(y);
+  EXPECT_NE(f.method.find("quantised"), std::string::npos) << f.method;
+  EXPECT_NEAR(f.value, step / std::sqrt(12.0), 0.05 * step / std::sqrt(12.0)) << f.method;
   // ... or mostly at rest (most second differences zero): still the rounding error.
   for (int k = 0; k < n; ++k) y[k] = std::floor(0.01 * std::sin(2.0 * k * Ts) / step) * step;
   f = noise_floor(y);

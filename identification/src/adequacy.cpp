@@ -85,12 +85,23 @@ NoiseFloor noise_floor(const std::vector<double>& y) {
     if (change > 0) step = std::min(step, change);
   }
   if (!std::isfinite(step)) return {0.0, "constant signal"};
+  // A log printed to a few significant digits rounds every sample (1e-6 rad at 116 rad with 9
+  // digits), so the smallest change misses the step by up to twice that, and a change of n steps
+  // would miss the lattice by n times as much: the lattice is tested against the step refined by
+  // least squares over the changes of one to three steps (|change| = units x step), and a change
+  // is on it when it is within 1 % of a step of a whole number of steps.
+  double fit_num = 0, fit_den = 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    const double change = std::abs(y[k] - y[k - 1]), units = std::round(change / step);
+    if (units >= 1 && units <= 3 && std::abs(change / step - units) <= 0.1) fit_num += change * units, fit_den += units * units;
+  }
+  const double lattice = fit_den > 0 ? fit_num / fit_den : step;
   std::size_t changes = 0, on_lattice = 0;
   for (std::size_t k = 1; k < n; ++k) {
-    const double units = std::abs(y[k] - y[k - 1]) / step;
-    if (units == 0) continue;
+    const double change = std::abs(y[k] - y[k - 1]);
+    if (change == 0) continue;
     ++changes;
-    if (std::abs(units - std::round(units)) <= 0.01) ++on_lattice;
+    if (std::abs(change - std::round(change / lattice) * lattice) <= 0.01 * lattice) ++on_lattice;
   }
   if (changes > 0 && static_cast<double>(on_lattice) >= 0.99 * static_cast<double>(changes)) {
     // On a lattice the rounding error is at least uniform over a step, step / sqrt(12); when the
