@@ -347,6 +347,27 @@ void expect_within(const IdentifyResult& r, const PlantParams<double>& truth, do
   }
 }
 
+// Issue 24: an interrupted fit (Ctrl-C) is not assessed: its residuals are those of a cut-short fit,
+// so no "NOT ADEQUATE" and no advice to add friction; identified.json's "adequate" is null.
+TEST(Identify, AnInterruptedFitIsNotAssessed) {
+  const Scenario sc = experiment();
+  IdentifyOptions o;
+  int polls = 0;
+  o.should_stop = [&polls] { return ++polls > 3; };
+  const ExperimentLog log = log_of(sc);
+  const IdentifyResult r = identify(log, sc.nominal[0], o);
+  EXPECT_TRUE(r.interrupted);
+  EXPECT_TRUE(r.inadequacy.empty()) << ::testing::PrintToString(r.inadequacy);
+  const std::string summary = report::identification_summary(r);
+  EXPECT_NE(summary.find("model: not assessed: the fit was interrupted"), std::string::npos) << summary;
+  EXPECT_EQ(summary.find("NOT ADEQUATE"), std::string::npos) << summary;
+  EXPECT_TRUE(report::identified_json(log, o, r, {}, nlohmann::ordered_json::object())["adequate"].is_null());
+  // Not stopped: a verdict.
+  const IdentifyResult full = identify(log, sc.nominal[0], IdentifyOptions{});
+  EXPECT_FALSE(full.interrupted);
+  EXPECT_TRUE(report::identified_json(log, IdentifyOptions{}, full, {}, nlohmann::ordered_json::object())["adequate"].is_boolean());
+}
+
 TEST(Identify, CleanLogGivesEveryFreeParameterWithinOnePercent) {
   const Scenario sc = experiment(kClean);
   // The true plant is 20-40 % off the nominal the search starts from.

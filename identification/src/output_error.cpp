@@ -1038,6 +1038,8 @@ IdentifyResult identify_chain(const std::vector<const ExperimentLog*>& logs, con
   if (sensor.offset_free) z_names.push_back(fmt::format("current_offset/{:g}", kCurrentOffsetScale));
   if (sensor.gain_free) z_names.push_back("log current_gain");
   if (options.should_stop && options.should_stop()) {
+    result.interrupted = true;
+    result.inadequacy.clear();  // the residuals of a cut-short fit say nothing of the model
     result.covariance_method = "none (interrupted)";
     result.correlation = Eigen::MatrixXd::Constant(nf_plant, nf_plant, std::numeric_limits<double>::quiet_NaN());
     sensor.offset_std_error = sensor.gain_std_error = std::numeric_limits<double>::quiet_NaN();

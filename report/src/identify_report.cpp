@@ -66,7 +66,9 @@ std::string nominal_toml(const id::IdentifyResult& r, const std::vector<std::str
          "# [plant] repeats them so that tune and simulate design on the identified model; to assess the\n"
          "# design against another true plant, override plant.* with --set. Fixed parameters keep the\n"
          "# value the identification started from.\n";
-  if (!r.standard_errors_honest)
+  if (r.interrupted)
+    out += "# INTERRUPTED: the fit stopped early; the values below are where it stopped, without standard errors.\n";
+  else if (!r.standard_errors_honest)
     out += "# NOT ADEQUATE: the model does not explain the log (identified.json: \"adequate\": false); the +- standard\n"
            "# errors below assume it does and are not honest.\n";
   const std::size_t n = static_cast<std::size_t>(r.joints);
@@ -315,7 +317,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
                    {"encoder_offsets", options.encoder_offsets}, {"substeps", r.substeps}}},
       {"parameters", params},
       {"correlation", {{"names", names}, {"matrix", matrix}}},
-      {"adequate", r.adequate},
+      {"adequate", r.interrupted ? ordered_json(nullptr) : ordered_json(r.adequate)},
       {"standard_errors_honest", r.standard_errors_honest},
       {"inadequacy", r.inadequacy},
       {"fit", fit},
@@ -471,7 +473,11 @@ std::string identification_summary(const id::IdentifyResult& r) {
     out += fmt::format("current sensor: offset {}, gain {}, delay {}\n", term(c.offset, c.offset_free, c.offset_std_error, " A"),
                        term(c.gain, c.gain_free, c.gain_std_error, ""), delay);
   }
-  if (r.adequate) {
+  if (r.interrupted) {
+    out += fmt::format("model: not assessed: the fit was interrupted after {} iterations; the values are where it stopped, "
+                       "without standard errors\n",
+                       r.solver.iterations);
+  } else if (r.adequate) {
     out += fmt::format("model: adequate (no channel has residuals both above {:g} x its noise floor and not white)\n",
                        r.adequacy_rule.max_floor_ratio);
   } else {

@@ -240,6 +240,9 @@ struct IdentifyResult {
   // errors (which take the model as true and its residuals as the noise) are not honest, and
   // `inadequacy` says why (channel, numbers) and what to try, a line each.
   AdequacyRule adequacy_rule;
+  // The fit was stopped (IdentifyOptions::should_stop): the values are where it stopped, with no
+  // standard errors and no verdict (adequate and inadequacy say nothing then).
+  bool interrupted = false;
   bool adequate = true;
   bool standard_errors_honest = true;
   std::vector<std::string> inadequacy;
