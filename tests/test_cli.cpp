@@ -194,9 +194,18 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
                         "robustness/datasheet/summary.json", "robustness/identified/report.html", "arm/config.toml",
                         "arm/tuning/pi/gains.json", "arm/tuning/smc/response.svg", "arm/tuned/pi/metrics.json",
                         "arm/robustness/report.html", "arm/robustness/samples.csv", "three_phase/itae.svg",
-                        "three_phase/torque.svg", "three_phase/itae.csv"})
+                        "three_phase/torque.svg", "three_phase/itae.csv", "contest.svg", "contest.csv"})
     EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
   const auto j = nlohmann::json::parse(read(dir / "s/study.json"));
+  // The report opens with its findings (issue 25), each read from study.json: the best PI named
+  // there is the one the summary gives, and the contents line links to every part.
+  const std::string report = read(dir / "s/report.md");
+  ASSERT_NE(report.find("## Summary"), std::string::npos);
+  EXPECT_LT(report.find("## Summary"), report.find("## 1. "));
+  EXPECT_NE(report.find("The best PI, " + j["contest"]["best"]["pi"].get<std::string>() + ","), std::string::npos);
+  EXPECT_NE(report.find("![The contest"), std::string::npos);
+  EXPECT_NE(read(dir / "s/report.html").find("id=\"7-the-designs-on-a-three-phase-drive\""), std::string::npos);
+  EXPECT_NE(report.find("(#7-the-designs-on-a-three-phase-drive)"), std::string::npos);
   // Part 7: the four designs on the DC-equivalent and on the three-phase drive in both modes; the
   // DC-equivalent runs are part 1's and part 2's runs, number for number.
   ASSERT_EQ(j["three_phase"].size(), 4u);
@@ -244,7 +253,10 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   const std::string md = read(dir / "s/report.md");
   for (std::size_t at = 0; (at = md.find("](", at)) != std::string::npos; ++at) {
     const std::string target = md.substr(at + 2, md.find(')', at) - at - 2);
-    EXPECT_TRUE(fs::exists(dir / "s" / target)) << target;
+    if (target.rfind('#', 0) == 0)  // a section of the page: a heading's id in report.html
+      EXPECT_NE(html.find("id=\"" + target.substr(1) + "\""), std::string::npos) << target;
+    else
+      EXPECT_TRUE(fs::exists(dir / "s" / target)) << target;
   }
   EXPECT_TRUE(fs::exists(dir / "s/tuning/pi/gains.json"));
   EXPECT_TRUE(fs::exists(dir / "s/tuned/position.svg"));

@@ -33,7 +33,7 @@ TEST(Html, MarkdownBecomesOneSelfContainedPage) {
   const fjtune::report::HtmlPage page = fjtune::report::markdown_to_html(md, dir, "T & co");
   const std::string& h = page.html;
   EXPECT_NE(h.find("<title>T &amp; co</title>"), std::string::npos);
-  EXPECT_NE(h.find("<h1>Title</h1>"), std::string::npos);
+  EXPECT_NE(h.find("<h1 id=\"title\">Title</h1>"), std::string::npos) << h;
   EXPECT_NE(h.find("<code>code</code>"), std::string::npos);
   EXPECT_NE(h.find("<strong>bold</strong>"), std::string::npos);
   EXPECT_NE(h.find("<a href=\"sub/report.html\">link</a>"), std::string::npos);
@@ -50,6 +50,16 @@ TEST(Html, MarkdownBecomesOneSelfContainedPage) {
   const std::string linked = fjtune::report::markdown_to_html(md, dir, "T", false).html;
   EXPECT_NE(linked.find("<img src=\"fig.svg\" alt=\"the figure\">"), std::string::npos) << linked;
   fs::remove_all(dir);
+}
+
+// Headings carry GitHub's ids, so that a report's contents line links to its sections in
+// report.html as on GitHub: tags and punctuation dropped, spaces as '-', a repeat numbered.
+TEST(Html, HeadingsHaveTheIdsGitHubGivesThem) {
+  const std::string md = "## 5. The contest: PI against `SMC`, (docs/model.md) & co\n\n## Summary\n\ntext\n\n## Summary\n";
+  const std::string h = fjtune::report::markdown_to_html(md, fs::temp_directory_path(), "T").html;
+  EXPECT_NE(h.find("<h2 id=\"5-the-contest-pi-against-smc-docsmodelmd--co\">"), std::string::npos) << h;
+  EXPECT_NE(h.find("<h2 id=\"summary\">Summary</h2>"), std::string::npos) << h;
+  EXPECT_NE(h.find("<h2 id=\"summary-1\">Summary</h2>"), std::string::npos) << h;
 }
 
 // docs/config.md (generated, see Cli.ConfigReferenceInDocsIsCurrent): every row of its tables

@@ -6,9 +6,12 @@
 // block and which is then swapped for the SVG itself.
 #include "fjtune/report/html.hpp"
 
+#include <fmt/format.h>
 #include <md4c-html.h>
 
+#include <cctype>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 
@@ -52,6 +55,39 @@ constexpr const char* kStyle =
 
 }  // namespace
 
+namespace {
+
+// Each heading gets the id GitHub gives it (its text without tags, lower case, every character
+// but letters, digits, '-', '_' and spaces dropped, spaces as '-'; a repeat gets -1, -2, ...), so that
+// a report's links to its sections (#5-the-contest-...) work in report.html as in report.md.
+std::string with_heading_ids(const std::string& html) {
+  static const std::regex heading(R"(<h([1-6])>([\s\S]*?)</h\1>)");
+  std::map<std::string, int> seen;
+  std::string out;
+  auto from = html.cbegin();
+  for (std::sregex_iterator it(html.begin(), html.end(), heading), end; it != end; ++it) {
+    const std::smatch& m = *it;
+    std::string text = std::regex_replace(m[2].str(), std::regex("<[^>]*>"), "");
+    for (const auto& [entity, ch] : {std::pair{"&amp;", "&"}, {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&#39;", "'"}})
+      for (std::size_t at; (at = text.find(entity)) != std::string::npos;) text.replace(at, std::string(entity).size(), ch);
+    std::string slug;
+    for (unsigned char c : text) {
+      if (std::isalnum(c) || c == '-' || c == '_') slug += static_cast<char>(std::tolower(c));
+      else if (c == ' ') slug += '-';
+      else if (c >= 0x80) slug += static_cast<char>(c);  // non-ASCII bytes kept (GitHub keeps letters such as é)
+    }
+    const int n = seen[slug]++;
+    if (n > 0) slug += fmt::format("-{}", n);
+    out.append(from, m[0].first);
+    out += fmt::format("<h{0} id=\"{1}\">{2}</h{0}>", m[1].str(), slug, m[2].str());
+    from = m[0].second;
+  }
+  out.append(from, html.cend());
+  return out;
+}
+
+}  // namespace
+
 HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::path& folder, const std::string& title,
                           bool inline_svg) {
   HtmlPage page;
@@ -82,6 +118,7 @@ HtmlPage markdown_to_html(const std::string& markdown, const std::filesystem::pa
   std::string body;
   md_html(source.data(), static_cast<MD_SIZE>(source.size()), append_output, &body,
           MD_FLAG_TABLES | MD_FLAG_STRIKETHROUGH, 0);
+  body = with_heading_ids(body);
   for (std::size_t i = 0; i < figures.size(); ++i) {
     const std::string p = placeholder(i);
     if (const std::size_t at = body.find(p); at != std::string::npos) body.replace(at, p.size(), figures[i]);

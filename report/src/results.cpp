@@ -14,6 +14,7 @@
 #include <thread>
 #include <cctype>
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <cstdio>
 #include <iterator>
@@ -159,6 +160,15 @@ nlohmann::ordered_json metrics_json(const Scenario& sc, const SimResult& r) {
     for (const Metrics& m : r.joint_metrics) out["joints"].push_back(metric_values(m));
   }
   return out;
+}
+
+std::string utc_date() {
+  const std::time_t now = std::time(nullptr);
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &utc);
+  return buf;
 }
 
 nlohmann::ordered_json provenance(const std::vector<std::string>& command_line) {

@@ -147,16 +147,6 @@ std::string tornado_csv(const rb::Analysis& a, bool margin) {
   return out;
 }
 
-// Today's date in UTC, as the report's timestamp.
-std::string utc_date() {
-  const std::time_t now = std::time(nullptr);
-  std::tm utc{};
-  gmtime_r(&now, &utc);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M UTC", &utc);
-  return buf;
-}
-
 // The gains under test, one row per candidate, with the nominal model's differences from the defaults.
 std::string gains_table(const std::vector<rb::Candidate>& candidates) {
   std::string md = "## Gains under test\n\n| candidate | controller | gains |\n|---|---|---|\n";

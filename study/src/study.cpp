@@ -26,6 +26,7 @@
 #include "fjtune/trajectory.hpp"
 #include "fjtune/tuning/design.hpp"
 #include "fjtune/tuning/tuner.hpp"
+#include "fjtune/version.hpp"
 
 namespace fjtune::study {
 namespace {
@@ -506,6 +507,9 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                       k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0,
                       nobody, failed_text);
   md += "\n\n";
+  nlohmann::ordered_json best = nlohmann::ordered_json::object();  // each controller's best design (bold in the table)
+  for (std::size_t c = 0; c < kControllerCount; ++c)
+    if (k.best[c] < k.entries.size()) best[to_string(ControllerKind{c})] = k.entries[k.best[c]].label;
   json = {{"evaluation_seed", k.evaluation_seed},
           {"tuning_seed", config.uncertainty.seed},
           {"draws", n},
@@ -514,7 +518,167 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
           {"met_by_no_design", nobody},
           {"with_margin", margin_json},
           {"entries", entries},
-          {"duels", duels}};
+          {"duels", duels},
+          {"best", best}};
+  return md;
+}
+
+// The report's opening: version and date, contents, and the findings of the parts, each number read
+// from study.json's object `s` (so that every claim is traceable to it), with the contest's figure
+// (contest.svg: P(spec) with its 95 % CI against the median cost, every design).
+std::string summary_section(const report::OutputFolder& folder, const nlohmann::ordered_json& s) {
+  const auto num = [](const nlohmann::ordered_json& j) { return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN(); };
+  std::string md = fmt::format("fjtune {} ({}), {}.\n\n", kVersion, kGitDescribe, report::utc_date());
+  md += "**Contents**: [Summary](#summary) · [1. Defaults](#1-both-controllers-at-the-models-defaults-docsmodelmd-true-plant--nominal-model) · "
+        "[2. Tuned](#2-both-controllers-tuned-on-the-nominal-model) · "
+        "[3. Identification](#3-identification-on-a-plant-that-differs-from-the-datasheet) · "
+        "[4. Robustness](#4-robustness-to-parameter-error) · "
+        "[5. Contest](#5-the-contest-pi-against-three-sliding-mode-controllers-each-under-every-design) · "
+        "[6. Arm](#6-the-two-link-arm) · [7. Three-phase drive](#7-the-designs-on-a-three-phase-drive)\n\n";
+  md += "## Summary\n\n";
+  // 1. The paper's claim at its gains.
+  const auto& d = s["defaults"];
+  const double it_pi = num(d["pi"]["metrics"]["itae_theta"]), it_smc = num(d["smc"]["metrics"]["itae_theta"]);
+  md += fmt::format("- **The paper's claim holds on the motor, not on the link.** At the paper's gains on the nominal plant the "
+                    "SMC's motor-side tracking error (`itae_theta`) is {:.3g} against the PI's {:.3g} ({:.1f}× lower); both "
+                    "leave the link at its static spring deflection (final link error {:.4f} rad SMC, {:.4f} rad PI). (Part 1)\n",
+                    it_smc, it_pi, it_pi / it_smc, num(d["smc"]["metrics"]["final_e_q"]), num(d["pi"]["metrics"]["final_e_q"]));
+  // 2. The contest.
+  const auto& k = s["contest"];
+  const auto entry = [&](const std::string& label) -> const nlohmann::ordered_json* {
+    for (const auto& e : k["entries"])
+      if (e["label"] == label) return &e;
+    return nullptr;
+  };
+  const auto pct = [&](const nlohmann::ordered_json& p) {
+    return fmt::format("{:.1f} % [{:.1f}, {:.1f}]", 100 * num(p["estimate"]), 100 * num(p["lo"]), 100 * num(p["hi"]));
+  };
+  const std::string best_pi = k["best"].value("pi", "");
+  if (const auto* pi = entry(best_pi)) {
+    md += fmt::format("- **The contest: every law under every design, on {:.0f} held-out plants with a load step.** The best "
+                      "PI, {}, meets the spec on {} of the trackable draws (95 % CI) at a median cost of {:.4g}; against it, "
+                      "each law's best design:",
+                      num(k["draws"]), best_pi, pct((*pi)["p_spec"]), num((*pi)["median_cost"]));
+    std::string duels;
+    for (const auto& duel : k["duels"]) {
+      const std::string a = duel["a"], b = duel["b"];
+      if (b != best_pi) continue;
+      const auto* x = entry(a);
+      if (!x || k["best"].value((*x)["controller"].get<std::string>(), "") != a) continue;
+      const auto& pd = duel["p_difference"];
+      const auto& cr = duel["cost_ratio"];
+      duels += fmt::format("{} {}: P(spec) {:+.1f} points [{:+.1f}, {:+.1f}]{}, ×{:.2f} [{:.2f}, {:.2f}] the median cost",
+                           duels.empty() ? "" : ";", a, 100 * num(pd["estimate"]), 100 * num(pd["lo"]), 100 * num(pd["hi"]),
+                           duel["p_significant"].get<bool>() ? "" : " (not significant)", num(cr["estimate"]), num(cr["lo"]),
+                           num(cr["hi"]));
+    }
+    md += duels + fmt::format(". On {:.0f} of the trackable draws no design meets the spec. (Part 5)\n", num(k["met_by_no_design"]));
+  }
+  // 3. The design decides.
+  std::string nominal_text;
+  for (const auto& e : k["entries"])
+    if (e["design"] == "nominal" && e["available"].get<bool>() && e["controller"] != "pi")
+    {
+      const auto* b = entry(k["best"].value(e["controller"].get<std::string>(), ""));
+      nominal_text += fmt::format("{}{} {:.1f} % against {} {:.1f} %", nominal_text.empty() ? "" : ", ", e["label"].get<std::string>(),
+                                  100 * num(e["p_spec"]["estimate"]), b ? (*b)["label"].get<std::string>() : "-",
+                                  b ? 100 * num((*b)["p_spec"]["estimate"]) : 0.0);
+    }
+  if (!nominal_text.empty())
+    md += fmt::format("- **The design decides more than the law.** Tuned for the nominal cost alone, the sliding modes "
+                      "meet the spec far less often than their best designs (P(spec) {}): a search on the nominal cost "
+                      "shrinks `Ks` until a model error pushes the motor out of the boundary layer. (Part 5)\n",
+                      nominal_text);
+  // 4. Identification.
+  double worst_id = 0.0, worst_datasheet = 0.0;
+  for (const auto& [name, p] : s["identification"]["parameters"].items()) {
+    worst_id = std::max(worst_id, std::abs(num(p["identified"]) / num(p["true"]) - 1));
+    worst_datasheet = std::max(worst_datasheet, std::abs(num(p["datasheet"]) / num(p["true"]) - 1));
+  }
+  md += fmt::format("- **Identification recovers the plant.** From one logged experiment on a plant up to {:.0f} % off its "
+                    "datasheet, every identified parameter is within {:.2g} % of the truth. (Part 3)\n",
+                    100 * worst_datasheet, 100 * worst_id);
+  // 5. The three-phase drive.
+  const auto& tp = s["three_phase"];
+  if (tp.contains("SMC, tuned") && tp.contains("PI, tuned")) {
+    const auto itae = [&](const char* design, const char* plant) { return num(tp[design][plant]["metrics"]["itae_theta"]); };
+    md += fmt::format("- **On a three-phase drive the ranking can flip.** Run unchanged on the BLDC drive (Hall commutation, "
+                      "averaged current PI), the tuned SMC's `itae_theta` is {:.0f}× its DC-equivalent value and {:.1f}× the "
+                      "tuned PI's; with hysteresis current control the SMC is {:.2f}× better than the PI again. (Part 7)\n",
+                      itae("SMC, tuned", "averaged") / itae("SMC, tuned", "dc_equivalent"),
+                      itae("SMC, tuned", "averaged") / itae("PI, tuned", "averaged"),
+                      itae("PI, tuned", "hysteresis") / itae("SMC, tuned", "hysteresis"));
+  }
+  // The figure of the contest: one block of rows per law (gnuplot's index), its colour throughout; designs
+  // with the same gains (nominal and Ms<=2 when the bound held anyway) are one point, "SMC nominal = Ms<=2".
+  // Left every design, right a zoom on the leading group (within 8 points of the best P(spec)), labelled there.
+  double best_p = 0.0;
+  for (const auto& e : k["entries"])
+    if (e["available"].get<bool>()) best_p = std::max(best_p, num(e["p_spec"]["estimate"]));
+  std::string csv = "# label,controller,median_cost,p_spec,lo,hi (percent),leading; one block per law: pi, smc, ismc, sta\n";
+  const std::vector<std::pair<std::string, std::string>> laws{{"pi", "#4477aa"}, {"smc", "#ee6677"}, {"ismc", "#228833"}, {"sta", "#aa3377"}};
+  std::vector<std::pair<int, std::string>> blocks;  // index, law's colour and title
+  std::string full, zoom;
+  double zoom_lo = std::numeric_limits<double>::infinity(), zoom_hi = 0.0, zoom_p = 100.0;
+  int block = 0;
+  for (const auto& [law, colour] : laws) {
+    std::string rows;
+    std::vector<const nlohmann::ordered_json*> shown;
+    for (const auto& e : k["entries"]) {
+      if (e["controller"] != law || !e["available"].get<bool>()) continue;
+      bool same = false;
+      for (const auto* o : shown) same = same || (*o)["gains"] == e["gains"];
+      if (!same) shown.push_back(&e);
+    }
+    for (const auto* e : shown) {
+      std::string label = (*e)["label"].get<std::string>();
+      for (const auto& o : k["entries"])
+        if (&o != e && o["controller"] == law && o["available"].get<bool>() && o["gains"] == (*e)["gains"])
+          label += " = " + o["label"].get<std::string>().substr(o["label"].get<std::string>().find(' ') + 1);
+      const double cost = num((*e)["median_cost"]), p = num((*e)["p_spec"]["estimate"]);
+      const bool leading = p >= best_p - 0.08;
+      if (leading) {
+        zoom_lo = std::min(zoom_lo, cost), zoom_hi = std::max(zoom_hi, cost);
+        zoom_p = std::min(zoom_p, 100 * num((*e)["p_spec"]["lo"]));
+      }
+      rows += fmt::format("\"{}\",{},{},{},{},{},{}\n", label, law, cost, 100 * p, 100 * num((*e)["p_spec"]["lo"]),
+                          100 * num((*e)["p_spec"]["hi"]), leading ? 1 : 0);
+    }
+    if (rows.empty()) continue;
+    csv += (block ? "\n\n" : "") + rows;
+    std::string title = law;
+    for (char& ch : title) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    const std::string points = fmt::format("'contest.csv' index {} using 3:4:5:6 with yerrorbars pt 7 ps 1.2 lw 1.5 lc rgb '{}'", block, colour);
+    full += fmt::format("{}{} title '{}', '' index {} using 3:4:($7 == 0 ? stringcolumn(1) : '') with labels offset char 0.8,0.6 "
+                        "left font ',9' tc rgb '{}' notitle",
+                        full.empty() ? "" : ", ", points, title, block, colour);
+    zoom += fmt::format("{}{} notitle, '' index {} using 3:6:($7 == 1 ? stringcolumn(1) : '') with labels rotate by 70 offset "
+                        "char 0,0.6 left font ',9' tc rgb '{}' notitle",
+                        zoom.empty() ? "" : ", ", points, block, colour);
+    ++block;
+  }
+  folder.write("contest.csv", csv);
+  const double x0 = zoom_lo / 1.4, x1 = zoom_hi * 1.4, y0 = std::floor(zoom_p) - 1.0;
+  std::string zoom_tics;  // 1, 2, 5 x 10^n inside the zoom's range (a log axis over less than a decade has one tic)
+  for (double decade = std::pow(10.0, std::floor(std::log10(x0))); decade < x1; decade *= 10)
+    for (double m : {1.0, 2.0, 5.0})
+      if (m * decade >= x0 && m * decade <= x1) zoom_tics += fmt::format("{}{:g}", zoom_tics.empty() ? "" : ", ", m * decade);
+  const std::string script =
+      report::gnuplot_terminal(1200, 560) + "set datafile separator ','\nset output 'contest.svg'\n" +
+      "set multiplot layout 1,2 title 'The contest: every design on the held-out plants, P(spec) with its 95 % CI against the median cost'\n"
+      "set logscale x\nset format x '10^{%L}'\nset xlabel 'median cost over the trackable draws (log scale)'\n"
+      "set ylabel 'P(spec met) [%]'\nset grid\nset key inside left center vertical box opaque\nset yrange [-5:105]\n" +
+      fmt::format("set object 1 rect from {},{} to {},{} fs empty border lc rgb '#888888' dt 2\n", x0, y0, x1, 100.0) +
+      "set title 'every design (dashed: the zoom on the right)'\nplot " + full + "\nunset object 1\n" +
+      fmt::format("set title 'the leading designs (within 8 points of the best P(spec))'\nset xrange [{}:{}]\nset yrange [{}:{}]\n"
+                  "set format x '%.0e'\nset xtics ({})\nunset key\nplot ",
+                  x0, x1, y0, 100.0, zoom_tics) +
+      zoom + "\nunset multiplot\n";
+  const bool drawn = block > 0 && report::run_gnuplot(folder.staging(), "contest.gp", script);
+  if (drawn) md += "\n![The contest: P(spec) against the median cost, every design](contest.svg)\n\n";
+  else md += "\n(gnuplot was not available: run `gnuplot contest.gp` to draw the contest's figure.)\n\n";
+  md += "Each finding's numbers are in `study.json` (`defaults`, `contest`, `identification`, `three_phase`); the parts "
+        "below give the tables, the figures and the reasoning.\n\n";
   return md;
 }
 
@@ -917,7 +1081,6 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   md += three_phase_section(folder, config,
                             {{"PI, paper", defaults.pi}, {"SMC, paper", defaults.smc}, {"PI, tuned", tuned.pi}, {"SMC, tuned", tuned.smc}},
                             three_phase_json);
-  write_report();
   nlohmann::ordered_json id_json = nlohmann::ordered_json::object();
   for (int i : ident.free_index)
     id_json[std::string(kParamInfo[i].name)] = {{"datasheet", exp.nominal[0].*kParamInfo[i].member},
@@ -939,6 +1102,9 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   summary["arm"] = arm_json;
   summary["three_phase"] = three_phase_json;
   if (stopped()) return interrupted_after(6);  // a signal while part 7's runs or the figures were drawn
+  // The findings first (issue 25: the report opened with a table), read from study.json's numbers.
+  md.insert(md.find("## 1. "), summary_section(folder, summary));
+  write_report();
   folder.write("study.json", summary.dump(2) + "\n");
   outcome.metrics = {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics};
   outcome.runs_ok = defaults.r_pi.status == RunStatus::Ok && defaults.r_smc.status == RunStatus::Ok &&

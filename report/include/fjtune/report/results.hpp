@@ -84,6 +84,9 @@ void stop_figures_on(const std::atomic<bool>* flag);
 bool run_gnuplot(const std::filesystem::path& folder, const std::string& script_name,
                  const std::string& script);
 
+// Now in UTC ("2026-12-25 04:50 UTC"), a report's timestamp.
+std::string utc_date();
+
 // The terminal line every fjtune figure script starts with.
 std::string gnuplot_terminal(int width, int height);
 
