@@ -639,6 +639,7 @@ TEST_F(Cli, RobustnessAnalysesRunsOnlyThoseNamed) {
   r = fjtune("robustness --analyses worst,margins" + small + " --out wm", dir);
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"samples.csv", "envelope.csv", "sweeps.csv", "dist_itae_theta.csv"}) EXPECT_FALSE(fs::exists(dir / "wm" / f)) << f;
+  EXPECT_EQ(r.output.find("samples.csv"), std::string::npos) << r.output;  // it lists only what it wrote
   EXPECT_TRUE(fs::exists(dir / "wm/worst/pi.csv"));
   s = nlohmann::json::parse(read(dir / "wm/summary.json"));
   EXPECT_EQ(s["analyses"], nlohmann::json::array({"worst", "margins"}));

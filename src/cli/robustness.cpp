@@ -79,8 +79,8 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   fmt::print("robustness of {} over {} draws ({} simulations{}, {:.1f} s){}\n", fmt::join(a.labels, ", "), a.samples.size(),
              simulations, ranks ? fmt::format(" on {} ranks", ranks->size()) : "", elapsed, a.interrupted ? ": INTERRUPTED" : "");
   fmt::print("{}", report::robustness_glance_table(a));
-  fmt::print("wrote {}/: report.html, report.md, summary.json, samples.csv, config.toml{}\n", folder->dir().string(),
-             rep.figures.empty() ? "" : fmt::format(", {} figures", rep.figures.size()));
+  fmt::print("wrote {}/: report.html, report.md, summary.json, {}config.toml{}\n", folder->dir().string(),
+             a.ran.monte_carlo ? "samples.csv, " : "", rep.figures.empty() ? "" : fmt::format(", {} figures", rep.figures.size()));
   if (stopped_late) fmt::print("interrupted while the figures were drawn: the figures may be missing (gnuplot figures.gp)\n");
   return a.interrupted || stopped_late ? 130 : 0;
 }
