@@ -327,7 +327,11 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   const tuning::Problem problem(c, c.scenario.controller, robust);
   bool raised = false;
   const tuning::TuneResult r = interruptible([&](const std::atomic<bool>& stop) { return tuning::tune(problem, &stop); }, raised);
-  ordered_json j = report::tune_json(problem, r, c);
+  ordered_json j;
+  {
+    const py::gil_scoped_release unlocked;  // its margins linearise the loop
+    j = report::tune_json(problem, r, c);
+  }
   // Also the search's merit, and the initial gains' cost and metrics beside their assessment.
   j["merit"] = r.best.merit;
   j["initial"]["cost"] = r.initial.cost;
@@ -502,7 +506,11 @@ PYBIND11_MODULE(fjtune, m) {
           const std::vector<py::object>& gains, std::optional<long> samples, std::optional<unsigned long long> seed,
           long threads) {
         std::vector<std::string> files;
-        for (const py::object& g : gains) files.push_back(*path("gains", g));
+        for (const py::object& g : gains) {
+          const std::optional<std::string> file = path("gains", g);
+          if (!file) throw fjtune::InputError("gains: expected a gains.json path (a str or a pathlib.Path), got None");
+          files.push_back(*file);
+        }
         return robustness(path("config", config), set, name_list("controllers", controllers), files, samples, seed,
                           threads);
       },

@@ -403,6 +403,26 @@ TEST(Analysis, ACurrentSensorDelayThatDestabilisesTheLoopIsSeenByTheLinearisatio
   EXPECT_GT(current_spread(s), 1.0);
 }
 
+// The longest delay the sensors take (64 samples) with the filtered speed difference and a link-side
+// law: 6 + 64 + 2 plant states and the law's, more than the frequency kernel's stack work space. The
+// analysis still runs to its margins (by the dense solve), and gives what the dense solve gives.
+TEST(Analysis, TheLongestCurrentDelayIsAnalysed) {
+  for (ControllerKind c : {kind_of<CascadePi>(), kind_of<Composite>()}) {
+    Scenario s = defaults(c);
+    s.sensors.current_delay = SensorOptions::kMaxCurrentDelay;
+    s.sensors.speed = SpeedSensing::EncoderDifference;
+    LoopAnalysis a;
+    ASSERT_NO_THROW(a = analyze_loop(s)) << to_string(c);
+    ASSERT_TRUE(a.available && a.has_frequency_response) << to_string(c);
+    EXPECT_GE(a.loop.states(), 6 + SensorOptions::kMaxCurrentDelay + 2) << to_string(c);
+    EXPECT_TRUE(std::isfinite(a.Ms) || !a.stable) << to_string(c);
+    if (a.crossover_hz) {
+      const std::complex<double> L = frequency_response(a.loop, a.Ts, *a.crossover_hz);
+      EXPECT_NEAR(std::abs(L), 1.0, 1e-6) << to_string(c);
+    }
+  }
+}
+
 // The gain margin in the nonlinear loop at qf = 0 (no feedforward saturates): with the loop gain
 // at 0.9x the margin a small perturbation of the hold dies out, at 1.1x it grows. The mode at the
 // phase crossover (about 1.3 kHz) is watched through the sample-to-sample change of T*, which the

@@ -361,7 +361,12 @@ TEST(Identify, AnInterruptedFitIsNotAssessed) {
   const std::string summary = report::identification_summary(r);
   EXPECT_NE(summary.find("model: not assessed: the fit was interrupted"), std::string::npos) << summary;
   EXPECT_EQ(summary.find("NOT ADEQUATE"), std::string::npos) << summary;
-  EXPECT_TRUE(report::identified_json(log, o, r, {}, nlohmann::ordered_json::object())["adequate"].is_null());
+  const nlohmann::ordered_json j = report::identified_json(log, o, r, {}, nlohmann::ordered_json::object());
+  EXPECT_TRUE(j["adequate"].is_null());
+  EXPECT_TRUE(j["standard_errors_honest"].is_null());
+  for (const auto& [name, channel] : j["fit"].items()) EXPECT_TRUE(channel["adequacy"]["adequate"].is_null()) << name;
+  EXPECT_EQ(summary.find("NOT EXPLAINED"), std::string::npos) << summary;
+  EXPECT_EQ(report::identification_table(r, std::optional<PlantParams<double>>{}, false).find("not honest"), std::string::npos);
   // Not stopped: a verdict.
   const IdentifyResult full = identify(log, sc.nominal[0], IdentifyOptions{});
   EXPECT_FALSE(full.interrupted);

@@ -281,7 +281,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
     fit[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
                    {"residual_autocorrelation", c.autocorrelation},
                    {"adequacy",
-                    {{"adequate", a.adequate},
+                    {{"adequate", r.interrupted ? ordered_json(nullptr) : ordered_json(a.adequate)},
                      {"noise_floor", json_number(a.noise_floor.value)},
                      {"noise_floor_method", a.noise_floor.method},
                      {"floor_ratio", json_number(a.floor_ratio)},
@@ -318,7 +318,7 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       {"parameters", params},
       {"correlation", {{"names", names}, {"matrix", matrix}}},
       {"adequate", r.interrupted ? ordered_json(nullptr) : ordered_json(r.adequate)},
-      {"standard_errors_honest", r.standard_errors_honest},
+      {"standard_errors_honest", r.interrupted ? ordered_json(nullptr) : ordered_json(r.standard_errors_honest)},
       {"inadequacy", r.inadequacy},
       {"fit", fit},
       {"encoder_offsets", offsets},
@@ -352,7 +352,8 @@ ordered_json identified_json(const id::ExperimentLog& log, const id::IdentifyOpt
       for (const id::ChannelFit& c : r.fit)
         if (c.log == static_cast<int>(p))
           channels[c.name] = {{"rms", c.rms}, {"nrmse", json_number(c.nrmse)}, {"noise_std", c.noise_std},
-                              {"adequate", c.adequacy.adequate}, {"floor_ratio", json_number(c.adequacy.floor_ratio)},
+                              {"adequate", r.interrupted ? ordered_json(nullptr) : ordered_json(c.adequacy.adequate)},
+                              {"floor_ratio", json_number(c.adequacy.floor_ratio)},
                               {"ljung_box", json_number(c.adequacy.whiteness.ljung_box)}};
       logs.push_back({{"file", f.source}, {"samples", f.samples}, {"Ts", f.Ts}, {"t0", f.t0},
                       {"fitted_samples", std::accumulate(f.window_count.begin(), f.window_count.end(), 0L)},
@@ -395,7 +396,7 @@ std::string identification_table(const id::IdentifyResult& r, const Truth& truth
     const bool tied = kParamInfo[i].has(kTiedToKE) && tied_kt(r, index / kParamInfo.size());
     const std::string name = id::parameter_name(index, r.joints);
     if (!e.free && !tied) continue;
-    const char* mark = r.standard_errors_honest ? "" : "*";  // not honest: the model does not explain the log
+    const char* mark = r.standard_errors_honest || r.interrupted ? "" : "*";  // not honest: the model does not explain the log
     const std::string se = tied ? "(= KE)" : std::isfinite(e.std_error) ? fmt::format("{:.4g}{}", e.std_error, mark) : "undetermined";
     const std::string rel = std::isfinite(e.std_error) ? fmt::format("{:.2g} %", 100 * e.std_error / e.value) : "";
     out += markdown ? "| " : "";
@@ -409,7 +410,7 @@ std::string identification_table(const id::IdentifyResult& r, const Truth& truth
     }
     out += markdown ? " |\n" : "\n";
   }
-  if (!r.standard_errors_honest)
+  if (!r.standard_errors_honest && !r.interrupted)
     out += markdown ? "\n\\* not honest: the model does not explain the log (`adequate: false`); they assume it does.\n"
                     : "* not honest: the model does not explain the log (adequate: false); they assume it does\n";
   return out;
@@ -457,7 +458,7 @@ std::string identification_summary(const id::IdentifyResult& r) {
     const id::ChannelAdequacy& a = c.adequacy;
     out += fmt::format("fit {:<6} rms {:.4g}  nrmse {:.4g}  noise {:.3g}  floor {:.3g} (rms x{:.2f})  Ljung-Box {:.3g} {} {:.3g}{}\n",
                        c.log_label.empty() ? c.name : fmt::format("{} of {}", c.name, c.log_label), c.rms, c.nrmse, c.noise_std, a.noise_floor.value, a.floor_ratio, a.whiteness.ljung_box,
-                       a.whiteness.white ? "<=" : ">", a.whiteness.threshold, a.adequate ? "" : "  NOT EXPLAINED");
+                       a.whiteness.white ? "<=" : ">", a.whiteness.threshold, a.adequate || r.interrupted ? "" : "  NOT EXPLAINED");
   }
   if (r.current_sensor.fitted) {
     const id::CurrentSensorEstimate& c = r.current_sensor;

@@ -103,7 +103,10 @@ void solve_lanes(int n, const double* h, const double* b, const double* c, doubl
 LoopResponse::LoopResponse(const StateSpace& sys, double Ts) : Ts_(Ts), d_(sys.D(0, 0)) {
   n_ = static_cast<int>(sys.A.rows());
   if (n_ == 0) return;
-  if (n_ > kMaxStates) throw std::logic_error(fmt::format("LoopResponse: {} states, more than {}", n_, kMaxStates));
+  if (n_ > kMaxStates) {
+    dense_ = sys;
+    return;
+  }
   const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hd(sys.A);
   const Eigen::MatrixXd H = hd.matrixH();
   const Eigen::MatrixXd Q = hd.matrixQ();
@@ -119,6 +122,10 @@ LoopResponse::LoopResponse(const StateSpace& sys, double Ts) : Ts_(Ts), d_(sys.D
 void LoopResponse::block(const double* f, int count, Complex* out) const {
   if (n_ == 0) {
     for (int l = 0; l < count; ++l) out[l] = d_;
+    return;
+  }
+  if (dense_) {
+    for (int l = 0; l < count; ++l) out[l] = frequency_response(*dense_, Ts_, f[l]);
     return;
   }
   double zr[W], zi[W], yr[W], yi[W];

@@ -8,6 +8,7 @@
 // vectorises across the lanes; a single frequency takes the same kernel, so that every value is
 // the same bits however it was asked for. Internal to the analysis library.
 #include <complex>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -19,7 +20,10 @@ class LoopResponse {
  public:
   using Complex = std::complex<double>;
   static constexpr int kLanes = 8;
-  static constexpr int kMaxStates = 24;  // the loop has 6 to 9 (the kernel's work space is on the stack)
+  // The kernel's work space is on the stack: up to kMaxStates states (a loop has 6 to 12 with ideal
+  // sensors; a current-sensor delay of d samples adds d). A larger loop is evaluated by the dense
+  // solve of frequency_response() instead, frequency by frequency.
+  static constexpr int kMaxStates = 24;
 
   LoopResponse(const StateSpace& sys, double Ts);
 
@@ -35,6 +39,7 @@ class LoopResponse {
   int n_ = 0;
   std::vector<double> h_;  // H, row-major n x n
   std::vector<double> b_, c_;
+  std::optional<StateSpace> dense_;  // more than kMaxStates states
 };
 
 }  // namespace fjtune::analysis

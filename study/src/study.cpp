@@ -539,10 +539,14 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
   // 1. The paper's claim at its gains.
   const auto& d = s["defaults"];
   const double it_pi = num(d["pi"]["metrics"]["itae_theta"]), it_smc = num(d["smc"]["metrics"]["itae_theta"]);
-  md += fmt::format("- **The paper's claim holds on the motor, not on the link.** At the paper's gains on the nominal plant the "
-                    "SMC's motor-side tracking error (`itae_theta`) is {:.3g} against the PI's {:.3g} ({:.1f}× lower); both "
-                    "leave the link at its static spring deflection (final link error {:.4f} rad SMC, {:.4f} rad PI). (Part 1)\n",
-                    it_smc, it_pi, it_pi / it_smc, num(d["smc"]["metrics"]["final_e_q"]), num(d["pi"]["metrics"]["final_e_q"]));
+  const bool holds = s["claim"].value("holds_at_defaults", false);
+  md += fmt::format("- **The paper's claim {} on the motor.** At the paper's gains on the nominal plant the SMC's motor-side "
+                    "tracking error (`itae_theta`) is {:.3g} against the PI's {:.3g} ({}); on the link the final errors are "
+                    "{:.4f} rad (SMC) and {:.4f} rad (PI), the static spring deflection `m1 g l1 / K` that neither "
+                    "compensates. (Part 1)\n",
+                    holds ? "holds" : "does not hold", it_smc, it_pi,
+                    it_smc < it_pi ? fmt::format("{:.1f}× lower", it_pi / it_smc) : fmt::format("{:.1f}× higher", it_smc / it_pi),
+                    num(d["smc"]["metrics"]["final_e_q"]), num(d["pi"]["metrics"]["final_e_q"]));
   // 2. The contest.
   const auto& k = s["contest"];
   const auto entry = [&](const std::string& label) -> const nlohmann::ordered_json* {
@@ -564,7 +568,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
       const std::string a = duel["a"], b = duel["b"];
       if (b != best_pi) continue;
       const auto* x = entry(a);
-      if (!x || k["best"].value((*x)["controller"].get<std::string>(), "") != a) continue;
+      if (!x || k["best"].value(x->value("controller", std::string()), "") != a) continue;
       const auto& pd = duel["p_difference"];
       const auto& cr = duel["cost_ratio"];
       duels += fmt::format("{} {}: P(spec) {:+.1f} points [{:+.1f}, {:+.1f}]{}, ×{:.2f} [{:.2f}, {:.2f}] the median cost",
@@ -577,17 +581,16 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
   // 3. The design decides.
   std::string nominal_text;
   for (const auto& e : k["entries"])
-    if (e["design"] == "nominal" && e["available"].get<bool>() && e["controller"] != "pi")
+    if (e.value("available", false) && e.value("design", "") == "nominal" && e.value("controller", "") != "pi")
     {
-      const auto* b = entry(k["best"].value(e["controller"].get<std::string>(), ""));
+      const auto* b = entry(k["best"].value(e.value("controller", std::string()), ""));
       nominal_text += fmt::format("{}{} {:.1f} % against {} {:.1f} %", nominal_text.empty() ? "" : ", ", e["label"].get<std::string>(),
                                   100 * num(e["p_spec"]["estimate"]), b ? (*b)["label"].get<std::string>() : "-",
                                   b ? 100 * num((*b)["p_spec"]["estimate"]) : 0.0);
     }
   if (!nominal_text.empty())
-    md += fmt::format("- **The design decides more than the law.** Tuned for the nominal cost alone, the sliding modes "
-                      "meet the spec far less often than their best designs (P(spec) {}): a search on the nominal cost "
-                      "shrinks `Ks` until a model error pushes the motor out of the boundary layer. (Part 5)\n",
+    md += fmt::format("- **The design matters as much as the law.** Tuned for the nominal cost alone, each sliding mode's "
+                      "P(spec) against its best design's: {}. (Part 5)\n",
                       nominal_text);
   // 4. Identification.
   double worst_id = 0.0, worst_datasheet = 0.0;
@@ -602,12 +605,19 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
   const auto& tp = s["three_phase"];
   if (tp.contains("SMC, tuned") && tp.contains("PI, tuned")) {
     const auto itae = [&](const char* design, const char* plant) { return num(tp[design][plant]["metrics"]["itae_theta"]); };
-    md += fmt::format("- **On a three-phase drive the ranking can flip.** Run unchanged on the BLDC drive (Hall commutation, "
-                      "averaged current PI), the tuned SMC's `itae_theta` is {:.0f}× its DC-equivalent value and {:.1f}× the "
-                      "tuned PI's; with hysteresis current control the SMC is {:.2f}× better than the PI again. (Part 7)\n",
+    // "x times better / worse" by the ratio itself.
+    const auto against = [](double smc, double pi) {
+      return smc <= pi ? fmt::format("{:.3g}× better than the PI's", pi / smc) : fmt::format("{:.3g}× worse than the PI's", smc / pi);
+    };
+    const double dc = itae("SMC, tuned", "dc_equivalent") / itae("PI, tuned", "dc_equivalent");
+    const double averaged = itae("SMC, tuned", "averaged") / itae("PI, tuned", "averaged");
+    md += fmt::format("- **On a three-phase drive{}.** Run unchanged on the BLDC drive (Hall commutation), the tuned SMC's "
+                      "`itae_theta` is {} on the DC-equivalent winding, {:.3g}× its DC-equivalent value and {} under the "
+                      "averaged current PI, and {} under hysteresis current control. (Part 7)\n",
+                      (dc < 1) != (averaged < 1) ? " the ranking flips" : "", against(itae("SMC, tuned", "dc_equivalent"), itae("PI, tuned", "dc_equivalent")),
                       itae("SMC, tuned", "averaged") / itae("SMC, tuned", "dc_equivalent"),
-                      itae("SMC, tuned", "averaged") / itae("PI, tuned", "averaged"),
-                      itae("PI, tuned", "hysteresis") / itae("SMC, tuned", "hysteresis"));
+                      against(itae("SMC, tuned", "averaged"), itae("PI, tuned", "averaged")),
+                      against(itae("SMC, tuned", "hysteresis"), itae("PI, tuned", "hysteresis")));
   }
   // The figure of the contest: one block of rows per law (gnuplot's index), its colour throughout; designs
   // with the same gains (nominal and Ms<=2 when the bound held anyway) are one point, "SMC nominal = Ms<=2".
@@ -625,7 +635,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
     std::string rows;
     std::vector<const nlohmann::ordered_json*> shown;
     for (const auto& e : k["entries"]) {
-      if (e["controller"] != law || !e["available"].get<bool>()) continue;
+      if (!e.value("available", false) || e.value("controller", "") != law) continue;
       bool same = false;
       for (const auto* o : shown) same = same || (*o)["gains"] == e["gains"];
       if (!same) shown.push_back(&e);
@@ -633,7 +643,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
     for (const auto* e : shown) {
       std::string label = (*e)["label"].get<std::string>();
       for (const auto& o : k["entries"])
-        if (&o != e && o["controller"] == law && o["available"].get<bool>() && o["gains"] == (*e)["gains"])
+        if (&o != e && o.value("available", false) && o.value("controller", "") == law && o["gains"] == (*e)["gains"])
           label += " = " + o["label"].get<std::string>().substr(o["label"].get<std::string>().find(' ') + 1);
       const double cost = num((*e)["median_cost"]), p = num((*e)["p_spec"]["estimate"]);
       const bool leading = p >= best_p - 0.08;
@@ -671,12 +681,12 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
       fmt::format("set object 1 rect from {},{} to {},{} fs empty border lc rgb '#888888' dt 2\n", x0, y0, x1, 100.0) +
       "set title 'every design (dashed: the zoom on the right)'\nplot " + full + "\nunset object 1\n" +
       fmt::format("set title 'the leading designs (within 8 points of the best P(spec))'\nset xrange [{}:{}]\nset yrange [{}:{}]\n"
-                  "set format x '%.0e'\nset xtics ({})\nunset key\nplot ",
-                  x0, x1, y0, 100.0, zoom_tics) +
+                  "set format x '%.0e'\n{}\nunset key\nplot ",
+                  x0, x1, y0, 100.0, zoom_tics.empty() ? std::string("set xtics autofreq") : "set xtics (" + zoom_tics + ")") +
       zoom + "\nunset multiplot\n";
   const bool drawn = block > 0 && report::run_gnuplot(folder.staging(), "contest.gp", script);
   if (drawn) md += "\n![The contest: P(spec) against the median cost, every design](contest.svg)\n\n";
-  else md += "\n(gnuplot was not available: run `gnuplot contest.gp` to draw the contest's figure.)\n\n";
+  else md += "\n(the contest's figure was not drawn: run `gnuplot contest.gp` to draw it.)\n\n";
   md += "Each finding's numbers are in `study.json` (`defaults`, `contest`, `identification`, `three_phase`); the parts "
         "below give the tables, the figures and the reasoning.\n\n";
   return md;
