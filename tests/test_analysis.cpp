@@ -405,14 +405,19 @@ TEST(Analysis, ACurrentSensorDelayThatDestabilisesTheLoopIsSeenByTheLinearisatio
 
 // The longest delay the sensors take (64 samples) with the filtered speed difference and a link-side
 // law: 6 + 64 + 2 plant states and the law's, more than the frequency kernel's stack work space. The
-// analysis still runs to its margins (by the dense solve), and gives what the dense solve gives.
+// analysis still runs to its margins (by the dense solve), and gives what the dense solve gives. On
+// a coarse grid: each point is a dense solve of some 75 states (minutes under the sanitizers at
+// analyze's 4,000 points; the grid's own refinement is tested above).
 TEST(Analysis, TheLongestCurrentDelayIsAnalysed) {
+  AnalysisOptions coarse;
+  coarse.grid_points = 100;
+  coarse.refine_points = 4;
   for (ControllerKind c : {kind_of<CascadePi>(), kind_of<Composite>()}) {
     Scenario s = defaults(c);
     s.sensors.current_delay = SensorOptions::kMaxCurrentDelay;
     s.sensors.speed = SpeedSensing::EncoderDifference;
     LoopAnalysis a;
-    ASSERT_NO_THROW(a = analyze_loop(s)) << to_string(c);
+    ASSERT_NO_THROW(a = analyze_loop(s, coarse)) << to_string(c);
     ASSERT_TRUE(a.available && a.has_frequency_response) << to_string(c);
     EXPECT_GE(a.loop.states(), 6 + SensorOptions::kMaxCurrentDelay + 2) << to_string(c);
     EXPECT_TRUE(std::isfinite(a.Ms) || !a.stable) << to_string(c);

@@ -367,10 +367,8 @@ TEST(Identify, AnInterruptedFitIsNotAssessed) {
   for (const auto& [name, channel] : j["fit"].items()) EXPECT_TRUE(channel["adequacy"]["adequate"].is_null()) << name;
   EXPECT_EQ(summary.find("NOT EXPLAINED"), std::string::npos) << summary;
   EXPECT_EQ(report::identification_table(r, std::optional<PlantParams<double>>{}, false).find("not honest"), std::string::npos);
-  // Not stopped: a verdict.
-  const IdentifyResult full = identify(log, sc.nominal[0], IdentifyOptions{});
-  EXPECT_FALSE(full.interrupted);
-  EXPECT_TRUE(report::identified_json(log, IdentifyOptions{}, full, {}, nlohmann::ordered_json::object())["adequate"].is_boolean());
+  // A fit that runs to its end has its verdict: Identify.CleanLogGivesEveryFreeParameterWithinOnePercent
+  // and the CLI's identify tests (a full fit here is a minute under the sanitizers).
 }
 
 TEST(Identify, CleanLogGivesEveryFreeParameterWithinOnePercent) {
