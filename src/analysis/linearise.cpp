@@ -74,9 +74,10 @@ StateSpace torque_to_measurement(const PlantParams<double>& plant, const PlantPa
   m.I = variable(x0[kI], kI);
   if (!sensors.ideal_current()) m.I = sensors.current_gain * (delay == 0 ? m.I : variable(x0[kI], history + delay - 1));
   if (difference) {
-    const double alpha = 1.0 - std::exp(-2.0 * M_PI * sensors.speed_filter_hz * Ts);  // as Sensors forms it
-    const AD previous = variable(0.0, previous_speed);
-    m.Omega = previous + alpha * ((m.theta - variable(x0[kTheta], previous_theta)) / Ts - previous);
+    // Sensors' filtered difference is the same first-order step as the link-speed estimate's
+    // (sensors.hpp: y + a ((theta_m - theta_m,k-1)/Ts - y), a = 1 - exp(-2 pi fc Ts)).
+    const double alpha = LinkSpeedEstimate(sensors.speed_filter_hz, Ts).gain();
+    m.Omega = link_speed_step(variable(0.0, previous_speed), variable(x0[kTheta], previous_theta), m.theta, alpha, Ts);
   }
   const AD xi = variable(0.0, 5);
   const AD T_ref = variable(0.0, n);
