@@ -204,6 +204,40 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   EXPECT_LT(report.find("## Summary"), report.find("## 1. "));
   EXPECT_NE(report.find("The best PI, " + j["contest"]["best"]["pi"].get<std::string>() + ","), std::string::npos);
   EXPECT_NE(report.find("![The contest"), std::string::npos);
+  // Part 5 on the link (issue 22 item 4): every law, the link-side ones too, and a compensated
+  // design of each motor-side law; every design called best, on the motor or on the link, is one a
+  // robot can run: stable at the hold with Ms <= 2, its hold stable on at least 99 % of the draws
+  // it was scored on (the STA, with no linear model, has nothing to check: null).
+  EXPECT_TRUE(fs::exists(dir / "s/contest_link.svg"));
+  const auto& link = j["contest"]["link"];
+  for (const char* law : {"pi", "smc", "ismc", "pdg", "sfb", "composite"}) EXPECT_TRUE(link["best"].contains(law)) << law;
+  for (const char* law : {"pdg", "sfb", "composite"}) EXPECT_FALSE(j["contest"]["best"].contains(law)) << law;
+  std::size_t comp = 0;
+  for (const auto& e : link["entries"]) comp += e["design"] == "comp";
+  EXPECT_EQ(comp, 4u);
+  for (const auto* entries : {&j["contest"]["entries"], &link["entries"]})
+    for (const auto& e : *entries) {
+      bool best = false;
+      for (const auto& [law, label] : ((entries == &link["entries"]) ? link["best"] : j["contest"]["best"]).items()) best = best || label == e["label"];
+      if (!best) continue;
+      EXPECT_TRUE(e["eligible"].get<bool>()) << e["label"];
+      if (e["loop"]["available"].get<bool>()) {
+        EXPECT_TRUE(e["loop"]["stable"].get<bool>()) << e["label"];
+        EXPECT_LE(e["loop"]["Ms"].get<double>(), 2.02) << e["label"];
+        EXPECT_GE(e["hold_stable"].get<double>(), 0.99) << e["label"];
+      } else {
+        EXPECT_TRUE(e["hold_stable"].is_null()) << e["label"];
+      }
+    }
+  // The link-side laws reach the target: sfb's best ends the move on the link far below the best
+  // uncompensated PI (median |final_e_q| over the held-out draws; the PI keeps the deflection).
+  const auto link_entry = [&](const std::string& label) {
+    for (const auto& e : link["entries"])
+      if (e["label"] == label) return e;
+    return nlohmann::json();
+  };
+  EXPECT_LT(link_entry(link["best"]["sfb"].get<std::string>())["median_abs_final_e_q"].get<double>(),
+            0.01 * link_entry(j["contest"]["best"]["pi"].get<std::string>())["median_abs_final_e_q"].get<double>());
   EXPECT_NE(read(dir / "s/report.html").find("id=\"7-the-designs-on-a-three-phase-drive\""), std::string::npos);
   EXPECT_NE(report.find("(#7-the-designs-on-a-three-phase-drive)"), std::string::npos);
   // Part 7: the four designs on the DC-equivalent and on the three-phase drive in both modes; the
@@ -222,8 +256,9 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   EXPECT_TRUE(j["claim"]["holds_at_defaults"].get<bool>());
   EXPECT_TRUE(j["identification"]["converged"].get<bool>());
   EXPECT_GT(j["conclusion"].size(), 20u);
-  // Part 5, the contest: four controllers under five designs, scored on draws no design was
-  // tuned on; the bound design exists for the SMC and the ISMC and holds the Ks it reports.
+  // Part 5, the contest: on the motor, the four motor-side controllers under five designs, scored
+  // on draws no design was tuned on; the bound design exists for the SMC and the ISMC and holds the
+  // Ks it reports.
   const auto& contest = j["contest"];
   EXPECT_EQ(contest["entries"].size(), 20u);
   EXPECT_NE(contest["evaluation_seed"], contest["tuning_seed"]);
@@ -260,8 +295,11 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   }
   EXPECT_TRUE(fs::exists(dir / "s/tuning/pi/gains.json"));
   EXPECT_TRUE(fs::exists(dir / "s/tuned/position.svg"));
-  // A study folder is regenerated in place without --force; another folder is not.
-  EXPECT_EQ(fjtune("study --out s" + small, dir).code, 0);
+  // A study folder is regenerated in place without --force; another folder is not. (The run into
+  // s is stopped after 3 s: accepted and computing, exit 130, not refused with 2; a second whole
+  // study would take this test's time again for the same check.)
+  const CommandResult again = fjtune("study --out s" + small + fmt_interrupt(3.0), dir);
+  EXPECT_NE(again.output.find("exit=130"), std::string::npos) << again.output;
   fs::create_directories(dir / "other");
   std::ofstream(dir / "other/keep.txt") << "mine";
   EXPECT_EQ(fjtune("study --out other", dir).code, 2);

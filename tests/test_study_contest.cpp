@@ -1,5 +1,6 @@
 // The study's contest (fjtune/study/contest.hpp): its statistics against known truths, the
 // demand of a plant against a hand computation, and held-out draws that are never tuning draws.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -118,14 +119,23 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
   o.bootstrap_resamples = 200;
   const Contest k = run_contest(c, o, {}, nullptr, nullptr);
   ASSERT_FALSE(k.interrupted);
-  std::size_t contestants = 0;
-  for (std::size_t ci = 0; ci < kControllerCount; ++ci) contestants += in_contest(ControllerKind{ci});
-  EXPECT_EQ(contestants, 4u);  // PI, SMC, ISMC, STA: the link-side laws are scored on the motor here
-  ASSERT_EQ(k.entries.size(), contestants * std::size(kDesignKinds));
-  for (const Entry& e : k.entries) {
+  // Every law of the registry under the menu, and a compensated design for each law with
+  // deflection_comp (the four motor-side laws), after the others.
+  std::size_t compensable = 0, link_side = 0;
+  for_each_controller([&]<class C>(std::type_identity<C>) {
+    compensable += kHasDeflectionComp<C>;
+    link_side += kUsesLink<C>;
+  });
+  EXPECT_EQ(compensable, 4u);
+  EXPECT_EQ(link_side, 3u);
+  ASSERT_EQ(k.entries.size(), kControllerCount * std::size(kDesignKinds) + compensable);
+  for (std::size_t i = 0; i < k.entries.size(); ++i) {
+    const Entry& e = k.entries[i];
     const bool pi = e.controller == kind_of<CascadePi>(), sta = e.controller == kind_of<SuperTwisting>();
+    const bool link = !ranked_on_motor(e.controller);
+    EXPECT_EQ(e.design == DesignKind::Compensated, i >= kControllerCount * std::size(kDesignKinds)) << e.label;
     if (e.design == DesignKind::Bound) {
-      EXPECT_FALSE(e.available) << e.label;  // the PI has no Ks; no designer was given
+      EXPECT_FALSE(e.available) << e.label;  // the PI and the link-side laws have no Ks; no designer was given
     } else if (e.design == DesignKind::SensitivityBound && sta) {
       EXPECT_FALSE(e.available) << e.label;  // no linearisation
       EXPECT_NE(e.why_not.find("super-twisting"), std::string::npos);
@@ -133,11 +143,35 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
       EXPECT_TRUE(e.available) << e.label;
       EXPECT_EQ(e.scenario.controller, e.controller) << e.label;
     }
-    if (e.design == DesignKind::Nominal || e.design == DesignKind::Robust) {
+    if (e.design == DesignKind::Nominal || e.design == DesignKind::Robust || e.design == DesignKind::Compensated) {
       EXPECT_TRUE(e.tuned.has_value()) << e.label;
+    }
+    // Tuned on the link: the link-side laws' tuned designs and the compensated ones, nothing else.
+    EXPECT_EQ(e.link_cost, e.design == DesignKind::Compensated || (link && e.design != DesignKind::Paper)) << e.label;
+    if (e.design == DesignKind::Paper) EXPECT_NE(e.label.find(link ? "defaults" : "paper"), std::string::npos) << e.label;
+    if (e.design == DesignKind::Compensated) {
+      visit_controller(e.controller, [&](auto tag) {
+        using C = typename decltype(tag)::type;
+        if constexpr (kHasDeflectionComp<C>) EXPECT_TRUE(e.scenario.gains_of<C>().deflection_comp) << e.label;
+      });
     }
     if (e.design == DesignKind::Paper && pi) {
       EXPECT_EQ(e.scenario.gains_of<CascadePi>().kp_theta, c.scenario.gains_of<CascadePi>().kp_theta);
+    }
+  }
+  // The link's score of every run, checked against the rules written out here: the link cost of
+  // docs/model.md 12.7 and the default spec without its motor rule itae_theta, and a stable hold.
+  for (std::size_t e = 0; e < k.entries.size(); ++e) {
+    if (!k.entries[e].available) continue;
+    for (std::size_t i = 0; i < k.evaluation_draws.size(); ++i) {
+      const robustness::Outcome& o = k.outcomes[e][i];
+      const Metrics& m = o.metrics;
+      if (o.status == RunStatus::Ok) EXPECT_NEAR(k.link_cost[e][i], m.itae_q + 1e-6 * m.tv_voltage, 1e-12 * (1 + m.itae_q)) << e;
+      const bool met = o.status == RunStatus::Ok && m.max_abs_e_q <= 0.08 && m.peak_current <= 8 && m.tv_voltage <= 500 &&
+                       std::isinf(o.stability);
+      EXPECT_EQ(static_cast<bool>(k.link_met[e][i]), met) << k.entries[e].label << " draw " << i;
+      // The motor verdict is the link's and the motor rule.
+      EXPECT_EQ(o.meets_spec(), met && m.itae_theta <= 5e-4) << k.entries[e].label << " draw " << i;
     }
   }
   // Held out: no evaluation draw is a tuning draw, and the seeds differ.
@@ -157,18 +191,69 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
     trackable += k.trackable[i];
   }
   EXPECT_EQ(trackable, k.trackable_count);
-  // Every duel of a sliding-mode design is against the PI of the same kind (bound: robust).
+  // Every duel of a sliding-mode design is against the PI of the same kind (bound: robust), both
+  // ranked on the motor; the link's duels against the PI's best design on the link.
   for (const Duel& d : k.duels) {
     EXPECT_NE(k.entries[d.a].controller, kind_of<CascadePi>());
     EXPECT_EQ(k.entries[d.b].controller, kind_of<CascadePi>());
+    EXPECT_TRUE(ranked_on_motor(k.entries[d.a].controller) && !k.entries[d.a].link_cost) << k.entries[d.a].label;
   }
-  // The best entry of each controller is one of its own.
-  for (std::size_t ci = 0; ci < kControllerCount; ++ci) {
-    if (!in_contest(ControllerKind{ci})) {
-      EXPECT_EQ(k.best[ci], k.entries.size());  // none
-      continue;
+  for (const Duel& d : k.link_duels) EXPECT_EQ(d.b, k.best_link[kind_of<CascadePi>().index]);
+  // The best entry of each controller is one of its own and one a robot can run; none only when
+  // no design of that controller is eligible. On the motor, no link-side law and no design tuned
+  // on the link is ranked.
+  for (int link = 0; link < 2; ++link)
+    for (std::size_t ci = 0; ci < kControllerCount; ++ci) {
+      const std::size_t b = link ? k.best_link[ci] : k.best[ci];
+      if (!link && !ranked_on_motor(ControllerKind{ci})) {
+        EXPECT_EQ(b, k.entries.size());
+        continue;
+      }
+      if (b == k.entries.size()) {
+        for (std::size_t e = 0; e < k.entries.size(); ++e)
+          if (k.entries[e].controller.index == ci && (link || !k.entries[e].link_cost))
+            EXPECT_FALSE(ineligible_because(k, e).empty()) << k.entries[e].label;
+        continue;
+      }
+      EXPECT_EQ(k.entries[b].controller.index, ci);
+      EXPECT_EQ(ineligible_because(k, b), "");
+      if (!link) EXPECT_FALSE(k.entries[b].link_cost);
     }
-    ASSERT_LT(k.best[ci], k.entries.size());
-    EXPECT_EQ(k.entries[k.best[ci]].controller.index, ci);
-  }
+}
+
+TEST(StudyContest, OnlyDesignsARobotCanRunAreCalledBest) {
+  // The rule on hand-made standings: a better P(spec) loses to an eligible design when its loop at
+  // the hold has Ms above the bound, is unstable, or its hold is unstable on too many draws.
+  Contest k;
+  const auto add = [&](double p, double cost, bool stable, double Ms, double p_stable) {
+    Entry e;
+    e.controller = kind_of<CascadePi>();
+    e.label = fmt::format("PI {}", k.entries.size());
+    e.loop.available = true, e.loop.stable = stable, e.loop.has_frequency_response = true, e.loop.Ms = Ms;
+    k.entries.push_back(e);
+    Standing s;
+    s.p_spec.estimate = p, s.median_cost = cost, s.p_stable = p_stable;
+    s.p_spec_link.estimate = p, s.median_link_cost = cost;
+    k.standings.push_back(s);
+  };
+  add(0.80, 1.0, true, 1.9, 1.0);    // 0: eligible
+  add(0.95, 1.0, true, 2.5, 1.0);    // 1: Ms too high
+  add(0.95, 1.0, false, 1.5, 1.0);   // 2: unstable at the hold
+  add(0.95, 1.0, true, 1.5, 0.98);   // 3: unstable on 2 % of its draws
+  add(0.80, 0.5, true, 2.015, 0.99); // 4: eligible (within 1 % of the bound, 99 % stable), cheaper than 0
+  EXPECT_EQ(ineligible_because(k, 0), "");
+  EXPECT_NE(ineligible_because(k, 1).find("Ms 2.5"), std::string::npos);
+  EXPECT_EQ(ineligible_because(k, 2), "unstable at the hold");
+  EXPECT_NE(ineligible_because(k, 3).find("98.0 %"), std::string::npos);
+  EXPECT_EQ(ineligible_because(k, 4), "");
+  EXPECT_EQ(best_of(k, kind_of<CascadePi>()), 4u);
+  EXPECT_EQ(best_of(k, kind_of<CascadePi>(), nullptr, true), 4u);
+  // A design tuned on the link is not ranked on the motor, only on the link.
+  k.entries[4].link_cost = true;
+  EXPECT_EQ(best_of(k, kind_of<CascadePi>()), 0u);
+  EXPECT_EQ(best_of(k, kind_of<CascadePi>(), nullptr, true), 4u);
+  // A link-side law is never ranked on the motor.
+  for (Entry& e : k.entries) e.controller = kind_of<StateFeedback>();
+  EXPECT_EQ(best_of(k, kind_of<StateFeedback>()), k.entries.size());
+  EXPECT_EQ(best_of(k, kind_of<StateFeedback>(), nullptr, true), 4u);
 }

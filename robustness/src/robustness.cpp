@@ -230,8 +230,8 @@ Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimRes
   if (config.robustness.stable) {
     analysis::AnalysisOptions eigenvalues_only;
     eigenvalues_only.frequency_response = false;
-    o.margin = std::min(o.margin, stability_margin(loop ? *loop : analysis::margins_of(analysis::analyze_loop(s, eigenvalues_only)),
-                                                   s.simulation.Ts));
+    o.stability = stability_margin(loop ? *loop : analysis::margins_of(analysis::analyze_loop(s, eigenvalues_only)), s.simulation.Ts);
+    o.margin = std::min(o.margin, o.stability);
   }
   o.ran = true;
   if (run) *run = std::move(r);
@@ -240,14 +240,14 @@ Outcome outcome_of(SimResult& r, const Scenario& s, const Config& config, SimRes
 
 // An outcome's bytes for another rank (ranks.hpp): every field, the loop's reason included.
 void put(ByteWriter& w, const Outcome& o) {
-  w.put(o.status), w.put(o.metrics), w.put(o.cost), w.put(o.margin), w.put(o.ran);
+  w.put(o.status), w.put(o.metrics), w.put(o.cost), w.put(o.margin), w.put(o.stability), w.put(o.ran);
   const analysis::Margins& m = o.loop;
   w.put(m.available), w.put(m.why_not), w.put(m.stable), w.put(m.spectral_radius), w.put(m.slowest_time_constant);
   w.put(m.has_frequency_response), w.put(m.phase_margin_deg), w.put(m.crossover_hz), w.put(m.gain_margin);
   w.put(m.phase_crossover_hz), w.put(m.gain_margin_low), w.put(m.Ms);
 }
 void get(ByteReader& r, Outcome& o) {
-  r.get(o.status), r.get(o.metrics), r.get(o.cost), r.get(o.margin), r.get(o.ran);
+  r.get(o.status), r.get(o.metrics), r.get(o.cost), r.get(o.margin), r.get(o.stability), r.get(o.ran);
   analysis::Margins& m = o.loop;
   r.get(m.available), r.get(m.why_not), r.get(m.stable), r.get(m.spectral_radius), r.get(m.slowest_time_constant);
   r.get(m.has_frequency_response), r.get(m.phase_margin_deg), r.get(m.crossover_hz), r.get(m.gain_margin);

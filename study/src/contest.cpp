@@ -130,24 +130,26 @@ bool within_limits(const Demand& d, const DriveLimits& limits) {
   return d.peak_current <= limits.Imax && d.peak_voltage <= limits.Vdc;
 }
 
-std::string design_name(DesignKind k, double Ms_bound) {
+std::string design_name(DesignKind k, double Ms_bound, bool link_side) {
   switch (k) {
-    case DesignKind::Paper: return "paper";
+    case DesignKind::Paper: return link_side ? "defaults" : "paper";
     case DesignKind::Nominal: return "nominal";
     case DesignKind::SensitivityBound: return fmt::format("Ms<={:g}", Ms_bound);
     case DesignKind::Robust: return "robust";
     case DesignKind::Bound: return "bound";
+    case DesignKind::Compensated: return "comp";
   }
   return "?";
 }
 
+bool ranked_on_motor(ControllerKind c) {
+  return visit_controller(c, [](auto tag) { return kRankedOnMotor<typename decltype(tag)::type>; });
+}
+
 namespace {
 
-std::string short_name(ControllerKind c) {
-  std::string s = to_string(c);
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char ch) { return static_cast<char>(std::toupper(ch)); });
-  return s;
-}
+// The law's name in labels: "PI", "SMC", ..., "Composite" (its display name).
+std::string short_name(ControllerKind c) { return display_name(c); }
 
 bool has_linearisation(const Scenario& s, std::string* why_not) {
   return analysis::controller_linear_part(s, s.trajectory.final_angle(), why_not).has_value();
@@ -164,42 +166,59 @@ Entry tuned_entry(Entry e, const tuning::Problem& problem, const std::atomic<boo
 
 namespace {
 
-// Entry e's spec verdicts and costs on the trackable draws, in draw order.
-std::vector<char> trackable_met(const Contest& k, std::size_t e) {
+// Entry e's spec verdicts and costs on the trackable draws, in draw order (`link`: on the link).
+std::vector<char> trackable_met(const Contest& k, std::size_t e, bool link) {
   std::vector<char> v;
   for (std::size_t i = 0; i < k.trackable.size(); ++i)
-    if (k.trackable[i]) v.push_back(k.outcomes[e][i].meets_spec() ? 1 : 0);
+    if (k.trackable[i]) v.push_back(link ? k.link_met[e][i] : (k.outcomes[e][i].meets_spec() ? 1 : 0));
   return v;
 }
-std::vector<double> trackable_cost(const Contest& k, std::size_t e) {
+std::vector<double> trackable_cost(const Contest& k, std::size_t e, bool link) {
   std::vector<double> v;
   for (std::size_t i = 0; i < k.trackable.size(); ++i)
-    if (k.trackable[i]) v.push_back(k.outcomes[e][i].cost);
+    if (k.trackable[i]) v.push_back(link ? k.link_cost[e][i] : k.outcomes[e][i].cost);
   return v;
 }
 
 }  // namespace
 
-std::size_t best_of(const Contest& k, ControllerKind controller, const std::function<bool(std::size_t)>& keep) {
+std::string ineligible_because(const Contest& k, std::size_t e) {
+  const Entry& x = k.entries[e];
+  const ContestOptions& o = k.options;
+  if (!x.available) return "not available";
+  if (!x.loop.available) return "";  // no linear model: nothing to check (marked in the tables)
+  if (!x.loop.stable) return "unstable at the hold";
+  if (x.loop.has_frequency_response && x.loop.Ms > (1.0 + o.Ms_tolerance) * o.Ms_bound)
+    return fmt::format("Ms {:.3g} > {:g}", x.loop.Ms, o.Ms_bound);
+  const double p = k.standings.size() > e ? k.standings[e].p_stable : Interval::kNone;
+  if (std::isfinite(p) && p < o.min_stable)
+    return fmt::format("hold stable on {:.1f} % of its draws (< {:g} %)", 100 * p, 100 * o.min_stable);
+  return "";
+}
+
+std::size_t best_of(const Contest& k, ControllerKind controller, const std::function<bool(std::size_t)>& keep, bool link) {
   const std::size_t E = k.entries.size();
+  if (!link && !ranked_on_motor(controller)) return E;
+  const auto p = [&](std::size_t e) { return link ? k.standings[e].p_spec_link.estimate : k.standings[e].p_spec.estimate; };
+  const auto cost = [&](std::size_t e) { return link ? k.standings[e].median_link_cost : k.standings[e].median_cost; };
   std::size_t b = E;
   for (std::size_t e = 0; e < E; ++e) {
-    if (!k.entries[e].available || k.entries[e].controller != controller || (keep && !keep(e))) continue;
-    const Standing &se = k.standings[e];
-    if (b == E || se.p_spec.estimate > k.standings[b].p_spec.estimate ||
-        (se.p_spec.estimate == k.standings[b].p_spec.estimate && se.median_cost < k.standings[b].median_cost))
-      b = e;
+    const Entry& x = k.entries[e];
+    if (!x.available || x.controller != controller || (!link && x.link_cost) || !ineligible_because(k, e).empty() ||
+        (keep && !keep(e)))
+      continue;
+    if (b == E || p(e) > p(b) || (p(e) == p(b) && cost(e) < cost(b))) b = e;
   }
   return b;
 }
 
-Duel duel(const Contest& k, std::size_t a, std::size_t b, std::uint64_t seed) {
+Duel duel(const Contest& k, std::size_t a, std::size_t b, std::uint64_t seed, bool link) {
   Duel d;
   d.a = a;
   d.b = b;
   const int B = k.options.bootstrap_resamples;
-  d.p_difference = bootstrap_probability_difference(trackable_met(k, a), trackable_met(k, b), B, seed, k.options.level);
-  d.cost_ratio = bootstrap_median_ratio(trackable_cost(k, a), trackable_cost(k, b), B, seed, k.options.level);
+  d.p_difference = bootstrap_probability_difference(trackable_met(k, a, link), trackable_met(k, b, link), B, seed, k.options.level);
+  d.cost_ratio = bootstrap_median_ratio(trackable_cost(k, a, link), trackable_cost(k, b, link), B, seed, k.options.level);
   return d;
 }
 
@@ -219,18 +238,38 @@ Contest run_contest(const Config& config, const ContestOptions& options,
   robust_config.tuning.local_evaluations = options.robust_local_evaluations;
   Config sensitivity_config = config;
   sensitivity_config.tuning.loop.Ms = options.Ms_bound;
+  // The link-side laws' tuned designs and the compensated ones: the same searches on the link cost.
+  const auto on_link = [](Config c) {
+    c.tuning.weights = *TuningSpec::named_weights("link");
+    return c;
+  };
+  const Config link_config = on_link(config), link_robust_config = on_link(robust_config),
+               link_sensitivity_config = on_link(sensitivity_config);
+  out.link_weights = link_config.tuning.weights;
+  out.link_spec = config.robustness;
+  out.link_spec.spec[metric_index("itae_theta")].reset();
 
-  // 1. The designs, controller by controller in registry order.
+  // Whether the sensitivity design's bound is the one every search already has (the default, Ms <= 2).
+  const bool same_bound = config.tuning.loop.Ms == sensitivity_config.tuning.loop.Ms;
+  const auto finish = [&](Entry e) {
+    if (e.tuned && e.tuned->status == tuning::TuneStatus::Interrupted) out.interrupted = true;
+    // The fine grid (analyze's): a coarse one misses the sharp peak of a nearly undamped crossover.
+    if (e.available) e.loop = robustness::loop_margins({e.label, e.scenario}, Deltas{}, true);
+    out.entries.push_back(std::move(e));
+  };
+  // 1. The designs, controller by controller in registry order; then the compensated designs (after
+  // the others, so that adding them moved no earlier entry's index, nor its seeded intervals).
   for_each_controller([&]<class C>(std::type_identity<C>) {
-    if constexpr (!kInContest<C>) return;
     const ControllerKind c = kind_of<C>();
+    constexpr bool link_side = kUsesLink<C>;
     for (DesignKind k : kDesignKinds) {
       Entry e;
       e.controller = c;
       e.design = k;
-      e.label = short_name(c) + " " + design_name(k, options.Ms_bound);
+      e.label = short_name(c) + " " + design_name(k, options.Ms_bound, link_side);
       e.scenario = config.scenario;
       e.scenario.controller = c;
+      e.link_cost = link_side && k != DesignKind::Paper;
       if (stopped()) {
         out.interrupted = true;
         return;
@@ -239,8 +278,8 @@ Contest run_contest(const Config& config, const ContestOptions& options,
         case DesignKind::Paper: break;
         case DesignKind::Nominal: {
           const auto it = std::find_if(tuned_nominal.begin(), tuned_nominal.end(), [&](const auto& p) { return p.first == c; });
-          const tuning::Problem problem(config, c, false);
-          if (it != tuned_nominal.end()) {
+          const tuning::Problem problem(link_side ? link_config : config, c, false);
+          if (it != tuned_nominal.end() && !link_side) {
             e.scenario = problem.scenario_with(it->second.gains);
             e.tuned = it->second;
           } else {
@@ -251,12 +290,18 @@ Contest run_contest(const Config& config, const ContestOptions& options,
         case DesignKind::SensitivityBound:
           if (!has_linearisation(e.scenario, &e.why_not)) {
             e.available = false;
+          } else if (same_bound && !out.entries.empty() && out.entries.back().design == DesignKind::Nominal &&
+                     out.entries.back().controller == c && out.entries.back().tuned) {
+            // The config's own tuning already bounds Ms by the same value: the nominal design's
+            // search is this one (the same problem, the same seeded result), not run twice.
+            e.scenario = out.entries.back().scenario;
+            e.tuned = out.entries.back().tuned;
           } else {
-            e = tuned_entry(std::move(e), tuning::Problem(sensitivity_config, c, false), stop);
+            e = tuned_entry(std::move(e), tuning::Problem(link_side ? link_sensitivity_config : sensitivity_config, c, false), stop);
           }
           break;
         case DesignKind::Robust: {
-          const tuning::Problem problem(robust_config, c, true);
+          const tuning::Problem problem(link_side ? link_robust_config : robust_config, c, true);
           if (out.tuning_draws.empty()) out.tuning_draws = problem.scenarios();
           e = tuned_entry(std::move(e), problem, stop);
           break;
@@ -278,11 +323,33 @@ Contest run_contest(const Config& config, const ContestOptions& options,
             e = std::move(designed);
           }
           break;
+        case DesignKind::Compensated: break;  // not in kDesignKinds
       }
-      if (e.tuned && e.tuned->status == tuning::TuneStatus::Interrupted) out.interrupted = true;
-      // The fine grid (analyze's): a coarse one misses the sharp peak of a nearly undamped crossover.
-      if (e.available) e.loop = robustness::loop_margins({e.label, e.scenario}, Deltas{}, true);
-      out.entries.push_back(std::move(e));
+      finish(std::move(e));
+    }
+  });
+  for_each_controller([&]<class C>(std::type_identity<C>) {
+    if constexpr (kHasDeflectionComp<C>) {
+      if (stopped() || out.interrupted) {
+        out.interrupted = true;
+        return;
+      }
+      const ControllerKind c = kind_of<C>();
+      Config comp = link_config;
+      comp.scenario.controller = c;
+      for (int j = 0; j < comp.scenario.joints; ++j) comp.scenario.template gains_of<C>(j).deflection_comp = true;
+      Entry e;
+      e.controller = c;
+      e.design = DesignKind::Compensated;
+      e.label = short_name(c) + " " + design_name(DesignKind::Compensated);
+      e.scenario = comp.scenario;
+      e.link_cost = true;
+      if (!has_linearisation(e.scenario, &e.why_not)) {  // the STA
+        e.why_not.clear();
+        e.note = "no linear model, so no loop bound to hold: tuned for the nominal plant alone";
+      }
+      e = tuned_entry(std::move(e), tuning::Problem(comp, c, false), stop);
+      finish(std::move(e));
     }
   });
   if (out.interrupted || stopped()) {
@@ -318,12 +385,23 @@ Contest run_contest(const Config& config, const ContestOptions& options,
     scored[e].scenario.disturbance = out.disturbance;
   }
   out.outcomes.assign(E, {});
+  out.link_cost.assign(E, {});
+  out.link_met.assign(E, {});
   for (std::size_t e = 0; e < E; ++e)
-    if (out.entries[e].available) out.outcomes[e].resize(static_cast<std::size_t>(n));
+    if (out.entries[e].available) {
+      out.outcomes[e].resize(static_cast<std::size_t>(n));
+      out.link_cost[e].resize(static_cast<std::size_t>(n));
+      out.link_met[e].resize(static_cast<std::size_t>(n));
+    }
+  const double t_end = config.scenario.simulation.t_end;
   parallel_for(static_cast<long>(E) * n, config.robustness.threads, [&](long job) {
     const std::size_t e = static_cast<std::size_t>(job / n), i = static_cast<std::size_t>(job % n);
     if (!out.entries[e].available || stopped()) return;
-    out.outcomes[e][i] = robustness::evaluate(scored[e], out.evaluation_draws[i], config);
+    SimResult r;
+    const robustness::Outcome o = robustness::evaluate(scored[e], out.evaluation_draws[i], config, 0, &r);
+    out.link_cost[e][i] = weighted_cost(r.metrics, r.status == RunStatus::Ok, r.t_stop, t_end, out.link_weights);
+    out.link_met[e][i] = std::min(robustness::spec_margin(r.metrics, r.status, out.link_spec), o.stability) >= 0.0 ? 1 : 0;
+    out.outcomes[e][i] = o;
   });
   if (stopped()) {
     out.interrupted = true;
@@ -332,45 +410,64 @@ Contest run_contest(const Config& config, const ContestOptions& options,
 
   // 4. Standings over the trackable draws.
   out.standings.resize(E);
+  const auto p95_of = [](std::vector<double> v) {
+    if (v.empty()) return Interval::kNone;
+    std::sort(v.begin(), v.end());
+    return v[std::min(v.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(v.size()))) - 1)];
+  };
   for (std::size_t e = 0; e < E; ++e) {
     if (!out.entries[e].available) continue;
-    std::vector<char> met;
-    std::vector<double> cost;
+    std::vector<char> met, met_link;
+    std::vector<double> cost, link_cost;
     Standing& s = out.standings[e];
     s.nominal = robustness::evaluate(scored[e], Deltas{}, config);
-    std::vector<double> itae_q, max_e, tv, vibration;
-    long diverged = 0;
+    std::vector<double> itae_q, max_e, tv, vibration, final_e;
+    long diverged = 0, stable = 0;
     for (long i = 0; i < n; ++i) {
-      const robustness::Outcome& o = out.outcomes[e][static_cast<std::size_t>(i)];
-      if (!out.trackable[static_cast<std::size_t>(i)]) {
+      const std::size_t u = static_cast<std::size_t>(i);
+      const robustness::Outcome& o = out.outcomes[e][u];
+      if (!out.trackable[u]) {
         s.met_on_untrackable += o.meets_spec() ? 1 : 0;
         continue;
       }
       met.push_back(o.meets_spec() ? 1 : 0);
       cost.push_back(o.cost);
+      met_link.push_back(out.link_met[e][u]);
+      link_cost.push_back(out.link_cost[e][u]);
       itae_q.push_back(o.metrics.itae_q);
       max_e.push_back(o.metrics.max_abs_e_q);
       tv.push_back(o.metrics.tv_voltage);
       vibration.push_back(o.metrics.residual_vibration);
+      final_e.push_back(std::abs(o.metrics.final_e_q));
       diverged += o.status == RunStatus::Ok ? 0 : 1;
+      stable += std::isinf(o.stability) ? 1 : 0;
     }
     s.p_spec = bootstrap_probability(met, options.bootstrap_resamples, options.bootstrap_seed + e, options.level);
     std::vector<double> sorted = cost;
     s.median_cost = median_of(sorted);
-    if (!cost.empty()) {
-      std::sort(sorted.begin(), sorted.end());
-      s.p95_cost = sorted[std::min(sorted.size() - 1, static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(sorted.size()))) - 1)];
-    }
+    s.p95_cost = p95_of(cost);
     s.median_itae_q = median_of(itae_q);
     s.median_max_abs_e_q = median_of(max_e);
     s.median_tv_voltage = median_of(tv);
     s.median_residual_vibration = median_of(vibration);
     s.diverged = met.empty() ? 0.0 : static_cast<double>(diverged) / static_cast<double>(met.size());
+    if (out.entries[e].loop.available && config.robustness.stable && !met.empty())
+      s.p_stable = static_cast<double>(stable) / static_cast<double>(met.size());
+    // On the link; seeds apart from the motor's (bootstrap_seed + e), so the motor's are as before.
+    s.p_spec_link = bootstrap_probability(met_link, options.bootstrap_resamples, options.bootstrap_seed + 50021 + e, options.level);
+    sorted = link_cost;
+    s.median_link_cost = median_of(sorted);
+    s.p95_link_cost = p95_of(link_cost);
+    s.median_abs_final_e_q = median_of(final_e);
   }
 
   // 5. The best design of each controller, and the duels.
   out.best.assign(kControllerCount, E);
-  for (std::size_t c = 0; c < kControllerCount; ++c) out.best[c] = best_of(out, ControllerKind{c});
+  out.best_link.assign(kControllerCount, E);
+  for (std::size_t c = 0; c < kControllerCount; ++c) {
+    out.best[c] = best_of(out, ControllerKind{c});
+    out.best_link[c] = best_of(out, ControllerKind{c}, nullptr, true);
+  }
   const auto find = [&](ControllerKind c, DesignKind k) {
     for (std::size_t e = 0; e < E; ++e)
       if (out.entries[e].controller == c && out.entries[e].design == k && out.entries[e].available) return e;
@@ -384,11 +481,15 @@ Contest run_contest(const Config& config, const ContestOptions& options,
   const ControllerKind pi = kind_of<CascadePi>();
   for (std::size_t e = 0; e < E; ++e) {
     const Entry& x = out.entries[e];
-    if (x.controller == pi || !x.available) continue;
+    if (x.controller == pi || !x.available || !ranked_on_motor(x.controller) || x.link_cost) continue;
     add_duel(e, find(pi, x.design == DesignKind::Bound ? DesignKind::Robust : x.design));
   }
   for (std::size_t c = 0; c < kControllerCount; ++c)
     if (c != pi.index) add_duel(out.best[c], out.best[pi.index]);
+  // On the link: each controller's best against the PI's best, seeds of their own.
+  for (std::size_t c = 0; c < kControllerCount; ++c)
+    if (c != pi.index && out.best_link[c] != E && out.best_link[pi.index] != E)
+      out.link_duels.push_back(duel(out, out.best_link[c], out.best_link[pi.index], options.bootstrap_seed + 15485863 + c, true));
   return out;
 }
 

@@ -239,12 +239,10 @@ double smc_ks_over_phi(const Scenario& s) {
   return g.phi > 0 ? g.Ks / g.phi : std::numeric_limits<double>::infinity();
 }
 
-// The contest's controllers (kInContest, in registry order) for the progress line: "PI, SMC, ISMC and STA".
+// The contest's controllers (every law, in registry order) for the progress line: "PI, SMC, ..., pdg and sfb".
 std::string contest_names() {
   std::vector<std::string> names;
-  for_each_controller([&]<class C>(std::type_identity<C>) {
-    if constexpr (kInContest<C>) names.push_back(display_name(kind_of<C>()));
-  });
+  for_each_controller([&]<class C>(std::type_identity<C>) { names.push_back(display_name(kind_of<C>())); });
   std::string out;
   for (std::size_t i = 0; i < names.size(); ++i)
     out += (i == 0 ? "" : i + 1 == names.size() ? " and " : ", ") + names[i];
@@ -318,6 +316,17 @@ std::string disturbance_text(const LinkDisturbance& d) {
   return t.empty() ? std::string("no disturbance") : t;
 }
 
+// Ranked on the motor: a motor-side law's design tuned on the motor cost (see fjtune/study/contest.hpp).
+bool motor_ranked(const Contest& k, std::size_t e) {
+  return ranked_on_motor(k.entries[e].controller) && !k.entries[e].link_cost;
+}
+
+std::string stable_text(const Standing& s) {
+  return std::isfinite(s.p_stable) ? fmt::format("{:.1f} %", 100 * s.p_stable) : std::string("-");
+}
+
+std::string link_section(const Contest& k, nlohmann::ordered_json& json);
+
 std::string contest_section(const Contest& k, const Config& config, nlohmann::ordered_json& json) {
   const ContestOptions& o = k.options;
   const long n = static_cast<long>(k.evaluation_draws.size());
@@ -326,7 +335,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   for (std::size_t i = 0; i < k.demand.size(); ++i)
     if (!k.trackable[i]) worst_current = std::max(worst_current, k.demand[i].peak_current);
   std::string md = fmt::format(
-      "## 5. The contest: PI against three sliding-mode controllers, each under every design\n\n"
+      "## 5. The contest: every law under every design, on the motor and on the link\n\n"
       "Each controller under the same designs: the paper's gains (section 4 and 9 defaults), tuned on the nominal model "
       "(the cost of part 2), tuned under the sensitivity bound `Ms <= {:g}` of the linearised loop at the hold (section 10), "
       "robust-tuned (CVaR of the worst {:.0f} % over {} seeded draws of the uncertainty set, {} starts of {} + {} "
@@ -349,7 +358,8 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   for (std::size_t i = 0; i < k.trackable.size(); ++i) {
     if (!k.trackable[i]) continue;
     bool any = false;
-    for (std::size_t e = 0; e < k.entries.size() && !any; ++e) any = k.entries[e].available && k.outcomes[e][i].meets_spec();
+    for (std::size_t e = 0; e < k.entries.size() && !any; ++e)
+      any = motor_ranked(k, e) && k.entries[e].available && k.outcomes[e][i].meets_spec();
     if (any) continue;
     ++nobody;
     for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
@@ -363,21 +373,25 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                                  *config.robustness.spec[m], failed_bound[m]);
   md += fmt::format("On {} of the {} trackable draws no design meets the spec: {:.1f} % is the ceiling of P(spec) below.\n\n", nobody,
                     k.trackable_count, k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0);
-  md += "| design | gains | loop at the hold | nominal cost | P(spec met), 95 % CI | median cost | 95 % cost | median `itae_q` | "
+  md += "**On the motor.** The motor-side laws' designs, each scored with the cost of part 2 and the whole spec "
+        "(the link-side laws and the compensated designs are scored on the link below: their motor error is their "
+        "deliberate deflection offset, docs/model.md 12.7).\n\n";
+  md += "| design | gains | loop at the hold | hold stable | nominal cost | P(spec met), 95 % CI | median cost | 95 % cost | median `itae_q` | "
         "median `max_abs_e_q` | median `residual_vibration` | diverged | met on untrackable |\n"
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   nlohmann::ordered_json entries = nlohmann::ordered_json::array();
   for (std::size_t e = 0; e < k.entries.size(); ++e) {
     const Entry& x = k.entries[e];
+    if (!motor_ranked(k, e)) continue;
     if (!x.available) {
-      md += fmt::format("| {} | not available: {} | | | | | | | | | | |\n", x.label, x.why_not);
+      md += fmt::format("| {} | not available: {} | | | | | | | | | | | |\n", x.label, x.why_not);
       entries.push_back({{"label", x.label}, {"available", false}, {"why_not", x.why_not}});
       continue;
     }
     const Standing& s = k.standings[e];
     const bool best = k.best[x.controller.index] == e;
-    md += fmt::format("| {}{}{} | {} | {} | {:.4g} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.1f} % | {} of {} |\n",
-                      best ? "**" : "", x.label, best ? "**" : "", gains_text(x.scenario), loop_text(x.loop), s.nominal.cost,
+    md += fmt::format("| {}{}{} | {} | {} | {} | {:.4g} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.1f} % | {} of {} |\n",
+                      best ? "**" : "", x.label, best ? "**" : "", gains_text(x.scenario), loop_text(x.loop), stable_text(s), s.nominal.cost,
                       interval_text(s.p_spec, 100, " %", 1), s.median_cost, s.p95_cost, s.median_itae_q, s.median_max_abs_e_q,
                       s.median_residual_vibration, 100 * s.diverged, s.met_on_untrackable, untrackable);
     nlohmann::ordered_json gains = nlohmann::ordered_json::object();
@@ -388,6 +402,8 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                        {"design", design_name(x.design, o.Ms_bound)},
                        {"gains", gains},
                        {"loop", report::margins_json(x.loop)},
+                       {"hold_stable", report::json_number(s.p_stable)},
+                       {"eligible", ineligible_because(k, e).empty()},
                        {"nominal_cost", s.nominal.cost},
                        {"p_spec", {{"estimate", s.p_spec.estimate}, {"lo", s.p_spec.lo}, {"hi", s.p_spec.hi}}},
                        {"median_cost", report::json_number(s.median_cost)},
@@ -397,17 +413,20 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                        {"met_on_untrackable", s.met_on_untrackable},
                        {"note", x.note}});
   }
-  for (const Entry& x : k.entries)
-    if (x.available && !x.note.empty()) md += fmt::format("\n{}: {}", x.label, x.note);
+  for (std::size_t e = 0; e < k.entries.size(); ++e)
+    if (motor_ranked(k, e) && k.entries[e].available && !k.entries[e].note.empty())
+      md += fmt::format("\n{}: {}", k.entries[e].label, k.entries[e].note);
   md += fmt::format(
-      "\n\nBold: each controller's best design (highest P(spec), then lowest median cost). \"Loop at the hold\": the "
-      "linearised loop on the nominal plant (the STA has none). Intervals: percentile bootstrap over the draws ({} "
-      "resamples, seeded).\n\n"
+      "\n\nBold: each controller's best design (highest P(spec), then lowest median cost) among those a robot can run: "
+      "the linearised loop at the hold on the nominal plant stable with Ms <= {:g} and the hold stable on at least {:g} % "
+      "of the draws scored (a law with no linear model, the STA, cannot be checked: its designs are eligible, and judged "
+      "by simulation alone). \"Loop at the hold\": that loop on the nominal plant; \"hold stable\": on the trackable "
+      "draws, each plant's own linearised loop. Intervals: percentile bootstrap over the draws ({} resamples, seeded).\n\n"
       "Each sliding-mode design against the PI of the same design (the bound design against the robust PI), then each "
       "controller's best against the best PI, on the same trackable draws (paired bootstrap). A difference whose "
       "interval contains 0 (a ratio whose interval contains 1) is not significant at 95 %:\n\n"
       "| duel | P(spec) difference, points | significant | median cost ratio | significant |\n|---|---:|---|---:|---|\n",
-      o.bootstrap_resamples);
+      o.Ms_bound, 100 * o.min_stable, o.bootstrap_resamples);
   nlohmann::ordered_json duels = nlohmann::ordered_json::array();
   for (const Duel& d : k.duels) {
     const std::string a = k.entries[d.a].label, b = k.entries[d.b].label;
@@ -446,8 +465,9 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   std::string nominal_text;
   for (std::size_t e = 0; e < k.entries.size(); ++e) {
     const Entry& x = k.entries[e];
-    if (x.design != DesignKind::Nominal || !x.available) continue;
+    if (x.design != DesignKind::Nominal || !x.available || !motor_ranked(k, e)) continue;
     const std::size_t b = k.best[x.controller.index];
+    if (b == k.entries.size()) continue;
     nominal_text += fmt::format("{}{} {:.1f} % (its best design, {}: {:.1f} %)", nominal_text.empty() ? "" : ", ",
                                 display_name(x.controller), 100 * k.standings[e].p_spec.estimate, k.entries[b].label,
                                 100 * k.standings[b].p_spec.estimate);
@@ -510,6 +530,8 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   nlohmann::ordered_json best = nlohmann::ordered_json::object();  // each controller's best design (bold in the table)
   for (std::size_t c = 0; c < kControllerCount; ++c)
     if (k.best[c] < k.entries.size()) best[to_string(ControllerKind{c})] = k.entries[k.best[c]].label;
+  nlohmann::ordered_json link_json;
+  md += link_section(k, link_json);
   json = {{"evaluation_seed", k.evaluation_seed},
           {"tuning_seed", config.uncertainty.seed},
           {"draws", n},
@@ -519,8 +541,232 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
           {"with_margin", margin_json},
           {"entries", entries},
           {"duels", duels},
-          {"best", best}};
+          {"best", best},
+          {"link", link_json}};
   return md;
+}
+
+// Part 5's second half: every design on the link (docs/model.md 12.7's cost, the spec without its
+// motor rule), the link-side laws and the compensated designs with them.
+std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
+  const ContestOptions& o = k.options;
+  const std::size_t E = k.entries.size();
+  std::string rules;
+  for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+    if (k.link_spec.spec[m]) rules += fmt::format("{}`{} <= {:g}`", rules.empty() ? "" : ", ", kMetricInfo[m].name, *k.link_spec.spec[m]);
+  if (k.link_spec.stable) rules += rules.empty() ? "the hold stable" : " and the hold stable";
+  long nobody = 0;
+  for (std::size_t i = 0; i < k.trackable.size(); ++i) {
+    if (!k.trackable[i]) continue;
+    bool any = false;
+    for (std::size_t e = 0; e < E && !any; ++e) any = k.entries[e].available && k.link_met[e][i];
+    nobody += any ? 0 : 1;
+  }
+  const double ceiling = k.trackable_count ? static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0;
+  std::string md = fmt::format(
+      "### On the link\n\n"
+      "Every design of every law, with the link-side laws of docs/model.md section 12 (`pdg`, `sfb`, `composite`), "
+      "scored on the same runs with the cost for link-side control (12.7: `itae_q + 1e-6 tv_voltage`) and the spec "
+      "without its motor rule: {}. The link-side laws' tuned designs are tuned on that cost (their `defaults` are "
+      "section 12's gains), and so is each motor-side law's `comp` design: `deflection_comp` on (the nominal static "
+      "spring deflection added to `theta_ref`), tuned on the nominal model under the default `Ms <= 2`. The motor-side "
+      "laws' other designs are part 5's, tuned on the motor. On {} of the {} trackable draws no design meets this spec: "
+      "{:.1f} % is its ceiling.\n\n"
+      "| design | tuned on | gains | loop at the hold | hold stable | P(link spec), 95 % CI | median link cost | 95 % link cost | "
+      "median motor cost | median `abs(final_e_q)` | median `residual_vibration` | diverged |\n"
+      "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+      rules, nobody, k.trackable_count, 100 * ceiling);
+  nlohmann::ordered_json entries = nlohmann::ordered_json::array();
+  for (std::size_t c = 0; c < kControllerCount; ++c)
+    for (std::size_t e = 0; e < E; ++e) {
+      const Entry& x = k.entries[e];
+      if (x.controller.index != c) continue;
+      if (!x.available) {
+        md += fmt::format("| {} | not available: {} | | | | | | | | | | |\n", x.label, x.why_not);
+        continue;
+      }
+      const Standing& s = k.standings[e];
+      const bool best = k.best_link[c] == e;
+      const std::string tuned_on = x.design == DesignKind::Paper ? "-" : x.link_cost ? "link" : "motor";
+      const std::string why = ineligible_because(k, e);
+      md += fmt::format("| {}{}{} | {} | {} | {}{} | {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.3g} | {:.1f} % |\n", best ? "**" : "",
+                        x.label, best ? "**" : "", tuned_on, gains_text(x.scenario), loop_text(x.loop),
+                        why.empty() ? "" : " (not eligible)", stable_text(s), interval_text(s.p_spec_link, 100, " %", 1),
+                        s.median_link_cost, s.p95_link_cost, s.median_cost, s.median_abs_final_e_q, s.median_residual_vibration,
+                        100 * s.diverged);
+      nlohmann::ordered_json gains = nlohmann::ordered_json::object();
+      for (const GainInfo& g : gains_of(x.controller)) gains[std::string(g.name)] = gain(x.scenario, g);
+      entries.push_back({{"label", x.label},
+                         {"controller", to_string(x.controller)},
+                         {"design", design_name(x.design, o.Ms_bound, x.link_cost || !ranked_on_motor(x.controller))},
+                         {"tuned_on", tuned_on == "-" ? nlohmann::ordered_json() : nlohmann::ordered_json(tuned_on)},
+                         {"available", true},
+                         {"gains", gains},
+                         {"loop", report::margins_json(x.loop)},
+                         {"hold_stable", report::json_number(s.p_stable)},
+                         {"eligible", why.empty()},
+                         {"p_spec", {{"estimate", s.p_spec_link.estimate}, {"lo", s.p_spec_link.lo}, {"hi", s.p_spec_link.hi}}},
+                         {"median_cost", report::json_number(s.median_link_cost)},
+                         {"p95_cost", report::json_number(s.p95_link_cost)},
+                         {"median_motor_cost", report::json_number(s.median_cost)},
+                         {"median_abs_final_e_q", report::json_number(s.median_abs_final_e_q)},
+                         {"median_residual_vibration", report::json_number(s.median_residual_vibration)},
+                         {"diverged", s.diverged}});
+    }
+  for (std::size_t e = 0; e < E; ++e)
+    if (!motor_ranked(k, e) && k.entries[e].available && !k.entries[e].note.empty())
+      md += fmt::format("\n{}: {}\n", k.entries[e].label, k.entries[e].note);
+  md += fmt::format(
+      "\nBold: each law's best design on the link (highest P(link spec), then lowest median link cost) among those a "
+      "robot can run (the rule of the table above); \"(not eligible)\": a design that breaks it. Costs: the link cost over "
+      "the trackable draws, and for comparison the motor cost of part 5.\n\n"
+      "Each law's best design on the link against the best PI on the link, on the same trackable draws (paired "
+      "bootstrap, {} resamples):\n\n"
+      "| duel | P(link spec) difference, points | significant | median link cost ratio | significant |\n|---|---:|---|---:|---|\n",
+      o.bootstrap_resamples);
+  nlohmann::ordered_json duels = nlohmann::ordered_json::array();
+  for (const Duel& d : k.link_duels) {
+    const std::string a = k.entries[d.a].label, b = k.entries[d.b].label;
+    md += fmt::format("| {} against {} | {} | {} | {} | {} |\n", a, b, interval_text(d.p_difference, 100, "", 1),
+                      d.p_significant() ? (d.p_difference.estimate > 0 ? "yes: " + a : "yes: " + b) : "no",
+                      interval_text(d.cost_ratio, 1, "", -3),
+                      d.cost_significant() ? (d.cost_ratio.estimate < 1 ? "yes: " + a : "yes: " + b) : "no");
+    duels.push_back({{"a", a}, {"b", b},
+                     {"p_difference", {{"estimate", d.p_difference.estimate}, {"lo", d.p_difference.lo}, {"hi", d.p_difference.hi}}},
+                     {"cost_ratio", {{"estimate", report::json_number(d.cost_ratio.estimate)}, {"lo", report::json_number(d.cost_ratio.lo)},
+                                     {"hi", report::json_number(d.cost_ratio.hi)}}},
+                     {"p_significant", d.p_significant()}, {"cost_significant", d.cost_significant()}});
+  }
+  // The reading: the best design on the link overall, and each law's best against the best PI's.
+  nlohmann::ordered_json best = nlohmann::ordered_json::object();
+  std::size_t top = E;
+  for (std::size_t c = 0; c < kControllerCount; ++c) {
+    const std::size_t e = k.best_link[c];
+    if (e == E) continue;
+    best[to_string(ControllerKind{c})] = k.entries[e].label;
+    const Standing &s = k.standings[e];
+    if (top == E || s.p_spec_link.estimate > k.standings[top].p_spec_link.estimate ||
+        (s.p_spec_link.estimate == k.standings[top].p_spec_link.estimate && s.median_link_cost < k.standings[top].median_link_cost))
+      top = e;
+  }
+  const std::size_t pi = k.best_link[kind_of<CascadePi>().index];
+  if (top < E && pi < E) {
+    const Standing& sp = k.standings[pi];
+    md += fmt::format("\n**On the link.** The best design on the link is {} (P(link spec) {}, median link cost {:.4g}, median "
+                      "`abs(final_e_q)` {:.3g} rad). The best PI on the link is {} (P {}, median link cost {:.4g}, `abs(final_e_q)` "
+                      "{:.3g} rad); against it, each law's best: ",
+                      k.entries[top].label, interval_text(k.standings[top].p_spec_link, 100, " %", 1),
+                      k.standings[top].median_link_cost, k.standings[top].median_abs_final_e_q, k.entries[pi].label,
+                      interval_text(sp.p_spec_link, 100, " %", 1), sp.median_link_cost, sp.median_abs_final_e_q);
+    std::string t;
+    for (const Duel& d : k.link_duels)
+      t += fmt::format("{}{} {:+.1f} points [{:+.1f}, {:+.1f}]{} and ×{:.3g} [{:.3g}, {:.3g}] the median link cost{}", t.empty() ? "" : "; ",
+                       k.entries[d.a].label, 100 * d.p_difference.estimate, 100 * d.p_difference.lo, 100 * d.p_difference.hi,
+                       d.p_significant() ? "" : " (not significant)", d.cost_ratio.estimate, d.cost_ratio.lo, d.cost_ratio.hi,
+                       d.cost_significant() ? "" : " (not significant)");
+    md += t + ". ";
+    // What compensation of the deflection buys, law by law: the comp design against the law's best uncompensated one.
+    std::string comp;
+    for (std::size_t e = 0; e < E; ++e) {
+      const Entry& x = k.entries[e];
+      if (x.design != DesignKind::Compensated || !x.available) continue;
+      const std::size_t b = best_of(k, x.controller, [&](std::size_t f) { return k.entries[f].design != DesignKind::Compensated; }, true);
+      if (b == E) continue;
+      comp += fmt::format("{}{} {:.1f} % against {} {:.1f} % (median `abs(final_e_q)` {:.3g} against {:.3g} rad)", comp.empty() ? "" : ", ",
+                          x.label, 100 * k.standings[e].p_spec_link.estimate, k.entries[b].label,
+                          100 * k.standings[b].p_spec_link.estimate, k.standings[e].median_abs_final_e_q,
+                          k.standings[b].median_abs_final_e_q);
+    }
+    if (!comp.empty()) md += fmt::format("Compensating the deflection, each motor-side law's P(link spec) against its best uncompensated design: {}. ", comp);
+    md += fmt::format("The ceiling of this spec is {:.1f} %.", 100 * ceiling);
+  }
+  md += "\n\n";
+  json = {{"cost", "itae_q + 1e-6 tv_voltage (docs/model.md 12.7)"},
+          {"spec", rules},
+          {"met_by_no_design", nobody},
+          {"entries", entries},
+          {"duels", duels},
+          {"best", best},
+          {"top", top < E ? nlohmann::ordered_json(k.entries[top].label) : nlohmann::ordered_json()}};
+  return md;
+}
+
+// The figure of the contest, `stem`.svg (with its .csv and .gp), from study.json's entries (each with
+// label, controller, gains, p_spec and median_cost): P(spec) with its 95 % CI against the median cost.
+std::string contest_figure(const report::OutputFolder& folder, const nlohmann::ordered_json& entries, const std::string& stem,
+                           const std::string& what, const std::string& spec_name, const std::string& cost_name) {
+  const auto num = [](const nlohmann::ordered_json& j) { return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN(); };
+  // The figure of the contest: one block of rows per law (gnuplot's index), its colour throughout; designs
+  // with the same gains (nominal and Ms<=2 when the bound held anyway) are one point, "SMC nominal = Ms<=2".
+  // Left every design, right a zoom on the leading group (within 8 points of the best P(spec)), labelled there.
+  double best_p = 0.0;
+  for (const auto& e : entries)
+    if (e["available"].get<bool>()) best_p = std::max(best_p, num(e["p_spec"]["estimate"]));
+  std::string csv = "# label,controller,median_cost,p_spec,lo,hi (percent),leading; one block per law present, in registry order\n";
+  const std::vector<std::pair<std::string, std::string>> laws{{"pi", "#4477aa"},  {"smc", "#ee6677"}, {"ismc", "#228833"},
+                                                              {"sta", "#aa3377"}, {"pdg", "#ccbb44"}, {"sfb", "#66ccee"},
+                                                              {"composite", "#555555"}};
+  std::vector<std::pair<int, std::string>> blocks;  // index, law's colour and title
+  std::string full, zoom;
+  double zoom_lo = std::numeric_limits<double>::infinity(), zoom_hi = 0.0, zoom_p = 100.0;
+  int block = 0;
+  for (const auto& [law, colour] : laws) {
+    std::string rows;
+    std::vector<const nlohmann::ordered_json*> shown;
+    for (const auto& e : entries) {
+      if (!e.value("available", false) || e.value("controller", "") != law) continue;
+      bool same = false;
+      for (const auto* o : shown) same = same || (*o)["gains"] == e["gains"];
+      if (!same) shown.push_back(&e);
+    }
+    for (const auto* e : shown) {
+      std::string label = (*e)["label"].get<std::string>();
+      for (const auto& o : entries)
+        if (&o != e && o.value("available", false) && o.value("controller", "") == law && o["gains"] == (*e)["gains"])
+          label += " = " + o["label"].get<std::string>().substr(o["label"].get<std::string>().find(' ') + 1);
+      const double cost = num((*e)["median_cost"]), p = num((*e)["p_spec"]["estimate"]);
+      const bool leading = p >= best_p - 0.08;
+      if (leading) {
+        zoom_lo = std::min(zoom_lo, cost), zoom_hi = std::max(zoom_hi, cost);
+        zoom_p = std::min(zoom_p, 100 * num((*e)["p_spec"]["lo"]));
+      }
+      // Column 7: 1 leading (labelled in the zoom), 0 far below the lead (labelled on the left), 2 in
+      // between (unlabelled: near the zoom's crowd, where labels would pile up).
+      rows += fmt::format("\"{}\",{},{},{},{},{},{}\n", label, law, cost, 100 * p, 100 * num((*e)["p_spec"]["lo"]),
+                          100 * num((*e)["p_spec"]["hi"]), leading ? 1 : p < best_p - 0.15 ? 0 : 2);
+    }
+    if (rows.empty()) continue;
+    csv += (block ? "\n\n" : "") + rows;
+    const std::string title = display_name(controller_kind(law, "contest figure"));
+    const std::string points = fmt::format("'{}.csv' index {} using 3:4:5:6 with yerrorbars pt 7 ps 1.2 lw 1.5 lc rgb '{}'", stem, block, colour);
+    full += fmt::format("{}{} title '{}', '' index {} using 3:4:($7 == 0 ? stringcolumn(1) : '') with labels offset char 0.8,0.6 "
+                        "left font ',9' tc rgb '{}' notitle",
+                        full.empty() ? "" : ", ", points, title, block, colour);
+    zoom += fmt::format("{}{} notitle, '' index {} using 3:6:($7 == 1 ? stringcolumn(1) : '') with labels rotate by 70 offset "
+                        "char 0,0.6 left font ',9' tc rgb '{}' notitle",
+                        zoom.empty() ? "" : ", ", points, block, colour);
+    ++block;
+  }
+  folder.write(stem + ".csv", csv);
+  const double x0 = zoom_lo / 1.4, x1 = zoom_hi * 1.4, y0 = std::floor(zoom_p) - 1.0;
+  std::string zoom_tics;  // 1, 2, 5 x 10^n inside the zoom's range (a log axis over less than a decade has one tic)
+  for (double decade = std::pow(10.0, std::floor(std::log10(x0))); decade < x1; decade *= 10)
+    for (double m : {1.0, 2.0, 5.0})
+      if (m * decade >= x0 && m * decade <= x1) zoom_tics += fmt::format("{}{:g}", zoom_tics.empty() ? "" : ", ", m * decade);
+  const std::string script =
+      report::gnuplot_terminal(1200, 560) + "set datafile separator ','\nset output '" + stem + ".svg'\n" +
+      "set multiplot layout 1,2 title 'The contest" + what + ": every design on the held-out plants, P(spec) with its 95 % CI against the median cost'\n"
+      "set logscale x\nset format x '10^{%L}'\nset xlabel 'median " + cost_name + " over the trackable draws (log scale)'\n"
+      "set ylabel 'P(" + spec_name + " met) [%]'\nset grid\nset key inside left center vertical box opaque\nset yrange [-5:105]\n" +
+      fmt::format("set object 1 rect from {},{} to {},{} fs empty border lc rgb '#888888' dt 2\n", x0, y0, x1, 100.0) +
+      "set title 'every design (dashed: the zoom on the right)'\nplot " + full + "\nunset object 1\n" +
+      fmt::format("set title 'the leading designs (within 8 points of the best P(spec))'\nset xrange [{}:{}]\nset yrange [{}:{}]\n"
+                  "set format x '%.0e'\n{}\nunset key\nplot ",
+                  x0, x1, y0, 100.0, zoom_tics.empty() ? std::string("set xtics autofreq") : "set xtics (" + zoom_tics + ")") +
+      zoom + "\nunset multiplot\n";
+  const bool drawn = block > 0 && report::run_gnuplot(folder.staging(), stem + ".gp", script);
+  if (drawn) return fmt::format("\n![The contest{}: P(spec) against the median cost, every design]({}.svg)\n\n", what, stem);
+  return fmt::format("\n(the contest's figure{} was not drawn: run `gnuplot {}.gp` to draw it.)\n\n", what, stem);
 }
 
 // The report's opening: version and date, contents, and the findings of the parts, each number read
@@ -533,7 +779,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
         "[2. Tuned](#2-both-controllers-tuned-on-the-nominal-model) · "
         "[3. Identification](#3-identification-on-a-plant-that-differs-from-the-datasheet) · "
         "[4. Robustness](#4-robustness-to-parameter-error) · "
-        "[5. Contest](#5-the-contest-pi-against-three-sliding-mode-controllers-each-under-every-design) · "
+        "[5. Contest](#5-the-contest-every-law-under-every-design-on-the-motor-and-on-the-link) · "
         "[6. Arm](#6-the-two-link-arm) · [7. Three-phase drive](#7-the-designs-on-a-three-phase-drive)\n\n";
   md += "## Summary\n\n";
   // 1. The paper's claim at its gains.
@@ -592,6 +838,30 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
     md += fmt::format("- **The design matters as much as the law.** Tuned for the nominal cost alone, each sliding mode's "
                       "P(spec) against its best design's: {}. (Part 5)\n",
                       nominal_text);
+  // 3b. On the link.
+  if (k.contains("link") && k["link"]["top"].is_string()) {
+    const auto& L = k["link"];
+    const auto link_entry = [&](const std::string& label) -> const nlohmann::ordered_json* {
+      for (const auto& e : L["entries"])
+        if (e["label"] == label) return &e;
+      return nullptr;
+    };
+    const auto* top = link_entry(L["top"].get<std::string>());
+    const auto* pi = link_entry(L["best"].value("pi", ""));
+    if (top && pi) {
+      std::string laws;
+      for (const char* law : {"pdg", "sfb", "composite"})
+        if (const auto* e = link_entry(L["best"].value(law, "")))
+          laws += fmt::format("{}{} {} (median `abs(final_e_q)` {:.2g} rad)", laws.empty() ? "" : ", ", (*e)["label"].get<std::string>(),
+                              pct((*e)["p_spec"]), num((*e)["median_abs_final_e_q"]));
+      md += fmt::format("- **On the link, {} leads.** Scored on the link (docs/model.md 12.7's cost, the spec without its motor rule), "
+                        "the best design is {}: P(link spec) {} at a median link cost of {:.4g}, against the best PI's ({}) {} at "
+                        "{:.4g} with a median `abs(final_e_q)` of {:.2g} rad. The link-side laws' best designs: {}. (Part 5)\n",
+                        (*top)["label"].get<std::string>(), (*top)["label"].get<std::string>(), pct((*top)["p_spec"]),
+                        num((*top)["median_cost"]), (*pi)["label"].get<std::string>(), pct((*pi)["p_spec"]), num((*pi)["median_cost"]),
+                        num((*pi)["median_abs_final_e_q"]), laws.empty() ? std::string("none") : laws);
+    }
+  }
   // 4. Identification.
   double worst_id = 0.0, worst_datasheet = 0.0;
   for (const auto& [name, p] : s["identification"]["parameters"].items()) {
@@ -619,74 +889,9 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
                       against(itae("SMC, tuned", "averaged"), itae("PI, tuned", "averaged")),
                       against(itae("SMC, tuned", "hysteresis"), itae("PI, tuned", "hysteresis")));
   }
-  // The figure of the contest: one block of rows per law (gnuplot's index), its colour throughout; designs
-  // with the same gains (nominal and Ms<=2 when the bound held anyway) are one point, "SMC nominal = Ms<=2".
-  // Left every design, right a zoom on the leading group (within 8 points of the best P(spec)), labelled there.
-  double best_p = 0.0;
-  for (const auto& e : k["entries"])
-    if (e["available"].get<bool>()) best_p = std::max(best_p, num(e["p_spec"]["estimate"]));
-  std::string csv = "# label,controller,median_cost,p_spec,lo,hi (percent),leading; one block per law: pi, smc, ismc, sta\n";
-  const std::vector<std::pair<std::string, std::string>> laws{{"pi", "#4477aa"}, {"smc", "#ee6677"}, {"ismc", "#228833"}, {"sta", "#aa3377"}};
-  std::vector<std::pair<int, std::string>> blocks;  // index, law's colour and title
-  std::string full, zoom;
-  double zoom_lo = std::numeric_limits<double>::infinity(), zoom_hi = 0.0, zoom_p = 100.0;
-  int block = 0;
-  for (const auto& [law, colour] : laws) {
-    std::string rows;
-    std::vector<const nlohmann::ordered_json*> shown;
-    for (const auto& e : k["entries"]) {
-      if (!e.value("available", false) || e.value("controller", "") != law) continue;
-      bool same = false;
-      for (const auto* o : shown) same = same || (*o)["gains"] == e["gains"];
-      if (!same) shown.push_back(&e);
-    }
-    for (const auto* e : shown) {
-      std::string label = (*e)["label"].get<std::string>();
-      for (const auto& o : k["entries"])
-        if (&o != e && o.value("available", false) && o.value("controller", "") == law && o["gains"] == (*e)["gains"])
-          label += " = " + o["label"].get<std::string>().substr(o["label"].get<std::string>().find(' ') + 1);
-      const double cost = num((*e)["median_cost"]), p = num((*e)["p_spec"]["estimate"]);
-      const bool leading = p >= best_p - 0.08;
-      if (leading) {
-        zoom_lo = std::min(zoom_lo, cost), zoom_hi = std::max(zoom_hi, cost);
-        zoom_p = std::min(zoom_p, 100 * num((*e)["p_spec"]["lo"]));
-      }
-      rows += fmt::format("\"{}\",{},{},{},{},{},{}\n", label, law, cost, 100 * p, 100 * num((*e)["p_spec"]["lo"]),
-                          100 * num((*e)["p_spec"]["hi"]), leading ? 1 : 0);
-    }
-    if (rows.empty()) continue;
-    csv += (block ? "\n\n" : "") + rows;
-    std::string title = law;
-    for (char& ch : title) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-    const std::string points = fmt::format("'contest.csv' index {} using 3:4:5:6 with yerrorbars pt 7 ps 1.2 lw 1.5 lc rgb '{}'", block, colour);
-    full += fmt::format("{}{} title '{}', '' index {} using 3:4:($7 == 0 ? stringcolumn(1) : '') with labels offset char 0.8,0.6 "
-                        "left font ',9' tc rgb '{}' notitle",
-                        full.empty() ? "" : ", ", points, title, block, colour);
-    zoom += fmt::format("{}{} notitle, '' index {} using 3:6:($7 == 1 ? stringcolumn(1) : '') with labels rotate by 70 offset "
-                        "char 0,0.6 left font ',9' tc rgb '{}' notitle",
-                        zoom.empty() ? "" : ", ", points, block, colour);
-    ++block;
-  }
-  folder.write("contest.csv", csv);
-  const double x0 = zoom_lo / 1.4, x1 = zoom_hi * 1.4, y0 = std::floor(zoom_p) - 1.0;
-  std::string zoom_tics;  // 1, 2, 5 x 10^n inside the zoom's range (a log axis over less than a decade has one tic)
-  for (double decade = std::pow(10.0, std::floor(std::log10(x0))); decade < x1; decade *= 10)
-    for (double m : {1.0, 2.0, 5.0})
-      if (m * decade >= x0 && m * decade <= x1) zoom_tics += fmt::format("{}{:g}", zoom_tics.empty() ? "" : ", ", m * decade);
-  const std::string script =
-      report::gnuplot_terminal(1200, 560) + "set datafile separator ','\nset output 'contest.svg'\n" +
-      "set multiplot layout 1,2 title 'The contest: every design on the held-out plants, P(spec) with its 95 % CI against the median cost'\n"
-      "set logscale x\nset format x '10^{%L}'\nset xlabel 'median cost over the trackable draws (log scale)'\n"
-      "set ylabel 'P(spec met) [%]'\nset grid\nset key inside left center vertical box opaque\nset yrange [-5:105]\n" +
-      fmt::format("set object 1 rect from {},{} to {},{} fs empty border lc rgb '#888888' dt 2\n", x0, y0, x1, 100.0) +
-      "set title 'every design (dashed: the zoom on the right)'\nplot " + full + "\nunset object 1\n" +
-      fmt::format("set title 'the leading designs (within 8 points of the best P(spec))'\nset xrange [{}:{}]\nset yrange [{}:{}]\n"
-                  "set format x '%.0e'\n{}\nunset key\nplot ",
-                  x0, x1, y0, 100.0, zoom_tics.empty() ? std::string("set xtics autofreq") : "set xtics (" + zoom_tics + ")") +
-      zoom + "\nunset multiplot\n";
-  const bool drawn = block > 0 && report::run_gnuplot(folder.staging(), "contest.gp", script);
-  if (drawn) md += "\n![The contest: P(spec) against the median cost, every design](contest.svg)\n\n";
-  else md += "\n(the contest's figure was not drawn: run `gnuplot contest.gp` to draw it.)\n\n";
+  md += contest_figure(folder, k["entries"], "contest", "", "spec", "cost");
+  if (k.contains("link") && k["link"].contains("entries"))
+    md += contest_figure(folder, k["link"]["entries"], "contest_link", " on the link", "link spec", "link cost");
   md += "Each finding's numbers are in `study.json` (`defaults`, `contest`, `identification`, `three_phase`); the parts "
         "below give the tables, the figures and the reasoning.\n\n";
   return md;
@@ -1018,7 +1223,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   if (stopped()) return interrupted_after(4);
 
   // 5. The contest: every controller under every design, on held-out draws.
-  progress(fmt::format("study: the contest: {} under up to five designs each, on held-out draws ...", contest_names()));
+  progress(fmt::format("study: the contest: {} under up to six designs each, on held-out draws ...", contest_names()));
   const Contest contest = run_contest(config, ContestOptions{},
                                       {{kind_of<CascadePi>(), tuned_pi}, {kind_of<SlidingMode>(), tuned_smc}},
                                       bound_designer(), hooks.stop);

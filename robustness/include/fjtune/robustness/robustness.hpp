@@ -48,6 +48,10 @@ struct Outcome {
   Metrics metrics;
   double cost = 0.0;    // the tuning cost (finite even for a diverged run)
   double margin = 0.0;  // spec margin, >= 0 when every bound holds
+  // spec.stable's part of `margin` (stability_margin below): +inf when the loop at the hold is
+  // stable, has no linearisation, or spec.stable is off; so a caller can tell an unstable hold
+  // from a missed bound, and score the same run against another spec.
+  double stability = std::numeric_limits<double>::infinity();
   bool ran = false;     // false: not simulated (the analysis was interrupted first)
   // Monte Carlo draws and the nominal plant: the linearised loop at the hold on this plant
   // (docs/model.md section 10; available = false for a controller without a linearisation).
