@@ -295,11 +295,15 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   }
   EXPECT_TRUE(fs::exists(dir / "s/tuning/pi/gains.json"));
   EXPECT_TRUE(fs::exists(dir / "s/tuned/position.svg"));
-  // A study folder is regenerated in place without --force; another folder is not. (The run into
-  // s is stopped after 3 s: accepted and computing, exit 130, not refused with 2; a second whole
-  // study would take this test's time again for the same check.)
+  // A study folder is regenerated in place without --force; another folder is not. The run into
+  // s is stopped after 3 s: accepted and computing (exit 130, not refused with 2), and the complete
+  // study it would have replaced is left as it was (issue 26 item 3). A second whole study would
+  // take this test's time again for the same check.
+  const std::string before = read(dir / "s/study.json"), report_before = read(dir / "s/report.md");
   const CommandResult again = fjtune("study --out s" + small + fmt_interrupt(3.0), dir);
   EXPECT_NE(again.output.find("exit=130"), std::string::npos) << again.output;
+  EXPECT_TRUE(read(dir / "s/study.json") == before);
+  EXPECT_TRUE(read(dir / "s/report.md") == report_before);
   fs::create_directories(dir / "other");
   std::ofstream(dir / "other/keep.txt") << "mine";
   EXPECT_EQ(fjtune("study --out other", dir).code, 2);

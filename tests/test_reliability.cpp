@@ -350,6 +350,11 @@ TEST_F(Reliability, D04_RunsThatCannotFitInMemoryAreRefusedUpFront) {
   r = run_fjtune("robustness --samples 10000000 --out b", dir, "FJTUNE_MEMORY_LIMIT=16G");  // about 43 GB
   EXPECT_EQ(r.code, 2) << r.output;
   EXPECT_NE(r.output.find("GB of memory"), std::string::npos) << r.output;
+  // A robust search holds every plant of its set in one batch: 2e6 plants, about 26 GB (issue 26 item 9).
+  r = run_fjtune("tune --robust --set uncertainty.samples=2000000 --out d", dir, "FJTUNE_MEMORY_LIMIT=16G");
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("uncertainty.samples = 2000000"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("GB of memory"), std::string::npos) << r.output;
   // With a limit of 1 MB, a log of 1,000 samples (about 4.6 MB to identify) is refused.
   std::ofstream log(dir / "log.csv");
   log << "t,V,I,theta,Omega\n";
@@ -360,7 +365,7 @@ TEST_F(Reliability, D04_RunsThatCannotFitInMemoryAreRefusedUpFront) {
   EXPECT_NE(r.output.find("log.csv: 1000 samples"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("(FJTUNE_MEMORY_LIMIT)"), std::string::npos) << r.output;
   EXPECT_EQ(run_fjtune("identify --log log.csv --out c", dir, "FJTUNE_MEMORY_LIMIT=lots").code, 2);
-  for (const char* f : {"a", "b", "c"}) EXPECT_FALSE(fs::exists(dir / f)) << f;
+  for (const char* f : {"a", "b", "c", "d"}) EXPECT_FALSE(fs::exists(dir / f)) << f;
 }
 
 // ---- D05: deep nesting ----
