@@ -260,6 +260,7 @@ Simulation simulate(const std::optional<std::string>& config, const std::optiona
   if (log_every < 1) throw InputError(fmt::format("log_every must be >= 1, got {}", log_every));
   existing_file("gains", gains);
   const Scenario sc = load_scenario(existing_file("config", config), cli::controller_sets(controller, gains, set_list(set)));
+  cli::check_simulation_memory(sc, log_every);  // as the CLI: refused before the run, not a bad_alloc after
   SimResult r;
   {
     const py::gil_scoped_release unlocked;
@@ -324,6 +325,7 @@ py::object tune(const std::optional<std::string>& config, const std::optional<st
   if (seed) sets.push_back(fmt::format("tuning.seed={}", *seed));
   if (threads) sets.push_back(fmt::format("tuning.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
+  if (robust) cli::check_robust_tuning_memory(c);
   const tuning::Problem problem(c, c.scenario.controller, robust);
   bool raised = false;
   const tuning::TuneResult r = interruptible([&](const std::atomic<bool>& stop) { return tuning::tune(problem, &stop); }, raised);
@@ -366,6 +368,7 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   options.validate(c.scenario.nominal[0]);
   existing_file("log", log_path);
   const id::ExperimentLog log = id::read_log(log_path);
+  cli::check_identify_memory({&log}, options.max_samples, 1);
   bool raised = false;
   const id::IdentifyResult r = interruptible(
       [&](const std::atomic<bool>& stop) {
@@ -390,6 +393,7 @@ py::object robustness(const std::optional<std::string>& config, const std::optio
   if (threads) sets.push_back(fmt::format("robustness.threads={}", threads));
   const Config c = load_config(existing_file("config", config), sets);
   const std::vector<robustness::Candidate> candidates = report::robustness_candidates(c, controllers, gains);
+  cli::check_robustness_memory(c, candidates.size());
   bool raised = false;
   const robustness::Analysis a =
       interruptible([&](const std::atomic<bool>& stop) { return robustness::analyse(candidates, c, &stop); }, raised);

@@ -136,6 +136,21 @@ for call in (lambda: fjtune.simulate(config=str(work / "a_folder")),
         check("config: File is actually a directory: " in str(e) or "config: File does not exist: " in str(e),
               f"the message is the CLI's: {e}")
 
+# Runs that cannot fit in memory are refused up front, in the CLI's words (issue 26 item 8: t_end = 1e5
+# ended in bad_alloc, samples = 10**7 ran on).
+os.environ["FJTUNE_MEMORY_LIMIT"] = "16G"
+for call, key in ((lambda: fjtune.simulate(set={"simulation.t_end": 1e5}), "simulation.t_end"),
+                  (lambda: fjtune.robustness(samples=10**7), "robustness.samples"),
+                  (lambda: fjtune.tune(robust=True, set={"uncertainty.samples": 2 * 10**6}), "uncertainty.samples")):
+    started = time.time()
+    try:
+        call()
+        check(False, f"a run too large for memory ({key}) was started")
+    except ValueError as e:
+        check(key in str(e) and "GB of memory" in str(e), f"the message names {key} and the memory: {e}")
+    check(time.time() - started < 5, f"{key}: refused only after {time.time() - started:.1f} s")
+del os.environ["FJTUNE_MEMORY_LIMIT"]
+
 # The GIL is released during a run: another Python thread runs meanwhile.
 ticks = []
 stop = threading.Event()

@@ -165,6 +165,15 @@ Config with_environment_threads(Config config);
 // before the work starts: `what` says which input asks for it, `instead` what to do.
 double memory_available();
 void check_memory(double bytes, const std::string& what, const std::string& instead);
+// The checks of the commands that can ask for more memory than there is, shared by the CLI and the
+// Python module (each refuses with InputError, naming the key): a simulation's log of
+// `log_every`-th samples; a robustness analysis's draws of `candidates`; a robust tuning's plants
+// (`ranks`: processes sharing them).
+void check_simulation_memory(const Scenario& sc, long log_every);
+void check_robustness_memory(const Config& config, std::size_t candidates);
+void check_robust_tuning_memory(const Config& config, int ranks = 1);
+// An identification's fitted samples (each log's rows, at most `max_samples` of each when > 0).
+void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples, int joints);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

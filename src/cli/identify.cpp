@@ -121,19 +121,9 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   std::vector<const id::ExperimentLog*> fitted;
   for (const id::ExperimentLog& l : logs) fitted.push_back(&l);
   const id::ExperimentLog& log = logs.front();
-  // The residuals and Jacobians of every fitted sample are held: about 4.5 kB a sample (measured:
-  // 8.4 GB for 2 million rows); an arm's grow with the square of its joints. A log longer than
-  // --max-samples is fit on windows of it (docs/commands.md, "Long logs").
-  double fitted_samples = 0.0;
   std::size_t rows = 0;
-  for (const id::ExperimentLog& l : logs) {
-    fitted_samples += static_cast<double>(options.max_samples > 0 ? std::min<long>(static_cast<long>(l.size()), options.max_samples)
-                                                                  : static_cast<long>(l.size()));
-    rows += l.size();
-  }
-  check_memory(fitted_samples * 4608.0 * joints * joints,
-               fmt::format("{}: {} samples to fit", log.source, static_cast<long>(fitted_samples)),
-               "a shorter log (fewer rows) or a smaller --max-samples");
+  for (const id::ExperimentLog& l : logs) rows += l.size();
+  check_identify_memory(fitted, options.max_samples, joints);
   report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };

@@ -26,11 +26,7 @@ int run_robustness(const RobustnessArgs& args, const std::vector<std::string>& c
   const rb::Analyses which = rb::parse_analyses(args.analyses);
   const Config config = with_environment_threads(load_config(args.scenario.config, sets));
   const std::vector<rb::Candidate> candidates = report::robustness_candidates(config, args.controllers, args.gains, args.candidates);
-  // Every draw's outcome is kept for the quantiles and samples.csv: about 2 kB a draw and a
-  // candidate (measured: 43 GB for 1e7 draws of two).
-  check_memory(static_cast<double>(config.robustness.samples) * (256.0 + 2048.0 * static_cast<double>(candidates.size())),
-               fmt::format("robustness.samples = {} draws of {} candidates", config.robustness.samples, candidates.size()),
-               "fewer --samples");
+  check_robustness_memory(config, candidates.size());
   // Under mpirun every rank runs its share of the analysis; rank 0 alone writes and prints. Every
   // rank must have resolved the same configuration and read the same files (checked before any work).
   const Ranks* ranks = process_ranks();

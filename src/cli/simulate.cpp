@@ -99,6 +99,46 @@ void check_memory(double bytes, const std::string& what, const std::string& inst
                                std::getenv("FJTUNE_MEMORY_LIMIT") ? " (FJTUNE_MEMORY_LIMIT)" : "", instead));
 }
 
+void check_simulation_memory(const Scenario& sc, long log_every) {
+  const double rows = static_cast<double>(sc.sample_count()) / static_cast<double>(log_every) + 1.0;
+  check_memory(rows * sizeof(LogRow), fmt::format("simulation.t_end = {:g} s at simulation.Ts = {:g} s keeps {:.3g} "
+                                                  "samples (--log-every {})", sc.simulation.t_end, sc.simulation.Ts,
+                                                  rows, log_every),
+               "a larger --log-every or a shorter simulation.t_end");
+}
+
+void check_robustness_memory(const Config& config, std::size_t candidates) {
+  // Every draw's outcome is kept for the quantiles and samples.csv: about 2 kB a draw and a
+  // candidate (measured: 43 GB for 1e7 draws of two).
+  check_memory(static_cast<double>(config.robustness.samples) * (256.0 + 2048.0 * static_cast<double>(candidates)),
+               fmt::format("robustness.samples = {} draws of {} candidates", config.robustness.samples, candidates),
+               "fewer --samples");
+}
+
+void check_robust_tuning_memory(const Config& config, int ranks) {
+  // A robust search runs all its plants in one lockstep batch each round: about 12.5 kB a plant
+  // (measured: 1.04 GB for 80,000 plants of one joint, 0.14 GB for 12,000 of the two-link arm);
+  // under mpirun each rank holds its share.
+  if (config.uncertainty.set != ScenarioSet::Samples) return;
+  check_memory(13e3 * static_cast<double>(config.uncertainty.samples) / std::max(ranks, 1),
+               fmt::format("uncertainty.samples = {} plants in every robust assessment", config.uncertainty.samples),
+               "fewer uncertainty.samples (a few hundred settle the robust cost's mean or CVaR)");
+}
+
+void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples, int joints) {
+  // The residuals and Jacobians of every fitted sample are held: about 4.5 kB a sample (measured:
+  // 8.4 GB for 2 million rows); an arm's grow with the square of its joints. A log longer than
+  // --max-samples is fit on windows of it (docs/commands.md, "Long logs").
+  if (logs.empty()) return;
+  double fitted_samples = 0.0;
+  for (const identification::ExperimentLog* l : logs)
+    fitted_samples += static_cast<double>(max_samples > 0 ? std::min<long>(static_cast<long>(l->size()), max_samples)
+                                                          : static_cast<long>(l->size()));
+  check_memory(fitted_samples * 4608.0 * joints * joints,
+               fmt::format("{}: {} samples to fit", logs.front()->source, static_cast<long>(fitted_samples)),
+               "a shorter log (fewer rows) or a smaller --max-samples");
+}
+
 TerminalProgress::TerminalProgress(std::function<std::string(double)> line)
     : line_(std::move(line)), start_(std::chrono::steady_clock::now()) {
   if (!::isatty(STDERR_FILENO) || !writes_results()) return;
@@ -178,11 +218,7 @@ int run_simulate(const SimulateArgs& args, const std::vector<std::string>& comma
   const Config config = with_environment_threads(load_config(args.scenario.config, controller_sets(args.controller, args.gains, args.scenario.sets)));
   const Scenario& sc = config.scenario;
   const std::string name = to_string(sc.controller);
-  const double rows = static_cast<double>(sc.sample_count()) / static_cast<double>(args.log_every) + 1.0;
-  check_memory(rows * sizeof(LogRow), fmt::format("simulation.t_end = {:g} s at simulation.Ts = {:g} s keeps {:.3g} "
-                                                  "samples (--log-every {})", sc.simulation.t_end, sc.simulation.Ts,
-                                                  rows, args.log_every),
-               "a larger --log-every or a shorter simulation.t_end");
+  check_simulation_memory(sc, args.log_every);
   std::optional<report::GainsFile> gains_file;
   if (args.gains) {
     gains_file = report::read_gains_file(*args.gains);

@@ -50,13 +50,8 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
     inputs.option("--design", args.design.value_or("(none)"));
     agree_across_ranks(ranks, inputs);
   }
-  // A robust search runs all its plants in one lockstep batch each round: about 12.5 kB a plant
-  // (measured: 1.04 GB for 80,000 plants of one joint, 0.14 GB for 12,000 of the two-link arm); under
-  // mpirun each rank holds its share. Checked before the output folder is touched.
-  if (args.robust && config.uncertainty.set == ScenarioSet::Samples)
-    check_memory(13e3 * static_cast<double>(config.uncertainty.samples) / (ranks ? ranks->size() : 1),
-                 fmt::format("uncertainty.samples = {} plants in every robust assessment", config.uncertainty.samples),
-                 "fewer uncertainty.samples (a few hundred settle the robust cost's mean or CVaR)");
+  // Checked before the output folder is touched.
+  if (args.robust) check_robust_tuning_memory(config, ranks ? ranks->size() : 1);
   // docs/model.md 11.7: on the three-phase plant tv_voltage counts every commutation's voltage transient.
   if (config.scenario.bldc.enabled && config.tuning.bldc == "three_phase" && config.tuning.weights[metric_index("tv_voltage")] > 0 &&
       (!ranks || ranks->rank() == 0))
