@@ -300,7 +300,7 @@ py::object analyze(const std::optional<std::string>& config, const std::optional
   const Scenario sc = load_scenario(existing_file("config", config), cli::controller_sets(controller, gains, set_list(set)));
   analysis::AnalysisOptions options;
   if (at) {
-    if (!std::isfinite(*at)) throw InputError(fmt::format("at: expected the link angle of the hold in rad, a finite number, got {}", *at));
+    analysis::check_hold_angle(*at, fmt::format("at={}", *at));
     options.q_hold = *at;
   }
   analysis::LoopAnalysis a;
@@ -368,7 +368,7 @@ py::object identify(const std::string& log_path, const std::optional<std::string
   options.validate(c.scenario.nominal[0]);
   existing_file("log", log_path);
   const id::ExperimentLog log = id::read_log(log_path);
-  cli::check_identify_memory({&log}, options.max_samples, 1);
+  cli::check_identify_memory({&log}, options.max_samples);
   bool raised = false;
   const id::IdentifyResult r = interruptible(
       [&](const std::atomic<bool>& stop) {

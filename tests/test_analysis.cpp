@@ -401,6 +401,10 @@ TEST(Analysis, ACurrentSensorDelayThatDestabilisesTheLoopIsSeenByTheLinearisatio
   EXPECT_EQ(delayed.plant.states(), 6 + 5);
   EXPECT_FALSE(delayed.stable) << "spectral radius " << delayed.spectral_radius;
   EXPECT_GT(current_spread(s), 1.0);
+  // Its verdict does not call the crossings of an unstable loop margins; a stable one's has no such words.
+  EXPECT_NE(summary_line(delayed).find(std::string("UNSTABLE (slowest mode ") + "-"), std::string::npos) << summary_line(delayed);
+  EXPECT_NE(summary_line(delayed).find(kUnstableCrossings), std::string::npos) << summary_line(delayed);
+  EXPECT_EQ(summary_line(ideal).find(kUnstableCrossings), std::string::npos) << summary_line(ideal);
 }
 
 // The longest delay the sensors take (64 samples) with the filtered speed difference and a link-side

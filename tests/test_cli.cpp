@@ -224,6 +224,7 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
       if (e["loop"]["available"].get<bool>()) {
         EXPECT_TRUE(e["loop"]["stable"].get<bool>()) << e["label"];
         EXPECT_LE(e["loop"]["Ms"].get<double>(), 2.02) << e["label"];
+        ASSERT_TRUE(e["hold_stable"].is_number()) << e["label"];
         EXPECT_GE(e["hold_stable"].get<double>(), 0.99) << e["label"];
       } else {
         EXPECT_TRUE(e["hold_stable"].is_null()) << e["label"];
@@ -890,6 +891,11 @@ TEST_F(Cli, AnalyzeWritesMarginsBodeFiguresAndExplainsSta) {
   EXPECT_EQ(sta.code, 2);
   EXPECT_NE(sta.output.find("super-twisting law has no linearisation"), std::string::npos) << sta.output;
   EXPECT_EQ(fjtune("analyze --at theta=1 --out bad", dir).code, 2);
+  // A hold beyond one turn is the same hold as q - 2 pi k: refused, naming the rule (it was analysed).
+  const CommandResult far = fjtune("analyze --at q=100 --out bad", dir);
+  EXPECT_EQ(far.code, 2);
+  EXPECT_NE(far.output.find("|q| <= 2 pi"), std::string::npos) << far.output;
+  EXPECT_EQ(fjtune("analyze --at q=6.28 --out at628", dir).code, 0);
   EXPECT_EQ(fjtune("analyze --controller smc --set controller.smc.phi=0 --out bad", dir).code, 2);
   EXPECT_FALSE(fs::exists(dir / "sta"));
   EXPECT_FALSE(fs::exists(dir / "bad"));

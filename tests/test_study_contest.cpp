@@ -148,11 +148,15 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
     }
     // Tuned on the link: the link-side laws' tuned designs and the compensated ones, nothing else.
     EXPECT_EQ(e.link_cost, e.design == DesignKind::Compensated || (link && e.design != DesignKind::Paper)) << e.label;
-    if (e.design == DesignKind::Paper) EXPECT_NE(e.label.find(link ? "defaults" : "paper"), std::string::npos) << e.label;
+    if (e.design == DesignKind::Paper) {
+      EXPECT_NE(e.label.find(link ? "defaults" : "paper"), std::string::npos) << e.label;
+    }
     if (e.design == DesignKind::Compensated) {
       visit_controller(e.controller, [&](auto tag) {
         using C = typename decltype(tag)::type;
-        if constexpr (kHasDeflectionComp<C>) EXPECT_TRUE(e.scenario.gains_of<C>().deflection_comp) << e.label;
+        if constexpr (kHasDeflectionComp<C>) {
+          EXPECT_TRUE(e.scenario.gains_of<C>().deflection_comp) << e.label;
+        }
       });
     }
     if (e.design == DesignKind::Paper && pi) {
@@ -166,7 +170,9 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
     for (std::size_t i = 0; i < k.evaluation_draws.size(); ++i) {
       const robustness::Outcome& o = k.outcomes[e][i];
       const Metrics& m = o.metrics;
-      if (o.status == RunStatus::Ok) EXPECT_NEAR(k.link_cost[e][i], m.itae_q + 1e-6 * m.tv_voltage, 1e-12 * (1 + m.itae_q)) << e;
+      if (o.status == RunStatus::Ok) {
+        EXPECT_NEAR(k.link_cost[e][i], m.itae_q + 1e-6 * m.tv_voltage, 1e-12 * (1 + m.itae_q)) << e;
+      }
       const bool met = o.status == RunStatus::Ok && m.max_abs_e_q <= 0.08 && m.peak_current <= 8 && m.tv_voltage <= 500 &&
                        std::isinf(o.stability);
       EXPECT_EQ(static_cast<bool>(k.link_met[e][i]), met) << k.entries[e].label << " draw " << i;
@@ -199,6 +205,20 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
     EXPECT_TRUE(ranked_on_motor(k.entries[d.a].controller) && !k.entries[d.a].link_cost) << k.entries[d.a].label;
   }
   for (const Duel& d : k.link_duels) EXPECT_EQ(d.b, k.best_link[kind_of<CascadePi>().index]);
+  if (k.best_link[kind_of<CascadePi>().index] < k.entries.size()) {
+    std::size_t with_best = 0;
+    for (std::size_t ci = 0; ci < kControllerCount; ++ci) with_best += ci != kind_of<CascadePi>().index && k.best_link[ci] < k.entries.size();
+    EXPECT_EQ(k.link_duels.size(), with_best);  // one per other law with an eligible design
+  }
+  // The sensitivity design under the config's own bound (Ms <= 2, the default) is the nominal search,
+  // reused: the same gains and the same result.
+  for (std::size_t e = 1; e < k.entries.size(); ++e) {
+    const Entry &x = k.entries[e], &prev = k.entries[e - 1];
+    if (x.design != DesignKind::SensitivityBound || !x.available) continue;
+    ASSERT_EQ(prev.design, DesignKind::Nominal);
+    for (const GainInfo& g : gains_of(x.controller)) EXPECT_EQ(gain(x.scenario, g), gain(prev.scenario, g)) << x.label << " " << g.name;
+    EXPECT_EQ(x.tuned->best.cost, prev.tuned->best.cost) << x.label;
+  }
   // The best entry of each controller is one of its own and one a robot can run; none only when
   // no design of that controller is eligible. On the motor, no link-side law and no design tuned
   // on the link is ranked.
@@ -210,15 +230,45 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
         continue;
       }
       if (b == k.entries.size()) {
-        for (std::size_t e = 0; e < k.entries.size(); ++e)
-          if (k.entries[e].controller.index == ci && (link || !k.entries[e].link_cost))
+        for (std::size_t e = 0; e < k.entries.size(); ++e) {
+          if (k.entries[e].controller.index == ci && (link || !k.entries[e].link_cost)) {
             EXPECT_FALSE(ineligible_because(k, e).empty()) << k.entries[e].label;
+          }
+        }
         continue;
       }
       EXPECT_EQ(k.entries[b].controller.index, ci);
       EXPECT_EQ(ineligible_because(k, b), "");
-      if (!link) EXPECT_FALSE(k.entries[b].link_cost);
+      if (!link) {
+        EXPECT_FALSE(k.entries[b].link_cost);
+      }
     }
+}
+
+TEST(StudyContest, ASensitivityBoundOtherThanTheConfigsIsItsOwnSearch) {
+  // Ms <= 1.5 against the default tuning's Ms <= 2: the sensitivity design is searched under 1.5
+  // (its loop holds it, or the search says it could not), not the nominal design's gains again.
+  Config c = load_config(std::nullopt, {"robustness.samples=4", "tuning.starts=1", "tuning.global_evaluations=12",
+                                        "tuning.local_evaluations=6"});
+  ContestOptions o;
+  o.Ms_bound = 1.5;
+  o.tuning_draws = 2;
+  o.robust_starts = 1;
+  o.robust_global_evaluations = 4;
+  o.robust_local_evaluations = 2;
+  o.bootstrap_resamples = 50;
+  const Contest k = run_contest(c, o, {}, nullptr, nullptr);
+  ASSERT_FALSE(k.interrupted);
+  std::size_t checked = 0;
+  for (const Entry& x : k.entries) {
+    if (x.design != DesignKind::SensitivityBound || !x.available) continue;
+    EXPECT_EQ(x.label.substr(x.label.find(' ') + 1), "Ms<=1.5");
+    ASSERT_TRUE(x.tuned.has_value()) << x.label;
+    EXPECT_TRUE(x.tuned->status == tuning::TuneStatus::Infeasible || (x.loop.stable && x.loop.Ms <= 1.5 * 1.001))
+        << x.label << ": Ms " << x.loop.Ms << ", " << to_string(x.tuned->status);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 6u);  // every law with a linearisation: all but the STA
 }
 
 TEST(StudyContest, OnlyDesignsARobotCanRunAreCalledBest) {

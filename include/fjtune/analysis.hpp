@@ -138,5 +138,12 @@ std::vector<BodePoint> bode(const LoopAnalysis& a, int points = 600, double f_mi
 
 // The one-line verdict: "stable, phase margin 14.04 deg at 13.78 Hz, gain margin 54.57 ..., Ms 4.25".
 std::string summary_line(const LoopAnalysis& a);
+// The words after the margins of an unstable loop: its crossings are not distances to
+// instability (it is unstable already), and the verdict says so.
+inline constexpr const char* kUnstableCrossings = "; an unstable loop's crossings, not margins";
+// An analysis's hold angle (AnalysisOptions::q_hold): finite and within one turn either way,
+// |q| <= 2 pi (q and q + 2 pi k are the same hold of a gravity-loaded link); InputError naming
+// `what` (e.g. "--at q=100") otherwise.
+void check_hold_angle(double q, const std::string& what);
 
 }  // namespace fjtune::analysis

@@ -75,7 +75,7 @@ std::string margins_line(const analysis::Margins& m) {
                           : std::string(", no gain crossover");
   s += m.gain_margin ? fmt::format(", gain margin {:.4g} at {:.1f} Hz", *m.gain_margin, *m.phase_crossover_hz)
                      : std::string(", no gain margin above 1");
-  return s + fmt::format(", Ms {:.3g}", m.Ms);
+  return s + fmt::format(", Ms {:.3g}", m.Ms) + (m.stable ? "" : analysis::kUnstableCrossings);
 }
 
 std::string bode_csv(const analysis::LoopAnalysis& a, int points) {

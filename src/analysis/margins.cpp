@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "fjtune/analysis.hpp"
+#include "fjtune/error.hpp"
 #include "fjtune/plant.hpp"
 #include "loop_response.hpp"
 
@@ -331,7 +332,15 @@ std::string summary_line(const LoopAnalysis& a) {
                                    20.0 * std::log10(*a.gain_margin), *a.phase_crossover_hz)
                      : ", no gain margin above 1";
   s += fmt::format(", Ms {:.3g}", a.Ms);
+  if (!a.stable) s += kUnstableCrossings;
   return s;
+}
+
+void check_hold_angle(double q, const std::string& what) {
+  if (!std::isfinite(q) || std::abs(q) > 2.0 * M_PI)
+    throw InputError(fmt::format("{}: the link angle of the hold must be finite and within one turn either way, |q| <= 2 pi "
+                                 "= 6.283 rad (q and q + 2 pi k are the same hold); got {:g}",
+                                 what, q));
 }
 
 }  // namespace fjtune::analysis

@@ -24,6 +24,7 @@ double parse_operating_point(const std::string& at) {
   const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), q);
   if (ec != std::errc() || end != v.data() + v.size() || !std::isfinite(q))
     throw InputError("--at " + at + ": expected q=VALUE with a finite number in rad, got '" + v + "'");
+  analysis::check_hold_angle(q, "--at " + at);
   return q;
 }
 

@@ -172,8 +172,9 @@ void check_memory(double bytes, const std::string& what, const std::string& inst
 void check_simulation_memory(const Scenario& sc, long log_every);
 void check_robustness_memory(const Config& config, std::size_t candidates);
 void check_robust_tuning_memory(const Config& config, int ranks = 1);
-// An identification's fitted samples (each log's rows, at most `max_samples` of each when > 0).
-void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples, int joints);
+// An identification's fitted samples (each log's rows, at most `max_samples` of each when > 0; an
+// arm's cost grows with the square of its joints).
+void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples);
 
 // The header lines of every resolved config.toml: version and the command that wrote it.
 std::vector<std::string> config_header(const std::vector<std::string>& command_line);

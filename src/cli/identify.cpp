@@ -123,7 +123,7 @@ int run_identify(const IdentifyArgs& args, const std::vector<std::string>& comma
   const id::ExperimentLog& log = logs.front();
   std::size_t rows = 0;
   for (const id::ExperimentLog& l : logs) rows += l.size();
-  check_identify_memory(fitted, options.max_samples, joints);
+  check_identify_memory(fitted, options.max_samples);
   report::OutputFolder folder(args.out.value_or("results/identify"), args.force);
   install_stop_handlers();
   options.should_stop = [] { return stop_requested().load(); };

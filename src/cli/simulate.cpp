@@ -116,26 +116,32 @@ void check_robustness_memory(const Config& config, std::size_t candidates) {
 }
 
 void check_robust_tuning_memory(const Config& config, int ranks) {
-  // A robust search runs all its plants in one lockstep batch each round: about 12.5 kB a plant
-  // (measured: 1.04 GB for 80,000 plants of one joint, 0.14 GB for 12,000 of the two-link arm);
-  // under mpirun each rank holds its share.
+  // A robust search's rounds hold every chain's plants at once (the chains in lockstep): about
+  // 7 kB a plant and 8 kB more a plant and chain (measured for 20,000 plants of one joint: 291 MB
+  // with one chain, 762 MB with the default four). Every rank builds the whole set: `ranks` does
+  // not divide it.
+  (void)ranks;
   if (config.uncertainty.set != ScenarioSet::Samples) return;
-  check_memory(13e3 * static_cast<double>(config.uncertainty.samples) / std::max(ranks, 1),
-               fmt::format("uncertainty.samples = {} plants in every robust assessment", config.uncertainty.samples),
-               "fewer uncertainty.samples (a few hundred settle the robust cost's mean or CVaR)");
+  const double chains = config.tuning.global_algorithm == "GN_DIRECT_L" ? 1.0 : static_cast<double>(std::max<long>(config.tuning.starts, 1));
+  check_memory(static_cast<double>(config.uncertainty.samples) * (7e3 + 8e3 * chains),
+               fmt::format("uncertainty.samples = {} plants in every robust assessment of {} chains (tuning.starts)",
+                           config.uncertainty.samples, chains),
+               "fewer uncertainty.samples (a few hundred settle the robust cost's mean or CVaR) or fewer tuning.starts");
 }
 
-void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples, int joints) {
+void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples) {
   // The residuals and Jacobians of every fitted sample are held: about 4.5 kB a sample (measured:
   // 8.4 GB for 2 million rows); an arm's grow with the square of its joints. A log longer than
   // --max-samples is fit on windows of it (docs/commands.md, "Long logs").
   if (logs.empty()) return;
-  double fitted_samples = 0.0;
-  for (const identification::ExperimentLog* l : logs)
-    fitted_samples += static_cast<double>(max_samples > 0 ? std::min<long>(static_cast<long>(l->size()), max_samples)
-                                                          : static_cast<long>(l->size()));
-  check_memory(fitted_samples * 4608.0 * joints * joints,
-               fmt::format("{}: {} samples to fit", logs.front()->source, static_cast<long>(fitted_samples)),
+  double fitted_samples = 0.0, bytes = 0.0;
+  for (const identification::ExperimentLog* l : logs) {
+    const double n = static_cast<double>(max_samples > 0 ? std::min<long>(static_cast<long>(l->size()), max_samples)
+                                                         : static_cast<long>(l->size()));
+    fitted_samples += n;
+    bytes += n * 4608.0 * l->joints * l->joints;
+  }
+  check_memory(bytes, fmt::format("{}: {} samples to fit", logs.front()->source, static_cast<long>(fitted_samples)),
                "a shorter log (fewer rows) or a smaller --max-samples");
 }
 

@@ -239,7 +239,7 @@ double smc_ks_over_phi(const Scenario& s) {
   return g.phi > 0 ? g.Ks / g.phi : std::numeric_limits<double>::infinity();
 }
 
-// The contest's controllers (every law, in registry order) for the progress line: "PI, SMC, ..., pdg and sfb".
+// The contest's controllers (every law, in registry order) for the progress line: "PI, SMC, ..., SFB and Composite".
 std::string contest_names() {
   std::vector<std::string> names;
   for_each_controller([&]<class C>(std::type_identity<C>) { names.push_back(display_name(kind_of<C>())); });
@@ -325,7 +325,29 @@ std::string stable_text(const Standing& s) {
   return std::isfinite(s.p_stable) ? fmt::format("{:.1f} %", 100 * s.p_stable) : std::string("-");
 }
 
-std::string link_section(const Contest& k, nlohmann::ordered_json& json);
+std::string link_section(const Contest& k, const Config& config, nlohmann::ordered_json& json);
+
+// The table's design cell: bold when best, "(not eligible: why)" when the rule sets it aside.
+std::string design_cell(const Contest& k, std::size_t e, bool best) {
+  const std::string why = ineligible_because(k, e);
+  return fmt::format("{}{}{}{}", best ? "**" : "", k.entries[e].label, best ? "**" : "", why.empty() ? "" : " (not eligible: " + why + ")");
+}
+
+// A duel's table row and its JSON (the motor's and the link's duels alike).
+std::string duel_row(const Contest& k, const Duel& d) {
+  const std::string a = k.entries[d.a].label, b = k.entries[d.b].label;
+  return fmt::format("| {} against {} | {} | {} | {} | {} |\n", a, b, interval_text(d.p_difference, 100, "", 1),
+                     d.p_significant() ? (d.p_difference.estimate > 0 ? "yes: " + a : "yes: " + b) : "no",
+                     interval_text(d.cost_ratio, 1, "", -3),
+                     d.cost_significant() ? (d.cost_ratio.estimate < 1 ? "yes: " + a : "yes: " + b) : "no");
+}
+nlohmann::ordered_json duel_json(const Contest& k, const Duel& d) {
+  return {{"a", k.entries[d.a].label}, {"b", k.entries[d.b].label},
+          {"p_difference", {{"estimate", d.p_difference.estimate}, {"lo", d.p_difference.lo}, {"hi", d.p_difference.hi}}},
+          {"cost_ratio", {{"estimate", report::json_number(d.cost_ratio.estimate)}, {"lo", report::json_number(d.cost_ratio.lo)},
+                          {"hi", report::json_number(d.cost_ratio.hi)}}},
+          {"p_significant", d.p_significant()}, {"cost_significant", d.cost_significant()}};
+}
 
 std::string contest_section(const Contest& k, const Config& config, nlohmann::ordered_json& json) {
   const ContestOptions& o = k.options;
@@ -350,8 +372,8 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
       o.robust_local_evaluations, n, k.evaluation_seed, config.uncertainty.seed, disturbance_text(k.disturbance), untrackable, n,
       n ? 100.0 * static_cast<double>(untrackable) / static_cast<double>(n) : 0.0, config.scenario.drive.Imax, worst_current,
       config.scenario.drive.Vdc, k.trackable_count);
-  // The spec's ceiling: trackable draws on which no design met the spec (e.g. a static link
-  // deflection beyond max_abs_e_q, which no controller here compensates).
+  // The spec's ceiling: trackable draws on which no design ranked on the motor met the spec (e.g. a
+  // static link deflection beyond max_abs_e_q, which none of them compensates).
   long nobody = 0;
   std::array<long, kMetricInfo.size()> failed_bound{};  // on those draws, the best PI's failed bounds
   const std::size_t best_pi_entry = k.best[kind_of<CascadePi>().index];
@@ -362,7 +384,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
       any = motor_ranked(k, e) && k.entries[e].available && k.outcomes[e][i].meets_spec();
     if (any) continue;
     ++nobody;
-    for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+    for (std::size_t m = 0; best_pi_entry < k.entries.size() && m < kMetricInfo.size(); ++m)
       if (config.robustness.spec[m] && k.outcomes[best_pi_entry][i].metrics.*kMetricInfo[m].member > *config.robustness.spec[m])
         ++failed_bound[m];
   }
@@ -371,7 +393,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
     if (failed_bound[m] > 0)
       failed_text += fmt::format("{}`{} <= {:g}` on {}", failed_text.empty() ? "" : ", ", kMetricInfo[m].name,
                                  *config.robustness.spec[m], failed_bound[m]);
-  md += fmt::format("On {} of the {} trackable draws no design meets the spec: {:.1f} % is the ceiling of P(spec) below.\n\n", nobody,
+  md += fmt::format("On {} of the {} trackable draws no design ranked on the motor meets the spec: {:.1f} % is the ceiling of P(spec) below.\n\n", nobody,
                     k.trackable_count, k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0);
   md += "**On the motor.** The motor-side laws' designs, each scored with the cost of part 2 and the whole spec "
         "(the link-side laws and the compensated designs are scored on the link below: their motor error is their "
@@ -390,8 +412,8 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
     }
     const Standing& s = k.standings[e];
     const bool best = k.best[x.controller.index] == e;
-    md += fmt::format("| {}{}{} | {} | {} | {} | {:.4g} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.1f} % | {} of {} |\n",
-                      best ? "**" : "", x.label, best ? "**" : "", gains_text(x.scenario), loop_text(x.loop), stable_text(s), s.nominal.cost,
+    md += fmt::format("| {} | {} | {} | {} | {:.4g} | {} | {:.4g} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.1f} % | {} of {} |\n",
+                      design_cell(k, e, best), gains_text(x.scenario), loop_text(x.loop), stable_text(s), s.nominal.cost,
                       interval_text(s.p_spec, 100, " %", 1), s.median_cost, s.p95_cost, s.median_itae_q, s.median_max_abs_e_q,
                       s.median_residual_vibration, 100 * s.diverged, s.met_on_untrackable, untrackable);
     nlohmann::ordered_json gains = nlohmann::ordered_json::object();
@@ -429,21 +451,16 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
       o.Ms_bound, 100 * o.min_stable, o.bootstrap_resamples);
   nlohmann::ordered_json duels = nlohmann::ordered_json::array();
   for (const Duel& d : k.duels) {
-    const std::string a = k.entries[d.a].label, b = k.entries[d.b].label;
-    md += fmt::format("| {} against {} | {} | {} | {} | {} |\n", a, b, interval_text(d.p_difference, 100, "", 1),
-                      d.p_significant() ? (d.p_difference.estimate > 0 ? "yes: " + a : "yes: " + b) : "no",
-                      interval_text(d.cost_ratio, 1, "", -3),
-                      d.cost_significant() ? (d.cost_ratio.estimate < 1 ? "yes: " + a : "yes: " + b) : "no");
-    duels.push_back({{"a", a}, {"b", b},
-                     {"p_difference", {{"estimate", d.p_difference.estimate}, {"lo", d.p_difference.lo}, {"hi", d.p_difference.hi}}},
-                     {"cost_ratio", {{"estimate", report::json_number(d.cost_ratio.estimate)}, {"lo", report::json_number(d.cost_ratio.lo)},
-                                     {"hi", report::json_number(d.cost_ratio.hi)}}},
-                     {"p_significant", d.p_significant()}, {"cost_significant", d.cost_significant()}});
+    md += duel_row(k, d);
+    duels.push_back(duel_json(k, d));
   }
   // The reading, from the duels of each controller's best against the best PI.
   const std::size_t best_pi = k.best[kind_of<CascadePi>().index];
-  md += fmt::format("\n**Conclusion.** The best PI is {} (P(spec) {}, median cost {:.4g}). ", k.entries[best_pi].label,
-                    interval_text(k.standings[best_pi].p_spec, 100, " %", 1), k.standings[best_pi].median_cost);
+  if (best_pi < k.entries.size())
+    md += fmt::format("\n**Conclusion.** The best PI is {} (P(spec) {}, median cost {:.4g}). ", k.entries[best_pi].label,
+                      interval_text(k.standings[best_pi].p_spec, 100, " %", 1), k.standings[best_pi].median_cost);
+  else
+    md += "\n**Conclusion.** No PI design is one a robot can run (the rule below), so no law is compared against a PI. ";
   for (const Duel& d : k.duels) {
     if (d.b != best_pi || k.best[k.entries[d.a].controller.index] != d.a) continue;
     const std::string a = k.entries[d.a].label;
@@ -476,53 +493,25 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                     "and a sliding mode tuned for the nominal cost alone shrinks `Ks` (inside the layer only `Ks/phi` "
                     "matters) until any model error pushes it out of its layer. ",
                     nominal_text);
-  // The verdict with a margin at the hold: each controller's best design whose linearised loop is
-  // stable with Ms <= the sensitivity design's bound (+1 %), against the PI's.
-  const auto with_margin = [&](std::size_t e) {
-    const analysis::Margins& m = k.entries[e].loop;
-    return k.entries[e].available && m.available && m.stable && m.has_frequency_response && m.Ms <= 1.01 * o.Ms_bound;
-  };
-  std::vector<std::size_t> margin_best(kControllerCount);
-  for (std::size_t c = 0; c < kControllerCount; ++c) margin_best[c] = best_of(k, ControllerKind{c}, with_margin);
-  const std::size_t margin_pi = margin_best[kind_of<CascadePi>().index];
-  nlohmann::ordered_json margin_json = nlohmann::ordered_json::array();
-  if (margin_pi < k.entries.size()) {
-    std::string t;
-    for (std::size_t c = 0; c < kControllerCount; ++c) {
-      const std::size_t e = margin_best[c];
-      if (c == kind_of<CascadePi>().index || e == k.entries.size()) continue;
-      const Interval r = duel(k, e, margin_pi, o.bootstrap_seed + 104729 + c).cost_ratio;
-      t += fmt::format("{}{} (Ms {:.3g}, P(spec) {:.1f} %) ×{:.2f} [{:.2f}, {:.2f}]", t.empty() ? "" : ", ", k.entries[e].label,
-                       k.entries[e].loop.Ms, 100 * k.standings[e].p_spec.estimate, r.estimate, r.lo, r.hi);
-      margin_json.push_back({{"label", k.entries[e].label}, {"against", k.entries[margin_pi].label},
-                             {"cost_ratio", {{"estimate", r.estimate}, {"lo", r.lo}, {"hi", r.hi}}}});
-    }
-    std::size_t without_margin = 0, best_count = 0;
-    std::string no_model;  // the best designs with no linear model (the STA, an SMC without boundary layer)
-    for (std::size_t c = 0; c < kControllerCount; ++c) {
-      if (k.best[c] == k.entries.size()) continue;
-      ++best_count;
-      if (!k.entries[k.best[c]].loop.available) no_model += (no_model.empty() ? "" : ", ") + k.entries[k.best[c]].label;
-      else without_margin += !with_margin(k.best[c]);
-    }
-    if (!no_model.empty()) no_model = " (no linear model, so no margin to show: " + no_model + ")";
-    md += without_margin > 0
-              ? fmt::format("{} of these {} best designs have no margin left at the hold (the table's Ms; the best PI's "
-                            "{:.3g}){}; a 2 s run does not see it, a real arm resting at `qf` would. ",
-                            without_margin, best_count, k.entries[best_pi].loop.Ms, no_model)
-              : fmt::format("Every one of these best designs that has a linear model is stable at the hold with Ms <= "
-                            "{:g} (the best PI's Ms {:.3g}){}. ",
-                            o.Ms_bound, k.entries[best_pi].loop.Ms, no_model);
-    md += fmt::format("**With a margin** (the loop at "
-                      "the hold stable with Ms <= {:g}), the best PI is {} (Ms {:.3g}, P(spec) {:.1f} %, median cost {:.4g}), "
-                      "and the best design of each other controller costs, against it: {}. ",
-                      o.Ms_bound, k.entries[margin_pi].label, k.entries[margin_pi].loop.Ms,
-                      100 * k.standings[margin_pi].p_spec.estimate, k.standings[margin_pi].median_cost,
-                      t.empty() ? std::string("(none has such a design)") : t);
+  // The rule that picked them (ContestOptions): what a robot can run; the designs it set aside.
+  std::string set_aside, no_model;
+  for (std::size_t e = 0; e < k.entries.size(); ++e) {
+    if (!motor_ranked(k, e) || !k.entries[e].available) continue;
+    const std::string why = ineligible_because(k, e);
+    if (!why.empty()) set_aside += fmt::format("{}{} ({})", set_aside.empty() ? "" : ", ", k.entries[e].label, why);
   }
+  for (std::size_t c = 0; c < kControllerCount; ++c)
+    if (k.best[c] < k.entries.size() && !k.entries[k.best[c]].loop.available)
+      no_model += (no_model.empty() ? "" : ", ") + k.entries[k.best[c]].label;
+  md += fmt::format("Only designs a robot can run were eligible: the loop at the hold stable with Ms <= {:g}{}; set aside: {}{}. ",
+                    o.Ms_bound,
+                    config.robustness.stable ? fmt::format(" and the hold stable on at least {:g} % of the draws scored", 100 * o.min_stable)
+                                             : std::string(),
+                    set_aside.empty() ? std::string("none") : set_aside,
+                    no_model.empty() ? std::string() : " (no linear model, nothing to check: " + no_model + ")");
   if (nobody > 0)
     md += fmt::format("The best designs all sit at or near the ceiling of {:.1f} %: on the other {} trackable draws the "
-                      "spec fails for every design (there the best PI fails {}), so between good designs the median cost "
+                      "spec fails for every design ranked on the motor (there the best PI fails {}), so between good designs the median cost "
                       "decides.",
                       k.trackable_count ? 100.0 * static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0,
                       nobody, failed_text);
@@ -531,14 +520,13 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
   for (std::size_t c = 0; c < kControllerCount; ++c)
     if (k.best[c] < k.entries.size()) best[to_string(ControllerKind{c})] = k.entries[k.best[c]].label;
   nlohmann::ordered_json link_json;
-  md += link_section(k, link_json);
+  md += link_section(k, config, link_json);
   json = {{"evaluation_seed", k.evaluation_seed},
           {"tuning_seed", config.uncertainty.seed},
           {"draws", n},
           {"disturbance", disturbance_text(k.disturbance)},
           {"untrackable", untrackable},
           {"met_by_no_design", nobody},
-          {"with_margin", margin_json},
           {"entries", entries},
           {"duels", duels},
           {"best", best},
@@ -548,7 +536,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
 
 // Part 5's second half: every design on the link (docs/model.md 12.7's cost, the spec without its
 // motor rule), the link-side laws and the compensated designs with them.
-std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
+std::string link_section(const Contest& k, const Config& config, nlohmann::ordered_json& json) {
   const ContestOptions& o = k.options;
   const std::size_t E = k.entries.size();
   std::string rules;
@@ -563,19 +551,25 @@ std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
     nobody += any ? 0 : 1;
   }
   const double ceiling = k.trackable_count ? static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0;
+  std::string cost;  // "itae_q + 1e-6 tv_voltage", from the weights the contest used
+  for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+    if (k.link_weights[m] > 0)
+      cost += fmt::format("{}{}{}", cost.empty() ? "" : " + ", k.link_weights[m] == 1.0 ? "" : fmt::format("{:g} ", k.link_weights[m]),
+                          kMetricInfo[m].name);
+  const std::string bound = config.tuning.loop.Ms ? fmt::format("the config's `Ms <= {:g}`", *config.tuning.loop.Ms) : std::string("no Ms bound");
   std::string md = fmt::format(
       "### On the link\n\n"
       "Every design of every law, with the link-side laws of docs/model.md section 12 (`pdg`, `sfb`, `composite`), "
-      "scored on the same runs with the cost for link-side control (12.7: `itae_q + 1e-6 tv_voltage`) and the spec "
+      "scored on the same runs with the cost for link-side control (12.7: `{}`) and the spec "
       "without its motor rule: {}. The link-side laws' tuned designs are tuned on that cost (their `defaults` are "
       "section 12's gains), and so is each motor-side law's `comp` design: `deflection_comp` on (the nominal static "
-      "spring deflection added to `theta_ref`), tuned on the nominal model under the default `Ms <= 2`. The motor-side "
+      "spring deflection added to `theta_ref`), tuned on the nominal model under {}. The motor-side "
       "laws' other designs are part 5's, tuned on the motor. On {} of the {} trackable draws no design meets this spec: "
       "{:.1f} % is its ceiling.\n\n"
       "| design | tuned on | gains | loop at the hold | hold stable | P(link spec), 95 % CI | median link cost | 95 % link cost | "
       "median motor cost | median `abs(final_e_q)` | median `residual_vibration` | diverged |\n"
       "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n",
-      rules, nobody, k.trackable_count, 100 * ceiling);
+      cost, rules, bound, nobody, k.trackable_count, 100 * ceiling);
   nlohmann::ordered_json entries = nlohmann::ordered_json::array();
   for (std::size_t c = 0; c < kControllerCount; ++c)
     for (std::size_t e = 0; e < E; ++e) {
@@ -589,9 +583,9 @@ std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
       const bool best = k.best_link[c] == e;
       const std::string tuned_on = x.design == DesignKind::Paper ? "-" : x.link_cost ? "link" : "motor";
       const std::string why = ineligible_because(k, e);
-      md += fmt::format("| {}{}{} | {} | {} | {}{} | {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.3g} | {:.1f} % |\n", best ? "**" : "",
-                        x.label, best ? "**" : "", tuned_on, gains_text(x.scenario), loop_text(x.loop),
-                        why.empty() ? "" : " (not eligible)", stable_text(s), interval_text(s.p_spec_link, 100, " %", 1),
+      md += fmt::format("| {} | {} | {} | {} | {} | {} | {:.4g} | {:.4g} | {:.4g} | {:.3g} | {:.3g} | {:.1f} % |\n",
+                        design_cell(k, e, best), tuned_on, gains_text(x.scenario), loop_text(x.loop), stable_text(s),
+                        interval_text(s.p_spec_link, 100, " %", 1),
                         s.median_link_cost, s.p95_link_cost, s.median_cost, s.median_abs_final_e_q, s.median_residual_vibration,
                         100 * s.diverged);
       nlohmann::ordered_json gains = nlohmann::ordered_json::object();
@@ -626,16 +620,8 @@ std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
       o.bootstrap_resamples);
   nlohmann::ordered_json duels = nlohmann::ordered_json::array();
   for (const Duel& d : k.link_duels) {
-    const std::string a = k.entries[d.a].label, b = k.entries[d.b].label;
-    md += fmt::format("| {} against {} | {} | {} | {} | {} |\n", a, b, interval_text(d.p_difference, 100, "", 1),
-                      d.p_significant() ? (d.p_difference.estimate > 0 ? "yes: " + a : "yes: " + b) : "no",
-                      interval_text(d.cost_ratio, 1, "", -3),
-                      d.cost_significant() ? (d.cost_ratio.estimate < 1 ? "yes: " + a : "yes: " + b) : "no");
-    duels.push_back({{"a", a}, {"b", b},
-                     {"p_difference", {{"estimate", d.p_difference.estimate}, {"lo", d.p_difference.lo}, {"hi", d.p_difference.hi}}},
-                     {"cost_ratio", {{"estimate", report::json_number(d.cost_ratio.estimate)}, {"lo", report::json_number(d.cost_ratio.lo)},
-                                     {"hi", report::json_number(d.cost_ratio.hi)}}},
-                     {"p_significant", d.p_significant()}, {"cost_significant", d.cost_significant()}});
+    md += duel_row(k, d);
+    duels.push_back(duel_json(k, d));
   }
   // The reading: the best design on the link overall, and each law's best against the best PI's.
   nlohmann::ordered_json best = nlohmann::ordered_json::object();
@@ -652,9 +638,9 @@ std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
   const std::size_t pi = k.best_link[kind_of<CascadePi>().index];
   if (top < E && pi < E) {
     const Standing& sp = k.standings[pi];
-    md += fmt::format("\n**On the link.** The best design on the link is {} (P(link spec) {}, median link cost {:.4g}, median "
-                      "`abs(final_e_q)` {:.3g} rad). The best PI on the link is {} (P {}, median link cost {:.4g}, `abs(final_e_q)` "
-                      "{:.3g} rad); against it, each law's best: ",
+    md += fmt::format("\n**On the link.** The highest P(link spec) is {}'s (P(link spec) {}, median link cost {:.4g}, median "
+                      "`abs(final_e_q)` {:.3g} rad; the point estimate: see the duels for what is significant). The best PI on "
+                      "the link is {} (P {}, median link cost {:.4g}, `abs(final_e_q)` {:.3g} rad); against it, each law's best: ",
                       k.entries[top].label, interval_text(k.standings[top].p_spec_link, 100, " %", 1),
                       k.standings[top].median_link_cost, k.standings[top].median_abs_final_e_q, k.entries[pi].label,
                       interval_text(sp.p_spec_link, 100, " %", 1), sp.median_link_cost, sp.median_abs_final_e_q);
@@ -681,7 +667,7 @@ std::string link_section(const Contest& k, nlohmann::ordered_json& json) {
     md += fmt::format("The ceiling of this spec is {:.1f} %.", 100 * ceiling);
   }
   md += "\n\n";
-  json = {{"cost", "itae_q + 1e-6 tv_voltage (docs/model.md 12.7)"},
+  json = {{"cost", cost + " (docs/model.md 12.7)"},
           {"spec", rules},
           {"met_by_no_design", nobody},
           {"entries", entries},
@@ -822,7 +808,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
                            duel["p_significant"].get<bool>() ? "" : " (not significant)", num(cr["estimate"]), num(cr["lo"]),
                            num(cr["hi"]));
     }
-    md += duels + fmt::format(". On {:.0f} of the trackable draws no design meets the spec. (Part 5)\n", num(k["met_by_no_design"]));
+    md += duels + fmt::format(". On {:.0f} of the trackable draws no design ranked on the motor meets the spec. (Part 5)\n", num(k["met_by_no_design"]));
   }
   // 3. The design decides.
   std::string nominal_text;
@@ -854,12 +840,21 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
         if (const auto* e = link_entry(L["best"].value(law, "")))
           laws += fmt::format("{}{} {} (median `abs(final_e_q)` {:.2g} rad)", laws.empty() ? "" : ", ", (*e)["label"].get<std::string>(),
                               pct((*e)["p_spec"]), num((*e)["median_abs_final_e_q"]));
-      md += fmt::format("- **On the link, {} leads.** Scored on the link (docs/model.md 12.7's cost, the spec without its motor rule), "
-                        "the best design is {}: P(link spec) {} at a median link cost of {:.4g}, against the best PI's ({}) {} at "
-                        "{:.4g} with a median `abs(final_e_q)` of {:.2g} rad. The link-side laws' best designs: {}. (Part 5)\n",
-                        (*top)["label"].get<std::string>(), (*top)["label"].get<std::string>(), pct((*top)["p_spec"]),
-                        num((*top)["median_cost"]), (*pi)["label"].get<std::string>(), pct((*pi)["p_spec"]), num((*pi)["median_cost"]),
-                        num((*pi)["median_abs_final_e_q"]), laws.empty() ? std::string("none") : laws);
+      // The top's duel against the best PI on the link, when the top is not the PI itself.
+      std::string against;
+      for (const auto& duel : L["duels"])
+        if (duel["a"] == L["top"] && duel["b"] == L["best"].value("pi", "")) {
+          const auto& pd = duel["p_difference"];
+          against = fmt::format(" ({:+.1f} points [{:+.1f}, {:+.1f}], {}; ×{:.3g} the median link cost)", 100 * num(pd["estimate"]),
+                                100 * num(pd["lo"]), 100 * num(pd["hi"]),
+                                duel["p_significant"].get<bool>() ? "significant" : "not significant", num(duel["cost_ratio"]["estimate"]));
+        }
+      md += fmt::format("- **On the link, {} has the highest P(link spec).** Scored on the link (docs/model.md 12.7's cost, the spec "
+                        "without its motor rule): P(link spec) {} at a median link cost of {:.4g}, against the best PI's on the link, "
+                        "{}, {} at {:.4g} with a median `abs(final_e_q)` of {:.2g} rad{}. The link-side laws' best designs: {}. (Part 5)\n",
+                        (*top)["label"].get<std::string>(), pct((*top)["p_spec"]), num((*top)["median_cost"]),
+                        (*pi)["label"].get<std::string>(), pct((*pi)["p_spec"]), num((*pi)["median_cost"]),
+                        num((*pi)["median_abs_final_e_q"]), against, laws.empty() ? std::string("none") : laws);
     }
   }
   // 4. Identification.

@@ -108,7 +108,7 @@ struct ContestOptions {
   // Ranking: a design is eligible for "best" only when its linearised loop at the hold on the
   // nominal plant is stable with Ms <= (1 + Ms_tolerance) Ms_bound and its hold is stable on at
   // least `min_stable` of the draws it is scored on (a law without a linearisation, the STA: shown
-  // with "no linear model" and eligible, there being nothing to check).
+  // with "-" and eligible, there being nothing to check).
   double Ms_tolerance = 0.01;
   double min_stable = 0.99;
   int bootstrap_resamples = 2000;
