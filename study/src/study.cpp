@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <regex>
 #include <limits>
 #include <sstream>
 
@@ -554,7 +555,8 @@ std::string link_section(const Contest& k, const Config& config, nlohmann::order
   std::string cost;  // "itae_q + 1e-6 tv_voltage", from the weights the contest used
   for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
     if (k.link_weights[m] > 0)
-      cost += fmt::format("{}{}{}", cost.empty() ? "" : " + ", k.link_weights[m] == 1.0 ? "" : fmt::format("{:g} ", k.link_weights[m]),
+      cost += fmt::format("{}{}{}", cost.empty() ? "" : " + ",
+                          k.link_weights[m] == 1.0 ? "" : std::regex_replace(fmt::format("{:g} ", k.link_weights[m]), std::regex("e([-+])0"), "e$1"),
                           kMetricInfo[m].name);
   const std::string bound = config.tuning.loop.Ms ? fmt::format("the config's `Ms <= {:g}`", *config.tuning.loop.Ms) : std::string("no Ms bound");
   std::string md = fmt::format(
