@@ -107,16 +107,29 @@ TEST(StudyContest, DemandIsTheRigidInverseDynamicsAlongTheReference) {
   EXPECT_FALSE(within_limits(h, c.scenario.drive));
 }
 
-TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
-  // A tiny budget: the structure and the bookkeeping, not the numbers.
-  Config c = load_config(std::nullopt, {"robustness.samples=12", "tuning.starts=1", "tuning.global_evaluations=12",
-                                        "tuning.local_evaluations=6"});
+namespace {
+
+// A tiny budget for a whole contest: the structure and the bookkeeping, not the numbers. `samples`
+// held-out draws, `tuning_draws` for the robust designs, searches of `global` + `local` evaluations.
+Config tiny_contest_config(long samples) {
+  return load_config(std::nullopt, {"robustness.samples=" + std::to_string(samples), "tuning.starts=1",
+                                    "tuning.global_evaluations=12", "tuning.local_evaluations=6"});
+}
+ContestOptions tiny_contest_options(long tuning_draws, long global, long local, int resamples) {
   ContestOptions o;
-  o.tuning_draws = 3;
+  o.tuning_draws = tuning_draws;
   o.robust_starts = 1;
-  o.robust_global_evaluations = 8;
-  o.robust_local_evaluations = 4;
-  o.bootstrap_resamples = 200;
+  o.robust_global_evaluations = global;
+  o.robust_local_evaluations = local;
+  o.bootstrap_resamples = resamples;
+  return o;
+}
+
+}  // namespace
+
+TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
+  const Config c = tiny_contest_config(12);
+  const ContestOptions o = tiny_contest_options(3, 8, 4, 200);
   const Contest k = run_contest(c, o, {}, nullptr, nullptr);
   ASSERT_FALSE(k.interrupted);
   // Every law of the registry under the menu, and a compensated design for each law with
@@ -248,15 +261,9 @@ TEST(StudyContest, EveryControllerUnderEveryDesignOnHeldOutDraws) {
 TEST(StudyContest, ASensitivityBoundOtherThanTheConfigsIsItsOwnSearch) {
   // Ms <= 1.5 against the default tuning's Ms <= 2: the sensitivity design is searched under 1.5
   // (its loop holds it, or the search says it could not), not the nominal design's gains again.
-  Config c = load_config(std::nullopt, {"robustness.samples=4", "tuning.starts=1", "tuning.global_evaluations=12",
-                                        "tuning.local_evaluations=6"});
-  ContestOptions o;
+  const Config c = tiny_contest_config(4);
+  ContestOptions o = tiny_contest_options(2, 4, 2, 50);
   o.Ms_bound = 1.5;
-  o.tuning_draws = 2;
-  o.robust_starts = 1;
-  o.robust_global_evaluations = 4;
-  o.robust_local_evaluations = 2;
-  o.bootstrap_resamples = 50;
   const Contest k = run_contest(c, o, {}, nullptr, nullptr);
   ASSERT_FALSE(k.interrupted);
   std::size_t checked = 0;

@@ -168,10 +168,10 @@ void check_memory(double bytes, const std::string& what, const std::string& inst
 // The checks of the commands that can ask for more memory than there is, shared by the CLI and the
 // Python module (each refuses with InputError, naming the key): a simulation's log of
 // `log_every`-th samples; a robustness analysis's draws of `candidates`; a robust tuning's plants
-// (`ranks`: processes sharing them).
+// (every rank of an mpirun holds them all).
 void check_simulation_memory(const Scenario& sc, long log_every);
 void check_robustness_memory(const Config& config, std::size_t candidates);
-void check_robust_tuning_memory(const Config& config, int ranks = 1);
+void check_robust_tuning_memory(const Config& config);
 // An identification's fitted samples (each log's rows, at most `max_samples` of each when > 0; an
 // arm's cost grows with the square of its joints).
 void check_identify_memory(const std::vector<const identification::ExperimentLog*>& logs, long max_samples);

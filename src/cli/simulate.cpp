@@ -115,12 +115,10 @@ void check_robustness_memory(const Config& config, std::size_t candidates) {
                "fewer --samples");
 }
 
-void check_robust_tuning_memory(const Config& config, int ranks) {
+void check_robust_tuning_memory(const Config& config) {
   // A robust search's rounds hold every chain's plants at once (the chains in lockstep): about
   // 7 kB a plant and 8 kB more a plant and chain (measured for 20,000 plants of one joint: 291 MB
-  // with one chain, 762 MB with the default four). Every rank builds the whole set: `ranks` does
-  // not divide it.
-  (void)ranks;
+  // with one chain, 762 MB with the default four). Every rank of an mpirun builds the whole set.
   if (config.uncertainty.set != ScenarioSet::Samples) return;
   const double chains = config.tuning.global_algorithm == "GN_DIRECT_L" ? 1.0 : static_cast<double>(std::max<long>(config.tuning.starts, 1));
   check_memory(static_cast<double>(config.uncertainty.samples) * (7e3 + 8e3 * chains),

@@ -51,7 +51,7 @@ int run_tune(const TuneArgs& args, const std::vector<std::string>& command_line)
     agree_across_ranks(ranks, inputs);
   }
   // Checked before the output folder is touched.
-  if (args.robust) check_robust_tuning_memory(config, ranks ? ranks->size() : 1);
+  if (args.robust) check_robust_tuning_memory(config);
   // docs/model.md 11.7: on the three-phase plant tv_voltage counts every commutation's voltage transient.
   if (config.scenario.bldc.enabled && config.tuning.bldc == "three_phase" && config.tuning.weights[metric_index("tv_voltage")] > 0 &&
       (!ranks || ranks->rank() == 0))

@@ -148,9 +148,6 @@ bool ranked_on_motor(ControllerKind c) {
 
 namespace {
 
-// The law's name in labels: "PI", "SMC", ..., "Composite" (its display name).
-std::string short_name(ControllerKind c) { return display_name(c); }
-
 bool has_linearisation(const Scenario& s, std::string* why_not) {
   return analysis::controller_linear_part(s, s.trajectory.final_angle(), why_not).has_value();
 }
@@ -266,7 +263,7 @@ Contest run_contest(const Config& config, const ContestOptions& options,
       Entry e;
       e.controller = c;
       e.design = k;
-      e.label = short_name(c) + " " + design_name(k, options.Ms_bound, link_side);
+      e.label = display_name(c) + " " + design_name(k, options.Ms_bound, link_side);
       e.scenario = config.scenario;
       e.scenario.controller = c;
       e.link_cost = link_side && k != DesignKind::Paper;
@@ -341,7 +338,7 @@ Contest run_contest(const Config& config, const ContestOptions& options,
       Entry e;
       e.controller = c;
       e.design = DesignKind::Compensated;
-      e.label = short_name(c) + " " + design_name(DesignKind::Compensated);
+      e.label = display_name(c) + " " + design_name(DesignKind::Compensated);
       e.scenario = comp.scenario;
       e.link_cost = true;
       if (!has_linearisation(e.scenario, &e.why_not)) {  // the STA

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <functional>
 #include <regex>
 #include <limits>
 #include <sstream>
@@ -317,6 +318,29 @@ std::string disturbance_text(const LinkDisturbance& d) {
   return t.empty() ? std::string("no disturbance") : t;
 }
 
+// A spec's bounds as the report words them: "`max_abs_e_q <= 0.08`, `peak_current <= 8`".
+std::string spec_rules_text(const RobustnessSpec& spec) {
+  std::string t;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (spec.spec[i]) t += fmt::format("{}`{} <= {:g}`", t.empty() ? "" : ", ", kMetricInfo[i].name, *spec.spec[i]);
+  return t;
+}
+
+// An entry's gains by name, as study.json holds them.
+nlohmann::ordered_json gains_json(const Scenario& s) {
+  nlohmann::ordered_json gains = nlohmann::ordered_json::object();
+  for (const GainInfo& g : gains_of(s.controller)) gains[std::string(g.name)] = gain(s, g);
+  return gains;
+}
+
+// The notes of the entries `shown` accepts, one line each after a table.
+std::string notes_text(const Contest& k, const std::function<bool(std::size_t)>& shown) {
+  std::string t;
+  for (std::size_t e = 0; e < k.entries.size(); ++e)
+    if (shown(e) && k.entries[e].available && !k.entries[e].note.empty()) t += fmt::format("\n{}: {}", k.entries[e].label, k.entries[e].note);
+  return t;
+}
+
 // Ranked on the motor: a motor-side law's design tuned on the motor cost (see fjtune/study/contest.hpp).
 bool motor_ranked(const Contest& k, std::size_t e) {
   return ranked_on_motor(k.entries[e].controller) && !k.entries[e].link_cost;
@@ -417,13 +441,11 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                       design_cell(k, e, best), gains_text(x.scenario), loop_text(x.loop), stable_text(s), s.nominal.cost,
                       interval_text(s.p_spec, 100, " %", 1), s.median_cost, s.p95_cost, s.median_itae_q, s.median_max_abs_e_q,
                       s.median_residual_vibration, 100 * s.diverged, s.met_on_untrackable, untrackable);
-    nlohmann::ordered_json gains = nlohmann::ordered_json::object();
-    for (const GainInfo& g : gains_of(x.controller)) gains[std::string(g.name)] = gain(x.scenario, g);
     entries.push_back({{"label", x.label},
                        {"available", true},
                        {"controller", to_string(x.controller)},
                        {"design", design_name(x.design, o.Ms_bound)},
-                       {"gains", gains},
+                       {"gains", gains_json(x.scenario)},
                        {"loop", report::margins_json(x.loop)},
                        {"hold_stable", report::json_number(s.p_stable)},
                        {"eligible", ineligible_because(k, e).empty()},
@@ -436,9 +458,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
                        {"met_on_untrackable", s.met_on_untrackable},
                        {"note", x.note}});
   }
-  for (std::size_t e = 0; e < k.entries.size(); ++e)
-    if (motor_ranked(k, e) && k.entries[e].available && !k.entries[e].note.empty())
-      md += fmt::format("\n{}: {}", k.entries[e].label, k.entries[e].note);
+  md += notes_text(k, [&](std::size_t e) { return motor_ranked(k, e); });
   md += fmt::format(
       "\n\nBold: each controller's best design (highest P(spec), then lowest median cost) among those a robot can run: "
       "the linearised loop at the hold on the nominal plant stable with Ms <= {:g} and the hold stable on at least {:g} % "
@@ -540,9 +560,7 @@ std::string contest_section(const Contest& k, const Config& config, nlohmann::or
 std::string link_section(const Contest& k, const Config& config, nlohmann::ordered_json& json) {
   const ContestOptions& o = k.options;
   const std::size_t E = k.entries.size();
-  std::string rules;
-  for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
-    if (k.link_spec.spec[m]) rules += fmt::format("{}`{} <= {:g}`", rules.empty() ? "" : ", ", kMetricInfo[m].name, *k.link_spec.spec[m]);
+  std::string rules = spec_rules_text(k.link_spec);
   if (k.link_spec.stable) rules += rules.empty() ? "the hold stable" : " and the hold stable";
   long nobody = 0;
   for (std::size_t i = 0; i < k.trackable.size(); ++i) {
@@ -590,14 +608,12 @@ std::string link_section(const Contest& k, const Config& config, nlohmann::order
                         interval_text(s.p_spec_link, 100, " %", 1),
                         s.median_link_cost, s.p95_link_cost, s.median_cost, s.median_abs_final_e_q, s.median_residual_vibration,
                         100 * s.diverged);
-      nlohmann::ordered_json gains = nlohmann::ordered_json::object();
-      for (const GainInfo& g : gains_of(x.controller)) gains[std::string(g.name)] = gain(x.scenario, g);
       entries.push_back({{"label", x.label},
                          {"controller", to_string(x.controller)},
                          {"design", design_name(x.design, o.Ms_bound, x.link_cost || !ranked_on_motor(x.controller))},
                          {"tuned_on", tuned_on == "-" ? nlohmann::ordered_json() : nlohmann::ordered_json(tuned_on)},
                          {"available", true},
-                         {"gains", gains},
+                         {"gains", gains_json(x.scenario)},
                          {"loop", report::margins_json(x.loop)},
                          {"hold_stable", report::json_number(s.p_stable)},
                          {"eligible", why.empty()},
@@ -609,9 +625,8 @@ std::string link_section(const Contest& k, const Config& config, nlohmann::order
                          {"median_residual_vibration", report::json_number(s.median_residual_vibration)},
                          {"diverged", s.diverged}});
     }
-  for (std::size_t e = 0; e < E; ++e)
-    if (!motor_ranked(k, e) && k.entries[e].available && !k.entries[e].note.empty())
-      md += fmt::format("\n{}: {}\n", k.entries[e].label, k.entries[e].note);
+  const std::string link_notes = notes_text(k, [&](std::size_t e) { return !motor_ranked(k, e); });
+  if (!link_notes.empty()) md += link_notes + "\n";
   md += fmt::format(
       "\nBold: each law's best design on the link (highest P(link spec), then lowest median link cost) among those a "
       "robot can run (the rule of the table above); \"(not eligible)\": a design that breaks it. Costs: the link cost over "
@@ -783,11 +798,13 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
                     num(d["smc"]["metrics"]["final_e_q"]), num(d["pi"]["metrics"]["final_e_q"]));
   // 2. The contest.
   const auto& k = s["contest"];
-  const auto entry = [&](const std::string& label) -> const nlohmann::ordered_json* {
-    for (const auto& e : k["entries"])
+  // The entry of `entries` (a contest's or its link's) labelled `label`, or null.
+  const auto by_label = [](const nlohmann::ordered_json& entries, const std::string& label) -> const nlohmann::ordered_json* {
+    for (const auto& e : entries)
       if (e["label"] == label) return &e;
     return nullptr;
   };
+  const auto entry = [&](const std::string& label) { return by_label(k["entries"], label); };
   const auto pct = [&](const nlohmann::ordered_json& p) {
     return fmt::format("{:.1f} % [{:.1f}, {:.1f}]", 100 * num(p["estimate"]), 100 * num(p["lo"]), 100 * num(p["hi"]));
   };
@@ -829,11 +846,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
   // 3b. On the link.
   if (k.contains("link") && k["link"]["top"].is_string()) {
     const auto& L = k["link"];
-    const auto link_entry = [&](const std::string& label) -> const nlohmann::ordered_json* {
-      for (const auto& e : L["entries"])
-        if (e["label"] == label) return &e;
-      return nullptr;
-    };
+    const auto link_entry = [&](const std::string& label) { return by_label(L["entries"], label); };
     const auto* top = link_entry(L["top"].get<std::string>());
     const auto* pi = link_entry(L["best"].value("pi", ""));
     if (top && pi) {
@@ -1274,12 +1287,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
       "Over the {} comparisons of the arm the PI is better in {} and the SMC in {}:\n\n{}\n",
       arm.tuning.starts, tuning_table(arm_problem_pi, arm_pi, arm_problem_smc, arm_smc),
       report::metrics_table(arm_names, arm_metrics, true), rob_arm.samples.size(),
-      [&] {
-        std::string t;
-        for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
-          if (arm.robustness.spec[i]) t += fmt::format("{}`{} <= {:g}`", t.empty() ? "" : ", ", kMetricInfo[i].name, *arm.robustness.spec[i]);
-        return t;
-      }(),
+      spec_rules_text(arm.robustness),
       robustness_rows({&rob_arm}), arm_rows.size(), arm_wins.pi, arm_wins.smc, conclusion_table(arm_rows));
   nlohmann::ordered_json arm_json = {{"tuned", {{"pi", report::metrics_json(arm_tuned.pi, arm_tuned.r_pi)},
                                                 {"smc", report::metrics_json(arm_tuned.smc, arm_tuned.r_smc)}}},
