@@ -8,6 +8,7 @@ add_executable(fjtune_tests
   test_arm_tune.cpp
   test_trajectory.cpp
   test_link_control.cpp
+  test_arm_link_control.cpp
   test_bldc.cpp
   test_integrators.cpp
   test_controllers.cpp

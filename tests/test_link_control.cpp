@@ -91,7 +91,7 @@ TEST(LinkControl, SfbLqrGainsAreMODELsPrintedOnes) {
 TEST(LinkControl, TheDesignPointDefaultsToTheTargetAndExplicitGainsBypassIt) {
   const PlantParams<double> nom;
   StateFeedback::Gains g;
-  const JointTarget target{3 * M_PI / 4};
+  const JointTarget target{3 * M_PI / 4, std::nullopt};
   EXPECT_EQ(StateFeedback::resolved_gains(g, nom, 1e-4, target), sfb_lqr_gains(nom, 3 * M_PI / 4, 1e-4, {}));
   g.design_q = M_PI / 2;
   EXPECT_EQ(StateFeedback::resolved_gains(g, nom, 1e-4, target), sfb_lqr_gains(nom, M_PI / 2, 1e-4, {}));
@@ -150,7 +150,7 @@ TEST(LinkControl, LinearPartsFromTheLawsOwnSampleMapsAreTheHandDerivedOnes) {
 
   // sfb: w_m = (1 - a) w_prev + (a/Ts)(q - q_prev); T* = -k_q q - k_w w_m - k_th theta - k_Om Omega + k_z z.
   Scenario s = link_scenario(kind_of<StateFeedback>());
-  const auto k = StateFeedback::resolved_gains(s.gains_of<StateFeedback>(), s.nominal[0], s.simulation.Ts, {M_PI / 2});
+  const auto k = StateFeedback::resolved_gains(s.gains_of<StateFeedback>(), s.nominal[0], s.simulation.Ts, {M_PI / 2, std::nullopt});
   const auto c = analysis::controller_linear_part(s, M_PI / 2, &why);
   ASSERT_TRUE(c) << why;
   ASSERT_EQ(c->states(), 3);  // q_m,k-1, w_m,k-1, z
@@ -353,17 +353,5 @@ TEST(LinkControl, BatchesOfTheLinkLawsAreTheScalarRunsBitForBit) {
     ASSERT_EQ(batch[i].log.size(), scalar.log.size());
     for (std::size_t k = 0; k < scalar.log.size(); ++k)
       ASSERT_EQ(std::memcmp(&batch[i].log[k], &scalar.log[k], sizeof(LogRow)), 0) << i << " row " << k;
-  }
-}
-
-TEST(LinkControl, AnArmIsRefusedWithTheReason) {
-  Scenario sc = link_scenario(kind_of<StateFeedback>());
-  sc.joints = 2;
-  sc.plant[1].J1 = sc.nominal[1].J1 = 0.1;  // >= m1 l1² about its joint
-  try {
-    validate(sc);
-    FAIL() << "an arm with sfb validated";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("12.9"), std::string::npos) << e.what();
   }
 }

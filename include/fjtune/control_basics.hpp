@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <optional>
 #include <string_view>
 #include <type_traits>
 
@@ -32,6 +33,20 @@ struct MeasurementT {
 };
 using Measurement = MeasurementT<double>;
 
+// Motor-side references and the torque feedforward from an inverse of the joint (docs/model.md
+// 12.3; the arm's in 12.9).
+struct FlatReference {
+  double theta = 0.0;   // motor angle, rad
+  double Omega = 0.0;   // motor speed, rad/s
+  double dOmega = 0.0;  // motor acceleration, rad/s²
+  double torque = 0.0;  // feedforward motor torque T_ff (or T_d), N·m
+};
+
+// Which inverse a link-side law's arm form reads (docs/model.md 12.9), computed by the loop once
+// per sample from the nominal arm along every joint's reference (arm_inverse, link_controllers.hpp):
+// none (a law without an arm form: one joint only), the flat inverse (sfb) or the quasi-static one (pdg).
+enum class ArmReference { None, Flat, QuasiStatic };
+
 // What a position controller sees at a sample. The references are constants of the sample
 // (double); what the loop feeds back is T.
 template <class T>
@@ -46,13 +61,23 @@ struct ControlInputT {
   // estimate w_m (12.2). The link encoder's q_m is m.q.
   ReferenceSample link;
   T w_m = T(0.0);  // rad/s
+  // In an arm (docs/model.md 12.9), this joint's references from the nominal arm's inverse (the law's
+  // kArmReference), a constant of the sample; null for one joint, where the law computes its own (12.3).
+  const FlatReference* arm = nullptr;
 };
 using ControlInput = ControlInputT<double>;
 
 // What a controller may know of the run beyond its gains: the target of its joint's move, where
 // a design is linearised by default (the sfb's controller.sfb.design_q, docs/model.md section 12.5).
+// In an arm (docs/model.md 12.9) the sfb's design model of joint j is its single-joint model with
+// J1 := A_jj(q0) and the gravity stiffness m1 g l1 cos q0 := dG_j/dq_j(q0), q0 the arm's targets.
+struct JointDesignModel {
+  double J1 = 0.0;                 // kg m²
+  double gravity_stiffness = 0.0;  // N m/rad
+};
 struct JointTarget {
   double qf = 0.0;  // the final link angle of the trajectory, rad
+  std::optional<JointDesignModel> arm;  // set in an arm only (one joint: the joint's own J1 and m1 g l1 cos q0)
 };
 
 // Branch-free choices over any scalar: a controller's sample map runs in double (the loop), in an

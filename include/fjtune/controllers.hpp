@@ -38,6 +38,9 @@
 //     (or with a fifth argument, the joint's JointTarget, for a design that needs the target)
 //   kUsesLink (optional, default false)                   a link-side law: reads ControlInput's
 //                                                         link reference, q_m and w_m
+//   kArmReference (optional, link-side laws)              the nominal arm's inverse its arm form
+//                                                         reads from ControlInput::arm (12.9);
+//                                                         without it the law is for one joint
 //   T output(const ControlInputT<T>&, const States<T>&)   u before the saturation, any scalar T
 //   States<T> advance(const ControlInputT<T>&, const States<T>&)   the integrators after the
 //                                                         sample, unclamped, any scalar T
@@ -479,6 +482,17 @@ inline constexpr std::size_t kControllerCount = std::tuple_size_v<ControllerType
 // A link-side law (docs/model.md section 12): the loop fills ControlInput::link and ::w_m for it.
 template <class C>
 inline constexpr bool kUsesLink = requires { requires C::kUsesLink; };
+// The inverse a link-side law's arm form reads (control_basics.hpp's ArmReference; None: the law
+// has no arm form and runs on one joint only, as do the motor-side laws' none: they need none).
+template <class C>
+inline constexpr ArmReference kArmReferenceOf = [] {
+  if constexpr (requires { C::kArmReference; }) return C::kArmReference;
+  else return ArmReference::None;
+}();
+// Whether the law runs on an arm (docs/model.md 8 and 12.9): every motor-side law, and the
+// link-side laws with an arm form.
+template <class C>
+inline constexpr bool kRunsOnArm = !kUsesLink<C> || kArmReferenceOf<C> != ArmReference::None;
 
 // Builds controller C of one joint; a law whose design needs the joint's target (the sfb's
 // design_q defaults to qf) takes it as a fifth argument.

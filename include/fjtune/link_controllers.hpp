@@ -37,14 +37,6 @@
 
 namespace fjtune {
 
-// Motor-side references and the torque feedforward from an inverse of the joint (12.3).
-struct FlatReference {
-  double theta = 0.0;   // motor angle, rad
-  double Omega = 0.0;   // motor speed, rad/s
-  double dOmega = 0.0;  // motor acceleration, rad/s²
-  double torque = 0.0;  // feedforward motor torque T_ff (or T_d), N·m
-};
-
 // The nominal flat inverse of 12.3 along the link reference (q, w, a, j, s).
 inline FlatReference flat_inverse(const ReferenceSample& r, const PlantParams<double>& nom) {
   const double mgl = nom.m1 * kGravity * nom.l1;
@@ -71,6 +63,22 @@ inline FlatReference quasi_static_inverse(const ReferenceSample& r, const PlantP
   d.torque = nom.Jm * d.dOmega + motor_friction(nom, d.Omega) + (nom.J1 * r.a + nom.b1 * r.w + g) / (nom.eta * nom.N);
   return d;
 }
+
+// docs/model.md 12.9: the arm's inverses along every joint's reference, from the nominal arm
+// (A, c, G of section 8): the flat inverse, tau_r = A(q) a + c(q, w) + G(q) + b∘w, theta_r = N∘(q +
+// K⁻¹∘tau_r) and Omega_r, dOmega_r from tau_r' and tau_r'' (exact second-order jets in t), T_ff =
+// Jm dOmega_r + F(Omega_r) + tau_r/(eta N); or the quasi-static one, theta_d = N∘(q + K⁻¹∘G(q)),
+// Omega_d, dOmega_d its time derivatives (the jets of G), T_d = Jm dOmega_d + F(Omega_d) + tau_r/(eta N).
+// For n = 1 these are flat_inverse and quasi_static_inverse to rounding. src/core/arm_reference.cpp,
+// instantiated for 1 .. kMaxJoints joints.
+template <int NJ>
+std::array<FlatReference, NJ> arm_inverse(ArmReference kind, const std::array<PlantParams<double>, NJ>& nominal,
+                                          const std::array<ReferenceSample, NJ>& reference);
+// docs/model.md 12.9: each joint's sfb design model in the nominal arm at rest at q0: J1 := A_jj(q0),
+// gravity stiffness dG_j/dq_j(q0).
+template <int NJ>
+std::array<JointDesignModel, NJ> arm_design_models(const std::array<PlantParams<double>, NJ>& nominal,
+                                                   const std::array<double, NJ>& q0);
 
 // The link integral z (rad·s) of both laws: z += e_q Ts, e_q = q_ref - q_m, after the sample's
 // output, with the clamping rule of section 4 (`integrates`).
@@ -136,6 +144,7 @@ class PdGravityT : public LinkIntegralLaw<PdGravityT<P>> {
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;  // reads q_m, the link reference (and w_m) from ControlInput
+  static constexpr ArmReference kArmReference = ArmReference::QuasiStatic;  // its arm form (12.9)
 
   PdGravityT() = default;
   PdGravityT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
@@ -148,7 +157,7 @@ class PdGravityT : public LinkIntegralLaw<PdGravityT<P>> {
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
-    const FlatReference d = quasi_static_inverse(in.link, nom_);
+    const FlatReference d = in.arm ? *in.arm : quasi_static_inverse(in.link, nom_);
     return d.torque + Kp_ * (d.theta - in.m.theta) + Kd_ * (d.Omega - in.m.Omega) + Ki_q_ * x[0];
   }
   static std::string no_linearisation(const Gains&) { return {}; }
@@ -174,6 +183,10 @@ struct LqrWeights {
 // augmented with zeta+ = zeta + Ts (q - q0); the DARE solved by the structure-preserving doubling
 // algorithm. src/core/link_design.cpp.
 std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, double q0, double Ts, const LqrWeights& w);
+// The same on a given design model: J1 and the gravity stiffness g'(q0) in place of the joint's
+// J1 and m1 g l1 cos q0 (an arm's joint, 12.9).
+std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, const JointDesignModel& model, double Ts,
+                                    const LqrWeights& w);
 
 // docs/model.md 12.5: full-state feedback about the flat inverse, with a link integral.
 template <class P = double>
@@ -206,11 +219,14 @@ class StateFeedbackT : public LinkIntegralLaw<StateFeedbackT<P>> {
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;
+  static constexpr ArmReference kArmReference = ArmReference::Flat;  // its arm form (12.9)
 
-  // The gains of these settings: g.k, or the LQR at g.design_q (default target.qf).
+  // The gains of these settings: g.k, or the LQR at g.design_q (default target.qf); in an arm, the
+  // LQR on the joint's design model at the arm's targets (target.arm, 12.9).
   static std::array<double, 5> resolved_gains(const Gains& g, const PlantParams<double>& nom, double Ts,
                                               const JointTarget& target) {
     if (g.k) return *g.k;
+    if (target.arm) return sfb_lqr_gains(nom, *target.arm, Ts, g.weights());
     return sfb_lqr_gains(nom, g.design_q.value_or(target.qf), Ts, g.weights());
   }
 
@@ -225,7 +241,7 @@ class StateFeedbackT : public LinkIntegralLaw<StateFeedbackT<P>> {
   // u before the saturation, over any scalar (the linear analysis differentiates it).
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
-    const FlatReference r = flat_inverse(in.link, nom_);
+    const FlatReference r = in.arm ? *in.arm : flat_inverse(in.link, nom_);
     return r.torque + k_[0] * (in.link.q - in.m.q) + k_[1] * (in.link.w - in.w_m) + k_[2] * (r.theta - in.m.theta) +
            k_[3] * (r.Omega - in.m.Omega) + k_[4] * x[0];
   }

@@ -173,8 +173,18 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
     return CurrentLoop(sc.current_loop, nom[static_cast<std::size_t>(j)], sc.drive, Ts);
   });
   auto dither = make_joint_array(seq, [&](int j) { return Prbs(sc.experiment, Ts, options.dither, dither_stream(j)); });
+  // A link-side law's arm form (docs/model.md 12.9) reads the nominal arm's inverse along every
+  // joint's reference (computed below once per sample) and designs on the arm at its targets.
+  constexpr ArmReference kArm = NJ > 1 ? kArmReferenceOf<Controller> : ArmReference::None;
+  std::array<JointDesignModel, NJ> design{};
+  if constexpr (kArm != ArmReference::None) {
+    std::array<double, NJ> qf;
+    for (int j = 0; j < NJ; ++j) qf[static_cast<std::size_t>(j)] = sc.trajectory.joint(j).final_angle();
+    design = arm_design_models<NJ>(nom, qf);
+  }
   auto controller = make_joint_array(seq, [&](int j) {
-    const JointTarget target{sc.trajectory.joint(j).final_angle()};
+    JointTarget target{sc.trajectory.joint(j).final_angle(), std::nullopt};
+    if constexpr (kArm != ArmReference::None) target.arm = design[static_cast<std::size_t>(j)];
     return make_controller<Controller>(gains[static_cast<std::size_t>(j)], nom[static_cast<std::size_t>(j)], sc.drive, Ts, target);
   });
   // The link-speed estimate w_m (docs/model.md section 12.2), for the link-side laws only.
@@ -215,6 +225,7 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   std::array<double, NJ> T_ref, I_ref, w_m{};
   std::array<MotorReference, NJ> mref;
   std::array<ReferenceSample, NJ> ref;
+  std::array<FlatReference, NJ> arm_ref;
 
   for (long k = 0;; ++k) {
     const double t = static_cast<double>(k) * Ts;
@@ -229,14 +240,16 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
       for (int j = 0; j < NJ; ++j) q_hat[j] = m[static_cast<std::size_t>(j)].theta / nom[static_cast<std::size_t>(j)].N;
       gravity = Plant::template gravity<double>(nom, q_hat);
     }
+    for (int j = 0; j < NJ; ++j) ref[static_cast<std::size_t>(j)] = trajectory[static_cast<std::size_t>(j)].at(t);
+    if constexpr (kArm != ArmReference::None) arm_ref = arm_inverse<NJ>(kArm, nom, ref);
     for (int j = 0; j < NJ; ++j) {
       const auto jj = static_cast<std::size_t>(j);
-      ref[jj] = trajectory[jj].at(t);
       mref[jj] = motor_reference(ref[jj].q, ref[jj].w, ref[jj].a, nom[jj], deflection_comp[jj]);
       ControlInput in{mref[jj], m[jj], gravity[j], {}, 0.0};
       if constexpr (kUsesLink<Controller>) {
         in.link = ref[jj];
         in.w_m = w_m[jj] = link_speed[jj].update(m[jj].q);
+        if constexpr (kArm != ArmReference::None) in.arm = &arm_ref[jj];
       }
       T_ref[jj] = controller[jj].torque(in);
       if (hooked)

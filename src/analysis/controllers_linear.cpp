@@ -41,7 +41,7 @@ StateSpace law_linear_part(const Scenario& sc, double q_hold) {
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, nv, 1>>;
   const PlantParams<double>& nom = sc.nominal[0];
   const double Ts = sc.simulation.Ts;
-  const C law = make_controller<C>(sc.gains_of<C>(), nom, sc.drive, Ts, JointTarget{sc.trajectory.final_angle()});
+  const C law = make_controller<C>(sc.gains_of<C>(), nom, sc.drive, Ts, JointTarget{sc.trajectory.final_angle(), std::nullopt});
 
   const double theta0 = nom.N * q_hold;
   std::array<double, nv> at{};

@@ -14,6 +14,7 @@ endforeach()
 add_library(fjtune_core
   trajectory.cpp
   link_design.cpp
+  arm_reference.cpp
   scenario.cpp
   simulator.cpp
   ${fjtune_simulate_joints}

@@ -69,6 +69,9 @@ bool batchable(const Scenario& s) {
   // The lane loop's current sensor is ideal but for its noise (docs/model.md section 9's gain, offset
   // and delay run one by one).
   if (!s.sensors.ideal_current()) return false;
+  // A link-side law's arm form (docs/model.md 12.9) runs in the scalar loop only.
+  if (s.joints > 1 && visit_controller(s.controller, [](auto tag) { return kUsesLink<typename decltype(tag)::type>; }))
+    return false;
   for (int j = 0; j < s.joints; ++j) {
     const auto jj = static_cast<std::size_t>(j);
     for (const ParamInfo& p : kParamInfo)

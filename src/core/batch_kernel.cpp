@@ -521,7 +521,7 @@ HWY_NOINLINE void RunVector(Job& job, const Shared<C, NJ>& shared, size_t lane0)
             continue;
           }
           lanes_law[i] = make_controller<C>(sc.gains_of<C>(j), sc.nominal[static_cast<size_t>(j)], sc.drive, Ts,
-                                            JointTarget{sc.trajectory.joint(j).final_angle()});
+                                            JointTarget{sc.trajectory.joint(j).final_angle(), std::nullopt});
         }
         controller[j][h] = LawOfLanes<C>(lanes_law, V1);
       }
@@ -702,9 +702,9 @@ void RunJob(Job& job) {
   visit_controller(job.scenario->controller, [&](auto tag) {
     using C = typename decltype(tag)::type;
     if constexpr (kUsesLink<C> && FJTUNE_KERNEL_NJ > 1) {
-      // validate() refuses a link-side law on an arm (docs/model.md 12.9's form is not built):
-      // not compiled for arms.
-      throw std::logic_error("batched loop: a link-side law on an arm, which validate() refuses");
+      // A link-side law on an arm (docs/model.md 12.9) is not batchable(): it runs in the scalar
+      // loop, and its arm lanes are not compiled.
+      throw std::logic_error("batched loop: a link-side law on an arm, which batchable() sends to the scalar loop");
     } else {
       RunController<C, FJTUNE_KERNEL_NJ>(job);
     }

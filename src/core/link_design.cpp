@@ -50,8 +50,13 @@ Mat gain_of(const Mat& A, const Mat& B, const Mat& P, double r) {
 }  // namespace
 
 std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, double q0, double Ts, const LqrWeights& w) {
-  const double dg = nom.m1 * kGravity * nom.l1 * std::cos(q0);
-  const double N = nom.N, K = nom.K, Ds = nom.Ds, J1 = nom.J1, Jm = nom.Jm, eN = nom.eta * N;
+  return sfb_lqr_gains(nom, JointDesignModel{nom.J1, nom.m1 * kGravity * nom.l1 * std::cos(q0)}, Ts, w);
+}
+
+std::array<double, 5> sfb_lqr_gains(const PlantParams<double>& nom, const JointDesignModel& model, double Ts,
+                                    const LqrWeights& w) {
+  const double dg = model.gravity_stiffness;
+  const double N = nom.N, K = nom.K, Ds = nom.Ds, J1 = model.J1, Jm = nom.Jm, eN = nom.eta * N;
   Eigen::Matrix4d A;
   A << 0, 1, 0, 0,
       -(K + dg) / J1, -(Ds + nom.b1) / J1, K / (N * J1), Ds / (N * J1),

@@ -149,12 +149,13 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
     c.fail("current_loop.bandwidth_hz", fmt::format("< the Nyquist frequency 1/(2 Ts) = {} Hz", nyquist), s.current_loop.bandwidth_hz);
 
   for_each_controller([&](auto tag) { check_gains<typename decltype(tag)::type>(c, s); });
-  // The link-side laws (docs/model.md section 12) are of one joint here; the arm's forms (12.9) are not built.
+  // The link-side laws (docs/model.md section 12) on an arm: pdg's and sfb's arm forms (12.9); the
+  // composite's, which needs the whole arm's A, c and G at the measured angles, is not built.
   visit_controller(s.controller, [&](auto tag) {
     using C = typename decltype(tag)::type;
-    if (kUsesLink<C> && s.joints > 1)
+    if (!kRunsOnArm<C> && s.joints > 1)
       c.fail("controller.type", fmt::format("\"{}\" is for one joint only (plant.joints = 1): its arm form (docs/model.md "
-                                            "section 12.9) is not implemented", C::kName));
+                                            "section 12.9) is not implemented; pdg and sfb have one", C::kName));
   });
   {
     const StateFeedback::Gains& g = s.gains_of<StateFeedback>();
@@ -164,6 +165,14 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
       c.positive("controller.sfb.r", g.r);
     }
     if (g.design_q) c.finite("controller.sfb.design_q", *g.design_q);
+    // In an arm the design is at the arm's targets, joint by joint (12.9); these keys are of one joint.
+    const bool arm_sfb = s.joints > 1 && s.controller == kind_of<StateFeedback>();
+    if (arm_sfb && g.design_q)
+      c.fail("controller.sfb.design_q", "is for one joint only (plant.joints = 1): an arm's sfb is designed at trajectory.qf "
+                                        "(docs/model.md section 12.9)");
+    if (arm_sfb && g.k)
+      c.fail("controller.sfb.k", "is for one joint only (plant.joints = 1): an arm's sfb gains come from each joint's LQR "
+                                 "(docs/model.md section 12.9)");
   }
 
   const SensorOptions& se = s.sensors;
