@@ -254,6 +254,32 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   EXPECT_EQ(arm_gains["gains"]["Ks"].size(), 2u);
   EXPECT_LT(arm_gains["cost"].get<double>(), arm_gains["initial"]["assessment"]["cost"].get<double>());
   EXPECT_NE(read(dir / "s/arm/robustness/samples.csv").find("d_K_2"), std::string::npos);
+  // Part 6 on the link (issue 22 item 4's arm): SFB and PDG tuned on the arm with the link cost
+  // (docs/model.md 12.9's arm forms) end the move near both targets, where the motor-tuned PI keeps
+  // the gravity deflection, and ring less; every design's draws are scored on the link.
+  for (const char* f : {"arm/tuning/sfb/gains.json", "arm/tuning/pdg/response.svg", "arm/tuned/sfb/metrics.json",
+                        "arm/robustness_link/report.html", "arm/robustness_link/samples.csv"})
+    EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
+  const auto& arm_link = j["arm"]["link"];
+  const auto worst_final = [&](const char* design) {
+    double e = 0.0;
+    for (const auto& joint : arm_link["nominal"][design]["metrics"]["joints"]) e = std::max(e, std::abs(joint["final_e_q"].get<double>()));
+    return e;
+  };
+  const auto vibration = [&](const char* design) {
+    return arm_link["nominal"][design]["metrics"]["metrics"]["residual_vibration"].get<double>();
+  };
+  EXPECT_GT(worst_final("PI tuned"), 0.1);
+  EXPECT_LT(worst_final("SFB tuned"), 1e-3);
+  EXPECT_LT(worst_final("PDG tuned"), 0.1 * worst_final("PI tuned"));
+  EXPECT_LT(vibration("SFB tuned"), 0.2 * vibration("PI tuned"));
+  for (const char* design : {"PI tuned", "SMC tuned", "SFB tuned", "PDG tuned"})
+    EXPECT_TRUE(arm_link["monte_carlo"][design]["p_spec"]["estimate"].is_number()) << design;
+  EXPECT_LT(arm_link["monte_carlo"]["SFB tuned"]["median_abs_final_e_q"].get<double>(),
+            0.1 * arm_link["monte_carlo"]["PI tuned"]["median_abs_final_e_q"].get<double>());
+  // Each tuning figure is titled with the law it tuned (the study's configs name the PI).
+  EXPECT_NE(read(dir / "s/arm/tuning/sfb/tune.gp").find("'SFB before and after tuning"), std::string::npos);
+  EXPECT_NE(read(dir / "s/tuning/smc/tune.gp").find("'SMC before and after tuning"), std::string::npos);
   EXPECT_TRUE(j["claim"]["holds_at_defaults"].get<bool>());
   EXPECT_TRUE(j["identification"]["converged"].get<bool>());
   EXPECT_GT(j["conclusion"].size(), 20u);

@@ -287,7 +287,7 @@ bool write_tune_outputs(const OutputFolder& folder, const std::string& subdir, c
   folder.write(prefix + "default/trajectory.csv", trajectory_csv(before));
   folder.write(prefix + "tuned/trajectory.csv", trajectory_csv(after));
   return run_gnuplot(folder.staged(prefix + "tune.gp").parent_path(), "tune.gp",
-                             figures_script(r.starts, config.scenario, display_name(config.scenario.controller)));
+                             figures_script(r.starts, tuned.scenario, display_name(problem.controller())));
 }
 
 ThreePhaseScores three_phase_scores(const Config& config, ControllerKind kind, const std::vector<double>& gains) {

@@ -326,6 +326,17 @@ std::string spec_rules_text(const RobustnessSpec& spec) {
   return t;
 }
 
+// A cost's weights as a sum, "itae_q + 1e-6 tv_voltage" (the zero weights left out).
+std::string weights_text(const std::array<double, kMetricInfo.size()>& weights) {
+  std::string cost;
+  for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
+    if (weights[m] > 0)
+      cost += fmt::format("{}{}{}", cost.empty() ? "" : " + ",
+                          weights[m] == 1.0 ? "" : std::regex_replace(fmt::format("{:g} ", weights[m]), std::regex("e([-+])0"), "e$1"),
+                          kMetricInfo[m].name);
+  return cost;
+}
+
 // An entry's gains by name, as study.json holds them.
 nlohmann::ordered_json gains_json(const Scenario& s) {
   nlohmann::ordered_json gains = nlohmann::ordered_json::object();
@@ -570,12 +581,7 @@ std::string link_section(const Contest& k, const Config& config, nlohmann::order
     nobody += any ? 0 : 1;
   }
   const double ceiling = k.trackable_count ? static_cast<double>(k.trackable_count - nobody) / static_cast<double>(k.trackable_count) : 0.0;
-  std::string cost;  // "itae_q + 1e-6 tv_voltage", from the weights the contest used
-  for (std::size_t m = 0; m < kMetricInfo.size(); ++m)
-    if (k.link_weights[m] > 0)
-      cost += fmt::format("{}{}{}", cost.empty() ? "" : " + ",
-                          k.link_weights[m] == 1.0 ? "" : std::regex_replace(fmt::format("{:g} ", k.link_weights[m]), std::regex("e([-+])0"), "e$1"),
-                          kMetricInfo[m].name);
+  const std::string cost = weights_text(k.link_weights);  // from the weights the contest used
   const std::string bound = config.tuning.loop.Ms ? fmt::format("the config's `Ms <= {:g}`", *config.tuning.loop.Ms) : std::string("no Ms bound");
   std::string md = fmt::format(
       "### On the link\n\n"
@@ -872,6 +878,35 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
                         num((*pi)["median_abs_final_e_q"]), against, laws.empty() ? std::string("none") : laws);
     }
   }
+  // 3c. The arm on the link (part 6).
+  if (s.contains("arm") && s["arm"].contains("link")) {
+    const auto& A = s["arm"]["link"];
+    const auto& nominal = A["nominal"];
+    const auto& mc = A["monte_carlo"];
+    if (nominal.contains("SFB tuned") && nominal.contains("PI tuned") && mc.contains("SFB tuned") && mc.contains("PI tuned")) {
+      const auto final_errors = [&](const char* d) {
+        const auto& joints = nominal[d]["metrics"]["joints"];
+        std::string text;
+        for (const auto& j : joints) text += fmt::format("{}{:.2g}", text.empty() ? "" : " and ", num(j["final_e_q"]));
+        return text;
+      };
+      const auto vibration = [&](const char* d) { return num(nominal[d]["metrics"]["metrics"]["residual_vibration"]); };
+      const auto& pd = A["sfb_against_pi"]["p_difference"];
+      const auto& cr = A["sfb_against_pi"]["cost_ratio"];
+      md += fmt::format("- **On the arm, the link-side SFB brings both links to their targets.** Tuned on the link (docs/model.md "
+                        "12.9), it ends the move with link errors of {} rad and a residual vibration of {:.2g} rad (the "
+                        "motor-tuned PI: {} rad, and {:.2g} rad); on {:.0f} draws its median link cost is ×{:.3g} [{:.3g}, "
+                        "{:.3g}] the PI's, but its P(link spec), {}, against the PI's {}, is {:+.1f} points [{:+.1f}, {:+.1f}]{}: "
+                        "{:.0f} and {:.0f} of the draws break the drive's current limit `peak_current <= {:g}`, which designs "
+                        "tuned on the nominal plant use in full. (Part 6)\n",
+                        final_errors("SFB tuned"), vibration("SFB tuned"), final_errors("PI tuned"), vibration("PI tuned"),
+                        num(A["draws"]), num(cr["estimate"]), num(cr["lo"]), num(cr["hi"]), pct(mc["SFB tuned"]["p_spec"]),
+                        pct(mc["PI tuned"]["p_spec"]), 100 * num(pd["estimate"]), 100 * num(pd["lo"]), 100 * num(pd["hi"]),
+                        num(pd["lo"]) > 0 || num(pd["hi"]) < 0 ? "" : " (not significant)",
+                        num(mc["SFB tuned"]["breaks"]["peak_current"]), num(mc["PI tuned"]["breaks"]["peak_current"]),
+                        num(A["peak_current_bound"]));
+    }
+  }
   // 4. Identification.
   double worst_id = 0.0, worst_datasheet = 0.0;
   for (const auto& [name, p] : s["identification"]["parameters"].items()) {
@@ -902,9 +937,154 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
   md += contest_figure(folder, k["entries"], "contest", "", "spec", "cost");
   if (k.contains("link") && k["link"].contains("entries"))
     md += contest_figure(folder, k["link"]["entries"], "contest_link", " on the link", "link spec", "link cost");
-  md += "Each finding's numbers are in `study.json` (`defaults`, `contest`, `identification`, `three_phase`); the parts "
+  md += "Each finding's numbers are in `study.json` (`defaults`, `contest`, `arm`, `identification`, `three_phase`); the parts "
         "below give the tables, the figures and the reasoning.\n\n";
   return md;
+}
+
+// Part 6's link-side control (docs/model.md 12.9): the arm's config with the link cost of 12.7, the
+// spec's current bound as a tuning constraint (a link-tuned design drives the current to its limit,
+// and the current loop's overshoot past it would fail the spec on the nominal plant), and the spec
+// without its motor rule itae_theta (the link spec of part 5).
+Config arm_link_config(const Config& arm) {
+  Config c = arm;
+  c.tuning.weights = *TuningSpec::named_weights("link");
+  c.tuning.constraints[metric_index("peak_current")] = arm.robustness.spec[metric_index("peak_current")];
+  c.robustness.spec[metric_index("itae_theta")].reset();
+  return c;
+}
+
+struct ArmLinkPart {
+  std::string md;
+  nlohmann::ordered_json json;
+  bool ok = true;           // every nominal run finished
+  bool interrupted = false;
+};
+
+// SFB and PDG tuned on the arm on the link (`link`: arm_link_config), beside part 6's PI and SMC
+// (tuned on the motor, `motor_designs`), every design scored on the link: on the nominal plant and
+// on the arm's draws, with percentile-bootstrap intervals for P(link spec) and SFB's duel with the PI.
+ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& link,
+                             const std::vector<std::pair<std::string, Scenario>>& motor_designs, const nlohmann::ordered_json& prov,
+                             const std::vector<std::string>& header, const std::atomic<bool>* stop) {
+  ArmLinkPart out;
+  struct Design {
+    std::string label, tuned_on;
+    Scenario scenario;
+    SimResult run;
+  };
+  std::vector<Design> designs;
+  for (const auto& [label, sc] : motor_designs) designs.push_back({label, "motor (part 6)", sc, {}});
+  for (const ControllerKind c : {kind_of<StateFeedback>(), kind_of<PdGravity>()}) {
+    const tuning::Problem problem(link, c, false);
+    const tuning::TuneResult r = tuning::tune(problem, stop);
+    if (stop && stop->load()) return out.interrupted = true, out;
+    const std::string name = to_string(c);
+    report::write_tune_outputs(folder, "arm/tuning/" + name, problem, r, link, prov, header);
+    designs.push_back({display_name(c) + " tuned", "link", problem.scenario_with(r.gains), {}});
+    out.json["tuning"][name] = {{"cost", r.best.cost}, {"evaluations", r.evaluations()}, {"status", tuning::to_string(r.status)}};
+  }
+  const auto link_cost = [&](const SimResult& r) {
+    return weighted_cost(r.metrics, r.status == RunStatus::Ok, r.t_stop, link.scenario.simulation.t_end, link.tuning.weights);
+  };
+  std::string table =
+      "| design | tuned on | link cost | `itae_q` [rad s²] | `final_e_q` joint 1, 2 [rad] | `residual_vibration` joint 1, 2 "
+      "[rad] | `tv_voltage` [V] | `peak_current` [A] |\n|---|---|---:|---:|---:|---:|---:|---:|\n";
+  std::vector<robustness::Candidate> candidates;
+  for (Design& d : designs) {
+    d.run = simulate(d.scenario, {1});
+    out.ok = out.ok && d.run.status == RunStatus::Ok;
+    if (d.tuned_on == "link") report::write_run(folder, "arm/tuned/" + to_string(d.scenario.controller), d.scenario, d.run, prov, header);
+    const auto& j = d.run.joint_metrics;
+    table += fmt::format("| {} | {} | {:.4g} | {:.4g} | {:.3g}, {:.3g} | {:.3g}, {:.3g} | {:.4g} | {:.4g} |\n", d.label, d.tuned_on,
+                         link_cost(d.run), d.run.metrics.itae_q, j[0].final_e_q, j[1].final_e_q, j[0].residual_vibration,
+                         j[1].residual_vibration, d.run.metrics.tv_voltage, d.run.metrics.peak_current);
+    out.json["nominal"][d.label] = {{"tuned_on", d.tuned_on}, {"link_cost", link_cost(d.run)}, {"metrics", report::metrics_json(d.scenario, d.run)}};
+    candidates.push_back({to_string(d.scenario.controller) + "_tuned", d.scenario});
+  }
+  const robustness::Analysis rob = robustness::analyse(candidates, link, stop);
+  if (stop && stop->load()) return out.interrupted = true, out;
+  report::write_robustness_report(folder, "arm/robustness_link", candidates, rob, link, prov, header,
+                                  "Robustness of the two-link arm on the link");
+  // Per design: its draws' verdicts and costs, P(link spec) with its interval, the median final error.
+  constexpr int kResamples = 2000;
+  constexpr std::uint64_t kSeed = 612;  // part 6's own bootstrap seeds (part 5's are apart)
+  std::vector<std::vector<char>> met(designs.size());
+  std::vector<std::vector<double>> cost(designs.size());
+  // Each rule of the spec apart: how many draws break it (a run that did not finish breaks every one).
+  std::vector<std::size_t> rules;
+  for (std::size_t i = 0; i < kMetricInfo.size(); ++i)
+    if (link.robustness.spec[i]) rules.push_back(i);
+  const auto breaks = [&](const robustness::Outcome& o, std::size_t i) {
+    double value = o.metrics.*kMetricInfo[i].member;
+    if (kMetricInfo[i].name == "final_e_q") value = std::abs(value);  // spec_margin's rule
+    return o.status != RunStatus::Ok || !(value <= *link.robustness.spec[i]);
+  };
+  std::string mc = "| design | P(link spec) [95 % CI] |";
+  for (std::size_t i : rules) mc += fmt::format(" breaks `{}` |", kMetricInfo[i].name);
+  mc += " median link cost | 95 % link cost | median `abs(final_e_q)` [rad] | diverged |\n|---|---:|";
+  for (std::size_t r = 0; r < rules.size(); ++r) mc += "---:|";
+  mc += "---:|---:|---:|---:|\n";
+  for (std::size_t c = 0; c < designs.size(); ++c) {
+    std::vector<double> finals;
+    long diverged = 0;
+    for (const robustness::Outcome& o : rob.monte_carlo[c]) {
+      met[c].push_back(o.meets_spec() ? 1 : 0);
+      cost[c].push_back(o.cost);
+      finals.push_back(std::abs(o.metrics.final_e_q));
+      diverged += o.status != RunStatus::Ok;
+    }
+    const Interval p = bootstrap_probability(met[c], kResamples, kSeed + c);
+    std::sort(finals.begin(), finals.end());
+    const double median_final = finals.empty() ? Interval::kNone : finals[finals.size() / 2];
+    mc += fmt::format("| {} | {:.1f} % [{:.1f}, {:.1f}] |", designs[c].label, 100 * p.estimate, 100 * p.lo, 100 * p.hi);
+    nlohmann::ordered_json broken = nlohmann::ordered_json::object();
+    for (std::size_t i : rules) {
+      long n = 0;
+      for (const robustness::Outcome& o : rob.monte_carlo[c]) n += breaks(o, i);
+      mc += fmt::format(" {} |", n);
+      broken[std::string(kMetricInfo[i].name)] = n;
+    }
+    mc += fmt::format(" {:.4g} | {:.4g} | {:.3g} | {} |\n", rob.cost_summary[c].p50, rob.cost_summary[c].p95, median_final, diverged);
+    out.json["monte_carlo"][designs[c].label] = {{"p_spec", {{"estimate", p.estimate}, {"lo", p.lo}, {"hi", p.hi}}},
+                                                 {"median_cost", rob.cost_summary[c].p50},
+                                                 {"p95_cost", rob.cost_summary[c].p95},
+                                                 {"median_abs_final_e_q", median_final},
+                                                 {"diverged", diverged},
+                                                 {"breaks", broken}};
+  }
+  double peak_of_all = 0.0;  // the largest peak current of any design on any draw that finished
+  for (const auto& draws : rob.monte_carlo)
+    for (const robustness::Outcome& o : draws)
+      if (o.status == RunStatus::Ok) peak_of_all = std::max(peak_of_all, o.metrics.peak_current);
+  // SFB (index 2) against the PI (index 0), paired over the same draws.
+  const Interval dp = bootstrap_probability_difference(met[2], met[0], kResamples, kSeed + 100);
+  const Interval ratio = bootstrap_median_ratio(cost[2], cost[0], kResamples, kSeed + 101);
+  out.json["sfb_against_pi"] = {{"p_difference", {{"estimate", dp.estimate}, {"lo", dp.lo}, {"hi", dp.hi}}},
+                                {"cost_ratio", {{"estimate", ratio.estimate}, {"lo", ratio.lo}, {"hi", ratio.hi}}}};
+  out.json["draws"] = rob.samples.size();
+  out.json["peak_current_bound"] = *link.tuning.constraints[metric_index("peak_current")];
+  const std::string spec = spec_rules_text(link.robustness);
+  out.md = fmt::format(
+      "### Link-side control on the arm\n\n"
+      "The arm forms of docs/model.md 12.9: **SFB** (the flat inverse of the whole nominal arm, each joint's LQR on the "
+      "arm's mass-matrix diagonal and gravity stiffness at the targets) and **PDG** (the quasi-static inverse with the "
+      "whole arm's gravity), each tuned on the arm with the link cost of 12.7 (`{}`) under the "
+      "spec's `peak_current <= {:g}` as a constraint ({} starts; `arm/tuning/sfb/`, `arm/tuning/pdg/`), beside the PI and "
+      "SMC above, tuned on the motor. (The composite law has no arm form.) True plant = nominal model:\n\n{}\n"
+      "![SFB on the arm](arm/tuning/sfb/response.svg)\n\n"
+      "On the same {} draws, scored on the link: the link cost, and the spec without its motor rule, {} "
+      "([report](arm/robustness_link/report.html), [md](arm/robustness_link/report.md)):\n\n{}\n"
+      "SFB against the PI over the same draws: P(link spec) {:+.1f} points [{:+.1f}, {:+.1f}] (95 % paired bootstrap{}), "
+      "median link cost ×{:.3g} [{:.3g}, {:.3g}]. The counts are the draws that break each rule; `peak_current <= {:g}` "
+      "is the drive's own limit `drive.Imax`, which a design that uses the whole current reaches on the heavier draws "
+      "(the current loop overshoots it, up to {:.4g} A here): these designs are tuned on the nominal plant alone, "
+      "with no margin to it.\n\n",
+      weights_text(link.tuning.weights), *link.tuning.constraints[metric_index("peak_current")], link.tuning.starts,
+      table, rob.samples.size(), spec, mc, 100 * dp.estimate, 100 * dp.lo, 100 * dp.hi,
+      dp.lo > 0 || dp.hi < 0 ? "" : "; not significant", ratio.estimate, ratio.lo, ratio.hi,
+      *link.tuning.constraints[metric_index("peak_current")], peak_of_all);
+  return out;
 }
 
 // Part 7: designs made on the DC-equivalent winding of section 1 (the paper's gains and part 2's
@@ -1293,6 +1473,14 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
                                                 {"smc", report::metrics_json(arm_tuned.smc, arm_tuned.r_smc)}}},
                                      {"cost", {{"pi", arm_pi.best.cost}, {"smc", arm_smc.best.cost}}},
                                      {"wins", {{"pi", arm_wins.pi}, {"smc", arm_wins.smc}}}};
+  // 6, continued: link-side control on the arm (docs/model.md 12.9), scored on the link.
+  progress("study: the two-link arm on the link: tuning SFB and PDG, robustness ...");
+  const Config arm_link = arm_link_config(arm);
+  const ArmLinkPart arm_link_part =
+      arm_link_section(folder, arm_link, {{"PI tuned", arm_tuned.pi}, {"SMC tuned", arm_tuned.smc}}, prov, header, hooks.stop);
+  if (arm_link_part.interrupted || stopped()) return interrupted_after(5);
+  md += arm_link_part.md;
+  arm_json["link"] = arm_link_part.json;
   if (stopped()) return interrupted_after(6);
 
   // 7. The designs of parts 1-2 on the three-phase drive (docs/model.md section 11).
@@ -1329,7 +1517,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
   outcome.metrics = {defaults.r_pi.metrics, defaults.r_smc.metrics, tuned.r_pi.metrics, tuned.r_smc.metrics};
   outcome.runs_ok = defaults.r_pi.status == RunStatus::Ok && defaults.r_smc.status == RunStatus::Ok &&
                     tuned.r_pi.status == RunStatus::Ok && tuned.r_smc.status == RunStatus::Ok &&
-                    arm_tuned.r_pi.status == RunStatus::Ok && arm_tuned.r_smc.status == RunStatus::Ok;
+                    arm_tuned.r_pi.status == RunStatus::Ok && arm_tuned.r_smc.status == RunStatus::Ok && arm_link_part.ok;
   return outcome;
 }
 
