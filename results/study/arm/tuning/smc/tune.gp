@@ -17,7 +17,7 @@ set datafile separator ','
 set grid
 set key below
 set output 'response.svg'
-set multiplot layout 2,2 title 'PI before and after tuning (config plant)'
+set multiplot layout 2,2 title 'SMC before and after tuning (config plant)'
 set xlabel 't [s]'
 set title 'Link angle, joint 1'
 set ylabel 'angle [rad]'
