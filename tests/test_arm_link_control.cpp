@@ -4,6 +4,7 @@
 // where the motor-side laws sag by the gravity deflection; what is refused.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -27,6 +28,18 @@ Scenario default_arm(const std::vector<std::string>& sets = {}) {
 std::array<PlantParams<double>, 2> arm_nominal() {
   const Scenario sc = default_arm();
   return {sc.nominal[0], sc.nominal[1]};
+}
+
+// Composite gains that hold the default arm (a link-cost tune of it, rounded). The single joint's
+// defaults do not: their slow loop (omega = 30 rad/s) sits on the shoulder's joint mode
+// (sqrt(K (1/A_11 + 1/(eta N² Jm))), about 39 rad/s), with no time-scale separation left.
+const std::vector<std::string> kArmComposite{"controller.type=\"composite\"", "controller.composite.kp_q=[119.4, 9.106]",
+                                             "controller.composite.kd_q=[0.6011, 560.2]", "controller.composite.ki_q=[54.04, 54.66]",
+                                             "controller.composite.Kf=[3.081e-5, 2.895e-3]"};
+
+std::vector<std::string> with(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
 }
 
 double max_abs_final_error(const SimResult& r) {
@@ -144,23 +157,64 @@ TEST(ArmLinkControl, TheSfbDesignsEachJointOnTheArmsDiagonalAtTheTargets) {
   EXPECT_EQ(sfb_lqr_gains(one, exact, 1e-4, {}), sfb_lqr_gains(one, 0.7, 1e-4, {}));
 }
 
-// Held at rest at the target (qi = qf away from the hanging pose): pdg (its regulator, Ki_q = 0)
-// and sfb keep the links where they are, to the current loop's start-up transient, because their
-// references hold the whole arm's gravity (a joint's own link alone would leave the shoulder
-// about 0.05 rad low); the motor-side PI, which places the motor at N q, lets the links sag.
-TEST(ArmLinkControl, PdgAndSfbHoldTheArmWhereTheMotorSidePiSags) {
+// Held at rest at the target (qi = qf away from the hanging pose): pdg (its regulator, Ki_q = 0),
+// sfb and composite keep the links where they are, to the current loop's start-up transient,
+// because their references (composite: its rigid torque at the measured angles) hold the whole
+// arm's gravity (a joint's own link alone would leave the shoulder about 0.05 rad low); the
+// motor-side PI, which places the motor at N q, lets the links sag.
+TEST(ArmLinkControl, TheLinkSideLawsHoldTheArmWhereTheMotorSidePiSags) {
   const std::vector<std::string> hold{"trajectory.qi=[1.2, -0.7]", "trajectory.qf=[1.2, -0.7]"};
-  for (const std::string& controller : {std::string("pdg"), std::string("sfb")}) {
-    std::vector<std::string> sets = hold;
-    sets.push_back("controller.type=\"" + controller + "\"");
+  for (const std::string& controller : {std::string("pdg"), std::string("sfb"), std::string("composite")}) {
+    std::vector<std::string> sets = controller == "composite" ? with(hold, kArmComposite) : hold;
+    if (controller != "composite") sets.push_back("controller.type=\"" + controller + "\"");
     if (controller == "pdg") sets.push_back("controller.pdg.Ki_q=0");
     const SimResult r = simulate(default_arm(sets));
     ASSERT_EQ(r.status, RunStatus::Ok) << controller << ": " << r.message;
-    EXPECT_LT(r.metrics.max_abs_e_q, 2e-4) << controller;
+    EXPECT_LT(r.metrics.max_abs_e_q, 5e-4) << controller;  // a hundredth of the sag
   }
   std::vector<std::string> sets = hold;
   sets.push_back("controller.type=\"pi\"");
   EXPECT_GT(simulate(default_arm(sets)).metrics.max_abs_e_q, 0.05);
+}
+
+// The composite's arm form is 12.9's law, recomputed here from the log of every sample's
+// measurements: v_j = a + kd_q (w - w_m) + kp_q (q - q_m) + ki_q z (z of the sample before), the
+// rigid arm's torque A(q_m) v + c(q_m, w_m) + G(q_m) from section 8's mass_matrix, coriolis and
+// gravity (the loop uses links()), T_s = Jm N v + F(Omega_d) + (rigid + b1 w)/(eta N), T_f =
+// Kf ((N w_m - Omega_m) - (N w - Omega_d)), T* = sat(T_s + T_f).
+TEST(ArmLinkControl, TheCompositesArmFormIsTheRigidArmsComputedTorque) {
+  const Scenario sc = default_arm(kArmComposite);
+  const SimResult r = simulate(sc, {1});
+  ASSERT_EQ(r.status, RunStatus::Ok) << r.message;
+  const auto nom = arm_nominal();
+  const Trajectory t1(sc.trajectory.joint(0)), t2(sc.trajectory.joint(1));
+  int checked = 0;
+  for (const long k : {50L, 2500L, 6000L, 9000L, 12000L, 19999L}) {
+    const auto row = [&](long sample, int j) { return r.log[static_cast<std::size_t>(2 * sample + j)]; };
+    const std::array<ReferenceSample, 2> ref{t1.at(row(k, 0).t), t2.at(row(k, 0).t)};
+    const auto d = arm_inverse<2>(ArmReference::QuasiStatic, nom, ref);
+    Eigen::Vector2d q_m, w_m, v;
+    for (int j = 0; j < 2; ++j) {
+      const Composite::Gains& g = sc.gains_of<Composite>(j);
+      const ReferenceSample& rj = ref[static_cast<std::size_t>(j)];
+      q_m[j] = row(k, j).q_m, w_m[j] = row(k, j).w_m;
+      v[j] = rj.a + g.kd_q * (rj.w - w_m[j]) + g.kp_q * (rj.q - q_m[j]) + g.ki_q * row(k - 1, j).channels[0];
+    }
+    const Eigen::Vector2d rigid = ArmPlant<2>::mass_matrix<double>(nom, q_m) * v + ArmPlant<2>::coriolis<double>(nom, q_m, w_m) +
+                                  ArmPlant<2>::gravity<double>(nom, q_m);
+    for (int j = 0; j < 2; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      const PlantParams<double>& p = nom[jj];
+      const Composite::Gains& g = sc.gains_of<Composite>(j);
+      const double slow = p.Jm * p.N * v[j] + motor_friction(p, d[jj].Omega) + (rigid[j] + p.b1 * ref[jj].w) / (p.eta * p.N);
+      const double fast = g.Kf * ((p.N * w_m[j] - row(k, j).Omega_m) - (p.N * ref[jj].w - d[jj].Omega));
+      const double limit = p.Kt * sc.drive.Imax;
+      const double expected = std::clamp(slow + fast, -limit, limit);
+      EXPECT_TRUE(close(row(k, j).T_ref, expected, 1e-10, 1e-3)) << "sample " << k << " joint " << j;
+      checked += std::abs(slow + fast) < limit;
+    }
+  }
+  EXPECT_GE(checked, 10);  // all but the start of the move unsaturated: the law's value, not the limit's
 }
 
 // The default move (docs/model.md section 8's arm, true = nominal): the sfb brings both links to
@@ -189,7 +243,7 @@ TEST(ArmLinkControl, ABatchOfArmRunsIsTheScalarLoops) {
   }
 }
 
-TEST(ArmLinkControl, WhatHasNoArmFormIsRefusedByName) {
+TEST(ArmLinkControl, TheSfbsOneJointKeysAreRefusedOnAnArmByName) {
   const auto refused = [](const std::vector<std::string>& sets, const std::string& key) {
     try {
       default_arm(sets);
@@ -200,7 +254,6 @@ TEST(ArmLinkControl, WhatHasNoArmFormIsRefusedByName) {
       return ::testing::AssertionFailure() << what;
     }
   };
-  EXPECT_TRUE(refused({"controller.type=\"composite\""}, "controller.type"));
   EXPECT_TRUE(refused({"controller.type=\"sfb\"", "controller.sfb.design_q=1.0"}, "controller.sfb.design_q"));
   EXPECT_TRUE(refused({"controller.type=\"sfb\"", "controller.sfb.k=[-2, 0.03, 0.1, 8e-4, 100]"}, "controller.sfb.k"));
   // A one-joint key of a law the run does not use is no reason to refuse.

@@ -257,7 +257,7 @@ TEST_F(Cli, StudyWritesEveryPartAndTiesThemTogether) {
   // Part 6 on the link (issue 22 item 4's arm): SFB and PDG tuned on the arm with the link cost
   // (docs/model.md 12.9's arm forms) end the move near both targets, where the motor-tuned PI keeps
   // the gravity deflection, and ring less; every design's draws are scored on the link.
-  for (const char* f : {"arm/tuning/sfb/gains.json", "arm/tuning/pdg/response.svg", "arm/tuned/sfb/metrics.json",
+  for (const char* f : {"arm/tuning/sfb/gains.json", "arm/tuning/pdg/response.svg", "arm/tuning/composite/gains.json", "arm/tuned/sfb/metrics.json",
                         "arm/robustness_link/report.html", "arm/robustness_link/samples.csv"})
     EXPECT_TRUE(fs::exists(dir / "s" / f)) << f;
   const auto& arm_link = j["arm"]["link"];

@@ -44,8 +44,10 @@ struct FlatReference {
 
 // Which inverse a link-side law's arm form reads (docs/model.md 12.9), computed by the loop once
 // per sample from the nominal arm along every joint's reference (arm_inverse, link_controllers.hpp):
-// none (a law without an arm form: one joint only), the flat inverse (sfb) or the quasi-static one (pdg).
-enum class ArmReference { None, Flat, QuasiStatic };
+// none (a law without an arm form: one joint only), the flat inverse (sfb), the quasi-static one
+// (pdg), or the quasi-static one with the rigid arm's torque at the measured angles (composite: the
+// loop also evaluates A(q_m) v + c(q_m, w_m) + G(q_m) from every joint's slow_acceleration()).
+enum class ArmReference { None, Flat, QuasiStatic, RigidArm };
 
 // What a position controller sees at a sample. The references are constants of the sample
 // (double); what the loop feeds back is T.
@@ -64,6 +66,9 @@ struct ControlInputT {
   // In an arm (docs/model.md 12.9), this joint's references from the nominal arm's inverse (the law's
   // kArmReference), a constant of the sample; null for one joint, where the law computes its own (12.3).
   const FlatReference* arm = nullptr;
+  // With ArmReference::RigidArm: (A(q_m) v + c(q_m, w_m) + G(q_m))_j, the nominal rigid arm's torque on
+  // this joint at every joint's measured angles and slow acceleration v, N m (12.9).
+  double arm_rigid = 0.0;
 };
 using ControlInput = ControlInputT<double>;
 

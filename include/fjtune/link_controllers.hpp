@@ -18,6 +18,10 @@
 //                     + Kf ((N w_m - Omega_m) - (N w_ref - Omega_d)),  J_r = Jm N + J1/(eta N)  (fast)
 // All: T* = sat(u, Kt_nom Imax); then the link integral z += e_q Ts, e_q = q_ref - q_m, only if
 // u == T* or e_q u < 0 (the clamping rule of section 4).
+// On an arm (12.9) the loop hands each joint its references from the whole nominal arm
+// (ControlInput::arm: pdg's quasi-static inverse, sfb's flat one) and, for composite, the rigid
+// arm's torque at the measured angles, A(q_m) v + c(q_m, w_m) + G(q_m) (ControlInput::arm_rigid),
+// which replaces J1 v + g(q_m) in the slow part; sfb designs each joint on A_jj(qf), dG_j/dq_j(qf).
 //
 // Each law's sample map is one pair of function templates over the scalar (`output<T>`,
 // `advance<T>`), which torque() runs in double and the linear analysis
@@ -285,6 +289,7 @@ class CompositeT : public LinkIntegralLaw<CompositeT<P>> {
   static constexpr std::array<ChannelSpec, 1> kChannels{{{"z", "rad s", "integral of the link error q_ref - q_m"}}};
   static constexpr bool kUsesLoadEstimate = false;
   static constexpr bool kUsesLink = true;
+  static constexpr ArmReference kArmReference = ArmReference::RigidArm;  // its arm form (12.9)
   CompositeT() = default;
   CompositeT(const Gains& g, const PlantParams<double>& nom, const DriveLimits& d, double Ts)
       : LinkIntegralLaw<CompositeT>(nom.Kt * d.Imax, Ts), kp_q_(g.kp_q), kd_q_(g.kd_q), ki_q_(g.ki_q), Kf_(g.Kf), nom_(nom),
@@ -295,14 +300,24 @@ class CompositeT : public LinkIntegralLaw<CompositeT<P>> {
   template <class Self>
   static auto shared(Self& s) { return std::tie(s.nom_, s.J_r_, s.torque_limit_, s.Ts_); }
   // u before the saturation, over any scalar (the linear analysis differentiates it).
+  // The slow part's link acceleration v (the loop reads it for the arm's rigid torque, 12.9).
+  template <class T>
+  FJTUNE_ALWAYS_INLINE T slow_acceleration(const ControlInputT<T>& in, const States<T>& x) const {
+    const ReferenceSample& r = in.link;
+    return r.a + kd_q_ * (r.w - in.w_m) + kp_q_ * (r.q - in.m.q) + ki_q_ * x[0];
+  }
   template <class T>
   FJTUNE_ALWAYS_INLINE T output(const ControlInputT<T>& in, const States<T>& x) const {
     const ReferenceSample& r = in.link;
-    const FlatReference d = quasi_static_inverse(r, nom_);
-    const T v = r.a + kd_q_ * (r.w - in.w_m) + kp_q_ * (r.q - in.m.q) + ki_q_ * x[0];
+    const FlatReference d = in.arm ? *in.arm : quasi_static_inverse(r, nom_);
+    const T v = slow_acceleration(in, x);
+    const T fast = Kf_ * ((nom_.N * in.w_m - in.m.Omega) - (nom_.N * r.w - d.Omega));
+    if (in.arm) {  // an arm (12.9): diag(eta N)⁻¹ [(A(q_m) + diag(eta N² Jm)) v + c + G(q_m) + b∘w_ref] + F(Omega_d)
+      const T slow = nom_.Jm * nom_.N * v + motor_friction(nom_, d.Omega) + (in.arm_rigid + nom_.b1 * r.w) / (nom_.eta * nom_.N);
+      return slow + fast;
+    }
     const T gravity = nom_.m1 * kGravity * nom_.l1 * sine(in.m.q);
     const T slow = J_r_ * v + motor_friction(nom_, d.Omega) + (nom_.b1 * r.w + gravity) / (nom_.eta * nom_.N);
-    const T fast = Kf_ * ((nom_.N * in.w_m - in.m.Omega) - (nom_.N * r.w - d.Omega));
     return slow + fast;
   }
   static std::string no_linearisation(const Gains&) { return {}; }

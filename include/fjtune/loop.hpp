@@ -226,6 +226,7 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
   std::array<MotorReference, NJ> mref;
   std::array<ReferenceSample, NJ> ref;
   std::array<FlatReference, NJ> arm_ref;
+  std::array<ControlInput, NJ> in;
 
   for (long k = 0;; ++k) {
     const double t = static_cast<double>(k) * Ts;
@@ -245,13 +246,30 @@ SimResult run_loop(const Scenario& sc, const PerJoint<typename Controller::Gains
     for (int j = 0; j < NJ; ++j) {
       const auto jj = static_cast<std::size_t>(j);
       mref[jj] = motor_reference(ref[jj].q, ref[jj].w, ref[jj].a, nom[jj], deflection_comp[jj]);
-      ControlInput in{mref[jj], m[jj], gravity[j], {}, 0.0};
+      in[jj] = ControlInput{mref[jj], m[jj], gravity[j], {}, 0.0};
       if constexpr (kUsesLink<Controller>) {
-        in.link = ref[jj];
-        in.w_m = w_m[jj] = link_speed[jj].update(m[jj].q);
-        if constexpr (kArm != ArmReference::None) in.arm = &arm_ref[jj];
+        in[jj].link = ref[jj];
+        in[jj].w_m = w_m[jj] = link_speed[jj].update(m[jj].q);
+        if constexpr (kArm != ArmReference::None) in[jj].arm = &arm_ref[jj];
       }
-      T_ref[jj] = controller[jj].torque(in);
+    }
+    // The composite's arm form: the rigid arm's torque A(q_m) v + c(q_m, w_m) + G(q_m) at every
+    // joint's measured angles and slow acceleration v (docs/model.md 12.9).
+    if constexpr (kArm == ArmReference::RigidArm) {
+      typename Plant::template Vec<double> q_m, w_meas, v, c, G;
+      typename Plant::template Mat<double> A;
+      for (int j = 0; j < NJ; ++j) {
+        const auto jj = static_cast<std::size_t>(j);
+        q_m[j] = in[jj].m.q, w_meas[j] = in[jj].w_m;
+        v[j] = controller[jj].slow_acceleration(in[jj], controller[jj].states());
+      }
+      Plant::links(nom, q_m, w_meas, A, c, G);
+      const typename Plant::template Vec<double> rigid = A * v + c + G;
+      for (int j = 0; j < NJ; ++j) in[static_cast<std::size_t>(j)].arm_rigid = rigid[j];
+    }
+    for (int j = 0; j < NJ; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      T_ref[jj] = controller[jj].torque(in[jj]);
       if (hooked)
         T_ref[jj] = options.loop_gain * T_ref[jj] + (options.torque_injection ? options.torque_injection(t) : 0.0);
       I_ref[jj] = T_ref[jj] / nom[jj].Kt + dither[jj].at(k);

@@ -149,13 +149,13 @@ void validate(const Scenario& s, const std::function<std::string(const std::stri
     c.fail("current_loop.bandwidth_hz", fmt::format("< the Nyquist frequency 1/(2 Ts) = {} Hz", nyquist), s.current_loop.bandwidth_hz);
 
   for_each_controller([&](auto tag) { check_gains<typename decltype(tag)::type>(c, s); });
-  // The link-side laws (docs/model.md section 12) on an arm: pdg's and sfb's arm forms (12.9); the
-  // composite's, which needs the whole arm's A, c and G at the measured angles, is not built.
+  // The link-side laws (docs/model.md section 12) on an arm: their arm forms (12.9), kArmReference;
+  // a law without one (none of the registry's today) is for one joint.
   visit_controller(s.controller, [&](auto tag) {
     using C = typename decltype(tag)::type;
     if (!kRunsOnArm<C> && s.joints > 1)
       c.fail("controller.type", fmt::format("\"{}\" is for one joint only (plant.joints = 1): its arm form (docs/model.md "
-                                            "section 12.9) is not implemented; pdg and sfb have one", C::kName));
+                                            "section 12.9) is not implemented", C::kName));
   });
   {
     const StateFeedback::Gains& g = s.gains_of<StateFeedback>();

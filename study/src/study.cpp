@@ -961,7 +961,7 @@ struct ArmLinkPart {
   bool interrupted = false;
 };
 
-// SFB and PDG tuned on the arm on the link (`link`: arm_link_config), beside part 6's PI and SMC
+// SFB, PDG and Composite tuned on the arm on the link (`link`: arm_link_config), beside part 6's PI and SMC
 // (tuned on the motor, `motor_designs`), every design scored on the link: on the nominal plant and
 // on the arm's draws, with percentile-bootstrap intervals for P(link spec) and SFB's duel with the PI.
 ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& link,
@@ -975,7 +975,7 @@ ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& l
   };
   std::vector<Design> designs;
   for (const auto& [label, sc] : motor_designs) designs.push_back({label, "motor (part 6)", sc, {}});
-  for (const ControllerKind c : {kind_of<StateFeedback>(), kind_of<PdGravity>()}) {
+  for (const ControllerKind c : {kind_of<StateFeedback>(), kind_of<PdGravity>(), kind_of<Composite>()}) {
     const tuning::Problem problem(link, c, false);
     const tuning::TuneResult r = tuning::tune(problem, stop);
     if (stop && stop->load()) return out.interrupted = true, out;
@@ -1069,9 +1069,10 @@ ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& l
       "### Link-side control on the arm\n\n"
       "The arm forms of docs/model.md 12.9: **SFB** (the flat inverse of the whole nominal arm, each joint's LQR on the "
       "arm's mass-matrix diagonal and gravity stiffness at the targets) and **PDG** (the quasi-static inverse with the "
-      "whole arm's gravity), each tuned on the arm with the link cost of 12.7 (`{}`) under the "
-      "spec's `peak_current <= {:g}` as a constraint ({} starts; `arm/tuning/sfb/`, `arm/tuning/pdg/`), beside the PI and "
-      "SMC above, tuned on the motor. (The composite law has no arm form.) True plant = nominal model:\n\n{}\n"
+      "whole arm's gravity) and **Composite** (the rigid arm's computed torque at the measured angles), each tuned on the "
+      "arm with the link cost of 12.7 (`{}`) under the spec's `peak_current <= {:g}` as a constraint ({} starts; "
+      "`arm/tuning/sfb/`, `arm/tuning/pdg/`, `arm/tuning/composite/`), beside the PI and SMC above, tuned on the motor. "
+      "True plant = nominal model:\n\n{}\n"
       "![SFB on the arm](arm/tuning/sfb/response.svg)\n\n"
       "On the same {} draws, scored on the link: the link cost, and the spec without its motor rule, {} "
       "([report](arm/robustness_link/report.html), [md](arm/robustness_link/report.md)):\n\n{}\n"
@@ -1474,7 +1475,7 @@ Outcome run(const Config& config, const report::OutputFolder& folder, const nloh
                                      {"cost", {{"pi", arm_pi.best.cost}, {"smc", arm_smc.best.cost}}},
                                      {"wins", {{"pi", arm_wins.pi}, {"smc", arm_wins.smc}}}};
   // 6, continued: link-side control on the arm (docs/model.md 12.9), scored on the link.
-  progress("study: the two-link arm on the link: tuning SFB and PDG, robustness ...");
+  progress("study: the two-link arm on the link: tuning SFB, PDG and Composite, robustness ...");
   const Config arm_link = arm_link_config(arm);
   const ArmLinkPart arm_link_part =
       arm_link_section(folder, arm_link, {{"PI tuned", arm_tuned.pi}, {"SMC tuned", arm_tuned.smc}}, prov, header, hooks.stop);
