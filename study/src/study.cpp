@@ -883,7 +883,8 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
     const auto& A = s["arm"]["link"];
     const auto& nominal = A["nominal"];
     const auto& mc = A["monte_carlo"];
-    if (nominal.contains("SFB tuned") && nominal.contains("PI tuned") && mc.contains("SFB tuned") && mc.contains("PI tuned")) {
+    if (nominal.contains("SFB tuned") && nominal.contains("PI tuned") && mc.contains("SFB tuned") && mc.contains("PI tuned") &&
+        mc["SFB tuned"].contains("breaks") && mc["SFB tuned"]["breaks"].contains("peak_current")) {
       const auto final_errors = [&](const char* d) {
         const auto& joints = nominal[d]["metrics"]["joints"];
         std::string text;
@@ -891,20 +892,23 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
         return text;
       };
       const auto vibration = [&](const char* d) { return num(nominal[d]["metrics"]["metrics"]["residual_vibration"]); };
-      const auto& pd = A["sfb_against_pi"]["p_difference"];
-      const auto& cr = A["sfb_against_pi"]["cost_ratio"];
+      nlohmann::ordered_json sfb_duel;
+      for (const auto& d : A["duels"])
+        if (d["a"] == "SFB tuned") sfb_duel = d;
+      const auto& pd = sfb_duel["p_difference"];
+      const auto& cr = sfb_duel["cost_ratio"];
       md += fmt::format("- **On the arm, the link-side SFB brings both links to their targets.** Tuned on the link (docs/model.md "
                         "12.9), it ends the move with link errors of {} rad and a residual vibration of {:.2g} rad (the "
                         "motor-tuned PI: {} rad, and {:.2g} rad); on {:.0f} draws its median link cost is ×{:.3g} [{:.3g}, "
                         "{:.3g}] the PI's, but its P(link spec), {}, against the PI's {}, is {:+.1f} points [{:+.1f}, {:+.1f}]{}: "
                         "{:.0f} and {:.0f} of the draws break the drive's current limit `peak_current <= {:g}`, which designs "
-                        "tuned on the nominal plant use in full. (Part 6)\n",
+                        "tuned on the nominal plant use in full. The highest P(link spec) on the arm is {}'s, {}. (Part 6)\n",
                         final_errors("SFB tuned"), vibration("SFB tuned"), final_errors("PI tuned"), vibration("PI tuned"),
                         num(A["draws"]), num(cr["estimate"]), num(cr["lo"]), num(cr["hi"]), pct(mc["SFB tuned"]["p_spec"]),
                         pct(mc["PI tuned"]["p_spec"]), 100 * num(pd["estimate"]), 100 * num(pd["lo"]), 100 * num(pd["hi"]),
                         num(pd["lo"]) > 0 || num(pd["hi"]) < 0 ? "" : " (not significant)",
                         num(mc["SFB tuned"]["breaks"]["peak_current"]), num(mc["PI tuned"]["breaks"]["peak_current"]),
-                        num(A["peak_current_bound"]));
+                        num(A["peak_current_bound"]), A["top"].get<std::string>(), pct(mc[A["top"].get<std::string>()]["p_spec"]));
     }
   }
   // 4. Identification.
@@ -949,7 +953,7 @@ std::string summary_section(const report::OutputFolder& folder, const nlohmann::
 Config arm_link_config(const Config& arm) {
   Config c = arm;
   c.tuning.weights = *TuningSpec::named_weights("link");
-  c.tuning.constraints[metric_index("peak_current")] = arm.robustness.spec[metric_index("peak_current")];
+  c.tuning.constraints[metric_index("peak_current")] = arm.robustness.spec[metric_index("peak_current")];  // unset: none
   c.robustness.spec[metric_index("itae_theta")].reset();
   return c;
 }
@@ -1057,34 +1061,54 @@ ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& l
   for (const auto& draws : rob.monte_carlo)
     for (const robustness::Outcome& o : draws)
       if (o.status == RunStatus::Ok) peak_of_all = std::max(peak_of_all, o.metrics.peak_current);
-  // SFB (index 2) against the PI (index 0), paired over the same draws.
-  const Interval dp = bootstrap_probability_difference(met[2], met[0], kResamples, kSeed + 100);
-  const Interval ratio = bootstrap_median_ratio(cost[2], cost[0], kResamples, kSeed + 101);
-  out.json["sfb_against_pi"] = {{"p_difference", {{"estimate", dp.estimate}, {"lo", dp.lo}, {"hi", dp.hi}}},
-                                {"cost_ratio", {{"estimate", ratio.estimate}, {"lo", ratio.lo}, {"hi", ratio.hi}}}};
+  // Each link-tuned design against the PI (index 0), paired over the same draws; SFB's (index 2)
+  // seeds as they were when it was the only duel.
+  std::string duels = "| against the PI | P(link spec) difference, points [95 % CI] | median link cost ratio [95 % CI] |\n|---|---:|---:|\n";
+  out.json["duels"] = nlohmann::ordered_json::array();
+  for (std::size_t c = 2; c < designs.size(); ++c) {
+    const std::uint64_t seed = c == 2 ? kSeed + 100 : kSeed + 100 + 2 * c;
+    const Interval dp = bootstrap_probability_difference(met[c], met[0], kResamples, seed);
+    const Interval ratio = bootstrap_median_ratio(cost[c], cost[0], kResamples, seed + 1);
+    const bool significant = dp.lo > 0 || dp.hi < 0;
+    duels += fmt::format("| {} | {:+.1f} [{:+.1f}, {:+.1f}]{} | ×{:.3g} [{:.3g}, {:.3g}] |\n", designs[c].label, 100 * dp.estimate,
+                         100 * dp.lo, 100 * dp.hi, significant ? "" : " (not significant)", ratio.estimate, ratio.lo, ratio.hi);
+    out.json["duels"].push_back({{"a", designs[c].label}, {"b", designs[0].label},
+                                 {"p_difference", {{"estimate", dp.estimate}, {"lo", dp.lo}, {"hi", dp.hi}}},
+                                 {"p_significant", significant},
+                                 {"cost_ratio", {{"estimate", ratio.estimate}, {"lo", ratio.lo}, {"hi", ratio.hi}}}});
+  }
+  // The design with the highest P(link spec) (the first of equals).
+  std::size_t top = 0;
+  for (std::size_t c = 1; c < designs.size(); ++c)
+    if (out.json["monte_carlo"][designs[c].label]["p_spec"]["estimate"].get<double>() >
+        out.json["monte_carlo"][designs[top].label]["p_spec"]["estimate"].get<double>())
+      top = c;
+  out.json["top"] = designs[top].label;
   out.json["draws"] = rob.samples.size();
-  out.json["peak_current_bound"] = *link.tuning.constraints[metric_index("peak_current")];
+  const std::optional<double> current_bound = link.tuning.constraints[metric_index("peak_current")];
+  out.json["peak_current_bound"] = report::json_number(current_bound.value_or(Interval::kNone));
   const std::string spec = spec_rules_text(link.robustness);
   out.md = fmt::format(
       "### Link-side control on the arm\n\n"
       "The arm forms of docs/model.md 12.9: **SFB** (the flat inverse of the whole nominal arm, each joint's LQR on the "
-      "arm's mass-matrix diagonal and gravity stiffness at the targets) and **PDG** (the quasi-static inverse with the "
+      "arm's mass-matrix diagonal and gravity stiffness at the targets), **PDG** (the quasi-static inverse with the "
       "whole arm's gravity) and **Composite** (the rigid arm's computed torque at the measured angles), each tuned on the "
-      "arm with the link cost of 12.7 (`{}`) under the spec's `peak_current <= {:g}` as a constraint ({} starts; "
-      "`arm/tuning/sfb/`, `arm/tuning/pdg/`, `arm/tuning/composite/`), beside the PI and SMC above, tuned on the motor. "
-      "True plant = nominal model:\n\n{}\n"
+      "arm with the link cost of 12.7 (`{}`){} ({} starts; `arm/tuning/sfb/`, `arm/tuning/pdg/`, `arm/tuning/composite/`), "
+      "beside the PI and SMC above, tuned on the motor. True plant = nominal model:\n\n{}\n"
       "![SFB on the arm](arm/tuning/sfb/response.svg)\n\n"
       "On the same {} draws, scored on the link: the link cost, and the spec without its motor rule, {} "
-      "([report](arm/robustness_link/report.html), [md](arm/robustness_link/report.md)):\n\n{}\n"
-      "SFB against the PI over the same draws: P(link spec) {:+.1f} points [{:+.1f}, {:+.1f}] (95 % paired bootstrap{}), "
-      "median link cost ×{:.3g} [{:.3g}, {:.3g}]. The counts are the draws that break each rule; `peak_current <= {:g}` "
-      "is the drive's own limit `drive.Imax`, which a design that uses the whole current reaches on the heavier draws "
-      "(the current loop overshoots it, up to {:.4g} A here): these designs are tuned on the nominal plant alone, "
-      "with no margin to it.\n\n",
-      weights_text(link.tuning.weights), *link.tuning.constraints[metric_index("peak_current")], link.tuning.starts,
-      table, rob.samples.size(), spec, mc, 100 * dp.estimate, 100 * dp.lo, 100 * dp.hi,
-      dp.lo > 0 || dp.hi < 0 ? "" : "; not significant", ratio.estimate, ratio.lo, ratio.hi,
-      *link.tuning.constraints[metric_index("peak_current")], peak_of_all);
+      "([report](arm/robustness_link/report.html), [md](arm/robustness_link/report.md)). The counts are the draws that "
+      "break each rule:\n\n{}\n"
+      "Each link-side design against the PI over the same draws (95 % paired bootstrap):\n\n{}\n"
+      "{} has the highest P(link spec). These designs are tuned on the nominal arm alone: the draws move the links' "
+      "masses and inertias, and what breaks the spec there is mostly the current rule{}.\n\n",
+      weights_text(link.tuning.weights),
+      current_bound ? fmt::format(" under the spec's `peak_current <= {:g}` as a constraint", *current_bound) : std::string(),
+      link.tuning.starts, table, rob.samples.size(), spec, mc, duels, designs[top].label,
+      current_bound ? fmt::format(", `peak_current <= {:g}`, the drive's own limit `drive.Imax`, which a design that uses the "
+                                  "whole current reaches on the heavier draws (the current loop overshoots it, up to {:.4g} A here)",
+                                  *current_bound, peak_of_all)
+                    : std::string());
   return out;
 }
 
