@@ -1087,6 +1087,13 @@ ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& l
   out.json["draws"] = rob.samples.size();
   const std::optional<double> current_bound = link.tuning.constraints[metric_index("peak_current")];
   out.json["peak_current_bound"] = report::json_number(current_bound.value_or(Interval::kNone));
+  // Whether the current rule is, for every design, the one broken on the most draws.
+  bool current_rule_leads = current_bound.has_value();
+  for (const auto& [label, entry] : out.json["monte_carlo"].items()) {
+    const auto& b = entry["breaks"];
+    if (!b.contains("peak_current")) continue;
+    for (const auto& [rule, n] : b.items()) current_rule_leads = current_rule_leads && n.get<long>() <= b["peak_current"].get<long>();
+  }
   const std::string spec = spec_rules_text(link.robustness);
   out.md = fmt::format(
       "### Link-side control on the arm\n\n"
@@ -1100,15 +1107,17 @@ ArmLinkPart arm_link_section(const report::OutputFolder& folder, const Config& l
       "([report](arm/robustness_link/report.html), [md](arm/robustness_link/report.md)). The counts are the draws that "
       "break each rule:\n\n{}\n"
       "Each link-side design against the PI over the same draws (95 % paired bootstrap):\n\n{}\n"
-      "{} has the highest P(link spec). These designs are tuned on the nominal arm alone: the draws move the links' "
-      "masses and inertias, and what breaks the spec there is mostly the current rule{}.\n\n",
+      "{} has the highest P(link spec). These designs are tuned on the nominal arm alone, and the draws move the links' "
+      "masses and inertias{}.\n\n",
       weights_text(link.tuning.weights),
       current_bound ? fmt::format(" under the spec's `peak_current <= {:g}` as a constraint", *current_bound) : std::string(),
       link.tuning.starts, table, rob.samples.size(), spec, mc, duels, designs[top].label,
-      current_bound ? fmt::format(", `peak_current <= {:g}`, the drive's own limit `drive.Imax`, which a design that uses the "
-                                  "whole current reaches on the heavier draws (the current loop overshoots it, up to {:.4g} A here)",
-                                  *current_bound, peak_of_all)
-                    : std::string());
+      current_bound && current_rule_leads
+          ? fmt::format(": the rule every design breaks most often is `peak_current <= {:g}`, the drive's own limit `drive.Imax`, "
+                        "which a design that uses the whole current reaches on the heavier draws (the current loop overshoots "
+                        "it, up to {:.4g} A here)",
+                        *current_bound, peak_of_all)
+          : std::string());
   return out;
 }
 
