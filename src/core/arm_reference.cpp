@@ -25,13 +25,10 @@ struct TimeJet {
   TimeJet(double value, double rate, double acceleration) : v(value), d(rate), dd(acceleration) {}
   friend TimeJet operator+(const TimeJet& x, const TimeJet& y) { return {x.v + y.v, x.d + y.d, x.dd + y.dd}; }
   friend TimeJet operator-(const TimeJet& x, const TimeJet& y) { return {x.v - y.v, x.d - y.d, x.dd - y.dd}; }
-  friend TimeJet operator-(const TimeJet& x) { return {-x.v, -x.d, -x.dd}; }
   friend TimeJet operator*(const TimeJet& x, const TimeJet& y) {
     return {x.v * y.v, x.d * y.v + x.v * y.d, x.dd * y.v + 2.0 * x.d * y.d + x.v * y.dd};
   }
   TimeJet& operator+=(const TimeJet& y) { return *this = *this + y; }
-  TimeJet& operator-=(const TimeJet& y) { return *this = *this - y; }
-  TimeJet& operator*=(const TimeJet& y) { return *this = *this * y; }
   // Found by ArmPlant's sine()/cosine() (sine.hpp: "anything else takes its own sin").
   friend TimeJet sin(const TimeJet& x) {
     const double s = sine(x.v), c = cosine(x.v);
